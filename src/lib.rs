@@ -1,0 +1,21 @@
+//! hilbridge: a hardware-in-the-loop bridge between a trainee's control cab on SocketCAN and
+//! the simulation core of an underwater vehicle.
+//!
+//! ```text
+//!  DAQ frames ──► transport ──► codec + channel map ──► input image ──► sim ──► instruments ─┐
+//!                                                                                          │
+//!  dial / motion frames ◄── transport ◄── codec + channel map ◄── output image ◄── cueing ◄──┘
+//! ```
+//!
+//! One cycle is read → update → write. The modules follow that flow:
+//! - [`frame`]: the `Copy` CAN frame value shared by everything.
+//! - [`candump`]: the can-utils text formats (cansend frames, every candump style).
+//! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
+//! - [`profile`]: channel-map profiles, loaded in two stages (serde mirror, then a validated,
+//!   index-based [`profile::ChannelMap`]), and the one list of roles and quantities.
+#![deny(missing_docs, missing_debug_implementations)]
+
+pub mod candump;
+pub mod codec;
+pub mod frame;
+pub mod profile;

@@ -1,0 +1,305 @@
+//! Channel-map profiles: which bits of which frame mean what, and how to calibrate them.
+//!
+//! Loading has two stages, as ripgrep's low-level and high-level arguments do:
+//! [`raw`] mirrors the TOML with serde (`deny_unknown_fields`), then [`compile`] validates it
+//! and builds the [`ChannelMap`]: flat vectors addressed by index, sorted id lookup, every
+//! default decided, every error collected with its file, line, column and key path. Nothing
+//! downstream ever sees a name it has to look up in a string map.
+
+pub mod compile;
+pub mod error;
+pub mod raw;
+pub mod roles;
+
+use std::ops::Range;
+use std::path::Path;
+
+use crate::codec::scale::Conditioning;
+use crate::codec::SignalCodec;
+use crate::frame::CanId;
+
+pub use compile::parse;
+pub use error::{LoadError, ProfileError, ProfileErrors};
+pub use raw::{DiscreteKind, Direction};
+pub use roles::{RoleId, RoleKind, RoleSpec, ROLES};
+
+/// A validated channel map, index-based and ready for the real-time path.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ChannelMap {
+    /// The profile's name.
+    pub name: String,
+    /// What rig it describes.
+    pub description: String,
+    /// The file it came from.
+    pub source: String,
+    /// The cycle rate it asks for.
+    pub rate_hz: Option<f64>,
+    /// Logical buses; a message's `bus` indexes this.
+    pub buses: Vec<Bus>,
+    /// Messages in file order; a signal's `message` indexes this.
+    pub messages: Vec<Message>,
+    /// Signals, contiguous per message; a channel's `signal` indexes this.
+    pub signals: Vec<Signal>,
+    /// Analog inputs.
+    pub analogs: Vec<AnalogInput>,
+    /// Discrete inputs.
+    pub discretes: Vec<DiscreteInput>,
+    /// Numeric outputs (dials, status fields).
+    pub outputs: Vec<ScaledOutput>,
+    /// Boolean outputs (lamps, indicators).
+    pub lamps: Vec<LampOutput>,
+    /// Motion-base axis outputs.
+    pub axes: Vec<ScaledOutput>,
+    /// The signals' codecs, parallel to `signals`, so a message decodes from one slice.
+    #[serde(skip)]
+    pub codecs: Vec<SignalCodec>,
+    /// (bus, id) → message, sorted for binary search.
+    #[serde(skip)]
+    lookup: Vec<(usize, CanId, usize)>,
+}
+
+/// A logical bus.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Bus {
+    /// Its name (`cab`, `panel`, `motion`).
+    pub name: String,
+    /// What is on it.
+    pub description: String,
+    /// CAN FD allowed.
+    pub fd: bool,
+}
+
+/// One frame of the map.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Message {
+    /// Its name.
+    pub name: String,
+    /// Index into [`ChannelMap::buses`].
+    pub bus: usize,
+    /// Its identifier.
+    pub id: CanId,
+    /// Payload length in bytes.
+    pub dlc: u8,
+    /// From or to the rig.
+    pub direction: Direction,
+    /// Send period, for to_rig messages.
+    pub period_ms: Option<u32>,
+    /// Staleness timeout, for from_rig messages.
+    pub timeout_ms: Option<u32>,
+    /// What it is.
+    pub description: String,
+    /// Its signals: a range of [`ChannelMap::signals`].
+    pub signals: Range<usize>,
+}
+
+/// What a signal feeds or carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(tag = "table", content = "index", rename_all = "snake_case")]
+pub enum Channel {
+    /// Index into [`ChannelMap::analogs`].
+    Analog(usize),
+    /// Index into [`ChannelMap::discretes`].
+    Discrete(usize),
+    /// Index into [`ChannelMap::outputs`].
+    Output(usize),
+    /// Index into [`ChannelMap::lamps`].
+    Lamp(usize),
+    /// Index into [`ChannelMap::axes`].
+    Axis(usize),
+}
+
+/// One signal of a message.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Signal {
+    /// Its name, unique in the message.
+    pub name: String,
+    /// Index into [`ChannelMap::messages`].
+    pub message: usize,
+    /// Placement and scaling.
+    pub codec: SignalCodec,
+    /// Physical minimum, informational.
+    pub minimum: Option<f64>,
+    /// Physical maximum, informational.
+    pub maximum: Option<f64>,
+    /// Unit of the physical value.
+    pub unit: String,
+    /// Value table keyed by the signal's integer value.
+    pub values: Vec<(i64, String)>,
+    /// What it is.
+    pub description: String,
+    /// The channel it feeds or carries, if any.
+    pub channel: Option<Channel>,
+}
+
+impl Signal {
+    /// The value table's label for a decoded number, if it has one.
+    pub fn label(&self, number: f64) -> Option<&str> {
+        let key = number as i64;
+        (key as f64 == number)
+            .then(|| self.values.iter().find(|(k, _)| *k == key).map(|(_, l)| l.as_str()))
+            .flatten()
+    }
+}
+
+/// An analog input: signal → role through calibration.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AnalogInput {
+    /// The role it feeds.
+    pub role: RoleId,
+    /// Index into [`ChannelMap::signals`].
+    pub signal: usize,
+    /// Calibration, invert, clamp, deadband.
+    pub conditioning: Conditioning,
+    /// First-order filter time constant, when filtered.
+    pub filter_tau_ms: Option<f64>,
+    /// A stale frame faults the bridge.
+    pub critical: bool,
+    /// The value used while the frame is stale.
+    pub safe_value: f64,
+}
+
+/// A button or switch.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DiscreteInput {
+    /// The role it feeds.
+    pub role: RoleId,
+    /// Index into [`ChannelMap::signals`].
+    pub signal: usize,
+    /// Pressed reads as 0.
+    pub active_low: bool,
+    /// A change must hold this long to count.
+    pub debounce_ms: u32,
+    /// momentary, toggle or level.
+    pub kind: DiscreteKind,
+}
+
+/// A numeric output or a motion axis: quantity → signal through scaling.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScaledOutput {
+    /// The quantity it carries.
+    pub quantity: RoleId,
+    /// Index into [`ChannelMap::signals`].
+    pub signal: usize,
+    /// From engineering units to the signal value.
+    pub scaling: Conditioning,
+    /// Largest change per second, engineering units.
+    pub slew_per_s: Option<f64>,
+    /// Sent while inactive and ramped to on a fault.
+    pub neutral: f64,
+    /// Motion axes: velocity limit, units per second.
+    pub velocity_limit_per_s: Option<f64>,
+    /// Motion axes: acceleration limit, units per second squared.
+    pub acceleration_limit_per_s2: Option<f64>,
+}
+
+/// A lamp or indicator.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LampOutput {
+    /// The indicator it shows.
+    pub quantity: RoleId,
+    /// Index into [`ChannelMap::signals`].
+    pub signal: usize,
+    /// Lit is sent as 0.
+    pub active_low: bool,
+    /// The state sent while inactive.
+    pub neutral: bool,
+}
+
+/// Where a frame's id led.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lookup {
+    /// Exactly one message has this id.
+    Found(usize),
+    /// No message has it.
+    Unknown,
+    /// Several buses have a message with this id; the bus must be named.
+    Ambiguous,
+}
+
+impl ChannelMap {
+    /// Reads and compiles a profile file.
+    pub fn load(path: &Path) -> Result<ChannelMap, LoadError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|error| LoadError::Io { file: file.clone(), error })?;
+        parse(&file, &text).map_err(LoadError::Invalid)
+    }
+
+    /// The message for an id on one bus, or on any bus when `bus` is `None`.
+    pub fn find(&self, bus: Option<usize>, id: CanId) -> Lookup {
+        let matches = self.lookup.iter().filter(|(b, i, _)| *i == id && bus.is_none_or(|want| want == *b));
+        let mut found = matches.map(|&(_, _, message)| message);
+        match (found.next(), found.next()) {
+            (Some(message), None) => Lookup::Found(message),
+            (None, _) => Lookup::Unknown,
+            (Some(_), Some(_)) => Lookup::Ambiguous,
+        }
+    }
+
+    /// The message for an id on a bus, by binary search: the real-time lookup.
+    pub fn message_on(&self, bus: usize, id: CanId) -> Option<usize> {
+        self.lookup
+            .binary_search_by(|&(b, i, _)| (b, i).cmp(&(bus, id)))
+            .ok()
+            .map(|at| self.lookup[at].2)
+    }
+
+    /// A bus index by name.
+    pub fn bus_index(&self, name: &str) -> Option<usize> {
+        self.buses.iter().position(|b| b.name == name)
+    }
+
+    /// The codecs of one message's signals, in signal order.
+    pub fn codecs_of(&self, message: usize) -> &[SignalCodec] {
+        &self.codecs[self.messages[message].signals.clone()]
+    }
+
+    /// The role or quantity a signal feeds or carries.
+    pub fn role_of(&self, channel: Channel) -> RoleId {
+        match channel {
+            Channel::Analog(i) => self.analogs[i].role,
+            Channel::Discrete(i) => self.discretes[i].role,
+            Channel::Output(i) => self.outputs[i].quantity,
+            Channel::Lamp(i) => self.lamps[i].quantity,
+            Channel::Axis(i) => self.axes[i].quantity,
+        }
+    }
+
+    /// The engineering value a channel reads from its signal's physical value: calibrated for
+    /// analog inputs, pressed/lit as 1/0 for buttons and lamps, unscaled back for outputs.
+    pub fn engineering_value(&self, channel: Channel, physical: f64) -> f64 {
+        let active = |active_low: bool| f64::from(u8::from((physical != 0.0) != active_low));
+        match channel {
+            Channel::Analog(i) => self.analogs[i].conditioning.apply(physical),
+            Channel::Discrete(i) => active(self.discretes[i].active_low),
+            Channel::Output(i) => self.outputs[i].scaling.unapply(physical),
+            Channel::Lamp(i) => active(self.lamps[i].active_low),
+            Channel::Axis(i) => self.axes[i].scaling.unapply(physical),
+        }
+    }
+
+    /// The signal's physical value that makes a channel read `engineering`: inverse
+    /// calibration for analog inputs, 1/0 with polarity for buttons and lamps, scaling for outputs.
+    pub fn physical_value(&self, channel: Channel, engineering: f64) -> f64 {
+        let level = |active_low: bool| f64::from(u8::from((engineering != 0.0) != active_low));
+        match channel {
+            Channel::Analog(i) => self.analogs[i].conditioning.unapply(engineering),
+            Channel::Discrete(i) => level(self.discretes[i].active_low),
+            Channel::Output(i) => self.outputs[i].scaling.apply(engineering),
+            Channel::Lamp(i) => level(self.lamps[i].active_low),
+            Channel::Axis(i) => self.axes[i].scaling.apply(engineering),
+        }
+    }
+
+    /// The engineering value a channel holds when nothing is driving it: an analog input's
+    /// safe value, an output's neutral, a released button, a lamp's neutral state.
+    pub fn resting_value(&self, channel: Channel) -> f64 {
+        match channel {
+            Channel::Analog(i) => self.analogs[i].safe_value,
+            Channel::Discrete(_) => 0.0,
+            Channel::Output(i) => self.outputs[i].neutral,
+            Channel::Lamp(i) => f64::from(u8::from(self.lamps[i].neutral)),
+            Channel::Axis(i) => self.axes[i].neutral,
+        }
+    }
+}

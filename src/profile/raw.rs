@@ -1,0 +1,263 @@
+//! Stage one of profile loading: a serde mirror of the TOML, nothing more.
+//!
+//! Every table denies unknown keys. Values that stage two checks are wrapped in [`Spanned`] so
+//! an error can name the line and column of the bad value. No defaults are decided and nothing is
+//! checked here beyond what the types say; [`super::compile`] does the rest.
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A whole channel-map file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawProfile {
+    /// `[profile]`: name and description.
+    pub profile: Spanned<RawHeader>,
+    /// `[[bus]]`: the logical buses.
+    #[serde(default)]
+    pub bus: Vec<Spanned<RawBus>>,
+    /// `[[message]]`: frames and their signals.
+    #[serde(default)]
+    pub message: Vec<Spanned<RawMessage>>,
+    /// `[[analog]]`: analog inputs.
+    #[serde(default)]
+    pub analog: Vec<Spanned<RawAnalog>>,
+    /// `[[discrete]]`: buttons and switches.
+    #[serde(default)]
+    pub discrete: Vec<Spanned<RawDiscrete>>,
+    /// `[[output]]`: numeric outputs (dials, status fields).
+    #[serde(default)]
+    pub output: Vec<Spanned<RawOutput>>,
+    /// `[[lamp]]`: boolean outputs.
+    #[serde(default)]
+    pub lamp: Vec<Spanned<RawLamp>>,
+    /// `[[motion_axis]]`: motion-base axis outputs.
+    #[serde(default)]
+    pub motion_axis: Vec<Spanned<RawOutput>>,
+}
+
+/// `[profile]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHeader {
+    /// The profile's name.
+    pub name: String,
+    /// What rig it describes.
+    #[serde(default)]
+    pub description: String,
+    /// The cycle rate the rig is meant to run at.
+    pub rate_hz: Option<Spanned<f64>>,
+}
+
+/// `[[bus]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBus {
+    /// The logical name (`cab`, `panel`, `motion`); the interface is chosen at run time.
+    pub name: Spanned<String>,
+    /// What is on it.
+    #[serde(default)]
+    pub description: String,
+    /// CAN FD frames (payloads up to 64 bytes) are allowed on it.
+    #[serde(default)]
+    pub fd: bool,
+}
+
+/// Which way a message travels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// Sent by the rig, read by the bridge.
+    FromRig,
+    /// Sent by the bridge to the rig.
+    ToRig,
+}
+
+/// `[[message]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMessage {
+    /// Unique name in the profile.
+    pub name: Spanned<String>,
+    /// The `[[bus]]` it travels on.
+    pub bus: Spanned<String>,
+    /// The CAN identifier.
+    pub id: Spanned<u32>,
+    /// A 29-bit identifier.
+    #[serde(default)]
+    pub extended: bool,
+    /// The payload length in bytes.
+    pub dlc: Spanned<u8>,
+    /// From the rig or to the rig.
+    pub direction: Spanned<Direction>,
+    /// How often the bridge sends it (to_rig).
+    pub period_ms: Option<Spanned<u32>>,
+    /// How long without it before its inputs go stale (from_rig).
+    pub timeout_ms: Option<Spanned<u32>>,
+    /// What it is.
+    #[serde(default)]
+    pub description: String,
+    /// Its signals.
+    #[serde(default)]
+    pub signal: Vec<Spanned<RawSignal>>,
+}
+
+/// Byte order spelling in a profile.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RawByteOrder {
+    /// Little endian, DBC `@1`.
+    Intel,
+    /// Big endian, DBC `@0`.
+    Motorola,
+}
+
+/// Value type spelling in a profile.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RawValueType {
+    /// Unsigned integer.
+    Unsigned,
+    /// Two's complement.
+    Signed,
+    /// IEEE float (32 or 64 bits).
+    Float,
+}
+
+/// `[[message.signal]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSignal {
+    /// Unique name in the message.
+    pub name: Spanned<String>,
+    /// DBC start bit (Intel: LSB; Motorola: MSB, sawtooth numbering).
+    pub start_bit: Spanned<u16>,
+    /// Length in bits, 1..=64.
+    pub length: Spanned<u16>,
+    /// `intel` (default) or `motorola`.
+    pub byte_order: Option<RawByteOrder>,
+    /// `unsigned` (default), `signed` or `float`.
+    pub value_type: Option<RawValueType>,
+    /// physical = raw × factor + offset; default 1.
+    pub factor: Option<Spanned<f64>>,
+    /// Default 0.
+    pub offset: Option<Spanned<f64>>,
+    /// Physical minimum, informational as in DBC.
+    pub minimum: Option<Spanned<f64>>,
+    /// Physical maximum, informational as in DBC.
+    pub maximum: Option<Spanned<f64>>,
+    /// Unit of the physical value.
+    #[serde(default)]
+    pub unit: String,
+    /// Value table: raw integer (as a string key) → label.
+    pub values: Option<Spanned<BTreeMap<String, String>>>,
+    /// What it is.
+    #[serde(default)]
+    pub description: String,
+}
+
+/// `[[analog]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAnalog {
+    /// The role it feeds.
+    pub role: Spanned<String>,
+    /// `message.signal`.
+    pub signal: Spanned<String>,
+    /// Two-point calibration: signal values...
+    pub raw: Option<Spanned<[f64; 2]>>,
+    /// ...and the engineering values they mean.
+    pub eng: Option<Spanned<[f64; 2]>>,
+    /// Piecewise calibration: `[[signal value, engineering value], ...]`.
+    pub table: Option<Spanned<Vec<[f64; 2]>>>,
+    /// Engineering values closer to zero than this read as zero.
+    pub deadband: Option<Spanned<f64>>,
+    /// Mirror within the engineering range.
+    #[serde(default)]
+    pub invert: bool,
+    /// Clamp to the engineering range (default true).
+    pub clamp: Option<bool>,
+    /// First-order filter time constant.
+    pub filter_tau_ms: Option<Spanned<f64>>,
+    /// A stale frame faults the bridge.
+    #[serde(default)]
+    pub critical: bool,
+    /// The value used while the frame is stale.
+    pub safe_value: Option<Spanned<f64>>,
+}
+
+/// How a discrete input turns into a state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscreteKind {
+    /// A pushbutton: each press is one event.
+    Momentary,
+    /// A pushbutton that flips a latched state on each press.
+    Toggle,
+    /// A switch: its position is the state.
+    Level,
+}
+
+/// `[[discrete]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDiscrete {
+    /// The role it feeds.
+    pub role: Spanned<String>,
+    /// `message.signal`, a 1-bit signal.
+    pub signal: Spanned<String>,
+    /// Pressed reads as 0.
+    #[serde(default)]
+    pub active_low: bool,
+    /// A change must hold this long to count.
+    pub debounce_ms: Option<Spanned<u32>>,
+    /// momentary, toggle or level.
+    pub kind: Spanned<DiscreteKind>,
+}
+
+/// `[[output]]` and `[[motion_axis]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOutput {
+    /// The quantity it carries.
+    pub quantity: Spanned<String>,
+    /// `message.signal`.
+    pub signal: Spanned<String>,
+    /// Two-point scaling: engineering values...
+    pub eng: Option<Spanned<[f64; 2]>>,
+    /// ...and the signal values they are sent as.
+    pub raw: Option<Spanned<[f64; 2]>>,
+    /// Piecewise scaling: `[[engineering value, signal value], ...]`.
+    pub table: Option<Spanned<Vec<[f64; 2]>>>,
+    /// Clamp to the engineering range (default true).
+    pub clamp: Option<bool>,
+    /// Mirror within the engineering range.
+    #[serde(default)]
+    pub invert: bool,
+    /// Largest change per second, engineering units.
+    pub slew_per_s: Option<Spanned<f64>>,
+    /// The value sent while inactive, and ramped to on a fault. Required.
+    pub neutral: Option<Spanned<f64>>,
+    /// Motion axes: velocity limit, engineering units per second.
+    pub velocity_limit_per_s: Option<Spanned<f64>>,
+    /// Motion axes: acceleration limit, engineering units per second squared.
+    pub acceleration_limit_per_s2: Option<Spanned<f64>>,
+}
+
+/// `[[lamp]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLamp {
+    /// The indicator it shows.
+    pub quantity: Spanned<String>,
+    /// `message.signal`, a 1-bit signal.
+    pub signal: Spanned<String>,
+    /// Lit is sent as 0.
+    #[serde(default)]
+    pub active_low: bool,
+    /// The state sent while inactive (default off).
+    #[serde(default)]
+    pub neutral: bool,
+}
