@@ -41,7 +41,9 @@ pub fn extract(start_bit: u16, length: u16, order: ByteOrder, payload: &[u8; 64]
             .iter()
             .enumerate()
             .fold(0, |raw, (i, &p)| raw | (bit(payload, p) << i)),
-        ByteOrder::Motorola => positions.iter().fold(0, |raw, &p| (raw << 1) | bit(payload, p)),
+        ByteOrder::Motorola => positions
+            .iter()
+            .fold(0, |raw, &p| (raw << 1) | bit(payload, p)),
     }
 }
 
@@ -66,7 +68,9 @@ pub fn decode(signal: &SignalCodec, payload: &[u8; 64]) -> f64 {
     let raw = extract(layout.start_bit(), length, layout.byte_order(), payload);
     let number = match layout.value_type() {
         ValueType::Unsigned => raw as f64,
-        ValueType::Signed if raw >> (length - 1) & 1 == 1 => (i128::from(raw) - (1i128 << length)) as f64,
+        ValueType::Signed if raw >> (length - 1) & 1 == 1 => {
+            (i128::from(raw) - (1i128 << length)) as f64
+        }
         ValueType::Signed => raw as f64,
         ValueType::Float if length == 32 => f64::from(f32::from_bits(raw as u32)),
         ValueType::Float => f64::from_bits(raw),

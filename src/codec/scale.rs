@@ -52,7 +52,10 @@ impl fmt::Display for CurveError {
             CurveError::NotFinite => write!(f, "values must be finite numbers"),
             CurveError::Degenerate(axis) => write!(f, "the {axis} range has equal ends"),
             CurveError::Inverted(axis) => {
-                write!(f, "the {axis} range runs downward (hint: give [low, high] and set invert = true)")
+                write!(
+                    f,
+                    "the {axis} range runs downward (hint: give [low, high] and set invert = true)"
+                )
             }
             CurveError::TooFewPoints => write!(f, "a table needs at least two points"),
             CurveError::NotMonotonic { index, axis } => write!(
@@ -67,14 +70,23 @@ impl std::error::Error for CurveError {}
 
 impl Curve {
     /// A two-point linear curve; both ranges must be finite and increasing.
-    pub fn linear(x: [f64; 2], y: [f64; 2], x_name: &'static str, y_name: &'static str) -> Result<Curve, CurveError> {
+    pub fn linear(
+        x: [f64; 2],
+        y: [f64; 2],
+        x_name: &'static str,
+        y_name: &'static str,
+    ) -> Result<Curve, CurveError> {
         check_range(x, x_name)?;
         check_range(y, y_name)?;
         Ok(Curve::Linear { x, y })
     }
 
     /// A table; x strictly increasing, y strictly increasing or strictly decreasing.
-    pub fn table(points: Vec<(f64, f64)>, x_name: &'static str, y_name: &'static str) -> Result<Curve, CurveError> {
+    pub fn table(
+        points: Vec<(f64, f64)>,
+        x_name: &'static str,
+        y_name: &'static str,
+    ) -> Result<Curve, CurveError> {
         if points.len() < 2 {
             return Err(CurveError::TooFewPoints);
         }
@@ -84,10 +96,16 @@ impl Curve {
         let rising = points[1].1 > points[0].1;
         for (index, pair) in points.windows(2).enumerate() {
             if pair[1].0 <= pair[0].0 {
-                return Err(CurveError::NotMonotonic { index: index + 1, axis: x_name });
+                return Err(CurveError::NotMonotonic {
+                    index: index + 1,
+                    axis: x_name,
+                });
             }
             if pair[1].1 == pair[0].1 || (pair[1].1 > pair[0].1) != rising {
-                return Err(CurveError::NotMonotonic { index: index + 1, axis: y_name });
+                return Err(CurveError::NotMonotonic {
+                    index: index + 1,
+                    axis: y_name,
+                });
             }
         }
         Ok(Curve::Table { points })
@@ -248,12 +266,30 @@ mod tests {
 
     #[test]
     fn rejects_bad_curves() {
-        assert_eq!(Curve::linear([1.0, 1.0], [0.0, 1.0], "raw", "eng"), Err(CurveError::Degenerate("raw")));
-        assert_eq!(Curve::linear([0.0, 1.0], [5.0, -5.0], "raw", "eng"), Err(CurveError::Inverted("eng")));
+        assert_eq!(
+            Curve::linear([1.0, 1.0], [0.0, 1.0], "raw", "eng"),
+            Err(CurveError::Degenerate("raw"))
+        );
+        assert_eq!(
+            Curve::linear([0.0, 1.0], [5.0, -5.0], "raw", "eng"),
+            Err(CurveError::Inverted("eng"))
+        );
         let err = Curve::table(vec![(0.0, 0.0), (2.0, 3.0), (1.0, 4.0)], "raw", "eng").unwrap_err();
-        assert_eq!(err, CurveError::NotMonotonic { index: 2, axis: "raw" });
+        assert_eq!(
+            err,
+            CurveError::NotMonotonic {
+                index: 2,
+                axis: "raw"
+            }
+        );
         let err = Curve::table(vec![(0.0, 0.0), (1.0, 3.0), (2.0, 2.0)], "raw", "eng").unwrap_err();
-        assert_eq!(err, CurveError::NotMonotonic { index: 2, axis: "eng" });
+        assert_eq!(
+            err,
+            CurveError::NotMonotonic {
+                index: 2,
+                axis: "eng"
+            }
+        );
     }
 
     #[test]

@@ -8,7 +8,7 @@ use std::ops::Range;
 
 use toml::Spanned;
 
-use super::error::{lowercase_first, ProfileError, ProfileErrors, Source};
+use super::error::{ProfileError, ProfileErrors, Source, lowercase_first};
 use super::raw::{self, Direction, RawProfile};
 use super::roles::{self, RoleId, RoleKind};
 use super::{
@@ -16,13 +16,17 @@ use super::{
 };
 use crate::codec::scale::{Conditioning, Curve};
 use crate::codec::{ByteOrder, Scaling, SignalCodec, SignalLayout, ValueType};
-use crate::frame::{CanId, CLASSIC_MAX_LEN, FD_LENGTHS, MAX_EXTENDED_ID, MAX_STANDARD_ID};
+use crate::frame::{CLASSIC_MAX_LEN, CanId, FD_LENGTHS, MAX_EXTENDED_ID, MAX_STANDARD_ID};
 
 /// Parses and validates a profile's text; `file` is used in error messages.
 pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
     let source = Source { file, text };
-    let raw: RawProfile = toml::from_str(text).map_err(|e| ProfileErrors(vec![syntax_error(&source, &e)]))?;
-    let mut compiler = Compiler { source: &source, errors: Vec::new() };
+    let raw: RawProfile =
+        toml::from_str(text).map_err(|e| ProfileErrors(vec![syntax_error(&source, &e)]))?;
+    let mut compiler = Compiler {
+        source: &source,
+        errors: Vec::new(),
+    };
     let map = compiler.compile(raw);
     if compiler.errors.is_empty() {
         Ok(map)
@@ -36,7 +40,12 @@ fn syntax_error(source: &Source, error: &toml::de::Error) -> ProfileError {
     let span = error.span().unwrap_or(0..0);
     let header = source.enclosing_header(span.start).unwrap_or("(top level)");
     let value = source.snippet(&span);
-    let first_line = error.message().lines().next().unwrap_or("").trim_end_matches('.');
+    let first_line = error
+        .message()
+        .lines()
+        .next()
+        .unwrap_or("")
+        .trim_end_matches('.');
     let (message, hint) = match first_line.split_once(", expected ") {
         Some((what, expected)) => (what.to_owned(), Some(format!("expected {expected}"))),
         None => (first_line.to_owned(), None),
@@ -65,7 +74,13 @@ struct SignalIndex {
 }
 
 impl Compiler<'_> {
-    fn report(&mut self, span: Range<usize>, key_path: String, message: String, hint: Option<String>) {
+    fn report(
+        &mut self,
+        span: Range<usize>,
+        key_path: String,
+        message: String,
+        hint: Option<String>,
+    ) {
         let error = self.source.error(&span, key_path, message, hint);
         self.errors.push(error);
     }
@@ -93,12 +108,21 @@ impl Compiler<'_> {
             codecs: Vec::new(),
             lookup: Vec::new(),
         };
-        let names: Vec<String> = raw.bus.iter().map(|b| b.get_ref().name.get_ref().clone()).collect();
+        let names: Vec<String> = raw
+            .bus
+            .iter()
+            .map(|b| b.get_ref().name.get_ref().clone())
+            .collect();
         for message in &raw.message {
             self.compile_message(&mut map, &names, message);
         }
         self.check_duplicate_ids(&map, &raw.message);
-        map.lookup = map.messages.iter().enumerate().map(|(i, m)| (m.bus, m.id, i)).collect();
+        map.lookup = map
+            .messages
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.bus, m.id, i))
+            .collect();
         map.lookup.sort();
         map.codecs = map.signals.iter().map(|s| s.codec).collect();
         let index = signal_index(&map);
@@ -110,13 +134,25 @@ impl Compiler<'_> {
             self.compile_discrete(&mut map, &index, &mut roles_seen, discrete);
         }
         for output in &raw.output {
-            self.compile_output(&mut map, &index, &mut roles_seen, output, RoleKind::Quantity);
+            self.compile_output(
+                &mut map,
+                &index,
+                &mut roles_seen,
+                output,
+                RoleKind::Quantity,
+            );
         }
         for lamp in &raw.lamp {
             self.compile_lamp(&mut map, &index, &mut roles_seen, lamp);
         }
         for axis in &raw.motion_axis {
-            self.compile_output(&mut map, &index, &mut roles_seen, axis, RoleKind::MotionAxis);
+            self.compile_output(
+                &mut map,
+                &index,
+                &mut roles_seen,
+                axis,
+                RoleKind::MotionAxis,
+            );
         }
         map
     }
@@ -127,19 +163,38 @@ impl Compiler<'_> {
             let bus = bus.get_ref();
             let name = bus.name.get_ref();
             if buses.iter().any(|b| &b.name == name) {
-                self.report(bus.name.span(), format!("bus[{name}].name"), "bus name used twice".into(), None);
+                self.report(
+                    bus.name.span(),
+                    format!("bus[{name}].name"),
+                    "bus name used twice".into(),
+                    None,
+                );
             }
-            buses.push(Bus { name: name.clone(), description: bus.description.clone(), fd: bus.fd });
+            buses.push(Bus {
+                name: name.clone(),
+                description: bus.description.clone(),
+                fd: bus.fd,
+            });
         }
         buses
     }
 
-    fn compile_message(&mut self, map: &mut ChannelMap, bus_names: &[String], spanned: &Spanned<raw::RawMessage>) {
+    fn compile_message(
+        &mut self,
+        map: &mut ChannelMap,
+        bus_names: &[String],
+        spanned: &Spanned<raw::RawMessage>,
+    ) {
         let raw = spanned.get_ref();
         let name = raw.name.get_ref().clone();
         let path = format!("message[{name}]");
         if map.messages.iter().any(|m| m.name == name) {
-            self.report(raw.name.span(), format!("{path}.name"), "message name used twice".into(), None);
+            self.report(
+                raw.name.span(),
+                format!("{path}.name"),
+                "message name used twice".into(),
+                None,
+            );
         }
         let bus = self.resolve_bus(bus_names, &raw.bus, &path);
         let fd = bus.is_some_and(|b| map.buses[b].fd);
@@ -149,7 +204,9 @@ impl Compiler<'_> {
         let message_index = map.messages.len();
         let first_signal = map.signals.len();
         for signal in &raw.signal {
-            if let Some(compiled) = self.compile_signal(signal, message_index, usize::from(dlc), &path) {
+            if let Some(compiled) =
+                self.compile_signal(signal, message_index, usize::from(dlc), &path)
+            {
                 map.signals.push(compiled);
             }
         }
@@ -167,7 +224,12 @@ impl Compiler<'_> {
         });
     }
 
-    fn resolve_bus(&mut self, names: &[String], bus: &Spanned<String>, path: &str) -> Option<usize> {
+    fn resolve_bus(
+        &mut self,
+        names: &[String],
+        bus: &Spanned<String>,
+        path: &str,
+    ) -> Option<usize> {
         let found = names.iter().position(|n| n == bus.get_ref());
         if found.is_none() {
             let hint = if names.is_empty() {
@@ -175,7 +237,12 @@ impl Compiler<'_> {
             } else {
                 format!("known buses: {}", names.join(", "))
             };
-            self.report(bus.span(), format!("{path}.bus"), "no [[bus]] has this name".into(), Some(hint));
+            self.report(
+                bus.span(),
+                format!("{path}.bus"),
+                "no [[bus]] has this name".into(),
+                Some(hint),
+            );
         }
         found
     }
@@ -185,7 +252,12 @@ impl Compiler<'_> {
         if raw.extended {
             let id = CanId::extended(value);
             if id.is_none() {
-                self.report(raw.id.span(), format!("{path}.id"), format!("extended id 0x{value:X} is above 0x{MAX_EXTENDED_ID:X}"), None);
+                self.report(
+                    raw.id.span(),
+                    format!("{path}.id"),
+                    format!("extended id 0x{value:X} is above 0x{MAX_EXTENDED_ID:X}"),
+                    None,
+                );
             }
             return id;
         }
@@ -204,12 +276,23 @@ impl Compiler<'_> {
     fn check_dlc(&mut self, dlc: &Spanned<u8>, fd: bool, path: &str) -> u8 {
         let value = *dlc.get_ref();
         let (ok, hint) = if fd {
-            (FD_LENGTHS.contains(&value), "a can fd bus takes 0..=8, 12, 16, 20, 24, 32, 48 or 64")
+            (
+                FD_LENGTHS.contains(&value),
+                "a can fd bus takes 0..=8, 12, 16, 20, 24, 32, 48 or 64",
+            )
         } else {
-            (usize::from(value) <= CLASSIC_MAX_LEN, "a classic bus takes 0..=8; set fd = true on the bus for more")
+            (
+                usize::from(value) <= CLASSIC_MAX_LEN,
+                "a classic bus takes 0..=8; set fd = true on the bus for more",
+            )
         };
         if !ok {
-            self.report(dlc.span(), format!("{path}.dlc"), format!("{value} is not a payload length of this bus"), Some(hint.into()));
+            self.report(
+                dlc.span(),
+                format!("{path}.dlc"),
+                format!("{value} is not a payload length of this bus"),
+                Some(hint.into()),
+            );
             return value.min(64);
         }
         value
@@ -219,7 +302,12 @@ impl Compiler<'_> {
         match raw.direction.get_ref() {
             Direction::FromRig => {
                 if let Some(period) = &raw.period_ms {
-                    self.report(period.span(), format!("{path}.period_ms"), "period_ms is for messages sent to the rig".into(), Some("use timeout_ms for a from_rig message".into()));
+                    self.report(
+                        period.span(),
+                        format!("{path}.period_ms"),
+                        "period_ms is for messages sent to the rig".into(),
+                        Some("use timeout_ms for a from_rig message".into()),
+                    );
                 }
                 if let Some(timeout) = &raw.timeout_ms {
                     self.check_nonzero(timeout, format!("{path}.timeout_ms"));
@@ -227,11 +315,21 @@ impl Compiler<'_> {
             }
             Direction::ToRig => {
                 if let Some(timeout) = &raw.timeout_ms {
-                    self.report(timeout.span(), format!("{path}.timeout_ms"), "timeout_ms is for messages read from the rig".into(), Some("use period_ms for a to_rig message".into()));
+                    self.report(
+                        timeout.span(),
+                        format!("{path}.timeout_ms"),
+                        "timeout_ms is for messages read from the rig".into(),
+                        Some("use period_ms for a to_rig message".into()),
+                    );
                 }
                 match &raw.period_ms {
                     Some(period) => self.check_nonzero(period, format!("{path}.period_ms")),
-                    None => self.report(raw.name.span(), format!("{path}.period_ms"), "a to_rig message needs period_ms".into(), Some("how often the bridge sends it, e.g. period_ms = 20".into())),
+                    None => self.report(
+                        raw.name.span(),
+                        format!("{path}.period_ms"),
+                        "a to_rig message needs period_ms".into(),
+                        Some("how often the bridge sends it, e.g. period_ms = 20".into()),
+                    ),
                 }
             }
         }
@@ -243,7 +341,13 @@ impl Compiler<'_> {
         }
     }
 
-    fn compile_signal(&mut self, spanned: &Spanned<raw::RawSignal>, message: usize, dlc: usize, message_path: &str) -> Option<Signal> {
+    fn compile_signal(
+        &mut self,
+        spanned: &Spanned<raw::RawSignal>,
+        message: usize,
+        dlc: usize,
+        message_path: &str,
+    ) -> Option<Signal> {
         let raw = spanned.get_ref();
         let name = raw.name.get_ref().clone();
         let path = format!("{message_path}.signal[{name}]");
@@ -256,15 +360,27 @@ impl Compiler<'_> {
             Some(raw::RawValueType::Float) => ValueType::Float,
             Some(raw::RawValueType::Unsigned) | None => ValueType::Unsigned,
         };
-        let layout = SignalLayout::new(*raw.start_bit.get_ref(), *raw.length.get_ref(), order, value_type, dlc);
+        let layout = SignalLayout::new(
+            *raw.start_bit.get_ref(),
+            *raw.length.get_ref(),
+            order,
+            value_type,
+            dlc,
+        );
         let layout = match layout {
             Ok(layout) => layout,
             Err(error) => {
                 let (span, key) = match error {
-                    crate::codec::LayoutError::BadLength(_) | crate::codec::LayoutError::BadFloatLength(_) => (raw.length.span(), "length"),
+                    crate::codec::LayoutError::BadLength(_)
+                    | crate::codec::LayoutError::BadFloatLength(_) => (raw.length.span(), "length"),
                     _ => (raw.start_bit.span(), "start_bit"),
                 };
-                self.report(span, format!("{path}.{key}"), format!("signal '{name}': {error}"), None);
+                self.report(
+                    span,
+                    format!("{path}.{key}"),
+                    format!("signal '{name}': {error}"),
+                    None,
+                );
                 return None;
             }
         };
@@ -272,19 +388,32 @@ impl Compiler<'_> {
         if let Some(f) = &raw.factor
             && (factor == 0.0 || !factor.is_finite())
         {
-            self.report(f.span(), format!("{path}.factor"), "factor must be a finite, non-zero number".into(), None);
+            self.report(
+                f.span(),
+                format!("{path}.factor"),
+                "factor must be a finite, non-zero number".into(),
+                None,
+            );
         }
         let offset = raw.offset.as_ref().map_or(0.0, |o| *o.get_ref());
         if let (Some(min), Some(max)) = (&raw.minimum, &raw.maximum)
             && min.get_ref() > max.get_ref()
         {
-            self.report(max.span(), format!("{path}.maximum"), format!("maximum is below minimum {}", min.get_ref()), None);
+            self.report(
+                max.span(),
+                format!("{path}.maximum"),
+                format!("maximum is below minimum {}", min.get_ref()),
+                None,
+            );
         }
         let values = self.compile_value_table(raw, &layout, &path);
         Some(Signal {
             name,
             message,
-            codec: SignalCodec { layout, scaling: Scaling { factor, offset } },
+            codec: SignalCodec {
+                layout,
+                scaling: Scaling { factor, offset },
+            },
             minimum: raw.minimum.as_ref().map(|m| *m.get_ref()),
             maximum: raw.maximum.as_ref().map(|m| *m.get_ref()),
             unit: raw.unit.clone(),
@@ -294,14 +423,28 @@ impl Compiler<'_> {
         })
     }
 
-    fn compile_value_table(&mut self, raw: &raw::RawSignal, layout: &SignalLayout, path: &str) -> Vec<(i64, String)> {
-        let Some(table) = &raw.values else { return Vec::new() };
+    fn compile_value_table(
+        &mut self,
+        raw: &raw::RawSignal,
+        layout: &SignalLayout,
+        path: &str,
+    ) -> Vec<(i64, String)> {
+        let Some(table) = &raw.values else {
+            return Vec::new();
+        };
         let (low, high) = layout.integer_range();
         let mut values = Vec::new();
         for (key, label) in table.get_ref() {
             match key.parse::<i64>() {
-                Ok(number) if (low..=high).contains(&(number as f64)) => values.push((number, label.clone())),
-                _ => self.report(table.span(), format!("{path}.values.\"{key}\""), format!("key '{key}' is not an integer the signal can hold ({low}..={high})"), None),
+                Ok(number) if (low..=high).contains(&(number as f64)) => {
+                    values.push((number, label.clone()))
+                }
+                _ => self.report(
+                    table.span(),
+                    format!("{path}.values.\"{key}\""),
+                    format!("key '{key}' is not an integer the signal can hold ({low}..={high})"),
+                    None,
+                ),
             }
         }
         values.sort();
@@ -315,7 +458,10 @@ impl Compiler<'_> {
                 match owner[usize::from(bit)] {
                     Some(first) => {
                         let other = &signals[first].name;
-                        let span = raw.iter().find(|r| r.get_ref().name.get_ref() == &signal.name).map_or(0..0, |r| r.get_ref().start_bit.span());
+                        let span = raw
+                            .iter()
+                            .find(|r| r.get_ref().name.get_ref() == &signal.name)
+                            .map_or(0..0, |r| r.get_ref().start_bit.span());
                         self.report(span.clone(), format!("{path}.signal[{}].start_bit", signal.name), format!("signal '{}' overlaps signal '{other}' at bit {bit}", signal.name), Some("each bit belongs to one signal; see `hilbridge map show` for the layout".into()));
                         break;
                     }
@@ -327,41 +473,97 @@ impl Compiler<'_> {
 
     fn check_duplicate_ids(&mut self, map: &ChannelMap, raw: &[Spanned<raw::RawMessage>]) {
         for (i, message) in map.messages.iter().enumerate() {
-            let earlier = map.messages[..i].iter().find(|m| m.bus == message.bus && m.id == message.id);
+            let earlier = map.messages[..i]
+                .iter()
+                .find(|m| m.bus == message.bus && m.id == message.id);
             if let Some(first) = earlier {
                 let bus = map.buses.get(message.bus).map_or("?", |b| b.name.as_str());
-                self.report(raw[i].get_ref().id.span(), format!("message[{}].id", message.name), format!("id 0x{:X} is already used by message '{}' on bus '{bus}'", message.id.raw(), first.name), Some("ids are unique per bus; standard and extended ids are separate".into()));
+                self.report(
+                    raw[i].get_ref().id.span(),
+                    format!("message[{}].id", message.name),
+                    format!(
+                        "id 0x{:X} is already used by message '{}' on bus '{bus}'",
+                        message.id.raw(),
+                        first.name
+                    ),
+                    Some("ids are unique per bus; standard and extended ids are separate".into()),
+                );
             }
         }
     }
 
-    fn resolve_role(&mut self, role: &Spanned<String>, kind: RoleKind, path: &str, seen: &mut HashMap<RoleId, String>) -> Option<RoleId> {
+    fn resolve_role(
+        &mut self,
+        role: &Spanned<String>,
+        kind: RoleKind,
+        path: &str,
+        seen: &mut HashMap<RoleId, String>,
+    ) -> Option<RoleId> {
         let name = role.get_ref();
-        let key = if matches!(kind, RoleKind::AnalogInput | RoleKind::DiscreteInput) { "role" } else { "quantity" };
+        let key = if matches!(kind, RoleKind::AnalogInput | RoleKind::DiscreteInput) {
+            "role"
+        } else {
+            "quantity"
+        };
         let Some(id) = roles::find(name) else {
             let hint = format!("closest: {}", roles::closest(name, kind).join(", "));
-            self.report(role.span(), format!("{path}.{key}"), format!("unknown {}", kind_noun(kind)), Some(hint));
+            self.report(
+                role.span(),
+                format!("{path}.{key}"),
+                format!("unknown {}", kind_noun(kind)),
+                Some(hint),
+            );
             return None;
         };
         let actual = id.spec().kind;
         if actual != kind {
-            self.report(role.span(), format!("{path}.{key}"), format!("'{name}' is {}, not {}", with_article(kind_noun(actual)), with_article(kind_noun(kind))), Some(format!("put it in a [[{}]] table", actual.table())));
+            self.report(
+                role.span(),
+                format!("{path}.{key}"),
+                format!(
+                    "'{name}' is {}, not {}",
+                    with_article(kind_noun(actual)),
+                    with_article(kind_noun(kind))
+                ),
+                Some(format!("put it in a [[{}]] table", actual.table())),
+            );
             return None;
         }
         if let Some(first) = seen.get(&id) {
-            self.report(role.span(), format!("{path}.{key}"), format!("'{name}' is already fed by {first}"), Some("each role has one source; each quantity one signal".into()));
+            self.report(
+                role.span(),
+                format!("{path}.{key}"),
+                format!("'{name}' is already fed by {first}"),
+                Some("each role has one source; each quantity one signal".into()),
+            );
             return None;
         }
         seen.insert(id, path.to_owned());
         Some(id)
     }
 
-    fn resolve_signal(&mut self, map: &ChannelMap, index: &SignalIndex, signal: &Spanned<String>, want: Direction, path: &str) -> Option<usize> {
+    fn resolve_signal(
+        &mut self,
+        map: &ChannelMap,
+        index: &SignalIndex,
+        signal: &Spanned<String>,
+        want: Direction,
+        path: &str,
+    ) -> Option<usize> {
         let name = signal.get_ref();
         let Some(&found) = index.by_path.get(name) else {
             let closest = roles::closest_names(name, index.paths.iter().map(String::as_str));
-            let hint = if closest.is_empty() { "write it as message.signal".to_owned() } else { format!("closest: {}", closest.join(", ")) };
-            self.report(signal.span(), format!("{path}.signal"), "no such signal".into(), Some(hint));
+            let hint = if closest.is_empty() {
+                "write it as message.signal".to_owned()
+            } else {
+                format!("closest: {}", closest.join(", "))
+            };
+            self.report(
+                signal.span(),
+                format!("{path}.signal"),
+                "no such signal".into(),
+                Some(hint),
+            );
             return None;
         };
         let message = &map.messages[map.signals[found].message];
@@ -370,27 +572,54 @@ impl Compiler<'_> {
                 Direction::FromRig => ("to_rig", "an input reads a from_rig message"),
                 Direction::ToRig => ("from_rig", "an output writes a to_rig message"),
             };
-            self.report(signal.span(), format!("{path}.signal"), format!("message '{}' is {is}", message.name), Some(needs.into()));
+            self.report(
+                signal.span(),
+                format!("{path}.signal"),
+                format!("message '{}' is {is}", message.name),
+                Some(needs.into()),
+            );
             return None;
         }
         if map.signals[found].channel.is_some() {
-            self.report(signal.span(), format!("{path}.signal"), "this signal already feeds another channel".into(), None);
+            self.report(
+                signal.span(),
+                format!("{path}.signal"),
+                "this signal already feeds another channel".into(),
+                None,
+            );
             return None;
         }
         Some(found)
     }
 
-    fn compile_analog(&mut self, map: &mut ChannelMap, index: &SignalIndex, seen: &mut HashMap<RoleId, String>, spanned: &Spanned<raw::RawAnalog>) {
+    fn compile_analog(
+        &mut self,
+        map: &mut ChannelMap,
+        index: &SignalIndex,
+        seen: &mut HashMap<RoleId, String>,
+        spanned: &Spanned<raw::RawAnalog>,
+    ) {
         let raw = spanned.get_ref();
         let path = format!("analog[{}]", raw.role.get_ref());
         let role = self.resolve_role(&raw.role, RoleKind::AnalogInput, &path, seen);
         let signal = self.resolve_signal(map, index, &raw.signal, Direction::FromRig, &path);
-        let curve = self.compile_curve(&spanned.span(), &raw.raw, &raw.eng, &raw.table, ("raw", "eng"), &path);
-        let (Some(role), Some(signal), Some(curve)) = (role, signal, curve) else { return };
+        let curve = self.compile_curve(
+            &spanned.span(),
+            &raw.raw,
+            &raw.eng,
+            &raw.table,
+            ("raw", "eng"),
+            &path,
+        );
+        let (Some(role), Some(signal), Some(curve)) = (role, signal, curve) else {
+            return;
+        };
         let (low, high) = curve.y_range();
         let deadband = raw.deadband.as_ref().map_or(0.0, |d| *d.get_ref());
         if let Some(d) = &raw.deadband
-            && (deadband < 0.0 || (high > 0.0 && deadband >= high) || (low < 0.0 && deadband >= -low))
+            && (deadband < 0.0
+                || (high > 0.0 && deadband >= high)
+                || (low < 0.0 && deadband >= -low))
         {
             self.report(d.span(), format!("{path}.deadband"), format!("deadband must be at least 0 and inside the range {low}..{high} on each side of zero"), None);
         }
@@ -399,12 +628,25 @@ impl Compiler<'_> {
         }
         let message = &map.messages[map.signals[signal].message];
         if raw.critical && message.timeout_ms.is_none() {
-            self.report(raw.signal.span(), format!("{path}.critical"), format!("a critical input needs timeout_ms on message '{}'", message.name), Some("add timeout_ms to the message, or set critical = false".into()));
+            self.report(
+                raw.signal.span(),
+                format!("{path}.critical"),
+                format!(
+                    "a critical input needs timeout_ms on message '{}'",
+                    message.name
+                ),
+                Some("add timeout_ms to the message, or set critical = false".into()),
+            );
         }
         let safe_value = match &raw.safe_value {
             Some(v) => {
                 if !(low..=high).contains(v.get_ref()) {
-                    self.report(v.span(), format!("{path}.safe_value"), format!("safe_value is outside the engineering range {low}..{high}"), None);
+                    self.report(
+                        v.span(),
+                        format!("{path}.safe_value"),
+                        format!("safe_value is outside the engineering range {low}..{high}"),
+                        None,
+                    );
                 }
                 *v.get_ref()
             }
@@ -414,19 +656,32 @@ impl Compiler<'_> {
         map.analogs.push(AnalogInput {
             role,
             signal,
-            conditioning: Conditioning { curve, invert: raw.invert, clamp: raw.clamp.unwrap_or(true), deadband: deadband.max(0.0) },
+            conditioning: Conditioning {
+                curve,
+                invert: raw.invert,
+                clamp: raw.clamp.unwrap_or(true),
+                deadband: deadband.max(0.0),
+            },
             filter_tau_ms: raw.filter_tau_ms.as_ref().map(|t| *t.get_ref()),
             critical: raw.critical,
             safe_value,
         });
     }
 
-    fn compile_discrete(&mut self, map: &mut ChannelMap, index: &SignalIndex, seen: &mut HashMap<RoleId, String>, spanned: &Spanned<raw::RawDiscrete>) {
+    fn compile_discrete(
+        &mut self,
+        map: &mut ChannelMap,
+        index: &SignalIndex,
+        seen: &mut HashMap<RoleId, String>,
+        spanned: &Spanned<raw::RawDiscrete>,
+    ) {
         let raw = spanned.get_ref();
         let path = format!("discrete[{}]", raw.role.get_ref());
         let role = self.resolve_role(&raw.role, RoleKind::DiscreteInput, &path, seen);
         let signal = self.resolve_signal(map, index, &raw.signal, Direction::FromRig, &path);
-        let (Some(role), Some(signal)) = (role, signal) else { return };
+        let (Some(role), Some(signal)) = (role, signal) else {
+            return;
+        };
         if !self.check_one_bit(map, signal, &raw.signal, &path) {
             return;
         }
@@ -440,41 +695,91 @@ impl Compiler<'_> {
         });
     }
 
-    fn compile_lamp(&mut self, map: &mut ChannelMap, index: &SignalIndex, seen: &mut HashMap<RoleId, String>, spanned: &Spanned<raw::RawLamp>) {
+    fn compile_lamp(
+        &mut self,
+        map: &mut ChannelMap,
+        index: &SignalIndex,
+        seen: &mut HashMap<RoleId, String>,
+        spanned: &Spanned<raw::RawLamp>,
+    ) {
         let raw = spanned.get_ref();
         let path = format!("lamp[{}]", raw.quantity.get_ref());
         let quantity = self.resolve_role(&raw.quantity, RoleKind::Indicator, &path, seen);
         let signal = self.resolve_signal(map, index, &raw.signal, Direction::ToRig, &path);
-        let (Some(quantity), Some(signal)) = (quantity, signal) else { return };
+        let (Some(quantity), Some(signal)) = (quantity, signal) else {
+            return;
+        };
         if !self.check_one_bit(map, signal, &raw.signal, &path) {
             return;
         }
         map.signals[signal].channel = Some(Channel::Lamp(map.lamps.len()));
-        map.lamps.push(LampOutput { quantity, signal, active_low: raw.active_low, neutral: raw.neutral });
+        map.lamps.push(LampOutput {
+            quantity,
+            signal,
+            active_low: raw.active_low,
+            neutral: raw.neutral,
+        });
     }
 
-    fn check_one_bit(&mut self, map: &ChannelMap, signal: usize, name: &Spanned<String>, path: &str) -> bool {
+    fn check_one_bit(
+        &mut self,
+        map: &ChannelMap,
+        signal: usize,
+        name: &Spanned<String>,
+        path: &str,
+    ) -> bool {
         let length = map.signals[signal].codec.layout.length();
         if length != 1 {
-            self.report(name.span(), format!("{path}.signal"), format!("a button or lamp needs a 1-bit signal; '{}' has {length} bits", name.get_ref()), Some("give the bit its own signal with length = 1".into()));
+            self.report(
+                name.span(),
+                format!("{path}.signal"),
+                format!(
+                    "a button or lamp needs a 1-bit signal; '{}' has {length} bits",
+                    name.get_ref()
+                ),
+                Some("give the bit its own signal with length = 1".into()),
+            );
         }
         length == 1
     }
 
-    fn compile_output(&mut self, map: &mut ChannelMap, index: &SignalIndex, seen: &mut HashMap<RoleId, String>, spanned: &Spanned<raw::RawOutput>, kind: RoleKind) {
+    fn compile_output(
+        &mut self,
+        map: &mut ChannelMap,
+        index: &SignalIndex,
+        seen: &mut HashMap<RoleId, String>,
+        spanned: &Spanned<raw::RawOutput>,
+        kind: RoleKind,
+    ) {
         let raw = spanned.get_ref();
         let path = format!("{}[{}]", kind.table(), raw.quantity.get_ref());
         let quantity = self.resolve_role(&raw.quantity, kind, &path, seen);
         let signal = self.resolve_signal(map, index, &raw.signal, Direction::ToRig, &path);
-        let curve = self.compile_curve(&spanned.span(), &raw.eng, &raw.raw, &raw.table, ("eng", "raw"), &path);
+        let curve = self.compile_curve(
+            &spanned.span(),
+            &raw.eng,
+            &raw.raw,
+            &raw.table,
+            ("eng", "raw"),
+            &path,
+        );
         self.check_output_limits(raw, kind, &path);
         let neutral = self.check_neutral(spanned, curve.as_ref(), &path);
-        let (Some(quantity), Some(signal), Some(curve), Some(neutral)) = (quantity, signal, curve, neutral) else { return };
+        let (Some(quantity), Some(signal), Some(curve), Some(neutral)) =
+            (quantity, signal, curve, neutral)
+        else {
+            return;
+        };
         self.check_fits_signal(&map.signals[signal], &curve, raw, &path);
         let output = ScaledOutput {
             quantity,
             signal,
-            scaling: Conditioning { curve, invert: raw.invert, clamp: raw.clamp.unwrap_or(true), deadband: 0.0 },
+            scaling: Conditioning {
+                curve,
+                invert: raw.invert,
+                clamp: raw.clamp.unwrap_or(true),
+                deadband: 0.0,
+            },
             slew_per_s: raw.slew_per_s.as_ref().map(|s| *s.get_ref()),
             neutral,
             velocity_limit_per_s: raw.velocity_limit_per_s.as_ref().map(|v| *v.get_ref()),
@@ -493,48 +798,102 @@ impl Compiler<'_> {
         if let Some(slew) = &raw.slew_per_s {
             self.check_positive(slew, format!("{path}.slew_per_s"));
         }
-        for (limit, key) in [(&raw.velocity_limit_per_s, "velocity_limit_per_s"), (&raw.acceleration_limit_per_s2, "acceleration_limit_per_s2")] {
+        for (limit, key) in [
+            (&raw.velocity_limit_per_s, "velocity_limit_per_s"),
+            (&raw.acceleration_limit_per_s2, "acceleration_limit_per_s2"),
+        ] {
             let Some(limit) = limit else { continue };
             if kind == RoleKind::MotionAxis {
                 self.check_positive(limit, format!("{path}.{key}"));
             } else {
-                self.report(limit.span(), format!("{path}.{key}"), format!("{key} is for [[motion_axis]] entries"), Some("use slew_per_s to limit a dial".into()));
+                self.report(
+                    limit.span(),
+                    format!("{path}.{key}"),
+                    format!("{key} is for [[motion_axis]] entries"),
+                    Some("use slew_per_s to limit a dial".into()),
+                );
             }
         }
     }
 
-    fn check_neutral(&mut self, spanned: &Spanned<raw::RawOutput>, curve: Option<&Curve>, path: &str) -> Option<f64> {
+    fn check_neutral(
+        &mut self,
+        spanned: &Spanned<raw::RawOutput>,
+        curve: Option<&Curve>,
+        path: &str,
+    ) -> Option<f64> {
         let Some(neutral) = &spanned.get_ref().neutral else {
-            self.report(spanned.span(), format!("{path}.neutral"), "an output needs a neutral value".into(), Some("the value sent while inactive and ramped to on a fault, e.g. neutral = 0.0".into()));
+            self.report(
+                spanned.span(),
+                format!("{path}.neutral"),
+                "an output needs a neutral value".into(),
+                Some(
+                    "the value sent while inactive and ramped to on a fault, e.g. neutral = 0.0"
+                        .into(),
+                ),
+            );
             return None;
         };
         let value = *neutral.get_ref();
         if let Some(curve) = curve {
             let (low, high) = curve.x_range();
             if !(low..=high).contains(&value) {
-                self.report(neutral.span(), format!("{path}.neutral"), format!("neutral is outside the engineering range {low}..{high}"), None);
+                self.report(
+                    neutral.span(),
+                    format!("{path}.neutral"),
+                    format!("neutral is outside the engineering range {low}..{high}"),
+                    None,
+                );
                 return None;
             }
         }
         Some(value)
     }
 
-    fn check_fits_signal(&mut self, signal: &Signal, curve: &Curve, raw: &raw::RawOutput, path: &str) {
+    fn check_fits_signal(
+        &mut self,
+        signal: &Signal,
+        curve: &Curve,
+        raw: &raw::RawOutput,
+        path: &str,
+    ) {
         let (low, high) = curve.y_range();
         let (min_number, max_number) = signal.codec.layout.integer_range();
         let Scaling { factor, offset } = signal.codec.scaling;
         let (a, b) = (min_number * factor + offset, max_number * factor + offset);
         let (can_low, can_high) = (a.min(b), a.max(b));
         if low < can_low || high > can_high {
-            let span = raw.raw.as_ref().map(|r| r.span()).or(raw.table.as_ref().map(|t| t.span())).unwrap_or(0..0);
-            self.report(span.clone(), format!("{path}.raw"), format!("signal '{}' holds {can_low}..{can_high}, not {low}..{high}", signal.name), Some("widen the signal or narrow the raw range".into()));
+            let span = raw
+                .raw
+                .as_ref()
+                .map(|r| r.span())
+                .or(raw.table.as_ref().map(|t| t.span()))
+                .unwrap_or(0..0);
+            self.report(
+                span.clone(),
+                format!("{path}.raw"),
+                format!(
+                    "signal '{}' holds {can_low}..{can_high}, not {low}..{high}",
+                    signal.name
+                ),
+                Some("widen the signal or narrow the raw range".into()),
+            );
         }
     }
 
-    fn compile_curve(&mut self, entry: &Range<usize>, x: &Option<Spanned<[f64; 2]>>, y: &Option<Spanned<[f64; 2]>>, table: &Option<Spanned<Vec<[f64; 2]>>>, names: (&'static str, &'static str), path: &str) -> Option<Curve> {
+    fn compile_curve(
+        &mut self,
+        entry: &Range<usize>,
+        x: &Option<Spanned<[f64; 2]>>,
+        y: &Option<Spanned<[f64; 2]>>,
+        table: &Option<Spanned<Vec<[f64; 2]>>>,
+        names: (&'static str, &'static str),
+        path: &str,
+    ) -> Option<Curve> {
         let (x_name, y_name) = names;
         let built = match (x, y, table) {
-            (Some(x), Some(y), None) => Curve::linear(*x.get_ref(), *y.get_ref(), x_name, y_name).map_err(|e| (e, curve_span(&e, x, y, x_name))),
+            (Some(x), Some(y), None) => Curve::linear(*x.get_ref(), *y.get_ref(), x_name, y_name)
+                .map_err(|e| (e, curve_span(&e, x, y, x_name))),
             (None, None, Some(table)) => {
                 let points = table.get_ref().iter().map(|p| (p[0], p[1])).collect();
                 Curve::table(points, x_name, y_name).map_err(|e| (e, table.span()))
@@ -547,8 +906,19 @@ impl Compiler<'_> {
         match built {
             Ok(curve) => Some(curve),
             Err((error, span)) => {
-                let key = if table.is_some() { "table" } else if span == x.as_ref().map_or(0..0, |x| x.span()) { x_name } else { y_name };
-                self.report(span.clone(), format!("{path}.{key}"), error.to_string(), None);
+                let key = if table.is_some() {
+                    "table"
+                } else if span == x.as_ref().map_or(0..0, |x| x.span()) {
+                    x_name
+                } else {
+                    y_name
+                };
+                self.report(
+                    span.clone(),
+                    format!("{path}.{key}"),
+                    error.to_string(),
+                    None,
+                );
                 None
             }
         }
@@ -562,7 +932,12 @@ impl Compiler<'_> {
     }
 }
 
-fn curve_span(error: &crate::codec::CurveError, x: &Spanned<[f64; 2]>, y: &Spanned<[f64; 2]>, x_name: &str) -> Range<usize> {
+fn curve_span(
+    error: &crate::codec::CurveError,
+    x: &Spanned<[f64; 2]>,
+    y: &Spanned<[f64; 2]>,
+    x_name: &str,
+) -> Range<usize> {
     use crate::codec::CurveError::{Degenerate, Inverted};
     match error {
         Degenerate(axis) | Inverted(axis) if *axis == x_name => x.span(),
@@ -572,8 +947,16 @@ fn curve_span(error: &crate::codec::CurveError, x: &Spanned<[f64; 2]>, y: &Spann
 }
 
 fn signal_index(map: &ChannelMap) -> SignalIndex {
-    let paths: Vec<String> = map.signals.iter().map(|s| format!("{}.{}", map.messages[s.message].name, s.name)).collect();
-    let by_path = paths.iter().enumerate().map(|(i, p)| (p.clone(), i)).collect();
+    let paths: Vec<String> = map
+        .signals
+        .iter()
+        .map(|s| format!("{}.{}", map.messages[s.message].name, s.name))
+        .collect();
+    let by_path = paths
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (p.clone(), i))
+        .collect();
     SignalIndex { by_path, paths }
 }
 
@@ -588,6 +971,10 @@ fn kind_noun(kind: RoleKind) -> &'static str {
 }
 
 fn with_article(noun: &str) -> String {
-    let article = if noun.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" };
+    let article = if noun.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    };
     format!("{article} {noun}")
 }

@@ -14,14 +14,14 @@ pub mod roles;
 use std::ops::Range;
 use std::path::Path;
 
-use crate::codec::scale::Conditioning;
 use crate::codec::SignalCodec;
+use crate::codec::scale::Conditioning;
 use crate::frame::CanId;
 
 pub use compile::parse;
 pub use error::{LoadError, ProfileError, ProfileErrors};
-pub use raw::{DiscreteKind, Direction};
-pub use roles::{RoleId, RoleKind, RoleSpec, ROLES};
+pub use raw::{Direction, DiscreteKind};
+pub use roles::{ROLES, RoleId, RoleKind, RoleSpec};
 
 /// A validated channel map, index-based and ready for the real-time path.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -136,7 +136,12 @@ impl Signal {
     pub fn label(&self, number: f64) -> Option<&str> {
         let key = number as i64;
         (key as f64 == number)
-            .then(|| self.values.iter().find(|(k, _)| *k == key).map(|(_, l)| l.as_str()))
+            .then(|| {
+                self.values
+                    .iter()
+                    .find(|(k, _)| *k == key)
+                    .map(|(_, l)| l.as_str())
+            })
             .flatten()
     }
 }
@@ -220,14 +225,19 @@ impl ChannelMap {
     /// Reads and compiles a profile file.
     pub fn load(path: &Path) -> Result<ChannelMap, LoadError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|error| LoadError::Io { file: file.clone(), error })?;
+        let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io {
+            file: file.clone(),
+            error,
+        })?;
         parse(&file, &text).map_err(LoadError::Invalid)
     }
 
     /// The message for an id on one bus, or on any bus when `bus` is `None`.
     pub fn find(&self, bus: Option<usize>, id: CanId) -> Lookup {
-        let matches = self.lookup.iter().filter(|(b, i, _)| *i == id && bus.is_none_or(|want| want == *b));
+        let matches = self
+            .lookup
+            .iter()
+            .filter(|(b, i, _)| *i == id && bus.is_none_or(|want| want == *b));
         let mut found = matches.map(|&(_, _, message)| message);
         match (found.next(), found.next()) {
             (Some(message), None) => Lookup::Found(message),

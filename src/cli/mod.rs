@@ -1,0 +1,95 @@
+//! The command line: clap definitions and dispatch to one module per command group.
+//!
+//! Commands return `anyhow::Result<ExitCode>`; an error is printed once, lowercase, as
+//! `error: ...` with its causes, and exits 2. A command that ran but found problems (an invalid
+//! profile in `map check`) returns exit code 1 itself.
+
+mod map;
+mod show;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Hardware-in-the-loop bridge for underwater-vehicle training rigs on SocketCAN.
+#[derive(Debug, Parser)]
+#[command(name = "hilbridge", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect channel-map profiles and decode or encode frames by hand.
+    #[command(subcommand)]
+    Map(MapCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum MapCommand {
+    /// Show every bus, message, signal and channel, with a bit-layout drawing per message.
+    Show {
+        /// The profile (hw-profiles/*.toml).
+        profile: PathBuf,
+        /// Print the compiled map as JSON instead.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate profiles; lists every error of each file and exits 1 if any is invalid.
+    Check {
+        /// The profiles.
+        #[arg(required = true)]
+        profiles: Vec<PathBuf>,
+    },
+    /// Decode frames (cansend syntax or candump lines); with no FRAME, reads candump output
+    /// from stdin, e.g. `candump -L can0 | hilbridge map decode P`.
+    Decode {
+        /// The profile.
+        profile: PathBuf,
+        /// Frames such as 123#DEADBEEF or a candump -L line.
+        frames: Vec<String>,
+        /// Only look ids up on this logical bus.
+        #[arg(long)]
+        bus: Option<String>,
+    },
+    /// Encode ROLE=VALUE (engineering units) or MESSAGE.SIGNAL=VALUE (physical) into frames,
+    /// printed in cansend syntax; other signals of those messages take their resting values.
+    Encode {
+        /// The profile.
+        profile: PathBuf,
+        /// Assignments such as helm.rudder=15 or daq_buttons.zero_mode=1.
+        #[arg(required = true)]
+        assignments: Vec<String>,
+    },
+}
+
+/// Parses the command line, runs the command, and turns its outcome into an exit code.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let outcome = match cli.command {
+        Command::Map(command) => map::run(command),
+    };
+    match outcome {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Formats a number with up to six decimals and no trailing zeros.
+fn number(value: f64) -> String {
+    if value.is_nan() || value.is_infinite() {
+        return value.to_string();
+    }
+    let text = format!("{value:.6}");
+    let trimmed = text.trim_end_matches('0').trim_end_matches('.');
+    if trimmed == "-0" {
+        "0".into()
+    } else {
+        trimmed.into()
+    }
+}
