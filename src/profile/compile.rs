@@ -3,7 +3,7 @@
 //! Every check records its error and carries on, so `map check` lists every problem of a file
 //! at once. Each error is located at the value that is wrong and names its key path.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 
 use toml::Spanned;
@@ -50,6 +50,11 @@ fn syntax_error(source: &Source, error: &toml::de::Error) -> ProfileError {
         Some((what, expected)) => (what.to_owned(), Some(format!("expected {expected}"))),
         None => (first_line.to_owned(), None),
     };
+    let value = if message.starts_with("unknown field") {
+        String::new()
+    } else {
+        value
+    };
     let (line, column) = source.line_column(span.start);
     ProfileError {
         file: source.file.to_owned(),
@@ -71,6 +76,8 @@ struct Compiler<'a> {
 struct SignalIndex {
     by_path: HashMap<String, usize>,
     paths: Vec<String>,
+    /// Signals that are declared but were rejected; a channel naming one is not a second error.
+    rejected: HashSet<String>,
 }
 
 impl Compiler<'_> {
@@ -125,7 +132,7 @@ impl Compiler<'_> {
             .collect();
         map.lookup.sort();
         map.codecs = map.signals.iter().map(|s| s.codec).collect();
-        let index = signal_index(&map);
+        let index = signal_index(&map, &raw.message);
         let mut roles_seen = HashMap::new();
         for analog in &raw.analog {
             self.compile_analog(&mut map, &index, &mut roles_seen, analog);
@@ -200,7 +207,7 @@ impl Compiler<'_> {
         let fd = bus.is_some_and(|b| map.buses[b].fd);
         let id = self.resolve_id(raw, &path);
         let dlc = self.check_dlc(&raw.dlc, fd, &path);
-        self.check_timing(raw, &path);
+        self.check_timing(spanned, &path);
         let message_index = map.messages.len();
         let first_signal = map.signals.len();
         for signal in &raw.signal {
@@ -298,7 +305,8 @@ impl Compiler<'_> {
         value
     }
 
-    fn check_timing(&mut self, raw: &raw::RawMessage, path: &str) {
+    fn check_timing(&mut self, spanned: &Spanned<raw::RawMessage>, path: &str) {
+        let raw = spanned.get_ref();
         match raw.direction.get_ref() {
             Direction::FromRig => {
                 if let Some(period) = &raw.period_ms {
@@ -325,7 +333,7 @@ impl Compiler<'_> {
                 match &raw.period_ms {
                     Some(period) => self.check_nonzero(period, format!("{path}.period_ms")),
                     None => self.report(
-                        raw.name.span(),
+                        spanned.span(),
                         format!("{path}.period_ms"),
                         "a to_rig message needs period_ms".into(),
                         Some("how often the bridge sends it, e.g. period_ms = 20".into()),
@@ -552,6 +560,9 @@ impl Compiler<'_> {
     ) -> Option<usize> {
         let name = signal.get_ref();
         let Some(&found) = index.by_path.get(name) else {
+            if index.rejected.contains(name) {
+                return None;
+            }
             let closest = roles::closest_names(name, index.paths.iter().map(String::as_str));
             let hint = if closest.is_empty() {
                 "write it as message.signal".to_owned()
@@ -627,9 +638,14 @@ impl Compiler<'_> {
             self.check_positive(tau, format!("{path}.filter_tau_ms"));
         }
         let message = &map.messages[map.signals[signal].message];
-        if raw.critical && message.timeout_ms.is_none() {
+        let critical = raw.critical.as_ref().is_some_and(|c| *c.get_ref());
+        if let Some(flag) = raw
+            .critical
+            .as_ref()
+            .filter(|_| critical && message.timeout_ms.is_none())
+        {
             self.report(
-                raw.signal.span(),
+                flag.span(),
                 format!("{path}.critical"),
                 format!(
                     "a critical input needs timeout_ms on message '{}'",
@@ -663,7 +679,7 @@ impl Compiler<'_> {
                 deadband: deadband.max(0.0),
             },
             filter_tau_ms: raw.filter_tau_ms.as_ref().map(|t| *t.get_ref()),
-            critical: raw.critical,
+            critical,
             safe_value,
         });
     }
@@ -946,18 +962,33 @@ fn curve_span(
     }
 }
 
-fn signal_index(map: &ChannelMap) -> SignalIndex {
+fn signal_index(map: &ChannelMap, raw: &[Spanned<raw::RawMessage>]) -> SignalIndex {
     let paths: Vec<String> = map
         .signals
         .iter()
         .map(|s| format!("{}.{}", map.messages[s.message].name, s.name))
         .collect();
-    let by_path = paths
+    let by_path: HashMap<String, usize> = paths
         .iter()
         .enumerate()
         .map(|(i, p)| (p.clone(), i))
         .collect();
-    SignalIndex { by_path, paths }
+    let rejected = raw
+        .iter()
+        .flat_map(|m| {
+            let message = m.get_ref().name.get_ref();
+            m.get_ref()
+                .signal
+                .iter()
+                .map(move |s| format!("{message}.{}", s.get_ref().name.get_ref()))
+        })
+        .filter(|path| !by_path.contains_key(path))
+        .collect();
+    SignalIndex {
+        by_path,
+        paths,
+        rejected,
+    }
 }
 
 fn kind_noun(kind: RoleKind) -> &'static str {

@@ -155,7 +155,9 @@ impl Source<'_> {
             line,
             column,
             key_path,
-            value: self.snippet(span),
+            value: Some(self.snippet(span))
+                .filter(|v| !v.starts_with('['))
+                .unwrap_or_default(),
             message,
             hint,
         }

@@ -182,8 +182,7 @@ pub struct RawAnalog {
     /// First-order filter time constant.
     pub filter_tau_ms: Option<Spanned<f64>>,
     /// A stale frame faults the bridge.
-    #[serde(default)]
-    pub critical: bool,
+    pub critical: Option<Spanned<bool>>,
     /// The value used while the frame is stale.
     pub safe_value: Option<Spanned<f64>>,
 }

@@ -1,0 +1,207 @@
+//! `hilbridge map ...` as a technician runs it: exit codes and output asserted on the shipped
+//! profiles, including a decode of what encode produced and candump output on stdin.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+use crate::repo_path;
+
+const UTNRS: &str = "hw-profiles/utnrs-cab.toml";
+
+fn hilbridge(args: &[&str], stdin: Option<&str>) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(args)
+        .current_dir(repo_path(""))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the hilbridge binary runs");
+    let mut input = child.stdin.take().unwrap();
+    input.write_all(stdin.unwrap_or("").as_bytes()).unwrap();
+    drop(input);
+    child.wait_with_output().unwrap()
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8(output.stdout.clone()).unwrap()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8(output.stderr.clone()).unwrap()
+}
+
+#[test]
+fn check_accepts_the_shipped_profiles() {
+    let out = hilbridge(
+        &["map", "check", UTNRS, "hw-profiles/sub300-console.toml"],
+        None,
+    );
+    assert!(out.status.success(), "{}", stdout(&out));
+    assert_eq!(
+        stdout(&out),
+        "ok: hw-profiles/utnrs-cab.toml (3 buses, 13 messages, 65 signals, 63 channels)\n\
+         ok: hw-profiles/sub300-console.toml (2 buses, 6 messages, 24 signals, 23 channels)\n"
+    );
+}
+
+#[test]
+fn check_lists_every_error_and_exits_1() {
+    let broken = "vcan-tests/fixtures/broken-profiles/several-errors.toml";
+    let out = hilbridge(&["map", "check", UTNRS, broken], None);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stdout(&out);
+    assert!(text.starts_with("ok: hw-profiles/utnrs-cab.toml"), "{text}");
+    assert_eq!(text.matches(&format!("{broken}:")).count(), 3, "{text}");
+    assert!(
+        text.ends_with(&format!("3 error(s) in {broken}\n")),
+        "{text}"
+    );
+}
+
+#[test]
+fn show_draws_the_layout_with_msb_and_lsb() {
+    let out = hilbridge(&["map", "show", UTNRS], None);
+    assert!(out.status.success());
+    let text = stdout(&out);
+    assert!(text.contains(
+        "message instructor_analog id 0x130 (standard), dlc 8, from rig, stale after 250 ms"
+    ));
+    assert!(text.contains("    c   altitude                39   16 motorola unsigned   39   40        0.1          0  ft"), "{text}");
+    assert!(text.contains("     byte  4 | C | c | c | c | c | c | c | c |"));
+    assert!(text.contains("     byte  5 | c | c | c | c | c | c | c |c. |"));
+    assert!(text.contains("→ helm.rudder [deg] analog input: table raw→eng [205→-90, 1100→-45, 2048→0, 2990→45, 3890→90], deadband 1, critical, safe 0"));
+    assert!(text.contains(
+        "→ instrument.depth [ft] output: eng 0..9000 → raw 0..65535, neutral 0, slew 600/s"
+    ));
+}
+
+#[test]
+fn show_json_is_machine_readable() {
+    let out = hilbridge(&["map", "show", "--json", UTNRS], None);
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["name"], "utnrs-cab");
+    assert_eq!(json["messages"].as_array().unwrap().len(), 13);
+    assert_eq!(json["analogs"][0]["role"], "throttle.main");
+    assert_eq!(json["signals"][4]["codec"]["layout"]["start_bit"], 48);
+}
+
+#[test]
+fn encode_writes_bit_exact_frames() {
+    let out = hilbridge(
+        &[
+            "map",
+            "encode",
+            UTNRS,
+            "helm.rudder=45",
+            "throttle.main=-1",
+            "console.zero_mode=true",
+            "instrument.depth=9000",
+            "motion.pitch=-5.5",
+        ],
+        None,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        stdout(&out),
+        "110#000080000880B80B\n120#001C\n200#FFFF008000000000\n301#0000FDDA0000\n"
+    );
+}
+
+#[test]
+fn decode_reads_what_encode_wrote() {
+    let encoded = stdout(&hilbridge(
+        &[
+            "map",
+            "encode",
+            UTNRS,
+            "helm.bow_angle=30",
+            "ballast.drop_weight_2=1",
+            "instrument.depth_rate=-30",
+        ],
+        None,
+    ));
+    let out = hilbridge(&["map", "decode", UTNRS], Some(&encoded));
+    assert!(out.status.success());
+    let text = stdout(&out);
+    assert!(
+        text.contains(
+            "bow_angle            raw 0x546  value 1350 counts  → helm.bow_angle = 29.992592 deg"
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("drop_weight_2        raw 0x1  value 1  → ballast.drop_weight_2 = active"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "depth_rate           raw 0x4000  value 16384  → instrument.depth_rate = -30 ft/min"
+        ),
+        "{text}"
+    );
+    assert!(
+        stderr(&out)
+            .contains("3 decoded, 0 unknown id, 0 not fitting the map, 0 unreadable line(s)")
+    );
+}
+
+#[test]
+fn decode_takes_every_candump_style_and_reports_what_does_not_fit() {
+    let input = "(1700000000.123456) vcan0 130#00000000177000\n\
+                 (1700000000.123456789)  can1 131#05 R\n\
+                 \x20 vcan0  120   [2]  FF 1F\n\
+                 \x20 vcan0  7FF   [1]  00\n\
+                 vcan0 110#00\n\
+                 not a frame\n";
+    let out = hilbridge(&["map", "decode", UTNRS], Some(input));
+    assert!(out.status.success());
+    let text = stdout(&out);
+    assert!(
+        text.contains(
+            "(1700000000.123456) vcan0 130#00000000177000  instructor_analog (cab, from rig)"
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("  length 7 does not fit dlc 8 (counted, not decoded)"),
+        "{text}"
+    );
+    assert!(text.contains("fail_athwartship_thruster raw 0x0  value 0  → instructor.fail_athwartship_thruster = inactive"), "{text}");
+    assert!(
+        text.contains("arm                  raw 0x1  value 1  → console.arm = inactive"),
+        "{text}"
+    );
+    assert!(
+        text.contains("vcan0 7FF#00  unknown id 0x7FF (not in the map)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("vcan0 110#00  daq_analog_a (cab, from rig)\n  length 1 does not fit dlc 8"),
+        "{text}"
+    );
+    let errors = stderr(&out);
+    assert!(
+        errors.contains("line 6: cannot read frame 'not a frame'"),
+        "{errors}"
+    );
+    assert!(
+        errors.contains("2 decoded, 1 unknown id, 2 not fitting the map, 1 unreadable line(s)"),
+        "{errors}"
+    );
+}
+
+#[test]
+fn typos_are_errors_with_hints() {
+    let out = hilbridge(&["map", "encode", UTNRS, "helm.rudr=3"], None);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        "error: no role or signal 'helm.rudr' in hw-profiles/utnrs-cab.toml (hint: closest: helm.rudder, helm.stern_angle, helm.bow_angle)\n"
+    );
+    let out = hilbridge(&["map", "decode", "--bus", "cabb", UTNRS, "110#00"], None);
+    assert_eq!(
+        stderr(&out),
+        "error: no bus 'cabb' in hw-profiles/utnrs-cab.toml (hint: known buses: cab, panel, motion)\n"
+    );
+}

@@ -1,0 +1,118 @@
+//! Profiles: the shipped ones compile; each file in `fixtures/broken-profiles/` fails with
+//! exactly the errors its `# expect:` lines give, in order, each naming file, line and column.
+
+use hilbridge::profile::{ChannelMap, LoadError, RoleKind};
+
+use crate::repo_path;
+
+#[test]
+fn shipped_profiles_compile() {
+    for name in [
+        "hw-profiles/utnrs-cab.toml",
+        "hw-profiles/sub300-console.toml",
+    ] {
+        let map = ChannelMap::load(&repo_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!map.messages.is_empty());
+    }
+}
+
+#[test]
+fn utnrs_profile_covers_the_seed_instruments_and_controls() {
+    let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let quantities: Vec<&str> = map.outputs.iter().map(|o| o.quantity.spec().name).collect();
+    let instruments = quantities
+        .iter()
+        .filter(|q| q.starts_with("instrument."))
+        .count();
+    assert_eq!(instruments, 14, "all 14 maneuvering instruments");
+    let indicators = map
+        .lamps
+        .iter()
+        .filter(|l| l.quantity.spec().name.starts_with("indicator."))
+        .count();
+    assert_eq!(indicators, 5, "all 5 ballast/trim indicators");
+    assert_eq!(map.axes.len(), 6, "six motion axes");
+    assert!(
+        map.lamps
+            .iter()
+            .any(|l| l.quantity.spec().name == "lamp.ready_simulate")
+    );
+    assert!(quantities.contains(&"status.error_code"));
+    let analog_roles: Vec<&str> = map.analogs.iter().map(|a| a.role.spec().name).collect();
+    for role in [
+        "throttle.main",
+        "throttle.athwartship",
+        "throttle.aux_left",
+        "throttle.aux_right",
+        "helm.rudder",
+        "helm.stern_angle",
+        "helm.bow_angle",
+        "instructor.current_speed",
+        "instructor.current_direction",
+    ] {
+        assert!(analog_roles.contains(&role), "{role}");
+    }
+    let discretes: Vec<&str> = map.discretes.iter().map(|d| d.role.spec().name).collect();
+    for role in [
+        "console.zero_mode",
+        "console.freeze",
+        "console.start",
+        "ballast.main_flood",
+        "ballast.drop_weight_1",
+        "instructor.fail_main_thruster",
+    ] {
+        assert!(discretes.contains(&role), "{role}");
+    }
+    assert!(
+        map.analogs
+            .iter()
+            .all(|a| a.role.spec().kind == RoleKind::AnalogInput)
+    );
+}
+
+#[test]
+fn every_broken_profile_gives_its_documented_errors() {
+    let folder = repo_path("vcan-tests/fixtures/broken-profiles");
+    let mut files: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(
+        files.len() >= 20,
+        "at least 20 broken profiles, found {}",
+        files.len()
+    );
+    for file in files {
+        let text = std::fs::read_to_string(&file).unwrap();
+        let expected: Vec<String> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("# expect: "))
+            .map(|e| format!("{}:{e}", file.display()))
+            .collect();
+        assert!(
+            !expected.is_empty(),
+            "{} documents no expected error",
+            file.display()
+        );
+        let error = match ChannelMap::load(&file) {
+            Ok(_) => panic!("{} loaded but should fail", file.display()),
+            Err(LoadError::Invalid(errors)) => errors,
+            Err(other) => panic!("{}: {other}", file.display()),
+        };
+        let actual: Vec<String> = error.0.iter().map(ToString::to_string).collect();
+        assert_eq!(actual, expected, "{}", file.display());
+    }
+}
+
+#[test]
+fn a_missing_file_is_named_with_the_reason() {
+    let error = ChannelMap::load(&repo_path("hw-profiles/no-such.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(error.starts_with("cannot read profile "), "{error}");
+    assert!(
+        error.contains("no-such.toml: no such file or directory"),
+        "{error}"
+    );
+}
