@@ -69,10 +69,7 @@ impl fmt::Display for TextError {
 impl std::error::Error for TextError {}
 
 fn text_error(text: &str, reason: impl Into<String>) -> TextError {
-    TextError {
-        reason: reason.into(),
-        text: text.to_owned(),
-    }
+    TextError { reason: reason.into(), text: text.to_owned() }
 }
 
 /// Reads a frame in cansend syntax: `123#DEADBEEF`, `123#DE.AD.BE.EF`, `1ABCDEF0#00FF`
@@ -84,7 +81,7 @@ pub fn parse_compact(text: &str) -> Result<Frame, TextError> {
         .ok_or_else(|| text_error(text, "no '#' between id and data (hint: 123#DEADBEEF)"))?;
     let raw_id = parse_hex_u32(id_text)
         .ok_or_else(|| text_error(text, format!("id '{id_text}' is not hexadecimal")))?;
-    let frame = match id_text.len() {
+    match id_text.len() {
         3 => parse_body(text, CanId::standard(raw_id), body),
         8 if raw_id & ERROR_FLAG != 0 => parse_error_body(text, raw_id, body),
         8 => parse_body(text, CanId::extended(raw_id), body),
@@ -92,20 +89,18 @@ pub fn parse_compact(text: &str) -> Result<Frame, TextError> {
             text,
             format!("id has {n} hex digits (hint: 3 for a standard id, 8 for an extended id)"),
         )),
-    }?;
-    Ok(frame)
+    }
 }
 
 fn parse_body(text: &str, id: Option<CanId>, body: &str) -> Result<Frame, TextError> {
     let id = id.ok_or_else(|| text_error(text, "id above 0x7FF in 3 digits"))?;
-    let built = if let Some(fd_body) = body.strip_prefix('#') {
+    if let Some(fd_body) = body.strip_prefix('#') {
         parse_fd(text, id, fd_body)
     } else if let Some(len) = body.strip_prefix('R').or_else(|| body.strip_prefix('r')) {
         parse_remote(text, id, len)
     } else {
         parse_classic(text, id, body)
-    };
-    built
+    }
 }
 
 fn parse_fd(text: &str, id: CanId, body: &str) -> Result<Frame, TextError> {
@@ -166,10 +161,9 @@ fn parse_hex_bytes(text: &str, hex: &str, out: &mut [u8; 64]) -> Result<usize, T
         if c == '.' && pending.is_none() {
             continue;
         }
-        let nibble = c
-            .to_digit(16)
-            .ok_or_else(|| text_error(text, format!("'{c}' is not a hex digit in the data")))?
-            as u8;
+        let nibble =
+            c.to_digit(16).ok_or_else(|| text_error(text, format!("'{c}' is not a hex digit in the data")))?
+                as u8;
         match pending.take() {
             None => pending = Some(nibble),
             Some(high) => {
@@ -205,12 +199,9 @@ pub fn parse_line(line: &str) -> Result<Option<LogRecord<'_>>, TextError> {
     let tokens: Vec<&str> = rest.split_whitespace().collect();
     let record = match tokens.as_slice() {
         [frame] => compact_record(timestamp, None, frame, None)?,
-        [iface, frame, tail @ ..] if frame.contains('#') => compact_record(
-            timestamp,
-            Some(iface),
-            frame,
-            direction_suffix(trimmed, tail)?,
-        )?,
+        [iface, frame, tail @ ..] if frame.contains('#') => {
+            compact_record(timestamp, Some(iface), frame, direction_suffix(trimmed, tail)?)?
+        }
         [iface, columns @ ..] => columns_record(trimmed, timestamp, iface, columns)?,
         [] => return Err(text_error(trimmed, "a timestamp with no frame")),
     };
@@ -223,12 +214,7 @@ fn compact_record<'a>(
     frame: &str,
     direction: Option<Direction>,
 ) -> Result<LogRecord<'a>, TextError> {
-    Ok(LogRecord {
-        timestamp,
-        iface,
-        frame: parse_compact(frame)?,
-        direction,
-    })
+    Ok(LogRecord { timestamp, iface, frame: parse_compact(frame)?, direction })
 }
 
 fn direction_suffix(line: &str, tail: &[&str]) -> Result<Option<Direction>, TextError> {
@@ -236,10 +222,7 @@ fn direction_suffix(line: &str, tail: &[&str]) -> Result<Option<Direction>, Text
         [] => Ok(None),
         ["R"] => Ok(Some(Direction::Rx)),
         ["T"] => Ok(Some(Direction::Tx)),
-        _ => Err(text_error(
-            line,
-            "unexpected text after the frame (hint: only ' R' or ' T')",
-        )),
+        _ => Err(text_error(line, "unexpected text after the frame (hint: only ' R' or ' T')")),
     }
 }
 
@@ -249,9 +232,8 @@ fn split_timestamp(line: &str) -> Result<(Option<Timestamp>, &str), TextError> {
     let Some(inner) = line.strip_prefix('(') else {
         return Ok((None, line));
     };
-    let (stamp, rest) = inner
-        .split_once(')')
-        .ok_or_else(|| text_error(line, "timestamp has no closing ')'"))?;
+    let (stamp, rest) =
+        inner.split_once(')').ok_or_else(|| text_error(line, "timestamp has no closing ')'"))?;
     if stamp.contains('-') || stamp.contains(':') {
         return Ok((None, rest));
     }
@@ -286,10 +268,7 @@ fn columns_record<'a>(
         _ => (None, columns),
     };
     let [id_text, len_text, bytes @ ..] = columns else {
-        return Err(text_error(
-            line,
-            "not a candump line (hint: vcan0  123   [4]  DE AD BE EF)",
-        ));
+        return Err(text_error(line, "not a candump line (hint: vcan0  123   [4]  DE AD BE EF)"));
     };
     let raw_id = parse_hex_u32(id_text)
         .ok_or_else(|| text_error(line, format!("id '{id_text}' is not hexadecimal")))?;
@@ -300,12 +279,7 @@ fn columns_record<'a>(
         .ok_or_else(|| text_error(line, format!("length '{len_text}' is not [n]")))?;
     let fd = len_text.len() == 4 || len > 8;
     let frame = columns_frame(line, id_text, raw_id, len, fd, bytes)?;
-    Ok(LogRecord {
-        timestamp,
-        iface: Some(iface),
-        frame,
-        direction,
-    })
+    Ok(LogRecord { timestamp, iface: Some(iface), frame, direction })
 }
 
 fn columns_frame(
@@ -317,17 +291,11 @@ fn columns_frame(
     bytes: &[&str],
 ) -> Result<Frame, TextError> {
     let id = match id_text.len() {
-        3 => Some(
-            CanId::standard(raw_id)
-                .ok_or_else(|| text_error(line, "id above 0x7FF in 3 digits"))?,
-        ),
+        3 => Some(CanId::standard(raw_id).ok_or_else(|| text_error(line, "id above 0x7FF in 3 digits"))?),
         8 if raw_id & ERROR_FLAG == 0 => CanId::extended(raw_id),
         8 => None,
         _ => {
-            return Err(text_error(
-                line,
-                format!("id '{id_text}' needs 3 or 8 hex digits"),
-            ));
+            return Err(text_error(line, format!("id '{id_text}' needs 3 or 8 hex digits")));
         }
     };
     if bytes.first() == Some(&"remote") {
@@ -335,10 +303,7 @@ fn columns_frame(
         return Frame::remote(id, len as u8).map_err(|e| frame_error(line, e));
     }
     if bytes.len() < len {
-        return Err(text_error(
-            line,
-            format!("[{len}] announced but {} bytes follow", bytes.len()),
-        ));
+        return Err(text_error(line, format!("[{len}] announced but {} bytes follow", bytes.len())));
     }
     let mut data = [0u8; 64];
     for (slot, byte) in data.iter_mut().zip(&bytes[..len.min(64)]) {
@@ -374,63 +339,33 @@ mod tests {
         assert_eq!(frame("123#R3").len(), 3);
         assert_eq!(frame("123#1122334455667788_B").raw_dlc(), Some(0xB));
         let fd = frame("123##311223344556677889900AABB");
-        assert_eq!(
-            fd.kind(),
-            crate::frame::FrameKind::Fd {
-                brs: true,
-                esi: true
-            }
-        );
+        assert_eq!(fd.kind(), crate::frame::FrameKind::Fd { brs: true, esi: true });
         assert_eq!(fd.len(), 12);
-        assert_eq!(
-            frame("20000004#0004000000000000").kind(),
-            crate::frame::FrameKind::Error
-        );
+        assert_eq!(frame("20000004#0004000000000000").kind(), crate::frame::FrameKind::Error);
     }
 
     #[test]
     fn reads_every_candump_style() {
-        let log = parse_line("(1609779922.655421) vcan0 00000343#B204B9049C049C04")
-            .unwrap()
-            .unwrap();
-        assert_eq!(
-            log.timestamp,
-            Some(Timestamp {
-                secs: 1_609_779_922,
-                nanos: 655_421_000
-            })
-        );
+        let log = parse_line("(1609779922.655421) vcan0 00000343#B204B9049C049C04").unwrap().unwrap();
+        assert_eq!(log.timestamp, Some(Timestamp { secs: 1_609_779_922, nanos: 655_421_000 }));
         assert_eq!(log.iface, Some("vcan0"));
-        let nine = parse_line("(1609779922.655421123)  can1 123#00 T")
-            .unwrap()
-            .unwrap();
+        let nine = parse_line("(1609779922.655421123)  can1 123#00 T").unwrap().unwrap();
         assert_eq!(nine.timestamp.unwrap().nanos, 655_421_123);
         assert_eq!(nine.direction, Some(Direction::Tx));
-        let plain = parse_line("  vcan0  123   [4]  DE AD BE EF")
-            .unwrap()
-            .unwrap();
+        let plain = parse_line("  vcan0  123   [4]  DE AD BE EF").unwrap().unwrap();
         assert_eq!(plain.frame.to_string(), "123#DEADBEEF");
         let ta = parse_line(" (1700000000.000001)  vcan0  1ABCDEF0   [2]  00 FF  '..'").unwrap();
         assert_eq!(ta.unwrap().frame.to_string(), "1ABCDEF0#00FF");
-        let date = parse_line("(2026-12-13 05:18:42.123456)  vcan0  123   [1]  01")
-            .unwrap()
-            .unwrap();
+        let date = parse_line("(2026-12-13 05:18:42.123456)  vcan0  123   [1]  01").unwrap().unwrap();
         assert_eq!((date.timestamp, date.frame.len()), (None, 1));
         let fd = parse_line("  vcan0  123  [12]  00 01 02 03 04 05 06 07 08 09 0A 0B").unwrap();
         assert!(fd.unwrap().frame.is_fd());
-        let rtr = parse_line("  vcan0  123   [4]  remote request")
-            .unwrap()
-            .unwrap();
+        let rtr = parse_line("  vcan0  123   [4]  remote request").unwrap().unwrap();
         assert_eq!(rtr.frame.to_string(), "123#R4");
-        let x = parse_line("  vcan0  RX - -  123   [1]  07")
-            .unwrap()
-            .unwrap();
+        let x = parse_line("  vcan0  RX - -  123   [1]  07").unwrap().unwrap();
         assert_eq!(x.direction, Some(Direction::Rx));
         let err = parse_line("  vcan0  20000040   [8]  00 00 00 00 00 00 00 00   ERRORFRAME");
-        assert_eq!(
-            err.unwrap().unwrap().frame.kind(),
-            crate::frame::FrameKind::Error
-        );
+        assert_eq!(err.unwrap().unwrap().frame.kind(), crate::frame::FrameKind::Error);
         assert_eq!(parse_line("   ").unwrap(), None);
     }
 

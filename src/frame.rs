@@ -114,14 +114,12 @@ impl fmt::Display for FrameError {
             FrameError::TooLong { len, max } => {
                 write!(f, "{len} data bytes, at most {max} fit this frame kind")
             }
-            FrameError::BadFdLength(len) => write!(
-                f,
-                "{len} bytes is not a can fd length (hint: 0..=8, 12, 16, 20, 24, 32, 48, 64)"
-            ),
-            FrameError::BadRawDlc(dlc) => write!(
-                f,
-                "raw dlc {dlc:X} needs an 8-byte classic frame and a value 9..=F"
-            ),
+            FrameError::BadFdLength(len) => {
+                write!(f, "{len} bytes is not a can fd length (hint: 0..=8, 12, 16, 20, 24, 32, 48, 64)")
+            }
+            FrameError::BadRawDlc(dlc) => {
+                write!(f, "raw dlc {dlc:X} needs an 8-byte classic frame and a value 9..=F")
+            }
         }
     }
 }
@@ -145,10 +143,7 @@ impl Frame {
     /// A remote request for `len` bytes.
     pub fn remote(id: CanId, len: u8) -> Result<Frame, FrameError> {
         if usize::from(len) > CLASSIC_MAX_LEN {
-            return Err(FrameError::TooLong {
-                len: len.into(),
-                max: CLASSIC_MAX_LEN,
-            });
+            return Err(FrameError::TooLong { len: len.into(), max: CLASSIC_MAX_LEN });
         }
         let mut frame = Frame::build(id, FrameKind::Remote, &[], CLASSIC_MAX_LEN)?;
         frame.len = len;
@@ -157,12 +152,7 @@ impl Frame {
 
     /// A kernel error frame with the error class bits and its 8 detail bytes.
     pub fn error(class: u32, detail: &[u8]) -> Result<Frame, FrameError> {
-        Frame::build(
-            CanId::Extended(class & MAX_EXTENDED_ID),
-            FrameKind::Error,
-            detail,
-            CLASSIC_MAX_LEN,
-        )
+        Frame::build(CanId::Extended(class & MAX_EXTENDED_ID), FrameKind::Error, detail, CLASSIC_MAX_LEN)
     }
 
     /// A data frame of whichever kind fits: classic up to 8 bytes, FD above.
@@ -176,20 +166,11 @@ impl Frame {
 
     fn build(id: CanId, kind: FrameKind, payload: &[u8], max: usize) -> Result<Frame, FrameError> {
         if payload.len() > max {
-            return Err(FrameError::TooLong {
-                len: payload.len(),
-                max,
-            });
+            return Err(FrameError::TooLong { len: payload.len(), max });
         }
         let mut data = [0u8; FD_MAX_LEN];
         data[..payload.len()].copy_from_slice(payload);
-        Ok(Frame {
-            id,
-            kind,
-            len: payload.len() as u8,
-            raw_dlc: None,
-            data,
-        })
+        Ok(Frame { id, kind, len: payload.len() as u8, raw_dlc: None, data })
     }
 
     /// Sets a classic 8-byte frame's raw DLC (9..=15), as cansend's `_<dlc>` suffix does.
@@ -260,11 +241,7 @@ impl fmt::Display for Frame {
         }
         match self.kind {
             FrameKind::Remote => {
-                return if self.len == 0 {
-                    write!(f, "R")
-                } else {
-                    write!(f, "R{}", self.len)
-                };
+                return if self.len == 0 { write!(f, "R") } else { write!(f, "R{}", self.len) };
             }
             FrameKind::Fd { brs, esi } => write!(f, "#{:X}", u8::from(brs) | (u8::from(esi) << 1))?,
             FrameKind::Classic | FrameKind::Error => {}
@@ -297,14 +274,8 @@ mod tests {
         assert_eq!(ext.to_string(), "1ABCDEF0#00FF");
         let fd = Frame::fd(CanId::Standard(0x7FF), &[0x11; 12], true, false).unwrap();
         assert_eq!(fd.to_string(), "7FF##1111111111111111111111111");
-        assert_eq!(
-            Frame::remote(CanId::Standard(5), 3).unwrap().to_string(),
-            "005#R3"
-        );
-        let raw = Frame::classic(CanId::Standard(1), &[0; 8])
-            .unwrap()
-            .with_raw_dlc(0xB)
-            .unwrap();
+        assert_eq!(Frame::remote(CanId::Standard(5), 3).unwrap().to_string(), "005#R3");
+        let raw = Frame::classic(CanId::Standard(1), &[0; 8]).unwrap().with_raw_dlc(0xB).unwrap();
         assert_eq!(raw.to_string(), "001#0000000000000000_B");
         let err = Frame::error(0x4, &[0, 4, 0, 0, 0, 0, 0, 0]).unwrap();
         assert_eq!(err.to_string(), "20000004#0004000000000000");
@@ -318,10 +289,7 @@ mod tests {
             Frame::classic(CanId::Standard(1), &[0; 9]),
             Err(FrameError::TooLong { len: 9, max: 8 })
         ));
-        assert_eq!(
-            Frame::fd(CanId::Standard(1), &[0; 9], false, false),
-            Err(FrameError::BadFdLength(9))
-        );
+        assert_eq!(Frame::fd(CanId::Standard(1), &[0; 9], false, false), Err(FrameError::BadFdLength(9)));
         let short = Frame::classic(CanId::Standard(1), &[0; 4]).unwrap();
         assert_eq!(short.with_raw_dlc(9), Err(FrameError::BadRawDlc(9)));
     }

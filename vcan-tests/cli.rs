@@ -33,10 +33,7 @@ fn stderr(output: &Output) -> String {
 
 #[test]
 fn check_accepts_the_shipped_profiles() {
-    let out = hilbridge(
-        &["map", "check", UTNRS, "hw-profiles/sub300-console.toml"],
-        None,
-    );
+    let out = hilbridge(&["map", "check", UTNRS, "hw-profiles/sub300-console.toml"], None);
     assert!(out.status.success(), "{}", stdout(&out));
     assert_eq!(
         stdout(&out),
@@ -53,10 +50,7 @@ fn check_lists_every_error_and_exits_1() {
     let text = stdout(&out);
     assert!(text.starts_with("ok: hw-profiles/utnrs-cab.toml"), "{text}");
     assert_eq!(text.matches(&format!("{broken}:")).count(), 3, "{text}");
-    assert!(
-        text.ends_with(&format!("3 error(s) in {broken}\n")),
-        "{text}"
-    );
+    assert!(text.ends_with(&format!("3 error(s) in {broken}\n")), "{text}");
 }
 
 #[test]
@@ -64,16 +58,21 @@ fn show_draws_the_layout_with_msb_and_lsb() {
     let out = hilbridge(&["map", "show", UTNRS], None);
     assert!(out.status.success());
     let text = stdout(&out);
-    assert!(text.contains(
-        "message instructor_analog id 0x130 (standard), dlc 8, from rig, stale after 250 ms"
-    ));
-    assert!(text.contains("    c   altitude                39   16 motorola unsigned   39   40        0.1          0  ft"), "{text}");
+    assert!(
+        text.contains("message instructor_analog id 0x130 (standard), dlc 8, from rig, stale after 250 ms")
+    );
+    assert!(
+        text.contains(
+            "    c   altitude                39   16 motorola unsigned   39   40        0.1          0  ft"
+        ),
+        "{text}"
+    );
     assert!(text.contains("     byte  4 | C | c | c | c | c | c | c | c |"));
     assert!(text.contains("     byte  5 | c | c | c | c | c | c | c |c. |"));
     assert!(text.contains("→ helm.rudder [deg] analog input: table raw→eng [205→-90, 1100→-45, 2048→0, 2990→45, 3890→90], deadband 1, critical, safe 0"));
-    assert!(text.contains(
-        "→ instrument.depth [ft] output: eng 0..9000 → raw 0..65535, neutral 0, slew 600/s"
-    ));
+    assert!(
+        text.contains("→ instrument.depth [ft] output: eng 0..9000 → raw 0..65535, neutral 0, slew 600/s")
+    );
 }
 
 #[test]
@@ -102,10 +101,7 @@ fn encode_writes_bit_exact_frames() {
         None,
     );
     assert!(out.status.success(), "{}", stderr(&out));
-    assert_eq!(
-        stdout(&out),
-        "110#000080000880B80B\n120#001C\n200#FFFF008000000000\n301#0000FDDA0000\n"
-    );
+    assert_eq!(stdout(&out), "110#000080000880B80B\n120#001C\n200#FFFF008000000000\n301#0000FDDA0000\n");
 }
 
 #[test]
@@ -125,9 +121,7 @@ fn decode_reads_what_encode_wrote() {
     assert!(out.status.success());
     let text = stdout(&out);
     assert!(
-        text.contains(
-            "bow_angle            raw 0x546  value 1350 counts  → helm.bow_angle = 29.992592 deg"
-        ),
+        text.contains("bow_angle            raw 0x546  value 1350 counts  → helm.bow_angle = 29.992592 deg"),
         "{text}"
     );
     assert!(
@@ -135,15 +129,10 @@ fn decode_reads_what_encode_wrote() {
         "{text}"
     );
     assert!(
-        text.contains(
-            "depth_rate           raw 0x4000  value 16384  → instrument.depth_rate = -30 ft/min"
-        ),
+        text.contains("depth_rate           raw 0x4000  value 16384  → instrument.depth_rate = -30 ft/min"),
         "{text}"
     );
-    assert!(
-        stderr(&out)
-            .contains("3 decoded, 0 unknown id, 0 not fitting the map, 0 unreadable line(s)")
-    );
+    assert!(stderr(&out).contains("3 decoded, 0 unknown id, 0 not fitting the map, 0 unreadable line(s)"));
 }
 
 #[test]
@@ -158,33 +147,24 @@ fn decode_takes_every_candump_style_and_reports_what_does_not_fit() {
     assert!(out.status.success());
     let text = stdout(&out);
     assert!(
+        text.contains("(1700000000.123456) vcan0 130#00000000177000  instructor_analog (cab, from rig)"),
+        "{text}"
+    );
+    assert!(text.contains("  length 7 does not fit dlc 8 (counted, not decoded)"), "{text}");
+    assert!(
         text.contains(
-            "(1700000000.123456) vcan0 130#00000000177000  instructor_analog (cab, from rig)"
+            "fail_athwartship_thruster raw 0x0  value 0  → instructor.fail_athwartship_thruster = inactive"
         ),
         "{text}"
     );
-    assert!(
-        text.contains("  length 7 does not fit dlc 8 (counted, not decoded)"),
-        "{text}"
-    );
-    assert!(text.contains("fail_athwartship_thruster raw 0x0  value 0  → instructor.fail_athwartship_thruster = inactive"), "{text}");
-    assert!(
-        text.contains("arm                  raw 0x1  value 1  → console.arm = inactive"),
-        "{text}"
-    );
-    assert!(
-        text.contains("vcan0 7FF#00  unknown id 0x7FF (not in the map)"),
-        "{text}"
-    );
+    assert!(text.contains("arm                  raw 0x1  value 1  → console.arm = inactive"), "{text}");
+    assert!(text.contains("vcan0 7FF#00  unknown id 0x7FF (not in the map)"), "{text}");
     assert!(
         text.contains("vcan0 110#00  daq_analog_a (cab, from rig)\n  length 1 does not fit dlc 8"),
         "{text}"
     );
     let errors = stderr(&out);
-    assert!(
-        errors.contains("line 6: cannot read frame 'not a frame'"),
-        "{errors}"
-    );
+    assert!(errors.contains("line 6: cannot read frame 'not a frame'"), "{errors}");
     assert!(
         errors.contains("2 decoded, 1 unknown id, 2 not fitting the map, 1 unreadable line(s)"),
         "{errors}"

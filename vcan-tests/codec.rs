@@ -16,21 +16,13 @@ fn payload_from_hex(hex: &str) -> [u8; 64] {
 
 #[test]
 fn decodes_every_cantools_vector_exactly() {
-    let text =
-        std::fs::read_to_string(repo_path("vcan-tests/fixtures/cantools-vectors.txt")).unwrap();
+    let text = std::fs::read_to_string(repo_path("vcan-tests/fixtures/cantools-vectors.txt")).unwrap();
     let mut checked = 0;
     for line in text.lines().filter(|l| !l.starts_with('#')) {
         let f: Vec<&str> = line.split_whitespace().collect();
-        let (dlc, start, length): (usize, u16, u16) = (
-            f[0].parse().unwrap(),
-            f[1].parse().unwrap(),
-            f[2].parse().unwrap(),
-        );
-        let order = if f[3] == "intel" {
-            ByteOrder::Intel
-        } else {
-            ByteOrder::Motorola
-        };
+        let (dlc, start, length): (usize, u16, u16) =
+            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[2].parse().unwrap());
+        let order = if f[3] == "intel" { ByteOrder::Intel } else { ByteOrder::Motorola };
         let value_type = match f[4] {
             "unsigned" => ValueType::Unsigned,
             "signed" => ValueType::Signed,
@@ -57,27 +49,16 @@ fn every_length_from_1_to_64_reads_all_ones_in_both_orders() {
     for length in 1..=64u16 {
         for (order, start) in [(ByteOrder::Intel, 0), (ByteOrder::Motorola, 7)] {
             let layout = SignalLayout::new(start, length, order, ValueType::Unsigned, 8).unwrap();
-            assert_eq!(
-                layout.extract(&ones),
-                u64::MAX >> (64 - length),
-                "{order:?} {length}"
-            );
+            assert_eq!(layout.extract(&ones), u64::MAX >> (64 - length), "{order:?} {length}");
             let signed = SignalLayout::new(start, length, order, ValueType::Signed, 8).unwrap();
-            assert_eq!(
-                signed.number(signed.extract(&ones)),
-                -1.0,
-                "{order:?} {length}"
-            );
+            assert_eq!(signed.number(signed.extract(&ones)), -1.0, "{order:?} {length}");
         }
     }
 }
 
 /// A random layout that fits: (dlc, start bit, length, order, value type).
 fn layouts() -> impl Strategy<Value = (usize, u16, u16, ByteOrder, ValueType)> {
-    let dlc = prop_oneof![
-        1usize..=8,
-        prop::sample::select(vec![12usize, 16, 20, 24, 32, 48, 64])
-    ];
+    let dlc = prop_oneof![1usize..=8, prop::sample::select(vec![12usize, 16, 20, 24, 32, 48, 64])];
     (dlc, any::<bool>(), any::<u8>(), any::<u16>(), 0u8..3).prop_map(
         |(dlc, motorola, len_seed, pos_seed, ty)| {
             let value_type = match ty {

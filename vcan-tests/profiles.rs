@@ -7,10 +7,7 @@ use crate::repo_path;
 
 #[test]
 fn shipped_profiles_compile() {
-    for name in [
-        "hw-profiles/utnrs-cab.toml",
-        "hw-profiles/sub300-console.toml",
-    ] {
+    for name in ["hw-profiles/utnrs-cab.toml", "hw-profiles/sub300-console.toml"] {
         let map = ChannelMap::load(&repo_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!map.messages.is_empty());
     }
@@ -20,23 +17,12 @@ fn shipped_profiles_compile() {
 fn utnrs_profile_covers_the_seed_instruments_and_controls() {
     let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
     let quantities: Vec<&str> = map.outputs.iter().map(|o| o.quantity.spec().name).collect();
-    let instruments = quantities
-        .iter()
-        .filter(|q| q.starts_with("instrument."))
-        .count();
+    let instruments = quantities.iter().filter(|q| q.starts_with("instrument.")).count();
     assert_eq!(instruments, 14, "all 14 maneuvering instruments");
-    let indicators = map
-        .lamps
-        .iter()
-        .filter(|l| l.quantity.spec().name.starts_with("indicator."))
-        .count();
+    let indicators = map.lamps.iter().filter(|l| l.quantity.spec().name.starts_with("indicator.")).count();
     assert_eq!(indicators, 5, "all 5 ballast/trim indicators");
     assert_eq!(map.axes.len(), 6, "six motion axes");
-    assert!(
-        map.lamps
-            .iter()
-            .any(|l| l.quantity.spec().name == "lamp.ready_simulate")
-    );
+    assert!(map.lamps.iter().any(|l| l.quantity.spec().name == "lamp.ready_simulate"));
     assert!(quantities.contains(&"status.error_code"));
     let analog_roles: Vec<&str> = map.analogs.iter().map(|a| a.role.spec().name).collect();
     for role in [
@@ -63,26 +49,15 @@ fn utnrs_profile_covers_the_seed_instruments_and_controls() {
     ] {
         assert!(discretes.contains(&role), "{role}");
     }
-    assert!(
-        map.analogs
-            .iter()
-            .all(|a| a.role.spec().kind == RoleKind::AnalogInput)
-    );
+    assert!(map.analogs.iter().all(|a| a.role.spec().kind == RoleKind::AnalogInput));
 }
 
 #[test]
 fn every_broken_profile_gives_its_documented_errors() {
     let folder = repo_path("vcan-tests/fixtures/broken-profiles");
-    let mut files: Vec<_> = std::fs::read_dir(&folder)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
+    let mut files: Vec<_> = std::fs::read_dir(&folder).unwrap().map(|e| e.unwrap().path()).collect();
     files.sort();
-    assert!(
-        files.len() >= 20,
-        "at least 20 broken profiles, found {}",
-        files.len()
-    );
+    assert!(files.len() >= 20, "at least 20 broken profiles, found {}", files.len());
     for file in files {
         let text = std::fs::read_to_string(&file).unwrap();
         let expected: Vec<String> = text
@@ -90,11 +65,7 @@ fn every_broken_profile_gives_its_documented_errors() {
             .filter_map(|l| l.strip_prefix("# expect: "))
             .map(|e| format!("{}:{e}", file.display()))
             .collect();
-        assert!(
-            !expected.is_empty(),
-            "{} documents no expected error",
-            file.display()
-        );
+        assert!(!expected.is_empty(), "{} documents no expected error", file.display());
         let error = match ChannelMap::load(&file) {
             Ok(_) => panic!("{} loaded but should fail", file.display()),
             Err(LoadError::Invalid(errors)) => errors,
@@ -107,12 +78,26 @@ fn every_broken_profile_gives_its_documented_errors() {
 
 #[test]
 fn a_missing_file_is_named_with_the_reason() {
-    let error = ChannelMap::load(&repo_path("hw-profiles/no-such.toml"))
-        .unwrap_err()
-        .to_string();
+    let error = ChannelMap::load(&repo_path("hw-profiles/no-such.toml")).unwrap_err().to_string();
     assert!(error.starts_with("cannot read profile "), "{error}");
-    assert!(
-        error.contains("no-such.toml: no such file or directory"),
-        "{error}"
-    );
+    assert!(error.contains("no-such.toml: no such file or directory"), "{error}");
+}
+
+/// The documentation must not drift from the code: every key of the serde mirror, every role,
+/// and the worked example are checked against `hw-profiles/README.md`.
+#[test]
+fn hw_profiles_readme_documents_every_key_and_role() {
+    let readme = std::fs::read_to_string(repo_path("hw-profiles/README.md")).unwrap();
+    let mirror = std::fs::read_to_string(repo_path("src/profile/raw.rs")).unwrap();
+    let keys = mirror.lines().filter_map(|l| l.trim().strip_prefix("pub ")).filter_map(|l| l.split_once(':')).map(|(k, _)| k);
+    for key in keys {
+        let documented = [format!("| `{key}` |"), format!("`[{key}]`"), format!("`[[{key}]]`")];
+        assert!(documented.iter().any(|form| readme.contains(form)), "key `{key}` is not documented");
+    }
+    for role in hilbridge::profile::ROLES {
+        assert!(readme.contains(&format!("| `{}` | {} |", role.name, role.unit)), "role {} is not documented", role.name);
+    }
+    let start = readme.find("```toml\n").unwrap() + 8;
+    let example = &readme[start..start + readme[start..].find("```").unwrap()];
+    hilbridge::profile::parse("README example", example).unwrap();
 }

@@ -28,16 +28,16 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        MapCommand::Roles => {
+            let mut out = io::stdout().lock();
+            for role in roles::ROLES {
+                writeln!(out, "{:<40} [[{}]] {:<9} {}", role.name, role.kind.table(), role.unit, role.description)?;
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         MapCommand::Check { profiles } => Ok(check(&profiles)),
-        MapCommand::Decode {
-            profile,
-            frames,
-            bus,
-        } => decode(&load(&profile)?, &frames, bus.as_deref()),
-        MapCommand::Encode {
-            profile,
-            assignments,
-        } => encode(&load(&profile)?, &assignments),
+        MapCommand::Decode { profile, frames, bus } => decode(&load(&profile)?, &frames, bus.as_deref()),
+        MapCommand::Encode { profile, assignments } => encode(&load(&profile)?, &assignments),
     }
 }
 
@@ -77,11 +77,7 @@ fn check(profiles: &[std::path::PathBuf]) -> ExitCode {
             }
         }
     }
-    if failed == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    }
+    if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) }
 }
 
 /// Counts of what a decode run saw, printed at the end of a stdin run.
@@ -97,11 +93,7 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>) -> Result<Exit
     let bus = match bus {
         Some(name) => Some(map.bus_index(name).with_context(|| {
             let known: Vec<&str> = map.buses.iter().map(|b| b.name.as_str()).collect();
-            format!(
-                "no bus '{name}' in {} (hint: known buses: {})",
-                map.source,
-                known.join(", ")
-            )
+            format!("no bus '{name}' in {} (hint: known buses: {})", map.source, known.join(", "))
         })?),
         None => None,
     };
@@ -150,38 +142,24 @@ fn decode_record(
     write!(out, "{frame}  ")?;
     if frame.kind() == FrameKind::Error {
         tally.decoded += 1;
-        return Ok(writeln!(
-            out,
-            "error frame, class bits 0x{:08X}",
-            frame.id().raw()
-        )?);
+        return Ok(writeln!(out, "error frame, class bits 0x{:08X}", frame.id().raw())?);
     }
     let message = match map.find(bus, frame.id()) {
         Lookup::Found(message) => message,
         Lookup::Unknown => {
             tally.unknown += 1;
-            return Ok(writeln!(
-                out,
-                "unknown id 0x{:X} (not in the map)",
-                frame.id().raw()
-            )?);
+            return Ok(writeln!(out, "unknown id 0x{:X} (not in the map)", frame.id().raw())?);
         }
-        Lookup::Ambiguous => bail!(
-            "id 0x{:X} is on several buses of {} (hint: --bus NAME)",
-            frame.id().raw(),
-            map.source
-        ),
+        Lookup::Ambiguous => {
+            bail!("id 0x{:X} is on several buses of {} (hint: --bus NAME)", frame.id().raw(), map.source)
+        }
     };
     let spec = &map.messages[message];
     let direction = match spec.direction {
         hilbridge::profile::Direction::FromRig => "from rig",
         hilbridge::profile::Direction::ToRig => "to rig",
     };
-    writeln!(
-        out,
-        "{} ({}, {direction})",
-        spec.name, map.buses[spec.bus].name
-    )?;
+    writeln!(out, "{} ({}, {direction})", spec.name, map.buses[spec.bus].name)?;
     if frame.kind() == FrameKind::Remote {
         tally.decoded += 1;
         return Ok(writeln!(out, "  remote request")?);
@@ -199,12 +177,7 @@ fn decode_record(
     write_signals(out, map, message, frame)
 }
 
-fn write_signals(
-    out: &mut impl Write,
-    map: &ChannelMap,
-    message: usize,
-    frame: &Frame,
-) -> Result<()> {
+fn write_signals(out: &mut impl Write, map: &ChannelMap, message: usize, frame: &Frame) -> Result<()> {
     let codecs = map.codecs_of(message);
     let mut physical = [0.0f64; 512];
     decode_message(codecs, frame.padded(), &mut physical);
@@ -212,11 +185,7 @@ fn write_signals(
     for ((signal, codec), &value) in signals.iter().zip(codecs).zip(&physical) {
         let raw = codec.layout.extract(frame.padded());
         let digits = usize::from(codec.layout.length()).div_ceil(4);
-        let mut line = format!(
-            "  {:<20} raw 0x{raw:0digits$X}  value {}",
-            signal.name,
-            number(value)
-        );
+        let mut line = format!("  {:<20} raw 0x{raw:0digits$X}  value {}", signal.name, number(value));
         if !signal.unit.is_empty() {
             line += &format!(" {}", signal.unit);
         }
@@ -236,11 +205,7 @@ fn channel_reading(map: &ChannelMap, channel: Channel, physical: f64) -> String 
     let value = map.engineering_value(channel, physical);
     match channel {
         Channel::Discrete(_) | Channel::Lamp(_) => {
-            format!(
-                "{} = {}",
-                role.name,
-                if value != 0.0 { "active" } else { "inactive" }
-            )
+            format!("{} = {}", role.name, if value != 0.0 { "active" } else { "inactive" })
         }
         _ => format!("{} = {} {}", role.name, number(value), role.unit),
     }
@@ -287,36 +252,22 @@ fn parse_value(text: &str) -> Option<f64> {
 
 /// The signal an assignment writes and the physical value it writes there.
 fn resolve_target(map: &ChannelMap, target: &str, value: f64) -> Result<(usize, f64)> {
-    if let Some(signal) = map.signals.iter().position(|s| {
-        s.channel
-            .is_some_and(|c| map.role_of(c).spec().name == target)
-    }) {
+    if let Some(signal) =
+        map.signals.iter().position(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == target))
+    {
         let channel = map.signals[signal].channel.expect("matched on a channel");
         return Ok((signal, map.physical_value(channel, value)));
     }
-    let by_path = map
-        .signals
-        .iter()
-        .position(|s| format!("{}.{}", map.messages[s.message].name, s.name) == target);
+    let by_path =
+        map.signals.iter().position(|s| format!("{}.{}", map.messages[s.message].name, s.name) == target);
     if let Some(signal) = by_path {
         return Ok((signal, value));
     }
-    let mut names: Vec<String> = map
-        .signals
-        .iter()
-        .filter_map(|s| s.channel.map(|c| map.role_of(c).spec().name.to_owned()))
-        .collect();
-    names.extend(
-        map.signals
-            .iter()
-            .map(|s| format!("{}.{}", map.messages[s.message].name, s.name)),
-    );
+    let mut names: Vec<String> =
+        map.signals.iter().filter_map(|s| s.channel.map(|c| map.role_of(c).spec().name.to_owned())).collect();
+    names.extend(map.signals.iter().map(|s| format!("{}.{}", map.messages[s.message].name, s.name)));
     let closest = roles::closest_names(target, names.iter().map(String::as_str));
-    bail!(
-        "no role or signal '{target}' in {} (hint: closest: {})",
-        map.source,
-        closest.join(", ")
-    )
+    bail!("no role or signal '{target}' in {} (hint: closest: {})", map.source, closest.join(", "))
 }
 
 /// A message's payload with every signal at its channel's resting value (raw 0 when unmapped).

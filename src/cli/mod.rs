@@ -37,6 +37,8 @@ enum MapCommand {
         #[arg(long)]
         json: bool,
     },
+    /// List every role and quantity a profile can name, with its table, unit and meaning.
+    Roles,
     /// Validate profiles; lists every error of each file and exits 1 if any is invalid.
     Check {
         /// The profiles.
@@ -73,11 +75,19 @@ pub fn run() -> ExitCode {
     };
     match outcome {
         Ok(code) => code,
+        Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error:#}");
             ExitCode::from(2)
         }
     }
+}
+
+/// True when the reader of our output went away (`hilbridge ... | head`): not an error.
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// Formats a number with up to six decimals and no trailing zeros.
@@ -87,9 +97,5 @@ fn number(value: f64) -> String {
     }
     let text = format!("{value:.6}");
     let trimmed = text.trim_end_matches('0').trim_end_matches('.');
-    if trimmed == "-0" {
-        "0".into()
-    } else {
-        trimmed.into()
-    }
+    if trimmed == "-0" { "0".into() } else { trimmed.into() }
 }

@@ -18,18 +18,8 @@ pub(super) fn write_map(out: &mut impl Write, map: &ChannelMap) -> io::Result<()
     }
     for (bus_index, bus) in map.buses.iter().enumerate() {
         let kind = if bus.fd { "can fd" } else { "classic can" };
-        writeln!(
-            out,
-            "\nbus {} ({kind}){}",
-            bus.name,
-            describe(&bus.description)
-        )?;
-        for (index, message) in map
-            .messages
-            .iter()
-            .enumerate()
-            .filter(|(_, m)| m.bus == bus_index)
-        {
+        writeln!(out, "\nbus {} ({kind}){}", bus.name, describe(&bus.description))?;
+        for (index, message) in map.messages.iter().enumerate().filter(|(_, m)| m.bus == bus_index) {
             write_message(out, map, index, message)?;
         }
     }
@@ -37,24 +27,11 @@ pub(super) fn write_map(out: &mut impl Write, map: &ChannelMap) -> io::Result<()
 }
 
 fn describe(text: &str) -> String {
-    if text.is_empty() {
-        String::new()
-    } else {
-        format!(": {text}")
-    }
+    if text.is_empty() { String::new() } else { format!(": {text}") }
 }
 
-fn write_message(
-    out: &mut impl Write,
-    map: &ChannelMap,
-    index: usize,
-    message: &Message,
-) -> io::Result<()> {
-    let format = if message.id.is_extended() {
-        "extended"
-    } else {
-        "standard"
-    };
+fn write_message(out: &mut impl Write, map: &ChannelMap, index: usize, message: &Message) -> io::Result<()> {
+    let format = if message.id.is_extended() { "extended" } else { "standard" };
     let timing = match (message.direction, message.period_ms, message.timeout_ms) {
         (Direction::ToRig, Some(period), _) => format!("to rig, every {period} ms"),
         (Direction::FromRig, _, Some(timeout)) => format!("from rig, stale after {timeout} ms"),
@@ -102,11 +79,7 @@ fn write_message(
             signal.unit
         )?;
         if !signal.values.is_empty() {
-            let labels: Vec<String> = signal
-                .values
-                .iter()
-                .map(|(k, l)| format!("{k} = \"{l}\""))
-                .collect();
+            let labels: Vec<String> = signal.values.iter().map(|(k, l)| format!("{k} = \"{l}\"")).collect();
             writeln!(out, "        values: {}", labels.join(", "))?;
         }
         if let Some(channel) = signal.channel {
@@ -121,28 +94,18 @@ fn letter(index: usize) -> String {
     if index < letters.len() {
         char::from(letters[index]).to_string()
     } else {
-        format!(
-            "{}{}",
-            char::from(letters[index / 26 - 1]),
-            char::from(letters[index % 26])
-        )
+        format!("{}{}", char::from(letters[index / 26 - 1]), char::from(letters[index % 26]))
     }
 }
 
 fn curve_text(curve: &Curve, from: &str, to: &str) -> String {
     match curve {
-        Curve::Linear { x, y } => format!(
-            "{from} {}..{} → {to} {}..{}",
-            number(x[0]),
-            number(x[1]),
-            number(y[0]),
-            number(y[1])
-        ),
+        Curve::Linear { x, y } => {
+            format!("{from} {}..{} → {to} {}..{}", number(x[0]), number(x[1]), number(y[0]), number(y[1]))
+        }
         Curve::Table { points } => {
-            let pairs: Vec<String> = points
-                .iter()
-                .map(|(a, b)| format!("{}→{}", number(*a), number(*b)))
-                .collect();
+            let pairs: Vec<String> =
+                points.iter().map(|(a, b)| format!("{}→{}", number(*a), number(*b))).collect();
             format!("table {from}→{to} [{}]", pairs.join(", "))
         }
     }
@@ -175,11 +138,7 @@ fn describe_channel(map: &ChannelMap, channel: Channel) -> String {
         }
         Channel::Discrete(i) => {
             let d = &map.discretes[i];
-            let polarity = if d.active_low {
-                "active low"
-            } else {
-                "active high"
-            };
+            let polarity = if d.active_low { "active low" } else { "active high" };
             vec![
                 format!("{:?}", d.kind).to_lowercase(),
                 polarity.into(),
@@ -187,15 +146,9 @@ fn describe_channel(map: &ChannelMap, channel: Channel) -> String {
             ]
         }
         Channel::Output(i) | Channel::Axis(i) => {
-            let o = if matches!(channel, Channel::Output(_)) {
-                &map.outputs[i]
-            } else {
-                &map.axes[i]
-            };
-            let mut parts = vec![
-                curve_text(&o.scaling.curve, "eng", "raw"),
-                format!("neutral {}", number(o.neutral)),
-            ];
+            let o = if matches!(channel, Channel::Output(_)) { &map.outputs[i] } else { &map.axes[i] };
+            let mut parts =
+                vec![curve_text(&o.scaling.curve, "eng", "raw"), format!("neutral {}", number(o.neutral))];
             if let Some(slew) = o.slew_per_s {
                 parts.push(format!("slew {}/s", number(slew)));
             }
@@ -210,12 +163,7 @@ fn describe_channel(map: &ChannelMap, channel: Channel) -> String {
         Channel::Lamp(i) => {
             let l = &map.lamps[i];
             vec![
-                if l.active_low {
-                    "active low"
-                } else {
-                    "active high"
-                }
-                .into(),
+                if l.active_low { "active low" } else { "active high" }.into(),
                 format!("neutral {}", if l.neutral { "on" } else { "off" }),
             ]
         }
@@ -235,12 +183,7 @@ fn channel_table(channel: Channel) -> &'static str {
 
 /// The bit grid: one row per byte, bit 7 on the left; each cell holds its signal's letter,
 /// uppercase at the signal's MSB, with '.' after the letter at its LSB.
-fn write_layout(
-    out: &mut impl Write,
-    map: &ChannelMap,
-    index: usize,
-    message: &Message,
-) -> io::Result<()> {
+fn write_layout(out: &mut impl Write, map: &ChannelMap, index: usize, message: &Message) -> io::Result<()> {
     if message.dlc == 0 {
         return Ok(());
     }
@@ -249,11 +192,7 @@ fn write_layout(
         let (msb, lsb) = (signal.layout.msb_bit(), signal.layout.lsb_bit());
         let name = letter(i);
         for bit in signal.layout.bits() {
-            let text = if bit == msb {
-                name.to_uppercase()
-            } else {
-                name.clone()
-            };
+            let text = if bit == msb { name.to_uppercase() } else { name.clone() };
             let text = if bit == lsb { format!("{text}.") } else { text };
             cells[usize::from(bit)] = format!("{text:^3}");
         }
@@ -263,10 +202,7 @@ fn write_layout(
     let rule = format!("             +{}", "---+".repeat(8));
     writeln!(out, "{rule}")?;
     for byte in 0..usize::from(message.dlc) {
-        let row: String = (0..8)
-            .rev()
-            .map(|bit| format!("{}|", cells[byte * 8 + bit]))
-            .collect();
+        let row: String = (0..8).rev().map(|bit| format!("{}|", cells[byte * 8 + bit])).collect();
         writeln!(out, "     byte {byte:>2} |{row}")?;
         writeln!(out, "{rule}")?;
     }

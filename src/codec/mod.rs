@@ -16,9 +16,7 @@ pub mod scale;
 pub mod signal;
 
 pub use scale::{Curve, CurveError};
-pub use signal::{
-    ByteOrder, LayoutError, Saturation, Scaling, SignalCodec, SignalLayout, ValueType,
-};
+pub use signal::{ByteOrder, LayoutError, Saturation, Scaling, SignalCodec, SignalLayout, ValueType};
 
 /// Decodes every signal of one message into `out` (physical values, factor and offset applied).
 /// `out` must be at least as long as `signals`.

@@ -14,7 +14,7 @@ fn bit(payload: &[u8; 64], position: u16) -> u64 {
 fn next_position(order: ByteOrder, position: u16) -> u16 {
     match order {
         ByteOrder::Intel => position + 1,
-        ByteOrder::Motorola if position % 8 == 0 => position + 15,
+        ByteOrder::Motorola if position.is_multiple_of(8) => position + 15,
         ByteOrder::Motorola => position - 1,
     }
 }
@@ -37,13 +37,8 @@ pub fn walk(start_bit: u16, length: u16, order: ByteOrder) -> Vec<u16> {
 pub fn extract(start_bit: u16, length: u16, order: ByteOrder, payload: &[u8; 64]) -> u64 {
     let positions = walk(start_bit, length, order);
     match order {
-        ByteOrder::Intel => positions
-            .iter()
-            .enumerate()
-            .fold(0, |raw, (i, &p)| raw | (bit(payload, p) << i)),
-        ByteOrder::Motorola => positions
-            .iter()
-            .fold(0, |raw, &p| (raw << 1) | bit(payload, p)),
+        ByteOrder::Intel => positions.iter().enumerate().fold(0, |raw, (i, &p)| raw | (bit(payload, p) << i)),
+        ByteOrder::Motorola => positions.iter().fold(0, |raw, &p| (raw << 1) | bit(payload, p)),
     }
 }
 
@@ -68,9 +63,7 @@ pub fn decode(signal: &SignalCodec, payload: &[u8; 64]) -> f64 {
     let raw = extract(layout.start_bit(), length, layout.byte_order(), payload);
     let number = match layout.value_type() {
         ValueType::Unsigned => raw as f64,
-        ValueType::Signed if raw >> (length - 1) & 1 == 1 => {
-            (i128::from(raw) - (1i128 << length)) as f64
-        }
+        ValueType::Signed if raw >> (length - 1) & 1 == 1 => (i128::from(raw) - (1i128 << length)) as f64,
         ValueType::Signed => raw as f64,
         ValueType::Float if length == 32 => f64::from(f32::from_bits(raw as u32)),
         ValueType::Float => f64::from_bits(raw),

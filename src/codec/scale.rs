@@ -52,10 +52,7 @@ impl fmt::Display for CurveError {
             CurveError::NotFinite => write!(f, "values must be finite numbers"),
             CurveError::Degenerate(axis) => write!(f, "the {axis} range has equal ends"),
             CurveError::Inverted(axis) => {
-                write!(
-                    f,
-                    "the {axis} range runs downward (hint: give [low, high] and set invert = true)"
-                )
+                write!(f, "the {axis} range runs downward (hint: give [low, high] and set invert = true)")
             }
             CurveError::TooFewPoints => write!(f, "a table needs at least two points"),
             CurveError::NotMonotonic { index, axis } => write!(
@@ -96,16 +93,10 @@ impl Curve {
         let rising = points[1].1 > points[0].1;
         for (index, pair) in points.windows(2).enumerate() {
             if pair[1].0 <= pair[0].0 {
-                return Err(CurveError::NotMonotonic {
-                    index: index + 1,
-                    axis: x_name,
-                });
+                return Err(CurveError::NotMonotonic { index: index + 1, axis: x_name });
             }
             if pair[1].1 == pair[0].1 || (pair[1].1 > pair[0].1) != rising {
-                return Err(CurveError::NotMonotonic {
-                    index: index + 1,
-                    axis: y_name,
-                });
+                return Err(CurveError::NotMonotonic { index: index + 1, axis: y_name });
             }
         }
         Ok(Curve::Table { points })
@@ -220,22 +211,14 @@ fn apply_deadband(value: f64, band: f64, low: f64, high: f64) -> f64 {
     if band <= 0.0 || value.abs() <= band {
         return if band > 0.0 { 0.0 } else { value };
     }
-    if value > 0.0 {
-        high * (value - band) / (high - band)
-    } else {
-        low * (value + band) / (low + band)
-    }
+    if value > 0.0 { high * (value - band) / (high - band) } else { low * (value + band) / (low + band) }
 }
 
 fn remove_deadband(value: f64, band: f64, low: f64, high: f64) -> f64 {
     if band <= 0.0 || value == 0.0 {
         return value;
     }
-    if value > 0.0 {
-        band + value * (high - band) / high
-    } else {
-        -band + value * (low + band) / low
-    }
+    if value > 0.0 { band + value * (high - band) / high } else { -band + value * (low + band) / low }
 }
 
 #[cfg(test)]
@@ -266,30 +249,12 @@ mod tests {
 
     #[test]
     fn rejects_bad_curves() {
-        assert_eq!(
-            Curve::linear([1.0, 1.0], [0.0, 1.0], "raw", "eng"),
-            Err(CurveError::Degenerate("raw"))
-        );
-        assert_eq!(
-            Curve::linear([0.0, 1.0], [5.0, -5.0], "raw", "eng"),
-            Err(CurveError::Inverted("eng"))
-        );
+        assert_eq!(Curve::linear([1.0, 1.0], [0.0, 1.0], "raw", "eng"), Err(CurveError::Degenerate("raw")));
+        assert_eq!(Curve::linear([0.0, 1.0], [5.0, -5.0], "raw", "eng"), Err(CurveError::Inverted("eng")));
         let err = Curve::table(vec![(0.0, 0.0), (2.0, 3.0), (1.0, 4.0)], "raw", "eng").unwrap_err();
-        assert_eq!(
-            err,
-            CurveError::NotMonotonic {
-                index: 2,
-                axis: "raw"
-            }
-        );
+        assert_eq!(err, CurveError::NotMonotonic { index: 2, axis: "raw" });
         let err = Curve::table(vec![(0.0, 0.0), (1.0, 3.0), (2.0, 2.0)], "raw", "eng").unwrap_err();
-        assert_eq!(
-            err,
-            CurveError::NotMonotonic {
-                index: 2,
-                axis: "eng"
-            }
-        );
+        assert_eq!(err, CurveError::NotMonotonic { index: 2, axis: "eng" });
     }
 
     #[test]

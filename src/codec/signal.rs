@@ -64,21 +64,14 @@ impl fmt::Display for LayoutError {
             LayoutError::BadFloatLength(len) => {
                 write!(f, "a float signal is 32 or 64 bits long, not {len}")
             }
-            LayoutError::StartPastEnd {
-                start_bit,
-                payload_len,
-            } => write!(
+            LayoutError::StartPastEnd { start_bit, payload_len } => write!(
                 f,
                 "start bit {start_bit} is past the {payload_len}-byte payload (bits 0..={})",
                 payload_len * 8 - 1
             ),
-            LayoutError::EndPastEnd {
-                last_byte,
-                payload_len,
-            } => write!(
-                f,
-                "the signal needs byte {last_byte}, past the dlc of {payload_len} bytes"
-            ),
+            LayoutError::EndPastEnd { last_byte, payload_len } => {
+                write!(f, "the signal needs byte {last_byte}, past the dlc of {payload_len} bytes")
+            }
         }
     }
 }
@@ -109,18 +102,9 @@ pub struct SignalLayout {
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Access {
     /// From the 64-bit word of bytes 0..8, little-endian (Intel) or big-endian (Motorola).
-    Word64 {
-        shift: u32,
-        mask: u64,
-        big_endian: bool,
-    },
+    Word64 { shift: u32, mask: u64, big_endian: bool },
     /// From the 128-bit window of bytes `window..window + 16`.
-    Word128 {
-        window: usize,
-        shift: u32,
-        mask: u64,
-        big_endian: bool,
-    },
+    Word128 { window: usize, shift: u32, mask: u64, big_endian: bool },
 }
 
 impl SignalLayout {
@@ -139,27 +123,15 @@ impl SignalLayout {
             return Err(LayoutError::BadFloatLength(length));
         }
         if usize::from(start_bit) >= payload_len * 8 {
-            return Err(LayoutError::StartPastEnd {
-                start_bit,
-                payload_len,
-            });
+            return Err(LayoutError::StartPastEnd { start_bit, payload_len });
         }
         let first = first_linear_bit(start_bit, byte_order);
         let last_byte = (first + usize::from(length) - 1) / 8;
         if last_byte >= payload_len {
-            return Err(LayoutError::EndPastEnd {
-                last_byte,
-                payload_len,
-            });
+            return Err(LayoutError::EndPastEnd { last_byte, payload_len });
         }
         let access = access_for(first, length, byte_order, payload_len);
-        Ok(SignalLayout {
-            start_bit,
-            length: length as u8,
-            byte_order,
-            value_type,
-            access,
-        })
+        Ok(SignalLayout { start_bit, length: length as u8, byte_order, value_type, access })
     }
 
     /// The DBC start bit.
@@ -195,8 +167,7 @@ impl SignalLayout {
         match self.byte_order {
             ByteOrder::Intel => self.start_bit,
             ByteOrder::Motorola => {
-                let last =
-                    first_linear_bit(self.start_bit, self.byte_order) + self.length as usize - 1;
+                let last = first_linear_bit(self.start_bit, self.byte_order) + self.length as usize - 1;
                 (8 * (last / 8) + 7 - last % 8) as u16
             }
         }
@@ -218,25 +189,12 @@ impl SignalLayout {
     #[inline]
     pub fn extract(&self, payload: &[u8; 64]) -> u64 {
         match self.access {
-            Access::Word64 {
-                shift,
-                mask,
-                big_endian,
-            } => {
+            Access::Word64 { shift, mask, big_endian } => {
                 let word: [u8; 8] = payload[..8].try_into().expect("8 of 64 bytes");
-                let word = if big_endian {
-                    u64::from_be_bytes(word)
-                } else {
-                    u64::from_le_bytes(word)
-                };
+                let word = if big_endian { u64::from_be_bytes(word) } else { u64::from_le_bytes(word) };
                 (word >> shift) & mask
             }
-            Access::Word128 {
-                window,
-                shift,
-                mask,
-                big_endian,
-            } => {
+            Access::Word128 { window, shift, mask, big_endian } => {
                 let word = load128(payload, window, big_endian);
                 (word >> shift) as u64 & mask
             }
@@ -246,39 +204,18 @@ impl SignalLayout {
     /// Writes the low `length` bits of `raw` into the signal's place, leaving other bits alone.
     pub fn insert(&self, payload: &mut [u8; 64], raw: u64) {
         match self.access {
-            Access::Word64 {
-                shift,
-                mask,
-                big_endian,
-            } => {
+            Access::Word64 { shift, mask, big_endian } => {
                 let word: [u8; 8] = payload[..8].try_into().expect("8 of 64 bytes");
-                let word = if big_endian {
-                    u64::from_be_bytes(word)
-                } else {
-                    u64::from_le_bytes(word)
-                };
+                let word = if big_endian { u64::from_be_bytes(word) } else { u64::from_le_bytes(word) };
                 let word = (word & !(mask << shift)) | ((raw & mask) << shift);
-                let bytes = if big_endian {
-                    word.to_be_bytes()
-                } else {
-                    word.to_le_bytes()
-                };
+                let bytes = if big_endian { word.to_be_bytes() } else { word.to_le_bytes() };
                 payload[..8].copy_from_slice(&bytes);
             }
-            Access::Word128 {
-                window,
-                shift,
-                mask,
-                big_endian,
-            } => {
+            Access::Word128 { window, shift, mask, big_endian } => {
                 let word = load128(payload, window, big_endian);
                 let field = u128::from(mask) << shift;
                 let word = (word & !field) | (u128::from(raw & mask) << shift);
-                let bytes = if big_endian {
-                    word.to_be_bytes()
-                } else {
-                    word.to_le_bytes()
-                };
+                let bytes = if big_endian { word.to_be_bytes() } else { word.to_le_bytes() };
                 payload[window..window + 16].copy_from_slice(&bytes);
             }
         }
@@ -308,10 +245,8 @@ impl SignalLayout {
             ValueType::Unsigned | ValueType::Signed => {
                 let rounded = if number.is_nan() { 0.0 } else { number.round() };
                 let clamped = rounded.clamp(low, high);
-                let saturation = (clamped != rounded || number.is_nan()).then_some(Saturation {
-                    requested: number,
-                    encoded: clamped,
-                });
+                let saturation = (clamped != rounded || number.is_nan())
+                    .then_some(Saturation { requested: number, encoded: clamped });
                 let raw = if self.value_type == ValueType::Signed {
                     (clamped as i64) as u64 & self.mask()
                 } else {
@@ -355,34 +290,19 @@ fn access_for(first: usize, length: u16, order: ByteOrder, payload_len: usize) -
             ByteOrder::Intel => first,
             ByteOrder::Motorola => 64 - (first + len),
         };
-        return Access::Word64 {
-            shift: shift as u32,
-            mask,
-            big_endian,
-        };
+        return Access::Word64 { shift: shift as u32, mask, big_endian };
     }
     let window = (first / 8).min(48);
     let shift = match order {
         ByteOrder::Intel => first - 8 * window,
         ByteOrder::Motorola => 128 - (first + len - 8 * window),
     };
-    Access::Word128 {
-        window,
-        shift: shift as u32,
-        mask,
-        big_endian,
-    }
+    Access::Word128 { window, shift: shift as u32, mask, big_endian }
 }
 
 fn load128(payload: &[u8; 64], window: usize, big_endian: bool) -> u128 {
-    let word: [u8; 16] = payload[window..window + 16]
-        .try_into()
-        .expect("window inside 64 bytes");
-    if big_endian {
-        u128::from_be_bytes(word)
-    } else {
-        u128::from_le_bytes(word)
-    }
+    let word: [u8; 16] = payload[window..window + 16].try_into().expect("window inside 64 bytes");
+    if big_endian { u128::from_be_bytes(word) } else { u128::from_le_bytes(word) }
 }
 
 /// DBC scaling: physical = number × factor + offset.
@@ -459,10 +379,7 @@ mod tests {
         assert_eq!(s(12, 5).extract(&data), 0x0D);
         let m = s(3, 12);
         assert_eq!((m.msb_bit(), m.lsb_bit()), (3, 8));
-        assert_eq!(
-            m.bits().collect::<Vec<_>>(),
-            [3, 2, 1, 0, 15, 14, 13, 12, 11, 10, 9, 8]
-        );
+        assert_eq!(m.bits().collect::<Vec<_>>(), [3, 2, 1, 0, 15, 14, 13, 12, 11, 10, 9, 8]);
     }
 
     #[test]
@@ -498,10 +415,7 @@ mod tests {
     fn encode_saturates_and_reports() {
         let codec = SignalCodec {
             layout: layout(0, 8, ByteOrder::Intel, ValueType::Signed, 1),
-            scaling: Scaling {
-                factor: 0.5,
-                offset: 0.0,
-            },
+            scaling: Scaling { factor: 0.5, offset: 0.0 },
         };
         let mut data = [0u8; 64];
         assert_eq!(codec.encode(&mut data, -10.0), None);
@@ -515,14 +429,8 @@ mod tests {
     #[test]
     fn rejects_what_does_not_fit() {
         let place = |s, l, o, t, d| SignalLayout::new(s, l, o, t, d);
-        assert_eq!(
-            place(0, 0, ByteOrder::Intel, ValueType::Unsigned, 8),
-            Err(LayoutError::BadLength(0))
-        );
-        assert_eq!(
-            place(0, 16, ByteOrder::Intel, ValueType::Float, 8),
-            Err(LayoutError::BadFloatLength(16))
-        );
+        assert_eq!(place(0, 0, ByteOrder::Intel, ValueType::Unsigned, 8), Err(LayoutError::BadLength(0)));
+        assert_eq!(place(0, 16, ByteOrder::Intel, ValueType::Float, 8), Err(LayoutError::BadFloatLength(16)));
         assert!(matches!(
             place(60, 8, ByteOrder::Intel, ValueType::Unsigned, 8),
             Err(LayoutError::EndPastEnd { .. })

@@ -21,12 +21,8 @@ use crate::frame::{CLASSIC_MAX_LEN, CanId, FD_LENGTHS, MAX_EXTENDED_ID, MAX_STAN
 /// Parses and validates a profile's text; `file` is used in error messages.
 pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
     let source = Source { file, text };
-    let raw: RawProfile =
-        toml::from_str(text).map_err(|e| ProfileErrors(vec![syntax_error(&source, &e)]))?;
-    let mut compiler = Compiler {
-        source: &source,
-        errors: Vec::new(),
-    };
+    let raw: RawProfile = toml::from_str(text).map_err(|e| ProfileErrors(vec![syntax_error(&source, &e)]))?;
+    let mut compiler = Compiler { source: &source, errors: Vec::new() };
     let map = compiler.compile(raw);
     if compiler.errors.is_empty() {
         Ok(map)
@@ -40,21 +36,12 @@ fn syntax_error(source: &Source, error: &toml::de::Error) -> ProfileError {
     let span = error.span().unwrap_or(0..0);
     let header = source.enclosing_header(span.start).unwrap_or("(top level)");
     let value = source.snippet(&span);
-    let first_line = error
-        .message()
-        .lines()
-        .next()
-        .unwrap_or("")
-        .trim_end_matches('.');
+    let first_line = error.message().lines().next().unwrap_or("").trim_end_matches('.');
     let (message, hint) = match first_line.split_once(", expected ") {
         Some((what, expected)) => (what.to_owned(), Some(format!("expected {expected}"))),
         None => (first_line.to_owned(), None),
     };
-    let value = if message.starts_with("unknown field") {
-        String::new()
-    } else {
-        value
-    };
+    let value = if message.starts_with("unknown field") { String::new() } else { value };
     let (line, column) = source.line_column(span.start);
     ProfileError {
         file: source.file.to_owned(),
@@ -81,13 +68,7 @@ struct SignalIndex {
 }
 
 impl Compiler<'_> {
-    fn report(
-        &mut self,
-        span: Range<usize>,
-        key_path: String,
-        message: String,
-        hint: Option<String>,
-    ) {
+    fn report(&mut self, span: Range<usize>, key_path: String, message: String, hint: Option<String>) {
         let error = self.source.error(&span, key_path, message, hint);
         self.errors.push(error);
     }
@@ -115,21 +96,12 @@ impl Compiler<'_> {
             codecs: Vec::new(),
             lookup: Vec::new(),
         };
-        let names: Vec<String> = raw
-            .bus
-            .iter()
-            .map(|b| b.get_ref().name.get_ref().clone())
-            .collect();
+        let names: Vec<String> = raw.bus.iter().map(|b| b.get_ref().name.get_ref().clone()).collect();
         for message in &raw.message {
             self.compile_message(&mut map, &names, message);
         }
         self.check_duplicate_ids(&map, &raw.message);
-        map.lookup = map
-            .messages
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (m.bus, m.id, i))
-            .collect();
+        map.lookup = map.messages.iter().enumerate().map(|(i, m)| (m.bus, m.id, i)).collect();
         map.lookup.sort();
         map.codecs = map.signals.iter().map(|s| s.codec).collect();
         let index = signal_index(&map, &raw.message);
@@ -141,25 +113,13 @@ impl Compiler<'_> {
             self.compile_discrete(&mut map, &index, &mut roles_seen, discrete);
         }
         for output in &raw.output {
-            self.compile_output(
-                &mut map,
-                &index,
-                &mut roles_seen,
-                output,
-                RoleKind::Quantity,
-            );
+            self.compile_output(&mut map, &index, &mut roles_seen, output, RoleKind::Quantity);
         }
         for lamp in &raw.lamp {
             self.compile_lamp(&mut map, &index, &mut roles_seen, lamp);
         }
         for axis in &raw.motion_axis {
-            self.compile_output(
-                &mut map,
-                &index,
-                &mut roles_seen,
-                axis,
-                RoleKind::MotionAxis,
-            );
+            self.compile_output(&mut map, &index, &mut roles_seen, axis, RoleKind::MotionAxis);
         }
         map
     }
@@ -170,18 +130,9 @@ impl Compiler<'_> {
             let bus = bus.get_ref();
             let name = bus.name.get_ref();
             if buses.iter().any(|b| &b.name == name) {
-                self.report(
-                    bus.name.span(),
-                    format!("bus[{name}].name"),
-                    "bus name used twice".into(),
-                    None,
-                );
+                self.report(bus.name.span(), format!("bus[{name}].name"), "bus name used twice".into(), None);
             }
-            buses.push(Bus {
-                name: name.clone(),
-                description: bus.description.clone(),
-                fd: bus.fd,
-            });
+            buses.push(Bus { name: name.clone(), description: bus.description.clone(), fd: bus.fd });
         }
         buses
     }
@@ -196,12 +147,7 @@ impl Compiler<'_> {
         let name = raw.name.get_ref().clone();
         let path = format!("message[{name}]");
         if map.messages.iter().any(|m| m.name == name) {
-            self.report(
-                raw.name.span(),
-                format!("{path}.name"),
-                "message name used twice".into(),
-                None,
-            );
+            self.report(raw.name.span(), format!("{path}.name"), "message name used twice".into(), None);
         }
         let bus = self.resolve_bus(bus_names, &raw.bus, &path);
         let fd = bus.is_some_and(|b| map.buses[b].fd);
@@ -211,9 +157,7 @@ impl Compiler<'_> {
         let message_index = map.messages.len();
         let first_signal = map.signals.len();
         for signal in &raw.signal {
-            if let Some(compiled) =
-                self.compile_signal(signal, message_index, usize::from(dlc), &path)
-            {
+            if let Some(compiled) = self.compile_signal(signal, message_index, usize::from(dlc), &path) {
                 map.signals.push(compiled);
             }
         }
@@ -231,12 +175,7 @@ impl Compiler<'_> {
         });
     }
 
-    fn resolve_bus(
-        &mut self,
-        names: &[String],
-        bus: &Spanned<String>,
-        path: &str,
-    ) -> Option<usize> {
+    fn resolve_bus(&mut self, names: &[String], bus: &Spanned<String>, path: &str) -> Option<usize> {
         let found = names.iter().position(|n| n == bus.get_ref());
         if found.is_none() {
             let hint = if names.is_empty() {
@@ -244,12 +183,7 @@ impl Compiler<'_> {
             } else {
                 format!("known buses: {}", names.join(", "))
             };
-            self.report(
-                bus.span(),
-                format!("{path}.bus"),
-                "no [[bus]] has this name".into(),
-                Some(hint),
-            );
+            self.report(bus.span(), format!("{path}.bus"), "no [[bus]] has this name".into(), Some(hint));
         }
         found
     }
@@ -283,10 +217,7 @@ impl Compiler<'_> {
     fn check_dlc(&mut self, dlc: &Spanned<u8>, fd: bool, path: &str) -> u8 {
         let value = *dlc.get_ref();
         let (ok, hint) = if fd {
-            (
-                FD_LENGTHS.contains(&value),
-                "a can fd bus takes 0..=8, 12, 16, 20, 24, 32, 48 or 64",
-            )
+            (FD_LENGTHS.contains(&value), "a can fd bus takes 0..=8, 12, 16, 20, 24, 32, 48 or 64")
         } else {
             (
                 usize::from(value) <= CLASSIC_MAX_LEN,
@@ -368,13 +299,8 @@ impl Compiler<'_> {
             Some(raw::RawValueType::Float) => ValueType::Float,
             Some(raw::RawValueType::Unsigned) | None => ValueType::Unsigned,
         };
-        let layout = SignalLayout::new(
-            *raw.start_bit.get_ref(),
-            *raw.length.get_ref(),
-            order,
-            value_type,
-            dlc,
-        );
+        let layout =
+            SignalLayout::new(*raw.start_bit.get_ref(), *raw.length.get_ref(), order, value_type, dlc);
         let layout = match layout {
             Ok(layout) => layout,
             Err(error) => {
@@ -383,12 +309,7 @@ impl Compiler<'_> {
                     | crate::codec::LayoutError::BadFloatLength(_) => (raw.length.span(), "length"),
                     _ => (raw.start_bit.span(), "start_bit"),
                 };
-                self.report(
-                    span,
-                    format!("{path}.{key}"),
-                    format!("signal '{name}': {error}"),
-                    None,
-                );
+                self.report(span, format!("{path}.{key}"), format!("signal '{name}': {error}"), None);
                 return None;
             }
         };
@@ -418,10 +339,7 @@ impl Compiler<'_> {
         Some(Signal {
             name,
             message,
-            codec: SignalCodec {
-                layout,
-                scaling: Scaling { factor, offset },
-            },
+            codec: SignalCodec { layout, scaling: Scaling { factor, offset } },
             minimum: raw.minimum.as_ref().map(|m| *m.get_ref()),
             maximum: raw.maximum.as_ref().map(|m| *m.get_ref()),
             unit: raw.unit.clone(),
@@ -444,9 +362,7 @@ impl Compiler<'_> {
         let mut values = Vec::new();
         for (key, label) in table.get_ref() {
             match key.parse::<i64>() {
-                Ok(number) if (low..=high).contains(&(number as f64)) => {
-                    values.push((number, label.clone()))
-                }
+                Ok(number) if (low..=high).contains(&(number as f64)) => values.push((number, label.clone())),
                 _ => self.report(
                     table.span(),
                     format!("{path}.values.\"{key}\""),
@@ -470,7 +386,15 @@ impl Compiler<'_> {
                             .iter()
                             .find(|r| r.get_ref().name.get_ref() == &signal.name)
                             .map_or(0..0, |r| r.get_ref().start_bit.span());
-                        self.report(span.clone(), format!("{path}.signal[{}].start_bit", signal.name), format!("signal '{}' overlaps signal '{other}' at bit {bit}", signal.name), Some("each bit belongs to one signal; see `hilbridge map show` for the layout".into()));
+                        self.report(
+                            span.clone(),
+                            format!("{path}.signal[{}].start_bit", signal.name),
+                            format!("signal '{}' overlaps signal '{other}' at bit {bit}", signal.name),
+                            Some(
+                                "each bit belongs to one signal; see `hilbridge map show` for the layout"
+                                    .into(),
+                            ),
+                        );
                         break;
                     }
                     None => owner[usize::from(bit)] = Some(index),
@@ -481,9 +405,7 @@ impl Compiler<'_> {
 
     fn check_duplicate_ids(&mut self, map: &ChannelMap, raw: &[Spanned<raw::RawMessage>]) {
         for (i, message) in map.messages.iter().enumerate() {
-            let earlier = map.messages[..i]
-                .iter()
-                .find(|m| m.bus == message.bus && m.id == message.id);
+            let earlier = map.messages[..i].iter().find(|m| m.bus == message.bus && m.id == message.id);
             if let Some(first) = earlier {
                 let bus = map.buses.get(message.bus).map_or("?", |b| b.name.as_str());
                 self.report(
@@ -508,11 +430,8 @@ impl Compiler<'_> {
         seen: &mut HashMap<RoleId, String>,
     ) -> Option<RoleId> {
         let name = role.get_ref();
-        let key = if matches!(kind, RoleKind::AnalogInput | RoleKind::DiscreteInput) {
-            "role"
-        } else {
-            "quantity"
-        };
+        let key =
+            if matches!(kind, RoleKind::AnalogInput | RoleKind::DiscreteInput) { "role" } else { "quantity" };
         let Some(id) = roles::find(name) else {
             let hint = format!("closest: {}", roles::closest(name, kind).join(", "));
             self.report(
@@ -569,12 +488,7 @@ impl Compiler<'_> {
             } else {
                 format!("closest: {}", closest.join(", "))
             };
-            self.report(
-                signal.span(),
-                format!("{path}.signal"),
-                "no such signal".into(),
-                Some(hint),
-            );
+            self.report(signal.span(), format!("{path}.signal"), "no such signal".into(), Some(hint));
             return None;
         };
         let message = &map.messages[map.signals[found].message];
@@ -614,43 +528,35 @@ impl Compiler<'_> {
         let path = format!("analog[{}]", raw.role.get_ref());
         let role = self.resolve_role(&raw.role, RoleKind::AnalogInput, &path, seen);
         let signal = self.resolve_signal(map, index, &raw.signal, Direction::FromRig, &path);
-        let curve = self.compile_curve(
-            &spanned.span(),
-            &raw.raw,
-            &raw.eng,
-            &raw.table,
-            ("raw", "eng"),
-            &path,
-        );
+        let curve =
+            self.compile_curve(&spanned.span(), &raw.raw, &raw.eng, &raw.table, ("raw", "eng"), &path);
         let (Some(role), Some(signal), Some(curve)) = (role, signal, curve) else {
             return;
         };
         let (low, high) = curve.y_range();
         let deadband = raw.deadband.as_ref().map_or(0.0, |d| *d.get_ref());
         if let Some(d) = &raw.deadband
-            && (deadband < 0.0
-                || (high > 0.0 && deadband >= high)
-                || (low < 0.0 && deadband >= -low))
+            && (deadband < 0.0 || (high > 0.0 && deadband >= high) || (low < 0.0 && deadband >= -low))
         {
-            self.report(d.span(), format!("{path}.deadband"), format!("deadband must be at least 0 and inside the range {low}..{high} on each side of zero"), None);
+            self.report(
+                d.span(),
+                format!("{path}.deadband"),
+                format!(
+                    "deadband must be at least 0 and inside the range {low}..{high} on each side of zero"
+                ),
+                None,
+            );
         }
         if let Some(tau) = &raw.filter_tau_ms {
             self.check_positive(tau, format!("{path}.filter_tau_ms"));
         }
         let message = &map.messages[map.signals[signal].message];
         let critical = raw.critical.as_ref().is_some_and(|c| *c.get_ref());
-        if let Some(flag) = raw
-            .critical
-            .as_ref()
-            .filter(|_| critical && message.timeout_ms.is_none())
-        {
+        if let Some(flag) = raw.critical.as_ref().filter(|_| critical && message.timeout_ms.is_none()) {
             self.report(
                 flag.span(),
                 format!("{path}.critical"),
-                format!(
-                    "a critical input needs timeout_ms on message '{}'",
-                    message.name
-                ),
+                format!("a critical input needs timeout_ms on message '{}'", message.name),
                 Some("add timeout_ms to the message, or set critical = false".into()),
             );
         }
@@ -729,30 +635,16 @@ impl Compiler<'_> {
             return;
         }
         map.signals[signal].channel = Some(Channel::Lamp(map.lamps.len()));
-        map.lamps.push(LampOutput {
-            quantity,
-            signal,
-            active_low: raw.active_low,
-            neutral: raw.neutral,
-        });
+        map.lamps.push(LampOutput { quantity, signal, active_low: raw.active_low, neutral: raw.neutral });
     }
 
-    fn check_one_bit(
-        &mut self,
-        map: &ChannelMap,
-        signal: usize,
-        name: &Spanned<String>,
-        path: &str,
-    ) -> bool {
+    fn check_one_bit(&mut self, map: &ChannelMap, signal: usize, name: &Spanned<String>, path: &str) -> bool {
         let length = map.signals[signal].codec.layout.length();
         if length != 1 {
             self.report(
                 name.span(),
                 format!("{path}.signal"),
-                format!(
-                    "a button or lamp needs a 1-bit signal; '{}' has {length} bits",
-                    name.get_ref()
-                ),
+                format!("a button or lamp needs a 1-bit signal; '{}' has {length} bits", name.get_ref()),
                 Some("give the bit its own signal with length = 1".into()),
             );
         }
@@ -771,18 +663,11 @@ impl Compiler<'_> {
         let path = format!("{}[{}]", kind.table(), raw.quantity.get_ref());
         let quantity = self.resolve_role(&raw.quantity, kind, &path, seen);
         let signal = self.resolve_signal(map, index, &raw.signal, Direction::ToRig, &path);
-        let curve = self.compile_curve(
-            &spanned.span(),
-            &raw.eng,
-            &raw.raw,
-            &raw.table,
-            ("eng", "raw"),
-            &path,
-        );
+        let curve =
+            self.compile_curve(&spanned.span(), &raw.eng, &raw.raw, &raw.table, ("eng", "raw"), &path);
         self.check_output_limits(raw, kind, &path);
         let neutral = self.check_neutral(spanned, curve.as_ref(), &path);
-        let (Some(quantity), Some(signal), Some(curve), Some(neutral)) =
-            (quantity, signal, curve, neutral)
+        let (Some(quantity), Some(signal), Some(curve), Some(neutral)) = (quantity, signal, curve, neutral)
         else {
             return;
         };
@@ -843,10 +728,7 @@ impl Compiler<'_> {
                 spanned.span(),
                 format!("{path}.neutral"),
                 "an output needs a neutral value".into(),
-                Some(
-                    "the value sent while inactive and ramped to on a fault, e.g. neutral = 0.0"
-                        .into(),
-                ),
+                Some("the value sent while inactive and ramped to on a fault, e.g. neutral = 0.0".into()),
             );
             return None;
         };
@@ -866,32 +748,19 @@ impl Compiler<'_> {
         Some(value)
     }
 
-    fn check_fits_signal(
-        &mut self,
-        signal: &Signal,
-        curve: &Curve,
-        raw: &raw::RawOutput,
-        path: &str,
-    ) {
+    fn check_fits_signal(&mut self, signal: &Signal, curve: &Curve, raw: &raw::RawOutput, path: &str) {
         let (low, high) = curve.y_range();
         let (min_number, max_number) = signal.codec.layout.integer_range();
         let Scaling { factor, offset } = signal.codec.scaling;
         let (a, b) = (min_number * factor + offset, max_number * factor + offset);
         let (can_low, can_high) = (a.min(b), a.max(b));
         if low < can_low || high > can_high {
-            let span = raw
-                .raw
-                .as_ref()
-                .map(|r| r.span())
-                .or(raw.table.as_ref().map(|t| t.span()))
-                .unwrap_or(0..0);
+            let span =
+                raw.raw.as_ref().map(|r| r.span()).or(raw.table.as_ref().map(|t| t.span())).unwrap_or(0..0);
             self.report(
                 span.clone(),
                 format!("{path}.raw"),
-                format!(
-                    "signal '{}' holds {can_low}..{can_high}, not {low}..{high}",
-                    signal.name
-                ),
+                format!("signal '{}' holds {can_low}..{can_high}, not {low}..{high}", signal.name),
                 Some("widen the signal or narrow the raw range".into()),
             );
         }
@@ -915,7 +784,14 @@ impl Compiler<'_> {
                 Curve::table(points, x_name, y_name).map_err(|e| (e, table.span()))
             }
             _ => {
-                self.report(entry.clone(), format!("{path}.{x_name}"), format!("give either {x_name} and {y_name} (two-point linear) or table, not both or neither"), Some(format!("e.g. {x_name} = [0, 4095] and {y_name} = [-1.0, 1.0]")));
+                self.report(
+                    entry.clone(),
+                    format!("{path}.{x_name}"),
+                    format!(
+                        "give either {x_name} and {y_name} (two-point linear) or table, not both or neither"
+                    ),
+                    Some(format!("e.g. {x_name} = [0, 4095] and {y_name} = [-1.0, 1.0]")),
+                );
                 return None;
             }
         };
@@ -929,12 +805,7 @@ impl Compiler<'_> {
                 } else {
                     y_name
                 };
-                self.report(
-                    span.clone(),
-                    format!("{path}.{key}"),
-                    error.to_string(),
-                    None,
-                );
+                self.report(span.clone(), format!("{path}.{key}"), error.to_string(), None);
                 None
             }
         }
@@ -963,32 +834,18 @@ fn curve_span(
 }
 
 fn signal_index(map: &ChannelMap, raw: &[Spanned<raw::RawMessage>]) -> SignalIndex {
-    let paths: Vec<String> = map
-        .signals
-        .iter()
-        .map(|s| format!("{}.{}", map.messages[s.message].name, s.name))
-        .collect();
-    let by_path: HashMap<String, usize> = paths
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (p.clone(), i))
-        .collect();
+    let paths: Vec<String> =
+        map.signals.iter().map(|s| format!("{}.{}", map.messages[s.message].name, s.name)).collect();
+    let by_path: HashMap<String, usize> = paths.iter().enumerate().map(|(i, p)| (p.clone(), i)).collect();
     let rejected = raw
         .iter()
         .flat_map(|m| {
             let message = m.get_ref().name.get_ref();
-            m.get_ref()
-                .signal
-                .iter()
-                .map(move |s| format!("{message}.{}", s.get_ref().name.get_ref()))
+            m.get_ref().signal.iter().map(move |s| format!("{message}.{}", s.get_ref().name.get_ref()))
         })
         .filter(|path| !by_path.contains_key(path))
         .collect();
-    SignalIndex {
-        by_path,
-        paths,
-        rejected,
-    }
+    SignalIndex { by_path, paths, rejected }
 }
 
 fn kind_noun(kind: RoleKind) -> &'static str {
@@ -1002,10 +859,6 @@ fn kind_noun(kind: RoleKind) -> &'static str {
 }
 
 fn with_article(noun: &str) -> String {
-    let article = if noun.starts_with(['a', 'e', 'i', 'o', 'u']) {
-        "an"
-    } else {
-        "a"
-    };
+    let article = if noun.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" };
     format!("{article} {noun}")
 }

@@ -27,11 +27,7 @@ pub struct ProfileError {
 
 impl fmt::Display for ProfileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}:{}:{}: {}",
-            self.file, self.line, self.column, self.key_path
-        )?;
+        write!(f, "{}:{}:{}: {}", self.file, self.line, self.column, self.key_path)?;
         if !self.value.is_empty() {
             write!(f, " = {}", self.value)?;
         }
@@ -79,11 +75,7 @@ impl fmt::Display for LoadError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             LoadError::Io { file, error } => {
-                write!(
-                    f,
-                    "cannot read profile {file}: {}",
-                    lowercase_first(&error.to_string())
-                )
+                write!(f, "cannot read profile {file}: {}", lowercase_first(&error.to_string()))
             }
             LoadError::Invalid(errors) => write!(f, "{errors}"),
         }
@@ -115,10 +107,7 @@ impl Source<'_> {
     pub fn line_column(&self, offset: usize) -> (usize, usize) {
         let before = &self.text[..offset.min(self.text.len())];
         let line = before.matches('\n').count() + 1;
-        let column = before
-            .rfind('\n')
-            .map_or(before.len(), |nl| before.len() - nl - 1)
-            + 1;
+        let column = before.rfind('\n').map_or(before.len(), |nl| before.len() - nl - 1) + 1;
         (line, column)
     }
 
@@ -155,9 +144,7 @@ impl Source<'_> {
             line,
             column,
             key_path,
-            value: Some(self.snippet(span))
-                .filter(|v| !v.starts_with('['))
-                .unwrap_or_default(),
+            value: Some(self.snippet(span)).filter(|v| !v.starts_with('[')).unwrap_or_default(),
             message,
             hint,
         }
@@ -170,10 +157,7 @@ mod tests {
 
     #[test]
     fn locates_offsets() {
-        let source = Source {
-            file: "x.toml",
-            text: "a = 1\n[[message]]\nid = 3\n",
-        };
+        let source = Source { file: "x.toml", text: "a = 1\n[[message]]\nid = 3\n" };
         assert_eq!(source.line_column(0), (1, 1));
         assert_eq!(source.line_column(23), (3, 6));
         assert_eq!(source.enclosing_header(23), Some("message"));

@@ -136,12 +136,7 @@ impl Signal {
     pub fn label(&self, number: f64) -> Option<&str> {
         let key = number as i64;
         (key as f64 == number)
-            .then(|| {
-                self.values
-                    .iter()
-                    .find(|(k, _)| *k == key)
-                    .map(|(_, l)| l.as_str())
-            })
+            .then(|| self.values.iter().find(|(k, _)| *k == key).map(|(_, l)| l.as_str()))
             .flatten()
     }
 }
@@ -225,19 +220,14 @@ impl ChannelMap {
     /// Reads and compiles a profile file.
     pub fn load(path: &Path) -> Result<ChannelMap, LoadError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io {
-            file: file.clone(),
-            error,
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
         parse(&file, &text).map_err(LoadError::Invalid)
     }
 
     /// The message for an id on one bus, or on any bus when `bus` is `None`.
     pub fn find(&self, bus: Option<usize>, id: CanId) -> Lookup {
-        let matches = self
-            .lookup
-            .iter()
-            .filter(|(b, i, _)| *i == id && bus.is_none_or(|want| want == *b));
+        let matches = self.lookup.iter().filter(|(b, i, _)| *i == id && bus.is_none_or(|want| want == *b));
         let mut found = matches.map(|&(_, _, message)| message);
         match (found.next(), found.next()) {
             (Some(message), None) => Lookup::Found(message),
@@ -248,10 +238,7 @@ impl ChannelMap {
 
     /// The message for an id on a bus, by binary search: the real-time lookup.
     pub fn message_on(&self, bus: usize, id: CanId) -> Option<usize> {
-        self.lookup
-            .binary_search_by(|&(b, i, _)| (b, i).cmp(&(bus, id)))
-            .ok()
-            .map(|at| self.lookup[at].2)
+        self.lookup.binary_search_by(|&(b, i, _)| (b, i).cmp(&(bus, id))).ok().map(|at| self.lookup[at].2)
     }
 
     /// A bus index by name.

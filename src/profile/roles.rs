@@ -73,69 +73,22 @@ impl fmt::Display for RoleId {
     }
 }
 
-const fn role(
-    name: &'static str,
-    kind: RoleKind,
-    unit: &'static str,
-    description: &'static str,
-) -> RoleSpec {
-    RoleSpec {
-        name,
-        kind,
-        unit,
-        description,
-    }
+const fn role(name: &'static str, kind: RoleKind, unit: &'static str, description: &'static str) -> RoleSpec {
+    RoleSpec { name, kind, unit, description }
 }
 
-use RoleKind::{
-    AnalogInput as A, DiscreteInput as D, Indicator as I, MotionAxis as M, Quantity as Q,
-};
+use RoleKind::{AnalogInput as A, DiscreteInput as D, Indicator as I, MotionAxis as M, Quantity as Q};
 
 /// Every role and quantity, grouped as the seeds' rigs group them.
 pub const ROLES: &[RoleSpec] = &[
     // UTNRS maneuvering controls (seed 000, "maneuvering controls").
-    role(
-        "throttle.main",
-        A,
-        "fraction",
-        "main throttle: -1 full astern .. +1 full ahead",
-    ),
-    role(
-        "throttle.athwartship",
-        A,
-        "fraction",
-        "athwartship throttle: -1 port .. +1 starboard",
-    ),
-    role(
-        "throttle.aux_left",
-        A,
-        "fraction",
-        "left auxiliary thruster throttle, -1 .. +1",
-    ),
-    role(
-        "throttle.aux_right",
-        A,
-        "fraction",
-        "right auxiliary thruster throttle, -1 .. +1",
-    ),
-    role(
-        "helm.rudder",
-        A,
-        "deg",
-        "rudder angle control: turns the main thruster shroud, ±90°",
-    ),
-    role(
-        "helm.stern_angle",
-        A,
-        "deg",
-        "stern angle control: tilts the main thruster, ±40°",
-    ),
-    role(
-        "helm.bow_angle",
-        A,
-        "deg",
-        "bow angle control: auxiliary thruster direction, ±90°",
-    ),
+    role("throttle.main", A, "fraction", "main throttle: -1 full astern .. +1 full ahead"),
+    role("throttle.athwartship", A, "fraction", "athwartship throttle: -1 port .. +1 starboard"),
+    role("throttle.aux_left", A, "fraction", "left auxiliary thruster throttle, -1 .. +1"),
+    role("throttle.aux_right", A, "fraction", "right auxiliary thruster throttle, -1 .. +1"),
+    role("helm.rudder", A, "deg", "rudder angle control: turns the main thruster shroud, ±90°"),
+    role("helm.stern_angle", A, "deg", "stern angle control: tilts the main thruster, ±40°"),
+    role("helm.bow_angle", A, "deg", "bow angle control: auxiliary thruster direction, ±90°"),
     role(
         "ballast.variable_pump",
         A,
@@ -143,383 +96,95 @@ pub const ROLES: &[RoleSpec] = &[
         "variable ballast pump: -1 pump out (lighter) .. +1 pump in",
     ),
     // UTNRS ballast, trim and console buttons.
-    role(
-        "ballast.main_flood",
-        D,
-        "bool",
-        "main ballast flood valve: floods the main tanks while on",
-    ),
+    role("ballast.main_flood", D, "bool", "main ballast flood valve: floods the main tanks while on"),
     role("ballast.drop_weight_1", D, "bool", "releases drop weight 1"),
     role("ballast.drop_weight_2", D, "bool", "releases drop weight 2"),
     role("ballast.drop_weight_3", D, "bool", "releases drop weight 3"),
     role("ballast.drop_weight_4", D, "bool", "releases drop weight 4"),
-    role(
-        "trim.pitch_forward",
-        D,
-        "bool",
-        "mercury trim pitch: pump mercury aft → fore while held",
-    ),
-    role(
-        "trim.pitch_aft",
-        D,
-        "bool",
-        "mercury trim pitch: pump mercury fore → aft while held",
-    ),
-    role(
-        "trim.roll_port",
-        D,
-        "bool",
-        "mercury trim roll: pump mercury starboard → port while held",
-    ),
-    role(
-        "trim.roll_starboard",
-        D,
-        "bool",
-        "mercury trim roll: pump mercury port → starboard while held",
-    ),
-    role(
-        "console.zero_mode",
-        D,
-        "bool",
-        "monitor console ZERO MODE pushbutton",
-    ),
-    role(
-        "console.freeze",
-        D,
-        "bool",
-        "monitor console SINK/FREEZE pushbutton",
-    ),
-    role(
-        "console.start",
-        D,
-        "bool",
-        "monitor console START pushbutton: re-initialise surfaced",
-    ),
-    role(
-        "console.arm",
-        D,
-        "bool",
-        "arm switch: outputs follow the simulation while armed",
-    ),
+    role("trim.pitch_forward", D, "bool", "mercury trim pitch: pump mercury aft → fore while held"),
+    role("trim.pitch_aft", D, "bool", "mercury trim pitch: pump mercury fore → aft while held"),
+    role("trim.roll_port", D, "bool", "mercury trim roll: pump mercury starboard → port while held"),
+    role("trim.roll_starboard", D, "bool", "mercury trim roll: pump mercury port → starboard while held"),
+    role("console.zero_mode", D, "bool", "monitor console ZERO MODE pushbutton"),
+    role("console.freeze", D, "bool", "monitor console SINK/FREEZE pushbutton"),
+    role("console.start", D, "bool", "monitor console START pushbutton: re-initialise surfaced"),
+    role("console.arm", D, "bool", "arm switch: outputs follow the simulation while armed"),
     // UTNRS instructor's station.
-    role(
-        "instructor.current_speed",
-        A,
-        "kn",
-        "ocean current speed set by the instructor",
-    ),
-    role(
-        "instructor.current_direction",
-        A,
-        "deg",
-        "direction the ocean current sets towards, 0..360° true",
-    ),
-    role(
-        "instructor.altitude",
-        A,
-        "ft",
-        "altitude voltage input; zero starts zero mode (seed 000)",
-    ),
-    role(
-        "instructor.fail_main_thruster",
-        D,
-        "bool",
-        "emergency: main thruster failed",
-    ),
-    role(
-        "instructor.fail_athwartship_thruster",
-        D,
-        "bool",
-        "emergency: athwartship thruster failed",
-    ),
-    role(
-        "instructor.fail_aux_thrusters",
-        D,
-        "bool",
-        "emergency: both auxiliary thrusters failed",
-    ),
-    role(
-        "instructor.fail_trim_pump",
-        D,
-        "bool",
-        "emergency: mercury trim pumps failed",
-    ),
+    role("instructor.current_speed", A, "kn", "ocean current speed set by the instructor"),
+    role("instructor.current_direction", A, "deg", "direction the ocean current sets towards, 0..360° true"),
+    role("instructor.altitude", A, "ft", "altitude voltage input; zero starts zero mode (seed 000)"),
+    role("instructor.fail_main_thruster", D, "bool", "emergency: main thruster failed"),
+    role("instructor.fail_athwartship_thruster", D, "bool", "emergency: athwartship thruster failed"),
+    role("instructor.fail_aux_thrusters", D, "bool", "emergency: both auxiliary thrusters failed"),
+    role("instructor.fail_trim_pump", D, "bool", "emergency: mercury trim pumps failed"),
     // UTNRS maneuvering instruments (seed 000, all 14, with the seeds' ranges).
     role("instrument.depth", Q, "ft", "depth indicator, 0..9000 ft"),
-    role(
-        "instrument.depth_rate",
-        Q,
-        "ft/min",
-        "depth rate indicator, 0..150 ft/min (positive descending)",
-    ),
-    role(
-        "instrument.fathometer",
-        Q,
-        "ft",
-        "fathometer: altitude above the bottom, 0..6000 ft",
-    ),
-    role(
-        "instrument.heading",
-        Q,
-        "deg",
-        "gyro compass heading, 0..360°",
-    ),
-    role(
-        "instrument.speed_over_bottom",
-        Q,
-        "kn",
-        "speed over bottom, 0..10 kn",
-    ),
-    role(
-        "instrument.speed_through_water",
-        Q,
-        "kn",
-        "speed through water, 0..6 kn",
-    ),
-    role(
-        "instrument.main_thruster_speed",
-        Q,
-        "kn",
-        "main thruster speed, 0..6 kn",
-    ),
-    role(
-        "instrument.side_thruster_speed",
-        Q,
-        "kn",
-        "side (athwartship) thruster speed, 0..2 kn",
-    ),
-    role(
-        "instrument.aux_thruster_speed",
-        Q,
-        "kn",
-        "auxiliary thruster speed, 0..3 kn",
-    ),
+    role("instrument.depth_rate", Q, "ft/min", "depth rate indicator, 0..150 ft/min (positive descending)"),
+    role("instrument.fathometer", Q, "ft", "fathometer: altitude above the bottom, 0..6000 ft"),
+    role("instrument.heading", Q, "deg", "gyro compass heading, 0..360°"),
+    role("instrument.speed_over_bottom", Q, "kn", "speed over bottom, 0..10 kn"),
+    role("instrument.speed_through_water", Q, "kn", "speed through water, 0..6 kn"),
+    role("instrument.main_thruster_speed", Q, "kn", "main thruster speed, 0..6 kn"),
+    role("instrument.side_thruster_speed", Q, "kn", "side (athwartship) thruster speed, 0..2 kn"),
+    role("instrument.aux_thruster_speed", Q, "kn", "auxiliary thruster speed, 0..3 kn"),
     role("instrument.rudder_angle", Q, "deg", "rudder angle, ±90°"),
     role("instrument.stern_angle", Q, "deg", "stern angle, ±40°"),
-    role(
-        "instrument.bow_angle",
-        Q,
-        "deg",
-        "bow (auxiliary thruster) angle, ±90°",
-    ),
+    role("instrument.bow_angle", Q, "deg", "bow (auxiliary thruster) angle, ±90°"),
     role("instrument.pitch", Q, "deg", "pitch angle, ±30°"),
     role("instrument.roll", Q, "deg", "roll angle, ±30°"),
     // UTNRS ballast/trim indicators (all 5) and the monitor console lamps.
-    role(
-        "indicator.main_ballast",
-        I,
-        "bool",
-        "main ballast indicator: tanks flooding or flooded",
-    ),
-    role(
-        "indicator.variable_ballast",
-        I,
-        "bool",
-        "variable ballast indicator: pump running",
-    ),
-    role(
-        "indicator.drop_weight",
-        I,
-        "bool",
-        "drop weight ballast indicator: a weight has been dropped",
-    ),
-    role(
-        "indicator.trim_pitch",
-        I,
-        "bool",
-        "mercury trim pitch indicator: pitch pump running",
-    ),
-    role(
-        "indicator.trim_roll",
-        I,
-        "bool",
-        "mercury trim roll indicator: roll pump running",
-    ),
-    role(
-        "lamp.ready_simulate",
-        I,
-        "bool",
-        "READY SIMULATE: on while the loop holds real time",
-    ),
-    role(
-        "lamp.armed",
-        I,
-        "bool",
-        "outputs armed and following the simulation",
-    ),
-    role(
-        "lamp.fault",
-        I,
-        "bool",
-        "the bridge is in its fault state; re-arm to recover",
-    ),
+    role("indicator.main_ballast", I, "bool", "main ballast indicator: tanks flooding or flooded"),
+    role("indicator.variable_ballast", I, "bool", "variable ballast indicator: pump running"),
+    role("indicator.drop_weight", I, "bool", "drop weight ballast indicator: a weight has been dropped"),
+    role("indicator.trim_pitch", I, "bool", "mercury trim pitch indicator: pitch pump running"),
+    role("indicator.trim_roll", I, "bool", "mercury trim roll indicator: roll pump running"),
+    role("lamp.ready_simulate", I, "bool", "READY SIMULATE: on while the loop holds real time"),
+    role("lamp.armed", I, "bool", "outputs armed and following the simulation"),
+    role("lamp.fault", I, "bool", "the bridge is in its fault state; re-arm to recover"),
     role("lamp.zero_mode", I, "bool", "zero mode active"),
     role("lamp.freeze", I, "bool", "sink/freeze mode active"),
     // Status fields of the bridge (the seeds' MCC clock and error routine).
-    role(
-        "status.mode",
-        Q,
-        "code",
-        "simulation mode: 0 normal, 1 sink/freeze, 2 zero (seed MCC values)",
-    ),
-    role(
-        "status.cycle_counter",
-        Q,
-        "count",
-        "cycles since start (the seeds' internal clock)",
-    ),
+    role("status.mode", Q, "code", "simulation mode: 0 normal, 1 sink/freeze, 2 zero (seed MCC values)"),
+    role("status.cycle_counter", Q, "count", "cycles since start (the seeds' internal clock)"),
     role("status.error_code", Q, "code", "last error code (0 none)"),
-    role(
-        "status.overrun_count",
-        Q,
-        "count",
-        "cycles that overran their deadline",
-    ),
+    role("status.overrun_count", Q, "count", "cycles that overran their deadline"),
     role("status.fault_count", Q, "count", "faults since start"),
     // Motion base axes (the UTNRS cab's six axes).
-    role(
-        "motion.surge",
-        M,
-        "m",
-        "motion base surge, positive forward",
-    ),
-    role(
-        "motion.sway",
-        M,
-        "m",
-        "motion base sway, positive starboard",
-    ),
+    role("motion.surge", M, "m", "motion base surge, positive forward"),
+    role("motion.sway", M, "m", "motion base sway, positive starboard"),
     role("motion.heave", M, "m", "motion base heave, positive down"),
-    role(
-        "motion.roll",
-        M,
-        "deg",
-        "motion base roll, positive starboard down",
-    ),
-    role(
-        "motion.pitch",
-        M,
-        "deg",
-        "motion base pitch, positive nose up",
-    ),
-    role(
-        "motion.yaw",
-        M,
-        "deg",
-        "motion base yaw, positive clockwise from above",
-    ),
+    role("motion.roll", M, "deg", "motion base roll, positive starboard down"),
+    role("motion.pitch", M, "deg", "motion base pitch, positive nose up"),
+    role("motion.yaw", M, "deg", "motion base yaw, positive clockwise from above"),
     // SUB 300 ROV console (seed 002).
-    role(
-        "joystick.x",
-        A,
-        "fraction",
-        "3-axis joystick fore/aft, -1 .. +1 (forward)",
-    ),
-    role(
-        "joystick.y",
-        A,
-        "fraction",
-        "3-axis joystick left/right, -1 .. +1 (starboard)",
-    ),
-    role(
-        "joystick.twist",
-        A,
-        "fraction",
-        "3-axis joystick twist (yaw); trims the heading setpoint ±30°",
-    ),
-    role(
-        "joystick.z",
-        A,
-        "fraction",
-        "Z thumbwheel, -1 up .. +1 down",
-    ),
-    role(
-        "joystick.trim_x",
-        A,
-        "fraction",
-        "trim thumbwheel for surge",
-    ),
+    role("joystick.x", A, "fraction", "3-axis joystick fore/aft, -1 .. +1 (forward)"),
+    role("joystick.y", A, "fraction", "3-axis joystick left/right, -1 .. +1 (starboard)"),
+    role("joystick.twist", A, "fraction", "3-axis joystick twist (yaw); trims the heading setpoint ±30°"),
+    role("joystick.z", A, "fraction", "Z thumbwheel, -1 up .. +1 down"),
+    role("joystick.trim_x", A, "fraction", "trim thumbwheel for surge"),
     role("joystick.trim_y", A, "fraction", "trim thumbwheel for sway"),
-    role(
-        "joystick.trim_yaw",
-        A,
-        "fraction",
-        "trim thumbwheel for yaw",
-    ),
-    role(
-        "heading.setpoint",
-        A,
-        "deg",
-        "heading setpoint selector of the automatic heading control, 0..360°",
-    ),
+    role("joystick.trim_yaw", A, "fraction", "trim thumbwheel for yaw"),
+    role("heading.setpoint", A, "deg", "heading setpoint selector of the automatic heading control, 0..360°"),
     role("camera.pan", A, "fraction", "camera joystick pan, -1 .. +1"),
-    role(
-        "camera.tilt",
-        A,
-        "fraction",
-        "camera joystick tilt, -1 .. +1",
-    ),
-    role(
-        "mode.on",
-        D,
-        "bool",
-        "simulator mode selector ON (off = OFF)",
-    ),
-    role(
-        "mode.initial_condition",
-        D,
-        "bool",
-        "simulator mode selector INITIAL CONDITION",
-    ),
+    role("camera.tilt", A, "fraction", "camera joystick tilt, -1 .. +1"),
+    role("mode.on", D, "bool", "simulator mode selector ON (off = OFF)"),
+    role("mode.initial_condition", D, "bool", "simulator mode selector INITIAL CONDITION"),
     role("mode.run", D, "bool", "simulator mode selector RUN"),
     role("mode.hold", D, "bool", "simulator mode selector HOLD"),
-    role(
-        "rov.thruster_rpm_1",
-        Q,
-        "rpm",
-        "horizontal thruster 1 (forward starboard) rpm",
-    ),
-    role(
-        "rov.thruster_rpm_2",
-        Q,
-        "rpm",
-        "horizontal thruster 2 (forward port) rpm",
-    ),
-    role(
-        "rov.thruster_rpm_3",
-        Q,
-        "rpm",
-        "horizontal thruster 3 (aft port) rpm",
-    ),
-    role(
-        "rov.thruster_rpm_4",
-        Q,
-        "rpm",
-        "horizontal thruster 4 (aft starboard) rpm",
-    ),
+    role("rov.thruster_rpm_1", Q, "rpm", "horizontal thruster 1 (forward starboard) rpm"),
+    role("rov.thruster_rpm_2", Q, "rpm", "horizontal thruster 2 (forward port) rpm"),
+    role("rov.thruster_rpm_3", Q, "rpm", "horizontal thruster 3 (aft port) rpm"),
+    role("rov.thruster_rpm_4", Q, "rpm", "horizontal thruster 4 (aft starboard) rpm"),
     role("rov.thruster_rpm_5", Q, "rpm", "vertical thruster 5 rpm"),
-    role(
-        "rov.heading_setpoint",
-        Q,
-        "deg",
-        "heading setpoint display, 0..360°",
-    ),
+    role("rov.heading_setpoint", Q, "deg", "heading setpoint display, 0..360°"),
     role("rov.heading", Q, "deg", "actual heading display, 0..360°"),
     role("rov.depth", Q, "m", "depth display"),
-    role(
-        "rov.depth_rate",
-        Q,
-        "m/min",
-        "depth rate display (positive descending)",
-    ),
+    role("rov.depth_rate", Q, "m/min", "depth rate display (positive descending)"),
 ];
 
 /// Looks a role up by name.
 pub fn find(name: &str) -> Option<RoleId> {
-    ROLES
-        .iter()
-        .position(|r| r.name == name)
-        .map(|i| RoleId(i as u16))
+    ROLES.iter().position(|r| r.name == name).map(|i| RoleId(i as u16))
 }
 
 /// Up to three names of the given kind closest to `name`, nearest first, for a hint.
@@ -530,9 +195,8 @@ pub fn closest(name: &str, kind: RoleKind) -> Vec<&'static str> {
 
 /// Up to three of `candidates` closest to `name`, nearest first.
 pub fn closest_names<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
-    let mut scored: Vec<(f64, &str)> = candidates
-        .map(|c| (strsim::normalized_damerau_levenshtein(name, c), c))
-        .collect();
+    let mut scored: Vec<(f64, &str)> =
+        candidates.map(|c| (strsim::normalized_damerau_levenshtein(name, c), c)).collect();
     scored.sort_by(|a, b| b.0.total_cmp(&a.0));
     scored.into_iter().take(3).map(|(_, c)| c).collect()
 }
@@ -545,27 +209,14 @@ mod tests {
     fn names_are_unique_and_lowercase() {
         for (i, a) in ROLES.iter().enumerate() {
             assert_eq!(a.name, a.name.to_lowercase());
-            assert!(
-                ROLES[i + 1..].iter().all(|b| b.name != a.name),
-                "{} twice",
-                a.name
-            );
+            assert!(ROLES[i + 1..].iter().all(|b| b.name != a.name), "{} twice", a.name);
         }
     }
 
     #[test]
     fn a_typo_suggests_the_intended_name() {
-        assert_eq!(
-            closest("helm.ruder", RoleKind::AnalogInput)[0],
-            "helm.rudder"
-        );
-        assert_eq!(
-            closest("instrument.dept", RoleKind::Quantity)[0],
-            "instrument.depth"
-        );
-        assert_eq!(
-            find("console.freeze").unwrap().spec().kind,
-            RoleKind::DiscreteInput
-        );
+        assert_eq!(closest("helm.ruder", RoleKind::AnalogInput)[0], "helm.rudder");
+        assert_eq!(closest("instrument.dept", RoleKind::Quantity)[0], "instrument.depth");
+        assert_eq!(find("console.freeze").unwrap().spec().kind, RoleKind::DiscreteInput);
     }
 }
