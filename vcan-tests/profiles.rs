@@ -89,13 +89,21 @@ fn a_missing_file_is_named_with_the_reason() {
 fn hw_profiles_readme_documents_every_key_and_role() {
     let readme = std::fs::read_to_string(repo_path("hw-profiles/README.md")).unwrap();
     let mirror = std::fs::read_to_string(repo_path("src/profile/raw.rs")).unwrap();
-    let keys = mirror.lines().filter_map(|l| l.trim().strip_prefix("pub ")).filter_map(|l| l.split_once(':')).map(|(k, _)| k);
+    let keys = mirror
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("pub "))
+        .filter_map(|l| l.split_once(':'))
+        .map(|(k, _)| k);
     for key in keys {
         let documented = [format!("| `{key}` |"), format!("`[{key}]`"), format!("`[[{key}]]`")];
         assert!(documented.iter().any(|form| readme.contains(form)), "key `{key}` is not documented");
     }
     for role in hilbridge::profile::ROLES {
-        assert!(readme.contains(&format!("| `{}` | {} |", role.name, role.unit)), "role {} is not documented", role.name);
+        assert!(
+            readme.contains(&format!("| `{}` | {} |", role.name, role.unit)),
+            "role {} is not documented",
+            role.name
+        );
     }
     let start = readme.find("```toml\n").unwrap() + 8;
     let example = &readme[start..start + readme[start..].find("```").unwrap()];

@@ -31,7 +31,14 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
         MapCommand::Roles => {
             let mut out = io::stdout().lock();
             for role in roles::ROLES {
-                writeln!(out, "{:<40} [[{}]] {:<9} {}", role.name, role.kind.table(), role.unit, role.description)?;
+                writeln!(
+                    out,
+                    "{:<40} [[{}]] {:<9} {}",
+                    role.name,
+                    role.kind.table(),
+                    role.unit,
+                    role.description
+                )?;
             }
             Ok(ExitCode::SUCCESS)
         }
