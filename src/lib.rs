@@ -13,9 +13,12 @@
 //! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
 //! - [`profile`]: channel-map profiles, loaded in two stages (serde mirror, then a validated,
 //!   index-based [`profile::ChannelMap`]), and the one list of roles and quantities.
+//! - [`transport`]: the seam to the bus: a non-blocking trait for the cycle, an async one for
+//!   tools; SocketCAN (Linux) and an in-process virtual bus behind it.
 #![deny(missing_docs, missing_debug_implementations)]
 
 pub mod candump;
 pub mod codec;
 pub mod frame;
 pub mod profile;
+pub mod transport;

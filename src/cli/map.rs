@@ -9,11 +9,11 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 
+use super::decode::{DecodeTally, decode_record};
 use super::{MapCommand, number, show};
-use hilbridge::candump::{self, LogRecord};
-use hilbridge::codec::decode_message;
-use hilbridge::frame::{Frame, FrameKind};
-use hilbridge::profile::{Channel, ChannelMap, LoadError, Lookup, roles};
+use hilbridge::candump;
+use hilbridge::frame::Frame;
+use hilbridge::profile::{ChannelMap, LoadError, roles};
 
 pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
     match command {
@@ -48,7 +48,7 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
     }
 }
 
-fn load(path: &Path) -> Result<ChannelMap> {
+pub(super) fn load(path: &Path) -> Result<ChannelMap> {
     ChannelMap::load(path).map_err(|error| match error {
         LoadError::Invalid(errors) => {
             anyhow::anyhow!(
@@ -87,15 +87,6 @@ fn check(profiles: &[std::path::PathBuf]) -> ExitCode {
     if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) }
 }
 
-/// Counts of what a decode run saw, printed at the end of a stdin run.
-#[derive(Default)]
-struct DecodeTally {
-    decoded: usize,
-    unknown: usize,
-    malformed: usize,
-    unreadable: usize,
-}
-
 fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>) -> Result<ExitCode> {
     let bus = match bus {
         Some(name) => Some(map.bus_index(name).with_context(|| {
@@ -109,14 +100,14 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>) -> Result<Exit
     if !frames.is_empty() {
         for text in frames {
             let record = candump::parse_line(text)?.with_context(|| "an empty frame argument")?;
-            decode_record(&mut out, map, bus, &record, &mut tally)?;
+            decode_record(&mut out, Some(map), bus, &record, &mut tally)?;
         }
         return Ok(ExitCode::SUCCESS);
     }
     for (number, line) in io::stdin().lock().lines().enumerate() {
         let line = line.context("reading stdin")?;
         match candump::parse_line(&line) {
-            Ok(Some(record)) => decode_record(&mut out, map, bus, &record, &mut tally)?,
+            Ok(Some(record)) => decode_record(&mut out, Some(map), bus, &record, &mut tally)?,
             Ok(None) => {}
             Err(error) => {
                 tally.unreadable += 1;
@@ -125,97 +116,8 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>) -> Result<Exit
         }
         out.flush()?;
     }
-    eprintln!(
-        "{} decoded, {} unknown id, {} not fitting the map, {} unreadable line(s)",
-        tally.decoded, tally.unknown, tally.malformed, tally.unreadable
-    );
+    eprintln!("{}", tally.summary());
     Ok(ExitCode::SUCCESS)
-}
-
-fn decode_record(
-    out: &mut impl Write,
-    map: &ChannelMap,
-    bus: Option<usize>,
-    record: &LogRecord,
-    tally: &mut DecodeTally,
-) -> Result<()> {
-    let frame = &record.frame;
-    if let Some(stamp) = record.timestamp {
-        write!(out, "({}.{:06}) ", stamp.secs, stamp.nanos / 1000)?;
-    }
-    if let Some(iface) = record.iface {
-        write!(out, "{iface} ")?;
-    }
-    write!(out, "{frame}  ")?;
-    if frame.kind() == FrameKind::Error {
-        tally.decoded += 1;
-        return Ok(writeln!(out, "error frame, class bits 0x{:08X}", frame.id().raw())?);
-    }
-    let message = match map.find(bus, frame.id()) {
-        Lookup::Found(message) => message,
-        Lookup::Unknown => {
-            tally.unknown += 1;
-            return Ok(writeln!(out, "unknown id 0x{:X} (not in the map)", frame.id().raw())?);
-        }
-        Lookup::Ambiguous => {
-            bail!("id 0x{:X} is on several buses of {} (hint: --bus NAME)", frame.id().raw(), map.source)
-        }
-    };
-    let spec = &map.messages[message];
-    let direction = match spec.direction {
-        hilbridge::profile::Direction::FromRig => "from rig",
-        hilbridge::profile::Direction::ToRig => "to rig",
-    };
-    writeln!(out, "{} ({}, {direction})", spec.name, map.buses[spec.bus].name)?;
-    if frame.kind() == FrameKind::Remote {
-        tally.decoded += 1;
-        return Ok(writeln!(out, "  remote request")?);
-    }
-    if frame.len() != usize::from(spec.dlc) {
-        tally.malformed += 1;
-        return Ok(writeln!(
-            out,
-            "  length {} does not fit dlc {} (counted, not decoded)",
-            frame.len(),
-            spec.dlc
-        )?);
-    }
-    tally.decoded += 1;
-    write_signals(out, map, message, frame)
-}
-
-fn write_signals(out: &mut impl Write, map: &ChannelMap, message: usize, frame: &Frame) -> Result<()> {
-    let codecs = map.codecs_of(message);
-    let mut physical = [0.0f64; 512];
-    decode_message(codecs, frame.padded(), &mut physical);
-    let signals = &map.signals[map.messages[message].signals.clone()];
-    for ((signal, codec), &value) in signals.iter().zip(codecs).zip(&physical) {
-        let raw = codec.layout.extract(frame.padded());
-        let digits = usize::from(codec.layout.length()).div_ceil(4);
-        let mut line = format!("  {:<20} raw 0x{raw:0digits$X}  value {}", signal.name, number(value));
-        if !signal.unit.is_empty() {
-            line += &format!(" {}", signal.unit);
-        }
-        if let Some(label) = signal.label(codec.layout.number(raw)) {
-            line += &format!(" \"{label}\"");
-        }
-        if let Some(channel) = signal.channel {
-            line += &format!("  → {}", channel_reading(map, channel, value));
-        }
-        writeln!(out, "{line}")?;
-    }
-    Ok(())
-}
-
-fn channel_reading(map: &ChannelMap, channel: Channel, physical: f64) -> String {
-    let role = map.role_of(channel).spec();
-    let value = map.engineering_value(channel, physical);
-    match channel {
-        Channel::Discrete(_) | Channel::Lamp(_) => {
-            format!("{} = {}", role.name, if value != 0.0 { "active" } else { "inactive" })
-        }
-        _ => format!("{} = {} {}", role.name, number(value), role.unit),
-    }
 }
 
 fn encode(map: &ChannelMap, assignments: &[String]) -> Result<ExitCode> {

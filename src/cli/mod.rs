@@ -4,6 +4,8 @@
 //! `error: ...` with its causes, and exits 2. A command that ran but found problems (an invalid
 //! profile in `map check`) returns exit code 1 itself.
 
+mod bus;
+mod decode;
 mod map;
 mod show;
 
@@ -25,6 +27,41 @@ enum Command {
     /// Inspect channel-map profiles and decode or encode frames by hand.
     #[command(subcommand)]
     Map(MapCommand),
+    /// Watch and poke a bus: candump- and cansend-style tools on the project's transports.
+    #[command(subcommand)]
+    Bus(BusCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum BusCommand {
+    /// Print every frame as a candump -L line, decoded with a profile when given.
+    Dump {
+        /// socketcan:IFACE, virtual:NAME, or an interface name.
+        transport: String,
+        /// Decode frames through this profile.
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// With --profile, only look ids up on this logical bus.
+        #[arg(long)]
+        bus: Option<String>,
+        /// Stop after this many frames.
+        #[arg(long, short = 'n')]
+        count: Option<u64>,
+        /// Stop when no frame arrived for this long.
+        #[arg(long)]
+        idle_timeout_ms: Option<u64>,
+        /// Kernel filter ID:MASK in hex, as candump's (repeatable).
+        #[arg(long = "filter")]
+        filters: Vec<String>,
+    },
+    /// Send frames in cansend syntax (123#DEADBEEF, 1ABCDEF0#00FF, 123##1AABB, 123#R4).
+    Send {
+        /// socketcan:IFACE, virtual:NAME, or an interface name.
+        transport: String,
+        /// The frames, sent in order.
+        #[arg(required = true)]
+        frames: Vec<String>,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -72,6 +109,7 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Map(command) => map::run(command),
+        Command::Bus(command) => bus::run(command),
     };
     match outcome {
         Ok(code) => code,

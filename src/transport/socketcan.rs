@@ -1,0 +1,292 @@
+//! The SocketCAN backend: the kernel's CAN stack through the `socketcan` crate (Linux only).
+//!
+//! One raw CAN FD socket receives classic and FD frames. It is non-blocking for the cycle;
+//! the async side registers the same file descriptor with tokio. Error frames are switched on
+//! and counted by cause; receive timestamps come from `SO_TIMESTAMPNS`. A full transmit queue
+//! (ENOBUFS, or EAGAIN on a full socket buffer) parks the frame as the newest of its id
+//! ([`super::pending`]); parked frames go out first on the next send. An interface that goes
+//! down is reported once as `Down`; reading resumes on the same socket when it comes back up.
+
+use std::io;
+use std::os::fd::{AsRawFd, RawFd};
+use std::sync::Arc;
+use std::time::{Duration, UNIX_EPOCH};
+
+use socketcan::{
+    CanAnyFrame, CanDataFrame, CanErrorFrame, CanFdFrame, CanFdSocket, CanFilter, CanRemoteFrame,
+    EmbeddedFrame, ExtendedId, Id, Socket, SocketOptions, StandardId,
+};
+use tokio::io::unix::AsyncFd;
+
+use super::pending::PendingFrames;
+use super::{
+    AsyncCanTransport, BusError, BusErrorKind, BusState, CanTransport, Health, OpenError, Received,
+    SendOutcome,
+};
+use crate::frame::{CanId, Frame, FrameKind};
+
+/// How to open an interface.
+#[derive(Clone, Debug)]
+pub struct SocketCanOptions {
+    /// Kernel filters as (id, mask) pairs, `candump`'s `<id>:<mask>`; empty accepts all.
+    pub filters: Vec<(u32, u32)>,
+    /// Also receive the frames this socket sends.
+    pub receive_own: bool,
+    /// The socket's receive buffer in bytes (`SO_RCVBUF`), when set.
+    pub receive_buffer_bytes: Option<usize>,
+    /// How many distinct ids may wait for room in the transmit queue.
+    pub pending_capacity: usize,
+}
+
+impl Default for SocketCanOptions {
+    fn default() -> Self {
+        SocketCanOptions {
+            filters: Vec::new(),
+            receive_own: false,
+            receive_buffer_bytes: None,
+            pending_capacity: 64,
+        }
+    }
+}
+
+/// The readiness handle tokio polls; it borrows the socket's descriptor, the socket owns it.
+#[derive(Debug)]
+struct Descriptor(RawFd);
+
+impl AsRawFd for Descriptor {
+    fn as_raw_fd(&self) -> RawFd {
+        self.0
+    }
+}
+
+/// A SocketCAN interface as a transport.
+#[derive(Debug)]
+pub struct SocketCanTransport {
+    /// Declared before `socket` so it deregisters before the descriptor closes.
+    reactor: Option<Arc<AsyncFd<Descriptor>>>,
+    socket: CanFdSocket,
+    iface: String,
+    health: Health,
+    pending: PendingFrames,
+}
+
+impl SocketCanTransport {
+    /// Opens and configures a raw CAN FD socket on `iface`.
+    pub fn open(iface: &str, options: &SocketCanOptions) -> Result<SocketCanTransport, OpenError> {
+        let socket = CanFdSocket::open(iface).map_err(|error| open_error(iface, error))?;
+        let configure = |error: io::Error| OpenError::Io { iface: iface.to_owned(), error };
+        socket.set_nonblocking(true).map_err(configure)?;
+        socket.set_error_filter_accept_all().map_err(configure)?;
+        socket.set_recv_timestamp(true).map_err(configure)?;
+        socket.set_recv_own_msgs(options.receive_own).map_err(configure)?;
+        if !options.filters.is_empty() {
+            let filters: Vec<CanFilter> =
+                options.filters.iter().map(|&(id, mask)| CanFilter::new(id, mask)).collect();
+            socket.set_filters(&filters).map_err(configure)?;
+        }
+        if let Some(bytes) = options.receive_buffer_bytes {
+            socket.as_raw_socket().set_recv_buffer_size(bytes).map_err(configure)?;
+        }
+        Ok(SocketCanTransport {
+            reactor: None,
+            socket,
+            iface: iface.to_owned(),
+            health: Health::default(),
+            pending: PendingFrames::new(options.pending_capacity),
+        })
+    }
+
+    /// The interface name.
+    pub fn iface(&self) -> &str {
+        &self.iface
+    }
+
+    fn write_now(&mut self, frame: &Frame) -> io::Result<()> {
+        let id = to_socketcan_id(frame.id());
+        let invalid = || io::Error::from_raw_os_error(libc::EINVAL);
+        match frame.kind() {
+            FrameKind::Classic => {
+                self.socket.write_frame(&CanDataFrame::new(id, frame.data()).ok_or_else(invalid)?)
+            }
+            FrameKind::Remote => {
+                self.socket.write_frame(&CanRemoteFrame::new_remote(id, frame.len()).ok_or_else(invalid)?)
+            }
+            FrameKind::Fd { brs, esi } => {
+                let mut fd = CanFdFrame::new(id, frame.data()).ok_or_else(invalid)?;
+                fd.set_brs(brs);
+                fd.set_esi(esi);
+                self.socket.write_frame(&fd)
+            }
+            FrameKind::Error => self.socket.write_frame(
+                &CanErrorFrame::new_error(frame.id().raw(), frame.data()).map_err(|_| invalid())?,
+            ),
+        }
+    }
+
+    /// Sends parked frames, oldest first, until the queue refuses one again.
+    fn flush_pending(&mut self) -> Result<(), BusError> {
+        while let Some(frame) = self.pending.oldest().copied() {
+            match self.write_now(&frame) {
+                Ok(()) => {
+                    self.pending.pop_oldest();
+                    self.health.tx_frames += 1;
+                }
+                Err(error) if is_queue_full(&error) => return Ok(()),
+                Err(error) => return Err(self.bus_error(&error)),
+            }
+        }
+        Ok(())
+    }
+
+    fn bus_error(&mut self, error: &io::Error) -> BusError {
+        let errno = error.raw_os_error();
+        let kind = match errno {
+            Some(libc::ENETDOWN) => BusErrorKind::Down,
+            Some(libc::ENODEV) | Some(libc::ENXIO) => BusErrorKind::Gone,
+            _ => BusErrorKind::Io,
+        };
+        if matches!(kind, BusErrorKind::Down | BusErrorKind::Gone) {
+            self.health.state = BusState::Down;
+        }
+        BusError { kind, errno }
+    }
+
+    fn reactor(&mut self) -> Result<Arc<AsyncFd<Descriptor>>, BusError> {
+        if self.reactor.is_none() {
+            // SAFETY: the descriptor is `self.socket`'s, which stays open for as long as this
+            // `AsyncFd` lives: the field is declared before `socket`, so it is dropped first,
+            // and the clones handed out live only inside `recv`, which borrows `self`.
+            let registered = unsafe { AsyncFd::register(Descriptor(self.socket.as_raw_fd())) };
+            let fd = registered
+                .map_err(|e| BusError { kind: BusErrorKind::Io, errno: e.into_parts().1.raw_os_error() })?;
+            self.reactor = Some(Arc::new(fd));
+        }
+        Ok(self.reactor.clone().expect("just set"))
+    }
+}
+
+fn open_error(iface: &str, error: io::Error) -> OpenError {
+    if !kernel_has_can() {
+        return OpenError::NoCanInKernel;
+    }
+    match error.raw_os_error() {
+        Some(libc::ENODEV) | Some(libc::ENXIO) => OpenError::NoSuchInterface(iface.to_owned()),
+        Some(libc::EAFNOSUPPORT) | Some(libc::EPROTONOSUPPORT) => OpenError::NoCanInKernel,
+        _ if error.kind() == io::ErrorKind::NotFound => OpenError::NoSuchInterface(iface.to_owned()),
+        _ => OpenError::Io { iface: iface.to_owned(), error },
+    }
+}
+
+/// Whether this kernel can make a CAN socket at all (it cannot where `CONFIG_CAN` is off).
+fn kernel_has_can() -> bool {
+    let domain = socket2::Domain::from(libc::AF_CAN);
+    socket2::Socket::new(domain, socket2::Type::RAW, Some(socket2::Protocol::from(libc::CAN_RAW))).is_ok()
+}
+
+fn is_queue_full(error: &io::Error) -> bool {
+    error.kind() == io::ErrorKind::WouldBlock || error.raw_os_error() == Some(libc::ENOBUFS)
+}
+
+fn to_socketcan_id(id: CanId) -> Id {
+    match id {
+        CanId::Standard(raw) => Id::Standard(StandardId::new(raw).expect("checked at construction")),
+        CanId::Extended(raw) => Id::Extended(ExtendedId::new(raw).expect("checked at construction")),
+    }
+}
+
+fn from_socketcan_id(id: Id) -> CanId {
+    match id {
+        Id::Standard(s) => CanId::Standard(s.as_raw()),
+        Id::Extended(e) => CanId::Extended(e.as_raw()),
+    }
+}
+
+fn from_socketcan_frame(frame: &CanAnyFrame) -> Option<Frame> {
+    match frame {
+        CanAnyFrame::Normal(f) => Frame::classic(from_socketcan_id(f.id()), f.data()).ok(),
+        CanAnyFrame::Remote(f) => Frame::remote(from_socketcan_id(f.id()), f.dlc() as u8).ok(),
+        CanAnyFrame::Error(f) => Frame::error(f.error_bits(), f.data()).ok(),
+        CanAnyFrame::Fd(f) => Frame::fd(from_socketcan_id(f.id()), f.data(), f.is_brs(), f.is_esi()).ok(),
+    }
+}
+
+impl CanTransport for SocketCanTransport {
+    fn try_recv(&mut self) -> Result<Option<Received>, BusError> {
+        match self.socket.read_frame_with_timestamps() {
+            Ok((raw, stamps)) => {
+                let frame = from_socketcan_frame(&raw)
+                    .ok_or(BusError { kind: BusErrorKind::Io, errno: Some(libc::EINVAL) })?;
+                if self.health.state == BusState::Down {
+                    self.health.state = BusState::Active;
+                }
+                self.health.count_received(&frame);
+                let timestamp_ns = stamps
+                    .socket
+                    .and_then(|t| t.duration_since(UNIX_EPOCH).ok())
+                    .map(|d| d.as_nanos() as u64);
+                Ok(Some(Received { frame, timestamp_ns }))
+            }
+            Err(error) if error.kind() == io::ErrorKind::WouldBlock => Ok(None),
+            Err(error) => Err(self.bus_error(&error)),
+        }
+    }
+
+    fn try_send(&mut self, frame: &Frame) -> Result<SendOutcome, BusError> {
+        self.flush_pending()?;
+        if !self.pending.is_empty() {
+            self.pending.park(*frame);
+            return Ok(SendOutcome::Parked);
+        }
+        match self.write_now(frame) {
+            Ok(()) => {
+                self.health.tx_frames += 1;
+                Ok(SendOutcome::Sent)
+            }
+            Err(error) if is_queue_full(&error) => {
+                self.pending.park(*frame);
+                Ok(SendOutcome::Parked)
+            }
+            Err(error) => Err(self.bus_error(&error)),
+        }
+    }
+
+    fn health(&self) -> Health {
+        let mut health = self.health;
+        health.tx_dropped = self.pending.dropped;
+        health.tx_pending = self.pending.len() as u64;
+        health
+    }
+}
+
+impl AsyncCanTransport for SocketCanTransport {
+    async fn recv(&mut self) -> Result<Received, BusError> {
+        let reactor = self.reactor()?;
+        loop {
+            let mut ready = reactor
+                .readable()
+                .await
+                .map_err(|e| BusError { kind: BusErrorKind::Io, errno: e.raw_os_error() })?;
+            match self.try_recv()? {
+                Some(received) => return Ok(received),
+                None => ready.clear_ready(),
+            }
+        }
+    }
+
+    async fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
+        loop {
+            self.flush_pending()?;
+            if self.pending.is_empty() {
+                match self.write_now(frame) {
+                    Ok(()) => {
+                        self.health.tx_frames += 1;
+                        return Ok(());
+                    }
+                    Err(error) if is_queue_full(&error) => {}
+                    Err(error) => return Err(self.bus_error(&error)),
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+    }
+}
