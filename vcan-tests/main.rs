@@ -1,5 +1,5 @@
-//! The integration-test binary: one module per topic. Everything here runs on any host; the
-//! tests that need the kernel's CAN stack join as `vcan` behind the `vcan-tests` feature.
+//! The integration-test binary: one module per topic. Everything but `vcan` runs on any host;
+//! `vcan` needs the kernel's CAN stack and joins behind the `vcan-tests` feature.
 
 /// `hilbridge map ...` run as a user runs it, output asserted.
 mod cli;
@@ -7,6 +7,9 @@ mod cli;
 mod codec;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
+/// Against the real kernel CAN stack: vcan0..vcan3 up, can-utils installed (scripts/vcan-vm).
+#[cfg(all(feature = "vcan-tests", target_os = "linux"))]
+mod vcan;
 
 use std::path::PathBuf;
 

@@ -85,7 +85,7 @@ impl SocketCanTransport {
             socket.set_filters(&filters).map_err(configure)?;
         }
         if let Some(bytes) = options.receive_buffer_bytes {
-            socket.as_raw_socket().set_recv_buffer_size(bytes).map_err(configure)?;
+            set_receive_buffer(&socket, bytes).map_err(configure)?;
         }
         Ok(SocketCanTransport {
             reactor: None,
@@ -175,6 +175,14 @@ fn open_error(iface: &str, error: io::Error) -> OpenError {
         _ if error.kind() == io::ErrorKind::NotFound => OpenError::NoSuchInterface(iface.to_owned()),
         _ => OpenError::Io { iface: iface.to_owned(), error },
     }
+}
+
+/// Sets `SO_RCVBUF`; as root, `SO_RCVBUFFORCE`, which may exceed `net.core.rmem_max`.
+fn set_receive_buffer(socket: &CanFdSocket, bytes: usize) -> io::Result<()> {
+    let value = libc::c_int::try_from(bytes).unwrap_or(libc::c_int::MAX);
+    socket
+        .set_socket_option_int(libc::SOL_SOCKET, libc::SO_RCVBUFFORCE, value)
+        .or_else(|_| socket.as_raw_socket().set_recv_buffer_size(bytes))
 }
 
 /// Whether this kernel can make a CAN socket at all (it cannot where `CONFIG_CAN` is off).

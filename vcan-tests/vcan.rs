@@ -1,0 +1,301 @@
+//! The transport and the CLI against the real kernel CAN stack, cross-checked with can-utils.
+//!
+//! Needs vcan0..vcan3 up with MTU 72 and can-utils on the PATH: `scripts/vcan-up.sh` natively,
+//! or `scripts/vcan-vm` where the host kernel has no CAN. Each test uses its own interface or
+//! runs alone (`--test-threads 1`), since they share the kernel's interfaces.
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::thread;
+use std::time::{Duration, Instant};
+
+use hilbridge::candump;
+use hilbridge::frame::{CanId, Frame};
+use hilbridge::transport::socketcan::{SocketCanOptions, SocketCanTransport};
+use hilbridge::transport::{BusErrorKind, BusState, CanTransport, ErrorClass, OpenError, SendOutcome};
+
+use crate::repo_path;
+
+const MARKER: &str = "7FE#5A5A";
+
+fn open(iface: &str) -> SocketCanTransport {
+    SocketCanTransport::open(iface, &SocketCanOptions::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(program: &str, args: &[&str]) {
+    let status = Command::new(program).args(args).status().unwrap_or_else(|e| panic!("{program}: {e}"));
+    assert!(status.success(), "{program} {args:?}: {status}");
+}
+
+/// The next frame within `timeout`, polling the non-blocking transport.
+fn recv_within(transport: &mut SocketCanTransport, timeout: Duration) -> Option<Frame> {
+    let deadline = Instant::now() + timeout;
+    while Instant::now() < deadline {
+        if let Some(received) = transport.try_recv().expect("receive") {
+            return Some(received.frame);
+        }
+        thread::sleep(Duration::from_millis(1));
+    }
+    None
+}
+
+/// `candump -L IFACE` in the background, its lines read by a thread.
+struct Candump {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+    iface: String,
+}
+
+impl Candump {
+    /// Starts candump and returns once it demonstrably receives (a marker frame came through).
+    fn start(iface: &str) -> Candump {
+        let mut child =
+            Command::new("candump").args(["-L", iface]).stdout(Stdio::piped()).spawn().expect("candump runs");
+        let stdout = child.stdout.take().unwrap();
+        let (tx, lines) = mpsc::channel();
+        thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        let mut candump = Candump { child, lines, iface: iface.to_owned() };
+        candump.sync();
+        candump
+    }
+
+    /// Sends marker frames until candump shows one, then drops everything before it.
+    fn sync(&mut self) {
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while Instant::now() < deadline {
+            run("cansend", &[&self.iface, MARKER]);
+            if let Ok(line) = self.lines.recv_timeout(Duration::from_millis(200))
+                && line.ends_with(MARKER)
+            {
+                while self.lines.recv_timeout(Duration::from_millis(50)).is_ok() {}
+                return;
+            }
+        }
+        panic!("candump on {} never showed the marker frame", self.iface);
+    }
+
+    /// Every frame candump saw until the next marker.
+    fn frames_until_marker(&mut self) -> Vec<Frame> {
+        run("cansend", &[&self.iface, MARKER]);
+        let mut frames = Vec::new();
+        loop {
+            let line = self.lines.recv_timeout(Duration::from_secs(20)).expect("candump line");
+            let frame = candump::parse_line(&line).unwrap().unwrap().frame;
+            if frame.to_string() == MARKER {
+                return frames;
+            }
+            frames.push(frame);
+        }
+    }
+}
+
+impl Drop for Candump {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn sample_frames() -> Vec<Frame> {
+    [
+        "123#DEADBEEF",
+        "1ABCDEF0#00FF",
+        "000#",
+        "7FF#0102030405060708",
+        "00000001#11",
+        "321##1000102030405060708090A0B",
+        "1FFFFFFF##300112233445566778899AABBCCDDEEFF00112233445566778899AABBCCDDEEFF00112233445566778899AABBCCDDEEFF00112233445566778899AABBCCDDEEFF",
+        "456#R",
+    ]
+    .iter()
+    .map(|t| candump::parse_compact(t).unwrap())
+    .collect()
+}
+
+/// Equal frame lists, or a failure naming the first difference (not both whole lists).
+fn assert_same_frames(got: &[Frame], want: &[Frame]) {
+    let first_difference = got.iter().zip(want).position(|(a, b)| a != b);
+    if let Some(at) = first_difference {
+        panic!("frame {at} differs: got {}, want {}", got[at], want[at]);
+    }
+    assert_eq!(got.len(), want.len(), "frame counts differ");
+}
+
+#[test]
+fn frames_sent_through_the_transport_reach_candump_byte_exact() {
+    let mut dump = Candump::start("vcan0");
+    let mut transport = open("vcan0");
+    for frame in sample_frames() {
+        assert_eq!(transport.try_send(&frame), Ok(SendOutcome::Sent), "{frame}");
+    }
+    let seen = dump.frames_until_marker();
+    let expected: Vec<String> = sample_frames().iter().map(ToString::to_string).collect();
+    let seen: Vec<String> = seen.iter().map(ToString::to_string).collect();
+    assert_eq!(seen, expected);
+    assert_eq!(transport.health().tx_frames, 8);
+}
+
+#[test]
+fn frames_from_cansend_arrive_through_the_transport_byte_exact() {
+    let mut transport = open("vcan1");
+    for frame in sample_frames() {
+        run("cansend", &["vcan1", &frame.to_string()]);
+        let got = recv_within(&mut transport, Duration::from_secs(5)).expect("a frame within 5 s");
+        assert_eq!(got, frame, "{got} vs {frame}");
+    }
+    assert_eq!(transport.health().rx_frames, 8);
+}
+
+#[test]
+fn cangen_frames_arrive_exactly_as_candump_saw_them() {
+    let mut dump = Candump::start("vcan2");
+    let options = SocketCanOptions { receive_buffer_bytes: Some(8 << 20), ..Default::default() };
+    let mut transport = SocketCanTransport::open("vcan2", &options).unwrap();
+    run("cangen", &["vcan2", "-n", "300", "-g", "0", "-m", "-e"]);
+    run("cangen", &["vcan2", "-n", "100", "-g", "0", "-f", "-L", "i"]);
+    let seen_by_candump = dump.frames_until_marker();
+    assert_eq!(seen_by_candump.len(), 400);
+    let mut received = Vec::new();
+    while let Some(frame) = recv_within(&mut transport, Duration::from_millis(500)) {
+        if frame.to_string() != MARKER {
+            received.push(frame);
+        }
+    }
+    assert_same_frames(&received, &seen_by_candump);
+    assert!(received.iter().any(|f| f.is_fd()) && received.iter().any(|f| f.id().is_extended()));
+}
+
+#[test]
+fn candump_piped_into_map_decode_reads_what_map_encode_wrote() {
+    let hilbridge = env!("CARGO_BIN_EXE_hilbridge");
+    let profile = repo_path("hw-profiles/utnrs-cab.toml");
+    let profile = profile.to_str().unwrap();
+    let encoded = Command::new(hilbridge)
+        .args(["map", "encode", profile, "helm.rudder=45", "console.freeze=1", "instrument.depth=4500"])
+        .output()
+        .unwrap();
+    let frames: Vec<String> = String::from_utf8(encoded.stdout).unwrap().lines().map(str::to_owned).collect();
+    assert_eq!(frames.len(), 3);
+    let mut candump =
+        Command::new("candump").args(["-L", "vcan3", "-n", "4"]).stdout(Stdio::piped()).spawn().unwrap();
+    let decoder = Command::new(hilbridge)
+        .args(["map", "decode", profile])
+        .stdin(candump.stdout.take().unwrap())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    thread::sleep(Duration::from_millis(500));
+    for frame in frames.iter().chain(std::iter::once(&"7FE#00".to_owned())) {
+        run("cansend", &["vcan3", frame]);
+    }
+    candump.wait().unwrap();
+    let out = decoder.wait_with_output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("rudder               raw 0xBB8  value 3000 counts  → helm.rudder = 45 deg"),
+        "{text}"
+    );
+    assert!(text.contains("freeze               raw 0x0  value 0  → console.freeze = active"), "{text}");
+    assert!(
+        text.contains("depth                raw 0x8000  value 32768  → instrument.depth = 4500.068666 ft"),
+        "{text}"
+    );
+    assert!(text.contains("7FE#00  unknown id 0x7FE (not in the map)"), "{text}");
+    let summary = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        summary.contains("3 decoded, 1 unknown id, 0 not fitting the map, 0 unreadable line(s)"),
+        "{summary}"
+    );
+}
+
+#[test]
+fn interface_down_is_reported_and_reading_resumes_when_it_is_up() {
+    let mut transport = open("vcan1");
+    run("cansend", &["vcan1", "101#01"]);
+    assert_eq!(recv_within(&mut transport, Duration::from_secs(5)).unwrap().to_string(), "101#01");
+    run("ip", &["link", "set", "vcan1", "down"]);
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let error = loop {
+        match transport.try_recv() {
+            Err(error) => break error,
+            Ok(_) if Instant::now() < deadline => thread::sleep(Duration::from_millis(1)),
+            Ok(_) => panic!("no error reported after the interface went down"),
+        }
+    };
+    assert_eq!(error.kind, BusErrorKind::Down, "{error}");
+    assert_eq!(error.to_string(), "the interface is down (network is down (os error 100))");
+    assert_eq!(transport.health().state, BusState::Down);
+    assert_eq!(
+        transport.try_send(&Frame::classic(CanId::Standard(1), &[]).unwrap()).unwrap_err().kind,
+        BusErrorKind::Down
+    );
+    run("ip", &["link", "set", "vcan1", "up"]);
+    run("cansend", &["vcan1", "102#02"]);
+    assert_eq!(recv_within(&mut transport, Duration::from_secs(5)).unwrap().to_string(), "102#02");
+    assert_eq!(transport.health().state, BusState::Active);
+}
+
+#[test]
+fn error_frames_through_the_kernel_are_decoded_by_cause() {
+    let mut receiver = open("vcan2");
+    let mut sender = open("vcan2");
+    let bus_off_and_counters =
+        Frame::error(0x0040 | 0x0004 | 0x0200, &[0, 0x20, 0, 0, 0, 0, 255, 3]).unwrap();
+    sender.try_send(&bus_off_and_counters).unwrap();
+    let got = recv_within(&mut receiver, Duration::from_secs(5)).unwrap();
+    assert_eq!(got, bus_off_and_counters);
+    let health = receiver.health();
+    assert_eq!(health.state, BusState::BusOff);
+    assert_eq!(health.errors.of(ErrorClass::BusOff), 1);
+    assert_eq!(health.errors.of(ErrorClass::Controller), 1);
+    assert_eq!(health.errors.of(ErrorClass::Counters), 1);
+}
+
+#[test]
+fn a_missing_interface_is_named_with_a_hint() {
+    let error = SocketCanTransport::open("vcan9", &SocketCanOptions::default()).unwrap_err();
+    assert!(matches!(error, OpenError::NoSuchInterface(_)));
+    assert_eq!(
+        error.to_string(),
+        "no such CAN interface 'vcan9' (hint: scripts/vcan-up.sh creates vcan0..vcan3)"
+    );
+}
+
+#[test]
+fn a_cangen_flood_loses_no_frame_and_the_counters_say_so() {
+    let options = SocketCanOptions { receive_buffer_bytes: Some(8 << 20), ..Default::default() };
+    let mut transport = SocketCanTransport::open("vcan3", &options).unwrap();
+    let count = 20_000u64;
+    let mut generator = Command::new("cangen")
+        .args(["vcan3", "-g", "0", "-n", &count.to_string(), "-I", "42A", "-L", "8", "-D", "i", "-p", "10"])
+        .spawn()
+        .unwrap();
+    let mut received = 0u64;
+    let mut last: Option<u8> = None;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while received < count && Instant::now() < deadline {
+        match transport.try_recv().unwrap() {
+            Some(r) => {
+                let byte = r.frame.data()[0];
+                if let Some(previous) = last {
+                    assert_eq!(byte, previous.wrapping_add(1), "frame {received} out of order");
+                }
+                last = Some(byte);
+                received += 1;
+            }
+            None => thread::yield_now(),
+        }
+    }
+    assert!(generator.wait().unwrap().success());
+    assert_eq!(received, count, "frames received");
+    let health = transport.health();
+    assert_eq!((health.rx_frames, health.rx_dropped), (count, 0));
+    let mut stdout = std::io::stdout();
+    writeln!(stdout, "flood: {received} of {count} frames received in order").unwrap();
+}
