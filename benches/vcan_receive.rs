@@ -25,7 +25,11 @@ fn main() {
         println!("vcan_receive: no vcan0 here; run scripts/bench-vcan (skipped)");
         return;
     }
-    let options = SocketCanOptions { receive_buffer_bytes: Some(32 << 20), filters: vec![(0x123, 0x7FF)], ..Default::default() };
+    let options = SocketCanOptions {
+        receive_buffer_bytes: Some(32 << 20),
+        filters: vec![(0x123, 0x7FF)],
+        ..Default::default()
+    };
     let mut transport = SocketCanTransport::open("vcan0", &options).expect("open vcan0");
     let mut candump = Command::new("candump")
         .args(["-r", "33554432", "-n", &FRAMES.to_string(), "vcan0,123:7FF"])
@@ -55,8 +59,15 @@ fn main() {
     assert!(candump.wait().unwrap().success());
     let candump_cpu = cpu_time(libc::RUSAGE_CHILDREN) - children_before;
     let per_frame = |cpu: Duration| cpu.as_nanos() as f64 / FRAMES as f64;
-    println!("frames: {received} of {FRAMES} received by the transport, dropped {}", transport.health().rx_dropped);
-    println!("transport: {:.0} frames/s over the flood, {:.0} ns CPU per frame", received as f64 / own_wall.as_secs_f64(), per_frame(own_cpu));
+    println!(
+        "frames: {received} of {FRAMES} received by the transport, dropped {}",
+        transport.health().rx_dropped
+    );
+    println!(
+        "transport: {:.0} frames/s over the flood, {:.0} ns CPU per frame",
+        received as f64 / own_wall.as_secs_f64(),
+        per_frame(own_cpu)
+    );
     println!("candump > /dev/null: {:.0} ns CPU per frame", per_frame(candump_cpu));
     println!("ratio transport/candump CPU per frame: {:.2}", per_frame(own_cpu) / per_frame(candump_cpu));
 }
