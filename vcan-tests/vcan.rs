@@ -40,7 +40,7 @@ fn recv_within(transport: &mut SocketCanTransport, timeout: Duration) -> Option<
     None
 }
 
-/// `candump -L IFACE` in the background, its lines read by a thread.
+/// `candump -L IFACE` in the background with an 8 MiB receive buffer, its lines read by a thread.
 struct Candump {
     child: Child,
     lines: mpsc::Receiver<String>,
@@ -50,8 +50,11 @@ struct Candump {
 impl Candump {
     /// Starts candump and returns once it demonstrably receives (a marker frame came through).
     fn start(iface: &str) -> Candump {
-        let mut child =
-            Command::new("candump").args(["-L", iface]).stdout(Stdio::piped()).spawn().expect("candump runs");
+        let mut child = Command::new("candump")
+            .args(["-L", "-r", "8388608", iface])
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("candump runs");
         let stdout = child.stdout.take().unwrap();
         let (tx, lines) = mpsc::channel();
         thread::spawn(move || {
@@ -156,8 +159,8 @@ fn cangen_frames_arrive_exactly_as_candump_saw_them() {
     let mut dump = Candump::start("vcan2");
     let options = SocketCanOptions { receive_buffer_bytes: Some(8 << 20), ..Default::default() };
     let mut transport = SocketCanTransport::open("vcan2", &options).unwrap();
-    run("cangen", &["vcan2", "-n", "300", "-g", "0", "-m", "-e"]);
-    run("cangen", &["vcan2", "-n", "100", "-g", "0", "-f", "-L", "i"]);
+    run("cangen", &["vcan2", "-n", "300", "-g", "0", "-p", "10", "-m", "-e"]);
+    run("cangen", &["vcan2", "-n", "100", "-g", "0", "-p", "10", "-f", "-L", "i"]);
     let seen_by_candump = dump.frames_until_marker();
     assert_eq!(seen_by_candump.len(), 400);
     let mut received = Vec::new();
