@@ -302,3 +302,21 @@ fn a_cangen_flood_loses_no_frame_and_the_counters_say_so() {
     let mut stdout = std::io::stdout();
     writeln!(stdout, "flood: {received} of {count} frames received in order").unwrap();
 }
+
+#[test]
+fn frames_the_kernel_drops_for_a_slow_reader_are_counted_exactly() {
+    let options = SocketCanOptions { receive_buffer_bytes: Some(4096), ..Default::default() };
+    let mut slow = SocketCanTransport::open("vcan0", &options).unwrap();
+    let count = 2_000u64;
+    run("cangen", &["vcan0", "-g", "0", "-p", "10", "-n", &count.to_string(), "-I", "555", "-L", "8"]);
+    let mut received = 0u64;
+    while let Some(frame) = recv_within(&mut slow, Duration::from_millis(300)) {
+        assert_eq!(frame.id(), CanId::Standard(0x555));
+        received += 1;
+    }
+    run("cansend", &["vcan0", MARKER]);
+    assert_eq!(recv_within(&mut slow, Duration::from_secs(5)).unwrap().to_string(), MARKER);
+    let dropped = slow.health().rx_dropped;
+    assert!(dropped > 0, "a 4 KiB buffer must overflow under a {count}-frame flood");
+    assert_eq!(received + dropped, count, "received {received} + dropped {dropped}");
+}

@@ -2,7 +2,10 @@
 //!
 //! One raw CAN FD socket receives classic and FD frames. It is non-blocking for the cycle;
 //! the async side registers the same file descriptor with tokio. Error frames are switched on
-//! and counted by cause; receive timestamps come from `SO_TIMESTAMPNS`. A full transmit queue
+//! and counted by cause. Frames are read with our own `recvmsg` ([`receive`]) because two of its
+//! control messages matter and the crate reads only one: `SO_TIMESTAMPNS` (the receive time)
+//! and `SO_RXQ_OVFL` (the kernel's count of frames it dropped for this socket, which becomes
+//! `rx_dropped`, so the counter tells the truth when the reader falls behind). A full transmit queue
 //! (ENOBUFS, or EAGAIN on a full socket buffer) parks the frame as the newest of its id
 //! ([`super::pending`]); parked frames go out first on the next send. An interface that goes
 //! down is reported once as `Down`; reading resumes on the same socket when it comes back up.
@@ -10,11 +13,11 @@
 use std::io;
 use std::os::fd::{AsRawFd, RawFd};
 use std::sync::Arc;
-use std::time::{Duration, UNIX_EPOCH};
+use std::time::Duration;
 
 use socketcan::{
-    CanAnyFrame, CanDataFrame, CanErrorFrame, CanFdFrame, CanFdSocket, CanFilter, CanRemoteFrame,
-    EmbeddedFrame, ExtendedId, Id, Socket, SocketOptions, StandardId,
+    CanDataFrame, CanErrorFrame, CanFdFrame, CanFdSocket, CanFilter, CanRemoteFrame, EmbeddedFrame,
+    ExtendedId, Id, Socket, SocketOptions, StandardId,
 };
 use tokio::io::unix::AsyncFd;
 
@@ -78,6 +81,7 @@ impl SocketCanTransport {
         socket.set_nonblocking(true).map_err(configure)?;
         socket.set_error_filter_accept_all().map_err(configure)?;
         socket.set_recv_timestamp(true).map_err(configure)?;
+        socket.set_socket_option_int(libc::SOL_SOCKET, libc::SO_RXQ_OVFL, 1).map_err(configure)?;
         socket.set_recv_own_msgs(options.receive_own).map_err(configure)?;
         if !options.filters.is_empty() {
             let filters: Vec<CanFilter> =
@@ -165,6 +169,83 @@ impl SocketCanTransport {
     }
 }
 
+/// One frame as `recvmsg` returned it, with its control messages.
+struct RawReceive {
+    bytes: usize,
+    frame: libc::canfd_frame,
+    timestamp_ns: Option<u64>,
+    kernel_drops: Option<u32>,
+}
+
+impl RawReceive {
+    /// The frame, by its size on the wire: 16 bytes is classic CAN, 72 is CAN FD.
+    fn frame(&self) -> Option<Frame> {
+        let raw_id = self.frame.can_id;
+        let id = if raw_id & libc::CAN_EFF_FLAG != 0 {
+            CanId::Extended(raw_id & libc::CAN_EFF_MASK)
+        } else {
+            CanId::Standard((raw_id & libc::CAN_SFF_MASK) as u16)
+        };
+        let len = usize::from(self.frame.len).min(64);
+        let data = &self.frame.data[..len];
+        match self.bytes {
+            libc::CAN_MTU if raw_id & libc::CAN_ERR_FLAG != 0 => {
+                Frame::error(raw_id & libc::CAN_ERR_MASK, data).ok()
+            }
+            libc::CAN_MTU if raw_id & libc::CAN_RTR_FLAG != 0 => Frame::remote(id, self.frame.len).ok(),
+            libc::CAN_MTU => Frame::classic(id, data).ok(),
+            libc::CANFD_MTU => {
+                let flags = self.frame.flags;
+                let (brs, esi) = (flags & libc::CANFD_BRS as u8 != 0, flags & libc::CANFD_ESI as u8 != 0);
+                Frame::fd(id, data, brs, esi).ok()
+            }
+            _ => None,
+        }
+    }
+}
+
+/// Reads one frame without blocking, with its receive time and the kernel's drop counter.
+fn receive(fd: RawFd) -> io::Result<RawReceive> {
+    // SAFETY: every pointer handed to recvmsg points into locals that outlive the call; the
+    // buffers are sized by `size_of`, and the control-message walk uses the libc macros over
+    // the length the kernel reports in `msg_controllen`.
+    unsafe {
+        let mut frame: libc::canfd_frame = std::mem::zeroed();
+        let mut iov = libc::iovec {
+            iov_base: (&mut frame as *mut libc::canfd_frame).cast(),
+            iov_len: std::mem::size_of::<libc::canfd_frame>(),
+        };
+        let mut control = [0u64; 16];
+        let mut msg: libc::msghdr = std::mem::zeroed();
+        msg.msg_iov = &mut iov;
+        msg.msg_iovlen = 1;
+        msg.msg_control = control.as_mut_ptr().cast();
+        msg.msg_controllen = std::mem::size_of_val(&control) as _;
+        let bytes = libc::recvmsg(fd, &mut msg, libc::MSG_DONTWAIT);
+        if bytes < 0 {
+            return Err(io::Error::last_os_error());
+        }
+        let mut received =
+            RawReceive { bytes: bytes as usize, frame, timestamp_ns: None, kernel_drops: None };
+        let mut header = libc::CMSG_FIRSTHDR(&msg);
+        while !header.is_null() {
+            let data = libc::CMSG_DATA(header);
+            match ((*header).cmsg_level, (*header).cmsg_type) {
+                (libc::SOL_SOCKET, libc::SO_TIMESTAMPNS) => {
+                    let time = std::ptr::read_unaligned(data.cast::<libc::timespec>());
+                    received.timestamp_ns = Some(time.tv_sec as u64 * 1_000_000_000 + time.tv_nsec as u64);
+                }
+                (libc::SOL_SOCKET, libc::SO_RXQ_OVFL) => {
+                    received.kernel_drops = Some(std::ptr::read_unaligned(data.cast::<u32>()));
+                }
+                _ => {}
+            }
+            header = libc::CMSG_NXTHDR(&msg, header);
+        }
+        Ok(received)
+    }
+}
+
 fn open_error(iface: &str, error: io::Error) -> OpenError {
     if !kernel_has_can() {
         return OpenError::NoCanInKernel;
@@ -202,37 +283,20 @@ fn to_socketcan_id(id: CanId) -> Id {
     }
 }
 
-fn from_socketcan_id(id: Id) -> CanId {
-    match id {
-        Id::Standard(s) => CanId::Standard(s.as_raw()),
-        Id::Extended(e) => CanId::Extended(e.as_raw()),
-    }
-}
-
-fn from_socketcan_frame(frame: &CanAnyFrame) -> Option<Frame> {
-    match frame {
-        CanAnyFrame::Normal(f) => Frame::classic(from_socketcan_id(f.id()), f.data()).ok(),
-        CanAnyFrame::Remote(f) => Frame::remote(from_socketcan_id(f.id()), f.dlc() as u8).ok(),
-        CanAnyFrame::Error(f) => Frame::error(f.error_bits(), f.data()).ok(),
-        CanAnyFrame::Fd(f) => Frame::fd(from_socketcan_id(f.id()), f.data(), f.is_brs(), f.is_esi()).ok(),
-    }
-}
-
 impl CanTransport for SocketCanTransport {
     fn try_recv(&mut self) -> Result<Option<Received>, BusError> {
-        match self.socket.read_frame_with_timestamps() {
-            Ok((raw, stamps)) => {
-                let frame = from_socketcan_frame(&raw)
-                    .ok_or(BusError { kind: BusErrorKind::Io, errno: Some(libc::EINVAL) })?;
+        match receive(self.socket.as_raw_fd()) {
+            Ok(raw) => {
+                let frame =
+                    raw.frame().ok_or(BusError { kind: BusErrorKind::Io, errno: Some(libc::EINVAL) })?;
                 if self.health.state == BusState::Down {
                     self.health.state = BusState::Active;
                 }
                 self.health.count_received(&frame);
-                let timestamp_ns = stamps
-                    .socket
-                    .and_then(|t| t.duration_since(UNIX_EPOCH).ok())
-                    .map(|d| d.as_nanos() as u64);
-                Ok(Some(Received { frame, timestamp_ns }))
+                if let Some(dropped) = raw.kernel_drops {
+                    self.health.rx_dropped = u64::from(dropped);
+                }
+                Ok(Some(Received { frame, timestamp_ns: raw.timestamp_ns }))
             }
             Err(error) if error.kind() == io::ErrorKind::WouldBlock => Ok(None),
             Err(error) => Err(self.bus_error(&error)),
