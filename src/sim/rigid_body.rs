@@ -1,0 +1,128 @@
+//! Fossen's rigid-body terms in NED with ZYX Euler angles: kinematics J(η), Coriolis and
+//! centripetal forces C(ν)ν for any mass matrix, damping D(ν_r)ν_r and restoring forces g(η).
+//!
+//! The Euler-rate kinematics are the standard form
+//!   φ̇ = p + (q sin φ + r cos φ) tan θ,  θ̇ = q cos φ − r sin φ,  ψ̇ = (q sin φ + r cos φ) / cos θ.
+//! Seed 000's equations (4) and (5) read `q cos φ − v sin φ` and `(q sin φ + v cos φ)/cos θ`:
+//! a typo, v (sway velocity) where r (yaw rate) belongs. Its equation (1) for Ż also differs in
+//! the sign of the `u sin θ` term from the NED form used here (ḋ = −u sin θ + ...).
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+/// Cosine of pitch never goes below this in the Euler rates (the ±90° singularity).
+const MIN_COS_PITCH: f64 = 1e-6;
+
+/// The rotation from body to NED for roll φ, pitch θ, yaw ψ.
+pub fn rotation(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
+    let (sf, cf) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = psi.sin_cos();
+    Matrix3::new(
+        cp * ct,
+        -sp * cf + cp * st * sf,
+        sp * sf + cp * cf * st,
+        sp * ct,
+        cp * cf + sf * st * sp,
+        -cp * sf + st * sp * cf,
+        -st,
+        ct * sf,
+        ct * cf,
+    )
+}
+
+/// η̇ = J(η)ν: NED position rates and Euler-angle rates.
+pub fn kinematics(eta: &Vector6<f64>, nu: &Vector6<f64>, rot: &Matrix3<f64>) -> Vector6<f64> {
+    let position_rate = rot * nu.fixed_rows::<3>(0);
+    let (sf, cf) = eta[3].sin_cos();
+    let ct = eta[4].cos();
+    let ct = if ct.abs() < MIN_COS_PITCH { MIN_COS_PITCH.copysign(ct) } else { ct };
+    let tt = eta[4].sin() / ct;
+    let (p, q, r) = (nu[3], nu[4], nu[5]);
+    let yaw_part = q * sf + r * cf;
+    Vector6::new(
+        position_rate[0],
+        position_rate[1],
+        position_rate[2],
+        p + yaw_part * tt,
+        q * cf - r * sf,
+        yaw_part / ct,
+    )
+}
+
+/// C(ν)ν for the skew-symmetric parametrisation of a symmetric mass matrix M:
+/// with a = M11 ν1 + M12 ν2 and b = M21 ν1 + M22 ν2, the force is ν2 × a and the moment
+/// ν1 × a + ν2 × b (Fossen 2011, Theorem 3.2). Used for C_RB(ν) and C_A(ν_r) alike.
+pub fn coriolis(mass: &Matrix6<f64>, nu: &Vector6<f64>) -> Vector6<f64> {
+    let momentum = mass * nu;
+    let a: Vector3<f64> = momentum.fixed_rows::<3>(0).into();
+    let b: Vector3<f64> = momentum.fixed_rows::<3>(3).into();
+    let linear: Vector3<f64> = nu.fixed_rows::<3>(0).into();
+    let angular: Vector3<f64> = nu.fixed_rows::<3>(3).into();
+    let force = angular.cross(&a);
+    let moment = linear.cross(&a) + angular.cross(&b);
+    Vector6::new(force[0], force[1], force[2], moment[0], moment[1], moment[2])
+}
+
+/// D(ν_r)ν_r = D_L ν_r + D_Q |ν_r| ν_r.
+pub fn damping(linear: &Matrix6<f64>, quadratic: &Vector6<f64>, nu_r: &Vector6<f64>) -> Vector6<f64> {
+    linear * nu_r + quadratic.component_mul(&nu_r.map(|v| v.abs() * v))
+}
+
+/// g(η) for a weight W whose moment about the origin is `weight_moment` (Σ Wᵢ rᵢ) and a
+/// buoyancy B acting at r_b, with `down` the NED down axis in body coordinates (Rᵀ e₃).
+pub fn restoring(
+    weight: f64,
+    weight_moment: &Vector3<f64>,
+    buoyancy: f64,
+    r_b: &Vector3<f64>,
+    down: &Vector3<f64>,
+) -> Vector6<f64> {
+    let force = down * (weight - buoyancy);
+    let moment = weight_moment.cross(down) - (r_b * buoyancy).cross(down);
+    -Vector6::new(force[0], force[1], force[2], moment[0], moment[1], moment[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_is_orthonormal_and_yaw_turns_north_to_east() {
+        let rot = rotation(0.3, -0.2, 1.1);
+        assert!((rot * rot.transpose() - Matrix3::identity()).norm() < 1e-12);
+        let east = rotation(0.0, 0.0, std::f64::consts::FRAC_PI_2) * Vector3::x();
+        assert!((east - Vector3::y()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn euler_rates_use_the_yaw_rate_not_the_sway_velocity() {
+        let eta = Vector6::new(0.0, 0.0, 0.0, 0.2, 0.1, 0.0);
+        let sway_only = Vector6::new(0.0, 1.0, 0.0, 0.0, 0.0, 0.0);
+        let rates = kinematics(&eta, &sway_only, &rotation(0.2, 0.1, 0.0));
+        assert_eq!((rates[4], rates[5]), (0.0, 0.0));
+        let yaw_only = Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let rates = kinematics(&eta, &yaw_only, &rotation(0.2, 0.1, 0.0));
+        assert!((rates[4] + 0.2f64.sin()).abs() < 1e-12);
+        assert!((rates[5] - 0.2f64.cos() / 0.1f64.cos()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn coriolis_does_no_work() {
+        let mut mass = Matrix6::from_diagonal(&Vector6::new(10.0, 12.0, 14.0, 3.0, 4.0, 5.0));
+        mass[(1, 5)] = 0.7;
+        mass[(5, 1)] = 0.7;
+        let nu = Vector6::new(1.0, -0.5, 0.3, 0.2, -0.1, 0.4);
+        assert!(coriolis(&mass, &nu).dot(&nu).abs() < 1e-12);
+    }
+
+    #[test]
+    fn restoring_rights_a_heeled_vehicle() {
+        let down = rotation(0.1, 0.0, 0.0).transpose() * Vector3::z();
+        let g = restoring(100.0, &Vector3::zeros(), 100.0, &Vector3::new(0.0, 0.0, -0.5), &down);
+        assert!(
+            g[3] > 0.0,
+            "g is on the left-hand side, so a positive roll moment in g rights a starboard heel"
+        );
+        assert!(g.fixed_rows::<3>(0).norm() < 1e-12);
+    }
+}
