@@ -13,6 +13,8 @@
 //! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
 //! - [`profile`]: channel-map profiles, loaded in two stages (serde mirror, then a validated,
 //!   index-based [`profile::ChannelMap`]), and the one list of roles and quantities.
+//! - [`chart`]: strip charts (SVG) like the seeds' eight-channel recorder.
+//! - [`scenario`]: the offline scenario runner (timed inputs, autopilot holds, samples).
 //! - [`sim`]: the simulation core (the seeds' deep submersible), pure and deterministic.
 //! - [`vehicle`]: vehicle profiles, loaded like channel maps, into the sim's parameters.
 //! - [`transport`]: the seam to the bus: a non-blocking trait for the cycle, an async one for
@@ -20,9 +22,11 @@
 #![deny(missing_docs, missing_debug_implementations)]
 
 pub mod candump;
+pub mod chart;
 pub mod codec;
 pub mod frame;
 pub mod profile;
+pub mod scenario;
 pub mod sim;
 pub mod transport;
 pub mod vehicle;

@@ -7,6 +7,8 @@ mod cli;
 mod codec;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
+/// The shipped scenarios (the seeds' test manoeuvres) and `sim run`.
+mod scenarios;
 /// The simulation core against the seeds' numbers and laws.
 mod sim;
 /// Against the real kernel CAN stack: vcan0..vcan3 up, can-utils installed (scripts/vcan-vm).

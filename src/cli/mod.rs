@@ -8,6 +8,7 @@ mod bus;
 mod decode;
 mod map;
 mod show;
+mod sim;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -30,6 +31,24 @@ enum Command {
     /// Watch and poke a bus: candump- and cansend-style tools on the project's transports.
     #[command(subcommand)]
     Bus(BusCommand),
+    /// Run the simulation core offline.
+    #[command(subcommand)]
+    Sim(SimCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum SimCommand {
+    /// Run a scenario as fast as possible; write CSV and an 8-channel strip chart.
+    Run {
+        /// The scenario (hw-profiles/scenarios/*.toml).
+        scenario: PathBuf,
+        /// Write every output row here as CSV.
+        #[arg(short = 'o', long = "output")]
+        csv: Option<PathBuf>,
+        /// Draw the strip chart here as SVG.
+        #[arg(long)]
+        svg: Option<PathBuf>,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -110,6 +129,9 @@ pub fn run() -> ExitCode {
     let outcome = match cli.command {
         Command::Map(command) => map::run(command),
         Command::Bus(command) => bus::run(command),
+        Command::Sim(SimCommand::Run { scenario, csv, svg }) => {
+            sim::run(&scenario, csv.as_deref(), svg.as_deref())
+        }
     };
     match outcome {
         Ok(code) => code,

@@ -144,11 +144,21 @@ impl Source<'_> {
             line,
             column,
             key_path,
-            value: Some(self.snippet(span)).filter(|v| !v.starts_with('[')).unwrap_or_default(),
+            value: Some(self.snippet(span)).filter(|v| !is_table_header(v)).unwrap_or_default(),
             message,
             hint,
         }
     }
+}
+
+/// True for `[name]` or `[[name.sub]]`: an error located at a whole table, which has no value
+/// of its own to quote (unlike an array value such as `["a"]` or `[[0, 1], [2, 3]]`).
+fn is_table_header(text: &str) -> bool {
+    let name = text.trim_start_matches('[').trim_end_matches(']');
+    text.starts_with('[')
+        && !name.is_empty()
+        && name.chars().any(|c| c.is_ascii_alphabetic())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.' || c == '-')
 }
 
 #[cfg(test)]
@@ -162,5 +172,15 @@ mod tests {
         assert_eq!(source.line_column(23), (3, 6));
         assert_eq!(source.enclosing_header(23), Some("message"));
         assert_eq!(source.snippet(&(23..24)), "3");
+    }
+
+    #[test]
+    fn tells_table_headers_from_array_values() {
+        assert!(is_table_header("[[message]]") && is_table_header("[message.signal]"));
+        assert!(
+            !is_table_header("[\"depth_ft\"]")
+                && !is_table_header("[[0, 1], [2, 3]]")
+                && !is_table_header("[1]")
+        );
     }
 }

@@ -424,7 +424,7 @@ fn buoyancy_at(p: &VehicleParams, d: f64) -> f64 {
 }
 
 /// Floating at rest on the surface with the surfaced weight, at `position` (north, east).
-fn surfaced_state(p: &VehicleParams, position: Vector3<f64>) -> State {
+pub fn surfaced_state(p: &VehicleParams, position: Vector3<f64>) -> State {
     let floating_fraction = (p.surfaced_weight_n() / p.buoyancy_n).clamp(0.0, 1.0);
     let depth = floating_fraction * p.height_m - p.height_m / 2.0;
     State {

@@ -124,7 +124,7 @@ impl Checker<'_> {
                 None,
             );
         }
-        VehicleParams {
+        let params = VehicleParams {
             name: raw.vehicle.name.clone(),
             mass_kg: buoyancy_n / gravity,
             inertia: Matrix3::from_diagonal(&Vector3::new(inertia[0], inertia[1], inertia[2])),
@@ -141,7 +141,16 @@ impl Checker<'_> {
             floor_depth_m: self.positive(&raw.environment.floor_depth_ft, "environment.floor_depth_ft") * FT,
             cab_reference: self.finite_vector(&raw.hull.cab_reference_ft, "hull.cab_reference_ft") * FT,
             gravity,
+        };
+        if (params.rigid_body_mass() + params.added_mass).try_inverse().is_none() {
+            self.report(
+                hydro.added_mass.span(),
+                "hydrodynamics.added_mass",
+                "M_RB + M_A is singular",
+                Some("check the inertia and the added mass"),
+            );
         }
+        params
     }
 
     fn matrix(&mut self, value: &Spanned<[[f64; 6]; 6]>, key: &str, symmetric: bool) -> Matrix6<f64> {
