@@ -1,0 +1,62 @@
+//! Cost of one simulation step of the UTNRS submersible: RK4 (four derivative evaluations) and
+//! AB2 (one), in a steady submerged turn with the trim pump and flooding running, and the
+//! allocations per step counted by this binary's own counting allocator.
+//! Run: `cargo bench --bench sim_step`.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::hint::black_box;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hilbridge::sim::{Controls, Integrator, Submersible};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator, adding a counter.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn vehicle() -> Submersible {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/hw-profiles/vehicles/utnrs.toml");
+    let params = hilbridge::vehicle::load(std::path::Path::new(path)).unwrap();
+    Submersible::new(params, Integrator::Rk4).unwrap()
+}
+
+fn steps(c: &mut Criterion) {
+    let controls = Controls {
+        throttle_main: 0.8,
+        rudder_deg: 20.0,
+        trim_pitch: 1,
+        main_ballast_flood: true,
+        ..Controls::default()
+    };
+    let mut group = c.benchmark_group("sim_step");
+    for (name, integrator) in [("rk4", Integrator::Rk4), ("ab2", Integrator::AdamsBashforth2)] {
+        let params = vehicle().params().clone();
+        let mut sub = Submersible::new(params, integrator).unwrap();
+        group.bench_function(name, |b| b.iter(|| sub.step(black_box(&controls), 0.01)));
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for _ in 0..100_000 {
+            sub.step(&controls, 0.01);
+        }
+        let per_step = (ALLOCATIONS.load(Ordering::SeqCst) - before) as f64 / 100_000.0;
+        eprintln!("{name}: {per_step} allocations per step over 100,000 steps");
+    }
+    group.finish();
+}
+
+criterion_group!(benches, steps);
+criterion_main!(benches);

@@ -1,0 +1,98 @@
+//! The hot paths allocate nothing once running: a counting global allocator (this test binary's
+//! own) watches the simulation step under both integrators, the instruments and cues, the codec
+//! decoding a frame, and the virtual bus passing frames.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use hilbridge::codec::decode_message;
+use hilbridge::frame::{CanId, Frame};
+use hilbridge::profile::ChannelMap;
+use hilbridge::sim::{Controls, Integrator, Submersible};
+use hilbridge::transport::CanTransport;
+use hilbridge::transport::virtual_bus::VirtualBus;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: every call is forwarded unchanged to the system allocator; only a counter is added.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(work: impl FnOnce()) -> u64 {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    work();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+fn repo(path: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+#[test]
+fn hot_paths_allocate_nothing() {
+    let params = hilbridge::vehicle::load(&repo("hw-profiles/vehicles/utnrs.toml")).unwrap();
+    let busy = Controls {
+        throttle_main: 0.8,
+        rudder_deg: 20.0,
+        trim_pitch: 1,
+        main_ballast_flood: true,
+        current_speed_kn: 1.0,
+        ..Controls::default()
+    };
+    let turn = Controls { rudder_deg: -20.0, ..busy };
+    for integrator in [Integrator::Rk4, Integrator::AdamsBashforth2] {
+        let mut sub = Submersible::new(params.clone(), integrator).unwrap();
+        sub.step(&busy, 0.01);
+        let count = allocations_during(|| {
+            for i in 0..10_000 {
+                sub.step(if i % 500 < 250 { &busy } else { &turn }, 0.01);
+                std::hint::black_box(sub.instruments());
+                std::hint::black_box(sub.cues());
+            }
+            sub.step(&Controls { zero_mode: true, ..busy }, 0.01);
+            sub.step(&Controls { freeze: true, ..busy }, 0.01);
+        });
+        assert_eq!(count, 0, "{integrator:?}: {count} allocations in 10,000 steps");
+    }
+
+    let map = ChannelMap::load(&repo("hw-profiles/utnrs-cab.toml")).unwrap();
+    let frame = Frame::classic(CanId::Standard(0x110), &[1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
+    let mut values = [0.0f64; 512];
+    let count = allocations_during(|| {
+        for _ in 0..1000 {
+            let message = map.message_on(0, frame.id()).unwrap();
+            decode_message(map.codecs_of(message), frame.padded(), &mut values);
+            std::hint::black_box(&values);
+        }
+    });
+    assert_eq!(count, 0, "codec: {count} allocations");
+
+    let bus = VirtualBus::new(64);
+    let (mut a, mut b) = (bus.attach(), bus.attach());
+    let count = allocations_during(|| {
+        for _ in 0..1000 {
+            a.try_send(&frame).unwrap();
+            std::hint::black_box(b.try_recv().unwrap());
+        }
+    });
+    assert_eq!(count, 0, "virtual bus: {count} allocations");
+}
