@@ -83,19 +83,21 @@ fn a_missing_file_is_named_with_the_reason() {
     assert!(error.contains("no-such.toml: no such file or directory"), "{error}");
 }
 
-/// The documentation must not drift from the code: every key of the serde mirror, every role,
-/// and the worked example are checked against `hw-profiles/README.md`.
+/// The documentation must not drift from the code: every key of the serde mirrors (channel
+/// maps, vehicles, scenarios), every role, and the worked example are checked against
+/// `hw-profiles/README.md`.
 #[test]
 fn hw_profiles_readme_documents_every_key_and_role() {
     let readme = std::fs::read_to_string(repo_path("hw-profiles/README.md")).unwrap();
-    let mirror = std::fs::read_to_string(repo_path("src/profile/raw.rs")).unwrap();
+    let mirrors = ["src/profile/raw.rs", "src/vehicle/raw.rs", "src/scenario/raw.rs"];
+    let mirror: String = mirrors.iter().map(|m| std::fs::read_to_string(repo_path(m)).unwrap()).collect();
     let keys = mirror
         .lines()
         .filter_map(|l| l.trim().strip_prefix("pub "))
         .filter_map(|l| l.split_once(':'))
         .map(|(k, _)| k);
     for key in keys {
-        let documented = [format!("| `{key}` |"), format!("`[{key}]`"), format!("`[[{key}]]`")];
+        let documented = [format!("`{key}`"), format!("`[{key}]`"), format!("`[[{key}]]`"), format!("[{key}."), format!(".{key}]")];
         assert!(documented.iter().any(|form| readme.contains(form)), "key `{key}` is not documented");
     }
     for role in hilbridge::profile::ROLES {
