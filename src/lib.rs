@@ -8,6 +8,7 @@
 //! ```
 //!
 //! One cycle is read → update → write. The modules follow that flow:
+//! - [`cycle`]: the runtime: input and output images, the bridge's `step`, pacing.
 //! - [`frame`]: the `Copy` CAN frame value shared by everything.
 //! - [`candump`]: the can-utils text formats (cansend frames, every candump style).
 //! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
@@ -24,6 +25,7 @@
 pub mod candump;
 pub mod chart;
 pub mod codec;
+pub mod cycle;
 pub mod frame;
 pub mod profile;
 pub mod scenario;

@@ -97,7 +97,13 @@ fn hw_profiles_readme_documents_every_key_and_role() {
         .filter_map(|l| l.split_once(':'))
         .map(|(k, _)| k);
     for key in keys {
-        let documented = [format!("`{key}`"), format!("`[{key}]`"), format!("`[[{key}]]`"), format!("[{key}."), format!(".{key}]")];
+        let documented = [
+            format!("`{key}`"),
+            format!("`[{key}]`"),
+            format!("`[[{key}]]`"),
+            format!("[{key}."),
+            format!(".{key}]"),
+        ];
         assert!(documented.iter().any(|form| readme.contains(form)), "key `{key}` is not documented");
     }
     for role in hilbridge::profile::ROLES {

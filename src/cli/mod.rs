@@ -7,6 +7,7 @@
 mod bus;
 mod decode;
 mod map;
+mod run;
 mod show;
 mod sim;
 
@@ -34,6 +35,41 @@ enum Command {
     /// Run the simulation core offline.
     #[command(subcommand)]
     Sim(SimCommand),
+    /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
+    Run {
+        /// The channel map.
+        #[arg(long)]
+        profile: PathBuf,
+        /// The vehicle profile.
+        #[arg(long)]
+        vehicle: PathBuf,
+        /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
+        #[arg(long = "bus")]
+        buses: Vec<String>,
+        /// Cycle rate; default the profile's rate_hz, else 100.
+        #[arg(long)]
+        rate_hz: Option<f64>,
+        /// Arm once the I/O check passes (for rigs without an arm switch).
+        #[arg(long)]
+        arm: bool,
+        /// Record every frame read and written to this file (candump -l format).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// The integrator: rk4 or ab2.
+        #[arg(long, default_value = "rk4", value_parser = parse_integrator)]
+        integrator: hilbridge::sim::Integrator,
+        /// Stop (parking first) after this many seconds.
+        #[arg(long)]
+        duration_s: Option<f64>,
+    },
+}
+
+fn parse_integrator(text: &str) -> Result<hilbridge::sim::Integrator, String> {
+    match text {
+        "rk4" => Ok(hilbridge::sim::Integrator::Rk4),
+        "ab2" => Ok(hilbridge::sim::Integrator::AdamsBashforth2),
+        other => Err(format!("unknown integrator '{other}' (hint: rk4 or ab2)")),
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -131,6 +167,18 @@ pub fn run() -> ExitCode {
         Command::Bus(command) => bus::run(command),
         Command::Sim(SimCommand::Run { scenario, csv, svg }) => {
             sim::run(&scenario, csv.as_deref(), svg.as_deref())
+        }
+        Command::Run { profile, vehicle, buses, rate_hz, arm, record, integrator, duration_s } => {
+            run::run(run::RunOptions {
+                profile,
+                vehicle,
+                buses,
+                rate_hz,
+                arm,
+                record,
+                integrator,
+                duration_s,
+            })
         }
     };
     match outcome {

@@ -288,6 +288,20 @@ impl ChannelMap {
         }
     }
 
+    /// A message's frame with each mapped signal at the engineering value `value_of` gives its
+    /// channel (unmapped signals are zero); clamped to what each signal can hold.
+    pub fn encode_message(&self, message: usize, value_of: impl Fn(Channel) -> f64) -> crate::frame::Frame {
+        let spec = &self.messages[message];
+        let mut payload = [0u8; 64];
+        for signal in &self.signals[spec.signals.clone()] {
+            if let Some(channel) = signal.channel {
+                signal.codec.encode(&mut payload, self.physical_value(channel, value_of(channel)));
+            }
+        }
+        crate::frame::Frame::data_frame(spec.id, &payload[..usize::from(spec.dlc)])
+            .expect("a profile's dlc is a valid length")
+    }
+
     /// The engineering value a channel holds when nothing is driving it: an analog input's
     /// safe value, an output's neutral, a released button, a lamp's neutral state.
     pub fn resting_value(&self, channel: Channel) -> f64 {

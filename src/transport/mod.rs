@@ -10,6 +10,7 @@
 
 pub mod error_frame;
 pub mod pending;
+pub mod reconnect;
 #[cfg(target_os = "linux")]
 pub mod socketcan;
 pub mod virtual_bus;

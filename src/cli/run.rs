@@ -1,0 +1,255 @@
+//! `hilbridge run`: the bridge on real transports. The cycle runs on a dedicated thread at
+//! absolute deadlines; this (tokio) side waits for SIGINT or SIGTERM, prints the live status line
+//! and owns the recorder, all fed through bounded, non-blocking hand-offs.
+
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result, bail};
+
+use hilbridge::cycle::pacing::{LiveStats, run_paced};
+use hilbridge::cycle::{Bridge, BridgeConfig, BridgeCounters, CycleReport, Lifecycle, TapRecord};
+use hilbridge::profile::ChannelMap;
+use hilbridge::sim::{Integrator, Submersible};
+use hilbridge::transport::reconnect::Reconnecting;
+use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
+
+/// Options of `hilbridge run`.
+pub(super) struct RunOptions {
+    pub profile: PathBuf,
+    pub vehicle: PathBuf,
+    pub buses: Vec<String>,
+    pub rate_hz: Option<f64>,
+    pub arm: bool,
+    pub record: Option<PathBuf>,
+    pub integrator: Integrator,
+    pub duration_s: Option<f64>,
+}
+
+pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
+    let map = super::map::load(&options.profile)?;
+    let vehicle = hilbridge::vehicle::load(&options.vehicle)?;
+    let specs = bus_specs(&map, &options.buses)?;
+    let mut transports = Vec::new();
+    for spec in &specs {
+        let transport = AnyTransport::open(spec).with_context(|| format!("opening {spec}"))?;
+        transports.push(Reconnecting::new(spec.clone(), transport));
+    }
+    let rate_hz = options.rate_hz.or(map.rate_hz).unwrap_or(100.0);
+    if !(rate_hz.is_finite() && (1.0..=10_000.0).contains(&rate_hz)) {
+        bail!("--rate-hz {rate_hz} is outside 1..=10000");
+    }
+    let sim = Submersible::new(vehicle, options.integrator)?;
+    let config = BridgeConfig { rate_hz, arm_on_start: options.arm, ..BridgeConfig::default() };
+    let bridge = Bridge::new(map, sim, transports, config);
+    let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
+    let session = Session {
+        rate_hz,
+        iface_names: names,
+        record: options.record,
+        duration_s: options.duration_s,
+        show_status: true,
+    };
+    let bridge = session.execute(bridge)?;
+    print_summary(&bridge);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The transport of every logical bus, from `--bus NAME=TRANSPORT`.
+fn bus_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<TransportSpec>> {
+    let mut specs: Vec<Option<TransportSpec>> = vec![None; map.buses.len()];
+    for pair in given {
+        let (name, transport) = pair
+            .split_once('=')
+            .with_context(|| format!("--bus '{pair}' is not NAME=TRANSPORT (hint: cab=socketcan:vcan0)"))?;
+        let index = map.bus_index(name).with_context(|| {
+            let known: Vec<&str> = map.buses.iter().map(|b| b.name.as_str()).collect();
+            format!(
+                "--bus {name}: no bus '{name}' in {} (hint: known buses: {})",
+                map.source,
+                known.join(", ")
+            )
+        })?;
+        specs[index] = Some(TransportSpec::parse(transport)?);
+    }
+    let missing: Vec<&str> =
+        map.buses.iter().zip(&specs).filter(|(_, s)| s.is_none()).map(|(b, _)| b.name.as_str()).collect();
+    if !missing.is_empty() {
+        bail!(
+            "no transport for bus {} (hint: --bus {}=socketcan:vcan0, or virtual:NAME)",
+            missing.join(", "),
+            missing[0]
+        );
+    }
+    Ok(specs.into_iter().map(|s| s.expect("checked")).collect())
+}
+
+/// One running bridge: the cycle thread, the cold side, and how it ends.
+pub(super) struct Session {
+    pub rate_hz: f64,
+    pub iface_names: Vec<String>,
+    pub record: Option<PathBuf>,
+    pub duration_s: Option<f64>,
+    pub show_status: bool,
+}
+
+/// What the cycle thread publishes, taken with `try_lock` so the cycle never waits.
+#[derive(Clone, Copy, Debug)]
+struct Snapshot {
+    report: CycleReport,
+    counters: BridgeCounters,
+    error_code: u8,
+}
+
+impl Session {
+    /// Runs the bridge until SIGINT, SIGTERM or the duration; returns it after the shutdown.
+    pub fn execute<T: CanTransport + Send + 'static>(self, mut bridge: Bridge<T>) -> Result<Bridge<T>> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let stats = Arc::new(LiveStats::default());
+        let snapshot: Arc<Mutex<Option<Snapshot>>> = Arc::new(Mutex::new(None));
+        let recorder = match &self.record {
+            Some(path) => {
+                let (tap, records) = sync_channel(65_536);
+                bridge.set_tap(tap);
+                Some(spawn_recorder(path, records, self.iface_names.clone())?)
+            }
+            None => None,
+        };
+        let cycle = {
+            let (stop, stats, snapshot) = (stop.clone(), stats.clone(), snapshot.clone());
+            let rate = self.rate_hz;
+            std::thread::Builder::new().name("hilbridge-cycle".into()).spawn(move || {
+                run_paced(&mut bridge, rate, &stop, &stats, |report, bridge| {
+                    if report.tick % 10 == 0
+                        && let Ok(mut slot) = snapshot.try_lock()
+                    {
+                        *slot = Some(Snapshot {
+                            report: *report,
+                            counters: bridge.counters(),
+                            error_code: bridge.error_code(),
+                        });
+                    }
+                });
+                bridge
+            })?
+        };
+        self.wait_for_the_end(&stop, &stats, &snapshot)?;
+        let mut bridge = cycle.join().map_err(|_| anyhow::anyhow!("the cycle thread panicked"))?;
+        bridge.close_tap();
+        if let Some(recorder) = recorder {
+            recorder.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))??;
+        }
+        Ok(bridge)
+    }
+
+    fn wait_for_the_end(
+        &self,
+        stop: &AtomicBool,
+        stats: &LiveStats,
+        snapshot: &Mutex<Option<Snapshot>>,
+    ) -> Result<()> {
+        let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+        runtime.block_on(async {
+            let mut terminate = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
+            let duration = self.duration_s.map_or(Duration::MAX / 4, Duration::from_secs_f64);
+            let end = tokio::time::sleep(duration);
+            tokio::pin!(end);
+            let mut tick = tokio::time::interval(Duration::from_secs(1));
+            let terminal = std::io::stderr().is_terminal();
+            loop {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => break,
+                    _ = terminate.recv() => break,
+                    _ = &mut end => break,
+                    _ = tick.tick() => if self.show_status {
+                        let line = status_line(stats, snapshot.lock().ok().and_then(|s| *s));
+                        if terminal { eprint!("\r{line}\x1b[K") } else { eprintln!("{line}") }
+                    },
+                }
+            }
+            if terminal && self.show_status {
+                eprintln!();
+            }
+            stop.store(true, Ordering::Relaxed);
+            anyhow::Ok(())
+        })
+    }
+}
+
+fn status_line(stats: &LiveStats, snapshot: Option<Snapshot>) -> String {
+    let us = |d: Duration| d.as_micros();
+    let timing = format!(
+        "cycle p50 {}µs p99 {}µs max {}µs",
+        us(stats.cycle_time.quantile(0.5)),
+        us(stats.cycle_time.quantile(0.99)),
+        us(stats.cycle_time.max())
+    );
+    let Some(s) = snapshot else { return format!("starting | {timing}") };
+    let lifecycle = match s.report.lifecycle {
+        Lifecycle::Starting => "starting (waiting for inputs)".to_owned(),
+        Lifecycle::Ready => "ready (not armed)".to_owned(),
+        Lifecycle::Armed => "armed".to_owned(),
+        Lifecycle::Fault(cause) => format!("FAULT {cause:?} (code {})", s.error_code),
+        Lifecycle::Parking => "parking".to_owned(),
+    };
+    let c = s.counters;
+    format!(
+        "{lifecycle} | mode {:?} | {timing} | overruns {} | rx {} tx {} err {} unknown {} | stale {}",
+        s.report.mode,
+        c.overruns,
+        c.rx_frames,
+        c.tx_frames,
+        c.bus_errors,
+        c.inputs.unknown,
+        s.report.stale_messages
+    )
+}
+
+fn print_summary<T: CanTransport>(bridge: &Bridge<T>) {
+    let c = bridge.counters();
+    eprintln!(
+        "stopped after {} cycles: rx {} tx {} (parked {}), overruns {}, faults {}, bus errors {}, unknown {}, malformed {}, records dropped {}",
+        bridge.tick(),
+        c.rx_frames,
+        c.tx_frames,
+        c.tx_parked,
+        c.overruns,
+        c.faults,
+        c.bus_errors,
+        c.inputs.unknown,
+        c.inputs.malformed,
+        c.records_dropped
+    );
+}
+
+/// The recorder: candump `-l` lines, one per frame, on its own thread (the cold side).
+fn spawn_recorder(
+    path: &Path,
+    records: Receiver<TapRecord>,
+    iface_names: Vec<String>,
+) -> Result<std::thread::JoinHandle<Result<()>>> {
+    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut out = BufWriter::new(file);
+    Ok(std::thread::Builder::new().name("hilbridge-recorder".into()).spawn(move || {
+        for record in records {
+            let ns = record.timestamp_ns.unwrap_or_else(|| {
+                SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
+            });
+            writeln!(
+                out,
+                "({}.{:06}) {} {}",
+                ns / 1_000_000_000,
+                (ns % 1_000_000_000) / 1000,
+                iface_names[record.bus],
+                record.frame
+            )?;
+        }
+        out.flush()?;
+        Ok(())
+    })?)
+}

@@ -1,0 +1,465 @@
+//! The bridge: one plain synchronous [`Bridge::step`] per cycle, read → update → write, and the
+//! lifecycle around it (the seeds' START, MCC and error routine).
+//!
+//! - Read (RTIO in): drain every bus into the input image; condition it (CIV).
+//! - Update: lifecycle and faults; the simulation in the mode the console selects; the
+//!   instruments (SMI); motion cues (CCM: axes hold neutral until cueing is configured).
+//! - Write (RTIO out): the output image moves within its limits; the messages due are encoded
+//!   and sent.
+//!
+//! Lifecycle: `Starting` (outputs neutral; every expected frame must be seen within its
+//! timeout, the missing ones are named) → `Ready` (simulating, outputs neutral) → `Armed`
+//! (outputs follow, ramped in) ↔ `Ready` (ramped out). A stale critical input, a bus-off or
+//! vanished interface, or a streak of overruns puts it in `Fault`: the simulation freezes, the
+//! dials hold, the motion base parks within its limits, the ready-simulate light goes off.
+//! Recovery needs a re-arm. `Parking` is the shutdown: everything ramps to neutral.
+
+use std::sync::mpsc::SyncSender;
+
+use super::inputs::{InputCounters, InputImage, Staleness};
+use super::outputs::{Drive, OutputImage};
+use crate::frame::Frame;
+use crate::profile::{ChannelMap, RoleId};
+use crate::sim::{Mode, Submersible};
+use crate::transport::{BusErrorKind, BusState, CanTransport, Received, SendOutcome};
+
+/// Frames read from one bus in one cycle at most; the rest wait for the next cycle.
+pub const MAX_RX_PER_BUS_PER_CYCLE: usize = 4096;
+
+/// Error codes in the status frame (after the seeds' trap codes 1..7).
+pub mod error_code {
+    /// No error.
+    pub const NONE: u8 = 0;
+    /// A critical input went stale.
+    pub const STALE_INPUT: u8 = 10;
+    /// A bus went bus-off.
+    pub const BUS_OFF: u8 = 11;
+    /// The cycle overran its deadline too many times in a row.
+    pub const OVERRUNS: u8 = 12;
+    /// START: not every expected frame has been seen yet.
+    pub const IO_INCOMPLETE: u8 = 13;
+    /// An interface went down or vanished.
+    pub const BUS_DOWN: u8 = 14;
+}
+
+/// Why the bridge faulted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultCause {
+    /// A critical input's message (index) went stale.
+    StaleInput(usize),
+    /// A bus (index) went bus-off.
+    BusOff(usize),
+    /// A bus (index) went down or vanished.
+    BusDown(usize),
+    /// Too many overruns in a row.
+    Overruns,
+}
+
+impl FaultCause {
+    /// The status frame's error code for this cause.
+    pub fn code(self) -> u8 {
+        match self {
+            FaultCause::StaleInput(_) => error_code::STALE_INPUT,
+            FaultCause::BusOff(_) => error_code::BUS_OFF,
+            FaultCause::BusDown(_) => error_code::BUS_DOWN,
+            FaultCause::Overruns => error_code::OVERRUNS,
+        }
+    }
+}
+
+/// Where the bridge stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lifecycle {
+    /// Checking the I/O configuration; outputs neutral.
+    Starting,
+    /// Simulating, outputs neutral: waiting to be armed.
+    Ready,
+    /// Outputs follow the simulation.
+    Armed,
+    /// Frozen, dials held, motion parked; needs a re-arm.
+    Fault(FaultCause),
+    /// Shutting down: everything ramps to neutral.
+    Parking,
+}
+
+/// Settings of the runtime.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BridgeConfig {
+    /// Cycles per second.
+    pub rate_hz: f64,
+    /// Arm once ready without a console arm switch (`--arm`).
+    pub arm_on_start: bool,
+    /// Time for outputs to ramp between neutral and following, s.
+    pub arm_ramp_s: f64,
+    /// Overruns in a row that fault the bridge.
+    pub overrun_fault_streak: u32,
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        BridgeConfig { rate_hz: 100.0, arm_on_start: false, arm_ramp_s: 2.0, overrun_fault_streak: 5 }
+    }
+}
+
+/// Counters since start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct BridgeCounters {
+    /// Frames received, all buses.
+    pub rx_frames: u64,
+    /// Frames sent, all buses.
+    pub tx_frames: u64,
+    /// Frames parked because a transmit queue was full.
+    pub tx_parked: u64,
+    /// Send or receive errors.
+    pub bus_errors: u64,
+    /// Cycles that overran their deadline.
+    pub overruns: u64,
+    /// Faults entered.
+    pub faults: u64,
+    /// Records the cold side could not take (bounded hand-off full).
+    pub records_dropped: u64,
+    /// The input image's frame counters.
+    pub inputs: InputCounters,
+}
+
+/// What one cycle did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CycleReport {
+    /// The cycle counter.
+    pub tick: u64,
+    /// The lifecycle after the cycle.
+    pub lifecycle: Lifecycle,
+    /// The simulation mode.
+    pub mode: Mode,
+    /// The output blend level.
+    pub level: f64,
+    /// Expected messages not seen within their timeout.
+    pub stale_messages: usize,
+}
+
+/// Which way a recorded frame went.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TapDirection {
+    /// Received from the rig.
+    Rx,
+    /// Sent to the rig.
+    Tx,
+}
+
+/// One frame handed to the cold side for recording.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TapRecord {
+    /// Cycle it was read or written in.
+    pub tick: u64,
+    /// Logical bus index.
+    pub bus: usize,
+    /// The frame.
+    pub frame: Frame,
+    /// The kernel timestamp of a received frame.
+    pub timestamp_ns: Option<u64>,
+    /// Direction.
+    pub direction: TapDirection,
+}
+
+/// The bridge over one transport per logical bus of the map.
+#[derive(Debug)]
+pub struct Bridge<T: CanTransport> {
+    map: ChannelMap,
+    sim: Submersible,
+    transports: Vec<T>,
+    inputs: InputImage,
+    outputs: OutputImage,
+    config: BridgeConfig,
+    lifecycle: Lifecycle,
+    tick: u64,
+    dt_s: f64,
+    level: f64,
+    error_code: u8,
+    overrun_streak: u32,
+    last_arm: Option<bool>,
+    overran: bool,
+    counters: BridgeCounters,
+    tap: Option<SyncSender<TapRecord>>,
+}
+
+impl<T: CanTransport> Bridge<T> {
+    /// A bridge in `Starting`, outputs neutral; `transports[i]` carries the map's bus `i`.
+    pub fn new(map: ChannelMap, sim: Submersible, transports: Vec<T>, config: BridgeConfig) -> Bridge<T> {
+        assert_eq!(transports.len(), map.buses.len(), "one transport per logical bus");
+        let dt_s = 1.0 / config.rate_hz;
+        Bridge {
+            inputs: InputImage::new(&map),
+            outputs: OutputImage::new(&map, dt_s),
+            map,
+            sim,
+            transports,
+            config,
+            lifecycle: Lifecycle::Starting,
+            tick: 0,
+            dt_s,
+            level: 0.0,
+            error_code: error_code::IO_INCOMPLETE,
+            overrun_streak: 0,
+            last_arm: None,
+            overran: false,
+            counters: BridgeCounters::default(),
+            tap: None,
+        }
+    }
+
+    /// Hands every frame read and written to `tap` (bounded; full means dropped and counted).
+    pub fn set_tap(&mut self, tap: SyncSender<TapRecord>) {
+        self.tap = Some(tap);
+    }
+
+    /// Stops handing records to the cold side (dropping the sender ends its receiver).
+    pub fn close_tap(&mut self) {
+        self.tap = None;
+    }
+
+    /// Cycles run so far.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// The channel map.
+    pub fn map(&self) -> &ChannelMap {
+        &self.map
+    }
+
+    /// The simulation.
+    pub fn sim(&self) -> &Submersible {
+        &self.sim
+    }
+
+    /// The output image.
+    pub fn outputs(&self) -> &OutputImage {
+        &self.outputs
+    }
+
+    /// The transports.
+    pub fn transports(&self) -> &[T] {
+        &self.transports
+    }
+
+    /// The transports, mutably (for tests that inject traffic).
+    pub fn transports_mut(&mut self) -> &mut [T] {
+        &mut self.transports
+    }
+
+    /// The counters so far.
+    pub fn counters(&self) -> BridgeCounters {
+        BridgeCounters { inputs: self.inputs.counters, ..self.counters }
+    }
+
+    /// The lifecycle.
+    pub fn lifecycle(&self) -> Lifecycle {
+        self.lifecycle
+    }
+
+    /// The status frame's error code.
+    pub fn error_code(&self) -> u8 {
+        self.error_code
+    }
+
+    /// The messages START is still waiting for, by name.
+    pub fn missing_inputs(&self) -> impl Iterator<Item = &str> + '_ {
+        self.inputs
+            .missing_messages(&self.map, self.tick, self.dt_s)
+            .map(|m| self.map.messages[m].name.as_str())
+    }
+
+    /// Starts the shutdown: outputs ramp out and the motion base parks.
+    pub fn begin_shutdown(&mut self) {
+        self.lifecycle = Lifecycle::Parking;
+    }
+
+    /// True once a shutdown has ramped every output out and parked the motion base.
+    pub fn shutdown_complete(&self) -> bool {
+        self.lifecycle == Lifecycle::Parking && self.level == 0.0 && self.outputs.parked(&self.map)
+    }
+
+    /// Sends every to_rig message once more, now (the final neutral frames of a shutdown).
+    pub fn send_final_frames(&mut self) {
+        let Bridge { outputs, map, transports, counters, .. } = self;
+        outputs.encode_all(map, |bus, frame| {
+            if transports[bus].try_send(frame).is_ok() {
+                counters.tx_frames += 1;
+            }
+        });
+    }
+
+    /// One cycle: read → update → write. `overran` says the previous cycle missed its deadline.
+    pub fn step(&mut self, overran: bool) -> CycleReport {
+        self.tick += 1;
+        self.overran = overran;
+        let down = self.read();
+        let staleness = self.inputs.condition(&self.map, self.tick, self.dt_s);
+        let (controls, requests) = self.inputs.controls(&self.map);
+        self.update_lifecycle(&staleness, down, requests);
+        match self.lifecycle {
+            Lifecycle::Ready | Lifecycle::Armed => self.sim.step(&controls, self.dt_s),
+            Lifecycle::Starting | Lifecycle::Fault(_) | Lifecycle::Parking => {}
+        }
+        self.update_outputs();
+        self.write();
+        CycleReport {
+            tick: self.tick,
+            lifecycle: self.lifecycle,
+            mode: self.sim.mode(),
+            level: self.level,
+            stale_messages: staleness.stale_messages,
+        }
+    }
+
+    /// Drains every bus; returns the first bus that is down or gone.
+    fn read(&mut self) -> Option<usize> {
+        let mut down = None;
+        for bus in 0..self.transports.len() {
+            for _ in 0..MAX_RX_PER_BUS_PER_CYCLE {
+                match self.transports[bus].try_recv() {
+                    Ok(Some(received)) => self.ingest(bus, &received),
+                    Ok(None) => break,
+                    Err(error) => {
+                        self.counters.bus_errors += 1;
+                        if matches!(error.kind, BusErrorKind::Down | BusErrorKind::Gone) {
+                            down.get_or_insert(bus);
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        down
+    }
+
+    fn ingest(&mut self, bus: usize, received: &Received) {
+        self.counters.rx_frames += 1;
+        self.inputs.ingest(&self.map, bus, &received.frame, self.tick);
+        self.record(bus, &received.frame, received.timestamp_ns, TapDirection::Rx);
+    }
+
+    fn record(&mut self, bus: usize, frame: &Frame, timestamp_ns: Option<u64>, direction: TapDirection) {
+        if let Some(tap) = &self.tap
+            && tap
+                .try_send(TapRecord { tick: self.tick, bus, frame: *frame, timestamp_ns, direction })
+                .is_err()
+        {
+            self.counters.records_dropped += 1;
+        }
+    }
+
+    fn detect_fault(&self, staleness: &Staleness, down: Option<usize>) -> Option<FaultCause> {
+        if let Some(bus) = down {
+            return Some(FaultCause::BusDown(bus));
+        }
+        if let Some(bus) = self.transports.iter().position(|t| t.health().state == BusState::BusOff) {
+            return Some(FaultCause::BusOff(bus));
+        }
+        if let Some(message) = staleness.critical_message {
+            return Some(FaultCause::StaleInput(message));
+        }
+        (self.overrun_streak >= self.config.overrun_fault_streak).then_some(FaultCause::Overruns)
+    }
+
+    fn update_lifecycle(
+        &mut self,
+        staleness: &Staleness,
+        down: Option<usize>,
+        requests: super::inputs::ConsoleRequests,
+    ) {
+        if self.overran {
+            self.counters.overruns += 1;
+            self.overrun_streak += 1;
+        } else {
+            self.overrun_streak = 0;
+        }
+        let arm_switch = requests.arm;
+        let rising = arm_switch == Some(true) && self.last_arm != Some(true);
+        self.last_arm = arm_switch;
+        let fault = self.detect_fault(staleness, down);
+        self.lifecycle = match self.lifecycle {
+            Lifecycle::Parking => Lifecycle::Parking,
+            Lifecycle::Fault(cause) if (rising || requests.start) && fault.is_some() => {
+                Lifecycle::Fault(cause)
+            }
+            Lifecycle::Fault(_) if rising || requests.start => Lifecycle::Starting,
+            Lifecycle::Fault(cause) => Lifecycle::Fault(cause),
+            Lifecycle::Ready | Lifecycle::Armed if fault.is_some() => {
+                self.counters.faults += 1;
+                Lifecycle::Fault(fault.expect("checked"))
+            }
+            Lifecycle::Starting if staleness.stale_messages == 0 && fault.is_none() => {
+                let arm = rising || (arm_switch.is_none() && self.config.arm_on_start);
+                if arm { Lifecycle::Armed } else { Lifecycle::Ready }
+            }
+            Lifecycle::Starting => Lifecycle::Starting,
+            Lifecycle::Ready if rising => Lifecycle::Armed,
+            Lifecycle::Armed if arm_switch == Some(false) => Lifecycle::Ready,
+            other => other,
+        };
+        self.error_code = match self.lifecycle {
+            Lifecycle::Fault(cause) => cause.code(),
+            Lifecycle::Starting => error_code::IO_INCOMPLETE,
+            _ => error_code::NONE,
+        };
+    }
+
+    fn update_outputs(&mut self) {
+        let following = self.lifecycle == Lifecycle::Armed;
+        let step = self.dt_s / self.config.arm_ramp_s;
+        self.level = if following { (self.level + step).min(1.0) } else { (self.level - step).max(0.0) };
+        let faulted = matches!(self.lifecycle, Lifecycle::Fault(_));
+        let drive =
+            Drive { level: self.level, hold: faulted, park: faulted || self.lifecycle == Lifecycle::Parking };
+        let instruments = self.sim.instruments();
+        let mode = self.sim.mode();
+        let (tick, code, counters) = (self.tick, self.error_code, self.counters);
+        let lifecycle = self.lifecycle;
+        let live = matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && !self.overran;
+        let target = |q: RoleId| match q.spec().name {
+            "status.mode" => Some(f64::from(mode.value())),
+            "status.cycle_counter" => Some(tick as f64),
+            "status.error_code" => Some(f64::from(code)),
+            "status.overrun_count" => Some(counters.overruns as f64),
+            "status.fault_count" => Some(counters.faults as f64),
+            name => instruments.by_quantity(name),
+        };
+        let lamp = |q: RoleId| match q.spec().name {
+            "lamp.ready_simulate" => Some(live),
+            "lamp.armed" => Some(lifecycle == Lifecycle::Armed),
+            "lamp.fault" => Some(matches!(lifecycle, Lifecycle::Fault(_))),
+            "lamp.zero_mode" => Some(mode == Mode::Zero),
+            "lamp.freeze" => Some(mode == Mode::Freeze),
+            name => instruments.by_quantity(name).map(|v| v != 0.0),
+        };
+        self.outputs.update(&self.map, self.dt_s, drive, target, lamp);
+    }
+
+    fn write(&mut self) {
+        let mut sent = [0usize; 2];
+        let Bridge { outputs, map, transports, tick, tap, counters, .. } = self;
+        outputs.encode_due(map, *tick, |bus, frame| {
+            match transports[bus].try_send(frame) {
+                Ok(SendOutcome::Sent) => sent[0] += 1,
+                Ok(SendOutcome::Parked) => sent[1] += 1,
+                Err(_) => counters.bus_errors += 1,
+            }
+            if let Some(tap) = tap
+                && tap
+                    .try_send(TapRecord {
+                        tick: *tick,
+                        bus,
+                        frame: *frame,
+                        timestamp_ns: None,
+                        direction: TapDirection::Tx,
+                    })
+                    .is_err()
+            {
+                counters.records_dropped += 1;
+            }
+        });
+        self.counters.tx_frames += sent[0] as u64;
+        self.counters.tx_parked += sent[1] as u64;
+    }
+}

@@ -1,0 +1,347 @@
+//! The input image (the seeds' CIV, "convert input variables"): frames in, conditioned
+//! engineering values and debounced buttons out, each stamped with when its frame was last seen.
+//!
+//! Frames are ingested as they are drained; [`InputImage::condition`] runs once per cycle:
+//! calibration (through the channel map), first-order filters, debounce, toggles and pulses,
+//! and staleness, with every stale input at its safe value. Then [`InputImage::controls`] maps
+//! roles onto the simulation's controls. Time is the cycle counter: nothing here reads a clock.
+
+use crate::frame::{Frame, FrameKind};
+use crate::profile::{Channel, ChannelMap, DiscreteKind};
+use crate::sim::Controls;
+
+/// What happened to one ingested frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ingest {
+    /// Decoded into the image.
+    Decoded,
+    /// No message of the map has this id on this bus.
+    Unknown,
+    /// A known id, but the frame does not fit the message (length, kind, or a to_rig message).
+    Malformed,
+    /// An error frame (counted by the transport).
+    ErrorFrame,
+}
+
+/// Counters of ingested frames.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct InputCounters {
+    /// Frames decoded.
+    pub decoded: u64,
+    /// Frames with an id the map does not know.
+    pub unknown: u64,
+    /// Frames that do not fit their message.
+    pub malformed: u64,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct AnalogSlot {
+    physical: Option<f64>,
+    value: f64,
+    filtered: bool,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct DiscreteSlot {
+    level: bool,
+    debounced: bool,
+    candidate_since: Option<u64>,
+    latched: bool,
+    pulse: bool,
+}
+
+/// The conditioned inputs of one cycle.
+#[derive(Clone, Debug)]
+pub struct InputImage {
+    analogs: Vec<AnalogSlot>,
+    discretes: Vec<DiscreteSlot>,
+    last_seen: Vec<Option<u64>>,
+    scratch: Vec<f64>,
+    targets: Vec<Option<Target>>,
+    discrete_targets: Vec<Option<Target>>,
+    /// Frame counters.
+    pub counters: InputCounters,
+}
+
+/// Which control a role drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Target {
+    ThrottleMain,
+    ThrottleAthwartship,
+    ThrottleAuxLeft,
+    ThrottleAuxRight,
+    Rudder,
+    Stern,
+    Bow,
+    VariableBallast,
+    CurrentSpeed,
+    CurrentDirection,
+    Altitude,
+    MainFlood,
+    DropWeight(usize),
+    TrimPitchForward,
+    TrimPitchAft,
+    TrimRollPort,
+    TrimRollStarboard,
+    ZeroMode,
+    Freeze,
+    Start,
+    Arm,
+    FailMain,
+    FailAthwartship,
+    FailAux,
+    FailTrim,
+}
+
+fn target_of(role: &str) -> Option<Target> {
+    let target = match role {
+        "throttle.main" => Target::ThrottleMain,
+        "throttle.athwartship" => Target::ThrottleAthwartship,
+        "throttle.aux_left" => Target::ThrottleAuxLeft,
+        "throttle.aux_right" => Target::ThrottleAuxRight,
+        "helm.rudder" => Target::Rudder,
+        "helm.stern_angle" => Target::Stern,
+        "helm.bow_angle" => Target::Bow,
+        "ballast.variable_pump" => Target::VariableBallast,
+        "instructor.current_speed" => Target::CurrentSpeed,
+        "instructor.current_direction" => Target::CurrentDirection,
+        "instructor.altitude" => Target::Altitude,
+        "ballast.main_flood" => Target::MainFlood,
+        "ballast.drop_weight_1" => Target::DropWeight(0),
+        "ballast.drop_weight_2" => Target::DropWeight(1),
+        "ballast.drop_weight_3" => Target::DropWeight(2),
+        "ballast.drop_weight_4" => Target::DropWeight(3),
+        "trim.pitch_forward" => Target::TrimPitchForward,
+        "trim.pitch_aft" => Target::TrimPitchAft,
+        "trim.roll_port" => Target::TrimRollPort,
+        "trim.roll_starboard" => Target::TrimRollStarboard,
+        "console.zero_mode" => Target::ZeroMode,
+        "console.freeze" => Target::Freeze,
+        "console.start" => Target::Start,
+        "console.arm" => Target::Arm,
+        "instructor.fail_main_thruster" => Target::FailMain,
+        "instructor.fail_athwartship_thruster" => Target::FailAthwartship,
+        "instructor.fail_aux_thrusters" => Target::FailAux,
+        "instructor.fail_trim_pump" => Target::FailTrim,
+        _ => return None,
+    };
+    Some(target)
+}
+
+/// What the console asks of the bridge itself, besides the simulation's controls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ConsoleRequests {
+    /// The arm switch is on (`None` when the profile maps none).
+    pub arm: Option<bool>,
+    /// START was pressed this cycle.
+    pub start: bool,
+}
+
+/// Staleness of the inputs this cycle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Staleness {
+    /// A critical analog input is stale; the first such message's index.
+    pub critical_message: Option<usize>,
+    /// How many from_rig messages with a timeout are stale.
+    pub stale_messages: usize,
+}
+
+impl InputImage {
+    /// An image for the map's inputs, nothing seen yet.
+    pub fn new(map: &ChannelMap) -> InputImage {
+        let targets = map.analogs.iter().map(|a| target_of(a.role.spec().name)).collect();
+        let discrete_targets = map.discretes.iter().map(|d| target_of(d.role.spec().name)).collect();
+        InputImage {
+            analogs: vec![AnalogSlot::default(); map.analogs.len()],
+            discretes: vec![DiscreteSlot::default(); map.discretes.len()],
+            last_seen: vec![None; map.messages.len()],
+            scratch: vec![0.0; 512],
+            targets,
+            discrete_targets,
+            counters: InputCounters::default(),
+        }
+    }
+
+    /// Decodes one received frame into the image and stamps its message as seen at `tick`.
+    pub fn ingest(&mut self, map: &ChannelMap, bus: usize, frame: &Frame, tick: u64) -> Ingest {
+        if frame.kind() == FrameKind::Error {
+            return Ingest::ErrorFrame;
+        }
+        let Some(message) = map.message_on(bus, frame.id()) else {
+            self.counters.unknown += 1;
+            return Ingest::Unknown;
+        };
+        let spec = &map.messages[message];
+        let fits = frame.len() == usize::from(spec.dlc)
+            && frame.kind() != FrameKind::Remote
+            && spec.direction == crate::profile::Direction::FromRig;
+        if !fits {
+            self.counters.malformed += 1;
+            return Ingest::Malformed;
+        }
+        crate::codec::decode_message(map.codecs_of(message), frame.padded(), &mut self.scratch);
+        for (signal, &physical) in map.signals[spec.signals.clone()].iter().zip(&self.scratch) {
+            match signal.channel {
+                Some(Channel::Analog(i)) => self.analogs[i].physical = Some(physical),
+                Some(Channel::Discrete(i)) => {
+                    self.discretes[i].level = (physical != 0.0) != map.discretes[i].active_low
+                }
+                _ => {}
+            }
+        }
+        self.last_seen[message] = Some(tick);
+        self.counters.decoded += 1;
+        Ingest::Decoded
+    }
+
+    fn is_stale(map: &ChannelMap, last_seen: Option<u64>, message: usize, tick: u64, dt_s: f64) -> bool {
+        let Some(timeout_ms) = map.messages[message].timeout_ms else { return last_seen.is_none() };
+        match last_seen {
+            None => true,
+            Some(seen) => (tick - seen) as f64 * dt_s * 1000.0 > f64::from(timeout_ms),
+        }
+    }
+
+    /// Conditions every input for cycle `tick` of length `dt_s`; returns the staleness found.
+    pub fn condition(&mut self, map: &ChannelMap, tick: u64, dt_s: f64) -> Staleness {
+        let mut staleness = Staleness::default();
+        for (message, seen) in self.last_seen.iter().enumerate() {
+            if map.messages[message].timeout_ms.is_some() && Self::is_stale(map, *seen, message, tick, dt_s) {
+                staleness.stale_messages += 1;
+            }
+        }
+        for (slot, analog) in self.analogs.iter_mut().zip(&map.analogs) {
+            let message = map.signals[analog.signal].message;
+            let stale = Self::is_stale(map, self.last_seen[message], message, tick, dt_s);
+            if stale && analog.critical && staleness.critical_message.is_none() {
+                staleness.critical_message = Some(message);
+            }
+            let reading = match slot.physical {
+                Some(physical) if !stale => analog.conditioning.apply(physical),
+                _ => {
+                    slot.value = analog.safe_value;
+                    slot.filtered = false;
+                    continue;
+                }
+            };
+            slot.value = match analog.filter_tau_ms {
+                Some(tau_ms) if slot.filtered => {
+                    slot.value + (reading - slot.value) * (1.0 - (-dt_s * 1000.0 / tau_ms).exp())
+                }
+                _ => reading,
+            };
+            slot.filtered = true;
+        }
+        for (slot, discrete) in self.discretes.iter_mut().zip(&map.discretes) {
+            let message = map.signals[discrete.signal].message;
+            let level = slot.level && !Self::is_stale(map, self.last_seen[message], message, tick, dt_s);
+            debounce(slot, level, discrete.debounce_ms, discrete.kind, tick, dt_s);
+        }
+        staleness
+    }
+
+    /// The conditioned value of analog input `index`, engineering units.
+    pub fn analog(&self, index: usize) -> f64 {
+        self.analogs[index].value
+    }
+
+    /// The state of discrete input `index`: the switch position (level), the latch (toggle), or
+    /// the one-cycle press (momentary).
+    pub fn discrete(&self, index: usize, kind: DiscreteKind) -> bool {
+        let slot = &self.discretes[index];
+        match kind {
+            DiscreteKind::Level => slot.debounced,
+            DiscreteKind::Toggle => slot.latched,
+            DiscreteKind::Momentary => slot.pulse,
+        }
+    }
+
+    /// The from_rig messages with a timeout not seen within it, by index.
+    pub fn missing_messages<'a>(
+        &'a self,
+        map: &'a ChannelMap,
+        tick: u64,
+        dt_s: f64,
+    ) -> impl Iterator<Item = usize> + 'a {
+        (0..self.last_seen.len()).filter(move |&m| {
+            map.messages[m].timeout_ms.is_some() && Self::is_stale(map, self.last_seen[m], m, tick, dt_s)
+        })
+    }
+
+    /// The simulation controls and the console's requests to the bridge.
+    pub fn controls(&self, map: &ChannelMap) -> (Controls, ConsoleRequests) {
+        let mut c = Controls::default();
+        let mut requests = ConsoleRequests::default();
+        let mut trim = [0i8; 4];
+        for (index, target) in self.targets.iter().enumerate() {
+            let value = self.analogs[index].value;
+            match target {
+                Some(Target::ThrottleMain) => c.throttle_main = value,
+                Some(Target::ThrottleAthwartship) => c.throttle_athwartship = value,
+                Some(Target::ThrottleAuxLeft) => c.throttle_aux_left = value,
+                Some(Target::ThrottleAuxRight) => c.throttle_aux_right = value,
+                Some(Target::Rudder) => c.rudder_deg = value,
+                Some(Target::Stern) => c.stern_deg = value,
+                Some(Target::Bow) => c.bow_deg = value,
+                Some(Target::VariableBallast) => c.variable_ballast_pump = value,
+                Some(Target::CurrentSpeed) => c.current_speed_kn = value,
+                Some(Target::CurrentDirection) => c.current_direction_deg = value,
+                Some(Target::Altitude) => c.altitude_input_ft = Some(value),
+                _ => {}
+            }
+        }
+        for (index, target) in self.discrete_targets.iter().enumerate() {
+            let on = self.discrete(index, map.discretes[index].kind);
+            match target {
+                Some(Target::MainFlood) => c.main_ballast_flood = on,
+                Some(Target::DropWeight(n)) => c.drop_weight[*n] = on,
+                Some(Target::TrimPitchForward) => trim[0] = i8::from(on),
+                Some(Target::TrimPitchAft) => trim[1] = i8::from(on),
+                Some(Target::TrimRollPort) => trim[2] = i8::from(on),
+                Some(Target::TrimRollStarboard) => trim[3] = i8::from(on),
+                Some(Target::ZeroMode) => c.zero_mode = on,
+                Some(Target::Freeze) => c.freeze = on,
+                Some(Target::Start) => requests.start = on,
+                Some(Target::Arm) => requests.arm = Some(on),
+                Some(Target::FailMain) => c.failures.main_thruster = on,
+                Some(Target::FailAthwartship) => c.failures.athwartship_thruster = on,
+                Some(Target::FailAux) => c.failures.aux_thrusters = on,
+                Some(Target::FailTrim) => c.failures.trim_pump = on,
+                _ => {}
+            }
+        }
+        c.trim_pitch = trim[0] - trim[1];
+        c.trim_roll = trim[3] - trim[2];
+        (c, requests)
+    }
+}
+
+/// A change of level counts once it has held for `debounce_ms`; toggles flip on each debounced
+/// press; momentary buttons give a one-cycle pulse on each debounced press.
+fn debounce(
+    slot: &mut DiscreteSlot,
+    level: bool,
+    debounce_ms: u32,
+    kind: DiscreteKind,
+    tick: u64,
+    dt_s: f64,
+) {
+    slot.pulse = false;
+    if level == slot.debounced {
+        slot.candidate_since = None;
+        return;
+    }
+    let since = *slot.candidate_since.get_or_insert(tick);
+    let held_ms = (tick - since + 1) as f64 * dt_s * 1000.0;
+    if held_ms + 1e-9 < f64::from(debounce_ms) {
+        return;
+    }
+    slot.debounced = level;
+    slot.candidate_since = None;
+    if level {
+        slot.pulse = kind == DiscreteKind::Momentary;
+        if kind == DiscreteKind::Toggle {
+            slot.latched = !slot.latched;
+        }
+    }
+}

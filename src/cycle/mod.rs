@@ -1,0 +1,16 @@
+//! The bridge runtime: the real-time cycle from DAQ frames to dial and motion frames.
+//!
+//! - [`inputs`]: the input image (CIV): decode, calibrate, filter, debounce, stamp freshness.
+//! - [`outputs`]: the output image: arming blend, slew and motion limits, encoding (RTIO out).
+//! - [`bridge`]: one synchronous `step` per cycle and the lifecycle (START, faults, shutdown).
+//! - [`pacing`]: the dedicated thread that runs the cycle at absolute deadlines, skipping and
+//!   counting overruns, and the cycle-time statistics the cold side reads.
+
+pub mod bridge;
+pub mod inputs;
+pub mod outputs;
+pub mod pacing;
+
+pub use bridge::{
+    Bridge, BridgeConfig, BridgeCounters, CycleReport, FaultCause, Lifecycle, TapDirection, TapRecord,
+};

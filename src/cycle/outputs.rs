@@ -1,0 +1,184 @@
+//! The output image (the seeds' SMI and CCM scaling, then RTIO): engineering values per output,
+//! blended between neutral and the simulation by the arming level, slew- and motion-limited,
+//! then encoded into the messages due this cycle.
+//!
+//! Nothing jumps: dials move at most `slew_per_s`; motion axes move within their velocity and
+//! acceleration limits (braking early enough to stop at the target); arming and disarming ramp
+//! the blend level. On a fault the dials hold and the axes park at neutral along their limits.
+//! Lamps and status fields of the bridge itself (`lamp.*`, `status.*`) always tell the truth.
+
+use crate::frame::Frame;
+use crate::profile::{Channel, ChannelMap, Direction, RoleId, ScaledOutput};
+
+/// Default limits for an axis the profile gives none: per second, as a fraction of its range.
+const DEFAULT_AXIS_VELOCITY: f64 = 0.1;
+const DEFAULT_AXIS_ACCELERATION: f64 = 0.2;
+
+/// An axis' position and velocity, engineering units.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AxisMotion {
+    /// Where it is.
+    pub position: f64,
+    /// How fast it moves.
+    pub velocity: f64,
+}
+
+/// How outputs are driven this cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drive {
+    /// 0 = neutral, 1 = following the simulation; ramps in between.
+    pub level: f64,
+    /// Dials hold their last value (a fault).
+    pub hold: bool,
+    /// Axes go to neutral whatever the simulation says (a fault, a shutdown).
+    pub park: bool,
+}
+
+/// The output image.
+#[derive(Clone, Debug)]
+pub struct OutputImage {
+    sent: Vec<f64>,
+    lamps: Vec<bool>,
+    axes: Vec<AxisMotion>,
+    period_ticks: Vec<u64>,
+}
+
+fn is_bridge_status(quantity: RoleId) -> bool {
+    let name = quantity.spec().name;
+    name.starts_with("status.") || name.starts_with("lamp.")
+}
+
+impl OutputImage {
+    /// Every output at neutral; periods converted to cycles of `dt_s`.
+    pub fn new(map: &ChannelMap, dt_s: f64) -> OutputImage {
+        let period_ticks = map
+            .messages
+            .iter()
+            .map(|m| m.period_ms.map_or(0, |p| ((f64::from(p) / 1000.0 / dt_s).round() as u64).max(1)))
+            .collect();
+        OutputImage {
+            sent: map.outputs.iter().map(|o| o.neutral).collect(),
+            lamps: map.lamps.iter().map(|l| l.neutral).collect(),
+            axes: map.axes.iter().map(|a| AxisMotion { position: a.neutral, velocity: 0.0 }).collect(),
+            period_ticks,
+        }
+    }
+
+    /// The engineering value output `index` sends.
+    pub fn output(&self, index: usize) -> f64 {
+        self.sent[index]
+    }
+
+    /// The state of axis `index`.
+    pub fn axis(&self, index: usize) -> AxisMotion {
+        self.axes[index]
+    }
+
+    /// The state lamp `index` shows.
+    pub fn lamp(&self, index: usize) -> bool {
+        self.lamps[index]
+    }
+
+    /// True when every axis is at neutral and still.
+    pub fn parked(&self, map: &ChannelMap) -> bool {
+        self.axes.iter().zip(&map.axes).all(|(a, spec)| a.position == spec.neutral && a.velocity == 0.0)
+    }
+
+    /// Moves every output one cycle towards its target. `target` gives a quantity's value
+    /// (numeric outputs and axes) and `lamp` a lamp's; `None` means neutral.
+    pub fn update(
+        &mut self,
+        map: &ChannelMap,
+        dt_s: f64,
+        drive: Drive,
+        target: impl Fn(RoleId) -> Option<f64>,
+        lamp: impl Fn(RoleId) -> Option<bool>,
+    ) {
+        for (sent, spec) in self.sent.iter_mut().zip(&map.outputs) {
+            let wanted = target(spec.quantity).filter(|v| v.is_finite()).unwrap_or(spec.neutral);
+            let goal = if is_bridge_status(spec.quantity) {
+                wanted
+            } else if drive.hold {
+                *sent
+            } else {
+                spec.neutral + drive.level * (wanted - spec.neutral)
+            };
+            *sent = match spec.slew_per_s {
+                Some(slew) if !is_bridge_status(spec.quantity) => {
+                    *sent + (goal - *sent).clamp(-slew * dt_s, slew * dt_s)
+                }
+                _ => goal,
+            };
+        }
+        for (state, spec) in self.lamps.iter_mut().zip(&map.lamps) {
+            let wanted = lamp(spec.quantity).unwrap_or(spec.neutral);
+            *state =
+                if is_bridge_status(spec.quantity) || drive.level >= 0.5 { wanted } else { spec.neutral };
+        }
+        for (motion, spec) in self.axes.iter_mut().zip(&map.axes) {
+            let wanted = target(spec.quantity).filter(|v| v.is_finite()).unwrap_or(spec.neutral);
+            let goal =
+                if drive.park { spec.neutral } else { spec.neutral + drive.level * (wanted - spec.neutral) };
+            move_axis(motion, spec, goal, dt_s);
+        }
+    }
+
+    /// Encodes the to_rig messages due at `tick` and hands each frame to `send` with its bus.
+    pub fn encode_due(&self, map: &ChannelMap, tick: u64, mut send: impl FnMut(usize, &Frame)) {
+        for (message, &period) in self.period_ticks.iter().enumerate() {
+            if period > 0
+                && tick.is_multiple_of(period)
+                && map.messages[message].direction == Direction::ToRig
+            {
+                send(map.messages[message].bus, &self.encode(map, message));
+            }
+        }
+    }
+
+    /// Encodes every to_rig message now (the final frames of a shutdown).
+    pub fn encode_all(&self, map: &ChannelMap, mut send: impl FnMut(usize, &Frame)) {
+        for (message, spec) in map.messages.iter().enumerate() {
+            if spec.direction == Direction::ToRig {
+                send(spec.bus, &self.encode(map, message));
+            }
+        }
+    }
+
+    fn encode(&self, map: &ChannelMap, message: usize) -> Frame {
+        let spec = &map.messages[message];
+        let mut payload = [0u8; 64];
+        for signal in &map.signals[spec.signals.clone()] {
+            let Some(channel) = signal.channel else { continue };
+            let value = match channel {
+                Channel::Output(i) => self.sent[i],
+                Channel::Lamp(i) => f64::from(u8::from(self.lamps[i])),
+                Channel::Axis(i) => self.axes[i].position,
+                Channel::Analog(_) | Channel::Discrete(_) => continue,
+            };
+            signal.codec.encode(&mut payload, map.physical_value(channel, value));
+        }
+        Frame::data_frame(spec.id, &payload[..usize::from(spec.dlc)])
+            .expect("the profile's dlc is a valid length")
+    }
+}
+
+/// One cycle of a move within velocity and acceleration limits that brakes in time to stop
+/// at the goal; it settles exactly on the goal once it can stop within one cycle.
+fn move_axis(motion: &mut AxisMotion, spec: &ScaledOutput, goal: f64, dt_s: f64) {
+    let (low, high) = spec.scaling.curve.x_range();
+    let range = high - low;
+    let v_max = spec.velocity_limit_per_s.unwrap_or(DEFAULT_AXIS_VELOCITY * range);
+    let a_max = spec.acceleration_limit_per_s2.unwrap_or(DEFAULT_AXIS_ACCELERATION * range);
+    let goal = goal.clamp(low, high);
+    let error = goal - motion.position;
+    let step = a_max * dt_s;
+    if error.abs() <= step * dt_s && motion.velocity.abs() <= step {
+        *motion = AxisMotion { position: goal, velocity: 0.0 };
+        return;
+    }
+    let braking =
+        error.signum() * (2.0 * a_max * (error.abs() - motion.velocity.abs() * dt_s).max(0.0)).sqrt();
+    let wanted = braking.clamp(-v_max, v_max);
+    motion.velocity += (wanted - motion.velocity).clamp(-step, step);
+    motion.position = (motion.position + motion.velocity * dt_s).clamp(low, high);
+}
