@@ -7,6 +7,8 @@ mod cli;
 mod codec;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
+/// The bridge runtime on the virtual bus, cycle by cycle.
+mod runtime;
 /// The shipped scenarios (the seeds' test manoeuvres) and `sim run`.
 mod scenarios;
 /// The simulation core against the seeds' numbers and laws.

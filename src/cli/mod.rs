@@ -6,6 +6,7 @@
 
 mod bus;
 mod decode;
+mod demo;
 mod map;
 mod run;
 mod show;
@@ -35,6 +36,22 @@ enum Command {
     /// Run the simulation core offline.
     #[command(subcommand)]
     Sim(SimCommand),
+    /// The whole rig on an in-process bus, no hardware: a scripted console, the bridge, and a
+    /// panel printing the dials it receives.
+    Demo {
+        /// The channel map.
+        #[arg(long, default_value = "hw-profiles/utnrs-cab.toml")]
+        profile: PathBuf,
+        /// The vehicle profile.
+        #[arg(long, default_value = "hw-profiles/vehicles/utnrs.toml")]
+        vehicle: PathBuf,
+        /// How long to run, s.
+        #[arg(long, default_value_t = 60.0)]
+        duration_s: f64,
+        /// Cycle rate.
+        #[arg(long, default_value_t = 100.0)]
+        rate_hz: f64,
+    },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run {
         /// The channel map.
@@ -167,6 +184,9 @@ pub fn run() -> ExitCode {
         Command::Bus(command) => bus::run(command),
         Command::Sim(SimCommand::Run { scenario, csv, svg }) => {
             sim::run(&scenario, csv.as_deref(), svg.as_deref())
+        }
+        Command::Demo { profile, vehicle, duration_s, rate_hz } => {
+            demo::run(&profile, &vehicle, duration_s, rate_hz)
         }
         Command::Run { profile, vehicle, buses, rate_hz, arm, record, integrator, duration_s } => {
             run::run(run::RunOptions {

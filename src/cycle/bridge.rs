@@ -9,7 +9,8 @@
 //!
 //! Lifecycle: `Starting` (outputs neutral; every expected frame must be seen within its
 //! timeout, the missing ones are named) → `Ready` (simulating, outputs neutral) → `Armed`
-//! (outputs follow, ramped in) ↔ `Ready` (ramped out). A stale critical input, a bus-off or
+//! (outputs follow, ramped in) ↔ `Ready` (ramped out) on the arm switch's edges, or armed once
+//! by `--arm`. A stale critical input, a bus-off or
 //! vanished interface, or a streak of overruns puts it in `Fault`: the simulation freezes, the
 //! dials hold, the motion base parks within its limits, the ready-simulate light goes off.
 //! Recovery needs a re-arm. `Parking` is the shutdown: everything ramps to neutral.
@@ -87,7 +88,8 @@ pub enum Lifecycle {
 pub struct BridgeConfig {
     /// Cycles per second.
     pub rate_hz: f64,
-    /// Arm once ready without a console arm switch (`--arm`).
+    /// Arm the first time the I/O check passes, switch or no switch (`--arm`). After a fault,
+    /// re-arming needs the arm switch turned on again or START.
     pub arm_on_start: bool,
     /// Time for outputs to ramp between neutral and following, s.
     pub arm_ramp_s: f64,
@@ -177,6 +179,7 @@ pub struct Bridge<T: CanTransport> {
     error_code: u8,
     overrun_streak: u32,
     last_arm: Option<bool>,
+    arm_when_ready: bool,
     overran: bool,
     counters: BridgeCounters,
     tap: Option<SyncSender<TapRecord>>,
@@ -201,6 +204,7 @@ impl<T: CanTransport> Bridge<T> {
             error_code: error_code::IO_INCOMPLETE,
             overrun_streak: 0,
             last_arm: None,
+            arm_when_ready: config.arm_on_start,
             overran: false,
             counters: BridgeCounters::default(),
             tap: None,
@@ -375,27 +379,33 @@ impl<T: CanTransport> Bridge<T> {
             self.overrun_streak = 0;
         }
         let arm_switch = requests.arm;
-        let rising = arm_switch == Some(true) && self.last_arm != Some(true);
-        self.last_arm = arm_switch;
+        let rising = arm_switch == Some(true) && self.last_arm == Some(false);
+        let falling = arm_switch == Some(false) && self.last_arm == Some(true);
+        if arm_switch.is_some() {
+            self.last_arm = arm_switch;
+        }
         let fault = self.detect_fault(staleness, down);
         self.lifecycle = match self.lifecycle {
             Lifecycle::Parking => Lifecycle::Parking,
             Lifecycle::Fault(cause) if (rising || requests.start) && fault.is_some() => {
                 Lifecycle::Fault(cause)
             }
-            Lifecycle::Fault(_) if rising || requests.start => Lifecycle::Starting,
+            Lifecycle::Fault(_) if rising || requests.start => {
+                self.arm_when_ready = true;
+                Lifecycle::Starting
+            }
             Lifecycle::Fault(cause) => Lifecycle::Fault(cause),
             Lifecycle::Ready | Lifecycle::Armed if fault.is_some() => {
                 self.counters.faults += 1;
                 Lifecycle::Fault(fault.expect("checked"))
             }
             Lifecycle::Starting if staleness.stale_messages == 0 && fault.is_none() => {
-                let arm = rising || (arm_switch.is_none() && self.config.arm_on_start);
+                let arm = rising || std::mem::take(&mut self.arm_when_ready);
                 if arm { Lifecycle::Armed } else { Lifecycle::Ready }
             }
             Lifecycle::Starting => Lifecycle::Starting,
             Lifecycle::Ready if rising => Lifecycle::Armed,
-            Lifecycle::Armed if arm_switch == Some(false) => Lifecycle::Ready,
+            Lifecycle::Armed if falling => Lifecycle::Ready,
             other => other,
         };
         self.error_code = match self.lifecycle {

@@ -3,7 +3,8 @@
 //!
 //! Frames are ingested as they are drained; [`InputImage::condition`] runs once per cycle:
 //! calibration (through the channel map), first-order filters, debounce, toggles and pulses,
-//! and staleness, with every stale input at its safe value. Then [`InputImage::controls`] maps
+//! and staleness: a stale analog input reads its safe value, a stale button reads released
+//! (its debounced history is kept, so its return is not mistaken for a fresh press). Then [`InputImage::controls`] maps
 //! roles onto the simulation's controls. Time is the cycle counter: nothing here reads a clock.
 
 use crate::frame::{Frame, FrameKind};
@@ -43,6 +44,7 @@ struct AnalogSlot {
 
 #[derive(Clone, Copy, Debug, Default)]
 struct DiscreteSlot {
+    fresh: bool,
     level: bool,
     debounced: bool,
     candidate_since: Option<u64>,
@@ -131,7 +133,8 @@ fn target_of(role: &str) -> Option<Target> {
 /// What the console asks of the bridge itself, besides the simulation's controls.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ConsoleRequests {
-    /// The arm switch is on (`None` when the profile maps none).
+    /// The arm switch is on (`None` when the profile maps none, or its frame is stale: an arm
+    /// switch that comes back after an outage is not a fresh arming).
     pub arm: Option<bool>,
     /// START was pressed this cycle.
     pub start: bool,
@@ -234,8 +237,12 @@ impl InputImage {
         }
         for (slot, discrete) in self.discretes.iter_mut().zip(&map.discretes) {
             let message = map.signals[discrete.signal].message;
-            let level = slot.level && !Self::is_stale(map, self.last_seen[message], message, tick, dt_s);
-            debounce(slot, level, discrete.debounce_ms, discrete.kind, tick, dt_s);
+            slot.fresh = !Self::is_stale(map, self.last_seen[message], message, tick, dt_s);
+            if slot.fresh {
+                debounce(slot, slot.level, discrete.debounce_ms, discrete.kind, tick, dt_s);
+            } else {
+                slot.pulse = false;
+            }
         }
         staleness
     }
@@ -291,7 +298,7 @@ impl InputImage {
             }
         }
         for (index, target) in self.discrete_targets.iter().enumerate() {
-            let on = self.discrete(index, map.discretes[index].kind);
+            let on = self.discretes[index].fresh && self.discrete(index, map.discretes[index].kind);
             match target {
                 Some(Target::MainFlood) => c.main_ballast_flood = on,
                 Some(Target::DropWeight(n)) => c.drop_weight[*n] = on,
@@ -302,7 +309,7 @@ impl InputImage {
                 Some(Target::ZeroMode) => c.zero_mode = on,
                 Some(Target::Freeze) => c.freeze = on,
                 Some(Target::Start) => requests.start = on,
-                Some(Target::Arm) => requests.arm = Some(on),
+                Some(Target::Arm) => requests.arm = self.discretes[index].fresh.then_some(on),
                 Some(Target::FailMain) => c.failures.main_thruster = on,
                 Some(Target::FailAthwartship) => c.failures.athwartship_thruster = on,
                 Some(Target::FailAux) => c.failures.aux_thrusters = on,

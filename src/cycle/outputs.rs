@@ -182,3 +182,51 @@ fn move_axis(motion: &mut AxisMotion, spec: &ScaledOutput, goal: f64, dt_s: f64)
     motion.velocity += (wanted - motion.velocity).clamp(-step, step);
     motion.position = (motion.position + motion.velocity * dt_s).clamp(low, high);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn utnrs() -> ChannelMap {
+        ChannelMap::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("hw-profiles/utnrs-cab.toml"))
+            .unwrap()
+    }
+
+    #[test]
+    fn axes_move_and_park_within_their_velocity_and_acceleration_limits() {
+        let map = utnrs();
+        let dt = 0.01;
+        let mut image = OutputImage::new(&map, dt);
+        let pitch = map.axes.iter().position(|a| a.quantity.spec().name == "motion.pitch").unwrap();
+        let (v_max, a_max) = (
+            map.axes[pitch].velocity_limit_per_s.unwrap(),
+            map.axes[pitch].acceleration_limit_per_s2.unwrap(),
+        );
+        let target = |q: RoleId| (q.spec().name == "motion.pitch").then_some(15.0);
+        let mut previous = image.axis(pitch);
+        let check = |image: &OutputImage, previous: &mut AxisMotion| {
+            let now = image.axis(pitch);
+            assert!(
+                (now.position - previous.position).abs() <= v_max * dt + 1e-9,
+                "velocity limit: {previous:?} → {now:?}"
+            );
+            assert!(
+                (now.velocity - previous.velocity).abs() <= a_max * dt + 1e-9,
+                "acceleration limit: {previous:?} → {now:?}"
+            );
+            *previous = now;
+        };
+        for _ in 0..500 {
+            image.update(&map, dt, Drive { level: 1.0, hold: false, park: false }, target, |_| None);
+            check(&image, &mut previous);
+            assert!(image.axis(pitch).position <= 15.0, "no overshoot");
+        }
+        assert_eq!(image.axis(pitch), AxisMotion { position: 15.0, velocity: 0.0 });
+        for _ in 0..500 {
+            image.update(&map, dt, Drive { level: 1.0, hold: true, park: true }, target, |_| None);
+            check(&image, &mut previous);
+            assert!(image.axis(pitch).position >= 0.0, "no overshoot through neutral");
+        }
+        assert!(image.parked(&map));
+    }
+}

@@ -1,0 +1,175 @@
+//! `hilbridge demo`: the whole rig in one process, no hardware and no root. A scripted console
+//! plays the cab's DAQ on an in-process virtual bus (dive on main ballast, trim, drive, turn,
+//! zero mode to surface); the bridge runs exactly as `hilbridge run` does; a panel decodes the
+//! dial and lamp frames it receives and prints them once a second.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+
+use super::number;
+use super::run::Session;
+use hilbridge::cycle::{Bridge, BridgeConfig};
+use hilbridge::profile::{Channel, ChannelMap, Direction};
+use hilbridge::sim::{Integrator, Submersible};
+use hilbridge::transport::CanTransport;
+use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
+
+/// The console's script: from this time on, these roles hold these engineering values.
+const SCRIPT: &[(f64, &[(&str, f64)])] = &[
+    (1.0, &[("console.arm", 1.0)]),
+    (3.0, &[("ballast.main_flood", 1.0), ("ballast.variable_pump", 1.0)]),
+    (8.0, &[("throttle.main", 0.7), ("throttle.aux_left", 0.5), ("throttle.aux_right", 0.5)]),
+    (14.0, &[("trim.pitch_forward", 1.0)]),
+    (18.0, &[("trim.pitch_forward", 0.0)]),
+    (22.0, &[("helm.rudder", 30.0)]),
+    (32.0, &[("helm.rudder", 0.0), ("ballast.variable_pump", 0.0)]),
+    (40.0, &[("console.zero_mode", 1.0)]),
+    (
+        41.0,
+        &[
+            ("console.zero_mode", 0.0),
+            ("throttle.main", 0.0),
+            ("throttle.aux_left", 0.0),
+            ("throttle.aux_right", 0.0),
+        ],
+    ),
+];
+
+/// What the panel prints, in order: quantity and label.
+const PANEL: &[(&str, &str)] = &[
+    ("instrument.depth", "depth ft"),
+    ("instrument.depth_rate", "rate ft/min"),
+    ("instrument.heading", "heading°"),
+    ("instrument.speed_through_water", "speed kn"),
+    ("instrument.pitch", "pitch°"),
+    ("instrument.rudder_angle", "rudder°"),
+    ("status.mode", "mode"),
+];
+
+pub(super) fn run(profile: &Path, vehicle: &Path, duration_s: f64, rate_hz: f64) -> Result<ExitCode> {
+    let map = super::map::load(profile)?;
+    let vehicle = hilbridge::vehicle::load(vehicle)?;
+    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
+    let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+    let rig_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+    let sim = Submersible::new(vehicle, Integrator::Rk4)?;
+    let bridge =
+        Bridge::new(map.clone(), sim, bridge_ports, BridgeConfig { rate_hz, ..BridgeConfig::default() });
+    let stop = Arc::new(AtomicBool::new(false));
+    let rig = {
+        let (map, stop) = (map.clone(), stop.clone());
+        std::thread::Builder::new().name("demo-rig".into()).spawn(move || play_rig(&map, rig_ports, &stop))?
+    };
+    println!(
+        "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it"
+    );
+    let names = map.buses.iter().map(|b| format!("virtual:{}", b.name)).collect();
+    let session = Session {
+        rate_hz,
+        iface_names: names,
+        record: None,
+        duration_s: Some(duration_s),
+        show_status: false,
+    };
+    let bridge = session.execute(bridge)?;
+    stop.store(true, Ordering::Relaxed);
+    rig.join().map_err(|_| anyhow::anyhow!("the demo rig panicked"))?;
+    let c = bridge.counters();
+    println!(
+        "demo: {} cycles, rx {} tx {}, overruns {}, faults {}",
+        bridge.tick(),
+        c.rx_frames,
+        c.tx_frames,
+        c.overruns,
+        c.faults
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The console (DAQ frames every 20 ms, per the script) and the panel (decode and print).
+fn play_rig(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool) {
+    let started = Instant::now();
+    let mut panel: HashMap<&'static str, f64> = HashMap::new();
+    let mut next_print = 1.0;
+    while !stop.load(Ordering::Relaxed) {
+        let t = started.elapsed().as_secs_f64();
+        let console = console_at(t);
+        for (message, spec) in
+            map.messages.iter().enumerate().filter(|(_, m)| m.direction == Direction::FromRig)
+        {
+            let frame = map.encode_message(message, |channel| console_value(map, &console, channel));
+            let _ = ports[spec.bus].try_send(&frame);
+        }
+        for (bus, port) in ports.iter_mut().enumerate() {
+            while let Ok(Some(received)) = port.try_recv() {
+                read_panel(map, bus, &received.frame, &mut panel);
+            }
+        }
+        if t >= next_print {
+            print_panel(t, &panel);
+            next_print += 1.0;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn console_at(t: f64) -> HashMap<&'static str, f64> {
+    let mut values = HashMap::new();
+    for (_, settings) in SCRIPT.iter().filter(|(at, _)| *at <= t) {
+        for (role, value) in settings.iter() {
+            values.insert(*role, *value);
+        }
+    }
+    values
+}
+
+fn console_value(map: &ChannelMap, console: &HashMap<&'static str, f64>, channel: Channel) -> f64 {
+    let role = map.role_of(channel).spec().name;
+    console.get(role).copied().unwrap_or_else(|| match role {
+        "instructor.altitude" => 3000.0,
+        _ => map.resting_value(channel),
+    })
+}
+
+fn read_panel(
+    map: &ChannelMap,
+    bus: usize,
+    frame: &hilbridge::frame::Frame,
+    panel: &mut HashMap<&'static str, f64>,
+) {
+    let Some(message) = map.message_on(bus, frame.id()) else { return };
+    for signal in &map.signals[map.messages[message].signals.clone()] {
+        if let Some(channel) = signal.channel.filter(|c| matches!(c, Channel::Output(_) | Channel::Lamp(_))) {
+            let value = map.engineering_value(channel, signal.codec.decode(frame.padded()));
+            panel.insert(map.role_of(channel).spec().name, value);
+        }
+    }
+}
+
+fn print_panel(t: f64, panel: &HashMap<&'static str, f64>) {
+    let mut line = format!("t={t:>4.0}s");
+    for (quantity, label) in PANEL {
+        let value = panel.get(quantity).map_or("-".to_owned(), |v| number((v * 10.0).round() / 10.0));
+        line += &format!("  {label} {value}");
+    }
+    let lamps: Vec<&str> = [
+        "lamp.ready_simulate",
+        "lamp.armed",
+        "indicator.main_ballast",
+        "indicator.variable_ballast",
+        "indicator.trim_pitch",
+        "lamp.zero_mode",
+        "lamp.fault",
+    ]
+    .into_iter()
+    .filter(|l| panel.get(l).is_some_and(|v| *v != 0.0))
+    .map(|l| l.split_once('.').map_or(l, |(_, n)| n))
+    .collect();
+    println!("{line}  [{}]", lamps.join(" "));
+}

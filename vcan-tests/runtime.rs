@@ -1,0 +1,293 @@
+//! The bridge runtime on the in-process virtual bus, stepped cycle by cycle (deterministic):
+//! START's I/O check, arming ramps, dial scaling bit for bit, mode buttons, stale input faults
+//! and recovery, determinism, and a flood of unrelated frames.
+
+use std::collections::HashMap;
+
+use hilbridge::cycle::{Bridge, BridgeConfig, FaultCause, Lifecycle};
+use hilbridge::frame::{CanId, Frame};
+use hilbridge::profile::{ChannelMap, Direction};
+use hilbridge::sim::{Integrator, Mode, Submersible};
+use hilbridge::transport::CanTransport;
+use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
+
+use crate::repo_path;
+
+const RATE_HZ: f64 = 100.0;
+
+/// The bridge on virtual buses, and the rig's end of each bus: a fake DAQ that turns
+/// engineering values into raw counts through the map's calibration (it transforms, it does
+/// not echo), and a panel that keeps the last frame of every id it receives.
+struct Rig {
+    bridge: Bridge<VirtualPort>,
+    buses: Vec<VirtualBus>,
+    ports: Vec<VirtualPort>,
+    console: HashMap<&'static str, f64>,
+    daq_silent: bool,
+    received: HashMap<CanId, Frame>,
+    sent_log: Vec<Frame>,
+}
+
+impl Rig {
+    fn new(arm_on_start: bool) -> Rig {
+        let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+        let vehicle = hilbridge::vehicle::load(&repo_path("hw-profiles/vehicles/utnrs.toml")).unwrap();
+        let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
+        let bridge_ports = buses.iter().map(VirtualBus::attach).collect();
+        let ports = buses.iter().map(VirtualBus::attach).collect();
+        let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
+        let config = BridgeConfig { rate_hz: RATE_HZ, arm_on_start, ..BridgeConfig::default() };
+        let bridge = Bridge::new(map, sim, bridge_ports, config);
+        let mut console = HashMap::new();
+        console.insert("instructor.altitude", 3000.0);
+        Rig {
+            bridge,
+            buses,
+            ports,
+            console,
+            daq_silent: false,
+            received: HashMap::new(),
+            sent_log: Vec::new(),
+        }
+    }
+
+    fn map(&self) -> &ChannelMap {
+        self.bridge.map()
+    }
+
+    /// One cycle: the DAQ sends every from_rig message, the bridge steps, the panel reads.
+    fn cycle(&mut self) -> hilbridge::cycle::CycleReport {
+        if !self.daq_silent {
+            let map = self.bridge.map().clone();
+            for (message, spec) in
+                map.messages.iter().enumerate().filter(|(_, m)| m.direction == Direction::FromRig)
+            {
+                let console = &self.console;
+                let frame = map.encode_message(message, |channel| {
+                    let role = map.role_of(channel).spec().name;
+                    console.get(role).copied().unwrap_or_else(|| map.resting_value(channel))
+                });
+                self.ports[spec.bus].try_send(&frame).unwrap();
+            }
+        }
+        let report = self.bridge.step(false);
+        for port in &mut self.ports {
+            while let Some(r) = port.try_recv().unwrap() {
+                self.received.insert(r.frame.id(), r.frame);
+                self.sent_log.push(r.frame);
+            }
+        }
+        report
+    }
+
+    fn run(&mut self, seconds: f64) {
+        for _ in 0..(seconds * RATE_HZ).round() as usize {
+            self.cycle();
+        }
+    }
+
+    /// The engineering value a panel-side decoder reads for a quantity from the last frame.
+    fn panel(&self, quantity: &str) -> f64 {
+        let map = self.map();
+        let signal = map
+            .signals
+            .iter()
+            .find(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == quantity))
+            .unwrap_or_else(|| panic!("{quantity} not in the map"));
+        let frame = self.received[&map.messages[signal.message].id];
+        map.engineering_value(signal.channel.unwrap(), signal.codec.decode(frame.padded()))
+    }
+
+    fn raw(&self, quantity: &str) -> u64 {
+        let map = self.map();
+        let signal = map
+            .signals
+            .iter()
+            .find(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == quantity))
+            .unwrap();
+        signal.codec.layout.extract(self.received[&map.messages[signal.message].id].padded())
+    }
+
+    fn press(&mut self, role: &'static str, seconds: f64) {
+        self.console.insert(role, 1.0);
+        self.run(seconds);
+        self.console.insert(role, 0.0);
+        self.run(0.2);
+    }
+}
+
+#[test]
+fn start_waits_for_every_expected_frame_and_names_the_missing_ones() {
+    let mut rig = Rig::new(true);
+    rig.daq_silent = true;
+    rig.run(0.5);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Starting);
+    assert_eq!(rig.bridge.error_code(), 13);
+    let missing: Vec<&str> = rig.bridge.missing_inputs().collect();
+    assert_eq!(
+        missing,
+        ["daq_analog_a", "daq_analog_b", "daq_buttons", "instructor_analog", "instructor_switches"]
+    );
+    assert_eq!(rig.panel("status.error_code"), 13.0);
+    assert_eq!(rig.panel("lamp.ready_simulate"), 0.0);
+    rig.daq_silent = false;
+    rig.run(0.1);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed, "--arm arms once the I/O check passes");
+    assert_eq!(rig.panel("status.error_code"), 0.0);
+}
+
+#[test]
+fn outputs_stay_neutral_until_armed_then_ramp_without_jumping() {
+    let mut rig = Rig::new(false);
+    rig.console.insert("throttle.main", 1.0);
+    rig.console.insert("throttle.aux_left", 1.0);
+    rig.console.insert("throttle.aux_right", 1.0);
+    rig.run(20.0);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Ready);
+    assert!(rig.bridge.sim().instruments().speed_through_water_kn > 1.0, "the sim runs while not armed");
+    assert_eq!(rig.raw("instrument.speed_through_water"), 0, "but the dial stays neutral");
+    assert_eq!(rig.panel("lamp.armed"), 0.0);
+    rig.console.insert("console.arm", 1.0);
+    let mut previous = 0.0;
+    for _ in 0..300 {
+        rig.cycle();
+        let speed = rig.panel("instrument.speed_through_water");
+        let per_frame = 2.0 * 0.050;
+        assert!(
+            speed - previous <= per_frame + 1e-3,
+            "the dial moves at most its slew per 50 ms frame, {previous} → {speed}"
+        );
+        previous = speed;
+    }
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
+    assert_eq!(rig.panel("lamp.armed"), 1.0);
+    let target = rig.bridge.sim().instruments().speed_through_water_kn;
+    assert!(
+        (rig.panel("instrument.speed_through_water") - target).abs() < 1e-3,
+        "ramped in: {previous} vs {target}"
+    );
+}
+
+#[test]
+fn dial_frames_carry_the_instruments_scaled_bit_for_bit() {
+    let mut rig = Rig::new(true);
+    rig.console.insert("throttle.main", 0.8);
+    rig.console.insert("helm.rudder", 20.0);
+    rig.console.insert("ballast.variable_pump", 1.0);
+    rig.run(90.0);
+    let i = rig.bridge.sim().instruments();
+    let counts = |value: f64, low: f64, high: f64| {
+        ((value - low) / (high - low) * 65535.0).round().clamp(0.0, 65535.0) as u64
+    };
+    assert_eq!(rig.raw("instrument.heading"), counts(i.heading_deg, 0.0, 360.0), "heading {}", i.heading_deg);
+    assert!((i.rudder_angle_deg - 20.0).abs() < 0.1, "the DAQ's 12-bit rudder reads {}", i.rudder_angle_deg);
+    assert_eq!(rig.raw("instrument.rudder_angle"), counts(i.rudder_angle_deg, -90.0, 90.0));
+    assert_eq!(rig.raw("instrument.main_thruster_speed"), counts(i.main_thruster_speed_kn, 0.0, 6.0));
+    assert_eq!(rig.raw("instrument.depth"), counts(i.depth_ft, 0.0, 9000.0), "depth {}", i.depth_ft);
+    assert!(i.depth_ft > 1.0 && i.speed_through_water_kn > 1.0, "it dived and moved: {i:?}");
+    assert_eq!(rig.panel("indicator.variable_ballast"), 1.0);
+    assert_eq!(rig.panel("status.mode"), 0.0);
+    assert!(rig.panel("status.cycle_counter") >= 8990.0);
+}
+
+#[test]
+fn freeze_and_zero_buttons_change_the_mode_as_the_seeds_order_them() {
+    let mut rig = Rig::new(true);
+    rig.console.insert("throttle.main", 0.5);
+    rig.run(10.0);
+    rig.press("console.freeze", 0.1);
+    assert_eq!(rig.bridge.sim().mode(), Mode::Freeze);
+    let held = *rig.bridge.sim().state();
+    rig.run(2.0);
+    assert_eq!(*rig.bridge.sim().state(), held, "freeze holds");
+    assert_eq!((rig.panel("status.mode"), rig.panel("lamp.freeze")), (1.0, 1.0));
+    rig.press("console.zero_mode", 0.1);
+    assert_eq!(rig.bridge.sim().mode(), Mode::Zero, "zero overrides freeze");
+    assert_eq!((rig.panel("status.mode"), rig.panel("lamp.zero_mode")), (2.0, 1.0));
+    rig.press("console.zero_mode", 0.1);
+    assert_eq!(rig.bridge.sim().mode(), Mode::Freeze, "zero off: still frozen");
+    rig.press("console.freeze", 0.1);
+    assert_eq!(rig.bridge.sim().mode(), Mode::Normal);
+    rig.console.insert("console.freeze", 1.0);
+    rig.run(0.02);
+    assert_eq!(rig.bridge.sim().mode(), Mode::Normal, "a 20 ms blip is debounced away (30 ms)");
+}
+
+#[test]
+fn a_stale_critical_input_faults_holds_the_dials_and_needs_a_rearm() {
+    let mut rig = Rig::new(false);
+    rig.console.insert("console.arm", 1.0);
+    rig.console.insert("throttle.main", 1.0);
+    rig.run(30.0);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
+    let speed = rig.panel("instrument.speed_through_water");
+    rig.daq_silent = true;
+    rig.run(0.09);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed, "not yet past the 100 ms timeout");
+    rig.run(0.05);
+    assert!(
+        matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))),
+        "{:?}",
+        rig.bridge.lifecycle()
+    );
+    rig.run(1.0);
+    assert_eq!(rig.panel("status.error_code"), 10.0);
+    assert_eq!((rig.panel("lamp.fault"), rig.panel("lamp.ready_simulate")), (1.0, 0.0));
+    assert!((rig.panel("instrument.speed_through_water") - speed).abs() < 0.05, "dials hold");
+    let frozen = *rig.bridge.sim().state();
+    rig.daq_silent = false;
+    rig.run(1.0);
+    assert_eq!(*rig.bridge.sim().state(), frozen, "still frozen with the frames back: a re-arm is needed");
+    rig.console.insert("console.arm", 0.0);
+    rig.run(0.2);
+    rig.console.insert("console.arm", 1.0);
+    rig.run(0.2);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed, "re-armed");
+    assert_eq!(rig.panel("status.fault_count"), 1.0);
+}
+
+#[test]
+fn a_bus_off_faults_the_bridge() {
+    let mut rig = Rig::new(true);
+    rig.run(1.0);
+    let bus_off = Frame::error(0x40, &[0; 8]).unwrap();
+    rig.ports[0].try_send(&bus_off).unwrap();
+    rig.run(0.2);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::BusOff(0)));
+    assert_eq!(rig.panel("status.error_code"), 11.0);
+}
+
+#[test]
+fn the_same_console_gives_the_same_frames_bit_for_bit() {
+    let session = || {
+        let mut rig = Rig::new(true);
+        rig.console.insert("throttle.main", 0.6);
+        rig.run(5.0);
+        rig.console.insert("helm.rudder", -25.0);
+        rig.console.insert("trim.pitch_aft", 1.0);
+        rig.run(5.0);
+        rig.sent_log
+    };
+    let (a, b) = (session(), session());
+    assert!(a.len() > 1000);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_flood_of_unrelated_frames_is_counted_and_costs_no_cycle() {
+    let mut rig = Rig::new(true);
+    rig.run(1.0);
+    let mut flood = rig.buses[0].attach();
+    for cycle in 0..200 {
+        for n in 0..80u16 {
+            flood
+                .try_send(&Frame::classic(CanId::Standard(0x700 + (n % 0x80)), &[cycle as u8]).unwrap())
+                .unwrap();
+        }
+        let report = rig.cycle();
+        assert_eq!(report.lifecycle, Lifecycle::Armed);
+    }
+    let counters = rig.bridge.counters();
+    assert_eq!(counters.inputs.unknown, 16_000);
+    assert_eq!(counters.faults, 0);
+}
