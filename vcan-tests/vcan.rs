@@ -320,3 +320,225 @@ fn frames_the_kernel_drops_for_a_slow_reader_are_counted_exactly() {
     assert!(dropped > 0, "a 4 KiB buffer must overflow under a {count}-frame flood");
     assert_eq!(received + dropped, count, "received {received} + dropped {dropped}");
 }
+
+/// `hilbridge run` on vcan0 (cab), vcan1 (panel) and vcan2 (motion), with a fake DAQ in this
+/// process that encodes console values through the channel map and a panel that keeps the last
+/// frame of every id.
+mod end_to_end {
+    use std::collections::HashMap;
+    use std::process::{Child, Command};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Mutex};
+    use std::thread;
+    use std::time::{Duration, Instant};
+
+    use hilbridge::frame::{CanId, Frame};
+    use hilbridge::profile::{ChannelMap, Direction};
+    use hilbridge::transport::CanTransport;
+    use hilbridge::transport::socketcan::{SocketCanOptions, SocketCanTransport};
+
+    use crate::repo_path;
+
+    struct Rig {
+        bridge: Child,
+        map: ChannelMap,
+        console: Arc<Mutex<HashMap<&'static str, f64>>>,
+        silent: Arc<AtomicBool>,
+        stop: Arc<AtomicBool>,
+        seen: Arc<Mutex<HashMap<CanId, Frame>>>,
+        threads: Vec<thread::JoinHandle<()>>,
+    }
+
+    impl Rig {
+        fn start() -> Rig {
+            let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+            let console = Arc::new(Mutex::new(HashMap::from([("instructor.altitude", 3000.0)])));
+            let (silent, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
+            let seen = Arc::new(Mutex::new(HashMap::new()));
+            let daq = {
+                let (map, console, silent, stop) =
+                    (map.clone(), console.clone(), silent.clone(), stop.clone());
+                thread::spawn(move || {
+                    let mut port = SocketCanTransport::open("vcan0", &SocketCanOptions::default()).unwrap();
+                    while !stop.load(Ordering::Relaxed) {
+                        if !silent.load(Ordering::Relaxed) {
+                            let values = console.lock().unwrap().clone();
+                            for (m, _) in map
+                                .messages
+                                .iter()
+                                .enumerate()
+                                .filter(|(_, m)| m.direction == Direction::FromRig)
+                            {
+                                let frame = map.encode_message(m, |c| {
+                                    values
+                                        .get(map.role_of(c).spec().name)
+                                        .copied()
+                                        .unwrap_or_else(|| map.resting_value(c))
+                                });
+                                let _ = port.try_send(&frame);
+                            }
+                        }
+                        thread::sleep(Duration::from_millis(20));
+                    }
+                })
+            };
+            let panel = {
+                let (seen, stop) = (seen.clone(), stop.clone());
+                thread::spawn(move || {
+                    let mut ports: Vec<SocketCanTransport> = ["vcan1", "vcan2"]
+                        .iter()
+                        .map(|i| SocketCanTransport::open(i, &SocketCanOptions::default()).unwrap())
+                        .collect();
+                    while !stop.load(Ordering::Relaxed) {
+                        for port in &mut ports {
+                            while let Ok(Some(r)) = port.try_recv() {
+                                seen.lock().unwrap().insert(r.frame.id(), r.frame);
+                            }
+                        }
+                        thread::sleep(Duration::from_millis(2));
+                    }
+                })
+            };
+            let bridge = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+                .args([
+                    "run",
+                    "--profile",
+                    "hw-profiles/utnrs-cab.toml",
+                    "--vehicle",
+                    "hw-profiles/vehicles/utnrs.toml",
+                ])
+                .args([
+                    "--bus",
+                    "cab=socketcan:vcan0",
+                    "--bus",
+                    "panel=socketcan:vcan1",
+                    "--bus",
+                    "motion=socketcan:vcan2",
+                    "--arm",
+                ])
+                .current_dir(repo_path(""))
+                .spawn()
+                .unwrap();
+            Rig { bridge, map, console, silent, stop, seen, threads: vec![daq, panel] }
+        }
+
+        fn set(&self, role: &'static str, value: f64) {
+            self.console.lock().unwrap().insert(role, value);
+        }
+
+        /// The engineering value of a quantity in the last frame the panel saw.
+        fn read(&self, quantity: &str) -> Option<f64> {
+            let map = &self.map;
+            let signal = map
+                .signals
+                .iter()
+                .find(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == quantity))?;
+            let frame = *self.seen.lock().unwrap().get(&map.messages[signal.message].id)?;
+            Some(map.engineering_value(signal.channel?, signal.codec.decode(frame.padded())))
+        }
+
+        fn raw(&self, quantity: &str) -> u64 {
+            let map = &self.map;
+            let signal = map
+                .signals
+                .iter()
+                .find(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == quantity))
+                .unwrap();
+            let frame = self.seen.lock().unwrap()[&map.messages[signal.message].id];
+            signal.codec.layout.extract(frame.padded())
+        }
+
+        fn wait_for(&self, what: &str, timeout: Duration, ok: impl Fn(&Rig) -> bool) {
+            let deadline = Instant::now() + timeout;
+            while Instant::now() < deadline {
+                if ok(self) {
+                    return;
+                }
+                thread::sleep(Duration::from_millis(20));
+            }
+            panic!("timed out waiting for {what}");
+        }
+
+        fn press(&self, role: &'static str) {
+            self.set(role, 1.0);
+            thread::sleep(Duration::from_millis(200));
+            self.set(role, 0.0);
+            thread::sleep(Duration::from_millis(200));
+        }
+
+        fn terminate(mut self) -> (std::process::ExitStatus, Duration) {
+            let started = Instant::now();
+            // SAFETY: kill(2) with the pid of a child we spawned and still own.
+            unsafe { libc::kill(self.bridge.id() as i32, libc::SIGTERM) };
+            let status = self.bridge.wait().unwrap();
+            let took = started.elapsed();
+            thread::sleep(Duration::from_millis(100));
+            self.stop.store(true, Ordering::Relaxed);
+            for t in self.threads.drain(..) {
+                t.join().unwrap();
+            }
+            (status, took)
+        }
+    }
+
+    #[test]
+    fn the_bridge_scales_dials_changes_modes_faults_recovers_and_parks_on_sigterm() {
+        let rig = Rig::start();
+        rig.set("helm.rudder", 20.0);
+        rig.set("throttle.main", 0.6);
+        rig.wait_for("the bridge to arm", Duration::from_secs(30), |r| {
+            r.read("lamp.armed") == Some(1.0) && r.read("instrument.rudder_angle").is_some_and(|v| v > 19.0)
+        });
+        let analog = rig.map.analogs.iter().position(|a| a.role.spec().name == "helm.rudder").unwrap();
+        let channel = hilbridge::profile::Channel::Analog(analog);
+        let daq_counts = rig.map.physical_value(channel, 20.0).round();
+        let calibrated = rig.map.engineering_value(channel, daq_counts);
+        let expected = ((calibrated + 90.0) / 180.0 * 65535.0).round() as u64;
+        rig.wait_for("the rudder dial to settle", Duration::from_secs(10), |r| {
+            r.raw("instrument.rudder_angle") == expected
+        });
+        assert_eq!(rig.read("lamp.ready_simulate"), Some(1.0));
+
+        rig.press("console.freeze");
+        rig.wait_for("freeze in the status frame", Duration::from_secs(10), |r| {
+            r.read("status.mode") == Some(1.0)
+        });
+        rig.press("console.freeze");
+        rig.wait_for("normal again", Duration::from_secs(10), |r| r.read("status.mode") == Some(0.0));
+
+        run_cangen_flood_and_check_the_cycle_holds(&rig);
+
+        rig.silent.store(true, Ordering::Relaxed);
+        rig.wait_for("the stale-input fault", Duration::from_secs(10), |r| {
+            r.read("status.error_code") == Some(10.0)
+        });
+        assert_eq!((rig.read("lamp.fault"), rig.read("lamp.ready_simulate")), (Some(1.0), Some(0.0)));
+        assert!(rig.read("motion.pitch").is_some_and(|p| p == 0.0), "the motion base is parked");
+        rig.silent.store(false, Ordering::Relaxed);
+        thread::sleep(Duration::from_millis(500));
+        assert_eq!(rig.read("lamp.fault"), Some(1.0), "the frames alone do not recover it");
+        rig.press("console.start");
+        rig.wait_for("re-armed by START", Duration::from_secs(10), |r| {
+            r.read("lamp.armed") == Some(1.0) && r.read("lamp.fault") == Some(0.0)
+        });
+
+        let (status, took) = rig.terminate();
+        assert!(status.success(), "exit status {status}");
+        assert!(took < Duration::from_secs(2), "exited in {took:?}");
+    }
+
+    fn run_cangen_flood_and_check_the_cycle_holds(rig: &Rig) {
+        let before = rig.read("status.cycle_counter").unwrap();
+        let started = Instant::now();
+        let status = Command::new("cangen")
+            .args(["vcan0", "-g", "0", "-p", "5", "-n", "20000", "-I", "7F0", "-L", "8"])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        thread::sleep(Duration::from_millis(300));
+        let cycles = rig.read("status.cycle_counter").unwrap() - before;
+        let expected = started.elapsed().as_secs_f64() * 100.0;
+        assert!(cycles > 0.8 * expected, "{cycles} cycles in a flood, {expected} expected");
+        assert_eq!(rig.read("lamp.armed"), Some(1.0), "still armed after the flood");
+    }
+}
