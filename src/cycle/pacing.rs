@@ -25,6 +25,7 @@ pub struct Histogram {
     buckets: [AtomicU64; BUCKETS],
     max_ns: AtomicU64,
     count: AtomicU64,
+    total_ns: AtomicU64,
 }
 
 impl Default for Histogram {
@@ -33,6 +34,7 @@ impl Default for Histogram {
             buckets: std::array::from_fn(|_| AtomicU64::new(0)),
             max_ns: AtomicU64::new(0),
             count: AtomicU64::new(0),
+            total_ns: AtomicU64::new(0),
         }
     }
 }
@@ -49,6 +51,12 @@ impl Histogram {
         self.buckets[Self::bucket(ns)].fetch_add(1, Ordering::Relaxed);
         self.max_ns.fetch_max(ns, Ordering::Relaxed);
         self.count.fetch_add(1, Ordering::Relaxed);
+        self.total_ns.fetch_add(ns, Ordering::Relaxed);
+    }
+
+    /// The sum of all recorded durations.
+    pub fn total(&self) -> Duration {
+        Duration::from_nanos(self.total_ns.load(Ordering::Relaxed))
     }
 
     /// The duration below which `fraction` of the recorded ones fall (a bucket's upper edge).

@@ -1,0 +1,197 @@
+//! The runtime's timing, side by side in one run on the in-process virtual bus:
+//! - wake-up jitter p99 of the bridge's cycle against a minimal absolute-deadline sleep loop,
+//!   at 100 Hz and 1 kHz (ratio);
+//! - latency from a DAQ frame to the first dial frame that reflects it, p50/p99, with every
+//!   output message sent every cycle;
+//! - time in the cycle per received frame at full 1 Mbit/s bus load (8,000 frames/s).
+//!
+//! Run: `cargo bench --bench cycle`.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread;
+use std::time::{Duration, Instant};
+
+use hilbridge::cycle::pacing::{Histogram, LiveStats, run_paced};
+use hilbridge::cycle::{Bridge, BridgeConfig};
+use hilbridge::profile::{ChannelMap, Direction};
+use hilbridge::sim::{Integrator, Submersible};
+use hilbridge::transport::CanTransport;
+use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// The UTNRS cab profile with every output message due every cycle at `rate_hz`.
+fn profile(rate_hz: f64) -> ChannelMap {
+    let text = std::fs::read_to_string(Path::new(ROOT).join("hw-profiles/utnrs-cab.toml")).unwrap();
+    let period = (1000.0 / rate_hz).round().max(1.0);
+    let text: String = text
+        .lines()
+        .map(
+            |l| if l.starts_with("period_ms") { format!("period_ms = {period}\n") } else { format!("{l}\n") },
+        )
+        .collect();
+    hilbridge::profile::parse("bench profile", &text).unwrap()
+}
+
+fn minimal_loop(rate_hz: f64, cycles: u32) -> Histogram {
+    let lateness = Histogram::default();
+    let period = Duration::from_secs_f64(1.0 / rate_hz);
+    let start = Instant::now();
+    for slot in 1..=cycles {
+        let deadline = start + period * slot;
+        let now = Instant::now();
+        if now < deadline {
+            thread::sleep(deadline - now);
+        }
+        lateness.record(Instant::now().saturating_duration_since(deadline));
+    }
+    lateness
+}
+
+struct Measured {
+    stats: Arc<LiveStats>,
+    latency: Histogram,
+    frames_flooded: u64,
+}
+
+/// The bridge at `rate_hz` for `seconds` with a DAQ flipping the rudder every 20 ms, a panel
+/// timing each flip's first dial frame, and optionally a flood of `flood_per_s` DAQ frames.
+fn bridge_run(rate_hz: f64, seconds: f64, flood_per_s: u64) -> Measured {
+    let map = profile(rate_hz);
+    let vehicle = hilbridge::vehicle::load(&Path::new(ROOT).join("hw-profiles/vehicles/utnrs.toml")).unwrap();
+    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
+    let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+    let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
+    let mut bridge = Bridge::new(
+        map.clone(),
+        sim,
+        ports,
+        BridgeConfig { rate_hz, arm_on_start: true, ..BridgeConfig::default() },
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let stats = Arc::new(LiveStats::default());
+    let flip_sent: Arc<Mutex<Option<(Instant, bool)>>> = Arc::new(Mutex::new(None));
+    let flooded = Arc::new(AtomicU64::new(0));
+    let mut daq = buses[0].attach();
+    let mut panel = buses[1].attach();
+    let mut flood = buses[0].attach();
+    let cycle = {
+        let (stop, stats) = (stop.clone(), stats.clone());
+        thread::spawn(move || run_paced(&mut bridge, rate_hz, &stop, &stats, |_, _| {}))
+    };
+    let daq_thread = {
+        let (map, stop, flip_sent) = (map.clone(), stop.clone(), flip_sent.clone());
+        thread::spawn(move || {
+            let mut right = false;
+            while !stop.load(Ordering::Relaxed) {
+                right = !right;
+                let rudder = if right { 30.0 } else { -30.0 };
+                for (m, _) in
+                    map.messages.iter().enumerate().filter(|(_, m)| m.direction == Direction::FromRig)
+                {
+                    let frame = map.encode_message(m, |c| match map.role_of(c).spec().name {
+                        "helm.rudder" => rudder,
+                        "instructor.altitude" => 3000.0,
+                        _ => map.resting_value(c),
+                    });
+                    daq.try_send(&frame).unwrap();
+                }
+                *flip_sent.lock().unwrap() = Some((Instant::now(), right));
+                thread::sleep(Duration::from_millis(20));
+            }
+        })
+    };
+    let flood_thread = (flood_per_s > 0).then(|| {
+        let (map, stop, flooded) = (map.clone(), stop.clone(), flooded.clone());
+        thread::spawn(move || {
+            let per_ms = flood_per_s / 1000;
+            let frame = map.encode_message(0, |c| map.resting_value(c));
+            while !stop.load(Ordering::Relaxed) {
+                for _ in 0..per_ms {
+                    flood.try_send(&frame).unwrap();
+                }
+                flooded.fetch_add(per_ms, Ordering::Relaxed);
+                thread::sleep(Duration::from_millis(1));
+            }
+        })
+    });
+    let latency = Histogram::default();
+    let rudder_signal = map
+        .signals
+        .iter()
+        .find(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == "instrument.rudder_angle"))
+        .unwrap();
+    let dial_id = map.messages[rudder_signal.message].id;
+    let mut timed: Option<bool> = None;
+    let end = Instant::now() + Duration::from_secs_f64(seconds);
+    while Instant::now() < end {
+        while let Some(r) = panel.try_recv().unwrap() {
+            if r.frame.id() != dial_id {
+                continue;
+            }
+            let now = Instant::now();
+            let value = map.engineering_value(
+                rudder_signal.channel.unwrap(),
+                rudder_signal.codec.decode(r.frame.padded()),
+            );
+            let Some((sent, right)) = *flip_sent.lock().unwrap() else { continue };
+            if timed != Some(right) && ((right && value > 29.0) || (!right && value < -29.0)) {
+                latency.record(now - sent);
+                timed = Some(right);
+            }
+        }
+        thread::yield_now();
+    }
+    stop.store(true, Ordering::Relaxed);
+    cycle.join().unwrap();
+    daq_thread.join().unwrap();
+    if let Some(t) = flood_thread {
+        t.join().unwrap();
+    }
+    Measured { stats, latency, frames_flooded: flooded.load(Ordering::Relaxed) }
+}
+
+fn us(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e6
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    for (rate, seconds) in [(100.0, 10.0), (1000.0, 5.0)] {
+        let baseline = minimal_loop(rate, (rate * seconds) as u32);
+        let run = bridge_run(rate, seconds, 0);
+        let (base_p99, bridge_p99) = (us(baseline.quantile(0.99)), us(run.stats.lateness.quantile(0.99)));
+        println!(
+            "{rate} Hz: wake-up jitter p99 {bridge_p99:.0} µs (bridge) vs {base_p99:.0} µs (minimal sleep loop): ratio {:.2}; cycle time p50 {:.0} µs p99 {:.0} µs; overrun slots skipped {}",
+            bridge_p99 / base_p99.max(1.0),
+            us(run.stats.cycle_time.quantile(0.5)),
+            us(run.stats.cycle_time.quantile(0.99)),
+            run.stats.skipped_slots.load(Ordering::Relaxed),
+        );
+        println!(
+            "{rate} Hz: input-to-output latency p50 {:.0} µs p99 {:.0} µs over {} rudder flips (period {:.0} µs)",
+            us(run.latency.quantile(0.5)),
+            us(run.latency.quantile(0.99)),
+            run.latency.count(),
+            1e6 / rate
+        );
+    }
+    let quiet = bridge_run(100.0, 5.0, 0);
+    let loaded = bridge_run(100.0, 5.0, 8000);
+    let per_cycle = |m: &Measured| {
+        m.stats.cycle_time.total().as_secs_f64() / m.stats.cycles.load(Ordering::Relaxed).max(1) as f64
+    };
+    let cycles = loaded.stats.cycles.load(Ordering::Relaxed) as f64;
+    let extra = (per_cycle(&loaded) - per_cycle(&quiet)) * cycles;
+    println!(
+        "100 Hz with 8,000 frames/s: {} frames, {:.0} ns of cycle time per received frame (mean cycle {:.1} µs loaded vs {:.1} µs quiet)",
+        loaded.frames_flooded,
+        extra / loaded.frames_flooded.max(1) as f64 * 1e9,
+        per_cycle(&loaded) * 1e6,
+        per_cycle(&quiet) * 1e6
+    );
+}
