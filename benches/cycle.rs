@@ -3,12 +3,12 @@
 //!   at 100 Hz and 1 kHz (ratio);
 //! - latency from a DAQ frame to the first dial frame that reflects it, p50/p99, with every
 //!   output message sent every cycle;
-//! - time in the cycle per received frame at full 1 Mbit/s bus load (8,000 frames/s).
+//! - time in the cycle per received frame, for the cost of a full 1 Mbit/s bus (8,000 frames/s).
 //!
 //! Run: `cargo bench --bench cycle`.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread;
 use std::time::{Duration, Instant};
@@ -53,12 +53,11 @@ fn minimal_loop(rate_hz: f64, cycles: u32) -> Histogram {
 struct Measured {
     stats: Arc<LiveStats>,
     latency: Histogram,
-    frames_flooded: u64,
 }
 
-/// The bridge at `rate_hz` for `seconds` with a DAQ flipping the rudder every 20 ms, a panel
-/// timing each flip's first dial frame, and optionally a flood of `flood_per_s` DAQ frames.
-fn bridge_run(rate_hz: f64, seconds: f64, flood_per_s: u64) -> Measured {
+/// The bridge at `rate_hz` for `seconds` with a DAQ flipping the rudder every 20 ms and a panel
+/// timing each flip's first dial frame.
+fn bridge_run(rate_hz: f64, seconds: f64) -> Measured {
     let map = profile(rate_hz);
     let vehicle = hilbridge::vehicle::load(&Path::new(ROOT).join("hw-profiles/vehicles/utnrs.toml")).unwrap();
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
@@ -73,10 +72,8 @@ fn bridge_run(rate_hz: f64, seconds: f64, flood_per_s: u64) -> Measured {
     let stop = Arc::new(AtomicBool::new(false));
     let stats = Arc::new(LiveStats::default());
     let flip_sent: Arc<Mutex<Option<(Instant, bool)>>> = Arc::new(Mutex::new(None));
-    let flooded = Arc::new(AtomicU64::new(0));
     let mut daq = buses[0].attach();
     let mut panel = buses[1].attach();
-    let mut flood = buses[0].attach();
     let cycle = {
         let (stop, stats) = (stop.clone(), stats.clone());
         thread::spawn(move || run_paced(&mut bridge, rate_hz, &stop, &stats, |_, _| {}))
@@ -103,20 +100,6 @@ fn bridge_run(rate_hz: f64, seconds: f64, flood_per_s: u64) -> Measured {
             }
         })
     };
-    let flood_thread = (flood_per_s > 0).then(|| {
-        let (map, stop, flooded) = (map.clone(), stop.clone(), flooded.clone());
-        thread::spawn(move || {
-            let per_ms = flood_per_s / 1000;
-            let frame = map.encode_message(0, |c| map.resting_value(c));
-            while !stop.load(Ordering::Relaxed) {
-                for _ in 0..per_ms {
-                    flood.try_send(&frame).unwrap();
-                }
-                flooded.fetch_add(per_ms, Ordering::Relaxed);
-                thread::sleep(Duration::from_millis(1));
-            }
-        })
-    });
     let latency = Histogram::default();
     let rudder_signal = map
         .signals
@@ -147,10 +130,7 @@ fn bridge_run(rate_hz: f64, seconds: f64, flood_per_s: u64) -> Measured {
     stop.store(true, Ordering::Relaxed);
     cycle.join().unwrap();
     daq_thread.join().unwrap();
-    if let Some(t) = flood_thread {
-        t.join().unwrap();
-    }
-    Measured { stats, latency, frames_flooded: flooded.load(Ordering::Relaxed) }
+    Measured { stats, latency }
 }
 
 fn us(d: Duration) -> f64 {
@@ -163,7 +143,7 @@ fn main() {
     }
     for (rate, seconds) in [(100.0, 10.0), (1000.0, 5.0)] {
         let baseline = minimal_loop(rate, (rate * seconds) as u32);
-        let run = bridge_run(rate, seconds, 0);
+        let run = bridge_run(rate, seconds);
         let (base_p99, bridge_p99) = (us(baseline.quantile(0.99)), us(run.stats.lateness.quantile(0.99)));
         println!(
             "{rate} Hz: wake-up jitter p99 {bridge_p99:.0} µs (bridge) vs {base_p99:.0} µs (minimal sleep loop): ratio {:.2}; cycle time p50 {:.0} µs p99 {:.0} µs; overrun slots skipped {}",
@@ -180,18 +160,48 @@ fn main() {
             1e6 / rate
         );
     }
-    let quiet = bridge_run(100.0, 5.0, 0);
-    let loaded = bridge_run(100.0, 5.0, 8000);
-    let per_cycle = |m: &Measured| {
-        m.stats.cycle_time.total().as_secs_f64() / m.stats.cycles.load(Ordering::Relaxed).max(1) as f64
-    };
-    let cycles = loaded.stats.cycles.load(Ordering::Relaxed) as f64;
-    let extra = (per_cycle(&loaded) - per_cycle(&quiet)) * cycles;
+    per_frame_cost();
+}
+
+/// Time in `step` per received frame: one cycle draining 4,000 queued DAQ frames (half a
+/// second of a full 1 Mbit/s bus) against the same cycle with none, median of 60 pairs.
+fn per_frame_cost() {
+    const FRAMES: usize = 4000;
+    let map = profile(100.0);
+    let vehicle = hilbridge::vehicle::load(&Path::new(ROOT).join("hw-profiles/vehicles/utnrs.toml")).unwrap();
+    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
+    let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+    let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
+    let mut bridge =
+        Bridge::new(map.clone(), sim, ports, BridgeConfig { arm_on_start: true, ..BridgeConfig::default() });
+    let mut daq = buses[0].attach();
+    let frames: Vec<_> = map
+        .messages
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.direction == Direction::FromRig)
+        .map(|(m, _)| map.encode_message(m, |c| map.resting_value(c)))
+        .collect();
+    let mut pairs = Vec::new();
+    for _ in 0..60 {
+        for frame in frames.iter().cycle().take(FRAMES) {
+            daq.try_send(frame).unwrap();
+        }
+        let started = Instant::now();
+        bridge.step(false);
+        let loaded = started.elapsed();
+        for frame in &frames {
+            daq.try_send(frame).unwrap();
+        }
+        let started = Instant::now();
+        bridge.step(false);
+        let quiet = started.elapsed();
+        pairs.push((loaded.as_secs_f64() - quiet.as_secs_f64()) / (FRAMES - frames.len()) as f64);
+    }
+    pairs.sort_by(f64::total_cmp);
     println!(
-        "100 Hz with 8,000 frames/s: {} frames, {:.0} ns of cycle time per received frame (mean cycle {:.1} µs loaded vs {:.1} µs quiet)",
-        loaded.frames_flooded,
-        extra / loaded.frames_flooded.max(1) as f64 * 1e9,
-        per_cycle(&loaded) * 1e6,
-        per_cycle(&quiet) * 1e6
+        "time in the cycle per received frame: {:.0} ns (median of 60; {FRAMES} frames per loaded cycle); at 8,000 frames/s that is {:.2} % of one core",
+        pairs[30] * 1e9,
+        pairs[30] * 8000.0 * 100.0
     );
 }

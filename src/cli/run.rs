@@ -104,11 +104,15 @@ struct Snapshot {
     report: CycleReport,
     counters: BridgeCounters,
     error_code: u8,
+    /// START's missing messages (indices), the first eight.
+    missing: [usize; 8],
+    missing_count: usize,
 }
 
 impl Session {
     /// Runs the bridge until SIGINT, SIGTERM or the duration; returns it after the shutdown.
     pub fn execute<T: CanTransport + Send + 'static>(self, mut bridge: Bridge<T>) -> Result<Bridge<T>> {
+        let message_names: Vec<String> = bridge.map().messages.iter().map(|m| m.name.clone()).collect();
         let stop = Arc::new(AtomicBool::new(false));
         let stats = Arc::new(LiveStats::default());
         let snapshot: Arc<Mutex<Option<Snapshot>>> = Arc::new(Mutex::new(None));
@@ -128,17 +132,25 @@ impl Session {
                     if report.tick % 10 == 0
                         && let Ok(mut slot) = snapshot.try_lock()
                     {
+                        let mut missing = [0usize; 8];
+                        let mut missing_count = 0;
+                        for (entry, message) in missing.iter_mut().zip(bridge.missing_messages()) {
+                            *entry = message;
+                            missing_count += 1;
+                        }
                         *slot = Some(Snapshot {
                             report: *report,
                             counters: bridge.counters(),
                             error_code: bridge.error_code(),
+                            missing,
+                            missing_count,
                         });
                     }
                 });
                 bridge
             })?
         };
-        self.wait_for_the_end(&stop, &stats, &snapshot)?;
+        self.wait_for_the_end(&stop, &stats, &snapshot, &message_names)?;
         let mut bridge = cycle.join().map_err(|_| anyhow::anyhow!("the cycle thread panicked"))?;
         bridge.close_tap();
         if let Some(recorder) = recorder {
@@ -152,6 +164,7 @@ impl Session {
         stop: &AtomicBool,
         stats: &LiveStats,
         snapshot: &Mutex<Option<Snapshot>>,
+        message_names: &[String],
     ) -> Result<()> {
         let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
         runtime.block_on(async {
@@ -167,7 +180,7 @@ impl Session {
                     _ = terminate.recv() => break,
                     _ = &mut end => break,
                     _ = tick.tick() => if self.show_status {
-                        let line = status_line(stats, snapshot.lock().ok().and_then(|s| *s));
+                        let line = status_line(stats, snapshot.lock().ok().and_then(|s| *s), message_names);
                         if terminal { eprint!("\r{line}\x1b[K") } else { eprintln!("{line}") }
                     },
                 }
@@ -181,7 +194,7 @@ impl Session {
     }
 }
 
-fn status_line(stats: &LiveStats, snapshot: Option<Snapshot>) -> String {
+fn status_line(stats: &LiveStats, snapshot: Option<Snapshot>, message_names: &[String]) -> String {
     let us = |d: Duration| d.as_micros();
     let timing = format!(
         "cycle p50 {}µs p99 {}µs max {}µs",
@@ -191,7 +204,11 @@ fn status_line(stats: &LiveStats, snapshot: Option<Snapshot>) -> String {
     );
     let Some(s) = snapshot else { return format!("starting | {timing}") };
     let lifecycle = match s.report.lifecycle {
-        Lifecycle::Starting => "starting (waiting for inputs)".to_owned(),
+        Lifecycle::Starting => {
+            let missing: Vec<&str> =
+                s.missing[..s.missing_count].iter().map(|&m| message_names[m].as_str()).collect();
+            format!("starting: waiting for {}", missing.join(", "))
+        }
         Lifecycle::Ready => "ready (not armed)".to_owned(),
         Lifecycle::Armed => "armed".to_owned(),
         Lifecycle::Fault(cause) => format!("FAULT {cause:?} (code {})", s.error_code),

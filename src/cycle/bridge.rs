@@ -268,9 +268,12 @@ impl<T: CanTransport> Bridge<T> {
 
     /// The messages START is still waiting for, by name.
     pub fn missing_inputs(&self) -> impl Iterator<Item = &str> + '_ {
-        self.inputs
-            .missing_messages(&self.map, self.tick, self.dt_s)
-            .map(|m| self.map.messages[m].name.as_str())
+        self.missing_messages().map(|m| self.map.messages[m].name.as_str())
+    }
+
+    /// The messages START is still waiting for, by index (allocation-free, for the hot side).
+    pub fn missing_messages(&self) -> impl Iterator<Item = usize> + '_ {
+        self.inputs.missing_messages(&self.map, self.tick, self.dt_s)
     }
 
     /// Starts the shutdown: outputs ramp out and the motion base parks.
