@@ -1,6 +1,7 @@
 //! The hot paths allocate nothing once running: a counting global allocator (this test binary's
 //! own) watches the simulation step under both integrators, the instruments and cues, the codec
-//! decoding a frame, and the virtual bus passing frames.
+//! decoding a frame, the whole bridge cycle (read → update → write) once started, and the
+//! virtual bus passing frames.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::PathBuf;
@@ -85,6 +86,34 @@ fn hot_paths_allocate_nothing() {
         }
     });
     assert_eq!(count, 0, "codec: {count} allocations");
+
+    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(256)).collect();
+    let ports = buses.iter().map(VirtualBus::attach).collect();
+    let sub = Submersible::new(params.clone(), Integrator::Rk4).unwrap();
+    let config = hilbridge::cycle::BridgeConfig { arm_on_start: true, ..Default::default() };
+    let mut bridge = hilbridge::cycle::Bridge::new(map.clone(), sub, ports, config);
+    let mut daq = buses[0].attach();
+    let daq_frames: Vec<Frame> = (0..map.messages.len())
+        .filter(|&m| map.messages[m].direction == hilbridge::profile::Direction::FromRig)
+        .map(|m| map.encode_message(m, |c| map.resting_value(c)))
+        .collect();
+    let cycle = |bridge: &mut hilbridge::cycle::Bridge<_>,
+                 daq: &mut hilbridge::transport::virtual_bus::VirtualPort| {
+        for frame in &daq_frames {
+            daq.try_send(frame).unwrap();
+        }
+        std::hint::black_box(bridge.step(false));
+    };
+    for _ in 0..500 {
+        cycle(&mut bridge, &mut daq);
+    }
+    assert_eq!(bridge.lifecycle(), hilbridge::cycle::Lifecycle::Armed);
+    let count = allocations_during(|| {
+        for _ in 0..2000 {
+            cycle(&mut bridge, &mut daq);
+        }
+    });
+    assert_eq!(count, 0, "bridge cycle: {count} allocations in 2,000 cycles");
 
     let bus = VirtualBus::new(64);
     let (mut a, mut b) = (bus.attach(), bus.attach());

@@ -172,19 +172,27 @@ impl Session {
             let duration = self.duration_s.map_or(Duration::MAX / 4, Duration::from_secs_f64);
             let end = tokio::time::sleep(duration);
             tokio::pin!(end);
-            let mut tick = tokio::time::interval(Duration::from_secs(1));
+            let mut tick = tokio::time::interval(Duration::from_millis(100));
             let terminal = std::io::stderr().is_terminal();
+            let mut last: Option<Lifecycle> = None;
+            let mut ticks = 0u64;
             loop {
                 tokio::select! {
                     _ = tokio::signal::ctrl_c() => break,
                     _ = terminate.recv() => break,
                     _ = &mut end => break,
-                    _ = tick.tick() => if self.show_status {
-                        let line = status_line(stats, snapshot.lock().ok().and_then(|s| *s), message_names);
-                        if terminal { eprint!("\r{line}\x1b[K") } else { eprintln!("{line}") }
+                    _ = tick.tick() => {
+                        let current = snapshot.lock().ok().and_then(|s| *s);
+                        log_transition(&mut last, current);
+                        ticks += 1;
+                        if self.show_status && ticks.is_multiple_of(10) {
+                            let line = status_line(stats, current, message_names);
+                            if terminal { eprint!("\r{line}\x1b[K") } else { eprintln!("{line}") }
+                        }
                     },
                 }
             }
+            tracing::info!("stopping: parking the motion base and sending the final frames");
             if terminal && self.show_status {
                 eprintln!();
             }
@@ -192,6 +200,24 @@ impl Session {
             anyhow::Ok(())
         })
     }
+}
+
+/// Logs lifecycle changes (from the cold side: the cycle itself never formats or logs).
+fn log_transition(last: &mut Option<Lifecycle>, current: Option<Snapshot>) {
+    let Some(now) = current.map(|s| s.report.lifecycle) else { return };
+    if *last == Some(now) {
+        return;
+    }
+    match now {
+        Lifecycle::Fault(cause) => {
+            tracing::warn!(?cause, "fault: simulation frozen, dials held, motion parking; re-arm to recover")
+        }
+        Lifecycle::Armed => tracing::info!("armed: outputs follow the simulation"),
+        Lifecycle::Ready => tracing::info!("ready: simulating, outputs neutral until armed"),
+        Lifecycle::Starting => tracing::info!("starting: waiting for every expected frame"),
+        Lifecycle::Parking => tracing::info!("parking"),
+    }
+    *last = Some(now);
 }
 
 fn status_line(stats: &LiveStats, snapshot: Option<Snapshot>, message_names: &[String]) -> String {
