@@ -3,28 +3,15 @@
 //! allocations per step counted by this binary's own counting allocator.
 //! Run: `cargo bench --bench sim_step`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hilbridge::sim::{Controls, Integrator, Submersible};
 
-struct Counting;
+#[path = "../vcan-tests/support/counting_alloc.rs"]
+mod counting_alloc;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator, adding a counter.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use counting_alloc::{Counting, allocations_during};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -48,11 +35,12 @@ fn steps(c: &mut Criterion) {
         let params = vehicle().params().clone();
         let mut sub = Submersible::new(params, integrator).unwrap();
         group.bench_function(name, |b| b.iter(|| sub.step(black_box(&controls), 0.01)));
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
-        for _ in 0..100_000 {
-            sub.step(&controls, 0.01);
-        }
-        let per_step = (ALLOCATIONS.load(Ordering::SeqCst) - before) as f64 / 100_000.0;
+        let count = allocations_during(|| {
+            for _ in 0..100_000 {
+                sub.step(&controls, 0.01);
+            }
+        });
+        let per_step = count as f64 / 100_000.0;
         eprintln!("{name}: {per_step} allocations per step over 100,000 steps");
     }
     group.finish();

@@ -8,7 +8,7 @@ use std::ops::Range;
 
 use toml::Spanned;
 
-use super::error::{ProfileError, ProfileErrors, Source, lowercase_first};
+use super::error::{ProfileError, ProfileErrors, Source};
 use super::raw::{self, Direction, RawProfile};
 use super::roles::{self, RoleId, RoleKind};
 use super::{
@@ -21,7 +21,7 @@ use crate::frame::{CLASSIC_MAX_LEN, CanId, FD_LENGTHS, MAX_EXTENDED_ID, MAX_STAN
 /// Parses and validates a profile's text; `file` is used in error messages.
 pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
     let source = Source { file, text };
-    let raw: RawProfile = toml::from_str(text).map_err(|e| ProfileErrors(vec![syntax_error(&source, &e)]))?;
+    let raw: RawProfile = toml::from_str(text).map_err(|e| ProfileErrors(vec![source.syntax_error(&e)]))?;
     let mut compiler = Compiler { source: &source, errors: Vec::new() };
     let map = compiler.compile(raw);
     if compiler.errors.is_empty() {
@@ -29,28 +29,6 @@ pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
     } else {
         compiler.errors.sort_by_key(|e| (e.line, e.column));
         Err(ProfileErrors(compiler.errors))
-    }
-}
-
-fn syntax_error(source: &Source, error: &toml::de::Error) -> ProfileError {
-    let span = error.span().unwrap_or(0..0);
-    let header = source.enclosing_header(span.start).unwrap_or("(top level)");
-    let value = source.snippet(&span);
-    let first_line = error.message().lines().next().unwrap_or("").trim_end_matches('.');
-    let (message, hint) = match first_line.split_once(", expected ") {
-        Some((what, expected)) => (what.to_owned(), Some(format!("expected {expected}"))),
-        None => (first_line.to_owned(), None),
-    };
-    let value = if message.starts_with("unknown field") { String::new() } else { value };
-    let (line, column) = source.line_column(span.start);
-    ProfileError {
-        file: source.file.to_owned(),
-        line,
-        column,
-        key_path: format!("[{header}]"),
-        value,
-        message: lowercase_first(&message),
-        hint,
     }
 }
 

@@ -130,6 +130,29 @@ impl Source<'_> {
             .map(|line| line.trim_matches(|c| c == '[' || c == ']'))
     }
 
+    /// A stage-one (TOML syntax, type or unknown key) error, located at its span, keyed by the
+    /// enclosing table header, with serde's "expected ..." list as the hint.
+    pub fn syntax_error(&self, error: &toml::de::Error) -> ProfileError {
+        let span = error.span().unwrap_or(0..0);
+        let header = self.enclosing_header(span.start).unwrap_or("(top level)");
+        let first_line = error.message().lines().next().unwrap_or("").trim_end_matches('.');
+        let (message, hint) = match first_line.split_once(", expected ") {
+            Some((what, expected)) => (what.to_owned(), Some(format!("expected {expected}"))),
+            None => (first_line.to_owned(), None),
+        };
+        let value = if message.starts_with("unknown field") { String::new() } else { self.snippet(&span) };
+        let (line, column) = self.line_column(span.start);
+        ProfileError {
+            file: self.file.to_owned(),
+            line,
+            column,
+            key_path: format!("[{header}]"),
+            value,
+            message: lowercase_first(&message),
+            hint,
+        }
+    }
+
     /// A located error.
     pub fn error(
         &self,

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use nalgebra::Vector6;
 
-use crate::profile::error::{LoadError, ProfileError, ProfileErrors, Source, lowercase_first};
+use crate::profile::error::{LoadError, ProfileError, ProfileErrors, Source};
 use crate::profile::roles::closest_names;
 use crate::sim::{Controls, FT, Integrator, KNOT, LBF, SingularMass, State, Submersible, VehicleParams};
 use raw::{RawAutopilot, RawControls, RawScenario};
@@ -114,8 +114,8 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
     let source = Source { file: &file, text: &text };
-    let raw: RawScenario =
-        toml::from_str(&text).map_err(|e| LoadError::Invalid(syntax_error(&source, &e)))?;
+    let raw: RawScenario = toml::from_str(&text)
+        .map_err(|e| LoadError::Invalid(ProfileErrors(vec![source.syntax_error(&e)])))?;
     let vehicle_path = path.parent().unwrap_or(Path::new(".")).join(&raw.scenario.vehicle);
     let mut vehicle = crate::vehicle::load(&vehicle_path)?;
     let mut checker = Checker { source: &source, errors: Vec::new() };
@@ -128,20 +128,6 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
     } else {
         Err(LoadError::Invalid(ProfileErrors(checker.errors)))
     }
-}
-
-fn syntax_error(source: &Source, error: &toml::de::Error) -> ProfileErrors {
-    let span = error.span().unwrap_or(0..0);
-    let (line, column) = source.line_column(span.start);
-    ProfileErrors(vec![ProfileError {
-        file: source.file.to_owned(),
-        line,
-        column,
-        key_path: format!("[{}]", source.enclosing_header(span.start).unwrap_or("(top level)")),
-        value: String::new(),
-        message: lowercase_first(error.message().lines().next().unwrap_or("")),
-        hint: None,
-    }])
 }
 
 struct Checker<'a> {

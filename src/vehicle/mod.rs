@@ -13,7 +13,7 @@ use std::path::Path;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use toml::Spanned;
 
-use crate::profile::error::{LoadError, ProfileError, ProfileErrors, Source, lowercase_first};
+use crate::profile::error::{LoadError, ProfileError, ProfileErrors, Source};
 use crate::sim::params::{BallastParams, ThrusterParams, Thrusters, TrimParams, VehicleParams};
 use crate::sim::{FT, LBF};
 use raw::RawVehicle;
@@ -28,20 +28,8 @@ pub fn load(path: &Path) -> Result<VehicleParams, LoadError> {
 /// Validates a vehicle profile's text; `file` names it in errors.
 pub fn parse(file: &str, text: &str) -> Result<VehicleParams, ProfileErrors> {
     let source = Source { file, text };
-    let raw: RawVehicle = toml::from_str(text).map_err(|error| {
-        let span = error.span().unwrap_or(0..0);
-        let (line, column) = source.line_column(span.start);
-        let message = error.message().lines().next().unwrap_or("").to_owned();
-        ProfileErrors(vec![ProfileError {
-            file: file.to_owned(),
-            line,
-            column,
-            key_path: format!("[{}]", source.enclosing_header(span.start).unwrap_or("(top level)")),
-            value: String::new(),
-            message: lowercase_first(&message),
-            hint: None,
-        }])
-    })?;
+    let raw: RawVehicle =
+        toml::from_str(text).map_err(|error| ProfileErrors(vec![source.syntax_error(&error)]))?;
     let mut checker = Checker { source: &source, errors: Vec::new() };
     let params = checker.build(&raw);
     if checker.errors.is_empty() { Ok(params) } else { Err(ProfileErrors(checker.errors)) }
