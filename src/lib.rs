@@ -8,6 +8,7 @@
 //! ```
 //!
 //! One cycle is read → update → write. The modules follow that flow:
+//! - [`cueing`]: motion cueing (classical washout) and Stewart-platform kinematics; pure.
 //! - [`cycle`]: the runtime: input and output images, the bridge's `step`, pacing.
 //! - [`frame`]: the `Copy` CAN frame value shared by everything.
 //! - [`candump`]: the can-utils text formats (cansend frames, every candump style).
@@ -25,6 +26,7 @@
 pub mod candump;
 pub mod chart;
 pub mod codec;
+pub mod cueing;
 pub mod cycle;
 pub mod frame;
 pub mod profile;

@@ -1,0 +1,12 @@
+//! Motion cueing: what the trainee feels. Pure and allocation-free, like the sim and the codec.
+//!
+//! - [`filter`]: exact discrete state-space filters (high-pass with return, low-pass).
+//! - [`washout`]: classical washout from the sim's cues to a platform pose.
+//! - [`stewart`]: hexapod inverse and forward kinematics with stroke and joint-angle checks.
+
+pub mod filter;
+pub mod stewart;
+pub mod washout;
+
+pub use stewart::{Limit, Platform};
+pub use washout::{Pose, Washout, WashoutParams};
