@@ -5,6 +5,8 @@
 mod cli;
 /// Codec against cantools' vectors and the bit-at-a-time reference, plus round-trip properties.
 mod codec;
+/// The motion safety envelope under random abuse.
+mod motion;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
 /// The bridge runtime on the virtual bus, cycle by cycle.

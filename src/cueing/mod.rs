@@ -2,11 +2,14 @@
 //!
 //! - [`filter`]: exact discrete state-space filters (high-pass with return, low-pass).
 //! - [`washout`]: classical washout from the sim's cues to a platform pose.
+//! - [`envelope`]: the safety envelope (spikes, NaN, ranges, reachability, motion limits).
 //! - [`stewart`]: hexapod inverse and forward kinematics with stroke and joint-angle checks.
 
+pub mod envelope;
 pub mod filter;
 pub mod stewart;
 pub mod washout;
 
+pub use envelope::{AxisLimits, AxisMotion, AxisMover, Envelope};
 pub use stewart::{Limit, Platform};
 pub use washout::{Pose, Washout, WashoutParams};

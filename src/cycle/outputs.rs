@@ -7,21 +7,14 @@
 //! the blend level. On a fault the dials hold and the axes park at neutral along their limits.
 //! Lamps and status fields of the bridge itself (`lamp.*`, `status.*`) always tell the truth.
 
+pub use crate::cueing::AxisMotion;
+use crate::cueing::{AxisLimits, AxisMover};
 use crate::frame::Frame;
 use crate::profile::{Channel, ChannelMap, Direction, RoleId, ScaledOutput};
 
 /// Default limits for an axis the profile gives none: per second, as a fraction of its range.
 const DEFAULT_AXIS_VELOCITY: f64 = 0.1;
 const DEFAULT_AXIS_ACCELERATION: f64 = 0.2;
-
-/// An axis' position and velocity, engineering units.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct AxisMotion {
-    /// Where it is.
-    pub position: f64,
-    /// How fast it moves.
-    pub velocity: f64,
-}
 
 /// How outputs are driven this cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -162,25 +155,17 @@ impl OutputImage {
     }
 }
 
-/// One cycle of a move within velocity and acceleration limits that brakes in time to stop
-/// at the goal; it settles exactly on the goal once it can stop within one cycle.
 fn move_axis(motion: &mut AxisMotion, spec: &ScaledOutput, goal: f64, dt_s: f64) {
     let (low, high) = spec.scaling.curve.x_range();
     let range = high - low;
-    let v_max = spec.velocity_limit_per_s.unwrap_or(DEFAULT_AXIS_VELOCITY * range);
-    let a_max = spec.acceleration_limit_per_s2.unwrap_or(DEFAULT_AXIS_ACCELERATION * range);
-    let goal = goal.clamp(low, high);
-    let error = goal - motion.position;
-    let step = a_max * dt_s;
-    if error.abs() <= step * dt_s && motion.velocity.abs() <= step {
-        *motion = AxisMotion { position: goal, velocity: 0.0 };
-        return;
-    }
-    let braking =
-        error.signum() * (2.0 * a_max * (error.abs() - motion.velocity.abs() * dt_s).max(0.0)).sqrt();
-    let wanted = braking.clamp(-v_max, v_max);
-    motion.velocity += (wanted - motion.velocity).clamp(-step, step);
-    motion.position = (motion.position + motion.velocity * dt_s).clamp(low, high);
+    let limits = AxisLimits {
+        low,
+        high,
+        neutral: spec.neutral,
+        velocity: spec.velocity_limit_per_s.unwrap_or(DEFAULT_AXIS_VELOCITY * range),
+        acceleration: spec.acceleration_limit_per_s2.unwrap_or(DEFAULT_AXIS_ACCELERATION * range),
+    };
+    AxisMover::step(motion, &limits, goal, dt_s);
 }
 
 #[cfg(test)]

@@ -1,0 +1,144 @@
+//! The safety envelope cannot be broken: 10,000 random input sequences (steps, spikes, NaN,
+//! huge values, freeze flips, arm and disarm at any moment) through the washout and the envelope
+//! never leave an axis's range, never exceed its velocity or acceleration limit, never give NaN,
+//! and never ask the hexapod for an unreachable pose.
+
+use hilbridge::cueing::{AxisLimits, Envelope, Platform, Washout, WashoutParams};
+use hilbridge::sim::Cues;
+
+const G: f64 = 9.80665;
+const H: f64 = 0.01;
+
+fn limits() -> [AxisLimits; 6] {
+    let linear = |range: f64, velocity: f64| AxisLimits {
+        low: -range,
+        high: range,
+        neutral: 0.0,
+        velocity,
+        acceleration: 4.0,
+    };
+    let angular = AxisLimits { low: -20.0, high: 20.0, neutral: 0.0, velocity: 30.0, acceleration: 200.0 };
+    [linear(0.24, 0.5), linear(0.24, 0.5), linear(0.17, 0.3), angular, angular, angular]
+}
+
+struct Random(u64);
+
+impl Random {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn value(&mut self) -> f64 {
+        match (self.unit() * 20.0) as u32 {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            2 => -1e12,
+            3 => 1e6 * (self.unit() - 0.5),
+            _ => 20.0 * (self.unit() - 0.5),
+        }
+    }
+
+    fn cues(&mut self) -> Cues {
+        Cues {
+            specific_force: [self.value(), self.value(), -G + self.value()],
+            angular_velocity: [self.value() * 0.1, self.value() * 0.1, self.value() * 0.1],
+            euler: [self.value() * 0.05, self.value() * 0.05, self.value()],
+        }
+    }
+}
+
+/// A hexapod whose stroke covers the whole box of the axis ranges (checked below), so that
+/// axes moving independently within their limits can never leave its workspace.
+fn roomy_platform() -> Platform {
+    Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 70.0)
+}
+
+#[test]
+fn the_roomy_platform_reaches_every_pose_of_the_axis_box() {
+    let (limits, platform) = (limits(), roomy_platform());
+    for corner in 0..64u32 {
+        let pose: [f64; 6] =
+            std::array::from_fn(|a| if corner >> a & 1 == 1 { limits[a].high } else { limits[a].low });
+        assert_eq!(platform.check(&pose), None, "corner {pose:?}");
+    }
+    let mut random = Random(7);
+    for _ in 0..100_000 {
+        let pose: [f64; 6] =
+            std::array::from_fn(|a| limits[a].low + random.unit() * (limits[a].high - limits[a].low));
+        assert_eq!(platform.check(&pose), None, "{pose:?}");
+    }
+}
+
+#[test]
+fn an_unreachable_pose_is_scaled_back_without_shrinking_the_axes_that_were_fine() {
+    let tight = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.3, 2.2), 60.0);
+    let mut envelope = Envelope::new(limits(), Some(tight));
+    let wanted = [0.02, 0.0, 0.0, -20.0, 20.0, 3.0];
+    assert!(tight.check(&wanted).is_some(), "the test pose must be out of reach");
+    let mut target = [0.0; 6];
+    for _ in 0..3 {
+        target = envelope.target(&wanted);
+    }
+    assert_eq!(tight.check(&target), None, "scaled into reach: {target:?}");
+    assert_eq!(
+        (target[0], target[1], target[2], target[5]),
+        (0.02, 0.0, 0.0, 3.0),
+        "fine axes untouched: {target:?}"
+    );
+    assert!(
+        target[3] > -20.0 && target[4] < 20.0 && target[3] < -10.0 && target[4] > 10.0,
+        "roll and pitch scaled back: {target:?}"
+    );
+}
+
+#[test]
+fn ten_thousand_random_sequences_never_break_the_envelope() {
+    let limits = limits();
+    let platform = roomy_platform();
+    let mut random = Random(0x9E37_79B9_7F4A_7C15);
+    let mut faults = 0;
+    for sequence in 0..10_000 {
+        let mut washout = Washout::new(WashoutParams::default(), H);
+        let mut envelope = Envelope::new(limits, Some(platform));
+        let (mut cues, mut frozen, mut parked) = (random.cues(), false, random.unit() < 0.5);
+        let mut previous = envelope.motion();
+        for step in 0..150 {
+            match (random.unit() * 10.0) as u32 {
+                0 => cues = random.cues(),
+                1 => frozen = !frozen,
+                2 => parked = !parked,
+                3 => washout.reset(&cues),
+                _ => {}
+            }
+            let spike = random.unit() < 0.05;
+            let input = if spike { random.cues() } else { cues };
+            let dt = if random.unit() < 0.01 { 5.0 } else { H };
+            let pose = washout.step(&input, dt, frozen);
+            let out = envelope.step(&pose, H, parked);
+            let motion = envelope.motion();
+            for axis in 0..6 {
+                let (l, m, p) = (&limits[axis], motion[axis], previous[axis]);
+                let context = || format!("sequence {sequence} step {step} axis {axis}: {p:?} → {m:?}");
+                assert!(out[axis].is_finite(), "{}", context());
+                assert!(out[axis] >= l.low && out[axis] <= l.high, "position {}", context());
+                assert!((m.position - p.position).abs() <= l.velocity * H + 1e-12, "velocity {}", context());
+                assert!(
+                    (m.velocity - p.velocity).abs() <= l.acceleration * H + 1e-12,
+                    "acceleration {}",
+                    context()
+                );
+            }
+            assert_eq!(
+                platform.check(&out),
+                None,
+                "unreachable output in sequence {sequence} step {step}: {out:?}"
+            );
+            previous = motion;
+        }
+        faults += usize::from(envelope.fault());
+    }
+    assert!(faults > 0, "NaN inputs were seen and flagged");
+}
