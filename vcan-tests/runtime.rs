@@ -291,3 +291,37 @@ fn a_flood_of_unrelated_frames_is_counted_and_costs_no_cycle() {
     assert_eq!(counters.inputs.unknown, 16_000);
     assert_eq!(counters.faults, 0);
 }
+
+#[test]
+fn the_washout_cues_the_platform_and_a_stale_input_parks_it_along_the_ramp_frame_by_frame() {
+    let mut rig = Rig::new(true);
+    rig.run(2.5);
+    rig.console.insert("throttle.main", 1.0);
+    rig.console.insert("throttle.aux_left", 1.0);
+    rig.console.insert("throttle.aux_right", 1.0);
+    rig.console.insert("helm.rudder", 40.0);
+    rig.run(6.0);
+    let cued: Vec<f64> =
+        ["motion.surge", "motion.yaw", "motion.pitch"].iter().map(|a| rig.panel(a)).collect();
+    assert!(cued.iter().any(|v| v.abs() > 0.01), "acceleration and turn give motion cues: {cued:?}");
+    let limits = rig.map().pose_limits();
+    let axes = ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
+    rig.daq_silent = true;
+    let mut previous: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
+    let mut parked = false;
+    for _ in 0..1000 {
+        rig.cycle();
+        let now: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
+        for (axis, (a, b)) in previous.iter().zip(&now).enumerate() {
+            let quantum = (limits[axis].high - limits[axis].low) / 4800.0 + 1e-9;
+            assert!((a - b).abs() <= limits[axis].velocity * 0.01 + quantum, "axis {axis} jumped {a} → {b}");
+        }
+        previous = now;
+        parked = previous.iter().all(|v| *v == 0.0);
+        if parked {
+            break;
+        }
+    }
+    assert!(parked, "parked within 10 s: {previous:?}");
+    assert!(matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))));
+}

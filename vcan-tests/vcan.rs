@@ -513,7 +513,11 @@ mod end_to_end {
             r.read("status.error_code") == Some(10.0)
         });
         assert_eq!((rig.read("lamp.fault"), rig.read("lamp.ready_simulate")), (Some(1.0), Some(0.0)));
-        assert!(rig.read("motion.pitch").is_some_and(|p| p == 0.0), "the motion base is parked");
+        rig.wait_for("the motion base to park", Duration::from_secs(10), |r| {
+            ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"]
+                .iter()
+                .all(|a| r.read(a) == Some(0.0))
+        });
         rig.silent.store(false, Ordering::Relaxed);
         thread::sleep(Duration::from_millis(500));
         assert_eq!(rig.read("lamp.fault"), Some(1.0), "the frames alone do not recover it");

@@ -19,8 +19,9 @@ use std::sync::mpsc::SyncSender;
 
 use super::inputs::{InputCounters, InputImage, Staleness};
 use super::outputs::{Drive, OutputImage};
+use crate::cueing::{Envelope, Pose, Washout, WashoutParams};
 use crate::frame::Frame;
-use crate::profile::{ChannelMap, RoleId};
+use crate::profile::{ChannelMap, POSE_AXES, RoleId};
 use crate::sim::{Mode, Submersible};
 use crate::transport::{BusErrorKind, BusState, CanTransport, Received, SendOutcome};
 
@@ -41,6 +42,8 @@ pub mod error_code {
     pub const IO_INCOMPLETE: u8 = 13;
     /// An interface went down or vanished.
     pub const BUS_DOWN: u8 = 14;
+    /// The motion cueing produced a non-finite pose.
+    pub const MOTION_INPUT: u8 = 15;
 }
 
 /// Why the bridge faulted.
@@ -54,6 +57,8 @@ pub enum FaultCause {
     BusDown(usize),
     /// Too many overruns in a row.
     Overruns,
+    /// The motion cueing produced a non-finite pose; the envelope held the last good one.
+    MotionInput,
 }
 
 impl FaultCause {
@@ -64,6 +69,7 @@ impl FaultCause {
             FaultCause::BusOff(_) => error_code::BUS_OFF,
             FaultCause::BusDown(_) => error_code::BUS_DOWN,
             FaultCause::Overruns => error_code::OVERRUNS,
+            FaultCause::MotionInput => error_code::MOTION_INPUT,
         }
     }
 }
@@ -163,6 +169,14 @@ pub struct TapRecord {
     pub direction: TapDirection,
 }
 
+/// The washout and the safety envelope between the simulation's cues and the motion axes.
+#[derive(Debug)]
+struct Cueing {
+    washout: Washout,
+    envelope: Envelope,
+    cue: bool,
+}
+
 /// The bridge over one transport per logical bus of the map.
 #[derive(Debug)]
 pub struct Bridge<T: CanTransport> {
@@ -183,6 +197,7 @@ pub struct Bridge<T: CanTransport> {
     overran: bool,
     counters: BridgeCounters,
     tap: Option<SyncSender<TapRecord>>,
+    cueing: Option<Cueing>,
 }
 
 impl<T: CanTransport> Bridge<T> {
@@ -190,7 +205,16 @@ impl<T: CanTransport> Bridge<T> {
     pub fn new(map: ChannelMap, sim: Submersible, transports: Vec<T>, config: BridgeConfig) -> Bridge<T> {
         assert_eq!(transports.len(), map.buses.len(), "one transport per logical bus");
         let dt_s = 1.0 / config.rate_hz;
+        let cueing = map.motion.as_ref().map(|motion| {
+            let params = WashoutParams { gravity: sim.params().gravity, ..motion.washout };
+            Cueing {
+                washout: Washout::new(params, dt_s),
+                envelope: Envelope::new(map.pose_limits(), motion.platform),
+                cue: motion.cue,
+            }
+        });
         Bridge {
+            cueing,
             inputs: InputImage::new(&map),
             outputs: OutputImage::new(&map, dt_s),
             map,
@@ -366,6 +390,9 @@ impl<T: CanTransport> Bridge<T> {
         if let Some(message) = staleness.critical_message {
             return Some(FaultCause::StaleInput(message));
         }
+        if self.cueing.as_ref().is_some_and(|c| c.envelope.fault()) {
+            return Some(FaultCause::MotionInput);
+        }
         (self.overrun_streak >= self.config.overrun_fault_streak).then_some(FaultCause::Overruns)
     }
 
@@ -388,6 +415,7 @@ impl<T: CanTransport> Bridge<T> {
             self.last_arm = arm_switch;
         }
         let fault = self.detect_fault(staleness, down);
+        let previous = self.lifecycle;
         self.lifecycle = match self.lifecycle {
             Lifecycle::Parking => Lifecycle::Parking,
             Lifecycle::Fault(cause) if (rising || requests.start) && fault.is_some() => {
@@ -411,6 +439,13 @@ impl<T: CanTransport> Bridge<T> {
             Lifecycle::Armed if falling => Lifecycle::Ready,
             other => other,
         };
+        if self.lifecycle == Lifecycle::Armed && previous != Lifecycle::Armed {
+            let cues = self.sim.cues();
+            if let Some(cueing) = &mut self.cueing {
+                cueing.washout.reset(&cues);
+                cueing.envelope.clear_fault();
+            }
+        }
         self.error_code = match self.lifecycle {
             Lifecycle::Fault(cause) => cause.code(),
             Lifecycle::Starting => error_code::IO_INCOMPLETE,
@@ -425,6 +460,7 @@ impl<T: CanTransport> Bridge<T> {
         let faulted = matches!(self.lifecycle, Lifecycle::Fault(_));
         let drive =
             Drive { level: self.level, hold: faulted, park: faulted || self.lifecycle == Lifecycle::Parking };
+        let pose = self.motion_targets();
         let instruments = self.sim.instruments();
         let mode = self.sim.mode();
         let (tick, code, counters) = (self.tick, self.error_code, self.counters);
@@ -436,7 +472,10 @@ impl<T: CanTransport> Bridge<T> {
             "status.error_code" => Some(f64::from(code)),
             "status.overrun_count" => Some(counters.overruns as f64),
             "status.fault_count" => Some(counters.faults as f64),
-            name => instruments.by_quantity(name),
+            name => match POSE_AXES.iter().position(|axis| *axis == name) {
+                Some(axis) => pose.map(|p| p[axis]),
+                None => instruments.by_quantity(name),
+            },
         };
         let lamp = |q: RoleId| match q.spec().name {
             "lamp.ready_simulate" => Some(live),
@@ -447,6 +486,15 @@ impl<T: CanTransport> Bridge<T> {
             name => instruments.by_quantity(name).map(|v| v != 0.0),
         };
         self.outputs.update(&self.map, self.dt_s, drive, target, lamp);
+    }
+
+    /// The pose the envelope allows for the washout of this cycle's cues, while simulating.
+    fn motion_targets(&mut self) -> Option<Pose> {
+        let simulating = matches!(self.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+        let cueing = self.cueing.as_mut().filter(|c| c.cue && simulating)?;
+        let cues = self.sim.cues();
+        let pose = cueing.washout.step(&cues, self.dt_s, self.sim.mode() == Mode::Freeze);
+        Some(cueing.envelope.target(&pose))
     }
 
     fn write(&mut self) {

@@ -73,6 +73,7 @@ impl Compiler<'_> {
             axes: Vec::new(),
             codecs: Vec::new(),
             lookup: Vec::new(),
+            motion: None,
         };
         let names: Vec<String> = raw.bus.iter().map(|b| b.get_ref().name.get_ref().clone()).collect();
         for message in &raw.message {
@@ -99,7 +100,87 @@ impl Compiler<'_> {
         for axis in &raw.motion_axis {
             self.compile_output(&mut map, &index, &mut roles_seen, axis, RoleKind::MotionAxis);
         }
+        map.motion =
+            raw.motion.as_ref().filter(|m| m.washout || m.platform.is_some()).map(|m| self.compile_motion(m));
         map
+    }
+
+    fn compile_motion(&mut self, raw: &raw::RawMotion) -> super::MotionConfig {
+        let mut washout = crate::cueing::WashoutParams::default();
+        let mut value = |v: &Option<Spanned<f64>>, key: &str, default: f64| match v {
+            Some(v) => {
+                self.check_positive(v, format!("motion.{key}"));
+                *v.get_ref()
+            }
+            None => default,
+        };
+        let t = washout.translational[0];
+        let (omega, zeta) = (
+            value(&raw.translational_omega_rad_s, "translational_omega_rad_s", t.omega_rad_s),
+            value(&raw.translational_zeta, "translational_zeta", t.zeta),
+        );
+        let (ret, limit) = (
+            value(&raw.return_rad_s, "return_rad_s", t.return_rad_s),
+            value(&raw.translational_limit_m_s2, "translational_limit_m_s2", t.limit_m_s2),
+        );
+        let r = washout.rotational[0];
+        let (r_omega, r_zeta) = (
+            value(&raw.rotational_omega_rad_s, "rotational_omega_rad_s", r.omega_rad_s),
+            value(&raw.rotational_zeta, "rotational_zeta", r.zeta),
+        );
+        let r_limit = value(&raw.rotational_limit_deg_s, "rotational_limit_deg_s", r.limit_deg_s);
+        let tilt = washout.tilt;
+        washout.tilt = crate::cueing::washout::Tilt {
+            omega_rad_s: value(&raw.tilt_omega_rad_s, "tilt_omega_rad_s", tilt.omega_rad_s),
+            zeta: tilt.zeta,
+            max_deg: value(&raw.tilt_max_deg, "tilt_max_deg", tilt.max_deg),
+            rate_limit_deg_s: value(
+                &raw.tilt_rate_limit_deg_s,
+                "tilt_rate_limit_deg_s",
+                tilt.rate_limit_deg_s,
+            ),
+            acceleration_limit_deg_s2: value(
+                &raw.tilt_acceleration_limit_deg_s2,
+                "tilt_acceleration_limit_deg_s2",
+                tilt.acceleration_limit_deg_s2,
+            ),
+        };
+        let gains = raw.gains.as_ref().map_or([1.0; 6], |g| *g.get_ref());
+        if let Some(g) = &raw.gains
+            && g.get_ref().iter().any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            self.report(g.span(), "motion.gains".into(), "gains must be zero or more".into(), None);
+        }
+        for axis in 0..3 {
+            washout.translational[axis] = crate::cueing::washout::TranslationalAxis {
+                gain: gains[axis],
+                limit_m_s2: limit,
+                omega_rad_s: omega,
+                zeta,
+                return_rad_s: ret,
+            };
+            washout.rotational[axis] = crate::cueing::washout::RotationalAxis {
+                gain: gains[axis + 3],
+                limit_deg_s: r_limit,
+                omega_rad_s: r_omega,
+                zeta: r_zeta,
+            };
+        }
+        let platform = raw.platform.as_ref().map(|p| {
+            let mut positive = |v: &Spanned<f64>, key: &str| {
+                self.check_positive(v, format!("motion.platform.{key}"));
+                *v.get_ref()
+            };
+            crate::cueing::Platform::symmetric(
+                positive(&p.base_radius_m, "base_radius_m"),
+                positive(&p.platform_radius_m, "platform_radius_m"),
+                *p.separation_deg.get_ref(),
+                positive(&p.home_height_m, "home_height_m"),
+                (positive(&p.leg_min_m, "leg_min_m"), positive(&p.leg_max_m, "leg_max_m")),
+                positive(&p.joint_angle_max_deg, "joint_angle_max_deg"),
+            )
+        });
+        super::MotionConfig { cue: raw.washout, washout, platform }
     }
 
     fn compile_buses(&mut self, raw: &[Spanned<raw::RawBus>]) -> Vec<Bus> {

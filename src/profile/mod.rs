@@ -50,12 +50,26 @@ pub struct ChannelMap {
     pub lamps: Vec<LampOutput>,
     /// Motion-base axis outputs.
     pub axes: Vec<ScaledOutput>,
+    /// Motion cueing, when the profile asks for it.
+    #[serde(skip)]
+    pub motion: Option<MotionConfig>,
     /// The signals' codecs, parallel to `signals`, so a message decodes from one slice.
     #[serde(skip)]
     pub codecs: Vec<SignalCodec>,
     /// (bus, id) → message, sorted for binary search.
     #[serde(skip)]
     lookup: Vec<(usize, CanId, usize)>,
+}
+
+/// Motion cueing for the axes: the washout and, optionally, the platform bounding it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionConfig {
+    /// The axes follow the washout (otherwise they hold neutral and only the platform applies).
+    pub cue: bool,
+    /// The washout's parameters.
+    pub washout: crate::cueing::WashoutParams,
+    /// The hexapod, when the profile describes one.
+    pub platform: Option<crate::cueing::Platform>,
 }
 
 /// A logical bus.
@@ -216,7 +230,38 @@ pub enum Lookup {
     Ambiguous,
 }
 
+/// The motion quantities in pose order: surge, sway, heave, roll, pitch, yaw.
+pub const POSE_AXES: [&str; 6] =
+    ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
+
 impl ChannelMap {
+    /// The envelope limits of the six pose axes, from the `[[motion_axis]]` entries (an axis
+    /// the profile does not map is pinned at zero).
+    pub fn pose_limits(&self) -> [crate::cueing::AxisLimits; 6] {
+        POSE_AXES.map(|name| {
+            let axis = self.axes.iter().find(|a| a.quantity.spec().name == name);
+            axis.map_or(
+                crate::cueing::AxisLimits {
+                    low: 0.0,
+                    high: 0.0,
+                    neutral: 0.0,
+                    velocity: 1.0,
+                    acceleration: 1.0,
+                },
+                |a| {
+                    let (low, high) = a.scaling.curve.x_range();
+                    crate::cueing::AxisLimits {
+                        low,
+                        high,
+                        neutral: a.neutral,
+                        velocity: a.velocity_limit_per_s.unwrap_or(0.1 * (high - low)),
+                        acceleration: a.acceleration_limit_per_s2.unwrap_or(0.2 * (high - low)),
+                    }
+                },
+            )
+        })
+    }
+
     /// Reads and compiles a profile file.
     pub fn load(path: &Path) -> Result<ChannelMap, LoadError> {
         let file = path.display().to_string();

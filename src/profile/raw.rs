@@ -36,6 +36,64 @@ pub struct RawProfile {
     /// `[[motion_axis]]`: motion-base axis outputs.
     #[serde(default)]
     pub motion_axis: Vec<Spanned<RawOutput>>,
+    /// `[motion]`: motion cueing and the platform.
+    pub motion: Option<RawMotion>,
+}
+
+/// `[motion]`: classical washout parameters (defaults from the motion notes) and, optionally,
+/// the hexapod that bounds what the axes may ask for.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMotion {
+    /// The axes follow the washout of the simulation's cues (default false: they hold neutral).
+    #[serde(default)]
+    pub washout: bool,
+    /// Per-axis gains, surge sway heave roll pitch yaw.
+    pub gains: Option<Spanned<[f64; 6]>>,
+    /// Translational high-pass natural frequency.
+    pub translational_omega_rad_s: Option<Spanned<f64>>,
+    /// Translational high-pass damping ratio.
+    pub translational_zeta: Option<Spanned<f64>>,
+    /// Translational return-to-zero break frequency.
+    pub return_rad_s: Option<Spanned<f64>>,
+    /// Smooth limit of the scaled specific force.
+    pub translational_limit_m_s2: Option<Spanned<f64>>,
+    /// Rotational high-pass natural frequency.
+    pub rotational_omega_rad_s: Option<Spanned<f64>>,
+    /// Rotational high-pass damping ratio.
+    pub rotational_zeta: Option<Spanned<f64>>,
+    /// Smooth limit of the scaled angular rate.
+    pub rotational_limit_deg_s: Option<Spanned<f64>>,
+    /// Tilt-coordination low-pass natural frequency.
+    pub tilt_omega_rad_s: Option<Spanned<f64>>,
+    /// Largest tilt.
+    pub tilt_max_deg: Option<Spanned<f64>>,
+    /// Largest tilt rate.
+    pub tilt_rate_limit_deg_s: Option<Spanned<f64>>,
+    /// Largest tilt acceleration.
+    pub tilt_acceleration_limit_deg_s2: Option<Spanned<f64>>,
+    /// `[motion.platform]`: a symmetric hexapod.
+    pub platform: Option<RawPlatform>,
+}
+
+/// `[motion.platform]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlatform {
+    /// Radius of the base joint circle.
+    pub base_radius_m: Spanned<f64>,
+    /// Radius of the platform joint circle.
+    pub platform_radius_m: Spanned<f64>,
+    /// Angle between the two joints of a pair.
+    pub separation_deg: Spanned<f64>,
+    /// Height of the platform above the base at neutral.
+    pub home_height_m: Spanned<f64>,
+    /// Shortest leg.
+    pub leg_min_m: Spanned<f64>,
+    /// Longest leg.
+    pub leg_max_m: Spanned<f64>,
+    /// Largest angle of a leg from the base normal.
+    pub joint_angle_max_deg: Spanned<f64>,
 }
 
 /// `[profile]`.
