@@ -185,3 +185,40 @@ fn typos_are_errors_with_hints() {
         "error: no bus 'cabb' in hw-profiles/utnrs-cab.toml (hint: known buses: cab, panel, motion)\n"
     );
 }
+
+#[test]
+fn motion_check_reports_the_workspace_of_the_cab_hexapod() {
+    let out = hilbridge(&["motion", "check", UTNRS], None);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("  surge configured -0.24..0.24 m, reachable -1.5288..1.5168 (leg 1 at its maximum, leg 3 at its maximum)"), "{text}");
+    assert!(
+        text.contains("100000 random combined poses in the configured ranges: 100.000 % reachable"),
+        "{text}"
+    );
+    assert!(!text.contains("NOT all reachable"), "{text}");
+}
+
+#[test]
+fn motion_response_shows_the_onset_cue_and_the_sustained_tilt() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-motion-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("response.svg");
+    let out = hilbridge(
+        &["motion", "response", UTNRS, "--step", "surge=1.0", "--svg", svg.to_str().unwrap()],
+        None,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.starts_with("washout response to a step of surge = 1 m/s² (30 s at 100 Hz):"), "{text}");
+    assert!(text.contains("  surge peak 0.516364 m at 2.73 s, final 0.016714 m"), "{text}");
+    assert!(text.contains("  pitch peak 6.106815 deg at 3.55 s, final 5.852717 deg"), "{text}");
+    let chart = std::fs::read_to_string(&svg).unwrap();
+    assert!(chart.contains("motion.surge [m]") && chart.contains("input [m/s²]"));
+    std::fs::remove_dir_all(dir).unwrap();
+    let bad = hilbridge(&["motion", "response", UTNRS, "--step", "surgee=1"], None);
+    assert_eq!(
+        stderr(&bad),
+        "error: --step surgee: no such axis (hint: surge, sway, heave, roll, pitch, yaw)\n"
+    );
+}

@@ -8,6 +8,7 @@ mod bus;
 mod decode;
 mod demo;
 mod map;
+mod motion;
 mod run;
 mod show;
 mod sim;
@@ -36,6 +37,9 @@ enum Command {
     /// Run the simulation core offline.
     #[command(subcommand)]
     Sim(SimCommand),
+    /// The motion platform: workspace check and washout response.
+    #[command(subcommand)]
+    Motion(MotionCommand),
     /// The whole rig on an in-process bus, no hardware: a scripted console, the bridge, and a
     /// panel printing the dials it receives.
     Demo {
@@ -87,6 +91,32 @@ fn parse_integrator(text: &str) -> Result<hilbridge::sim::Integrator, String> {
         "ab2" => Ok(hilbridge::sim::Integrator::AdamsBashforth2),
         other => Err(format!("unknown integrator '{other}' (hint: rk4 or ab2)")),
     }
+}
+
+#[derive(Debug, Subcommand)]
+enum MotionCommand {
+    /// Sweep each axis to the platform's limit, then check 100,000 random combined poses.
+    Check {
+        /// The channel map with [motion.platform].
+        profile: PathBuf,
+    },
+    /// The washout's response to a step or pulse of specific force or angular rate.
+    Response {
+        /// The channel map (its [motion] washout parameters, or the defaults).
+        profile: PathBuf,
+        /// AXIS=VALUE: surge, sway, heave in m/s²; roll, pitch, yaw in deg/s.
+        #[arg(long)]
+        step: String,
+        /// Make it a pulse of this length, s.
+        #[arg(long)]
+        pulse_s: Option<f64>,
+        /// How long to run, s.
+        #[arg(long, default_value_t = 30.0)]
+        duration_s: f64,
+        /// Plot input and the six axes here as SVG.
+        #[arg(long)]
+        svg: Option<PathBuf>,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -184,6 +214,10 @@ pub fn run() -> ExitCode {
         Command::Bus(command) => bus::run(command),
         Command::Sim(SimCommand::Run { scenario, csv, svg }) => {
             sim::run(&scenario, csv.as_deref(), svg.as_deref())
+        }
+        Command::Motion(MotionCommand::Check { profile }) => motion::check(&profile),
+        Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg }) => {
+            motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
         }
         Command::Demo { profile, vehicle, duration_s, rate_hz } => {
             demo::run(&profile, &vehicle, duration_s, rate_hz)
