@@ -149,7 +149,7 @@ fn outputs_stay_neutral_until_armed_then_ramp_without_jumping() {
     assert_eq!(rig.panel("lamp.armed"), 0.0);
     rig.console.insert("console.arm", 1.0);
     let mut previous = 0.0;
-    for _ in 0..300 {
+    for _ in 0..600 {
         rig.cycle();
         let speed = rig.panel("instrument.speed_through_water");
         let per_frame = 2.0 * 0.050;

@@ -97,7 +97,8 @@ pub struct BridgeConfig {
     /// Arm the first time the I/O check passes, switch or no switch (`--arm`). After a fault,
     /// re-arming needs the arm switch turned on again or START.
     pub arm_on_start: bool,
-    /// Time for outputs to ramp between neutral and following, s.
+    /// Time for outputs to ramp between neutral and following, s (a profile's
+    /// `[motion] arm_time_s` takes precedence).
     pub arm_ramp_s: f64,
     /// Overruns in a row that fault the bridge.
     pub overrun_fault_streak: u32,
@@ -143,6 +144,13 @@ pub struct CycleReport {
     pub level: f64,
     /// Expected messages not seen within their timeout.
     pub stale_messages: usize,
+}
+
+/// The arming blend's shape: 6t⁵ − 15t⁴ + 10t³, whose first and second derivatives vanish at
+/// both ends, so arming and disarming start and finish with zero rate and zero acceleration.
+fn smootherstep(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * t * (t * (6.0 * t - 15.0) + 10.0)
 }
 
 /// Which way a recorded frame went.
@@ -455,11 +463,15 @@ impl<T: CanTransport> Bridge<T> {
 
     fn update_outputs(&mut self) {
         let following = self.lifecycle == Lifecycle::Armed;
-        let step = self.dt_s / self.config.arm_ramp_s;
+        let ramp_s = self.map.motion.as_ref().map_or(self.config.arm_ramp_s, |m| m.arm_time_s);
+        let step = self.dt_s / ramp_s;
         self.level = if following { (self.level + step).min(1.0) } else { (self.level - step).max(0.0) };
         let faulted = matches!(self.lifecycle, Lifecycle::Fault(_));
-        let drive =
-            Drive { level: self.level, hold: faulted, park: faulted || self.lifecycle == Lifecycle::Parking };
+        let drive = Drive {
+            level: smootherstep(self.level),
+            hold: faulted,
+            park: faulted || self.lifecycle == Lifecycle::Parking,
+        };
         let pose = self.motion_targets();
         let instruments = self.sim.instruments();
         let mode = self.sim.mode();

@@ -145,6 +145,7 @@ impl Compiler<'_> {
                 tilt.acceleration_limit_deg_s2,
             ),
         };
+        let arm_time_s = value(&raw.arm_time_s, "arm_time_s", 5.0);
         let gains = raw.gains.as_ref().map_or([1.0; 6], |g| *g.get_ref());
         if let Some(g) = &raw.gains
             && g.get_ref().iter().any(|v| !(v.is_finite() && *v >= 0.0))
@@ -180,7 +181,7 @@ impl Compiler<'_> {
                 positive(&p.joint_angle_max_deg, "joint_angle_max_deg"),
             )
         });
-        super::MotionConfig { cue: raw.washout, washout, platform }
+        super::MotionConfig { cue: raw.washout, arm_time_s, washout, platform }
     }
 
     fn compile_buses(&mut self, raw: &[Spanned<raw::RawBus>]) -> Vec<Bus> {

@@ -66,6 +66,8 @@ pub struct ChannelMap {
 pub struct MotionConfig {
     /// The axes follow the washout (otherwise they hold neutral and only the platform applies).
     pub cue: bool,
+    /// Time of the arm and disarm ramp, s.
+    pub arm_time_s: f64,
     /// The washout's parameters.
     pub washout: crate::cueing::WashoutParams,
     /// The hexapod, when the profile describes one.

@@ -50,6 +50,8 @@ pub struct RawMotion {
     pub washout: bool,
     /// Per-axis gains, surge sway heave roll pitch yaw.
     pub gains: Option<Spanned<[f64; 6]>>,
+    /// Time of the arm and disarm ramp (default 5 s).
+    pub arm_time_s: Option<Spanned<f64>>,
     /// Translational high-pass natural frequency.
     pub translational_omega_rad_s: Option<Spanned<f64>>,
     /// Translational high-pass damping ratio.
