@@ -500,6 +500,9 @@ mod end_to_end {
 
     #[test]
     fn the_bridge_scales_dials_changes_modes_faults_recovers_and_parks_on_sigterm() {
+        // Order: arm, bit-exact rudder dial, freeze and back, a cangen flood, a silent DAQ
+        // (stale fault, park, START recovers), vcan0 down and up (fault 14, START recovers),
+        // SIGTERM.
         let rig = Rig::start(false);
         rig.set("helm.rudder", 20.0);
         rig.set("throttle.main", 0.6);
@@ -541,6 +544,18 @@ mod end_to_end {
         rig.press("console.start");
         rig.wait_for("re-armed by START", Duration::from_secs(10), |r| {
             r.read("lamp.armed") == Some(1.0) && r.read("lamp.fault") == Some(0.0)
+        });
+
+        super::run("ip", &["link", "set", "vcan0", "down"]);
+        rig.wait_for("the interface-down fault", Duration::from_secs(10), |r| {
+            r.read("status.error_code") == Some(14.0)
+        });
+        super::run("ip", &["link", "set", "vcan0", "up"]);
+        thread::sleep(Duration::from_millis(500));
+        assert_eq!(rig.read("lamp.fault"), Some(1.0), "still faulted once the interface is back");
+        rig.press("console.start");
+        rig.wait_for("re-armed after the interface came back", Duration::from_secs(10), |r| {
+            r.read("lamp.armed") == Some(1.0) && r.read("status.error_code") == Some(0.0)
         });
 
         let (status, took, _) = rig.terminate();
