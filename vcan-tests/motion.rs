@@ -53,12 +53,18 @@ impl Random {
 /// A hexapod whose stroke covers the whole box of the axis ranges (checked below), so that
 /// axes moving independently within their limits can never leave its workspace.
 fn roomy_platform() -> Platform {
-    Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 70.0)
+    let platform = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 70.0);
+    Platform { leg_velocity_max_m_s: Some(1.75), ..platform }
 }
 
 #[test]
 fn the_roomy_platform_reaches_every_pose_of_the_axis_box() {
     let (limits, platform) = (limits(), roomy_platform());
+    let speeds = limits.map(|l| l.velocity);
+    assert!(
+        platform.leg_speed_bound(&[0.0; 6], &speeds) < 1.75,
+        "the axis velocities keep the legs below 1.75 m/s"
+    );
     for corner in 0..64u32 {
         let pose: [f64; 6] =
             std::array::from_fn(|a| if corner >> a & 1 == 1 { limits[a].high } else { limits[a].low });
@@ -139,6 +145,7 @@ fn ten_thousand_random_sequences_never_break_the_envelope() {
             previous = motion;
         }
         faults += usize::from(envelope.fault());
+        assert_eq!(envelope.leg_speed_exceeded(), 0, "a leg outran 1.75 m/s in sequence {sequence}");
     }
     assert!(faults > 0, "NaN inputs were seen and flagged");
 }

@@ -117,3 +117,11 @@ fn hw_profiles_readme_documents_every_key_and_role() {
     let example = &readme[start..start + readme[start..].find("```").unwrap()];
     hilbridge::profile::parse("README example", example).unwrap();
 }
+
+#[test]
+fn axis_velocities_that_could_outrun_a_leg_are_refused() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let slow_legs = text.replace("leg_velocity_max_m_s = 1.0", "leg_velocity_max_m_s = 0.5");
+    let errors = hilbridge::profile::parse("slow-legs.toml", &slow_legs).unwrap_err().to_string();
+    assert!(errors.contains("motion.platform.leg_velocity_max_m_s = 0.5: the motion axes' velocity limits can drive a leg at 0.975 m/s, above this limit (hint: lower the [[motion_axis]] velocity_limit_per_s values)"), "{errors}");
+}

@@ -58,6 +58,16 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
             if fits { "" } else { "  ← the configured range is NOT all reachable" }
         );
     }
+    let speeds = limits.map(|l| l.velocity);
+    let neutral = limits.map(|l| l.neutral);
+    let bound = platform.leg_speed_bound(&neutral, &speeds);
+    let limit = platform
+        .leg_velocity_max_m_s
+        .map_or("no leg speed limit given".to_owned(), |v| format!("limit {} m/s", number(v)));
+    println!(
+        "  leg speed at the axes' velocity limits, at neutral: up to {} m/s ({limit})",
+        number((bound * 1000.0).round() / 1000.0)
+    );
     let mut seed = 0x9E37_79B9_7F4A_7C15u64;
     let mut unit = move || {
         seed ^= seed << 13;

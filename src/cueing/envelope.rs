@@ -67,6 +67,8 @@ pub struct Envelope {
     last_good: Pose,
     motion: [AxisMotion; 6],
     fault: bool,
+    legs: [f64; 6],
+    leg_speed_exceeded: u64,
 }
 
 fn median3(v: [f64; 3]) -> f64 {
@@ -85,12 +87,20 @@ impl Envelope {
             last_good: neutral,
             motion: neutral.map(|n| AxisMotion { position: n, velocity: 0.0 }),
             fault: false,
+            legs: platform.map_or([0.0; 6], |p| p.leg_lengths(&neutral)),
+            leg_speed_exceeded: 0,
         }
     }
 
     /// True once a non-finite pose was seen (latched until [`Envelope::clear_fault`]).
     pub fn fault(&self) -> bool {
         self.fault
+    }
+
+    /// Cycles in which a leg moved faster than the platform's `leg_velocity_max_m_s` (the
+    /// profile check keeps the axis limits below it, so this stays zero; it is the monitor).
+    pub fn leg_speed_exceeded(&self) -> u64 {
+        self.leg_speed_exceeded
     }
 
     /// Clears the fault flag (on a re-arm).
@@ -149,6 +159,23 @@ impl Envelope {
         for ((motion, limits), goal) in self.motion.iter_mut().zip(&self.limits).zip(target) {
             AxisMover::step(motion, limits, goal, dt);
         }
-        self.motion.map(|m| m.position)
+        let pose = self.motion.map(|m| m.position);
+        self.monitor_legs(&pose, dt);
+        pose
+    }
+
+    fn monitor_legs(&mut self, pose: &Pose, dt: f64) {
+        let Some(platform) = &self.platform else { return };
+        let legs = platform.leg_lengths(pose);
+        if let Some(limit) = platform.leg_velocity_max_m_s
+            && dt > 0.0
+            && legs
+                .iter()
+                .zip(&self.legs)
+                .any(|(now, before)| (now - before).abs() > limit * dt * (1.0 + 1e-9))
+        {
+            self.leg_speed_exceeded += 1;
+        }
+        self.legs = legs;
     }
 }

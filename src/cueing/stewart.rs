@@ -27,6 +27,8 @@ pub struct Platform {
     pub leg_max_m: f64,
     /// Largest angle between a leg and the base normal, degrees (universal-joint limit).
     pub joint_angle_max_deg: f64,
+    /// Largest leg (actuator) speed, m/s, when the actuators have one.
+    pub leg_velocity_max_m_s: Option<f64>,
 }
 
 /// Why a pose cannot be reached.
@@ -81,6 +83,7 @@ impl Platform {
             leg_min_m: stroke.0,
             leg_max_m: stroke.1,
             joint_angle_max_deg,
+            leg_velocity_max_m_s: None,
         }
     }
 
@@ -116,6 +119,31 @@ impl Platform {
         None
     }
 
+    /// ∂lᵢ/∂poseⱼ (m per m, m per degree) by central differences.
+    pub fn jacobian(&self, pose: &Pose) -> Matrix6<f64> {
+        let mut jacobian = Matrix6::zeros();
+        for j in 0..6 {
+            let step = if j < 3 { 1e-6 } else { 1e-4 };
+            let (mut plus, mut minus) = (*pose, *pose);
+            plus[j] += step;
+            minus[j] -= step;
+            let (lp, lm) = (self.leg_lengths(&plus), self.leg_lengths(&minus));
+            for i in 0..6 {
+                jacobian[(i, j)] = (lp[i] - lm[i]) / (2.0 * step);
+            }
+        }
+        jacobian
+    }
+
+    /// The fastest any leg can move at `pose` when each axis moves at most `axis_speed`
+    /// (m/s, deg/s): maxᵢ Σⱼ |∂lᵢ/∂poseⱼ|·vⱼ.
+    pub fn leg_speed_bound(&self, pose: &Pose, axis_speed: &[f64; 6]) -> f64 {
+        let jacobian = self.jacobian(pose);
+        (0..6)
+            .map(|i| (0..6).map(|j| jacobian[(i, j)].abs() * axis_speed[j]).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
     /// The pose with these leg lengths nearest `guess` (forward kinematics), by Newton's method
     /// on a finite-difference Jacobian; `None` if it does not converge.
     pub fn pose_for(&self, lengths: &[f64; 6], guess: &Pose) -> Option<Pose> {
@@ -126,17 +154,7 @@ impl Platform {
             if residual.norm() < 1e-13 {
                 return Some(pose);
             }
-            let mut jacobian = Matrix6::zeros();
-            for j in 0..6 {
-                let step = if j < 3 { 1e-6 } else { 1e-4 };
-                let (mut plus, mut minus) = (pose, pose);
-                plus[j] += step;
-                minus[j] -= step;
-                let (lp, lm) = (self.leg_lengths(&plus), self.leg_lengths(&minus));
-                for i in 0..6 {
-                    jacobian[(i, j)] = (lp[i] - lm[i]) / (2.0 * step);
-                }
-            }
+            let jacobian = self.jacobian(&pose);
             let delta = jacobian.lu().solve(&residual)?;
             for j in 0..6 {
                 pose[j] -= delta[j];

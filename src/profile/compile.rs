@@ -100,12 +100,15 @@ impl Compiler<'_> {
         for axis in &raw.motion_axis {
             self.compile_output(&mut map, &index, &mut roles_seen, axis, RoleKind::MotionAxis);
         }
-        map.motion =
-            raw.motion.as_ref().filter(|m| m.washout || m.platform.is_some()).map(|m| self.compile_motion(m));
+        map.motion = raw
+            .motion
+            .as_ref()
+            .filter(|m| m.washout || m.platform.is_some())
+            .map(|m| self.compile_motion(m, &map));
         map
     }
 
-    fn compile_motion(&mut self, raw: &raw::RawMotion) -> super::MotionConfig {
+    fn compile_motion(&mut self, raw: &raw::RawMotion, map: &ChannelMap) -> super::MotionConfig {
         let mut washout = crate::cueing::WashoutParams::default();
         let mut value = |v: &Option<Spanned<f64>>, key: &str, default: f64| match v {
             Some(v) => {
@@ -181,7 +184,59 @@ impl Compiler<'_> {
                 positive(&p.joint_angle_max_deg, "joint_angle_max_deg"),
             )
         });
+        let platform = match (platform, raw.platform.as_ref().and_then(|p| p.leg_velocity_max_m_s.as_ref())) {
+            (Some(platform), Some(limit)) => {
+                self.check_positive(limit, "motion.platform.leg_velocity_max_m_s".into());
+                let platform =
+                    crate::cueing::Platform { leg_velocity_max_m_s: Some(*limit.get_ref()), ..platform };
+                self.check_leg_speed(&platform, map, limit);
+                Some(platform)
+            }
+            (platform, _) => platform,
+        };
         super::MotionConfig { cue: raw.washout, arm_time_s, washout, platform }
+    }
+
+    /// The axes' velocity limits must keep every leg below its speed limit anywhere in the axis
+    /// ranges: checked at the 64 corners, the neutral pose and 4,096 poses inside the box.
+    fn check_leg_speed(
+        &mut self,
+        platform: &crate::cueing::Platform,
+        map: &ChannelMap,
+        limit: &Spanned<f64>,
+    ) {
+        let limits = map.pose_limits();
+        let speeds = limits.map(|l| l.velocity);
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut unit = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let corners = (0..64u32).map(|c| -> [f64; 6] {
+            std::array::from_fn(|a| if c >> a & 1 == 1 { limits[a].high } else { limits[a].low })
+        });
+        let inside: Vec<[f64; 6]> = (0..4096)
+            .map(|_| std::array::from_fn(|a| limits[a].low + unit() * (limits[a].high - limits[a].low)))
+            .collect();
+        let neutral = limits.map(|l| l.neutral);
+        let worst = corners
+            .chain(inside)
+            .chain(std::iter::once(neutral))
+            .map(|pose| platform.leg_speed_bound(&pose, &speeds))
+            .fold(0.0, f64::max);
+        if worst > *limit.get_ref() {
+            self.report(
+                limit.span(),
+                "motion.platform.leg_velocity_max_m_s".into(),
+                format!(
+                    "the motion axes' velocity limits can drive a leg at {:.3} m/s, above this limit",
+                    worst
+                ),
+                Some("lower the [[motion_axis]] velocity_limit_per_s values".into()),
+            );
+        }
     }
 
     fn compile_buses(&mut self, raw: &[Spanned<raw::RawBus>]) -> Vec<Bus> {

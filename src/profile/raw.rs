@@ -96,6 +96,8 @@ pub struct RawPlatform {
     pub leg_max_m: Spanned<f64>,
     /// Largest angle of a leg from the base normal.
     pub joint_angle_max_deg: Spanned<f64>,
+    /// Largest leg (actuator) speed; the axes' velocity limits must keep every leg below it.
+    pub leg_velocity_max_m_s: Option<Spanned<f64>>,
 }
 
 /// `[profile]`.
