@@ -325,3 +325,22 @@ fn the_washout_cues_the_platform_and_a_stale_input_parks_it_along_the_ramp_frame
     assert!(parked, "parked within 10 s: {previous:?}");
     assert!(matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))));
 }
+
+#[test]
+fn a_streak_of_overruns_faults_the_bridge_but_a_single_one_does_not() {
+    let mut rig = Rig::new(true);
+    rig.run(1.0);
+    for _ in 0..4 {
+        assert_eq!(rig.bridge.step(true).lifecycle, Lifecycle::Armed, "fewer than 5 overruns in a row");
+    }
+    rig.cycle();
+    for _ in 0..4 {
+        rig.bridge.step(true);
+    }
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed, "the streak was broken");
+    rig.bridge.step(true);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::Overruns));
+    rig.run(0.2);
+    assert_eq!(rig.panel("status.error_code"), 12.0);
+    assert_eq!(rig.panel("status.overrun_count"), 9.0);
+}

@@ -421,6 +421,10 @@ mod end_to_end {
                     "hw-profiles/utnrs-cab.toml",
                     "--vehicle",
                     "hw-profiles/vehicles/utnrs.toml",
+                    // Under qemu's emulated CPUs the host's scheduling stalls the cycle now and
+                    // then; the overrun fault is tested on the host, not here.
+                    "--overrun-fault-streak",
+                    "1000000",
                 ])
                 .args([
                     "--bus",

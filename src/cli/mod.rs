@@ -82,6 +82,9 @@ enum Command {
         /// Stop (parking first) after this many seconds.
         #[arg(long)]
         duration_s: Option<f64>,
+        /// Overruns in a row that fault the bridge.
+        #[arg(long, default_value_t = 5)]
+        overrun_fault_streak: u32,
     },
 }
 
@@ -222,18 +225,27 @@ pub fn run() -> ExitCode {
         Command::Demo { profile, vehicle, duration_s, rate_hz } => {
             demo::run(&profile, &vehicle, duration_s, rate_hz)
         }
-        Command::Run { profile, vehicle, buses, rate_hz, arm, record, integrator, duration_s } => {
-            run::run(run::RunOptions {
-                profile,
-                vehicle,
-                buses,
-                rate_hz,
-                arm,
-                record,
-                integrator,
-                duration_s,
-            })
-        }
+        Command::Run {
+            profile,
+            vehicle,
+            buses,
+            rate_hz,
+            arm,
+            record,
+            integrator,
+            duration_s,
+            overrun_fault_streak,
+        } => run::run(run::RunOptions {
+            profile,
+            vehicle,
+            buses,
+            rate_hz,
+            arm,
+            record,
+            integrator,
+            duration_s,
+            overrun_fault_streak,
+        }),
     };
     match outcome {
         Ok(code) => code,

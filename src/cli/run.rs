@@ -29,6 +29,7 @@ pub(super) struct RunOptions {
     pub record: Option<PathBuf>,
     pub integrator: Integrator,
     pub duration_s: Option<f64>,
+    pub overrun_fault_streak: u32,
 }
 
 pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
@@ -45,7 +46,12 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
         bail!("--rate-hz {rate_hz} is outside 1..=10000");
     }
     let sim = Submersible::new(vehicle, options.integrator)?;
-    let config = BridgeConfig { rate_hz, arm_on_start: options.arm, ..BridgeConfig::default() };
+    let config = BridgeConfig {
+        rate_hz,
+        arm_on_start: options.arm,
+        overrun_fault_streak: options.overrun_fault_streak.max(1),
+        ..BridgeConfig::default()
+    };
     let bridge = Bridge::new(map, sim, transports, config);
     let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
     let session = Session {
