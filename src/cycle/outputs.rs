@@ -8,13 +8,9 @@
 //! Lamps and status fields of the bridge itself (`lamp.*`, `status.*`) always tell the truth.
 
 pub use crate::cueing::AxisMotion;
-use crate::cueing::{AxisLimits, AxisMover};
+use crate::cueing::AxisMover;
 use crate::frame::Frame;
-use crate::profile::{Channel, ChannelMap, Direction, RoleId, ScaledOutput};
-
-/// Default limits for an axis the profile gives none: per second, as a fraction of its range.
-const DEFAULT_AXIS_VELOCITY: f64 = 0.1;
-const DEFAULT_AXIS_ACCELERATION: f64 = 0.2;
+use crate::profile::{Channel, ChannelMap, Direction, RoleId};
 
 /// How outputs are driven this cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,7 +108,7 @@ impl OutputImage {
             let wanted = target(spec.quantity).filter(|v| v.is_finite()).unwrap_or(spec.neutral);
             let goal =
                 if drive.park { spec.neutral } else { spec.neutral + drive.level * (wanted - spec.neutral) };
-            move_axis(motion, spec, goal, dt_s);
+            AxisMover::step(motion, &spec.axis_limits(), goal, dt_s);
         }
     }
 
@@ -153,19 +149,6 @@ impl OutputImage {
         Frame::data_frame(spec.id, &payload[..usize::from(spec.dlc)])
             .expect("the profile's dlc is a valid length")
     }
-}
-
-fn move_axis(motion: &mut AxisMotion, spec: &ScaledOutput, goal: f64, dt_s: f64) {
-    let (low, high) = spec.scaling.curve.x_range();
-    let range = high - low;
-    let limits = AxisLimits {
-        low,
-        high,
-        neutral: spec.neutral,
-        velocity: spec.velocity_limit_per_s.unwrap_or(DEFAULT_AXIS_VELOCITY * range),
-        acceleration: spec.acceleration_limit_per_s2.unwrap_or(DEFAULT_AXIS_ACCELERATION * range),
-    };
-    AxisMover::step(motion, &limits, goal, dt_s);
 }
 
 #[cfg(test)]

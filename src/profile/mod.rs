@@ -208,6 +208,25 @@ pub struct ScaledOutput {
     pub acceleration_limit_per_s2: Option<f64>,
 }
 
+/// Default motion limits of an axis the profile gives none, per second, as a fraction of its range.
+const DEFAULT_AXIS_VELOCITY: f64 = 0.1;
+const DEFAULT_AXIS_ACCELERATION: f64 = 0.2;
+
+impl ScaledOutput {
+    /// This output's range, neutral and motion limits as a motion axis (defaults: 10 % of the
+    /// range per second, 20 % per second squared).
+    pub fn axis_limits(&self) -> crate::cueing::AxisLimits {
+        let (low, high) = self.scaling.curve.x_range();
+        crate::cueing::AxisLimits {
+            low,
+            high,
+            neutral: self.neutral,
+            velocity: self.velocity_limit_per_s.unwrap_or(DEFAULT_AXIS_VELOCITY * (high - low)),
+            acceleration: self.acceleration_limit_per_s2.unwrap_or(DEFAULT_AXIS_ACCELERATION * (high - low)),
+        }
+    }
+}
+
 /// A lamp or indicator.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct LampOutput {
@@ -240,27 +259,13 @@ impl ChannelMap {
     /// The envelope limits of the six pose axes, from the `[[motion_axis]]` entries (an axis
     /// the profile does not map is pinned at zero).
     pub fn pose_limits(&self) -> [crate::cueing::AxisLimits; 6] {
+        let pinned =
+            crate::cueing::AxisLimits { low: 0.0, high: 0.0, neutral: 0.0, velocity: 1.0, acceleration: 1.0 };
         POSE_AXES.map(|name| {
-            let axis = self.axes.iter().find(|a| a.quantity.spec().name == name);
-            axis.map_or(
-                crate::cueing::AxisLimits {
-                    low: 0.0,
-                    high: 0.0,
-                    neutral: 0.0,
-                    velocity: 1.0,
-                    acceleration: 1.0,
-                },
-                |a| {
-                    let (low, high) = a.scaling.curve.x_range();
-                    crate::cueing::AxisLimits {
-                        low,
-                        high,
-                        neutral: a.neutral,
-                        velocity: a.velocity_limit_per_s.unwrap_or(0.1 * (high - low)),
-                        acceleration: a.acceleration_limit_per_s2.unwrap_or(0.2 * (high - low)),
-                    }
-                },
-            )
+            self.axes
+                .iter()
+                .find(|a| a.quantity.spec().name == name)
+                .map_or(pinned, ScaledOutput::axis_limits)
         })
     }
 
