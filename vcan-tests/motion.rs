@@ -65,9 +65,7 @@ fn the_roomy_platform_reaches_every_pose_of_the_axis_box() {
         platform.leg_speed_bound(&[0.0; 6], &speeds) < 1.75,
         "the axis velocities keep the legs below 1.75 m/s"
     );
-    for corner in 0..64u32 {
-        let pose: [f64; 6] =
-            std::array::from_fn(|a| if corner >> a & 1 == 1 { limits[a].high } else { limits[a].low });
+    for pose in hilbridge::cueing::box_corners(&limits) {
         assert_eq!(platform.check(&pose), None, "corner {pose:?}");
     }
     let mut random = Random(7);

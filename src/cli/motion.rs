@@ -68,17 +68,9 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
         "  leg speed at the axes' velocity limits, at neutral: up to {} m/s ({limit})",
         number((bound * 1000.0).round() / 1000.0)
     );
-    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-    let mut unit = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
     let (mut reachable, mut limiting) = (0u32, std::collections::BTreeMap::<String, u32>::new());
     const SAMPLES: u32 = 100_000;
-    for _ in 0..SAMPLES {
-        let pose: Pose = std::array::from_fn(|a| limits[a].low + unit() * (limits[a].high - limits[a].low));
+    for pose in hilbridge::cueing::box_samples(&limits, SAMPLES as usize, 0x9E37_79B9_7F4A_7C15) {
         match platform.check(&pose) {
             None => reachable += 1,
             Some(limit) => *limiting.entry(describe(&limit)).or_default() += 1,

@@ -26,6 +26,25 @@ pub struct AxisLimits {
     pub acceleration: f64,
 }
 
+/// The 64 corners of the box the axis ranges span.
+pub fn box_corners(limits: &[AxisLimits; 6]) -> impl Iterator<Item = Pose> + '_ {
+    (0..64u32).map(|c| std::array::from_fn(|a| if c >> a & 1 == 1 { limits[a].high } else { limits[a].low }))
+}
+
+/// `count` poses spread uniformly over that box, the same ones for the same `seed` (a xorshift
+/// sequence): the samples of workspace and leg-speed checks.
+pub fn box_samples(limits: &[AxisLimits; 6], count: usize, seed: u64) -> impl Iterator<Item = Pose> + '_ {
+    let mut state = seed;
+    let mut unit = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..count)
+        .map(move |_| std::array::from_fn(|a| limits[a].low + unit() * (limits[a].high - limits[a].low)))
+}
+
 /// An axis's position and velocity.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AxisMotion {

@@ -10,6 +10,6 @@ pub mod filter;
 pub mod stewart;
 pub mod washout;
 
-pub use envelope::{AxisLimits, AxisMotion, AxisMover, Envelope};
+pub use envelope::{AxisLimits, AxisMotion, AxisMover, Envelope, box_corners, box_samples};
 pub use stewart::{Limit, Platform};
 pub use washout::{Pose, Washout, WashoutParams};

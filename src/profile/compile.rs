@@ -207,19 +207,8 @@ impl Compiler<'_> {
     ) {
         let limits = map.pose_limits();
         let speeds = limits.map(|l| l.velocity);
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut unit = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let corners = (0..64u32).map(|c| -> [f64; 6] {
-            std::array::from_fn(|a| if c >> a & 1 == 1 { limits[a].high } else { limits[a].low })
-        });
-        let inside: Vec<[f64; 6]> = (0..4096)
-            .map(|_| std::array::from_fn(|a| limits[a].low + unit() * (limits[a].high - limits[a].low)))
-            .collect();
+        let corners = crate::cueing::box_corners(&limits);
+        let inside = crate::cueing::box_samples(&limits, 4096, 0x2545_F491_4F6C_DD1D);
         let neutral = limits.map(|l| l.neutral);
         let worst = corners
             .chain(inside)
