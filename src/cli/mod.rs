@@ -57,43 +57,7 @@ enum Command {
         rate_hz: f64,
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
-    Run {
-        /// The channel map.
-        #[arg(long)]
-        profile: PathBuf,
-        /// The vehicle profile.
-        #[arg(long)]
-        vehicle: PathBuf,
-        /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
-        #[arg(long = "bus")]
-        buses: Vec<String>,
-        /// Cycle rate; default the profile's rate_hz, else 100.
-        #[arg(long)]
-        rate_hz: Option<f64>,
-        /// Arm once the I/O check passes (for rigs without an arm switch).
-        #[arg(long)]
-        arm: bool,
-        /// Record every frame read and written to this file (candump -l format).
-        #[arg(long)]
-        record: Option<PathBuf>,
-        /// The integrator: rk4 or ab2.
-        #[arg(long, default_value = "rk4", value_parser = parse_integrator)]
-        integrator: hilbridge::sim::Integrator,
-        /// Stop (parking first) after this many seconds.
-        #[arg(long)]
-        duration_s: Option<f64>,
-        /// Overruns in a row that fault the bridge.
-        #[arg(long, default_value_t = 5)]
-        overrun_fault_streak: u32,
-    },
-}
-
-fn parse_integrator(text: &str) -> Result<hilbridge::sim::Integrator, String> {
-    match text {
-        "rk4" => Ok(hilbridge::sim::Integrator::Rk4),
-        "ab2" => Ok(hilbridge::sim::Integrator::AdamsBashforth2),
-        other => Err(format!("unknown integrator '{other}' (hint: rk4 or ab2)")),
-    }
+    Run(run::RunOptions),
 }
 
 #[derive(Debug, Subcommand)]
@@ -225,27 +189,7 @@ pub fn run() -> ExitCode {
         Command::Demo { profile, vehicle, duration_s, rate_hz } => {
             demo::run(&profile, &vehicle, duration_s, rate_hz)
         }
-        Command::Run {
-            profile,
-            vehicle,
-            buses,
-            rate_hz,
-            arm,
-            record,
-            integrator,
-            duration_s,
-            overrun_fault_streak,
-        } => run::run(run::RunOptions {
-            profile,
-            vehicle,
-            buses,
-            rate_hz,
-            arm,
-            record,
-            integrator,
-            duration_s,
-            overrun_fault_streak,
-        }),
+        Command::Run(options) => run::run(options),
     };
     match outcome {
         Ok(code) => code,

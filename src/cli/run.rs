@@ -20,16 +20,43 @@ use hilbridge::transport::reconnect::Reconnecting;
 use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 
 /// Options of `hilbridge run`.
+#[derive(Debug, clap::Args)]
 pub(super) struct RunOptions {
+    /// The channel map.
+    #[arg(long)]
     pub profile: PathBuf,
+    /// The vehicle profile.
+    #[arg(long)]
     pub vehicle: PathBuf,
+    /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
+    #[arg(long = "bus")]
     pub buses: Vec<String>,
+    /// Cycle rate; default the profile's rate_hz, else 100.
+    #[arg(long)]
     pub rate_hz: Option<f64>,
+    /// Arm once the I/O check passes (for rigs without an arm switch).
+    #[arg(long)]
     pub arm: bool,
+    /// Record every frame read and written to this file (candump -l format).
+    #[arg(long)]
     pub record: Option<PathBuf>,
+    /// The integrator: rk4 or ab2.
+    #[arg(long, default_value = "rk4", value_parser = parse_integrator)]
     pub integrator: Integrator,
+    /// Stop (parking first) after this many seconds.
+    #[arg(long)]
     pub duration_s: Option<f64>,
+    /// Overruns in a row that fault the bridge.
+    #[arg(long, default_value_t = 5)]
     pub overrun_fault_streak: u32,
+}
+
+fn parse_integrator(text: &str) -> Result<Integrator, String> {
+    match text {
+        "rk4" => Ok(Integrator::Rk4),
+        "ab2" => Ok(Integrator::AdamsBashforth2),
+        other => Err(format!("unknown integrator '{other}' (hint: rk4 or ab2)")),
+    }
 }
 
 pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
