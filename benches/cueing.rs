@@ -9,13 +9,26 @@ use hilbridge::cueing::{AxisLimits, Envelope, Platform, Washout, WashoutParams};
 use hilbridge::sim::Cues;
 
 fn chain(c: &mut Criterion) {
-    let linear =
-        |range: f64| AxisLimits { low: -range, high: range, neutral: 0.0, velocity: 0.5, acceleration: 4.0 };
-    let angular = AxisLimits { low: -20.0, high: 20.0, neutral: 0.0, velocity: 30.0, acceleration: 200.0 };
+    let linear = |range: f64| AxisLimits {
+        low: -range,
+        high: range,
+        neutral: 0.0,
+        velocity: 0.5,
+        acceleration: 4.0,
+        jerk: 80.0,
+    };
+    let angular = AxisLimits {
+        low: -20.0,
+        high: 20.0,
+        neutral: 0.0,
+        velocity: 30.0,
+        acceleration: 200.0,
+        jerk: 4000.0,
+    };
     let limits = [linear(0.24), linear(0.24), linear(0.17), angular, angular, angular];
     let platform = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 70.0);
     let mut washout = Washout::new(WashoutParams::default(), 0.01);
-    let mut envelope = Envelope::new(limits, Some(platform));
+    let mut envelope = Envelope::new(limits, Some(platform), 0.01);
     let mut k = 0u64;
     let mut cues = move || {
         k += 1;

@@ -1,7 +1,8 @@
 //! The safety envelope cannot be broken: 10,000 random input sequences (steps, spikes, NaN,
 //! huge values, freeze flips, arm and disarm at any moment) through the washout and the envelope
-//! never leave an axis's range, never exceed its velocity or acceleration limit, never give NaN,
-//! and never ask the hexapod for an unreachable pose.
+//! never leave an axis's range, never exceed its velocity, acceleration or jerk limit (measured
+//! as finite differences of the positions sent), never give NaN, and never ask the hexapod for
+//! an unreachable pose.
 
 use hilbridge::cueing::{AxisLimits, Envelope, Platform, Washout, WashoutParams};
 use hilbridge::sim::Cues;
@@ -16,8 +17,16 @@ fn limits() -> [AxisLimits; 6] {
         neutral: 0.0,
         velocity,
         acceleration: 4.0,
+        jerk: 80.0,
     };
-    let angular = AxisLimits { low: -20.0, high: 20.0, neutral: 0.0, velocity: 30.0, acceleration: 200.0 };
+    let angular = AxisLimits {
+        low: -20.0,
+        high: 20.0,
+        neutral: 0.0,
+        velocity: 30.0,
+        acceleration: 200.0,
+        jerk: 4000.0,
+    };
     [linear(0.24, 0.5), linear(0.24, 0.5), linear(0.17, 0.3), angular, angular, angular]
 }
 
@@ -79,7 +88,7 @@ fn the_roomy_platform_reaches_every_pose_of_the_axis_box() {
 #[test]
 fn an_unreachable_pose_is_scaled_back_without_shrinking_the_axes_that_were_fine() {
     let tight = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.3, 2.2), 60.0);
-    let mut envelope = Envelope::new(limits(), Some(tight));
+    let mut envelope = Envelope::new(limits(), Some(tight), H);
     let wanted = [0.02, 0.0, 0.0, -20.0, 20.0, 3.0];
     assert!(tight.check(&wanted).is_some(), "the test pose must be out of reach");
     let mut target = [0.0; 6];
@@ -106,9 +115,9 @@ fn ten_thousand_random_sequences_never_break_the_envelope() {
     let mut faults = 0;
     for sequence in 0..10_000 {
         let mut washout = Washout::new(WashoutParams::default(), H);
-        let mut envelope = Envelope::new(limits, Some(platform));
+        let mut envelope = Envelope::new(limits, Some(platform), H);
         let (mut cues, mut frozen, mut parked) = (random.cues(), false, random.unit() < 0.5);
-        let mut previous = envelope.motion();
+        let mut sent: [[f64; 4]; 6] = [[0.0; 4]; 6];
         for step in 0..150 {
             match (random.unit() * 10.0) as u32 {
                 0 => cues = random.cues(),
@@ -122,25 +131,25 @@ fn ten_thousand_random_sequences_never_break_the_envelope() {
             let dt = if random.unit() < 0.01 { 5.0 } else { H };
             let pose = washout.step(&input, dt, frozen);
             let out = envelope.step(&pose, H, parked);
-            let motion = envelope.motion();
             for axis in 0..6 {
-                let (l, m, p) = (&limits[axis], motion[axis], previous[axis]);
-                let context = || format!("sequence {sequence} step {step} axis {axis}: {p:?} → {m:?}");
+                let (l, x) = (&limits[axis], &mut sent[axis]);
+                *x = [x[1], x[2], x[3], out[axis]];
+                let context = || format!("sequence {sequence} step {step} axis {axis}: {x:?}");
+                let velocity = (x[3] - x[2]) / H;
+                let acceleration = (x[3] - 2.0 * x[2] + x[1]) / (H * H);
+                let jerk = (x[3] - 3.0 * x[2] + 3.0 * x[1] - x[0]) / (H * H * H);
+                let within = |value: f64, limit: f64| value.abs() <= limit * (1.0 + 1e-6) + 1e-6;
                 assert!(out[axis].is_finite(), "{}", context());
                 assert!(out[axis] >= l.low && out[axis] <= l.high, "position {}", context());
-                assert!((m.position - p.position).abs() <= l.velocity * H + 1e-12, "velocity {}", context());
-                assert!(
-                    (m.velocity - p.velocity).abs() <= l.acceleration * H + 1e-12,
-                    "acceleration {}",
-                    context()
-                );
+                assert!(within(velocity, l.velocity), "velocity {velocity} {}", context());
+                assert!(within(acceleration, l.acceleration), "acceleration {acceleration} {}", context());
+                assert!(within(jerk, l.jerk), "jerk {jerk} {}", context());
             }
             assert_eq!(
                 platform.check(&out),
                 None,
                 "unreachable output in sequence {sequence} step {step}: {out:?}"
             );
-            previous = motion;
         }
         faults += usize::from(envelope.fault());
         assert_eq!(envelope.leg_speed_exceeded(), 0, "a leg outran 1.75 m/s in sequence {sequence}");

@@ -158,6 +158,9 @@ fn describe_channel(map: &ChannelMap, channel: Channel) -> String {
             if let Some(a) = o.acceleration_limit_per_s2 {
                 parts.push(format!("acceleration ≤ {}/s²", number(a)));
             }
+            if let Some(j) = o.jerk_limit_per_s3 {
+                parts.push(format!("jerk ≤ {}/s³", number(j)));
+            }
             parts
         }
         Channel::Lamp(i) => {

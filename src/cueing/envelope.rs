@@ -1,12 +1,12 @@
 //! The safety envelope: last, and independent of the cueing. Whatever comes in (a spike, NaN, a
 //! huge value, an unreachable pose), what goes out is finite, inside each axis's range, reachable
-//! by the platform, and moves within each axis's velocity and acceleration limits.
+//! by the platform, and moves within each axis's velocity, acceleration and jerk limits.
 //!
 //! Order per cycle: non-finite input → hold the last good target and flag a fault; a
 //! three-sample median per axis removes single-sample spikes; each axis is clamped to its range;
 //! an unreachable combination is scaled back toward neutral one axis at a time, the axis most
 //! out of proportion first, so the axes that were fine keep their value; then each axis moves
-//! towards its target within its limits ([`AxisMover`]), braking in time, never overshooting.
+//! towards its target within its limits ([`AxisTrajectory`]), braking in time, never overshooting.
 
 use super::stewart::Platform;
 use super::washout::Pose;
@@ -24,7 +24,33 @@ pub struct AxisLimits {
     pub velocity: f64,
     /// Largest acceleration, per second squared.
     pub acceleration: f64,
+    /// Largest jerk, per second cubed (`f64::INFINITY`: none).
+    pub jerk: f64,
 }
+
+impl AxisLimits {
+    /// An axis pinned at zero (one the profile does not map).
+    pub const PINNED: AxisLimits = AxisLimits {
+        low: 0.0,
+        high: 0.0,
+        neutral: 0.0,
+        velocity: 1.0,
+        acceleration: 1.0,
+        jerk: f64::INFINITY,
+    };
+
+    /// The moving-average length, in cycles of `dt`, that keeps the jerk within its limit:
+    /// averaging N steps of an acceleration-limited path bounds the jerk by 2·A/(N·dt).
+    /// At least 1, at most [`MAX_JERK_WINDOW`].
+    pub fn jerk_window(&self, dt: f64) -> usize {
+        let cycles = (2.0 * self.acceleration / (self.jerk * dt)).ceil();
+        if cycles.is_finite() && cycles >= 1.0 { (cycles as usize).min(MAX_JERK_WINDOW) } else { 1 }
+    }
+}
+
+/// The longest jerk-smoothing window, cycles (4 s at 1 kHz); the profile check refuses a jerk
+/// limit that would need more.
+pub const MAX_JERK_WINDOW: usize = 4096;
 
 /// The 64 corners of the box the axis ranges span.
 pub fn box_corners(limits: &[AxisLimits; 6]) -> impl Iterator<Item = Pose> + '_ {
@@ -54,26 +80,81 @@ pub struct AxisMotion {
     pub velocity: f64,
 }
 
-/// Moves one axis towards a goal within its velocity and acceleration limits.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AxisMover;
+/// One step of `dt` towards `goal` within the velocity and acceleration limits: accelerate at
+/// most `acceleration·dt`, never faster than `velocity`, braking early enough to stop at the
+/// goal. The velocity kept is always the last step's displacement over `dt`, so every second
+/// difference of the positions stays within `acceleration·dt²`: it lands on the goal once it
+/// can within that, and stops there the step after.
+fn move_towards(motion: &mut AxisMotion, limits: &AxisLimits, goal: f64, dt: f64) {
+    let goal = goal.clamp(limits.low, limits.high);
+    let error = goal - motion.position;
+    let step = limits.acceleration * dt;
+    if error.abs() <= step * dt && (error - motion.velocity * dt).abs() <= step * dt {
+        *motion = AxisMotion { position: goal, velocity: error / dt };
+        return;
+    }
+    let braking = error.signum()
+        * (2.0 * limits.acceleration * (error.abs() - motion.velocity.abs() * dt).max(0.0)).sqrt();
+    let wanted = braking.clamp(-limits.velocity, limits.velocity);
+    let velocity = motion.velocity + (wanted - motion.velocity).clamp(-step, step);
+    let position = (motion.position + velocity * dt).clamp(limits.low, limits.high);
+    *motion = AxisMotion { position, velocity: (position - motion.position) / dt };
+}
 
-impl AxisMover {
-    /// One step of `dt`: accelerate at most `acceleration·dt`, never faster than `velocity`,
-    /// braking early enough to stop at the goal; settles exactly once it can stop in one step.
-    pub fn step(motion: &mut AxisMotion, limits: &AxisLimits, goal: f64, dt: f64) {
-        let goal = goal.clamp(limits.low, limits.high);
-        let error = goal - motion.position;
-        let step = limits.acceleration * dt;
-        if error.abs() <= step * dt && motion.velocity.abs() <= step {
-            *motion = AxisMotion { position: goal, velocity: 0.0 };
+/// One axis's path: [`move_towards`] within the velocity and acceleration limits, then a moving
+/// average over [`AxisLimits::jerk_window`] cycles. The average of positions, speeds and
+/// accelerations that respect a limit respects it too, and never leaves the range the raw
+/// path stayed in, so the output keeps every limit and adds the jerk limit (at the cost of
+/// half the window as delay). The window is sized once, for the nominal cycle; no allocation
+/// per step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxisTrajectory {
+    raw: AxisMotion,
+    window: Vec<f64>,
+    next: usize,
+    output: AxisMotion,
+}
+
+impl AxisTrajectory {
+    /// At rest at neutral, smoothing for cycles of `dt`.
+    pub fn new(limits: &AxisLimits, dt: f64) -> AxisTrajectory {
+        let rest = AxisMotion { position: limits.neutral, velocity: 0.0 };
+        AxisTrajectory {
+            raw: rest,
+            window: vec![limits.neutral; limits.jerk_window(dt)],
+            next: 0,
+            output: rest,
+        }
+    }
+
+    /// Where the axis is and how fast it moves.
+    pub fn motion(&self) -> AxisMotion {
+        self.output
+    }
+
+    /// True when the axis is still at `position`, its whole smoothing window included.
+    pub fn rests_at(&self, position: f64) -> bool {
+        self.output == AxisMotion { position, velocity: 0.0 }
+            && self.raw.velocity == 0.0
+            && self.window.iter().all(|&p| p == position)
+    }
+
+    /// One cycle of `dt` towards `goal` (nothing moves when `dt` is zero).
+    pub fn step(&mut self, limits: &AxisLimits, goal: f64, dt: f64) {
+        if dt <= 0.0 {
             return;
         }
-        let braking = error.signum()
-            * (2.0 * limits.acceleration * (error.abs() - motion.velocity.abs() * dt).max(0.0)).sqrt();
-        let wanted = braking.clamp(-limits.velocity, limits.velocity);
-        motion.velocity += (wanted - motion.velocity).clamp(-step, step);
-        motion.position = (motion.position + motion.velocity * dt).clamp(limits.low, limits.high);
+        move_towards(&mut self.raw, limits, goal, dt);
+        self.window[self.next] = self.raw.position;
+        self.next = (self.next + 1) % self.window.len();
+        let (mut sum, mut low, mut high) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for &position in &self.window {
+            sum += position;
+            low = low.min(position);
+            high = high.max(position);
+        }
+        let position = if low == high { low } else { (sum / self.window.len() as f64).clamp(low, high) };
+        self.output = AxisMotion { position, velocity: (position - self.output.position) / dt };
     }
 }
 
@@ -84,7 +165,7 @@ pub struct Envelope {
     platform: Option<Platform>,
     history: [[f64; 3]; 6],
     last_good: Pose,
-    motion: [AxisMotion; 6],
+    axes: [AxisTrajectory; 6],
     fault: bool,
     legs: [f64; 6],
     leg_speed_exceeded: u64,
@@ -96,15 +177,16 @@ fn median3(v: [f64; 3]) -> f64 {
 }
 
 impl Envelope {
-    /// At neutral, with these per-axis limits and, when given, the platform's reachability.
-    pub fn new(limits: [AxisLimits; 6], platform: Option<Platform>) -> Envelope {
+    /// At neutral, with these per-axis limits and, when given, the platform's reachability,
+    /// for cycles of `dt`.
+    pub fn new(limits: [AxisLimits; 6], platform: Option<Platform>, dt: f64) -> Envelope {
         let neutral: Pose = limits.map(|l| l.neutral);
         Envelope {
             limits,
             platform,
             history: neutral.map(|n| [n; 3]),
             last_good: neutral,
-            motion: neutral.map(|n| AxisMotion { position: n, velocity: 0.0 }),
+            axes: limits.map(|l| AxisTrajectory::new(&l, dt)),
             fault: false,
             legs: platform.map_or([0.0; 6], |p| p.leg_lengths(&neutral)),
             leg_speed_exceeded: 0,
@@ -129,7 +211,7 @@ impl Envelope {
 
     /// The axes' positions and velocities.
     pub fn motion(&self) -> [AxisMotion; 6] {
-        self.motion
+        std::array::from_fn(|axis| self.axes[axis].motion())
     }
 
     /// The target the envelope allows for a wanted pose (no motion limits yet).
@@ -175,10 +257,10 @@ impl Envelope {
     pub fn step(&mut self, wanted: &Pose, dt: f64, park: bool) -> Pose {
         let target = if park { self.limits.map(|l| l.neutral) } else { self.target(wanted) };
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
-        for ((motion, limits), goal) in self.motion.iter_mut().zip(&self.limits).zip(target) {
-            AxisMover::step(motion, limits, goal, dt);
+        for ((axis, limits), goal) in self.axes.iter_mut().zip(&self.limits).zip(target) {
+            axis.step(limits, goal, dt);
         }
-        let pose = self.motion.map(|m| m.position);
+        let pose = std::array::from_fn(|axis| self.axes[axis].motion().position);
         self.monitor_legs(&pose, dt);
         pose
     }

@@ -10,6 +10,8 @@ pub mod filter;
 pub mod stewart;
 pub mod washout;
 
-pub use envelope::{AxisLimits, AxisMotion, AxisMover, Envelope, box_corners, box_samples};
+pub use envelope::{
+    AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples,
+};
 pub use stewart::{Limit, Platform};
 pub use washout::{Pose, Washout, WashoutParams};

@@ -2,13 +2,13 @@
 //! blended between neutral and the simulation by the arming level, slew- and motion-limited,
 //! then encoded into the messages due this cycle.
 //!
-//! Nothing jumps: dials move at most `slew_per_s`; motion axes move within their velocity and
-//! acceleration limits (braking early enough to stop at the target); arming and disarming ramp
+//! Nothing jumps: dials move at most `slew_per_s`; motion axes move within their velocity,
+//! acceleration and jerk limits (braking early enough to stop at the target); arming and disarming ramp
 //! the blend level. On a fault the dials hold and the axes park at neutral along their limits.
 //! Lamps and status fields of the bridge itself (`lamp.*`, `status.*`) always tell the truth.
 
 pub use crate::cueing::AxisMotion;
-use crate::cueing::AxisMover;
+use crate::cueing::AxisTrajectory;
 use crate::frame::Frame;
 use crate::profile::{Channel, ChannelMap, Direction, RoleId};
 
@@ -28,7 +28,7 @@ pub struct Drive {
 pub struct OutputImage {
     sent: Vec<f64>,
     lamps: Vec<bool>,
-    axes: Vec<AxisMotion>,
+    axes: Vec<AxisTrajectory>,
     period_ticks: Vec<u64>,
 }
 
@@ -48,7 +48,7 @@ impl OutputImage {
         OutputImage {
             sent: map.outputs.iter().map(|o| o.neutral).collect(),
             lamps: map.lamps.iter().map(|l| l.neutral).collect(),
-            axes: map.axes.iter().map(|a| AxisMotion { position: a.neutral, velocity: 0.0 }).collect(),
+            axes: map.axes.iter().map(|a| AxisTrajectory::new(&a.axis_limits(), dt_s)).collect(),
             period_ticks,
         }
     }
@@ -60,7 +60,7 @@ impl OutputImage {
 
     /// The state of axis `index`.
     pub fn axis(&self, index: usize) -> AxisMotion {
-        self.axes[index]
+        self.axes[index].motion()
     }
 
     /// The state lamp `index` shows.
@@ -70,7 +70,7 @@ impl OutputImage {
 
     /// True when every axis is at neutral and still.
     pub fn parked(&self, map: &ChannelMap) -> bool {
-        self.axes.iter().zip(&map.axes).all(|(a, spec)| a.position == spec.neutral && a.velocity == 0.0)
+        self.axes.iter().zip(&map.axes).all(|(a, spec)| a.rests_at(spec.neutral))
     }
 
     /// Moves every output one cycle towards its target. `target` gives a quantity's value
@@ -104,11 +104,11 @@ impl OutputImage {
             *state =
                 if is_bridge_status(spec.quantity) || drive.level >= 0.5 { wanted } else { spec.neutral };
         }
-        for (motion, spec) in self.axes.iter_mut().zip(&map.axes) {
+        for (axis, spec) in self.axes.iter_mut().zip(&map.axes) {
             let wanted = target(spec.quantity).filter(|v| v.is_finite()).unwrap_or(spec.neutral);
             let goal =
                 if drive.park { spec.neutral } else { spec.neutral + drive.level * (wanted - spec.neutral) };
-            AxisMover::step(motion, &spec.axis_limits(), goal, dt_s);
+            axis.step(&spec.axis_limits(), goal, dt_s);
         }
     }
 
@@ -141,7 +141,7 @@ impl OutputImage {
             let value = match channel {
                 Channel::Output(i) => self.sent[i],
                 Channel::Lamp(i) => f64::from(u8::from(self.lamps[i])),
-                Channel::Axis(i) => self.axes[i].position,
+                Channel::Axis(i) => self.axes[i].motion().position,
                 Channel::Analog(_) | Channel::Discrete(_) => continue,
             };
             signal.codec.encode(&mut payload, map.physical_value(channel, value));
@@ -161,38 +161,34 @@ mod tests {
     }
 
     #[test]
-    fn axes_move_and_park_within_their_velocity_and_acceleration_limits() {
+    fn axes_move_and_park_within_their_velocity_acceleration_and_jerk_limits() {
         let map = utnrs();
         let dt = 0.01;
         let mut image = OutputImage::new(&map, dt);
         let pitch = map.axes.iter().position(|a| a.quantity.spec().name == "motion.pitch").unwrap();
-        let (v_max, a_max) = (
-            map.axes[pitch].velocity_limit_per_s.unwrap(),
-            map.axes[pitch].acceleration_limit_per_s2.unwrap(),
-        );
+        let limits = map.axes[pitch].axis_limits();
         let target = |q: RoleId| (q.spec().name == "motion.pitch").then_some(15.0);
-        let mut previous = image.axis(pitch);
-        let check = |image: &OutputImage, previous: &mut AxisMotion| {
-            let now = image.axis(pitch);
+        let mut sent = [0.0; 4];
+        let mut check = |image: &OutputImage| {
+            sent = [sent[1], sent[2], sent[3], image.axis(pitch).position];
+            let x = sent;
+            let within = |value: f64, limit: f64| value.abs() <= limit * (1.0 + 1e-9);
+            assert!(within((x[3] - x[2]) / dt, limits.velocity), "velocity: {x:?}");
             assert!(
-                (now.position - previous.position).abs() <= v_max * dt + 1e-9,
-                "velocity limit: {previous:?} → {now:?}"
+                within((x[3] - 2.0 * x[2] + x[1]) / dt.powi(2), limits.acceleration),
+                "acceleration: {x:?}"
             );
-            assert!(
-                (now.velocity - previous.velocity).abs() <= a_max * dt + 1e-9,
-                "acceleration limit: {previous:?} → {now:?}"
-            );
-            *previous = now;
+            assert!(within((x[3] - 3.0 * x[2] + 3.0 * x[1] - x[0]) / dt.powi(3), limits.jerk), "jerk: {x:?}");
         };
         for _ in 0..500 {
             image.update(&map, dt, Drive { level: 1.0, hold: false, park: false }, target, |_| None);
-            check(&image, &mut previous);
+            check(&image);
             assert!(image.axis(pitch).position <= 15.0, "no overshoot");
         }
         assert_eq!(image.axis(pitch), AxisMotion { position: 15.0, velocity: 0.0 });
         for _ in 0..500 {
             image.update(&map, dt, Drive { level: 1.0, hold: true, park: true }, target, |_| None);
-            check(&image, &mut previous);
+            check(&image);
             assert!(image.axis(pitch).position >= 0.0, "no overshoot through neutral");
         }
         assert!(image.parked(&map));

@@ -12,7 +12,8 @@ use super::error::{ProfileError, ProfileErrors, Source};
 use super::raw::{self, Direction, RawProfile};
 use super::roles::{self, RoleId, RoleKind};
 use super::{
-    AnalogInput, Bus, Channel, ChannelMap, DiscreteInput, LampOutput, Message, ScaledOutput, Signal,
+    AnalogInput, Bus, Channel, ChannelMap, DiscreteInput, LampOutput, MAX_JERK_WINDOW_S, Message,
+    ScaledOutput, Signal,
 };
 use crate::codec::scale::{Conditioning, Curve};
 use crate::codec::{ByteOrder, Scaling, SignalCodec, SignalLayout, ValueType};
@@ -789,7 +790,11 @@ impl Compiler<'_> {
             neutral,
             velocity_limit_per_s: raw.velocity_limit_per_s.as_ref().map(|v| *v.get_ref()),
             acceleration_limit_per_s2: raw.acceleration_limit_per_s2.as_ref().map(|a| *a.get_ref()),
+            jerk_limit_per_s3: raw.jerk_limit_per_s3.as_ref().map(|j| *j.get_ref()),
         };
+        if kind == RoleKind::MotionAxis {
+            self.check_jerk_window(&output, raw, &path);
+        }
         if kind == RoleKind::MotionAxis {
             map.signals[signal].channel = Some(Channel::Axis(map.axes.len()));
             map.axes.push(output);
@@ -806,6 +811,7 @@ impl Compiler<'_> {
         for (limit, key) in [
             (&raw.velocity_limit_per_s, "velocity_limit_per_s"),
             (&raw.acceleration_limit_per_s2, "acceleration_limit_per_s2"),
+            (&raw.jerk_limit_per_s3, "jerk_limit_per_s3"),
         ] {
             let Some(limit) = limit else { continue };
             if kind == RoleKind::MotionAxis {
@@ -818,6 +824,28 @@ impl Compiler<'_> {
                     Some("use slew_per_s to limit a dial".into()),
                 );
             }
+        }
+    }
+
+    /// A jerk limit smooths over 2·A/J seconds, half of it delay: refuse one that needs more
+    /// than [`MAX_JERK_WINDOW_S`].
+    fn check_jerk_window(&mut self, output: &ScaledOutput, raw: &raw::RawOutput, path: &str) {
+        let Some(jerk) = &raw.jerk_limit_per_s3 else { return };
+        let limits = output.axis_limits();
+        let window_s = 2.0 * limits.acceleration / limits.jerk;
+        if *jerk.get_ref() > 0.0 && window_s > MAX_JERK_WINDOW_S {
+            self.report(
+                jerk.span(),
+                format!("{path}.jerk_limit_per_s3"),
+                format!(
+                    "smoothing the acceleration limit {} to this jerk takes {window_s:.3} s, more than {MAX_JERK_WINDOW_S} s",
+                    limits.acceleration
+                ),
+                Some(format!(
+                    "use at least {} (2 × acceleration / {MAX_JERK_WINDOW_S} s)",
+                    2.0 * limits.acceleration / MAX_JERK_WINDOW_S
+                )),
+            );
         }
     }
 

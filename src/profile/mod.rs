@@ -206,23 +206,32 @@ pub struct ScaledOutput {
     pub velocity_limit_per_s: Option<f64>,
     /// Motion axes: acceleration limit, units per second squared.
     pub acceleration_limit_per_s2: Option<f64>,
+    /// Motion axes: jerk limit, units per second cubed.
+    pub jerk_limit_per_s3: Option<f64>,
 }
 
 /// Default motion limits of an axis the profile gives none, per second, as a fraction of its range.
 const DEFAULT_AXIS_VELOCITY: f64 = 0.1;
 const DEFAULT_AXIS_ACCELERATION: f64 = 0.2;
+/// Default jerk limit, per second, as a multiple of the acceleration limit: a 0.1 s smoothing
+/// window, 50 ms of delay.
+const DEFAULT_AXIS_JERK_PER_ACCELERATION: f64 = 20.0;
+/// The longest jerk-smoothing window a profile may ask for, s.
+pub const MAX_JERK_WINDOW_S: f64 = 0.4;
 
 impl ScaledOutput {
     /// This output's range, neutral and motion limits as a motion axis (defaults: 10 % of the
-    /// range per second, 20 % per second squared).
+    /// range per second, 20 % per second squared, 20 × the acceleration limit per second cubed).
     pub fn axis_limits(&self) -> crate::cueing::AxisLimits {
         let (low, high) = self.scaling.curve.x_range();
+        let acceleration = self.acceleration_limit_per_s2.unwrap_or(DEFAULT_AXIS_ACCELERATION * (high - low));
         crate::cueing::AxisLimits {
             low,
             high,
             neutral: self.neutral,
             velocity: self.velocity_limit_per_s.unwrap_or(DEFAULT_AXIS_VELOCITY * (high - low)),
-            acceleration: self.acceleration_limit_per_s2.unwrap_or(DEFAULT_AXIS_ACCELERATION * (high - low)),
+            acceleration,
+            jerk: self.jerk_limit_per_s3.unwrap_or(DEFAULT_AXIS_JERK_PER_ACCELERATION * acceleration),
         }
     }
 }
@@ -259,13 +268,11 @@ impl ChannelMap {
     /// The envelope limits of the six pose axes, from the `[[motion_axis]]` entries (an axis
     /// the profile does not map is pinned at zero).
     pub fn pose_limits(&self) -> [crate::cueing::AxisLimits; 6] {
-        let pinned =
-            crate::cueing::AxisLimits { low: 0.0, high: 0.0, neutral: 0.0, velocity: 1.0, acceleration: 1.0 };
         POSE_AXES.map(|name| {
             self.axes
                 .iter()
                 .find(|a| a.quantity.spec().name == name)
-                .map_or(pinned, ScaledOutput::axis_limits)
+                .map_or(crate::cueing::AxisLimits::PINNED, ScaledOutput::axis_limits)
         })
     }
 

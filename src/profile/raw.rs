@@ -305,6 +305,8 @@ pub struct RawOutput {
     pub velocity_limit_per_s: Option<Spanned<f64>>,
     /// Motion axes: acceleration limit, engineering units per second squared.
     pub acceleration_limit_per_s2: Option<Spanned<f64>>,
+    /// Motion axes: jerk limit, engineering units per second cubed.
+    pub jerk_limit_per_s3: Option<Spanned<f64>>,
 }
 
 /// `[[lamp]]`.
