@@ -37,7 +37,7 @@ fn check_accepts_the_shipped_profiles() {
     assert!(out.status.success(), "{}", stdout(&out));
     assert_eq!(
         stdout(&out),
-        "ok: hw-profiles/utnrs-cab.toml (3 buses, 13 messages, 65 signals, 63 channels)\n\
+        "ok: hw-profiles/utnrs-cab.toml (3 buses, 15 messages, 71 signals, 69 channels)\n\
          ok: hw-profiles/sub300-console.toml (2 buses, 6 messages, 24 signals, 23 channels)\n"
     );
 }
@@ -80,7 +80,7 @@ fn show_json_is_machine_readable() {
     let out = hilbridge(&["map", "show", "--json", UTNRS], None);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["name"], "utnrs-cab");
-    assert_eq!(json["messages"].as_array().unwrap().len(), 13);
+    assert_eq!(json["messages"].as_array().unwrap().len(), 15);
     assert_eq!(json["analogs"][0]["role"], "throttle.main");
     assert_eq!(json["signals"][4]["codec"]["layout"]["start_bit"], 48);
 }

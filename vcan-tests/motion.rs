@@ -63,7 +63,7 @@ impl Random {
 /// axes moving independently within their limits can never leave its workspace.
 fn roomy_platform() -> Platform {
     let platform = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 70.0);
-    Platform { leg_velocity_max_m_s: Some(1.75), ..platform }
+    Platform { actuator_speed_max: Some(1.75), ..platform }
 }
 
 #[test]
@@ -71,7 +71,7 @@ fn the_roomy_platform_reaches_every_pose_of_the_axis_box() {
     let (limits, platform) = (limits(), roomy_platform());
     let speeds = limits.map(|l| l.velocity);
     assert!(
-        platform.leg_speed_bound(&[0.0; 6], &speeds) < 1.75,
+        platform.actuator_speed_bound(&[0.0; 6], &speeds) < 1.75,
         "the axis velocities keep the legs below 1.75 m/s"
     );
     for pose in hilbridge::cueing::box_corners(&limits) {
@@ -155,4 +155,45 @@ fn ten_thousand_random_sequences_never_break_the_envelope() {
         assert_eq!(envelope.leg_speed_exceeded(), 0, "a leg outran 1.75 m/s in sequence {sequence}");
     }
     assert!(faults > 0, "NaN inputs were seen and flagged");
+}
+
+/// The rotary seat of `fixtures/rotary-seat.toml`: pose axes in, six crank angles out.
+#[test]
+fn the_rotary_seat_sends_crank_angles_that_put_every_rod_on_its_joint() {
+    use hilbridge::cueing::Actuator;
+    use hilbridge::cycle::outputs::{Drive, OutputImage};
+    let map = hilbridge::profile::ChannelMap::load(&crate::repo_path("vcan-tests/fixtures/rotary-seat.toml"))
+        .unwrap();
+    let platform = map.motion.as_ref().and_then(|m| m.platform).unwrap();
+    let Actuator::Rotary(crank) = platform.actuator else { panic!("the seat has cranks") };
+    let axis_of = |name: &str| map.axes.iter().position(|a| a.quantity.spec().name == name).unwrap();
+    let cranks: Vec<usize> = (1..=6).map(|i| axis_of(&format!("motion.actuator_{i}"))).collect();
+    let mut image = OutputImage::new(&map, H);
+    let target = |q: hilbridge::profile::RoleId| match q.spec().name {
+        "motion.pitch" => Some(4.0),
+        "motion.heave" => Some(0.01),
+        "motion.sway" => Some(-0.015),
+        _ => None,
+    };
+    for _ in 0..200 {
+        image.update(&map, H, Drive { level: 1.0, hold: false, park: false }, target, |_| None);
+    }
+    let pose = [0.0, -0.015, 0.01, 0.0, 4.0, 0.0];
+    assert_eq!(image.axis(axis_of("motion.pitch")).position, 4.0, "the pose axes arrived");
+    let legs = platform.leg_vectors(&pose);
+    for (leg, &axis) in cranks.iter().enumerate() {
+        let alpha = image.axis(axis).position.to_radians();
+        let beta = crank.planes_deg[leg].to_radians();
+        let tip = crank.arm_m
+            * nalgebra::Vector3::new(alpha.cos() * beta.cos(), alpha.cos() * beta.sin(), -alpha.sin());
+        let rod = (legs[leg] - tip).norm();
+        assert!((rod - crank.rod_m).abs() < 1e-12, "crank {}: rod {rod} m", leg + 1);
+        assert!(alpha.to_degrees().abs() > 0.5, "crank {} turned: {alpha}", leg + 1);
+    }
+    let frame = map.messages.iter().position(|m| m.name == "cranks_a").unwrap();
+    let mut sent = Vec::new();
+    image.encode_all(&map, |_, f| sent.push(*f));
+    let cranks_a = sent.iter().find(|f| f.id() == map.messages[frame].id).unwrap();
+    let counts = i16::from_le_bytes([cranks_a.data()[0], cranks_a.data()[1]]);
+    assert_eq!(f64::from(counts), (image.axis(cranks[0]).position * 100.0).round(), "crank 1 in 0.01 deg");
 }

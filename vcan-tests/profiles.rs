@@ -21,7 +21,7 @@ fn utnrs_profile_covers_the_seed_instruments_and_controls() {
     assert_eq!(instruments, 14, "all 14 maneuvering instruments");
     let indicators = map.lamps.iter().filter(|l| l.quantity.spec().name.starts_with("indicator.")).count();
     assert_eq!(indicators, 5, "all 5 ballast/trim indicators");
-    assert_eq!(map.axes.len(), 6, "six motion axes");
+    assert_eq!(map.axes.len(), 12, "six motion axes and six leg extensions");
     assert!(map.lamps.iter().any(|l| l.quantity.spec().name == "lamp.ready_simulate"));
     assert!(quantities.contains(&"status.error_code"));
     let analog_roles: Vec<&str> = map.analogs.iter().map(|a| a.role.spec().name).collect();
@@ -123,5 +123,5 @@ fn axis_velocities_that_could_outrun_a_leg_are_refused() {
     let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
     let slow_legs = text.replace("leg_velocity_max_m_s = 1.0", "leg_velocity_max_m_s = 0.5");
     let errors = hilbridge::profile::parse("slow-legs.toml", &slow_legs).unwrap_err().to_string();
-    assert!(errors.contains("motion.platform.leg_velocity_max_m_s = 0.5: the motion axes' velocity limits can drive a leg at 0.975 m/s, above this limit (hint: lower the [[motion_axis]] velocity_limit_per_s values)"), "{errors}");
+    assert!(errors.contains("motion.platform.leg_velocity_max_m_s = 0.5: the motion axes' velocity limits can drive an actuator at 0.975 m/s, above this limit (hint: lower the [[motion_axis]] velocity_limit_per_s values)"), "{errors}");
 }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 
 use super::number;
 use hilbridge::chart::{self, Channel};
-use hilbridge::cueing::{Limit, Platform, Pose, Washout, WashoutParams};
+use hilbridge::cueing::{Actuator, Limit, Platform, Pose, Washout, WashoutParams};
 use hilbridge::profile::{ChannelMap, POSE_AXES};
 use hilbridge::sim::Cues;
 
@@ -60,13 +60,23 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
     }
     let speeds = limits.map(|l| l.velocity);
     let neutral = limits.map(|l| l.neutral);
-    let bound = platform.leg_speed_bound(&neutral, &speeds);
+    let bound = platform.actuator_speed_bound(&neutral, &speeds);
+    let (what, unit) = match platform.actuator {
+        Actuator::Linear => ("leg speed", "m/s"),
+        Actuator::Rotary(_) => ("crank rate", "deg/s"),
+    };
     let limit = platform
-        .leg_velocity_max_m_s
-        .map_or("no leg speed limit given".to_owned(), |v| format!("limit {} m/s", number(v)));
+        .actuator_speed_max
+        .map_or(format!("no {what} limit given"), |v| format!("limit {} {unit}", number(v)));
     println!(
-        "  leg speed at the axes' velocity limits, at neutral: up to {} m/s ({limit})",
+        "  {what} at the axes' velocity limits, at neutral: up to {} {unit} ({limit})",
         number((bound * 1000.0).round() / 1000.0)
+    );
+    let positions = platform.actuator_positions(&neutral);
+    println!(
+        "  actuators at neutral: {} {}",
+        positions.iter().map(|p| number((p * 1e4).round() / 1e4)).collect::<Vec<_>>().join(", "),
+        if unit == "m/s" { "m of extension" } else { "deg of crank" }
     );
     let (mut reachable, mut limiting) = (0u32, std::collections::BTreeMap::<String, u32>::new());
     const SAMPLES: u32 = 100_000;
@@ -93,6 +103,8 @@ fn describe(limit: &Limit) -> String {
         Limit::TooShort { leg } => format!("leg {} at its minimum", leg + 1),
         Limit::TooLong { leg } => format!("leg {} at its maximum", leg + 1),
         Limit::JointAngle { leg } => format!("leg {} joint angle", leg + 1),
+        Limit::CrankReach { leg } => format!("crank {} out of reach", leg + 1),
+        Limit::CrankAngle { leg } => format!("crank {} at its angle limit", leg + 1),
         Limit::NotFinite => "not finite".to_owned(),
     }
 }

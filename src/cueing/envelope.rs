@@ -188,7 +188,7 @@ impl Envelope {
             last_good: neutral,
             axes: limits.map(|l| AxisTrajectory::new(&l, dt)),
             fault: false,
-            legs: platform.map_or([0.0; 6], |p| p.leg_lengths(&neutral)),
+            legs: platform.map_or([0.0; 6], |p| p.actuator_positions(&neutral)),
             leg_speed_exceeded: 0,
         }
     }
@@ -198,7 +198,7 @@ impl Envelope {
         self.fault
     }
 
-    /// Cycles in which a leg moved faster than the platform's `leg_velocity_max_m_s` (the
+    /// Cycles in which an actuator moved faster than the platform's speed limit (the
     /// profile check keeps the axis limits below it, so this stays zero; it is the monitor).
     pub fn leg_speed_exceeded(&self) -> u64 {
         self.leg_speed_exceeded
@@ -267,8 +267,8 @@ impl Envelope {
 
     fn monitor_legs(&mut self, pose: &Pose, dt: f64) {
         let Some(platform) = &self.platform else { return };
-        let legs = platform.leg_lengths(pose);
-        if let Some(limit) = platform.leg_velocity_max_m_s
+        let legs = platform.actuator_positions(pose);
+        if let Some(limit) = platform.actuator_speed_max
             && dt > 0.0
             && legs
                 .iter()

@@ -13,5 +13,5 @@ pub mod washout;
 pub use envelope::{
     AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples,
 };
-pub use stewart::{Limit, Platform};
+pub use stewart::{Actuator, Crank, Limit, Platform};
 pub use washout::{Pose, Washout, WashoutParams};

@@ -1,11 +1,19 @@
-//! Stewart-platform kinematics: leg lengths from a pose (inverse, closed form) and a pose from
-//! leg lengths (forward, Newton's method), with the stroke and joint-angle checks.
+//! Stewart-platform kinematics: leg lengths and actuator positions from a pose (inverse, closed
+//! form) and a pose from leg lengths (forward, Newton's method), with the stroke, joint-angle
+//! and crank checks. Actuators are linear legs or rotary cranks.
 //!
 //! Frames follow the simulation's body axes (x forward, y starboard, z down). The base joints
 //! lie in the base frame, the platform joints in the platform frame; at neutral the platform
 //! origin is `home_height_m` above the base origin. A pose is surge, sway, heave (m; heave
 //! positive down) and roll, pitch, yaw (degrees), rotation R = Rz(ψ)Ry(θ)Rx(φ). Leg i is
 //! qᵢ = T + R pᵢ − bᵢ, its length |qᵢ|.
+//!
+//! A rotary actuator is a crank of length a at bᵢ turning in the vertical plane at angle βᵢ
+//! (from x towards y), joined to pᵢ by a rod of length s. With the crank at angle α above the
+//! horizontal its tip is hᵢ = a(cos α cos βᵢ, cos α sin βᵢ, −sin α) (z down), and |qᵢ − hᵢ| = s
+//! gives M sin α + N cos α = L with L = |qᵢ|² + a² − s², M = 2a·(−q_z), N = 2a(cos βᵢ q_x +
+//! sin βᵢ q_y): α = asin(L / √(M² + N²)) − atan2(N, M) (Eisele's closed form, derived again
+//! here); no solution when |L| > √(M² + N²).
 
 use nalgebra::{Matrix6, Vector3, Vector6};
 
@@ -25,10 +33,61 @@ pub struct Platform {
     pub leg_min_m: f64,
     /// Longest leg, m.
     pub leg_max_m: f64,
-    /// Largest angle between a leg and the base normal, degrees (universal-joint limit).
+    /// Largest angle between a leg (a rod, for cranks) and the base normal, degrees.
     pub joint_angle_max_deg: f64,
-    /// Largest leg (actuator) speed, m/s, when the actuators have one.
-    pub leg_velocity_max_m_s: Option<f64>,
+    /// What drives the legs.
+    pub actuator: Actuator,
+    /// Largest actuator speed, when the actuators have one: m/s for linear legs, deg/s for cranks.
+    pub actuator_speed_max: Option<f64>,
+}
+
+/// What drives a leg.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Actuator {
+    /// A linear actuator; its position is the leg's extension beyond `leg_min_m`, m.
+    Linear,
+    /// A rotary crank with a rod; its position is the crank angle above horizontal, degrees.
+    Rotary(Crank),
+}
+
+/// A rotary actuator's geometry and travel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crank {
+    /// Crank (horn) length a, m.
+    pub arm_m: f64,
+    /// Rod length s, m.
+    pub rod_m: f64,
+    /// Largest crank angle either way from horizontal, degrees.
+    pub angle_max_deg: f64,
+    /// Each crank's plane βᵢ, degrees from x towards y.
+    pub planes_deg: [f64; 6],
+}
+
+impl Crank {
+    /// Crank planes tangent to the base circle, the two cranks of a pair turning away from
+    /// each other: βᵢ = θᵢ ∓ 90° for the first and second joint of a pair.
+    pub fn tangent_planes(base: &[Vector3<f64>; 6]) -> [f64; 6] {
+        std::array::from_fn(|i| {
+            let theta = base[i][1].atan2(base[i][0]).to_degrees();
+            if i % 2 == 0 { theta - 90.0 } else { theta + 90.0 }
+        })
+    }
+
+    /// The crank angle (radians) that puts the rod's end on `q`, and the rod vector; `None`
+    /// when no angle does.
+    fn solve(&self, leg: usize, q: &Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
+        let beta = self.planes_deg[leg].to_radians();
+        let l = q.norm_squared() + self.arm_m * self.arm_m - self.rod_m * self.rod_m;
+        let m = -2.0 * self.arm_m * q[2];
+        let n = 2.0 * self.arm_m * (beta.cos() * q[0] + beta.sin() * q[1]);
+        let reach = m.hypot(n);
+        if l.abs() > reach || l.is_nan() {
+            return None;
+        }
+        let alpha = (l / reach).asin() - n.atan2(m);
+        let tip = self.arm_m * Vector3::new(alpha.cos() * beta.cos(), alpha.cos() * beta.sin(), -alpha.sin());
+        Some((alpha, q - tip))
+    }
 }
 
 /// Why a pose cannot be reached.
@@ -46,6 +105,16 @@ pub enum Limit {
     },
     /// Leg `leg` would lean beyond its joint's angle.
     JointAngle {
+        /// The leg, 0..6.
+        leg: usize,
+    },
+    /// Crank `leg`'s rod cannot reach its platform joint at any angle.
+    CrankReach {
+        /// The leg, 0..6.
+        leg: usize,
+    },
+    /// Crank `leg` would turn beyond its angle limit.
+    CrankAngle {
         /// The leg, 0..6.
         leg: usize,
     },
@@ -83,11 +152,19 @@ impl Platform {
             leg_min_m: stroke.0,
             leg_max_m: stroke.1,
             joint_angle_max_deg,
-            leg_velocity_max_m_s: None,
+            actuator: Actuator::Linear,
+            actuator_speed_max: None,
         }
     }
 
-    fn legs(&self, pose: &Pose) -> [Vector3<f64>; 6] {
+    /// The same platform driven by cranks in planes tangent to the base circle.
+    pub fn with_cranks(self, arm_m: f64, rod_m: f64, angle_max_deg: f64) -> Platform {
+        let planes_deg = Crank::tangent_planes(&self.base);
+        Platform { actuator: Actuator::Rotary(Crank { arm_m, rod_m, angle_max_deg, planes_deg }), ..self }
+    }
+
+    /// The leg vectors qᵢ = T + R pᵢ − bᵢ, base frame, m.
+    pub fn leg_vectors(&self, pose: &Pose) -> [Vector3<f64>; 6] {
         let rot = rigid_body::rotation(pose[3].to_radians(), pose[4].to_radians(), pose[5].to_radians());
         let t = Vector3::new(pose[0], pose[1], pose[2] - self.home_height_m);
         std::array::from_fn(|i| t + rot * self.platform[i] - self.base[i])
@@ -95,7 +172,20 @@ impl Platform {
 
     /// Leg lengths for a pose (inverse kinematics).
     pub fn leg_lengths(&self, pose: &Pose) -> [f64; 6] {
-        self.legs(pose).map(|q| q.norm())
+        self.leg_vectors(pose).map(|q| q.norm())
+    }
+
+    /// Actuator positions for a pose: leg extension beyond `leg_min_m` (m) or crank angle (deg).
+    /// A crank that cannot reach reads the nearest angle it has (the pose fails [`Platform::check`]).
+    pub fn actuator_positions(&self, pose: &Pose) -> [f64; 6] {
+        let legs = self.leg_vectors(pose);
+        std::array::from_fn(|leg| match &self.actuator {
+            Actuator::Linear => legs[leg].norm() - self.leg_min_m,
+            Actuator::Rotary(crank) => crank.solve(leg, &legs[leg]).map_or_else(
+                || if legs[leg].norm() > crank.rod_m { 0.0 } else { -crank.angle_max_deg },
+                |(alpha, _)| alpha.to_degrees(),
+            ),
+        })
     }
 
     /// The first limit a pose breaks, if any.
@@ -104,7 +194,7 @@ impl Platform {
             return Some(Limit::NotFinite);
         }
         let cos_max = self.joint_angle_max_deg.to_radians().cos();
-        for (leg, q) in self.legs(pose).iter().enumerate() {
+        for (leg, q) in self.leg_vectors(pose).iter().enumerate() {
             let length = q.norm();
             if length < self.leg_min_m {
                 return Some(Limit::TooShort { leg });
@@ -112,7 +202,19 @@ impl Platform {
             if length > self.leg_max_m {
                 return Some(Limit::TooLong { leg });
             }
-            if q[2].abs() / length < cos_max {
+            let strut = match &self.actuator {
+                Actuator::Linear => *q,
+                Actuator::Rotary(crank) => {
+                    let Some((alpha, rod)) = crank.solve(leg, q) else {
+                        return Some(Limit::CrankReach { leg });
+                    };
+                    if alpha.to_degrees().abs() > crank.angle_max_deg {
+                        return Some(Limit::CrankAngle { leg });
+                    }
+                    rod
+                }
+            };
+            if strut[2].abs() / strut.norm() < cos_max {
                 return Some(Limit::JointAngle { leg });
             }
         }
@@ -121,13 +223,17 @@ impl Platform {
 
     /// ∂lᵢ/∂poseⱼ (m per m, m per degree) by central differences.
     pub fn jacobian(&self, pose: &Pose) -> Matrix6<f64> {
+        self.jacobian_of(pose, |p| self.leg_lengths(p))
+    }
+
+    fn jacobian_of(&self, pose: &Pose, positions: impl Fn(&Pose) -> [f64; 6]) -> Matrix6<f64> {
         let mut jacobian = Matrix6::zeros();
         for j in 0..6 {
             let step = if j < 3 { 1e-6 } else { 1e-4 };
             let (mut plus, mut minus) = (*pose, *pose);
             plus[j] += step;
             minus[j] -= step;
-            let (lp, lm) = (self.leg_lengths(&plus), self.leg_lengths(&minus));
+            let (lp, lm) = (positions(&plus), positions(&minus));
             for i in 0..6 {
                 jacobian[(i, j)] = (lp[i] - lm[i]) / (2.0 * step);
             }
@@ -135,10 +241,10 @@ impl Platform {
         jacobian
     }
 
-    /// The fastest any leg can move at `pose` when each axis moves at most `axis_speed`
-    /// (m/s, deg/s): maxᵢ Σⱼ |∂lᵢ/∂poseⱼ|·vⱼ.
-    pub fn leg_speed_bound(&self, pose: &Pose, axis_speed: &[f64; 6]) -> f64 {
-        let jacobian = self.jacobian(pose);
+    /// The fastest any actuator can move at `pose` (m/s, or deg/s for cranks) when each axis
+    /// moves at most `axis_speed` (m/s, deg/s): maxᵢ Σⱼ |∂aᵢ/∂poseⱼ|·vⱼ.
+    pub fn actuator_speed_bound(&self, pose: &Pose, axis_speed: &[f64; 6]) -> f64 {
+        let jacobian = self.jacobian_of(pose, |p| self.actuator_positions(p));
         (0..6)
             .map(|i| (0..6).map(|j| jacobian[(i, j)].abs() * axis_speed[j]).sum::<f64>())
             .fold(0.0, f64::max)
@@ -198,6 +304,46 @@ mod tests {
                 assert!((back[j] - pose[j]).to_radians().abs() * 1.6 < 1e-9, "{pose:?} → {back:?}");
             }
         }
+    }
+
+    /// A rotary platform: 0.1 m cranks and 0.6 m rods, crank planes tangent to the base circle.
+    fn rotary() -> (Platform, Crank) {
+        let platform =
+            Platform::symmetric(0.4, 0.35, 20.0, 0.55, (0.0, 1.0), 70.0).with_cranks(0.1, 0.6, 80.0);
+        let Actuator::Rotary(crank) = platform.actuator else { unreachable!("with_cranks gives cranks") };
+        (platform, crank)
+    }
+
+    #[test]
+    fn crank_angles_put_every_rod_end_on_its_platform_joint() {
+        let (platform, crank) = rotary();
+        let poses = [[0.0; 6], [0.03, -0.02, 0.02, 4.0, -3.0, 6.0], [-0.04, 0.03, -0.03, -5.0, 5.0, -8.0]];
+        for pose in poses {
+            assert_eq!(platform.check(&pose), None, "{pose:?} reachable");
+            let angles = platform.actuator_positions(&pose);
+            for (leg, q) in platform.leg_vectors(&pose).iter().enumerate() {
+                let (alpha, beta) = (angles[leg].to_radians(), crank.planes_deg[leg].to_radians());
+                let tip = crank.arm_m
+                    * Vector3::new(alpha.cos() * beta.cos(), alpha.cos() * beta.sin(), -alpha.sin());
+                let rod = (q - tip).norm();
+                assert!((rod - crank.rod_m).abs() < 1e-12, "leg {leg} of {pose:?}: rod {rod}");
+                assert!(angles[leg].abs() < 45.0, "the near solution: {angles:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn cranks_refuse_poses_out_of_reach_or_past_their_angle() {
+        let (platform, _) = rotary();
+        assert!(matches!(platform.check(&[0.0, 0.0, -0.3, 0.0, 0.0, 0.0]), Some(Limit::CrankReach { .. })));
+        let steep = Platform {
+            actuator: match platform.actuator {
+                Actuator::Rotary(crank) => Actuator::Rotary(Crank { angle_max_deg: 5.0, ..crank }),
+                Actuator::Linear => unreachable!("rotary"),
+            },
+            ..platform
+        };
+        assert!(matches!(steep.check(&[0.0, 0.0, -0.05, 0.0, 0.0, 0.0]), Some(Limit::CrankAngle { .. })));
     }
 
     #[test]

@@ -6,9 +6,11 @@
 //! acceleration and jerk limits (braking early enough to stop at the target); arming and disarming ramp
 //! the blend level. On a fault the dials hold and the axes park at neutral along their limits.
 //! Lamps and status fields of the bridge itself (`lamp.*`, `status.*`) always tell the truth.
+//! Actuator axes (`motion.actuator_N`) are the platform's inverse kinematics of the pose axes
+//! as sent, so they inherit the pose axes' limits and never disagree with them.
 
 pub use crate::cueing::AxisMotion;
-use crate::cueing::AxisTrajectory;
+use crate::cueing::{AxisTrajectory, Platform, Pose};
 use crate::frame::Frame;
 use crate::profile::{Channel, ChannelMap, Direction, RoleId};
 
@@ -29,7 +31,51 @@ pub struct OutputImage {
     sent: Vec<f64>,
     lamps: Vec<bool>,
     axes: Vec<AxisTrajectory>,
+    actuators: Actuators,
     period_ticks: Vec<u64>,
+}
+
+/// The actuator positions of the platform, when the map sends any.
+#[derive(Clone, Debug)]
+struct Actuators {
+    platform: Option<Platform>,
+    neutral_pose: Pose,
+    positions: [AxisMotion; 6],
+    leg_of: Vec<Option<usize>>,
+}
+
+impl Actuators {
+    fn new(map: &ChannelMap) -> Actuators {
+        let platform = map
+            .motion
+            .as_ref()
+            .and_then(|m| m.platform)
+            .filter(|_| map.axes.iter().any(|a| a.actuator().is_some()));
+        let neutral_pose = map.pose_limits().map(|l| l.neutral);
+        let at_rest = |position: f64| AxisMotion { position, velocity: 0.0 };
+        let positions =
+            platform.map_or([at_rest(0.0); 6], |p| p.actuator_positions(&neutral_pose).map(at_rest));
+        Actuators {
+            platform,
+            neutral_pose,
+            positions,
+            leg_of: map.axes.iter().map(|a| a.actuator()).collect(),
+        }
+    }
+
+    /// Inverse kinematics of the pose the axes now send.
+    fn follow(&mut self, map: &ChannelMap, axes: &[AxisTrajectory], dt_s: f64) {
+        let Some(platform) = &self.platform else { return };
+        let mut pose = self.neutral_pose;
+        for (axis, spec) in axes.iter().zip(&map.axes) {
+            if let Some(index) = spec.pose_axis() {
+                pose[index] = axis.motion().position;
+            }
+        }
+        for (motion, position) in self.positions.iter_mut().zip(platform.actuator_positions(&pose)) {
+            *motion = AxisMotion { position, velocity: (position - motion.position) / dt_s };
+        }
+    }
 }
 
 fn is_bridge_status(quantity: RoleId) -> bool {
@@ -49,6 +95,7 @@ impl OutputImage {
             sent: map.outputs.iter().map(|o| o.neutral).collect(),
             lamps: map.lamps.iter().map(|l| l.neutral).collect(),
             axes: map.axes.iter().map(|a| AxisTrajectory::new(&a.axis_limits(), dt_s)).collect(),
+            actuators: Actuators::new(map),
             period_ticks,
         }
     }
@@ -58,9 +105,10 @@ impl OutputImage {
         self.sent[index]
     }
 
-    /// The state of axis `index`.
+    /// The state of axis `index`: a pose axis's own, an actuator's from the pose.
     pub fn axis(&self, index: usize) -> AxisMotion {
-        self.axes[index].motion()
+        self.actuators.leg_of[index]
+            .map_or_else(|| self.axes[index].motion(), |leg| self.actuators.positions[leg])
     }
 
     /// The state lamp `index` shows.
@@ -70,7 +118,12 @@ impl OutputImage {
 
     /// True when every axis is at neutral and still.
     pub fn parked(&self, map: &ChannelMap) -> bool {
-        self.axes.iter().zip(&map.axes).all(|(a, spec)| a.rests_at(spec.neutral))
+        let legs = &self.actuators.leg_of;
+        self.axes
+            .iter()
+            .zip(&map.axes)
+            .zip(legs)
+            .all(|((a, spec), leg)| leg.is_some() || a.rests_at(spec.neutral))
     }
 
     /// Moves every output one cycle towards its target. `target` gives a quantity's value
@@ -104,12 +157,16 @@ impl OutputImage {
             *state =
                 if is_bridge_status(spec.quantity) || drive.level >= 0.5 { wanted } else { spec.neutral };
         }
-        for (axis, spec) in self.axes.iter_mut().zip(&map.axes) {
+        let legs = &self.actuators.leg_of;
+        for ((axis, spec), _) in
+            self.axes.iter_mut().zip(&map.axes).zip(legs).filter(|(_, leg)| leg.is_none())
+        {
             let wanted = target(spec.quantity).filter(|v| v.is_finite()).unwrap_or(spec.neutral);
             let goal =
                 if drive.park { spec.neutral } else { spec.neutral + drive.level * (wanted - spec.neutral) };
             axis.step(&spec.axis_limits(), goal, dt_s);
         }
+        self.actuators.follow(map, &self.axes, dt_s);
     }
 
     /// Encodes the to_rig messages due at `tick` and hands each frame to `send` with its bus.
@@ -141,7 +198,7 @@ impl OutputImage {
             let value = match channel {
                 Channel::Output(i) => self.sent[i],
                 Channel::Lamp(i) => f64::from(u8::from(self.lamps[i])),
-                Channel::Axis(i) => self.axes[i].motion().position,
+                Channel::Axis(i) => self.axis(i).position,
                 Channel::Analog(_) | Channel::Discrete(_) => continue,
             };
             signal.codec.encode(&mut payload, map.physical_value(channel, value));
@@ -192,5 +249,38 @@ mod tests {
             assert!(image.axis(pitch).position >= 0.0, "no overshoot through neutral");
         }
         assert!(image.parked(&map));
+    }
+
+    #[test]
+    fn actuator_axes_send_the_inverse_kinematics_of_the_pose_sent() {
+        let map = utnrs();
+        let dt = 0.01;
+        let mut image = OutputImage::new(&map, dt);
+        let platform = map.motion.as_ref().and_then(|m| m.platform).unwrap();
+        let axis_of = |name: &str| map.axes.iter().position(|a| a.quantity.spec().name == name).unwrap();
+        let legs: Vec<usize> = (1..=6).map(|i| axis_of(&format!("motion.actuator_{i}"))).collect();
+        let pose_axes: Vec<usize> = crate::profile::POSE_AXES.iter().map(|name| axis_of(name)).collect();
+        let target = |q: RoleId| match q.spec().name {
+            "motion.pitch" => Some(12.0),
+            "motion.heave" => Some(-0.1),
+            "motion.yaw" => Some(-5.0),
+            _ => None,
+        };
+        for _ in 0..150 {
+            image.update(&map, dt, Drive { level: 1.0, hold: false, park: false }, target, |_| None);
+            let pose: Pose = std::array::from_fn(|a| image.axis(pose_axes[a]).position);
+            let expected = platform.actuator_positions(&pose);
+            for (leg, &axis) in legs.iter().enumerate() {
+                assert_eq!(image.axis(axis).position, expected[leg], "leg {} at {pose:?}", leg + 1);
+            }
+        }
+        let message = map.messages.iter().position(|m| m.name == "motion_legs_a").unwrap();
+        let frame = image.encode(&map, message);
+        let counts = |i: usize| f64::from(u16::from_le_bytes([frame.data()[2 * i], frame.data()[2 * i + 1]]));
+        for (leg, &axis) in legs.iter().enumerate().take(3) {
+            let extension = image.axis(axis).position;
+            assert!((extension - 0.873998).abs() > 0.01, "leg {} moved off neutral: {extension}", leg + 1);
+            assert_eq!(counts(leg), (extension * 10_000.0).round(), "leg {} in 0.1 mm", leg + 1);
+        }
     }
 }

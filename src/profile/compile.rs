@@ -17,6 +17,7 @@ use super::{
 };
 use crate::codec::scale::{Conditioning, Curve};
 use crate::codec::{ByteOrder, Scaling, SignalCodec, SignalLayout, ValueType};
+use crate::cueing::{Actuator, Crank, Platform};
 use crate::frame::{CLASSIC_MAX_LEN, CanId, FD_LENGTHS, MAX_EXTENDED_ID, MAX_STANDARD_ID};
 
 /// Parses and validates a profile's text; `file` is used in error messages.
@@ -106,7 +107,56 @@ impl Compiler<'_> {
             .as_ref()
             .filter(|m| m.washout || m.platform.is_some())
             .map(|m| self.compile_motion(m, &map));
+        self.check_actuator_axes(&raw.motion_axis, &map);
         map
+    }
+
+    /// `motion.actuator_N` axes need the platform, take no limits of their own (they follow the
+    /// pose axes), and must be at their neutral when the pose is.
+    fn check_actuator_axes(&mut self, raw: &[Spanned<raw::RawOutput>], map: &ChannelMap) {
+        let platform = map.motion.as_ref().and_then(|m| m.platform);
+        let neutral_pose = map.pose_limits().map(|l| l.neutral);
+        for entry in raw {
+            let entry = entry.get_ref();
+            let Some(leg) = super::ACTUATOR_AXES.iter().position(|n| n == entry.quantity.get_ref()) else {
+                continue;
+            };
+            let path = format!("motion_axis[{}]", entry.quantity.get_ref());
+            let Some(platform) = platform else {
+                self.report(
+                    entry.quantity.span(),
+                    format!("{path}.quantity"),
+                    "an actuator position needs the platform's geometry".into(),
+                    Some("describe the hexapod in [motion.platform], or send the pose axes instead".into()),
+                );
+                continue;
+            };
+            for (limit, key) in [
+                (&entry.velocity_limit_per_s, "velocity_limit_per_s"),
+                (&entry.acceleration_limit_per_s2, "acceleration_limit_per_s2"),
+                (&entry.jerk_limit_per_s3, "jerk_limit_per_s3"),
+            ] {
+                if let Some(limit) = limit {
+                    self.report(
+                        limit.span(),
+                        format!("{path}.{key}"),
+                        "an actuator follows the pose axes' limits".into(),
+                        Some("set the limits on the motion.surge … motion.yaw axes".into()),
+                    );
+                }
+            }
+            let at_neutral = platform.actuator_positions(&neutral_pose)[leg];
+            if let Some(neutral) = &entry.neutral
+                && (neutral.get_ref() - at_neutral).abs() > 1e-6
+            {
+                self.report(
+                    neutral.span(),
+                    format!("{path}.neutral"),
+                    format!("the actuator is at {at_neutral:.6} when the pose is neutral"),
+                    Some(format!("neutral = {at_neutral:.6}")),
+                );
+            }
+        }
     }
 
     fn compile_motion(&mut self, raw: &raw::RawMotion, map: &ChannelMap) -> super::MotionConfig {
@@ -171,40 +221,155 @@ impl Compiler<'_> {
                 zeta: r_zeta,
             };
         }
-        let platform = raw.platform.as_ref().map(|p| {
-            let mut positive = |v: &Spanned<f64>, key: &str| {
-                self.check_positive(v, format!("motion.platform.{key}"));
-                *v.get_ref()
-            };
-            crate::cueing::Platform::symmetric(
-                positive(&p.base_radius_m, "base_radius_m"),
-                positive(&p.platform_radius_m, "platform_radius_m"),
-                *p.separation_deg.get_ref(),
-                positive(&p.home_height_m, "home_height_m"),
-                (positive(&p.leg_min_m, "leg_min_m"), positive(&p.leg_max_m, "leg_max_m")),
-                positive(&p.joint_angle_max_deg, "joint_angle_max_deg"),
-            )
-        });
-        let platform = match (platform, raw.platform.as_ref().and_then(|p| p.leg_velocity_max_m_s.as_ref())) {
-            (Some(platform), Some(limit)) => {
-                self.check_positive(limit, "motion.platform.leg_velocity_max_m_s".into());
-                let platform =
-                    crate::cueing::Platform { leg_velocity_max_m_s: Some(*limit.get_ref()), ..platform };
-                self.check_leg_speed(&platform, map, limit);
-                Some(platform)
-            }
-            (platform, _) => platform,
-        };
+        let platform = raw.platform.as_ref().and_then(|p| self.compile_platform(p, map));
         super::MotionConfig { cue: raw.washout, arm_time_s, washout, platform }
     }
 
-    /// The axes' velocity limits must keep every leg below its speed limit anywhere in the axis
-    /// ranges: checked at the 64 corners, the neutral pose and 4,096 poses inside the box.
-    fn check_leg_speed(
+    fn compile_platform(
         &mut self,
-        platform: &crate::cueing::Platform,
+        spanned: &Spanned<raw::RawPlatform>,
+        map: &ChannelMap,
+    ) -> Option<Platform> {
+        let p = spanned.get_ref();
+        let mut positive = |v: &Spanned<f64>, key: &str| {
+            self.check_positive(v, format!("motion.platform.{key}"));
+            *v.get_ref()
+        };
+        let geometry = (
+            positive(&p.base_radius_m, "base_radius_m"),
+            positive(&p.platform_radius_m, "platform_radius_m"),
+            positive(&p.home_height_m, "home_height_m"),
+            positive(&p.joint_angle_max_deg, "joint_angle_max_deg"),
+        );
+        let (base_radius, platform_radius, home_height, joint_angle) = geometry;
+        let stroke = self.compile_stroke(spanned);
+        let linear = Platform::symmetric(
+            base_radius,
+            platform_radius,
+            *p.separation_deg.get_ref(),
+            home_height,
+            stroke.unwrap_or((0.0, f64::INFINITY)),
+            joint_angle,
+        );
+        let (platform, speed) = match p.actuator {
+            raw::RawActuator::Linear => {
+                self.refuse_keys(p, CRANK_KEYS, "actuator = \"rotary\"");
+                (stroke.map(|_| linear)?, (&p.leg_velocity_max_m_s, "leg_velocity_max_m_s", "m/s"))
+            }
+            raw::RawActuator::Rotary => {
+                self.refuse_keys(
+                    p,
+                    &["leg_velocity_max_m_s"],
+                    "actuator = \"linear\" (use crank_rate_max_deg_s)",
+                );
+                let crank = self.compile_crank(spanned, &linear)?;
+                let platform = Platform { actuator: Actuator::Rotary(crank), ..linear };
+                (platform, (&p.crank_rate_max_deg_s, "crank_rate_max_deg_s", "deg/s"))
+            }
+        };
+        let Some(limit) = speed.0 else { return Some(platform) };
+        self.check_positive(limit, format!("motion.platform.{}", speed.1));
+        let platform = Platform { actuator_speed_max: Some(*limit.get_ref()), ..platform };
+        self.check_actuator_speed(&platform, map, limit, (speed.1, speed.2));
+        Some(platform)
+    }
+
+    /// `leg_min_m` and `leg_max_m`: required for linear legs; for cranks they default to the
+    /// reach of crank and rod, |s − a| .. s + a.
+    fn compile_stroke(&mut self, spanned: &Spanned<raw::RawPlatform>) -> Option<(f64, f64)> {
+        let p = spanned.get_ref();
+        let rotary = p.actuator == raw::RawActuator::Rotary;
+        let mut bound = |value: &Option<Spanned<f64>>, key: &str| match value {
+            Some(v) => {
+                self.check_positive(v, format!("motion.platform.{key}"));
+                Some(*v.get_ref())
+            }
+            None if rotary => None,
+            None => {
+                self.report(
+                    spanned.span(),
+                    format!("motion.platform.{key}"),
+                    format!("linear legs need {key}"),
+                    Some("the leg length between its joints at the end of its stroke, m".into()),
+                );
+                None
+            }
+        };
+        let (min, max) = (bound(&p.leg_min_m, "leg_min_m"), bound(&p.leg_max_m, "leg_max_m"));
+        if rotary {
+            let (a, s) = (
+                p.crank_length_m.as_ref().map(|v| *v.get_ref()),
+                p.rod_length_m.as_ref().map(|v| *v.get_ref()),
+            );
+            let reach = a.zip(s).map_or((0.0, f64::INFINITY), |(a, s)| ((s - a).abs(), s + a));
+            return Some((min.unwrap_or(reach.0), max.unwrap_or(reach.1)));
+        }
+        min.zip(max)
+    }
+
+    fn compile_crank(&mut self, spanned: &Spanned<raw::RawPlatform>, platform: &Platform) -> Option<Crank> {
+        let p = spanned.get_ref();
+        let mut required = |value: &Option<Spanned<f64>>, key: &str, hint: &str| match value {
+            Some(v) => {
+                self.check_positive(v, format!("motion.platform.{key}"));
+                Some(*v.get_ref())
+            }
+            None => {
+                self.report(
+                    spanned.span(),
+                    format!("motion.platform.{key}"),
+                    format!("rotary actuators need {key}"),
+                    Some(hint.into()),
+                );
+                None
+            }
+        };
+        let arm = required(&p.crank_length_m, "crank_length_m", "the crank (horn) length, m");
+        let rod =
+            required(&p.rod_length_m, "rod_length_m", "the rod length from crank tip to platform joint, m");
+        let angle = p.crank_angle_max_deg.as_ref().map_or(80.0, |v| {
+            self.check_positive(v, "motion.platform.crank_angle_max_deg".into());
+            *v.get_ref()
+        });
+        let planes_deg = p
+            .crank_planes_deg
+            .as_ref()
+            .map_or_else(|| Crank::tangent_planes(&platform.base), |v| *v.get_ref());
+        Some(Crank { arm_m: arm?, rod_m: rod?, angle_max_deg: angle, planes_deg })
+    }
+
+    /// Keys that the chosen actuator does not use are errors, not silently ignored.
+    fn refuse_keys(&mut self, p: &raw::RawPlatform, keys: &[&str], hint: &str) {
+        for &key in keys {
+            let span = match key {
+                "crank_length_m" => p.crank_length_m.as_ref().map(Spanned::span),
+                "rod_length_m" => p.rod_length_m.as_ref().map(Spanned::span),
+                "crank_angle_max_deg" => p.crank_angle_max_deg.as_ref().map(Spanned::span),
+                "crank_planes_deg" => p.crank_planes_deg.as_ref().map(Spanned::span),
+                "crank_rate_max_deg_s" => p.crank_rate_max_deg_s.as_ref().map(Spanned::span),
+                _ => p.leg_velocity_max_m_s.as_ref().map(Spanned::span),
+            };
+            if let Some(span) = span {
+                let actuator = if p.actuator == raw::RawActuator::Rotary { "rotary" } else { "linear" };
+                self.report(
+                    span,
+                    format!("motion.platform.{key}"),
+                    format!("{key} is not used by {actuator} actuators"),
+                    Some(format!("remove it, or set {hint}")),
+                );
+            }
+        }
+    }
+
+    /// The axes' velocity limits must keep every actuator below its speed limit anywhere in the
+    /// axis ranges: checked at those of the 64 corners, the neutral pose and 4,096 poses inside
+    /// the box that the platform can reach (the envelope never commands the others).
+    fn check_actuator_speed(
+        &mut self,
+        platform: &Platform,
         map: &ChannelMap,
         limit: &Spanned<f64>,
+        (key, unit): (&str, &str),
     ) {
         let limits = map.pose_limits();
         let speeds = limits.map(|l| l.velocity);
@@ -214,16 +379,14 @@ impl Compiler<'_> {
         let worst = corners
             .chain(inside)
             .chain(std::iter::once(neutral))
-            .map(|pose| platform.leg_speed_bound(&pose, &speeds))
+            .filter(|pose| platform.check(pose).is_none())
+            .map(|pose| platform.actuator_speed_bound(&pose, &speeds))
             .fold(0.0, f64::max);
         if worst > *limit.get_ref() {
             self.report(
                 limit.span(),
-                "motion.platform.leg_velocity_max_m_s".into(),
-                format!(
-                    "the motion axes' velocity limits can drive a leg at {:.3} m/s, above this limit",
-                    worst
-                ),
+                format!("motion.platform.{key}"),
+                format!("the motion axes' velocity limits can drive an actuator at {worst:.3} {unit}, above this limit"),
                 Some("lower the [[motion_axis]] velocity_limit_per_s values".into()),
             );
         }
@@ -950,6 +1113,10 @@ impl Compiler<'_> {
         }
     }
 }
+
+/// The `[motion.platform]` keys only rotary actuators use.
+const CRANK_KEYS: &[&str] =
+    &["crank_length_m", "rod_length_m", "crank_angle_max_deg", "crank_planes_deg", "crank_rate_max_deg_s"];
 
 fn curve_span(
     error: &crate::codec::CurveError,

@@ -264,6 +264,28 @@ pub enum Lookup {
 pub const POSE_AXES: [&str; 6] =
     ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
 
+/// The platform's actuator positions, leg 1 to 6.
+pub const ACTUATOR_AXES: [&str; 6] = [
+    "motion.actuator_1",
+    "motion.actuator_2",
+    "motion.actuator_3",
+    "motion.actuator_4",
+    "motion.actuator_5",
+    "motion.actuator_6",
+];
+
+impl ScaledOutput {
+    /// The pose axis (0..6, surge to yaw) this motion axis carries, if it is one.
+    pub fn pose_axis(&self) -> Option<usize> {
+        POSE_AXES.iter().position(|name| *name == self.quantity.spec().name)
+    }
+
+    /// The platform actuator (0..6) whose position this motion axis carries, if it is one.
+    pub fn actuator(&self) -> Option<usize> {
+        ACTUATOR_AXES.iter().position(|name| *name == self.quantity.spec().name)
+    }
+}
+
 impl ChannelMap {
     /// The envelope limits of the six pose axes, from the `[[motion_axis]]` entries (an axis
     /// the profile does not map is pinned at zero).

@@ -75,7 +75,7 @@ pub struct RawMotion {
     /// Largest tilt acceleration.
     pub tilt_acceleration_limit_deg_s2: Option<Spanned<f64>>,
     /// `[motion.platform]`: a symmetric hexapod.
-    pub platform: Option<RawPlatform>,
+    pub platform: Option<Spanned<RawPlatform>>,
 }
 
 /// `[motion.platform]`.
@@ -90,14 +90,38 @@ pub struct RawPlatform {
     pub separation_deg: Spanned<f64>,
     /// Height of the platform above the base at neutral.
     pub home_height_m: Spanned<f64>,
-    /// Shortest leg.
-    pub leg_min_m: Spanned<f64>,
-    /// Longest leg.
-    pub leg_max_m: Spanned<f64>,
-    /// Largest angle of a leg from the base normal.
+    /// What drives the legs (default linear).
+    #[serde(default)]
+    pub actuator: RawActuator,
+    /// Shortest leg (required for linear legs).
+    pub leg_min_m: Option<Spanned<f64>>,
+    /// Longest leg (required for linear legs).
+    pub leg_max_m: Option<Spanned<f64>>,
+    /// Largest angle of a leg (or rod) from the base normal.
     pub joint_angle_max_deg: Spanned<f64>,
-    /// Largest leg (actuator) speed; the axes' velocity limits must keep every leg below it.
+    /// Linear legs: largest leg speed; the axes' velocity limits must keep every leg below it.
     pub leg_velocity_max_m_s: Option<Spanned<f64>>,
+    /// Rotary: crank (horn) length.
+    pub crank_length_m: Option<Spanned<f64>>,
+    /// Rotary: rod length.
+    pub rod_length_m: Option<Spanned<f64>>,
+    /// Rotary: largest crank angle either way from horizontal (default 80).
+    pub crank_angle_max_deg: Option<Spanned<f64>>,
+    /// Rotary: each crank's plane, degrees from x towards y (default tangent to the base circle).
+    pub crank_planes_deg: Option<Spanned<[f64; 6]>>,
+    /// Rotary: largest crank rate; the axes' velocity limits must keep every crank below it.
+    pub crank_rate_max_deg_s: Option<Spanned<f64>>,
+}
+
+/// `actuator` of `[motion.platform]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RawActuator {
+    /// Linear legs.
+    #[default]
+    Linear,
+    /// Rotary cranks with rods.
+    Rotary,
 }
 
 /// `[profile]`.

@@ -156,6 +156,42 @@ pub const ROLES: &[RoleSpec] = &[
     role("motion.roll", M, "deg", "motion base roll, positive starboard down"),
     role("motion.pitch", M, "deg", "motion base pitch, positive nose up"),
     role("motion.yaw", M, "deg", "motion base yaw, positive clockwise from above"),
+    role(
+        "motion.actuator_1",
+        M,
+        "m or deg",
+        "platform actuator 1: linear leg extension (m) or crank angle (deg), by inverse kinematics",
+    ),
+    role(
+        "motion.actuator_2",
+        M,
+        "m or deg",
+        "platform actuator 2: linear leg extension (m) or crank angle (deg), by inverse kinematics",
+    ),
+    role(
+        "motion.actuator_3",
+        M,
+        "m or deg",
+        "platform actuator 3: linear leg extension (m) or crank angle (deg), by inverse kinematics",
+    ),
+    role(
+        "motion.actuator_4",
+        M,
+        "m or deg",
+        "platform actuator 4: linear leg extension (m) or crank angle (deg), by inverse kinematics",
+    ),
+    role(
+        "motion.actuator_5",
+        M,
+        "m or deg",
+        "platform actuator 5: linear leg extension (m) or crank angle (deg), by inverse kinematics",
+    ),
+    role(
+        "motion.actuator_6",
+        M,
+        "m or deg",
+        "platform actuator 6: linear leg extension (m) or crank angle (deg), by inverse kinematics",
+    ),
     // SUB 300 ROV console (seed 002).
     role("joystick.x", A, "fraction", "3-axis joystick fore/aft, -1 .. +1 (forward)"),
     role("joystick.y", A, "fraction", "3-axis joystick left/right, -1 .. +1 (starboard)"),
