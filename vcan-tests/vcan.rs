@@ -346,6 +346,7 @@ mod end_to_end {
         silent: Arc<AtomicBool>,
         stop: Arc<AtomicBool>,
         seen: Arc<Mutex<HashMap<CanId, Frame>>>,
+        motion: Arc<Mutex<Vec<Frame>>>,
         threads: Vec<thread::JoinHandle<()>>,
         record: Option<std::path::PathBuf>,
     }
@@ -367,6 +368,7 @@ mod end_to_end {
             let console = Arc::new(Mutex::new(HashMap::from([("instructor.altitude", 3000.0)])));
             let (silent, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
             let seen = Arc::new(Mutex::new(HashMap::new()));
+            let motion = Arc::new(Mutex::new(Vec::new()));
             let daq = {
                 let (map, console, silent, stop) =
                     (map.clone(), console.clone(), silent.clone(), stop.clone());
@@ -395,16 +397,19 @@ mod end_to_end {
                 })
             };
             let panel = {
-                let (seen, stop) = (seen.clone(), stop.clone());
+                let (seen, motion, stop) = (seen.clone(), motion.clone(), stop.clone());
                 thread::spawn(move || {
                     let mut ports: Vec<SocketCanTransport> = ["vcan1", "vcan2"]
                         .iter()
                         .map(|i| SocketCanTransport::open(i, &SocketCanOptions::default()).unwrap())
                         .collect();
                     while !stop.load(Ordering::Relaxed) {
-                        for port in &mut ports {
+                        for (bus, port) in ports.iter_mut().enumerate() {
                             while let Ok(Some(r)) = port.try_recv() {
                                 seen.lock().unwrap().insert(r.frame.id(), r.frame);
+                                if bus == 1 {
+                                    motion.lock().unwrap().push(r.frame);
+                                }
                             }
                         }
                         thread::sleep(Duration::from_millis(2));
@@ -440,7 +445,7 @@ mod end_to_end {
                 command.arg("--record").arg(path);
             }
             let bridge = command.spawn().unwrap();
-            Rig { bridge, map, console, silent, stop, seen, threads: vec![daq, panel], record }
+            Rig { bridge, map, console, silent, stop, seen, motion, threads: vec![daq, panel], record }
         }
 
         fn set(&self, role: &'static str, value: f64) {
@@ -532,6 +537,9 @@ mod end_to_end {
 
         run_cangen_flood_and_check_the_cycle_holds(&rig);
 
+        let parking_from = rig.motion.lock().unwrap().len();
+        rig.set("throttle.main", -1.0);
+        thread::sleep(Duration::from_millis(1500));
         rig.silent.store(true, Ordering::Relaxed);
         rig.wait_for("the stale-input fault", Duration::from_secs(10), |r| {
             r.read("status.error_code") == Some(10.0)
@@ -542,6 +550,7 @@ mod end_to_end {
                 .iter()
                 .all(|a| r.read(a) == Some(0.0))
         });
+        check_every_motion_frame_within_the_axis_limits(&rig, parking_from);
         rig.silent.store(false, Ordering::Relaxed);
         thread::sleep(Duration::from_millis(500));
         assert_eq!(rig.read("lamp.fault"), Some(1.0), "the frames alone do not recover it");
@@ -565,6 +574,38 @@ mod end_to_end {
         let (status, took, _) = rig.terminate();
         assert!(status.success(), "exit status {status}");
         assert!(took < Duration::from_secs(2), "exited in {took:?}");
+    }
+
+    /// From the throttle reversal through the stale fault to neutral, frame by frame: every pose
+    /// axis the motion base was sent moved within its velocity and acceleration limits (one
+    /// frame per cycle, 10 ms, with the rounding of the counts) and ended at neutral.
+    fn check_every_motion_frame_within_the_axis_limits(rig: &Rig, from: usize) {
+        let frames = rig.motion.lock().unwrap()[from..].to_vec();
+        let map = &rig.map;
+        let dt = 0.01;
+        for (index, spec) in map.axes.iter().enumerate().filter(|(_, a)| a.pose_axis().is_some()) {
+            let signal = &map.signals[spec.signal];
+            let id = map.messages[signal.message].id;
+            let channel = hilbridge::profile::Channel::Axis(index);
+            let values: Vec<f64> = frames
+                .iter()
+                .filter(|f| f.id() == id)
+                .map(|f| map.engineering_value(channel, signal.codec.decode(f.padded())))
+                .collect();
+            let limits = spec.axis_limits();
+            let resolution = map.engineering_value(channel, 1.0) - map.engineering_value(channel, 0.0);
+            let name = spec.quantity.spec().name;
+            assert!(values.len() > 50, "{name}: {} frames from the reversal to neutral", values.len());
+            for (i, w) in values.windows(3).enumerate() {
+                let (step, bend) = ((w[2] - w[1]).abs(), (w[2] - 2.0 * w[1] + w[0]).abs());
+                assert!(step <= limits.velocity * dt + resolution.abs(), "{name} frame {i}: {w:?}");
+                assert!(
+                    bend <= limits.acceleration * dt * dt + 2.0 * resolution.abs(),
+                    "{name} frame {i}: {w:?}"
+                );
+            }
+            assert_eq!(values.last().copied(), Some(spec.neutral), "{name} parked at neutral");
+        }
     }
 
     #[test]
