@@ -28,6 +28,7 @@ pub mod chart;
 pub mod codec;
 pub mod cueing;
 pub mod cycle;
+pub mod dbc;
 pub mod frame;
 pub mod profile;
 pub mod scenario;

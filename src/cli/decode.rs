@@ -94,7 +94,10 @@ fn write_signals(out: &mut impl Write, map: &ChannelMap, message: usize, frame: 
     let mut physical = [0.0f64; 512];
     decode_message(codecs, frame.padded(), &mut physical);
     let signals = &map.signals[map.messages[message].signals.clone()];
-    for ((signal, codec), &value) in signals.iter().zip(codecs).zip(&physical) {
+    let present = |i: &usize| map.is_present(message, *i, frame.padded());
+    for (_, ((signal, codec), &value)) in
+        signals.iter().zip(codecs).zip(&physical).enumerate().filter(|(i, _)| present(i))
+    {
         let raw = codec.layout.extract(frame.padded());
         let digits = usize::from(codec.layout.length()).div_ceil(4);
         let mut line = format!("  {:<20} raw 0x{raw:0digits$X}  value {}", signal.name, number(value));

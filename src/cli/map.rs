@@ -45,6 +45,42 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
         MapCommand::Check { profiles } => Ok(check(&profiles)),
         MapCommand::Decode { profile, frames, bus } => decode(&load(&profile)?, &frames, bus.as_deref()),
         MapCommand::Encode { profile, assignments } => encode(&load(&profile)?, &assignments),
+        MapCommand::ImportDbc { dbc, bus, messages, bridge_node, output } => {
+            import_dbc(&dbc, &bus, &messages, bridge_node.as_deref(), output.as_deref())
+        }
+        MapCommand::ExportDbc { profile, output } => {
+            write_output(output.as_deref(), &hilbridge::dbc::write(&load(&profile)?))?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn import_dbc(
+    path: &Path,
+    bus: &str,
+    messages: &[String],
+    bridge_node: Option<&str>,
+    output: Option<&Path>,
+) -> Result<ExitCode> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {source}"))?;
+    let dbc = hilbridge::dbc::read(&source, &text)?;
+    for warning in &dbc.warnings {
+        eprintln!("warning: {source}:{}: {}", warning.line, warning.message);
+    }
+    let options = hilbridge::dbc::ImportOptions { bus, messages, bridge_node, source: &source };
+    let profile = hilbridge::dbc::to_profile(&dbc, &options).map_err(|missing| {
+        let known: Vec<&str> = dbc.messages.iter().map(|m| m.name.as_str()).collect();
+        anyhow::anyhow!("{source}: no message {} (hint: it has {})", missing.join(", "), known.join(", "))
+    })?;
+    write_output(output, &profile)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_output(path: Option<&Path>, text: &str) -> Result<()> {
+    match path {
+        Some(path) => std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display())),
+        None => Ok(io::stdout().lock().write_all(text.as_bytes())?),
     }
 }
 

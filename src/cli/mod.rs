@@ -171,6 +171,32 @@ enum MapCommand {
         #[arg(required = true)]
         assignments: Vec<String>,
     },
+    /// Convert a DBC file's messages and signals into profile TOML, ready for roles to be added;
+    /// warnings (each naming its DBC line) go to stderr and into the TOML as comments.
+    ImportDbc {
+        /// The DBC file.
+        dbc: PathBuf,
+        /// The logical bus the messages travel on.
+        #[arg(long, default_value = "cab")]
+        bus: String,
+        /// Only these messages (comma-separated names).
+        #[arg(long, value_delimiter = ',')]
+        messages: Vec<String>,
+        /// The DBC node that is the bridge: the messages it transmits become to_rig.
+        #[arg(long)]
+        bridge_node: Option<String>,
+        /// Write the profile here instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Write a profile's messages and signals as a DBC file (cantools and other tools load it).
+    ExportDbc {
+        /// The profile.
+        profile: PathBuf,
+        /// Write the DBC here instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
 }
 
 /// Parses the command line, runs the command, and turns its outcome into an exit code.

@@ -183,7 +183,12 @@ impl InputImage {
             return Ingest::Malformed;
         }
         crate::codec::decode_message(map.codecs_of(message), frame.padded(), &mut self.scratch);
-        for (signal, &physical) in map.signals[spec.signals.clone()].iter().zip(&self.scratch) {
+        for (index, (signal, &physical)) in
+            map.signals[spec.signals.clone()].iter().zip(&self.scratch).enumerate()
+        {
+            if signal.multiplexed.is_some() && !map.is_present(message, index, frame.padded()) {
+                continue;
+            }
             match signal.channel {
                 Some(Channel::Analog(i)) => self.analogs[i].physical = Some(physical),
                 Some(Channel::Discrete(i)) => {

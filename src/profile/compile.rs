@@ -429,6 +429,7 @@ impl Compiler<'_> {
                 map.signals.push(compiled);
             }
         }
+        self.resolve_multiplexing(&mut map.signals[first_signal..], &raw.signal, &path);
         self.check_overlaps(&map.signals[first_signal..], &raw.signal, &path);
         map.messages.push(Message {
             name,
@@ -614,6 +615,8 @@ impl Compiler<'_> {
             values,
             description: raw.description.clone(),
             channel: None,
+            is_multiplexer: raw.multiplexer,
+            multiplexed: None,
         })
     }
 
@@ -643,31 +646,84 @@ impl Compiler<'_> {
         values
     }
 
-    fn check_overlaps(&mut self, signals: &[Signal], raw: &[Spanned<raw::RawSignal>], path: &str) {
-        let mut owner: [Option<usize>; 512] = [None; 512];
-        for (index, signal) in signals.iter().enumerate() {
-            for bit in signal.codec.layout.bits() {
-                match owner[usize::from(bit)] {
-                    Some(first) => {
-                        let other = &signals[first].name;
-                        let span = raw
-                            .iter()
-                            .find(|r| r.get_ref().name.get_ref() == &signal.name)
-                            .map_or(0..0, |r| r.get_ref().start_bit.span());
-                        self.report(
-                            span.clone(),
-                            format!("{path}.signal[{}].start_bit", signal.name),
-                            format!("signal '{}' overlaps signal '{other}' at bit {bit}", signal.name),
-                            Some(
-                                "each bit belongs to one signal; see `hilbridge map show` for the layout"
-                                    .into(),
-                            ),
-                        );
-                        break;
-                    }
-                    None => owner[usize::from(bit)] = Some(index),
+    /// `multiplexed_by` names a `multiplexer = true` signal of the same message, and
+    /// `multiplexer_values` gives the ranges it must read.
+    fn resolve_multiplexing(&mut self, signals: &mut [Signal], raw: &[Spanned<raw::RawSignal>], path: &str) {
+        for spanned in raw {
+            let raw = spanned.get_ref();
+            let Some(switch) = &raw.multiplexed_by else { continue };
+            let name = raw.name.get_ref();
+            let key = |k: &str| format!("{path}.signal[{name}].{k}");
+            let Some(index) = signals.iter().position(|s| &s.name == switch.get_ref() && s.is_multiplexer)
+            else {
+                let switches: Vec<&str> =
+                    signals.iter().filter(|s| s.is_multiplexer).map(|s| s.name.as_str()).collect();
+                self.report(
+                    switch.span(),
+                    key("multiplexed_by"),
+                    format!("no multiplexer signal '{}' in this message", switch.get_ref()),
+                    Some(if switches.is_empty() {
+                        "mark the selecting signal with multiplexer = true".into()
+                    } else {
+                        format!("multiplexers here: {}", switches.join(", "))
+                    }),
+                );
+                continue;
+            };
+            let ranges = match &raw.multiplexer_values {
+                Some(values)
+                    if !values.get_ref().is_empty() && values.get_ref().iter().all(|[lo, hi]| lo <= hi) =>
+                {
+                    values.get_ref().iter().map(|&[lo, hi]| (lo, hi)).collect()
                 }
+                other => {
+                    self.report(
+                        other.as_ref().map_or(spanned.span(), |v| v.span()),
+                        key("multiplexer_values"),
+                        "a multiplexed signal needs the multiplexer values that carry it".into(),
+                        Some("e.g. multiplexer_values = [[1, 1], [4, 6]] (inclusive, low ≤ high)".into()),
+                    );
+                    continue;
+                }
+            };
+            if let Some(signal) = signals.iter_mut().find(|s| &s.name == name) {
+                signal.multiplexed = Some(super::Multiplexed { switch: index, ranges });
             }
+        }
+    }
+
+    /// Two signals may share bits only when a common multiplexer selects them at disjoint values.
+    fn check_overlaps(&mut self, signals: &[Signal], raw: &[Spanned<raw::RawSignal>], path: &str) {
+        let masks: Vec<[u64; 8]> = signals
+            .iter()
+            .map(|s| {
+                let mut mask = [0u64; 8];
+                for bit in s.codec.layout.bits() {
+                    mask[usize::from(bit / 64)] |= 1 << (bit % 64);
+                }
+                mask
+            })
+            .collect();
+        for (index, signal) in signals.iter().enumerate() {
+            let clash = (0..index).find_map(|earlier| {
+                let common = (0..8).find_map(|w| {
+                    let both = masks[index][w] & masks[earlier][w];
+                    (both != 0).then(|| w as u32 * 64 + both.trailing_zeros())
+                })?;
+                (!exclusive(signals, index, earlier)).then_some((earlier, common))
+            });
+            let Some((earlier, bit)) = clash else { continue };
+            let other = &signals[earlier].name;
+            let span = raw
+                .iter()
+                .find(|r| r.get_ref().name.get_ref() == &signal.name)
+                .map_or(0..0, |r| r.get_ref().start_bit.span());
+            self.report(
+                span,
+                format!("{path}.signal[{}].start_bit", signal.name),
+                format!("signal '{}' overlaps signal '{other}' at bit {bit}", signal.name),
+                Some("each bit belongs to one signal (multiplexed signals: at disjoint multiplexer values); see `hilbridge map show` for the layout".into()),
+            );
         }
     }
 
@@ -1112,6 +1168,28 @@ impl Compiler<'_> {
             self.report(value.span(), path, "must be a positive number".into(), None);
         }
     }
+}
+
+/// True when signals `a` and `b` are never present together: some multiplexer on both chains
+/// selects them at disjoint values.
+fn exclusive(signals: &[Signal], a: usize, b: usize) -> bool {
+    let chain = |mut at: usize| {
+        let mut links = Vec::new();
+        while let Some(m) = &signals[at].multiplexed {
+            if links.len() > signals.len() {
+                break;
+            }
+            links.push((m.switch, m.ranges.clone()));
+            at = m.switch;
+        }
+        links
+    };
+    let (left, right) = (chain(a), chain(b));
+    left.iter().any(|(switch, ranges)| {
+        right.iter().any(|(other, theirs)| {
+            switch == other && ranges.iter().all(|&(lo, hi)| theirs.iter().all(|&(l, h)| hi < l || h < lo))
+        })
+    })
 }
 
 /// The `[motion.platform]` keys only rotary actuators use.

@@ -145,6 +145,19 @@ pub struct Signal {
     pub description: String,
     /// The channel it feeds or carries, if any.
     pub channel: Option<Channel>,
+    /// It is a multiplexer: its raw value selects which multiplexed signals are present.
+    pub is_multiplexer: bool,
+    /// Present only at some values of a multiplexer of the same message.
+    pub multiplexed: Option<Multiplexed>,
+}
+
+/// A multiplexed signal's condition.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Multiplexed {
+    /// The multiplexer: an index into the message's signals (`Message::signals`, from 0).
+    pub switch: usize,
+    /// Raw values of the multiplexer that carry the signal, inclusive ranges.
+    pub ranges: Vec<(u64, u64)>,
 }
 
 impl Signal {
@@ -304,6 +317,23 @@ impl ChannelMap {
         let text =
             std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
         parse(&file, &text).map_err(LoadError::Invalid)
+    }
+
+    /// True when signal `signal` (an index into the message's signals) is present in this
+    /// payload: not multiplexed, or its multiplexer reads one of its values and is itself
+    /// present (extended multiplexing nests). Allocation-free.
+    pub fn is_present(&self, message: usize, signal: usize, payload: &[u8; 64]) -> bool {
+        let signals = &self.signals[self.messages[message].signals.clone()];
+        let mut at = signal;
+        for _ in 0..signals.len() {
+            let Some(condition) = &signals[at].multiplexed else { return true };
+            let raw = signals[condition.switch].codec.layout.extract(payload);
+            if !condition.ranges.iter().any(|&(low, high)| (low..=high).contains(&raw)) {
+                return false;
+            }
+            at = condition.switch;
+        }
+        false
     }
 
     /// The message for an id on one bus, or on any bus when `bus` is `None`.

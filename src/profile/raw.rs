@@ -242,6 +242,13 @@ pub struct RawSignal {
     /// What it is.
     #[serde(default)]
     pub description: String,
+    /// Its raw value selects which multiplexed signals of the message are present.
+    #[serde(default)]
+    pub multiplexer: bool,
+    /// The multiplexer signal (same message) this one depends on.
+    pub multiplexed_by: Option<Spanned<String>>,
+    /// The multiplexer's raw values that carry this signal: `[[low, high], ...]`, inclusive.
+    pub multiplexer_values: Option<Spanned<Vec<[u64; 2]>>>,
 }
 
 /// `[[analog]]`.

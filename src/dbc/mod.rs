@@ -1,0 +1,296 @@
+//! DBC files: read with the maintained `can-dbc` parser into a plain description of messages and
+//! signals ([`DbcFile`]), with the quirks of files in the wild turned into warnings that name
+//! their line, and written back out ([`write`]) from a channel map.
+//!
+//! Reading is pure (text in, description out): the profile compiler turns a `dbc = "…"` bus
+//! into messages from it, and `map import-dbc` prints it as profile TOML.
+//!
+//! What `can-dbc` would otherwise guess silently is checked on the text first: a standard id
+//! above 0x7FF (bit 31 missing) is read as the 29-bit id it must be, with a warning; `VAL_`
+//! entries for signals that do not exist are reported and skipped.
+
+mod export;
+mod import;
+mod quirks;
+
+pub use export::write;
+pub use import::{ImportOptions, to_profile};
+
+use can_dbc::{
+    AttributeValue, ByteOrder as DbcByteOrder, Dbc, MessageId, MultiplexIndicator, SignalExtendedValueType,
+    ValueDescription, ValueType as DbcValueType,
+};
+
+/// The cycle-time attribute and the default when neither the message nor the file sets one.
+pub const CYCLE_TIME_ATTRIBUTE: &str = "GenMsgCycleTime";
+
+/// A DBC that could not be read at all.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DbcError {
+    /// The file.
+    pub file: String,
+    /// 1-based line of the error.
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
+    /// What is wrong.
+    pub message: String,
+    /// What would be right.
+    pub hint: String,
+}
+
+impl std::fmt::Display for DbcError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}:{}: {} (hint: {})", self.file, self.line, self.column, self.message, self.hint)
+    }
+}
+
+impl std::error::Error for DbcError {}
+
+/// Something read but worth a look: it names the line it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DbcWarning {
+    /// 1-based line.
+    pub line: usize,
+    /// What was found and what was done with it.
+    pub message: String,
+}
+
+/// The DBC's messages, in file order, and what was odd about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DbcFile {
+    /// Messages with their signals.
+    pub messages: Vec<DbcMessage>,
+    /// Warnings, by line.
+    pub warnings: Vec<DbcWarning>,
+}
+
+/// One `BO_`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DbcMessage {
+    /// Its name.
+    pub name: String,
+    /// Its identifier, without bit 31.
+    pub id: u32,
+    /// A 29-bit identifier.
+    pub extended: bool,
+    /// Payload length, bytes.
+    pub dlc: u8,
+    /// The node that sends it, if named.
+    pub transmitter: Option<String>,
+    /// `GenMsgCycleTime` (or the file's default), ms.
+    pub cycle_time_ms: Option<u32>,
+    /// Its `CM_ BO_` comment.
+    pub comment: String,
+    /// Its signals.
+    pub signals: Vec<DbcSignal>,
+}
+
+/// One `SG_`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DbcSignal {
+    /// Its name.
+    pub name: String,
+    /// DBC start bit.
+    pub start_bit: u16,
+    /// Length in bits.
+    pub length: u16,
+    /// Motorola (`@0`) rather than Intel (`@1`).
+    pub motorola: bool,
+    /// How the raw bits read.
+    pub kind: SignalKind,
+    /// physical = raw × factor + offset.
+    pub factor: f64,
+    /// See `factor`.
+    pub offset: f64,
+    /// Physical minimum (`[min|max]`; both zero means unset).
+    pub minimum: f64,
+    /// Physical maximum.
+    pub maximum: f64,
+    /// Unit.
+    pub unit: String,
+    /// `VAL_` entries.
+    pub values: Vec<(i64, String)>,
+    /// `CM_ SG_` comment.
+    pub comment: String,
+    /// It selects which multiplexed signals are present.
+    pub is_multiplexer: bool,
+    /// Present only while `switch` reads one of `ranges` (inclusive).
+    pub multiplexed: Option<Multiplexed>,
+}
+
+/// How a signal's raw bits read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SignalKind {
+    /// Unsigned integer.
+    Unsigned,
+    /// Two's complement.
+    Signed,
+    /// IEEE 754 (32 or 64 bits, from `SIG_VALTYPE_`).
+    Float,
+}
+
+/// A multiplexed signal's condition.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Multiplexed {
+    /// The multiplexer signal, in the same message.
+    pub switch: String,
+    /// The raw values of the switch, inclusive ranges, that carry this signal.
+    pub ranges: Vec<(u64, u64)>,
+}
+
+/// Reads a DBC's text; `file` names it in errors.
+pub fn read(file: &str, text: &str) -> Result<DbcFile, DbcError> {
+    let dbc = Dbc::try_from(text).map_err(|error| syntax_error(file, text, &error))?;
+    let scan = quirks::scan(text);
+    let mut warnings = scan.warnings.clone();
+    let default_cycle = dbc.attribute_default(CYCLE_TIME_ATTRIBUTE).and_then(attribute_ms);
+    let messages = dbc
+        .messages
+        .iter()
+        .map(|message| {
+            let (id, extended) = scan.true_id(&message.name).unwrap_or_else(|| split_id(message.id));
+            let cycle_time_ms = dbc
+                .message_attribute(message.id, CYCLE_TIME_ATTRIBUTE)
+                .and_then(attribute_ms)
+                .or(default_cycle)
+                .filter(|ms| *ms > 0);
+            DbcMessage {
+                name: message.name.clone(),
+                id,
+                extended,
+                dlc: u8::try_from(message.size).unwrap_or(u8::MAX),
+                transmitter: message.transmitter.clone(),
+                cycle_time_ms,
+                comment: dbc.message_comment(message.id).unwrap_or_default().to_owned(),
+                signals: message.signals.iter().map(|s| signal(&dbc, message, s)).collect(),
+            }
+        })
+        .collect::<Vec<_>>();
+    warn_unused_values(&dbc, &messages, &scan, &mut warnings);
+    warnings.sort_by_key(|w| w.line);
+    Ok(DbcFile { messages, warnings })
+}
+
+fn split_id(id: MessageId) -> (u32, bool) {
+    match id {
+        MessageId::Standard(id) => (u32::from(id), false),
+        MessageId::Extended(id) => (id, true),
+    }
+}
+
+fn attribute_ms(value: &AttributeValue) -> Option<u32> {
+    match value {
+        AttributeValue::Uint(v) => u32::try_from(*v).ok(),
+        AttributeValue::Int(v) => u32::try_from(*v).ok(),
+        AttributeValue::Double(v) if v.is_finite() && *v >= 0.0 => Some(v.round() as u32),
+        _ => None,
+    }
+}
+
+fn signal(dbc: &Dbc, message: &can_dbc::Message, s: &can_dbc::Signal) -> DbcSignal {
+    let kind = match dbc.extended_value_type_for_signal(message.id, &s.name) {
+        Some(SignalExtendedValueType::IEEEfloat32Bit | SignalExtendedValueType::IEEEdouble64bit) => {
+            SignalKind::Float
+        }
+        _ if s.value_type == DbcValueType::Signed => SignalKind::Signed,
+        _ => SignalKind::Unsigned,
+    };
+    let values = dbc
+        .value_descriptions_for_signal(message.id, &s.name)
+        .map(|list| list.iter().map(|v| (v.id, v.description.clone())).collect())
+        .unwrap_or_default();
+    let number = |v: &can_dbc::NumericValue| match v {
+        can_dbc::NumericValue::Uint(v) => *v as f64,
+        can_dbc::NumericValue::Int(v) => *v as f64,
+        can_dbc::NumericValue::Double(v) => *v,
+    };
+    DbcSignal {
+        name: s.name.clone(),
+        start_bit: u16::try_from(s.start_bit).unwrap_or(u16::MAX),
+        length: u16::try_from(s.size).unwrap_or(u16::MAX),
+        motorola: s.byte_order == DbcByteOrder::BigEndian,
+        kind,
+        factor: s.factor,
+        offset: s.offset,
+        minimum: number(&s.min),
+        maximum: number(&s.max),
+        unit: s.unit.clone(),
+        values,
+        comment: dbc.signal_comment(message.id, &s.name).unwrap_or_default().to_owned(),
+        is_multiplexer: matches!(
+            s.multiplexer_indicator,
+            MultiplexIndicator::Multiplexor | MultiplexIndicator::MultiplexorAndMultiplexedSignal(_)
+        ),
+        multiplexed: multiplexed(dbc, message, s),
+    }
+}
+
+/// The condition of a multiplexed signal: `SG_MUL_VAL_` when the file has one for it
+/// (extended multiplexing), else the message's one multiplexer and the `mN` value.
+fn multiplexed(dbc: &Dbc, message: &can_dbc::Message, s: &can_dbc::Signal) -> Option<Multiplexed> {
+    let value = match s.multiplexer_indicator {
+        MultiplexIndicator::MultiplexedSignal(v) | MultiplexIndicator::MultiplexorAndMultiplexedSignal(v) => {
+            v
+        }
+        MultiplexIndicator::Multiplexor | MultiplexIndicator::Plain => return None,
+    };
+    let extended =
+        dbc.extended_multiplex.iter().find(|x| x.message_id == message.id && x.signal_name == s.name);
+    if let Some(x) = extended {
+        return Some(Multiplexed {
+            switch: x.multiplexor_signal_name.clone(),
+            ranges: x.mappings.iter().map(|m| (m.min_value, m.max_value)).collect(),
+        });
+    }
+    let switch = message.signals.iter().find(|other| {
+        other.name != s.name
+            && matches!(
+                other.multiplexer_indicator,
+                MultiplexIndicator::Multiplexor | MultiplexIndicator::MultiplexorAndMultiplexedSignal(_)
+            )
+    })?;
+    Some(Multiplexed { switch: switch.name.clone(), ranges: vec![(value, value)] })
+}
+
+/// `VAL_` entries naming a message or signal the file does not define.
+fn warn_unused_values(
+    dbc: &Dbc,
+    messages: &[DbcMessage],
+    scan: &quirks::Scan,
+    warnings: &mut Vec<DbcWarning>,
+) {
+    for description in &dbc.value_descriptions {
+        let ValueDescription::Signal { message_id, name, .. } = description else { continue };
+        let (id, extended) = split_id(*message_id);
+        let message = messages.iter().find(|m| m.id == id && m.extended == extended);
+        if message.is_some_and(|m| m.signals.iter().any(|s| &s.name == name)) {
+            continue;
+        }
+        let line = scan.value_line(message_id.raw(), name);
+        let whose = message.map_or(format!("no message has id {}", message_id.raw()), |m| {
+            format!("message {} has no signal {name}", m.name)
+        });
+        warnings.push(DbcWarning { line, message: format!("VAL_ for {name} is unused: {whose}; skipped") });
+    }
+}
+
+fn syntax_error(file: &str, text: &str, error: &can_dbc::DbcError) -> DbcError {
+    let (line, column, message) = match error {
+        can_dbc::DbcError::Pest(pest) => {
+            let (line, column) = match pest.line_col {
+                pest::error::LineColLocation::Pos(at) | pest::error::LineColLocation::Span(at, _) => at,
+            };
+            let found = text.lines().nth(line.saturating_sub(1)).unwrap_or_default().trim();
+            (line, column, format!("cannot read `{found}`"))
+        }
+        other => (1, 1, other.to_string()),
+    };
+    DbcError {
+        file: file.to_owned(),
+        line,
+        column,
+        message,
+        hint: "DBC statements are VERSION, NS_, BS_, BU_, BO_ with SG_ lines, CM_, BA_DEF_, BA_DEF_DEF_, BA_, VAL_, SIG_VALTYPE_, SG_MUL_VAL_".into(),
+    }
+}
