@@ -5,6 +5,8 @@
 mod cli;
 /// Codec against cantools' vectors and the bit-at-a-time reference, plus round-trip properties.
 mod codec;
+/// DBC import and export against cantools' decoding, quirks and malformed files.
+mod dbc;
 /// The motion safety envelope under random abuse.
 mod motion;
 /// The shipped profiles load; every broken profile gives its documented errors.

@@ -1,0 +1,110 @@
+//! DBC interoperability: a DBC imported as a profile decodes every payload of
+//! `fixtures/dbc/vectors.txt` exactly as cantools did (the same signals present, multiplexing
+//! applied; integers exactly, scaled values within a relative 1e-12); the exported DBC reads
+//! back to the same messages and signals; quirks warn by line; a malformed DBC names its line.
+
+use hilbridge::dbc::{self, ImportOptions};
+use hilbridge::frame::CanId;
+use hilbridge::profile::{ChannelMap, Lookup};
+
+use crate::repo_path;
+
+fn imported(name: &str) -> (dbc::DbcFile, ChannelMap) {
+    let path = repo_path(&format!("vcan-tests/fixtures/dbc/{name}"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let file = dbc::read(name, &text).unwrap();
+    let options =
+        ImportOptions { bus: "cab", source: name, bridge_node: Some("HILBRIDGE"), ..Default::default() };
+    let profile = dbc::to_profile(&file, &options).unwrap();
+    let map =
+        hilbridge::profile::parse("imported.toml", &profile).unwrap_or_else(|e| panic!("{e}\n{profile}"));
+    (file, map)
+}
+
+fn payload(hex: &str) -> [u8; 64] {
+    let mut bytes = [0u8; 64];
+    for (i, pair) in hex.as_bytes().chunks(2).enumerate() {
+        bytes[i] = u8::from_str_radix(std::str::from_utf8(pair).unwrap(), 16).unwrap();
+    }
+    bytes
+}
+
+#[test]
+fn imported_dbcs_decode_every_cantools_vector_identically() {
+    let vectors = std::fs::read_to_string(repo_path("vcan-tests/fixtures/dbc/vectors.txt")).unwrap();
+    let mut checked = 0;
+    for line in vectors.lines().filter(|l| !l.starts_with('#')) {
+        let mut fields = line.split(' ');
+        let (file, id, data) = (fields.next().unwrap(), fields.next().unwrap(), fields.next().unwrap());
+        let (_, map) = imported(file);
+        let can_id = match id.strip_suffix('x') {
+            Some(extended) => CanId::Extended(u32::from_str_radix(extended, 16).unwrap()),
+            None => CanId::Standard(u16::from_str_radix(id, 16).unwrap()),
+        };
+        let Lookup::Found(message) = map.find(None, can_id) else { panic!("{file}: no message {id}") };
+        let bytes = payload(data);
+        let signals = &map.signals[map.messages[message].signals.clone()];
+        let ours: Vec<(String, f64)> = signals
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| map.is_present(message, *i, &bytes))
+            .map(|(_, s)| (s.name.clone(), s.codec.decode(&bytes)))
+            .collect();
+        let theirs: Vec<(String, f64)> = fields
+            .map(|f| {
+                let (name, value) = f.split_once('=').unwrap();
+                (name.to_owned(), value.parse().unwrap())
+            })
+            .collect();
+        let names = |v: &[(String, f64)]| v.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+        assert_eq!(names(&ours), names(&theirs), "{line}: the same signals present");
+        for ((name, a), (_, b)) in ours.iter().zip(&theirs) {
+            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{line}: {name} = {a}, cantools {b}");
+        }
+        checked += 1;
+    }
+    assert!(checked > 800, "{checked} vectors");
+}
+
+#[test]
+fn an_exported_dbc_reads_back_to_the_same_messages_and_signals() {
+    let (original, map) = imported("rig-daq.dbc");
+    let exported = dbc::write(&map);
+    let back = dbc::read("exported.dbc", &exported).unwrap_or_else(|e| panic!("{e}\n{exported}"));
+    assert!(back.warnings.is_empty(), "{:?}", back.warnings);
+    for (a, b) in original.messages.iter().zip(&back.messages) {
+        assert_eq!((&a.name, a.id, a.extended, a.dlc), (&b.name, b.id, b.extended, b.dlc));
+        for (x, y) in a.signals.iter().zip(&b.signals) {
+            let layout = |s: &dbc::DbcSignal| {
+                (s.name.clone(), s.start_bit, s.length, s.motorola, s.kind, s.is_multiplexer)
+            };
+            assert_eq!(layout(x), layout(y), "{}", a.name);
+            assert_eq!(
+                (x.factor, x.offset, &x.values, &x.multiplexed),
+                (y.factor, y.offset, &y.values, &y.multiplexed)
+            );
+        }
+    }
+    let dials = back.messages.iter().find(|m| m.name == "panel_dials").unwrap();
+    assert_eq!(dials.cycle_time_ms, Some(100), "GenMsgCycleTime kept");
+}
+
+#[test]
+fn quirks_of_dbc_files_in_the_wild_are_warnings_naming_their_line() {
+    let text = std::fs::read_to_string(repo_path("vcan-tests/fixtures/dbc/quirks.dbc.in")).unwrap();
+    let file = dbc::read("quirks.dbc", &text).unwrap();
+    let lines: Vec<usize> = file.warnings.iter().map(|w| w.line).collect();
+    assert_eq!(lines, [9, 12, 13, 15, 16], "{:?}", file.warnings);
+    let big = file.messages.iter().find(|m| m.name == "big_standard_id").unwrap();
+    assert_eq!((big.id, big.extended), (0x1234, true), "read as the 29-bit id, not truncated");
+    assert!(file.warnings[0].message.contains("bit 31 is not set"));
+}
+
+#[test]
+fn a_malformed_dbc_is_an_error_naming_its_line() {
+    let text = "VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_: DAQ\n\nBO_ 100 broken: 8 DAQ\n SG_ x : 0|8@1+ (1,0 [0|1] \"\" DAQ\n";
+    let error = dbc::read("broken.dbc", text).unwrap_err();
+    assert_eq!(error.line, 10, "{error}");
+    assert!(error.to_string().starts_with("broken.dbc:10:"), "{error}");
+    assert!(error.to_string().contains("SG_ x : 0|8@1+ (1,0 [0|1]"), "{error}");
+}
