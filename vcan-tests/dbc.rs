@@ -1,5 +1,5 @@
-//! DBC interoperability: a DBC imported as a profile decodes every payload of
-//! `fixtures/dbc/vectors.txt` exactly as cantools did (the same signals present, multiplexing
+//! DBC interoperability: each DBC of the test set (ours and cantools' public ones) imported as a
+//! profile decodes every payload of `fixtures/dbc/vectors.txt` exactly as cantools did (the same signals present, multiplexing
 //! applied; integers exactly, scaled values within a relative 1e-12); the exported DBC reads
 //! back to the same messages and signals; quirks warn by line; a malformed DBC names its line.
 
@@ -11,8 +11,7 @@ use crate::repo_path;
 
 fn imported(name: &str) -> (dbc::DbcFile, ChannelMap) {
     let path = repo_path(&format!("vcan-tests/fixtures/dbc/{name}"));
-    let text = std::fs::read_to_string(&path).unwrap();
-    let file = dbc::read(name, &text).unwrap();
+    let file = dbc::read_bytes(name, &std::fs::read(&path).unwrap()).unwrap();
     let options =
         ImportOptions { bus: "cab", source: name, bridge_node: Some("HILBRIDGE"), ..Default::default() };
     let profile = dbc::to_profile(&file, &options).unwrap();
@@ -32,11 +31,12 @@ fn payload(hex: &str) -> [u8; 64] {
 #[test]
 fn imported_dbcs_decode_every_cantools_vector_identically() {
     let vectors = std::fs::read_to_string(repo_path("vcan-tests/fixtures/dbc/vectors.txt")).unwrap();
-    let mut checked = 0;
+    let mut checked = std::collections::BTreeMap::new();
+    let mut maps = std::collections::HashMap::new();
     for line in vectors.lines().filter(|l| !l.starts_with('#')) {
         let mut fields = line.split(' ');
         let (file, id, data) = (fields.next().unwrap(), fields.next().unwrap(), fields.next().unwrap());
-        let (_, map) = imported(file);
+        let map = maps.entry(file).or_insert_with(|| imported(file).1);
         let can_id = match id.strip_suffix('x') {
             Some(extended) => CanId::Extended(u32::from_str_radix(extended, 16).unwrap()),
             None => CanId::Standard(u16::from_str_radix(id, 16).unwrap()),
@@ -44,26 +44,28 @@ fn imported_dbcs_decode_every_cantools_vector_identically() {
         let Lookup::Found(message) = map.find(None, can_id) else { panic!("{file}: no message {id}") };
         let bytes = payload(data);
         let signals = &map.signals[map.messages[message].signals.clone()];
-        let ours: Vec<(String, f64)> = signals
+        let ours: std::collections::BTreeMap<String, f64> = signals
             .iter()
             .enumerate()
             .filter(|(i, _)| map.is_present(message, *i, &bytes))
             .map(|(_, s)| (s.name.clone(), s.codec.decode(&bytes)))
             .collect();
-        let theirs: Vec<(String, f64)> = fields
+        let theirs: std::collections::BTreeMap<String, f64> = fields
+            .filter(|f| !f.is_empty())
             .map(|f| {
                 let (name, value) = f.split_once('=').unwrap();
                 (name.to_owned(), value.parse().unwrap())
             })
             .collect();
-        let names = |v: &[(String, f64)]| v.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+        let names = |v: &std::collections::BTreeMap<String, f64>| v.keys().cloned().collect::<Vec<_>>();
         assert_eq!(names(&ours), names(&theirs), "{line}: the same signals present");
         for ((name, a), (_, b)) in ours.iter().zip(&theirs) {
             assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{line}: {name} = {a}, cantools {b}");
         }
-        checked += 1;
+        *checked.entry(file).or_insert(0) += 1;
     }
-    assert!(checked > 800, "{checked} vectors");
+    assert!(checked.len() >= 12, "every DBC of the set has vectors: {checked:?}");
+    assert!(checked.values().sum::<usize>() > 6000, "{checked:?}");
 }
 
 #[test]

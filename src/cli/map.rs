@@ -63,8 +63,8 @@ fn import_dbc(
     output: Option<&Path>,
 ) -> Result<ExitCode> {
     let source = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {source}"))?;
-    let dbc = hilbridge::dbc::read(&source, &text)?;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {source}"))?;
+    let dbc = hilbridge::dbc::read_bytes(&source, &bytes)?;
     for warning in &dbc.warnings {
         eprintln!("warning: {source}:{}: {}", warning.line, warning.message);
     }

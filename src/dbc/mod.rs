@@ -139,17 +139,39 @@ pub struct Multiplexed {
     pub ranges: Vec<(u64, u64)>,
 }
 
+/// A DBC file's bytes as text: UTF-8, or else Windows-1252 (what most DBC editors write),
+/// with a warning saying so.
+pub fn decode_text(bytes: &[u8]) -> (std::borrow::Cow<'_, str>, Option<DbcWarning>) {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => (std::borrow::Cow::Borrowed(text), None),
+        Err(error) => {
+            let line = 1 + bytes[..error.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
+            let (text, _, _) = can_dbc::encodings::WINDOWS_1252.decode(bytes);
+            let message = "not UTF-8; read as Windows-1252 (cp1252)".to_owned();
+            (text, Some(DbcWarning { line, message }))
+        }
+    }
+}
+
+/// Reads a DBC file's bytes (see [`decode_text`]); `file` names it in errors.
+pub fn read_bytes(file: &str, bytes: &[u8]) -> Result<DbcFile, DbcError> {
+    let (text, encoding) = decode_text(bytes);
+    let mut dbc = read(file, &text)?;
+    dbc.warnings.splice(0..0, encoding);
+    Ok(dbc)
+}
+
 /// Reads a DBC's text; `file` names it in errors.
 pub fn read(file: &str, text: &str) -> Result<DbcFile, DbcError> {
-    let dbc = Dbc::try_from(text).map_err(|error| syntax_error(file, text, &error))?;
     let scan = quirks::scan(text);
+    let dbc = Dbc::try_from(scan.text.as_str()).map_err(|error| syntax_error(file, text, &error))?;
     let mut warnings = scan.warnings.clone();
     let default_cycle = dbc.attribute_default(CYCLE_TIME_ATTRIBUTE).and_then(attribute_ms);
     let messages = dbc
         .messages
         .iter()
         .map(|message| {
-            let (id, extended) = scan.true_id(&message.name).unwrap_or_else(|| split_id(message.id));
+            let (id, extended) = split_id(message.id);
             let cycle_time_ms = dbc
                 .message_attribute(message.id, CYCLE_TIME_ATTRIBUTE)
                 .and_then(attribute_ms)

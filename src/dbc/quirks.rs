@@ -1,8 +1,8 @@
 //! A line scan of the DBC text for what the parser accepts but would read wrongly or silently:
-//! standard ids above 0x7FF written without bit 31, names that start with a digit, and where
+//! standard ids above 0x7FF written without bit 31 (the parser would truncate them to 16 bits,
+//! so they are rewritten with bit 31 wherever a message id appears: `BO_`, `VAL_`, `CM_`,
+//! `BA_`, `SIG_VALTYPE_`, `SG_MUL_VAL_`, `BO_TX_BU_`), names that start with a digit, and where
 //! each `VAL_` line is (so an unused one can be reported by line).
-
-use std::collections::HashMap;
 
 use super::DbcWarning;
 
@@ -11,16 +11,12 @@ use super::DbcWarning;
 pub struct Scan {
     /// Warnings so far.
     pub warnings: Vec<DbcWarning>,
-    ids: HashMap<String, (u32, bool)>,
+    /// The text with every message id carrying bit 31 where it must.
+    pub text: String,
     values: Vec<(u32, String, usize)>,
 }
 
 impl Scan {
-    /// The id a message really has when its `BO_` line needed correcting.
-    pub fn true_id(&self, message: &str) -> Option<(u32, bool)> {
-        self.ids.get(message).copied()
-    }
-
     /// The line of the `VAL_` entry for (raw id, signal), or 0 when not found.
     pub fn value_line(&self, raw_id: u32, signal: &str) -> usize {
         self.values.iter().find(|(id, name, _)| *id == raw_id && name == signal).map_or(0, |v| v.2)
@@ -29,33 +25,63 @@ impl Scan {
 
 const EXTENDED_FLAG: u32 = 1 << 31;
 
+/// The position of the message id among a line's words, by its keyword(s).
+fn id_position(words: &[&str]) -> Option<usize> {
+    match words {
+        ["BO_" | "VAL_" | "SIG_VALTYPE_" | "SG_MUL_VAL_" | "BO_TX_BU_", ..] => Some(1),
+        ["CM_", "BO_" | "SG_", ..] => Some(2),
+        ["BA_", _, "BO_" | "SG_", ..] => Some(3),
+        _ => None,
+    }
+}
+
+/// A standard id written above 0x7FF: the 29-bit id with bit 31 it must mean.
+fn corrected(id: &str) -> Option<u64> {
+    let value: u64 = id.parse().ok()?;
+    (value & u64::from(EXTENDED_FLAG) == 0 && value > 0x7FF && value <= 0x1FFF_FFFF)
+        .then_some(value | u64::from(EXTENDED_FLAG))
+}
+
 /// Scans the text line by line.
 pub fn scan(text: &str) -> Scan {
-    let mut scan = Scan::default();
+    let mut scan = Scan { text: String::with_capacity(text.len()), ..Scan::default() };
     for (index, line) in text.lines().enumerate() {
         let number = index + 1;
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("BO_") => scan.message_line(number, words.next(), words.next()),
-            Some("SG_") => scan.name_starting_with_a_digit(number, "signal", words.next()),
-            Some("VAL_") => {
-                if let (Some(Ok(id)), Some(name)) = (words.next().map(str::parse::<u32>), words.next()) {
-                    scan.values.push((id, name.to_owned(), number));
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let fixed = id_position(&words).and_then(|at| Some((at, corrected(words.get(at)?)?)));
+        match words.as_slice() {
+            ["BO_", id, name, ..] => scan.message_line(number, id, name),
+            ["SG_", name, ..] => scan.name_starting_with_a_digit(number, "signal", name),
+            ["VAL_", id, name, ..] => {
+                let id = fixed.map_or_else(|| id.parse().ok(), |(_, v)| u32::try_from(v).ok());
+                if let Some(id) = id {
+                    scan.values.push((id, (*name).to_owned(), number));
                 }
             }
             _ => {}
         }
+        match fixed {
+            Some((at, value)) => {
+                let mut words = words;
+                let replacement = value.to_string();
+                words[at] = &replacement;
+                let indent = &line[..line.len() - line.trim_start().len()];
+                scan.text.push_str(indent);
+                scan.text.push_str(&words.join(" "));
+            }
+            None => scan.text.push_str(line),
+        }
+        scan.text.push('\n');
     }
     scan
 }
 
 impl Scan {
-    fn message_line(&mut self, line: usize, id: Option<&str>, name: Option<&str>) {
-        let (Some(Ok(id)), Some(name)) = (id.map(str::parse::<u64>), name) else { return };
+    fn message_line(&mut self, line: usize, id: &str, name: &str) {
         let name = name.trim_end_matches(':');
-        self.name_starting_with_a_digit(line, "message", Some(name));
-        if id & u64::from(EXTENDED_FLAG) == 0 && id > 0x7FF && id <= 0x1FFF_FFFF {
-            self.ids.insert(name.to_owned(), (id as u32, true));
+        self.name_starting_with_a_digit(line, "message", name);
+        if corrected(id).is_some() {
+            let id: u64 = id.parse().unwrap_or_default();
             self.warnings.push(DbcWarning {
                 line,
                 message: format!(
@@ -65,10 +91,8 @@ impl Scan {
         }
     }
 
-    fn name_starting_with_a_digit(&mut self, line: usize, what: &str, name: Option<&str>) {
-        if let Some(name) = name
-            && name.starts_with(|c: char| c.is_ascii_digit())
-        {
+    fn name_starting_with_a_digit(&mut self, line: usize, what: &str, name: &str) {
+        if name.starts_with(|c: char| c.is_ascii_digit()) {
             self.warnings.push(DbcWarning {
                 line,
                 message: format!(
