@@ -110,3 +110,47 @@ fn a_malformed_dbc_is_an_error_naming_its_line() {
     assert!(error.to_string().starts_with("broken.dbc:10:"), "{error}");
     assert!(error.to_string().contains("SG_ x : 0|8@1+ (1,0 [0|1]"), "{error}");
 }
+
+#[test]
+fn a_profile_takes_its_messages_from_a_dbc_and_maps_roles_onto_its_signals() {
+    use hilbridge::cycle::inputs::InputImage;
+    use hilbridge::frame::Frame;
+    use hilbridge::profile::Direction;
+    let map = ChannelMap::load(&repo_path("vcan-tests/fixtures/dbc/daq-profile.toml")).unwrap();
+    assert!(map.warnings.is_empty(), "{:?}", map.warnings);
+    let message = |name: &str| map.messages.iter().find(|m| m.name == name).unwrap();
+    let dials = message("panel_dials");
+    assert_eq!(
+        (dials.direction, dials.period_ms),
+        (Direction::ToRig, Some(100)),
+        "the bridge node's message"
+    );
+    let analog = message("daq_analog");
+    assert_eq!(
+        (analog.direction, analog.timeout_ms),
+        (Direction::FromRig, Some(60)),
+        "3 × GenMsgCycleTime 20"
+    );
+    assert_eq!(message("daq_status_ext").id, CanId::Extended(0x2A0));
+
+    let mut image = InputImage::new(&map);
+    let stern = map.analogs.iter().position(|a| a.role.spec().name == "helm.stern_angle").unwrap();
+    let page = |bytes: [u8; 8]| Frame::data_frame(CanId::Standard(0x120), &bytes).unwrap();
+    image.ingest(&map, 0, &page([1, 0xB8, 0x0B, 0, 0, 0, 0, 0]), 1);
+    image.condition(&map, 1, 0.01);
+    assert!((image.analog(stern) - 30.0).abs() < 1e-9, "trim page: 3000 × 0.01 deg");
+    image.ingest(&map, 0, &page([0, 0x10, 0x00, 0, 0, 0, 0, 0]), 2);
+    image.condition(&map, 2, 0.01);
+    assert!((image.analog(stern) - 30.0).abs() < 1e-9, "the ballast page does not carry trim_pitch: held");
+    image.ingest(&map, 0, &page([1, 0xE8, 0x03, 0, 0, 0, 0, 0]), 3);
+    image.condition(&map, 3, 0.01);
+    assert!((image.analog(stern) - 10.0).abs() < 1e-9, "trim page again: 1000 × 0.01 deg");
+}
+
+#[test]
+fn a_missing_dbc_is_an_error_at_the_bus_dbc_key() {
+    let text = "[profile]\nname = \"x\"\n\n[[bus]]\nname = \"cab\"\ndbc = \"absent.dbc\"\n";
+    let errors = hilbridge::profile::parse("vcan-tests/fixtures/dbc/x.toml", text).unwrap_err().to_string();
+    assert!(errors.contains("x.toml:6:7: bus[cab].dbc = \"absent.dbc\": cannot read"), "{errors}");
+    assert!(errors.contains("(hint: the path is relative to the profile's folder)"), "{errors}");
+}

@@ -101,14 +101,19 @@ fn check(profiles: &[std::path::PathBuf]) -> ExitCode {
     let mut failed = 0;
     for path in profiles {
         match ChannelMap::load(path) {
-            Ok(map) => println!(
-                "ok: {} ({} buses, {} messages, {} signals, {} channels)",
-                path.display(),
-                map.buses.len(),
-                map.messages.len(),
-                map.signals.len(),
-                map.signals.iter().filter(|s| s.channel.is_some()).count()
-            ),
+            Ok(map) => {
+                for warning in &map.warnings {
+                    println!("warning: {warning}");
+                }
+                println!(
+                    "ok: {} ({} buses, {} messages, {} signals, {} channels)",
+                    path.display(),
+                    map.buses.len(),
+                    map.messages.len(),
+                    map.signals.len(),
+                    map.signals.iter().filter(|s| s.channel.is_some()).count()
+                )
+            }
             Err(LoadError::Invalid(errors)) => {
                 failed += 1;
                 println!("{errors}");

@@ -5,7 +5,7 @@
 
 use std::fmt::Write;
 
-use super::{DbcFile, DbcMessage, DbcSignal, SignalKind};
+use super::{DbcFile, DbcMessage, DbcSignal, SignalKind, Timing};
 
 /// What to import and how.
 #[derive(Debug, Clone, Default)]
@@ -19,9 +19,6 @@ pub struct ImportOptions<'a> {
     /// Where the DBC came from, for the header comment.
     pub source: &'a str,
 }
-
-/// The default period of a `to_rig` message whose DBC gives no cycle time, ms.
-pub const DEFAULT_PERIOD_MS: u32 = 100;
 
 fn quoted(text: &str) -> String {
     toml::Value::String(text.to_owned()).to_string()
@@ -56,7 +53,6 @@ pub fn to_profile(dbc: &DbcFile, options: &ImportOptions) -> Result<String, Vec<
 }
 
 fn write_message(out: &mut String, message: &DbcMessage, options: &ImportOptions) {
-    let sends = options.bridge_node.is_some() && message.transmitter.as_deref() == options.bridge_node;
     let _ = write!(
         out,
         "\n[[message]]\nname = {}\nbus = {}\nid = 0x{:X}\n{}dlc = {}\n",
@@ -66,16 +62,15 @@ fn write_message(out: &mut String, message: &DbcMessage, options: &ImportOptions
         if message.extended { "extended = true\n" } else { "" },
         message.dlc
     );
-    if sends {
-        let _ = writeln!(
-            out,
-            "direction = \"to_rig\"\nperiod_ms = {}",
-            message.cycle_time_ms.unwrap_or(DEFAULT_PERIOD_MS)
-        );
-    } else {
-        out.push_str("direction = \"from_rig\"\n");
-        if let Some(cycle) = message.cycle_time_ms {
-            let _ = writeln!(out, "timeout_ms = {}", cycle.saturating_mul(3));
+    match message.timing(options.bridge_node) {
+        Timing::ToRig { period_ms } => {
+            let _ = writeln!(out, "direction = \"to_rig\"\nperiod_ms = {period_ms}");
+        }
+        Timing::FromRig { timeout_ms } => {
+            out.push_str("direction = \"from_rig\"\n");
+            if let Some(timeout) = timeout_ms {
+                let _ = writeln!(out, "timeout_ms = {timeout}");
+            }
         }
     }
     if !message.comment.is_empty() {

@@ -139,6 +139,36 @@ pub struct Multiplexed {
     pub ranges: Vec<(u64, u64)>,
 }
 
+/// The default period of a `to_rig` message whose DBC gives no cycle time, ms.
+pub const DEFAULT_PERIOD_MS: u32 = 100;
+
+/// How a DBC message travels in a profile: the bridge node's messages are sent by the bridge
+/// at their cycle time; the rig's go stale after three cycle times, when the DBC gives one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Timing {
+    /// `to_rig`, sent every `period_ms`.
+    ToRig {
+        /// Its period.
+        period_ms: u32,
+    },
+    /// `from_rig`.
+    FromRig {
+        /// Its staleness timeout.
+        timeout_ms: Option<u32>,
+    },
+}
+
+impl DbcMessage {
+    /// Its direction and timing when `bridge_node` is the bridge's node in the DBC.
+    pub fn timing(&self, bridge_node: Option<&str>) -> Timing {
+        if bridge_node.is_some() && self.transmitter.as_deref() == bridge_node {
+            Timing::ToRig { period_ms: self.cycle_time_ms.unwrap_or(DEFAULT_PERIOD_MS) }
+        } else {
+            Timing::FromRig { timeout_ms: self.cycle_time_ms.map(|c| c.saturating_mul(3)) }
+        }
+    }
+}
+
 /// A DBC file's bytes as text: UTF-8, or else Windows-1252 (what most DBC editors write),
 /// with a warning saying so.
 pub fn decode_text(bytes: &[u8]) -> (std::borrow::Cow<'_, str>, Option<DbcWarning>) {

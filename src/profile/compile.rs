@@ -53,7 +53,51 @@ impl Compiler<'_> {
         self.errors.push(error);
     }
 
-    fn compile(&mut self, raw: RawProfile) -> ChannelMap {
+    /// The messages of every `[[bus]] dbc = "…"`, read relative to the profile's folder.
+    fn messages_from_dbcs(
+        &mut self,
+        buses: &[Spanned<raw::RawBus>],
+        warnings: &mut Vec<String>,
+    ) -> Vec<Spanned<raw::RawMessage>> {
+        let folder = std::path::Path::new(self.source.file).parent().unwrap_or(std::path::Path::new(""));
+        let mut messages = Vec::new();
+        for bus in buses {
+            let bus = bus.get_ref();
+            let Some(dbc) = &bus.dbc else { continue };
+            let path = folder.join(dbc.get_ref());
+            let key = format!("bus[{}].dbc", bus.name.get_ref());
+            let read = std::fs::read(&path)
+                .map_err(|error| format!("cannot read {}: {error}", path.display()))
+                .and_then(|bytes| {
+                    crate::dbc::read_bytes(&path.display().to_string(), &bytes).map_err(|e| e.to_string())
+                });
+            match read {
+                Ok(file) => {
+                    warnings.extend(
+                        file.warnings.iter().map(|w| format!("{}:{}: {}", path.display(), w.line, w.message)),
+                    );
+                    messages.extend(super::dbc_source::raw_messages(
+                        bus.name.get_ref(),
+                        &file.messages,
+                        bus.bridge_node.as_deref(),
+                        &dbc.span(),
+                    ));
+                }
+                Err(message) => self.report(
+                    dbc.span(),
+                    key,
+                    message,
+                    Some("the path is relative to the profile's folder".into()),
+                ),
+            }
+        }
+        messages
+    }
+
+    fn compile(&mut self, mut raw: RawProfile) -> ChannelMap {
+        let mut warnings = Vec::new();
+        let from_dbcs = self.messages_from_dbcs(&raw.bus, &mut warnings);
+        raw.message.extend(from_dbcs);
         let header = raw.profile.into_inner();
         let rate_hz = header.rate_hz.as_ref().map(|r| *r.get_ref());
         if let Some(rate) = &header.rate_hz {
@@ -76,6 +120,7 @@ impl Compiler<'_> {
             codecs: Vec::new(),
             lookup: Vec::new(),
             motion: None,
+            warnings,
         };
         let names: Vec<String> = raw.bus.iter().map(|b| b.get_ref().name.get_ref().clone()).collect();
         for message in &raw.message {

@@ -7,6 +7,7 @@
 //! downstream ever sees a name it has to look up in a string map.
 
 pub mod compile;
+mod dbc_source;
 pub mod error;
 pub mod raw;
 pub mod roles;
@@ -59,6 +60,8 @@ pub struct ChannelMap {
     /// (bus, id) → message, sorted for binary search.
     #[serde(skip)]
     lookup: Vec<(usize, CanId, usize)>,
+    /// What was read but deserves a look (DBC quirks), each naming its file and line.
+    pub warnings: Vec<String>,
 }
 
 /// Motion cueing for the axes: the washout and, optionally, the platform bounding it.

@@ -149,6 +149,10 @@ pub struct RawBus {
     /// CAN FD frames (payloads up to 64 bytes) are allowed on it.
     #[serde(default)]
     pub fd: bool,
+    /// A DBC file (relative to the profile) whose messages travel on this bus.
+    pub dbc: Option<Spanned<String>>,
+    /// The DBC node that is the bridge: the messages it transmits are `to_rig`.
+    pub bridge_node: Option<String>,
 }
 
 /// Which way a message travels.
