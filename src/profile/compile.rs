@@ -119,6 +119,7 @@ impl Compiler<'_> {
             axes: Vec::new(),
             codecs: Vec::new(),
             lookup: Vec::new(),
+            keys: Vec::new(),
             motion: None,
             warnings,
         };
@@ -129,6 +130,7 @@ impl Compiler<'_> {
         self.check_duplicate_ids(&map, &raw.message);
         map.lookup = map.messages.iter().enumerate().map(|(i, m)| (m.bus, m.id, i)).collect();
         map.lookup.sort();
+        map.keys = map.lookup.iter().map(|&(bus, id, _)| super::lookup_key(bus, id)).collect();
         map.codecs = map.signals.iter().map(|s| s.codec).collect();
         let index = signal_index(&map, &raw.message);
         let mut roles_seen = HashMap::new();

@@ -60,6 +60,9 @@ pub struct ChannelMap {
     /// (bus, id) → message, sorted for binary search.
     #[serde(skip)]
     lookup: Vec<(usize, CanId, usize)>,
+    /// The same lookup as one sorted integer key per message ([`lookup_key`]), for the hot path.
+    #[serde(skip)]
+    keys: Vec<u64>,
     /// What was read but deserves a look (DBC quirks), each naming its file and line.
     pub warnings: Vec<String>,
 }
@@ -276,6 +279,16 @@ pub enum Lookup {
     Ambiguous,
 }
 
+/// One integer per (bus, id), ordered as the `(bus, CanId)` pairs are: bus, then standard
+/// before extended, then the id.
+pub(crate) fn lookup_key(bus: usize, id: CanId) -> u64 {
+    let (space, raw) = match id {
+        CanId::Standard(raw) => (0, u64::from(raw)),
+        CanId::Extended(raw) => (1, u64::from(raw)),
+    };
+    (bus as u64) << 33 | space << 32 | raw
+}
+
 /// The motion quantities in pose order: surge, sway, heave, roll, pitch, yaw.
 pub const POSE_AXES: [&str; 6] =
     ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
@@ -350,9 +363,9 @@ impl ChannelMap {
         }
     }
 
-    /// The message for an id on a bus, by binary search: the real-time lookup.
+    /// The message for an id on a bus, by binary search over integer keys: the real-time lookup.
     pub fn message_on(&self, bus: usize, id: CanId) -> Option<usize> {
-        self.lookup.binary_search_by(|&(b, i, _)| (b, i).cmp(&(bus, id))).ok().map(|at| self.lookup[at].2)
+        self.keys.binary_search(&lookup_key(bus, id)).ok().map(|at| self.lookup[at].2)
     }
 
     /// A bus index by name.
