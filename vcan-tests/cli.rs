@@ -222,3 +222,60 @@ fn motion_response_shows_the_onset_cue_and_the_sustained_tilt() {
         "error: --step surgee: no such axis (hint: surge, sway, heave, roll, pitch, yaw)\n"
     );
 }
+
+#[test]
+fn decode_shows_only_the_signals_of_the_active_multiplexer_value() {
+    let profile = "vcan-tests/fixtures/dbc/daq-profile.toml";
+    let out = hilbridge(&["map", "decode", profile, "120#0110270000000000", "121#4004000000000000"], None);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("page                 raw 0x01  value 1 \"trim\""), "{text}");
+    assert!(
+        text.contains("trim_pitch           raw 0x2710  value 100 deg  → helm.stern_angle = 30 deg"),
+        "{text}"
+    );
+    assert!(!text.contains("ballast_fwd") && !text.contains("lamp_test"), "other pages hidden: {text}");
+    assert!(text.contains("sub                  raw 0x4  value 4") && text.contains("knob_b"), "{text}");
+    assert!(!text.contains("knob_a"), "extended multiplexing: sub 4 selects knob_b only: {text}");
+}
+
+#[test]
+fn import_dbc_writes_a_profile_that_checks_and_export_dbc_writes_the_dbc_back() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-dbc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (profile, exported) = (dir.join("daq.toml"), dir.join("daq.dbc"));
+    let out = hilbridge(
+        &[
+            "map",
+            "import-dbc",
+            "vcan-tests/fixtures/dbc/quirks.dbc.in",
+            "--bus",
+            "daq",
+            "-o",
+            profile.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let warnings = stderr(&out);
+    assert!(
+        warnings.contains("quirks.dbc.in:9: message big_standard_id: id 4660 (0x1234) is above 0x7FF"),
+        "{warnings}"
+    );
+    let check = hilbridge(&["map", "check", profile.to_str().unwrap()], None);
+    assert!(stdout(&check).contains("(1 buses, 2 messages, 2 signals, 0 channels)"), "{}", stdout(&check));
+    let out =
+        hilbridge(&["map", "export-dbc", profile.to_str().unwrap(), "-o", exported.to_str().unwrap()], None);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let dbc = std::fs::read_to_string(&exported).unwrap();
+    assert!(dbc.contains(&format!("BO_ {} big_standard_id: 2 RIG", 0x1234u32 | 1 << 31)), "{dbc}");
+    let missing =
+        hilbridge(&["map", "import-dbc", "vcan-tests/fixtures/dbc/rig-daq.dbc", "--messages", "nope"], None);
+    assert!(!missing.status.success());
+    assert!(
+        stderr(&missing).contains("no message nope (hint: it has daq_analog, daq_status_ext"),
+        "{}",
+        stderr(&missing)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -82,6 +82,18 @@ fn write_message(out: &mut impl Write, map: &ChannelMap, index: usize, message: 
             let labels: Vec<String> = signal.values.iter().map(|(k, l)| format!("{k} = \"{l}\"")).collect();
             writeln!(out, "        values: {}", labels.join(", "))?;
         }
+        if signal.is_multiplexer {
+            writeln!(out, "        multiplexer: selects the signals present")?;
+        }
+        if let Some(m) = &signal.multiplexed {
+            let switch = &map.signals[message.signals.start + m.switch].name;
+            let ranges: Vec<String> = m
+                .ranges
+                .iter()
+                .map(|&(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo}..={hi}") })
+                .collect();
+            writeln!(out, "        present when {switch} reads {}", ranges.join(", "))?;
+        }
         if let Some(channel) = signal.channel {
             writeln!(out, "        → {}", describe_channel(map, channel))?;
         }
