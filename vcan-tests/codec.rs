@@ -4,15 +4,7 @@
 use hilbridge::codec::{ByteOrder, Scaling, SignalCodec, SignalLayout, ValueType, reference};
 use proptest::prelude::*;
 
-use crate::repo_path;
-
-fn payload_from_hex(hex: &str) -> [u8; 64] {
-    let mut out = [0u8; 64];
-    for (i, pair) in hex.as_bytes().chunks(2).enumerate() {
-        out[i] = u8::from_str_radix(std::str::from_utf8(pair).unwrap(), 16).unwrap();
-    }
-    out
-}
+use crate::{payload_from_hex, repo_path};
 
 #[test]
 fn decodes_every_cantools_vector_exactly() {

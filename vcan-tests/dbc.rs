@@ -7,7 +7,7 @@ use hilbridge::dbc::{self, ImportOptions};
 use hilbridge::frame::CanId;
 use hilbridge::profile::{ChannelMap, Lookup};
 
-use crate::repo_path;
+use crate::{payload_from_hex, repo_path};
 
 fn imported(name: &str) -> (dbc::DbcFile, ChannelMap) {
     let path = repo_path(&format!("vcan-tests/fixtures/dbc/{name}"));
@@ -18,14 +18,6 @@ fn imported(name: &str) -> (dbc::DbcFile, ChannelMap) {
     let map =
         hilbridge::profile::parse("imported.toml", &profile).unwrap_or_else(|e| panic!("{e}\n{profile}"));
     (file, map)
-}
-
-fn payload(hex: &str) -> [u8; 64] {
-    let mut bytes = [0u8; 64];
-    for (i, pair) in hex.as_bytes().chunks(2).enumerate() {
-        bytes[i] = u8::from_str_radix(std::str::from_utf8(pair).unwrap(), 16).unwrap();
-    }
-    bytes
 }
 
 #[test]
@@ -42,7 +34,7 @@ fn imported_dbcs_decode_every_cantools_vector_identically() {
             None => CanId::Standard(u16::from_str_radix(id, 16).unwrap()),
         };
         let Lookup::Found(message) = map.find(None, can_id) else { panic!("{file}: no message {id}") };
-        let bytes = payload(data);
+        let bytes = payload_from_hex(data);
         let signals = &map.signals[map.messages[message].signals.clone()];
         let ours: std::collections::BTreeMap<String, f64> = signals
             .iter()

@@ -27,3 +27,12 @@ use std::path::PathBuf;
 fn repo_path(relative: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(relative)
 }
+
+/// A payload from hex digits (`"0a1b…"`), zero-padded to 64 bytes.
+fn payload_from_hex(hex: &str) -> [u8; 64] {
+    let mut out = [0u8; 64];
+    for (i, pair) in hex.as_bytes().chunks(2).enumerate() {
+        out[i] = u8::from_str_radix(std::str::from_utf8(pair).unwrap(), 16).unwrap();
+    }
+    out
+}
