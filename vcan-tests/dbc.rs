@@ -52,12 +52,47 @@ fn imported_dbcs_decode_every_cantools_vector_identically() {
         let names = |v: &std::collections::BTreeMap<String, f64>| v.keys().cloned().collect::<Vec<_>>();
         assert_eq!(names(&ours), names(&theirs), "{line}: the same signals present");
         for ((name, a), (_, b)) in ours.iter().zip(&theirs) {
-            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{line}: {name} = {a}, cantools {b}");
+            let integral = |v: f64| v.fract() == 0.0;
+            if integral(*a) && integral(*b) {
+                assert_eq!(a, b, "{line}: {name}, integers exactly");
+            } else {
+                assert!(
+                    a.to_bits() == b.to_bits() || (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                    "{line}: {name} = {a}, cantools {b}"
+                );
+            }
         }
+        assert_round_trip(map, message, &bytes, line);
         *checked.entry(file).or_insert(0) += 1;
     }
     assert!(checked.len() >= 12, "every DBC of the set has vectors: {checked:?}");
     assert!(checked.values().sum::<usize>() > 6000, "{checked:?}");
+}
+
+/// Every present signal encoded from its decoded value into an empty payload decodes to the
+/// same raw bits (NaN floats left out: their payload bits need not survive). Physical values are f64, so an
+/// integer signal wider than 53 bits is exact only in raw form (`layout.extract`); those are
+/// left out here.
+fn assert_round_trip(map: &ChannelMap, message: usize, bytes: &[u8; 64], line: &str) {
+    let signals = &map.signals[map.messages[message].signals.clone()];
+    for (index, signal) in signals.iter().enumerate().filter(|(i, _)| map.is_present(message, *i, bytes)) {
+        let layout = &signal.codec.layout;
+        let mut encoded = [0u8; 64];
+        if layout.length() > 53 && layout.value_type() != hilbridge::codec::ValueType::Float {
+            continue;
+        }
+        let value = signal.codec.decode(bytes);
+        if value.is_nan() {
+            continue;
+        }
+        signal.codec.encode(&mut encoded, value);
+        assert_eq!(
+            layout.extract(&encoded),
+            layout.extract(bytes),
+            "{line}: {} (signal {index}) round trip",
+            signal.name
+        );
+    }
 }
 
 #[test]
