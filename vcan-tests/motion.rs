@@ -197,3 +197,39 @@ fn the_rotary_seat_sends_crank_angles_that_put_every_rod_on_its_joint() {
     let counts = i16::from_le_bytes([cranks_a.data()[0], cranks_a.data()[1]]);
     assert_eq!(f64::from(counts), (image.axis(cranks[0]).position * 100.0).round(), "crank 1 in 0.01 deg");
 }
+
+/// The rotary seat reaches only 90 % of its configured axis box; the envelope holds targets to
+/// the box it reaches throughout (56.8 % of each range), so under the same abuse as above no
+/// pose it sends, on the way or at rest, is out of the cranks' reach.
+#[test]
+fn a_platform_that_misses_part_of_the_axis_box_is_never_sent_an_unreachable_pose() {
+    let map = hilbridge::profile::ChannelMap::load(&crate::repo_path("vcan-tests/fixtures/rotary-seat.toml"))
+        .unwrap();
+    let motion = map.motion.as_ref().unwrap();
+    let platform = motion.platform.unwrap();
+    assert!(
+        motion.reachable_fraction > 0.5 && motion.reachable_fraction < 0.6,
+        "{}",
+        motion.reachable_fraction
+    );
+    assert!(
+        hilbridge::cueing::box_corners(&map.pose_limits()).any(|pose| platform.check(&pose).is_some()),
+        "the configured box is not all reachable"
+    );
+    let mut random = Random(0xD1B5_4A32_D192_ED03);
+    for sequence in 0..2_000 {
+        let mut washout = Washout::new(WashoutParams::default(), H);
+        let mut envelope = Envelope::new(motion.envelope_limits, Some(platform), H);
+        let (mut cues, mut parked) = (random.cues(), false);
+        for step in 0..150 {
+            match (random.unit() * 10.0) as u32 {
+                0 => cues = random.cues(),
+                1 => parked = !parked,
+                _ => {}
+            }
+            let pose = washout.step(&cues, H, false);
+            let out = envelope.step(&pose, H, parked);
+            assert_eq!(platform.check(&out), None, "sequence {sequence} step {step}: {out:?}");
+        }
+    }
+}

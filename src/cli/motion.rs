@@ -90,6 +90,11 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
         "  {SAMPLES} random combined poses in the configured ranges: {:.3} % reachable",
         f64::from(reachable) * 100.0 / f64::from(SAMPLES)
     );
+    let fraction = map.motion.as_ref().map_or(1.0, |m| m.reachable_fraction);
+    println!(
+        "  reachable throughout: {:.1} % of each configured range about neutral (the envelope holds targets inside that box)",
+        fraction * 100.0
+    );
     let mut limits_seen: Vec<(String, u32)> = limiting.into_iter().collect();
     limits_seen.sort_by_key(|seen| std::cmp::Reverse(seen.1));
     for (limit, count) in limits_seen.iter().take(6) {

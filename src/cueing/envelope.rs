@@ -3,7 +3,8 @@
 //! by the platform, and moves within each axis's velocity, acceleration and jerk limits.
 //!
 //! Order per cycle: non-finite input → hold the last good target and flag a fault; a
-//! three-sample median per axis removes single-sample spikes; each axis is clamped to its range;
+//! three-sample median per axis removes single-sample spikes; each axis is clamped to its range
+//! (given as the box the platform reaches throughout, see [`reachable_box`]);
 //! an unreachable combination is scaled back toward neutral one axis at a time, the axis most
 //! out of proportion first, so the axes that were fine keep their value; then each axis moves
 //! towards its target within its limits ([`AxisTrajectory`]), braking in time, never overshooting.
@@ -69,6 +70,41 @@ pub fn box_samples(limits: &[AxisLimits; 6], count: usize, seed: u64) -> impl It
     };
     (0..count)
         .map(move |_| std::array::from_fn(|a| limits[a].low + unit() * (limits[a].high - limits[a].low)))
+}
+
+/// The axis limits shrunk about neutral, by one factor for every axis, until the platform
+/// reaches the 64 corners and `samples` poses spread over the box (bisection to 1/1024). With
+/// targets inside that box every pose on the way between two of them is inside it too (each
+/// axis moves between its targets, and the jerk smoothing averages positions of a convex box),
+/// so what the axes pass through is reachable as far as those samples show. Returns the
+/// limits and the factor (1 when the whole configured box is reachable, 0 when only neutral is).
+pub fn reachable_box(
+    limits: &[AxisLimits; 6],
+    platform: &Platform,
+    samples: usize,
+) -> ([AxisLimits; 6], f64) {
+    let scaled = |factor: f64| {
+        limits.map(|l| AxisLimits {
+            low: l.neutral + factor * (l.low - l.neutral),
+            high: l.neutral + factor * (l.high - l.neutral),
+            ..l
+        })
+    };
+    let reachable = |factor: f64| {
+        let box_limits = scaled(factor);
+        box_corners(&box_limits)
+            .chain(box_samples(&box_limits, samples, 0x5851_F42D_4C95_7F2D))
+            .all(|pose| platform.check(&pose).is_none())
+    };
+    if reachable(1.0) {
+        return (*limits, 1.0);
+    }
+    let (mut low, mut high) = (0.0, 1.0);
+    for _ in 0..10 {
+        let middle = (low + high) / 2.0;
+        if reachable(middle) { low = middle } else { high = middle }
+    }
+    (scaled(low), low)
 }
 
 /// An axis's position and velocity.

@@ -12,6 +12,7 @@ pub mod washout;
 
 pub use envelope::{
     AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples,
+    reachable_box,
 };
 pub use stewart::{Actuator, Crank, Limit, Platform};
 pub use washout::{Pose, Washout, WashoutParams};

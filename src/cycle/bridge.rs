@@ -217,7 +217,7 @@ impl<T: CanTransport> Bridge<T> {
             let params = WashoutParams { gravity: sim.params().gravity, ..motion.washout };
             Cueing {
                 washout: Washout::new(params, dt_s),
-                envelope: Envelope::new(map.pose_limits(), motion.platform, dt_s),
+                envelope: Envelope::new(motion.envelope_limits, motion.platform, dt_s),
                 cue: motion.cue,
             }
         });

@@ -269,7 +269,17 @@ impl Compiler<'_> {
             };
         }
         let platform = raw.platform.as_ref().and_then(|p| self.compile_platform(p, map));
-        super::MotionConfig { cue: raw.washout, arm_time_s, washout, platform }
+        let (envelope_limits, reachable_fraction) = platform.map_or((map.pose_limits(), 1.0), |p| {
+            crate::cueing::reachable_box(&map.pose_limits(), &p, REACHABILITY_SAMPLES)
+        });
+        super::MotionConfig {
+            cue: raw.washout,
+            arm_time_s,
+            washout,
+            platform,
+            envelope_limits,
+            reachable_fraction,
+        }
     }
 
     fn compile_platform(
@@ -1238,6 +1248,10 @@ fn exclusive(signals: &[Signal], a: usize, b: usize) -> bool {
         })
     })
 }
+
+/// Poses sampled inside the axis box, besides its corners, when finding the box the platform
+/// reaches throughout.
+const REACHABILITY_SAMPLES: usize = 4096;
 
 /// The `[motion.platform]` keys only rotary actuators use.
 const CRANK_KEYS: &[&str] =

@@ -78,6 +78,11 @@ pub struct MotionConfig {
     pub washout: crate::cueing::WashoutParams,
     /// The hexapod, when the profile describes one.
     pub platform: Option<crate::cueing::Platform>,
+    /// The pose limits the envelope holds targets to: the `[[motion_axis]]` ranges, shrunk about
+    /// neutral to the box the platform reaches throughout ([`crate::cueing::reachable_box`]).
+    pub envelope_limits: [crate::cueing::AxisLimits; 6],
+    /// The fraction of each configured range in that box (1: all of it).
+    pub reachable_fraction: f64,
 }
 
 /// A logical bus.
