@@ -123,5 +123,13 @@ fn axis_velocities_that_could_outrun_a_leg_are_refused() {
     let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
     let slow_legs = text.replace("leg_velocity_max_m_s = 1.0", "leg_velocity_max_m_s = 0.5");
     let errors = hilbridge::profile::parse("slow-legs.toml", &slow_legs).unwrap_err().to_string();
-    assert!(errors.contains("motion.platform.leg_velocity_max_m_s = 0.5: the motion axes' velocity limits can drive an actuator at 0.975 m/s, above this limit (hint: lower the [[motion_axis]] velocity_limit_per_s values)"), "{errors}");
+    assert!(errors.contains("motion.platform.leg_velocity_max_m_s = 0.5: the motion axes' limits can drive an actuator at 0.975 m/s, above this limit (hint: lower the [[motion_axis]] velocity_limit_per_s values)"), "{errors}");
+}
+
+#[test]
+fn axis_limits_that_could_overdrive_a_leg_acceleration_are_refused() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let weak_legs = text.replace("leg_acceleration_max_m_s2 = 15.0", "leg_acceleration_max_m_s2 = 10.0");
+    let errors = hilbridge::profile::parse("weak-legs.toml", &weak_legs).unwrap_err().to_string();
+    assert!(errors.contains("motion.platform.leg_acceleration_max_m_s2 = 10.0: the motion axes' limits can accelerate an actuator at 13.871 m/s², above this limit (hint: lower the [[motion_axis]] velocity_limit_per_s and acceleration_limit_per_s2 values)"), "{errors}");
 }

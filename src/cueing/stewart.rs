@@ -250,6 +250,36 @@ impl Platform {
             .fold(0.0, f64::max)
     }
 
+    /// The largest actuator acceleration at `pose` (m/s², or deg/s² for cranks) when each axis
+    /// moves at most `axis_speed` and accelerates at most `axis_acceleration`:
+    /// äᵢ = Σⱼ ∂aᵢ/∂poseⱼ·p̈ⱼ + Σⱼₖ ∂²aᵢ/∂poseⱼ∂poseₖ·ṗⱼṗₖ, bounded term by term.
+    pub fn actuator_acceleration_bound(
+        &self,
+        pose: &Pose,
+        axis_speed: &[f64; 6],
+        axis_acceleration: &[f64; 6],
+    ) -> f64 {
+        let positions = |p: &Pose| self.actuator_positions(p);
+        let jacobian = self.jacobian_of(pose, positions);
+        let hessian: [Matrix6<f64>; 6] = std::array::from_fn(|k| {
+            let step = if k < 3 { 1e-4 } else { 1e-2 };
+            let (mut plus, mut minus) = (*pose, *pose);
+            plus[k] += step;
+            minus[k] -= step;
+            (self.jacobian_of(&plus, positions) - self.jacobian_of(&minus, positions)) / (2.0 * step)
+        });
+        (0..6)
+            .map(|i| {
+                let linear: f64 = (0..6).map(|j| jacobian[(i, j)].abs() * axis_acceleration[j]).sum();
+                let quadratic: f64 = (0..6)
+                    .flat_map(|j| (0..6).map(move |k| (j, k)))
+                    .map(|(j, k)| hessian[k][(i, j)].abs() * axis_speed[j] * axis_speed[k])
+                    .sum();
+                linear + quadratic
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// The pose with these leg lengths nearest `guess` (forward kinematics), by Newton's method
     /// on a finite-difference Jacobian; `None` if it does not converge.
     pub fn pose_for(&self, lengths: &[f64; 6], guess: &Pose) -> Option<Pose> {

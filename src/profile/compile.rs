@@ -308,26 +308,47 @@ impl Compiler<'_> {
             stroke.unwrap_or((0.0, f64::INFINITY)),
             joint_angle,
         );
-        let (platform, speed) = match p.actuator {
+        let (platform, speed, acceleration) = match p.actuator {
             raw::RawActuator::Linear => {
                 self.refuse_keys(p, CRANK_KEYS, "actuator = \"rotary\"");
-                (stroke.map(|_| linear)?, (&p.leg_velocity_max_m_s, "leg_velocity_max_m_s", "m/s"))
+                let speed = (&p.leg_velocity_max_m_s, "leg_velocity_max_m_s", "m/s");
+                (
+                    stroke.map(|_| linear)?,
+                    speed,
+                    (&p.leg_acceleration_max_m_s2, "leg_acceleration_max_m_s2", "m/s²"),
+                )
             }
             raw::RawActuator::Rotary => {
                 self.refuse_keys(
                     p,
-                    &["leg_velocity_max_m_s"],
-                    "actuator = \"linear\" (use crank_rate_max_deg_s)",
+                    &["leg_velocity_max_m_s", "leg_acceleration_max_m_s2"],
+                    "actuator = \"linear\" (cranks take crank_rate_max_deg_s, crank_acceleration_max_deg_s2)",
                 );
                 let crank = self.compile_crank(spanned, &linear)?;
                 let platform = Platform { actuator: Actuator::Rotary(crank), ..linear };
-                (platform, (&p.crank_rate_max_deg_s, "crank_rate_max_deg_s", "deg/s"))
+                let speed = (&p.crank_rate_max_deg_s, "crank_rate_max_deg_s", "deg/s");
+                (
+                    platform,
+                    speed,
+                    (&p.crank_acceleration_max_deg_s2, "crank_acceleration_max_deg_s2", "deg/s²"),
+                )
             }
         };
+        let limits = map.pose_limits();
+        let speeds = limits.map(|l| l.velocity);
+        let accelerations = limits.map(|l| l.acceleration);
+        if let (Some(limit), key, unit) = acceleration {
+            self.check_positive(limit, format!("motion.platform.{key}"));
+            let bound = |pose: &crate::cueing::Pose| {
+                platform.actuator_acceleration_bound(pose, &speeds, &accelerations)
+            };
+            self.check_actuator_bound(&platform, map, limit, (key, unit, "accelerate"), bound);
+        }
         let Some(limit) = speed.0 else { return Some(platform) };
         self.check_positive(limit, format!("motion.platform.{}", speed.1));
         let platform = Platform { actuator_speed_max: Some(*limit.get_ref()), ..platform };
-        self.check_actuator_speed(&platform, map, limit, (speed.1, speed.2));
+        let bound = |pose: &crate::cueing::Pose| platform.actuator_speed_bound(pose, &speeds);
+        self.check_actuator_bound(&platform, map, limit, (speed.1, speed.2, "drive"), bound);
         Some(platform)
     }
 
@@ -404,6 +425,10 @@ impl Compiler<'_> {
                 "crank_angle_max_deg" => p.crank_angle_max_deg.as_ref().map(Spanned::span),
                 "crank_planes_deg" => p.crank_planes_deg.as_ref().map(Spanned::span),
                 "crank_rate_max_deg_s" => p.crank_rate_max_deg_s.as_ref().map(Spanned::span),
+                "crank_acceleration_max_deg_s2" => {
+                    p.crank_acceleration_max_deg_s2.as_ref().map(Spanned::span)
+                }
+                "leg_acceleration_max_m_s2" => p.leg_acceleration_max_m_s2.as_ref().map(Spanned::span),
                 _ => p.leg_velocity_max_m_s.as_ref().map(Spanned::span),
             };
             if let Some(span) = span {
@@ -418,18 +443,18 @@ impl Compiler<'_> {
         }
     }
 
-    /// The axes' velocity limits must keep every actuator below its speed limit anywhere in the
-    /// axis ranges: checked at those of the 64 corners, the neutral pose and 4,096 poses inside
-    /// the box that the platform can reach (the envelope never commands the others).
-    fn check_actuator_speed(
+    /// The axes' limits must keep every actuator below its speed or acceleration limit anywhere
+    /// in the axis ranges: checked at those of the 64 corners, the neutral pose and 4,096 poses
+    /// inside the box that the platform can reach (the envelope never commands the others).
+    fn check_actuator_bound(
         &mut self,
         platform: &Platform,
         map: &ChannelMap,
         limit: &Spanned<f64>,
-        (key, unit): (&str, &str),
+        (key, unit, verb): (&str, &str, &str),
+        bound: impl Fn(&crate::cueing::Pose) -> f64,
     ) {
         let limits = map.pose_limits();
-        let speeds = limits.map(|l| l.velocity);
         let corners = crate::cueing::box_corners(&limits);
         let inside = crate::cueing::box_samples(&limits, 4096, 0x2545_F491_4F6C_DD1D);
         let neutral = limits.map(|l| l.neutral);
@@ -437,14 +462,23 @@ impl Compiler<'_> {
             .chain(inside)
             .chain(std::iter::once(neutral))
             .filter(|pose| platform.check(pose).is_none())
-            .map(|pose| platform.actuator_speed_bound(&pose, &speeds))
+            .map(|pose| bound(&pose))
             .fold(0.0, f64::max);
         if worst > *limit.get_ref() {
             self.report(
                 limit.span(),
                 format!("motion.platform.{key}"),
-                format!("the motion axes' velocity limits can drive an actuator at {worst:.3} {unit}, above this limit"),
-                Some("lower the [[motion_axis]] velocity_limit_per_s values".into()),
+                format!(
+                    "the motion axes' limits can {verb} an actuator at {worst:.3} {unit}, above this limit"
+                ),
+                Some(format!(
+                    "lower the [[motion_axis]] {} values",
+                    if verb == "drive" {
+                        "velocity_limit_per_s"
+                    } else {
+                        "velocity_limit_per_s and acceleration_limit_per_s2"
+                    }
+                )),
             );
         }
     }
@@ -1254,8 +1288,14 @@ fn exclusive(signals: &[Signal], a: usize, b: usize) -> bool {
 const REACHABILITY_SAMPLES: usize = 4096;
 
 /// The `[motion.platform]` keys only rotary actuators use.
-const CRANK_KEYS: &[&str] =
-    &["crank_length_m", "rod_length_m", "crank_angle_max_deg", "crank_planes_deg", "crank_rate_max_deg_s"];
+const CRANK_KEYS: &[&str] = &[
+    "crank_length_m",
+    "rod_length_m",
+    "crank_angle_max_deg",
+    "crank_planes_deg",
+    "crank_rate_max_deg_s",
+    "crank_acceleration_max_deg_s2",
+];
 
 fn curve_span(
     error: &crate::codec::CurveError,

@@ -111,6 +111,10 @@ pub struct RawPlatform {
     pub crank_planes_deg: Option<Spanned<[f64; 6]>>,
     /// Rotary: largest crank rate; the axes' velocity limits must keep every crank below it.
     pub crank_rate_max_deg_s: Option<Spanned<f64>>,
+    /// Linear legs: largest leg acceleration; the axes' limits must keep every leg below it.
+    pub leg_acceleration_max_m_s2: Option<Spanned<f64>>,
+    /// Rotary: largest crank acceleration; the axes' limits must keep every crank below it.
+    pub crank_acceleration_max_deg_s2: Option<Spanned<f64>>,
 }
 
 /// `actuator` of `[motion.platform]`.
