@@ -1,8 +1,8 @@
 //! The safety envelope cannot be broken: 10,000 random input sequences (steps, spikes, NaN,
 //! huge values, freeze flips, arm and disarm at any moment) through the washout and the envelope
 //! never leave an axis's range, never exceed its velocity, acceleration or jerk limit (measured
-//! as finite differences of the positions sent), never give NaN, and never ask the hexapod for
-//! an unreachable pose.
+//! as finite differences of the positions sent), never give NaN, never ask the hexapod for
+//! an unreachable pose, and never accelerate a leg beyond the bound the profile check uses.
 
 use hilbridge::cueing::{AxisLimits, Envelope, Platform, Washout, WashoutParams};
 use hilbridge::sim::Cues;
@@ -113,11 +113,18 @@ fn ten_thousand_random_sequences_never_break_the_envelope() {
     let platform = roomy_platform();
     let mut random = Random(0x9E37_79B9_7F4A_7C15);
     let mut faults = 0;
+    let (speeds, accelerations) = (limits.map(|l| l.velocity), limits.map(|l| l.acceleration));
+    let leg_acceleration_bound = hilbridge::cueing::box_corners(&limits)
+        .chain(hilbridge::cueing::box_samples(&limits, 512, 3))
+        .map(|pose| platform.actuator_acceleration_bound(&pose, &speeds, &accelerations))
+        .fold(0.0, f64::max);
+    let mut worst_leg_acceleration = 0.0f64;
     for sequence in 0..10_000 {
         let mut washout = Washout::new(WashoutParams::default(), H);
         let mut envelope = Envelope::new(limits, Some(platform), H);
         let (mut cues, mut frozen, mut parked) = (random.cues(), false, random.unit() < 0.5);
         let mut sent: [[f64; 4]; 6] = [[0.0; 4]; 6];
+        let mut legs = [platform.actuator_positions(&[0.0; 6]); 3];
         for step in 0..150 {
             match (random.unit() * 10.0) as u32 {
                 0 => cues = random.cues(),
@@ -150,11 +157,20 @@ fn ten_thousand_random_sequences_never_break_the_envelope() {
                 None,
                 "unreachable output in sequence {sequence} step {step}: {out:?}"
             );
+            legs = [legs[1], legs[2], platform.actuator_positions(&out)];
+            let [before, previous, now] = legs;
+            for ((a, b), c) in before.iter().zip(previous).zip(now) {
+                worst_leg_acceleration = worst_leg_acceleration.max(((c - 2.0 * b + a) / (H * H)).abs());
+            }
         }
         faults += usize::from(envelope.fault());
         assert_eq!(envelope.leg_speed_exceeded(), 0, "a leg outran 1.75 m/s in sequence {sequence}");
     }
     assert!(faults > 0, "NaN inputs were seen and flagged");
+    assert!(
+        worst_leg_acceleration <= leg_acceleration_bound * 1.1,
+        "leg acceleration {worst_leg_acceleration} m/s² against the bound {leg_acceleration_bound} m/s²"
+    );
 }
 
 /// The rotary seat of `fixtures/rotary-seat.toml`: pose axes in, six crank angles out.
