@@ -181,3 +181,61 @@ fn a_missing_dbc_is_an_error_at_the_bus_dbc_key() {
     assert!(errors.contains("x.toml:6:7: bus[cab].dbc = \"absent.dbc\": cannot read"), "{errors}");
     assert!(errors.contains("(hint: the path is relative to the profile's folder)"), "{errors}");
 }
+
+/// Lines a DBC file in the wild might hold, whole or cut short, in any order.
+const DBC_PIECES: &[&str] = &[
+    "VERSION \"\"",
+    "NS_ :",
+    "BS_:",
+    "BU_: DAQ HILBRIDGE",
+    "BO_ 272 daq: 8 DAQ",
+    "BO_ 4660 big: 2 DAQ",
+    "BO_ 2147484320 ext: 64 DAQ",
+    "BO_ 99999999999 huge: 8 DAQ",
+    " SG_ a : 0|12@1+ (1,0) [0|4095] \"\" HILBRIDGE",
+    " SG_ m M : 0|8@1+ (1,0) [0|0] \"\" HILBRIDGE",
+    " SG_ b m1 : 8|16@0- (0.5,-3) [0|0] \"deg\" HILBRIDGE",
+    " SG_ w : 60|80@1+ (1,0) [0|0] \"\" X",
+    " SG_ z : 0|0@1+ (0,0) [0|0] \"\" X",
+    "CM_ BO_ 272 \"text\";",
+    "BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;",
+    "BA_DEF_DEF_ \"GenMsgCycleTime\" 50;",
+    "BA_ \"GenMsgCycleTime\" BO_ 272 -20;",
+    "VAL_ 272 a 0 \"x\" 1 \"y\" ;",
+    "VAL_",
+    "SIG_VALTYPE_ 272 a : 2;",
+    "SG_MUL_VAL_ 272 b m 0-3, 9-1;",
+    "BO_",
+    "\u{feff}",
+];
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(2000))]
+
+    /// Whatever a DBC file holds, reading, importing, compiling and exporting it never panics:
+    /// it is read, or refused with an error naming a line.
+    #[test]
+    fn no_dbc_text_makes_the_reader_panic(
+        pieces in proptest::collection::vec((0..DBC_PIECES.len(), 0usize..60), 0..30)
+    ) {
+        let text: String = pieces
+            .iter()
+            .map(|&(i, cut)| {
+                let piece = DBC_PIECES[i];
+                let end = (0..=cut.min(piece.len())).rev().find(|&e| piece.is_char_boundary(e)).unwrap_or(0);
+                format!("{}\n", if cut < 50 { piece } else { &piece[..end] })
+            })
+            .collect();
+        match dbc::read("fuzz.dbc", &text) {
+            Ok(file) => {
+                let options = ImportOptions { bus: "cab", source: "fuzz.dbc", ..Default::default() };
+                if let Ok(profile) = dbc::to_profile(&file, &options)
+                    && let Ok(map) = hilbridge::profile::parse("fuzz.toml", &profile)
+                {
+                    let _ = dbc::write(&map);
+                }
+            }
+            Err(error) => proptest::prop_assert!(error.line >= 1),
+        }
+    }
+}
