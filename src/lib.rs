@@ -31,6 +31,7 @@ pub mod cycle;
 pub mod dbc;
 pub mod frame;
 pub mod profile;
+pub mod record;
 pub mod scenario;
 pub mod sim;
 pub mod transport;

@@ -11,6 +11,8 @@ mod dbc;
 mod motion;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
+/// Record and replay: a 10-minute session replayed bit for bit.
+mod replay;
 /// The bridge runtime on the virtual bus, cycle by cycle.
 mod runtime;
 /// The shipped scenarios (the seeds' test manoeuvres) and `sim run`.

@@ -651,16 +651,18 @@ mod end_to_end {
         let before = rig.read("status.cycle_counter").unwrap();
         let started = Instant::now();
         let status = Command::new("cangen")
-            .args(["vcan0", "-g", "0", "-p", "5", "-n", "20000", "-I", "7F0", "-L", "8"])
+            .args(["vcan0", "-g", "0.2", "-p", "5", "-n", "10000", "-I", "7F0", "-L", "8"])
             .status()
             .unwrap();
         assert!(status.success());
         thread::sleep(Duration::from_millis(300));
         let cycles = rig.read("status.cycle_counter").unwrap() - before;
         let expected = started.elapsed().as_secs_f64() * 100.0;
-        // Under qemu's emulated CPUs cangen at full speed, the fake DAQ, the panel and the
-        // bridge share two vCPUs, so this checks that the cycle keeps running and stays armed,
-        // not its timing (the host test on the virtual bus shows the flood costs no cycle).
+        // 10,000 unrelated frames at 5,000 frames/s, 60 % of a 1 Mbit/s bus with 8-byte frames:
+        // a physical flood. (At cangen's full speed, which vcan allows but no CAN bus does,
+        // qemu's two emulated vCPUs once starved the DAQ thread into a stale-input fault.)
+        // Under emulation this checks that the cycle keeps running and stays armed, not its
+        // timing; the host test on the virtual bus floods without limit and loses no cycle.
         assert!(cycles > 0.5 * expected, "{cycles} cycles in a flood, {expected} expected");
         assert_eq!(rig.read("lamp.armed"), Some(1.0), "still armed after the flood");
     }

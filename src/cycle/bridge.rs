@@ -22,6 +22,7 @@ use super::outputs::{Drive, OutputImage};
 use crate::cueing::{Envelope, Pose, Washout, WashoutParams};
 use crate::frame::Frame;
 use crate::profile::{ChannelMap, POSE_AXES, RoleId};
+use crate::record::CycleRecorder;
 use crate::sim::{Mode, Submersible};
 use crate::transport::{BusErrorKind, BusState, CanTransport, Received, SendOutcome};
 
@@ -206,6 +207,30 @@ pub struct Bridge<T: CanTransport> {
     counters: BridgeCounters,
     tap: Option<SyncSender<TapRecord>>,
     cueing: Option<Cueing>,
+    recorder: Option<CycleRecorder>,
+    this_cycle: CycleFacts,
+}
+
+/// What a cycle record needs to replay the cycle: what came in and how.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct CycleFacts {
+    parking_requested: bool,
+    down_mask: u64,
+    rx_count: u32,
+    tx_count: u32,
+}
+
+impl Lifecycle {
+    /// Its number in a cycle record: starting 0, ready 1, armed 2, fault 3, parking 4.
+    pub fn code(self) -> u8 {
+        match self {
+            Lifecycle::Starting => 0,
+            Lifecycle::Ready => 1,
+            Lifecycle::Armed => 2,
+            Lifecycle::Fault(_) => 3,
+            Lifecycle::Parking => 4,
+        }
+    }
 }
 
 impl<T: CanTransport> Bridge<T> {
@@ -240,7 +265,20 @@ impl<T: CanTransport> Bridge<T> {
             overran: false,
             counters: BridgeCounters::default(),
             tap: None,
+            recorder: None,
+            this_cycle: CycleFacts::default(),
         }
+    }
+
+    /// Records every cycle from now on (see [`crate::record`]); rows the cold side cannot
+    /// take in time are dropped and counted in the next row.
+    pub fn set_cycle_recorder(&mut self, recorder: CycleRecorder) {
+        self.recorder = Some(recorder);
+    }
+
+    /// Stops recording cycles (the cold side's receiver ends).
+    pub fn close_cycle_recorder(&mut self) {
+        self.recorder = None;
     }
 
     /// Hands every frame read and written to `tap` (bounded; full means dropped and counted).
@@ -332,6 +370,8 @@ impl<T: CanTransport> Bridge<T> {
     pub fn step(&mut self, overran: bool) -> CycleReport {
         self.tick += 1;
         self.overran = overran;
+        self.this_cycle =
+            CycleFacts { parking_requested: self.lifecycle == Lifecycle::Parking, ..CycleFacts::default() };
         let down = self.read();
         let staleness = self.inputs.condition(&self.map, self.tick, self.dt_s);
         let (controls, requests) = self.inputs.controls(&self.map);
@@ -342,6 +382,7 @@ impl<T: CanTransport> Bridge<T> {
         }
         self.update_outputs();
         self.write();
+        self.record_cycle();
         CycleReport {
             tick: self.tick,
             lifecycle: self.lifecycle,
@@ -363,6 +404,7 @@ impl<T: CanTransport> Bridge<T> {
                         self.counters.bus_errors += 1;
                         if matches!(error.kind, BusErrorKind::Down | BusErrorKind::Gone) {
                             down.get_or_insert(bus);
+                            self.this_cycle.down_mask |= 1u64.checked_shl(bus as u32).unwrap_or(0);
                         }
                         break;
                     }
@@ -374,6 +416,7 @@ impl<T: CanTransport> Bridge<T> {
 
     fn ingest(&mut self, bus: usize, received: &Received) {
         self.counters.rx_frames += 1;
+        self.this_cycle.rx_count += 1;
         self.inputs.ingest(&self.map, bus, &received.frame, self.tick);
         self.record(bus, &received.frame, received.timestamp_ns, TapDirection::Rx);
     }
@@ -511,8 +554,10 @@ impl<T: CanTransport> Bridge<T> {
 
     fn write(&mut self) {
         let mut sent = [0usize; 2];
+        let mut written = 0u32;
         let Bridge { outputs, map, transports, tick, tap, counters, .. } = self;
         outputs.encode_due(map, *tick, |bus, frame| {
+            written += 1;
             match transports[bus].try_send(frame) {
                 Ok(SendOutcome::Sent) => sent[0] += 1,
                 Ok(SendOutcome::Parked) => sent[1] += 1,
@@ -534,5 +579,61 @@ impl<T: CanTransport> Bridge<T> {
         });
         self.counters.tx_frames += sent[0] as u64;
         self.counters.tx_parked += sent[1] as u64;
+        self.this_cycle.tx_count = written;
+    }
+
+    /// Hands this cycle's row to the cycle recorder, in [`crate::record::CycleLayout`] order.
+    fn record_cycle(&mut self) {
+        let Some(mut recorder) = self.recorder.take() else { return };
+        let Bridge { map, sim, transports, inputs, outputs, this_cycle: facts, .. } = &*self;
+        let mut fixed = [
+            self.tick as f64,
+            f64::from(u8::from(self.overran)),
+            f64::from(u8::from(facts.parking_requested)),
+            facts.down_mask as f64,
+            f64::from(facts.rx_count),
+            f64::from(facts.tx_count),
+            (self.counters.records_dropped) as f64,
+            f64::from(self.lifecycle.code()),
+            f64::from(self.error_code),
+            f64::from(sim.mode().value()),
+            self.level,
+        ];
+        let state = sim.state();
+        recorder.record(|row, rows_dropped| {
+            fixed[6] += rows_dropped as f64;
+            let mut values = row.iter_mut();
+            let mut put = |value: f64| {
+                if let Some(slot) = values.next() {
+                    *slot = value;
+                }
+            };
+            for value in fixed {
+                put(value);
+            }
+            for transport in transports {
+                put(f64::from(transport.health().state.code()));
+            }
+            for index in 0..map.analogs.len() {
+                put(inputs.analog(index));
+            }
+            for (index, spec) in map.discretes.iter().enumerate() {
+                put(f64::from(u8::from(inputs.discrete(index, spec.kind))));
+            }
+            for value in state.eta.iter().chain(state.nu.iter()) {
+                put(*value);
+            }
+            put(state.time_s);
+            for index in 0..map.outputs.len() {
+                put(outputs.output(index));
+            }
+            for index in 0..map.axes.len() {
+                put(outputs.axis(index).position);
+            }
+            for index in 0..map.lamps.len() {
+                put(f64::from(u8::from(outputs.lamp(index))));
+            }
+        });
+        self.recorder = Some(recorder);
     }
 }

@@ -94,6 +94,28 @@ pub enum BusState {
     Down,
 }
 
+impl BusState {
+    /// Its number in a cycle record: active 0, passive 1, bus-off 2, down 3.
+    pub fn code(self) -> u8 {
+        match self {
+            BusState::Active => 0,
+            BusState::Passive => 1,
+            BusState::BusOff => 2,
+            BusState::Down => 3,
+        }
+    }
+
+    /// The state a cycle record's number stands for.
+    pub fn from_code(code: f64) -> BusState {
+        match code as u8 {
+            1 => BusState::Passive,
+            2 => BusState::BusOff,
+            3 => BusState::Down,
+            _ => BusState::Active,
+        }
+    }
+}
+
 /// A snapshot of a transport's counters. `Copy`, so the cycle can publish it without allocating.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Health {

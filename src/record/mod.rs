@@ -1,0 +1,218 @@
+//! Session records: what the bridge did, cycle by cycle, in a form that can be replayed exactly.
+//!
+//! A recording directory holds `bus.log` (every frame read and written, candump `-l` lines,
+//! in the order the cycle handled them, so can-utils' `canplayer` replays it) and `cycles.bin`:
+//! a text header (the columns and the session's settings, one JSON line) followed by one
+//! fixed-width row of little-endian f64 per cycle. A row holds what a replay needs to feed the
+//! bridge the same cycle again (how many frames it read and wrote, which buses were down or
+//! bus-off, whether it overran or was told to park) and what it computed (lifecycle, mode,
+//! inputs after calibration, the simulation state, every output), so a replay can check it.
+//!
+//! The real-time side never allocates or writes a file: [`CycleRecorder`] takes a row buffer
+//! from a pool that the cold side refills, and a full pool costs a counted, dropped row.
+
+pub mod replay;
+
+use std::io::{self, BufRead, Write};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+
+use crate::profile::ChannelMap;
+
+/// The first line of `cycles.bin`.
+pub const MAGIC: &str = "hilbridge cycles 1";
+
+/// The sim-state columns: η (north, east, down m; roll, pitch, yaw rad) and ν (u, v, w m/s;
+/// p, q, r rad/s), then the simulated time.
+const STATE_COLUMNS: [&str; 13] = [
+    "state.north_m",
+    "state.east_m",
+    "state.down_m",
+    "state.roll_rad",
+    "state.pitch_rad",
+    "state.yaw_rad",
+    "state.u_m_s",
+    "state.v_m_s",
+    "state.w_m_s",
+    "state.p_rad_s",
+    "state.q_rad_s",
+    "state.r_rad_s",
+    "state.time_s",
+];
+
+/// The columns of one cycle's row, in order, for a channel map.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct CycleLayout {
+    /// Column names.
+    pub columns: Vec<String>,
+}
+
+/// The fixed columns every row starts with, before the per-bus and per-channel ones.
+pub const FIXED_COLUMNS: [&str; 11] = [
+    "tick",
+    "overran",
+    "parking_requested",
+    "down_mask",
+    "rx_count",
+    "tx_count",
+    "records_dropped",
+    "lifecycle",
+    "error_code",
+    "mode",
+    "level",
+];
+
+impl CycleLayout {
+    /// The columns for `map`: the fixed ones, each bus's state, each analog and discrete input,
+    /// the sim state, each output, axis and lamp.
+    pub fn new(map: &ChannelMap) -> CycleLayout {
+        let mut columns: Vec<String> = FIXED_COLUMNS.iter().map(|c| (*c).to_owned()).collect();
+        columns.extend(map.buses.iter().map(|b| format!("bus_state.{}", b.name)));
+        columns.extend(map.analogs.iter().map(|a| format!("analog.{}", a.role.spec().name)));
+        columns.extend(map.discretes.iter().map(|d| format!("discrete.{}", d.role.spec().name)));
+        columns.extend(STATE_COLUMNS.iter().map(|c| (*c).to_owned()));
+        columns.extend(map.outputs.iter().map(|o| format!("output.{}", o.quantity.spec().name)));
+        columns.extend(map.axes.iter().map(|a| format!("axis.{}", a.quantity.spec().name)));
+        columns.extend(map.lamps.iter().map(|l| format!("lamp.{}", l.quantity.spec().name)));
+        CycleLayout { columns }
+    }
+
+    /// Values per row.
+    pub fn width(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// The index of a column.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+}
+
+/// What the session ran with, so a replay can run the same.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SessionHeader {
+    /// The profile file.
+    pub profile: String,
+    /// The vehicle file.
+    pub vehicle: String,
+    /// Cycles per second.
+    pub rate_hz: f64,
+    /// `--arm`.
+    pub arm_on_start: bool,
+    /// The integrator's name (`rk4`, `ab2`).
+    pub integrator: String,
+    /// `--overrun-fault-streak`.
+    pub overrun_fault_streak: u32,
+    /// The interface each logical bus ran on, in bus order (the names in `bus.log`).
+    pub interfaces: Vec<String>,
+    /// The row layout.
+    pub layout: CycleLayout,
+}
+
+/// The real-time side of the cycle record: a pool of row buffers, taken and handed back
+/// without blocking or allocating.
+#[derive(Debug)]
+pub struct CycleRecorder {
+    free: Receiver<Vec<f64>>,
+    full: SyncSender<Vec<f64>>,
+    dropped: u64,
+}
+
+/// The cold side: rows to write, and where to return their buffers.
+#[derive(Debug)]
+pub struct CycleSink {
+    /// Filled rows, in cycle order.
+    pub rows: Receiver<Vec<f64>>,
+    /// Where written rows go back to be filled again.
+    pub free: SyncSender<Vec<f64>>,
+}
+
+/// A pool of `slots` rows of `width` values, both ends.
+pub fn cycle_pool(width: usize, slots: usize) -> (CycleRecorder, CycleSink) {
+    let (free_tx, free_rx) = sync_channel(slots);
+    let (full_tx, full_rx) = sync_channel(slots);
+    for _ in 0..slots {
+        free_tx.send(vec![0.0; width]).expect("the pool has room for every slot");
+    }
+    (CycleRecorder { free: free_rx, full: full_tx, dropped: 0 }, CycleSink { rows: full_rx, free: free_tx })
+}
+
+impl CycleRecorder {
+    /// Fills a free row with `fill` and hands it on; with no free row, counts it dropped.
+    pub fn record(&mut self, fill: impl FnOnce(&mut [f64], u64)) {
+        let Ok(mut row) = self.free.try_recv() else {
+            self.dropped += 1;
+            return;
+        };
+        fill(&mut row, self.dropped);
+        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.full.try_send(row) {
+            self.dropped += 1;
+        }
+    }
+
+    /// Rows dropped so far.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+}
+
+/// Writes the header of `cycles.bin`.
+pub fn write_header(out: &mut impl Write, header: &SessionHeader) -> io::Result<()> {
+    writeln!(out, "{MAGIC}")?;
+    serde_json::to_writer(&mut *out, header)?;
+    writeln!(out)
+}
+
+/// Writes one row.
+pub fn write_row(out: &mut impl Write, row: &[f64]) -> io::Result<()> {
+    for value in row {
+        out.write_all(&value.to_le_bytes())?;
+    }
+    Ok(())
+}
+
+/// A `cycles.bin` that cannot be read.
+#[derive(Debug)]
+pub enum RecordError {
+    /// Reading failed.
+    Io(io::Error),
+    /// The file is not a cycle record, or its header is broken.
+    Format(String),
+}
+
+impl std::fmt::Display for RecordError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RecordError::Io(error) => write!(f, "cannot read the cycle record: {error}"),
+            RecordError::Format(what) => write!(f, "not a hilbridge cycle record: {what}"),
+        }
+    }
+}
+
+impl std::error::Error for RecordError {}
+
+impl From<io::Error> for RecordError {
+    fn from(error: io::Error) -> Self {
+        RecordError::Io(error)
+    }
+}
+
+/// Reads a whole `cycles.bin`: its header and rows (a torn last row is left out).
+pub fn read_cycles(input: &mut impl BufRead) -> Result<(SessionHeader, Vec<Vec<f64>>), RecordError> {
+    let mut magic = String::new();
+    input.read_line(&mut magic)?;
+    if magic.trim_end() != MAGIC {
+        return Err(RecordError::Format(format!("first line is {:?}, not {MAGIC:?}", magic.trim_end())));
+    }
+    let mut json = String::new();
+    input.read_line(&mut json)?;
+    let header: SessionHeader =
+        serde_json::from_str(&json).map_err(|e| RecordError::Format(format!("header: {e}")))?;
+    let mut bytes = Vec::new();
+    input.read_to_end(&mut bytes)?;
+    let width = header.layout.width();
+    let rows = bytes
+        .chunks_exact(width * 8)
+        .map(|row| row.chunks_exact(8).map(|v| f64::from_le_bytes(v.try_into().expect("8 bytes"))).collect())
+        .collect();
+    Ok((header, rows))
+}

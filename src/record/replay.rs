@@ -1,0 +1,248 @@
+//! Replay: the recorded session fed back through a fresh bridge, cycle by cycle, offline and as
+//! fast as it runs. Each cycle gets exactly the frames it read then (and the same down buses,
+//! bus states, overrun and shutdown request); what it writes and computes must equal the
+//! recording bit for bit. The first difference is reported by cycle, then by message and
+//! signal (a frame) or by column (the cycle row).
+
+use std::collections::VecDeque;
+
+use super::{CycleLayout, FIXED_COLUMNS, cycle_pool};
+use crate::cycle::Bridge;
+use crate::frame::Frame;
+use crate::transport::{BusError, BusErrorKind, BusState, CanTransport, Health, Received, SendOutcome};
+
+/// One logical bus during a replay: the frames of the current cycle, then `Down` if the
+/// recorded cycle saw the bus down; what the bridge sends is kept to be compared.
+#[derive(Debug, Default)]
+pub struct ReplayBus {
+    frames: VecDeque<Frame>,
+    down: bool,
+    health: Health,
+    sent: Vec<Frame>,
+}
+
+impl CanTransport for ReplayBus {
+    fn try_recv(&mut self) -> Result<Option<Received>, BusError> {
+        match self.frames.pop_front() {
+            Some(frame) => Ok(Some(Received { frame, timestamp_ns: None })),
+            None if std::mem::take(&mut self.down) => Err(BusError::of(BusErrorKind::Down)),
+            None => Ok(None),
+        }
+    }
+
+    fn try_send(&mut self, frame: &Frame) -> Result<SendOutcome, BusError> {
+        self.sent.push(*frame);
+        Ok(SendOutcome::Sent)
+    }
+
+    fn health(&self) -> Health {
+        self.health
+    }
+}
+
+/// One frame of `bus.log`: its logical bus and the frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoggedFrame {
+    /// Logical bus index.
+    pub bus: usize,
+    /// The frame.
+    pub frame: Frame,
+}
+
+/// Where a replay first differs from its recording.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Difference {
+    /// The recording cannot be replayed exactly (frames or rows were dropped, or the log ends).
+    Incomplete {
+        /// The cycle.
+        tick: u64,
+        /// Why.
+        why: String,
+    },
+    /// A frame the bridge wrote differs.
+    Frame {
+        /// The cycle.
+        tick: u64,
+        /// The message.
+        message: String,
+        /// The first signal that differs, with both values (physical), if one does.
+        signal: Option<(String, f64, f64)>,
+        /// What the recording holds (nothing: the replay wrote a frame it did not).
+        recorded: Option<Frame>,
+        /// What the replay wrote.
+        replayed: Option<Frame>,
+    },
+    /// A value of the cycle row differs.
+    Column {
+        /// The cycle.
+        tick: u64,
+        /// The column.
+        column: String,
+        /// Recorded.
+        recorded: f64,
+        /// Replayed.
+        replayed: f64,
+    },
+}
+
+impl std::fmt::Display for Difference {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Difference::Incomplete { tick, why } => {
+                write!(f, "cycle {tick}: the recording is incomplete: {why}")
+            }
+            Difference::Frame { tick, message, signal, recorded, replayed } => {
+                let text = |frame: &Option<Frame>| frame.map_or("nothing".to_owned(), |f| f.to_string());
+                write!(
+                    f,
+                    "cycle {tick}: message {message}: recorded {}, replayed {}",
+                    text(recorded),
+                    text(replayed)
+                )?;
+                if let Some((name, a, b)) = signal {
+                    write!(f, " (signal {name}: recorded {a}, replayed {b})")?;
+                }
+                Ok(())
+            }
+            Difference::Column { tick, column, recorded, replayed } => {
+                write!(f, "cycle {tick}: {column}: recorded {recorded}, replayed {replayed}")
+            }
+        }
+    }
+}
+
+/// The outcome of a replay that matched.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReplayReport {
+    /// Cycles replayed.
+    pub cycles: u64,
+    /// Frames fed in.
+    pub frames_read: u64,
+    /// Frames written and matched.
+    pub frames_written: u64,
+}
+
+/// Replays `rows` (a recording's cycle rows, in order) and `log` (its frames, in order) through
+/// `bridge`, whose transports are fresh [`ReplayBus`]es.
+pub fn replay(
+    bridge: &mut Bridge<ReplayBus>,
+    layout: &CycleLayout,
+    rows: &[Vec<f64>],
+    log: &[LoggedFrame],
+) -> Result<ReplayReport, Box<Difference>> {
+    let column = |name: &str| layout.column(name).expect("a fixed column");
+    let (c_tick, c_overran, c_parking, c_down, c_rx, c_tx, c_dropped) = (
+        column("tick"),
+        column("overran"),
+        column("parking_requested"),
+        column("down_mask"),
+        column("rx_count"),
+        column("tx_count"),
+        column("records_dropped"),
+    );
+    let (recorder, sink) = cycle_pool(layout.width(), 2);
+    bridge.set_cycle_recorder(recorder);
+    let mut next = 0usize;
+    let mut report = ReplayReport { cycles: 0, frames_read: 0, frames_written: 0 };
+    for row in rows {
+        let tick = row[c_tick] as u64;
+        if row[c_dropped] != 0.0 {
+            return Err(Box::new(Difference::Incomplete {
+                tick,
+                why: format!("{} records were dropped while recording", row[c_dropped]),
+            }));
+        }
+        let (rx, tx) = (row[c_rx] as usize, row[c_tx] as usize);
+        let Some(cycle) = log.get(next..next + rx + tx) else {
+            return Err(Box::new(Difference::Incomplete {
+                tick,
+                why: "bus.log ends before this cycle's frames".into(),
+            }));
+        };
+        next += rx + tx;
+        let down_mask = row[c_down] as u64;
+        for (bus, transport) in bridge.transports_mut().iter_mut().enumerate() {
+            transport.frames.extend(cycle[..rx].iter().filter(|f| f.bus == bus).map(|f| f.frame));
+            transport.down = down_mask >> bus & 1 == 1;
+            transport.health.state = BusState::from_code(row[FIXED_COLUMNS.len() + bus]);
+        }
+        if row[c_parking] != 0.0 {
+            bridge.begin_shutdown();
+        }
+        bridge.step(row[c_overran] != 0.0);
+        compare_frames(bridge, tick, &cycle[rx..])?;
+        let replayed = sink.rows.try_recv().expect("the replay's own row");
+        compare_row(layout, tick, row, &replayed)?;
+        let _ = sink.free.try_send(replayed);
+        report.cycles += 1;
+        report.frames_read += rx as u64;
+        report.frames_written += tx as u64;
+    }
+    Ok(report)
+}
+
+fn compare_frames(
+    bridge: &mut Bridge<ReplayBus>,
+    tick: u64,
+    recorded: &[LoggedFrame],
+) -> Result<(), Box<Difference>> {
+    let mut replayed: Vec<LoggedFrame> = Vec::new();
+    for (bus, transport) in bridge.transports_mut().iter_mut().enumerate() {
+        replayed.extend(transport.sent.drain(..).map(|frame| LoggedFrame { bus, frame }));
+    }
+    let map = bridge.map();
+    for want in recorded {
+        let at = replayed.iter().position(|got| got.bus == want.bus && got.frame.id() == want.frame.id());
+        let got = at.map(|i| replayed.remove(i));
+        if got.is_some_and(|got| got.frame == want.frame) {
+            continue;
+        }
+        let message = map.message_on(want.bus, want.frame.id());
+        let name =
+            message.map_or_else(|| format!("id {}", want.frame.id()), |m| map.messages[m].name.clone());
+        let signal = message.zip(got).and_then(|(m, got)| {
+            map.signals[map.messages[m].signals.clone()].iter().find_map(|s| {
+                let (a, b) = (s.codec.decode(want.frame.padded()), s.codec.decode(got.frame.padded()));
+                (a.to_bits() != b.to_bits()).then(|| (s.name.clone(), a, b))
+            })
+        });
+        return Err(Box::new(Difference::Frame {
+            tick,
+            message: name,
+            signal,
+            recorded: Some(want.frame),
+            replayed: got.map(|g| g.frame),
+        }));
+    }
+    match replayed.first() {
+        Some(extra) => Err(Box::new(Difference::Frame {
+            tick,
+            message: map
+                .message_on(extra.bus, extra.frame.id())
+                .map_or("?".into(), |m| map.messages[m].name.clone()),
+            signal: None,
+            recorded: None,
+            replayed: Some(extra.frame),
+        })),
+        None => Ok(()),
+    }
+}
+
+fn compare_row(
+    layout: &CycleLayout,
+    tick: u64,
+    recorded: &[f64],
+    replayed: &[f64],
+) -> Result<(), Box<Difference>> {
+    for ((name, a), b) in layout.columns.iter().zip(recorded).zip(replayed) {
+        if a.to_bits() != b.to_bits() && name != "records_dropped" {
+            return Err(Box::new(Difference::Column {
+                tick,
+                column: name.clone(),
+                recorded: *a,
+                replayed: *b,
+            }));
+        }
+    }
+    Ok(())
+}
