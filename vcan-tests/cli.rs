@@ -279,3 +279,51 @@ fn import_dbc_writes_a_profile_that_checks_and_export_dbc_writes_the_dbc_back() 
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn run_record_then_replay_matches_and_a_tampered_recording_is_refused() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-record-{}", std::process::id()));
+    let record = dir.to_str().unwrap();
+    let run = hilbridge(
+        &[
+            "run",
+            "--profile",
+            UTNRS,
+            "--vehicle",
+            "hw-profiles/vehicles/utnrs.toml",
+            "--bus",
+            "cab=virtual:cab",
+            "--bus",
+            "panel=virtual:panel",
+            "--bus",
+            "motion=virtual:motion",
+            "--duration-s",
+            "1",
+            "--record",
+            record,
+        ],
+        None,
+    );
+    assert!(run.status.success(), "{}", stderr(&run));
+    let replay = hilbridge(&["replay", record], None);
+    assert!(replay.status.success(), "{}{}", stdout(&replay), stderr(&replay));
+    assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
+
+    let cycles = dir.join("cycles.bin");
+    let mut bytes = std::fs::read(&cycles).unwrap();
+    let last = bytes.len() - 3;
+    bytes[last] ^= 0x10;
+    std::fs::write(&cycles, bytes).unwrap();
+    let tampered = hilbridge(&["replay", record], None);
+    assert_eq!(tampered.status.code(), Some(1), "{}", stdout(&tampered));
+    assert!(stdout(&tampered).starts_with("first difference: cycle "), "{}", stdout(&tampered));
+    let missing = hilbridge(&["replay", "hw-profiles"], None);
+    assert!(
+        stderr(&missing).contains(
+            "has no cycles.bin (hint: replay checks a directory written by `hilbridge run --record DIR`"
+        ),
+        "{}",
+        stderr(&missing)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -361,7 +361,7 @@ mod end_to_end {
     }
 
     impl Rig {
-        /// Starts the fake DAQ, the panel and `hilbridge run` (recording to a temp file when
+        /// Starts the fake DAQ, the panel and `hilbridge run` (recording to a temp directory when
         /// `record` is set).
         fn start(record: bool) -> Rig {
             let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
@@ -416,8 +416,8 @@ mod end_to_end {
                     }
                 })
             };
-            let record = record
-                .then(|| std::env::temp_dir().join(format!("hilbridge-e2e-{}.log", std::process::id())));
+            let record =
+                record.then(|| std::env::temp_dir().join(format!("hilbridge-e2e-{}", std::process::id())));
             let mut command = Command::new(env!("CARGO_BIN_EXE_hilbridge"));
             command
                 .args([
@@ -609,13 +609,28 @@ mod end_to_end {
     }
 
     #[test]
-    fn the_recording_is_candump_format_and_canplayer_replays_it() {
+    fn the_recording_replays_bit_for_bit_and_canplayer_replays_its_frames() {
         let rig = Rig::start(true);
         rig.wait_for("the bridge to arm", Duration::from_secs(30), |r| r.read("lamp.armed") == Some(1.0));
+        rig.set("helm.rudder", -15.0);
+        rig.set("throttle.main", 0.5);
         thread::sleep(Duration::from_secs(2));
+        rig.press("console.freeze");
+        thread::sleep(Duration::from_secs(1));
         let (status, _, record) = rig.terminate();
         assert!(status.success(), "exit status {status}");
-        replay_the_recording_with_canplayer(&record.expect("recording"));
+        let dir = record.expect("recording");
+        let replay = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+            .arg("replay")
+            .arg(&dir)
+            .current_dir(repo_path(""))
+            .output()
+            .unwrap();
+        let report = String::from_utf8_lossy(&replay.stdout);
+        assert!(replay.status.success(), "replay: {report}{}", String::from_utf8_lossy(&replay.stderr));
+        assert!(report.contains("every cycle row identical to the recording"), "{report}");
+        replay_the_recording_with_canplayer(&dir.join("bus.log"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// The recording is candump `-l` format: it parses line by line, holds the DAQ's and the
@@ -644,7 +659,6 @@ mod end_to_end {
             replayed += 1;
         }
         assert_eq!(replayed, panel_frames, "canplayer replayed every recorded panel frame");
-        std::fs::remove_file(record).unwrap();
     }
 
     fn run_cangen_flood_and_check_the_cycle_holds(rig: &Rig) {

@@ -69,14 +69,7 @@ pub(super) fn run(profile: &Path, vehicle: &Path, duration_s: f64, rate_hz: f64)
     println!(
         "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it"
     );
-    let names = map.buses.iter().map(|b| format!("virtual:{}", b.name)).collect();
-    let session = Session {
-        rate_hz,
-        iface_names: names,
-        record: None,
-        duration_s: Some(duration_s),
-        show_status: false,
-    };
+    let session = Session { rate_hz, record: None, duration_s: Some(duration_s), show_status: false };
     let bridge = session.execute(bridge)?;
     stop.store(true, Ordering::Relaxed);
     rig.join().map_err(|_| anyhow::anyhow!("the demo rig panicked"))?;

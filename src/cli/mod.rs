@@ -9,6 +9,7 @@ mod decode;
 mod demo;
 mod map;
 mod motion;
+mod replay;
 mod run;
 mod show;
 mod sim;
@@ -58,6 +59,9 @@ enum Command {
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
+    /// Re-run a recorded session (`run --record DIR`) offline and check it bit for bit, or
+    /// play its rig frames onto buses in real time (--onto).
+    Replay(replay::ReplayOptions),
 }
 
 #[derive(Debug, Subcommand)]
@@ -216,6 +220,7 @@ pub fn run() -> ExitCode {
             demo::run(&profile, &vehicle, duration_s, rate_hz)
         }
         Command::Run(options) => run::run(options),
+        Command::Replay(options) => replay::run(options),
     };
     match outcome {
         Ok(code) => code,

@@ -15,6 +15,7 @@ use anyhow::{Context, Result, bail};
 use hilbridge::cycle::pacing::{LiveStats, run_paced};
 use hilbridge::cycle::{Bridge, BridgeConfig, BridgeCounters, CycleReport, Lifecycle, TapRecord};
 use hilbridge::profile::ChannelMap;
+use hilbridge::record::{self, CycleLayout, SessionHeader};
 use hilbridge::sim::{Integrator, Submersible};
 use hilbridge::transport::reconnect::Reconnecting;
 use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
@@ -37,7 +38,8 @@ pub(super) struct RunOptions {
     /// Arm once the I/O check passes (for rigs without an arm switch).
     #[arg(long)]
     pub arm: bool,
-    /// Record every frame read and written to this file (candump -l format).
+    /// Record the session into this directory: bus.log (every frame read and written, candump
+    /// -l format) and cycles.bin (a row per cycle); `hilbridge replay DIR` re-runs it exactly.
     #[arg(long)]
     pub record: Option<PathBuf>,
     /// The integrator: rk4 or ab2.
@@ -51,7 +53,15 @@ pub(super) struct RunOptions {
     pub overrun_fault_streak: u32,
 }
 
-fn parse_integrator(text: &str) -> Result<Integrator, String> {
+/// The name `--integrator` takes for an integrator.
+pub(super) fn integrator_name(integrator: Integrator) -> &'static str {
+    match integrator {
+        Integrator::Rk4 => "rk4",
+        Integrator::AdamsBashforth2 => "ab2",
+    }
+}
+
+pub(super) fn parse_integrator(text: &str) -> Result<Integrator, String> {
     match text {
         "rk4" => Ok(Integrator::Rk4),
         "ab2" => Ok(Integrator::AdamsBashforth2),
@@ -79,15 +89,22 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
         overrun_fault_streak: options.overrun_fault_streak.max(1),
         ..BridgeConfig::default()
     };
-    let bridge = Bridge::new(map, sim, transports, config);
     let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
-    let session = Session {
-        rate_hz,
-        iface_names: names,
-        record: options.record,
-        duration_s: options.duration_s,
-        show_status: true,
-    };
+    let record = options.record.map(|dir| {
+        let header = SessionHeader {
+            profile: options.profile.display().to_string(),
+            vehicle: options.vehicle.display().to_string(),
+            rate_hz,
+            arm_on_start: options.arm,
+            integrator: integrator_name(options.integrator).to_owned(),
+            overrun_fault_streak: config.overrun_fault_streak,
+            interfaces: names.clone(),
+            layout: CycleLayout::new(&map),
+        };
+        (dir, header)
+    });
+    let bridge = Bridge::new(map, sim, transports, config);
+    let session = Session { rate_hz, record, duration_s: options.duration_s, show_status: true };
     let bridge = session.execute(bridge)?;
     print_summary(&bridge);
     Ok(ExitCode::SUCCESS)
@@ -125,8 +142,7 @@ fn bus_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<TransportSpec>> {
 /// One running bridge: the cycle thread, the cold side, and how it ends.
 pub(super) struct Session {
     pub rate_hz: f64,
-    pub iface_names: Vec<String>,
-    pub record: Option<PathBuf>,
+    pub record: Option<(PathBuf, SessionHeader)>,
     pub duration_s: Option<f64>,
     pub show_status: bool,
 }
@@ -150,11 +166,7 @@ impl Session {
         let stats = Arc::new(LiveStats::default());
         let snapshot: Arc<Mutex<Option<Snapshot>>> = Arc::new(Mutex::new(None));
         let recorder = match &self.record {
-            Some(path) => {
-                let (tap, records) = sync_channel(65_536);
-                bridge.set_tap(tap);
-                Some(spawn_recorder(path, records, self.iface_names.clone())?)
-            }
+            Some((dir, header)) => Some(start_recording(dir, header, &mut bridge)?),
             None => None,
         };
         let cycle = {
@@ -186,8 +198,10 @@ impl Session {
         self.wait_for_the_end(&stop, &stats, &snapshot, &message_names)?;
         let mut bridge = cycle.join().map_err(|_| anyhow::anyhow!("the cycle thread panicked"))?;
         bridge.close_tap();
-        if let Some(recorder) = recorder {
-            recorder.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))??;
+        bridge.close_cycle_recorder();
+        if let Some((frames, cycles)) = recorder {
+            frames.join().map_err(|_| anyhow::anyhow!("the frame recorder thread panicked"))??;
+            cycles.join().map_err(|_| anyhow::anyhow!("the cycle recorder thread panicked"))??;
         }
         Ok(bridge)
     }
@@ -302,6 +316,38 @@ fn print_summary<T: CanTransport>(bridge: &Bridge<T>) {
         c.records_dropped
     );
 }
+
+type Recorder = std::thread::JoinHandle<Result<()>>;
+
+/// Starts both recorders into `dir`: the frames to `bus.log`, the cycle rows to `cycles.bin`.
+fn start_recording<T: CanTransport>(
+    dir: &Path,
+    header: &SessionHeader,
+    bridge: &mut Bridge<T>,
+) -> Result<(Recorder, Recorder)> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (tap, records) = sync_channel(65_536);
+    bridge.set_tap(tap);
+    let frames = spawn_recorder(&dir.join("bus.log"), records, header.interfaces.clone())?;
+    let (recorder, sink) = record::cycle_pool(header.layout.width(), CYCLE_ROWS_IN_FLIGHT);
+    bridge.set_cycle_recorder(recorder);
+    let path = dir.join("cycles.bin");
+    let file = std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut out = BufWriter::new(file);
+    record::write_header(&mut out, header)?;
+    let cycles = std::thread::Builder::new().name("hilbridge-cycles".into()).spawn(move || {
+        for row in sink.rows.iter() {
+            record::write_row(&mut out, &row)?;
+            let _ = sink.free.try_send(row);
+        }
+        out.flush()?;
+        Ok(())
+    })?;
+    Ok((frames, cycles))
+}
+
+/// Cycle rows the cold side may fall behind by before rows are dropped (10 s at 100 Hz).
+const CYCLE_ROWS_IN_FLIGHT: usize = 1024;
 
 /// The recorder: candump `-l` lines, one per frame, on its own thread (the cold side).
 fn spawn_recorder(

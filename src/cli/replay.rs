@@ -1,0 +1,185 @@
+//! `hilbridge replay DIR`: a recorded session re-run offline as fast as it goes, every frame and
+//! cycle row checked bit for bit against the recording; `--onto NAME=TRANSPORT` instead plays
+//! the rig's recorded frames (a recording directory or any candump log) onto buses in real time.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+
+use hilbridge::candump;
+use hilbridge::cycle::{Bridge, BridgeConfig};
+use hilbridge::record::replay::{self, LoggedFrame, ReplayBus};
+use hilbridge::record::{self as record, SessionHeader};
+use hilbridge::sim::Submersible;
+use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
+
+/// Options of `hilbridge replay`.
+#[derive(Debug, clap::Args)]
+pub(super) struct ReplayOptions {
+    /// The recording directory (`run --record DIR`), or with --onto any candump log.
+    pub source: PathBuf,
+    /// The channel map (default: the one recorded in the header).
+    #[arg(long)]
+    pub profile: Option<PathBuf>,
+    /// The vehicle profile (default: the one recorded in the header).
+    #[arg(long)]
+    pub vehicle: Option<PathBuf>,
+    /// Play the recorded rig frames of interface NAME onto TRANSPORT in real time, NAME=TRANSPORT
+    /// (repeatable), instead of checking the recording.
+    #[arg(long)]
+    pub onto: Vec<String>,
+}
+
+pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
+    if !options.onto.is_empty() {
+        return play_onto(&options.source, &options.onto);
+    }
+    let dir = &options.source;
+    let cycles = dir.join("cycles.bin");
+    if !cycles.is_file() {
+        bail!(
+            "{} has no cycles.bin (hint: replay checks a directory written by `hilbridge run --record DIR`; to play a candump log onto a bus use --onto NAME=TRANSPORT)",
+            dir.display()
+        );
+    }
+    let file = std::fs::File::open(&cycles).with_context(|| format!("cannot open {}", cycles.display()))?;
+    let (header, rows) = record::read_cycles(&mut std::io::BufReader::new(file))?;
+    let profile = options.profile.unwrap_or_else(|| PathBuf::from(&header.profile));
+    let vehicle = options.vehicle.unwrap_or_else(|| PathBuf::from(&header.vehicle));
+    let log = read_log(&dir.join("bus.log"), &header)?;
+    let map = super::map::load(&profile)?;
+    if record::CycleLayout::new(&map) != header.layout {
+        bail!(
+            "{} does not give the recorded cycle layout (hint: replay with the profile the session ran with, {})",
+            profile.display(),
+            header.profile
+        );
+    }
+    let integrator = super::run::parse_integrator(&header.integrator).map_err(anyhow::Error::msg)?;
+    let sim = Submersible::new(hilbridge::vehicle::load(&vehicle)?, integrator)?;
+    let config = BridgeConfig {
+        rate_hz: header.rate_hz,
+        arm_on_start: header.arm_on_start,
+        overrun_fault_streak: header.overrun_fault_streak,
+        ..BridgeConfig::default()
+    };
+    let buses = map.buses.len();
+    let mut bridge = Bridge::new(map, sim, (0..buses).map(|_| ReplayBus::default()).collect(), config);
+    let started = Instant::now();
+    let outcome = replay::replay(&mut bridge, &header.layout, &rows, &log);
+    let wall = started.elapsed().as_secs_f64();
+    match outcome {
+        Ok(report) => {
+            let simulated = report.cycles as f64 / header.rate_hz;
+            println!(
+                "replayed {} cycles ({simulated:.1} s simulated) in {wall:.2} s, {:.0}× real time: {} frames read, {} frames written and every cycle row identical to the recording",
+                report.cycles,
+                simulated / wall.max(1e-9),
+                report.frames_read,
+                report.frames_written
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(difference) => {
+            println!("first difference: {difference}");
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
+/// The frames of `bus.log`, each with its logical bus (by the recorded interface names); a line
+/// that does not parse stops the replay (it would not be exact), naming the line.
+fn read_log(path: &Path, header: &SessionHeader) -> Result<Vec<LoggedFrame>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut frames = Vec::new();
+    for (index, line) in text.lines().enumerate() {
+        let at = || format!("{}:{}", path.display(), index + 1);
+        let Some(parsed) = candump::parse_line(line).with_context(at)? else { continue };
+        let bus =
+            header.interfaces.iter().position(|name| Some(name.as_str()) == parsed.iface).with_context(
+                || {
+                    format!(
+                        "{}: interface {:?} is not one the session ran on ({})",
+                        at(),
+                        parsed.iface,
+                        header.interfaces.join(", ")
+                    )
+                },
+            )?;
+        frames.push(LoggedFrame { bus, frame: parsed.frame });
+    }
+    Ok(frames)
+}
+
+/// Plays the frames of a log onto transports at the pace of their timestamps. From a recording
+/// directory only the rig's frames go out (what the bridge wrote is left out); from a plain
+/// candump log every frame of the named interfaces. Lines that do not parse are reported with
+/// their number and skipped.
+fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
+    let mut targets = Vec::new();
+    for pair in onto {
+        let (name, spec) = pair.split_once('=').with_context(|| {
+            format!("--onto '{pair}' is not NAME=TRANSPORT (hint: vcan0=socketcan:vcan1)")
+        })?;
+        let spec = TransportSpec::parse(spec)?;
+        targets
+            .push((name.to_owned(), AnyTransport::open(&spec).with_context(|| format!("opening {spec}"))?));
+    }
+    let (log_path, rig_only) =
+        if source.is_dir() { (source.join("bus.log"), true) } else { (source.to_path_buf(), false) };
+    let rows = if rig_only {
+        let file = std::fs::File::open(source.join("cycles.bin"))?;
+        Some(record::read_cycles(&mut std::io::BufReader::new(file))?)
+    } else {
+        None
+    };
+    let text =
+        std::fs::read_to_string(&log_path).with_context(|| format!("cannot read {}", log_path.display()))?;
+    let rig_lines = rig_line_numbers(rows.as_ref(), text.lines().count());
+    let (mut first, started, mut sent, mut skipped) = (None::<f64>, Instant::now(), 0u64, 0u64);
+    for (index, line) in text.lines().enumerate() {
+        let parsed = match candump::parse_line(line) {
+            Ok(Some(parsed)) => parsed,
+            Ok(None) => continue,
+            Err(error) => {
+                eprintln!("{}:{}: {error}; skipped", log_path.display(), index + 1);
+                skipped += 1;
+                continue;
+            }
+        };
+        if !rig_lines.as_ref().is_none_or(|rig| rig[index]) {
+            continue;
+        }
+        let Some((_, transport)) = targets.iter_mut().find(|(name, _)| Some(name.as_str()) == parsed.iface)
+        else {
+            continue;
+        };
+        if let Some(at) = parsed.timestamp.map(|t| t.as_secs_f64()) {
+            let offset = at - *first.get_or_insert(at);
+            let due = started + Duration::from_secs_f64(offset.max(0.0));
+            std::thread::sleep(due.saturating_duration_since(Instant::now()));
+        }
+        transport.try_send(&parsed.frame)?;
+        sent += 1;
+    }
+    println!(
+        "played {sent} frames in {:.2} s ({skipped} unreadable lines skipped)",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Which lines of a recording's bus.log hold frames the rig sent (each cycle's first rx_count).
+fn rig_line_numbers(recording: Option<&(SessionHeader, Vec<Vec<f64>>)>, lines: usize) -> Option<Vec<bool>> {
+    let (header, rows) = recording?;
+    let (rx, tx) = (header.layout.column("rx_count")?, header.layout.column("tx_count")?);
+    let mut rig = Vec::with_capacity(lines);
+    for row in rows {
+        rig.extend(std::iter::repeat_n(true, row[rx] as usize));
+        rig.extend(std::iter::repeat_n(false, row[tx] as usize));
+    }
+    rig.resize(lines, false);
+    Some(rig)
+}
