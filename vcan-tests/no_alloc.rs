@@ -1,7 +1,7 @@
 //! The hot paths allocate nothing once running: a counting global allocator (this test binary's
 //! own) watches the simulation step under both integrators, the instruments and cues, the codec
-//! decoding a frame, the whole bridge cycle (read → update → write) once started, and the
-//! virtual bus passing frames.
+//! decoding a frame, the whole bridge cycle (read → update → write) once started, with and
+//! without the frame tap and the cycle recorder, and the virtual bus passing frames.
 
 use std::path::PathBuf;
 
@@ -90,6 +90,24 @@ fn hot_paths_allocate_nothing() {
         }
     });
     assert_eq!(count, 0, "bridge cycle: {count} allocations in 2,000 cycles");
+
+    let layout = hilbridge::record::CycleLayout::new(&map);
+    let (tap, taps) = std::sync::mpsc::sync_channel(4096);
+    bridge.set_tap(tap);
+    let (recorder, sink) = hilbridge::record::cycle_pool(layout.width(), 16);
+    bridge.set_cycle_recorder(recorder);
+    let count = allocations_during(|| {
+        for _ in 0..2000 {
+            cycle(&mut bridge, &mut daq);
+            for record in taps.try_iter() {
+                std::hint::black_box(record);
+            }
+            while let Ok(row) = sink.rows.try_recv() {
+                sink.free.send(row).unwrap();
+            }
+        }
+    });
+    assert_eq!(count, 0, "bridge cycle while recording: {count} allocations in 2,000 cycles");
 
     let bus = VirtualBus::new(64);
     let (mut a, mut b) = (bus.attach(), bus.attach());
