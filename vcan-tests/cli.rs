@@ -281,7 +281,7 @@ fn import_dbc_writes_a_profile_that_checks_and_export_dbc_writes_the_dbc_back() 
 }
 
 #[test]
-fn run_record_then_replay_matches_and_a_tampered_recording_is_refused() {
+fn run_record_then_replay_matches_plot_draws_it_and_a_tampered_recording_is_refused() {
     let dir = std::env::temp_dir().join(format!("hilbridge-cli-record-{}", std::process::id()));
     let record = dir.to_str().unwrap();
     let run = hilbridge(
@@ -308,6 +308,40 @@ fn run_record_then_replay_matches_and_a_tampered_recording_is_refused() {
     let replay = hilbridge(&["replay", record], None);
     assert!(replay.status.success(), "{}{}", stdout(&replay), stderr(&replay));
     assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
+
+    let chart = dir.join("chart.svg");
+    let plot = hilbridge(
+        &[
+            "plot",
+            record,
+            "--channels",
+            "output.instrument.depth,axis.motion.pitch,lifecycle",
+            "-o",
+            chart.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(plot.status.success(), "{}", stderr(&plot));
+    let svg = std::fs::read_to_string(&chart).unwrap();
+    for channel in ["output.instrument.depth", "axis.motion.pitch", "lifecycle"] {
+        assert!(svg.contains(channel), "the chart names {channel}");
+    }
+    let log = dir.join("bus.log");
+    let plot = hilbridge(
+        &[
+            "plot",
+            log.to_str().unwrap(),
+            "--profile",
+            UTNRS,
+            "--channels",
+            "instrument.depth,motion.pitch",
+            "-o",
+            chart.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(plot.status.success(), "{}", stderr(&plot));
+    assert!(std::fs::read_to_string(&chart).unwrap().contains("instrument.depth"));
 
     let cycles = dir.join("cycles.bin");
     let mut bytes = std::fs::read(&cycles).unwrap();

@@ -9,6 +9,7 @@ mod decode;
 mod demo;
 mod map;
 mod motion;
+mod plot;
 mod replay;
 mod run;
 mod show;
@@ -62,6 +63,8 @@ enum Command {
     /// Re-run a recorded session (`run --record DIR`) offline and check it bit for bit, or
     /// play its rig frames onto buses in real time (--onto).
     Replay(replay::ReplayOptions),
+    /// A strip chart of chosen channels from a recording, a sim CSV or a decoded candump log.
+    Plot(plot::PlotOptions),
 }
 
 #[derive(Debug, Subcommand)]
@@ -221,6 +224,7 @@ pub fn run() -> ExitCode {
         }
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),
+        Command::Plot(options) => plot::run(options),
     };
     match outcome {
         Ok(code) => code,

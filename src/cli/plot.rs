@@ -1,0 +1,197 @@
+//! `hilbridge plot SOURCE --channels a,b,c [-o chart.svg]`: a strip chart like the seeds'
+//! eight-channel recorder, from a recording directory (`cycles.bin` columns), a `sim run` CSV,
+//! or a candump log decoded through a profile (roles, quantities or `message.signal`).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+
+use hilbridge::candump;
+use hilbridge::chart::{self, Channel};
+use hilbridge::profile::{ChannelMap, Lookup};
+use hilbridge::record;
+
+/// Options of `hilbridge plot`.
+#[derive(Debug, clap::Args)]
+pub(super) struct PlotOptions {
+    /// A recording directory, a `sim run` CSV, or a candump log (with --profile).
+    pub source: PathBuf,
+    /// The channels, comma-separated: column names (directory, CSV) or roles, quantities and
+    /// message.signal names (log).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub channels: Vec<String>,
+    /// The profile that decodes a candump log.
+    #[arg(long)]
+    pub profile: Option<PathBuf>,
+    /// The chart (SVG).
+    #[arg(short, long, default_value = "chart.svg")]
+    pub output: PathBuf,
+}
+
+/// Samples on a shared time axis, one series per channel.
+struct Series {
+    time_s: Vec<f64>,
+    values: Vec<Vec<f64>>,
+    units: Vec<String>,
+}
+
+pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
+    if options.output.extension().is_some_and(|e| e != "svg") {
+        bail!(
+            "{}: only SVG charts are written (hint: -o chart.svg; rsvg-convert or a browser turns it into PNG)",
+            options.output.display()
+        );
+    }
+    let series = if options.source.join("cycles.bin").is_file() {
+        from_recording(&options.source, &options.channels)?
+    } else if options.source.extension().is_some_and(|e| e == "csv") {
+        from_csv(&options.source, &options.channels)?
+    } else {
+        let profile = options.profile.as_ref().with_context(|| {
+            format!("{} is a candump log: it needs --profile to decode it (hint: --profile hw-profiles/utnrs-cab.toml)", options.source.display())
+        })?;
+        from_log(&options.source, &super::map::load(profile)?, &options.channels)?
+    };
+    let channels: Vec<Channel> = options
+        .channels
+        .iter()
+        .zip(&series.values)
+        .zip(&series.units)
+        .map(|((name, samples), unit)| Channel { name, unit, samples })
+        .collect();
+    let svg = chart::strip_chart_svg(&options.source.display().to_string(), &series.time_s, &channels)?;
+    std::fs::write(&options.output, svg)
+        .with_context(|| format!("cannot write {}", options.output.display()))?;
+    println!("{}: {} channels, {} samples", options.output.display(), channels.len(), series.time_s.len());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn unknown(name: &str, known: &[String]) -> anyhow::Error {
+    let near: Vec<&str> = known
+        .iter()
+        .filter(|k| k.contains(name) || name.contains(k.as_str()))
+        .map(String::as_str)
+        .take(6)
+        .collect();
+    let hint = if near.is_empty() {
+        known.iter().take(12).map(String::as_str).collect::<Vec<_>>().join(", ")
+    } else {
+        near.join(", ")
+    };
+    anyhow::anyhow!("no channel '{name}' (hint: {hint})")
+}
+
+fn from_recording(dir: &Path, names: &[String]) -> Result<Series> {
+    let file = std::fs::File::open(dir.join("cycles.bin"))?;
+    let (header, rows) = record::read_cycles(&mut std::io::BufReader::new(file))?;
+    let columns = &header.layout.columns;
+    let at: Vec<usize> = names
+        .iter()
+        .map(|n| columns.iter().position(|c| c == n).ok_or_else(|| unknown(n, columns)))
+        .collect::<Result<_>>()?;
+    let tick = header.layout.column("tick").expect("a fixed column");
+    Ok(Series {
+        time_s: rows.iter().map(|r| r[tick] / header.rate_hz).collect(),
+        values: at.iter().map(|&c| rows.iter().map(|r| r[c]).collect()).collect(),
+        units: names.iter().map(|_| String::new()).collect(),
+    })
+}
+
+fn from_csv(path: &Path, names: &[String]) -> Result<Series> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines();
+    let columns: Vec<String> = lines.next().unwrap_or_default().split(',').map(str::to_owned).collect();
+    let at: Vec<usize> = names
+        .iter()
+        .map(|n| columns.iter().position(|c| c == n).ok_or_else(|| unknown(n, &columns)))
+        .collect::<Result<_>>()?;
+    let mut series = Series {
+        time_s: Vec::new(),
+        values: vec![Vec::new(); at.len()],
+        units: vec![String::new(); at.len()],
+    };
+    for (index, line) in lines.enumerate() {
+        let fields: Vec<f64> = line.split(',').map(|f| f.trim().parse().unwrap_or(f64::NAN)).collect();
+        let Some(&time) = fields.first() else { continue };
+        if fields.len() != columns.len() {
+            eprintln!(
+                "{}:{}: {} fields, not {}; skipped",
+                path.display(),
+                index + 2,
+                fields.len(),
+                columns.len()
+            );
+            continue;
+        }
+        series.time_s.push(time);
+        for (values, &c) in series.values.iter_mut().zip(&at) {
+            values.push(fields[c]);
+        }
+    }
+    Ok(series)
+}
+
+/// A channel of a log: which message and signal carries it, and how to read it.
+struct LogChannel {
+    message: usize,
+    signal: usize,
+    channel: Option<hilbridge::profile::Channel>,
+    unit: String,
+}
+
+fn log_channel(map: &ChannelMap, name: &str) -> Result<LogChannel> {
+    for (index, signal) in map.signals.iter().enumerate() {
+        let full = format!("{}.{}", map.messages[signal.message].name, signal.name);
+        let role = signal.channel.map(|c| map.role_of(c).spec());
+        if full == name || role.is_some_and(|r| r.name == name) {
+            let unit = role.map_or(signal.unit.clone(), |r| r.unit.to_owned());
+            let channel = if full == name { None } else { signal.channel };
+            return Ok(LogChannel { message: signal.message, signal: index, channel, unit });
+        }
+    }
+    let known: Vec<String> =
+        map.signals.iter().filter_map(|s| s.channel.map(|c| map.role_of(c).spec().name.to_owned())).collect();
+    Err(unknown(name, &known))
+}
+
+fn from_log(path: &Path, map: &ChannelMap, names: &[String]) -> Result<Series> {
+    let channels: Vec<LogChannel> = names.iter().map(|n| log_channel(map, n)).collect::<Result<_>>()?;
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut series = Series {
+        time_s: Vec::new(),
+        values: vec![Vec::new(); channels.len()],
+        units: channels.iter().map(|c| c.unit.clone()).collect(),
+    };
+    let mut current: Vec<f64> = channels.iter().map(|_| f64::NAN).collect();
+    let (mut first, mut unreadable) = (None::<f64>, 0);
+    for (index, line) in text.lines().enumerate() {
+        let record = match candump::parse_line(line) {
+            Ok(Some(record)) => record,
+            Ok(None) => continue,
+            Err(error) => {
+                eprintln!("{}:{}: {error}; skipped", path.display(), index + 1);
+                unreadable += 1;
+                continue;
+            }
+        };
+        let Lookup::Found(message) = map.find(None, record.frame.id()) else { continue };
+        let mut touched = false;
+        for (value, channel) in current.iter_mut().zip(&channels).filter(|(_, c)| c.message == message) {
+            let physical = map.signals[channel.signal].codec.decode(record.frame.padded());
+            *value = channel.channel.map_or(physical, |c| map.engineering_value(c, physical));
+            touched = true;
+        }
+        if touched {
+            let at = record.timestamp.map_or(series.time_s.len() as f64, |t| t.as_secs_f64());
+            series.time_s.push(at - *first.get_or_insert(at));
+            for (values, value) in series.values.iter_mut().zip(&current) {
+                values.push(*value);
+            }
+        }
+    }
+    if unreadable > 0 {
+        eprintln!("{unreadable} unreadable line(s) skipped");
+    }
+    Ok(series)
+}
