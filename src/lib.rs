@@ -30,6 +30,7 @@ pub mod cueing;
 pub mod cycle;
 pub mod dbc;
 pub mod frame;
+pub mod monitor;
 pub mod profile;
 pub mod record;
 pub mod scenario;

@@ -52,25 +52,48 @@ const PANEL: &[(&str, &str)] = &[
     ("status.mode", "mode"),
 ];
 
-pub(super) fn run(profile: &Path, vehicle: &Path, duration_s: f64, rate_hz: f64) -> Result<ExitCode> {
+pub(super) fn run(
+    profile: &Path,
+    vehicle: &Path,
+    duration_s: f64,
+    rate_hz: f64,
+    monitor: bool,
+) -> Result<ExitCode> {
     let map = super::map::load(profile)?;
     let vehicle = hilbridge::vehicle::load(vehicle)?;
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
     let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let rig_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+    let monitor_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let sim = Submersible::new(vehicle, Integrator::Rk4)?;
     let bridge =
         Bridge::new(map.clone(), sim, bridge_ports, BridgeConfig { rate_hz, ..BridgeConfig::default() });
     let stop = Arc::new(AtomicBool::new(false));
     let rig = {
         let (map, stop) = (map.clone(), stop.clone());
-        std::thread::Builder::new().name("demo-rig".into()).spawn(move || play_rig(&map, rig_ports, &stop))?
+        let print = !monitor;
+        std::thread::Builder::new()
+            .name("demo-rig".into())
+            .spawn(move || play_rig(&map, rig_ports, &stop, print))?
     };
-    println!(
-        "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it"
-    );
+    if !monitor {
+        println!(
+            "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it"
+        );
+    }
     let session = Session { rate_hz, record: None, duration_s: Some(duration_s), show_status: false };
-    let bridge = session.execute(bridge)?;
+    let bridge = if monitor {
+        let cycle =
+            std::thread::Builder::new().name("demo-bridge".into()).spawn(move || session.execute(bridge))?;
+        if super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)))? {
+            // SAFETY: kill(2) on our own process id, to end the session as SIGTERM does.
+            unsafe { libc::kill(std::process::id() as i32, libc::SIGTERM) };
+        }
+        cycle.join().map_err(|_| anyhow::anyhow!("the demo bridge panicked"))??
+    } else {
+        drop(monitor_ports);
+        session.execute(bridge)?
+    };
     stop.store(true, Ordering::Relaxed);
     rig.join().map_err(|_| anyhow::anyhow!("the demo rig panicked"))?;
     let c = bridge.counters();
@@ -86,7 +109,7 @@ pub(super) fn run(profile: &Path, vehicle: &Path, duration_s: f64, rate_hz: f64)
 }
 
 /// The console (DAQ frames every 20 ms, per the script) and the panel (decode and print).
-fn play_rig(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool) {
+fn play_rig(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, print: bool) {
     let started = Instant::now();
     let mut panel: HashMap<&'static str, f64> = HashMap::new();
     let mut next_print = 1.0;
@@ -104,7 +127,7 @@ fn play_rig(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool) {
                 read_panel(map, bus, &received.frame, &mut panel);
             }
         }
-        if t >= next_print {
+        if print && t >= next_print {
             print_panel(t, &panel);
             next_print += 1.0;
         }

@@ -8,6 +8,7 @@ mod bus;
 mod decode;
 mod demo;
 mod map;
+mod monitor;
 mod motion;
 mod plot;
 mod replay;
@@ -57,6 +58,9 @@ enum Command {
         /// Cycle rate.
         #[arg(long, default_value_t = 100.0)]
         rate_hz: f64,
+        /// Show the bus monitor instead of the panel lines (q quits the demo).
+        #[arg(long)]
+        monitor: bool,
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
@@ -65,6 +69,15 @@ enum Command {
     Replay(replay::ReplayOptions),
     /// A strip chart of chosen channels from a recording, a sim CSV or a decoded candump log.
     Plot(plot::PlotOptions),
+    /// Watch live buses in the terminal: every channel decoded, periods, stale flags, errors.
+    Monitor {
+        /// The channel map.
+        #[arg(long)]
+        profile: PathBuf,
+        /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
+        #[arg(long = "bus", required = true)]
+        buses: Vec<String>,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -219,12 +232,13 @@ pub fn run() -> ExitCode {
         Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg }) => {
             motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
         }
-        Command::Demo { profile, vehicle, duration_s, rate_hz } => {
-            demo::run(&profile, &vehicle, duration_s, rate_hz)
+        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor } => {
+            demo::run(&profile, &vehicle, duration_s, rate_hz, monitor)
         }
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),
         Command::Plot(options) => plot::run(options),
+        Command::Monitor { profile, buses } => monitor::run(&profile, &buses),
     };
     match outcome {
         Ok(code) => code,

@@ -111,7 +111,7 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
 }
 
 /// The transport of every logical bus, from `--bus NAME=TRANSPORT`.
-fn bus_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<TransportSpec>> {
+pub(super) fn bus_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<TransportSpec>> {
     let mut specs: Vec<Option<TransportSpec>> = vec![None; map.buses.len()];
     for pair in given {
         let (name, transport) = pair

@@ -1,0 +1,129 @@
+//! `hilbridge monitor --profile P --bus NAME=TRANSPORT...`: the bus monitor in the terminal
+//! (ratatui), on live buses or on the demo's (`demo --monitor`). Keys: q or Esc quits, space
+//! pauses the shown values, `/` starts a filter (Enter ends it, Backspace edits it).
+
+use std::io::IsTerminal;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
+
+use hilbridge::monitor::Monitor;
+use hilbridge::profile::ChannelMap;
+use hilbridge::transport::{AnyTransport, CanTransport};
+
+/// How often the screen is redrawn.
+const REFRESH: Duration = Duration::from_millis(100);
+/// How often the buses are read and the keyboard polled between redraws.
+const POLL: Duration = Duration::from_millis(2);
+/// Frames read per bus per poll, at most (a flood must not freeze the screen).
+const MAX_FRAMES_PER_POLL: usize = 10_000;
+
+pub(super) fn run(profile: &Path, buses: &[String]) -> Result<ExitCode> {
+    let map = super::map::load(profile)?;
+    let specs = super::run::bus_specs(&map, buses)?;
+    let mut transports = Vec::new();
+    for spec in &specs {
+        transports.push(AnyTransport::open(spec).with_context(|| format!("opening {spec}"))?);
+    }
+    watch(map, transports, None)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the monitor until q/Esc, or until `until` has passed; returns true when the user quit.
+pub(super) fn watch<T: CanTransport>(
+    map: ChannelMap,
+    mut transports: Vec<T>,
+    until: Option<Duration>,
+) -> Result<bool> {
+    if !std::io::stdout().is_terminal() {
+        bail!(
+            "the monitor draws on a terminal (hint: run it in one; `map decode` reads candump output in a pipe)"
+        );
+    }
+    let mut monitor = Monitor::new(map);
+    let mut terminal = ratatui::try_init()?;
+    let started = Instant::now();
+    let mut filtering = false;
+    let outcome = loop {
+        let now = started.elapsed().as_secs_f64();
+        if let Err(error) = terminal.draw(|screen| monitor.draw(screen, now)) {
+            break Err(error.into());
+        }
+        if until.is_some_and(|limit| started.elapsed() >= limit) {
+            break Ok(false);
+        }
+        match read_until_redraw(&mut monitor, &mut transports, started, &mut filtering) {
+            Ok(true) => break Ok(true),
+            Ok(false) => {}
+            Err(error) => break Err(error),
+        }
+    };
+    ratatui::restore();
+    outcome
+}
+
+/// Reads the buses every [`POLL`] until the next redraw (frames timed on arrival, or by the
+/// kernel's receive timestamp when the transport has one) and handles the keys; true when the
+/// user quit.
+fn read_until_redraw<T: CanTransport>(
+    monitor: &mut Monitor,
+    transports: &mut [T],
+    started: Instant,
+    filtering: &mut bool,
+) -> Result<bool> {
+    let epoch_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+        .saturating_sub(started.elapsed().as_nanos() as u64);
+    let redraw = Instant::now() + REFRESH;
+    while Instant::now() < redraw {
+        for (bus, transport) in transports.iter_mut().enumerate() {
+            for _ in 0..MAX_FRAMES_PER_POLL {
+                match transport.try_recv() {
+                    Ok(Some(received)) => {
+                        let at = received.timestamp_ns.map_or_else(
+                            || started.elapsed().as_secs_f64(),
+                            |ns| ns.saturating_sub(epoch_ns) as f64 / 1e9,
+                        );
+                        monitor.ingest(bus, &received.frame, at);
+                    }
+                    Ok(None) | Err(_) => break,
+                }
+            }
+            monitor.set_health(bus, transport.health());
+        }
+        if key(monitor, filtering)? {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
+
+/// Handles a key pressed within one poll; true when the user quit.
+fn key(monitor: &mut Monitor, filtering: &mut bool) -> Result<bool> {
+    if !event::poll(POLL)? {
+        return Ok(false);
+    }
+    let Event::Key(key) = event::read()? else { return Ok(false) };
+    if key.kind != KeyEventKind::Press {
+        return Ok(false);
+    }
+    match (key.code, *filtering) {
+        (KeyCode::Enter | KeyCode::Esc, true) => *filtering = false,
+        (KeyCode::Backspace, true) => {
+            monitor.filter.pop();
+        }
+        (KeyCode::Char(c), true) => monitor.filter.push(c),
+        (KeyCode::Char('q') | KeyCode::Esc, false) => return Ok(true),
+        (KeyCode::Char(' '), false) => monitor.paused = !monitor.paused,
+        (KeyCode::Char('/'), false) => {
+            *filtering = true;
+            monitor.filter.clear();
+        }
+        _ => {}
+    }
+    Ok(false)
+}

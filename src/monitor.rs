@@ -1,0 +1,268 @@
+//! The bus monitor's state and screen, in the spirit of `cantools monitor`: every message of the
+//! channel map with its measured period against the expected one and a stale flag, every signal
+//! decoded with its unit (and, when mapped, the engineering value of its role) and a bar over its
+//! range, the simulation mode from the bridge's status frame, and error frames counted by cause
+//! per bus. A text filter and a pause. Pure: frames and times come in, a ratatui frame is drawn;
+//! the terminal loop lives in the CLI, so tests render known states on ratatui's TestBackend.
+
+use ratatui::Frame as Screen;
+use ratatui::layout::{Constraint, Layout};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Borders, Paragraph, Row, Table};
+
+use crate::frame::Frame;
+use crate::profile::{ChannelMap, Direction};
+use crate::transport::{ErrorClass, ErrorCounts, Health};
+
+/// Weight of the newest inter-arrival time in the measured period.
+const PERIOD_SMOOTHING: f64 = 0.2;
+/// A to_rig message is stale after this many periods without it.
+const STALE_PERIODS: f64 = 3.0;
+/// Characters of a value bar.
+const BAR_WIDTH: usize = 12;
+
+/// What the monitor knows of one message.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Watch {
+    last: Option<Frame>,
+    last_seen_s: Option<f64>,
+    count: u64,
+    period_s: Option<f64>,
+}
+
+/// The monitor: the map, what each message last carried, and the counters.
+#[derive(Debug)]
+pub struct Monitor {
+    map: ChannelMap,
+    watches: Vec<Watch>,
+    health: Vec<Health>,
+    unknown: u64,
+    /// Only messages and signals whose name contains this are shown.
+    pub filter: String,
+    /// While paused, frames are counted but the shown values do not change.
+    pub paused: bool,
+}
+
+impl Monitor {
+    /// A monitor of `map`'s messages, nothing seen yet.
+    pub fn new(map: ChannelMap) -> Monitor {
+        let watches = vec![Watch::default(); map.messages.len()];
+        let health = vec![Health::default(); map.buses.len()];
+        Monitor { map, watches, health, unknown: 0, filter: String::new(), paused: false }
+    }
+
+    /// A frame seen on logical bus `bus` at `now_s`.
+    pub fn ingest(&mut self, bus: usize, frame: &Frame, now_s: f64) {
+        let Some(message) = self.map.message_on(bus, frame.id()) else {
+            self.unknown += 1;
+            return;
+        };
+        let watch = &mut self.watches[message];
+        if let Some(before) = watch.last_seen_s {
+            let gap = (now_s - before).max(0.0);
+            watch.period_s = Some(watch.period_s.map_or(gap, |p| p + PERIOD_SMOOTHING * (gap - p)));
+        }
+        watch.count += 1;
+        watch.last_seen_s = Some(now_s);
+        if !self.paused {
+            watch.last = Some(*frame);
+        }
+    }
+
+    /// The transport counters of bus `bus` (error frames by class).
+    pub fn set_health(&mut self, bus: usize, health: Health) {
+        if let Some(slot) = self.health.get_mut(bus) {
+            *slot = health;
+        }
+    }
+
+    /// True when `message` has not been seen within its timeout (from_rig) or three periods
+    /// (to_rig), or never.
+    pub fn is_stale(&self, message: usize, now_s: f64) -> bool {
+        let spec = &self.map.messages[message];
+        let limit_s = match spec.direction {
+            Direction::FromRig => spec.timeout_ms.map(|t| f64::from(t) / 1000.0),
+            Direction::ToRig => spec.period_ms.map(|p| STALE_PERIODS * f64::from(p) / 1000.0),
+        };
+        match (self.watches[message].last_seen_s, limit_s) {
+            (None, _) => true,
+            (Some(seen), Some(limit)) => now_s - seen > limit,
+            (Some(_), None) => false,
+        }
+    }
+
+    fn shown(&self, name: &str) -> bool {
+        self.filter.is_empty() || name.contains(self.filter.as_str())
+    }
+
+    /// The mode the bridge's status frame last reported, if one was seen.
+    fn mode(&self) -> Option<&'static str> {
+        let (message, signal) = self.map.signals.iter().enumerate().find_map(|(index, s)| {
+            s.channel
+                .filter(|&c| self.map.role_of(c).spec().name == "status.mode")
+                .map(|_| (s.message, index))
+        })?;
+        let frame = self.watches[message].last?;
+        let value = self.map.signals[signal].codec.decode(frame.padded());
+        Some(match value as u8 {
+            0 => "normal",
+            1 => "sink/freeze",
+            2 => "zero",
+            _ => "?",
+        })
+    }
+
+    /// Draws the whole screen as of `now_s`.
+    pub fn draw(&self, screen: &mut Screen, now_s: f64) {
+        let [top, table, bottom] = Layout::vertical([
+            Constraint::Length(1),
+            Constraint::Min(3),
+            Constraint::Length(1 + self.health.len() as u16),
+        ])
+        .areas(screen.area());
+        screen.render_widget(Paragraph::new(self.title_line()), top);
+        let rows = self.rows(now_s);
+        let widths = [
+            Constraint::Length(28),
+            Constraint::Length(24),
+            Constraint::Length(BAR_WIDTH as u16 + 2),
+            Constraint::Min(20),
+        ];
+        let header = Row::new(["message / signal", "value", "range", "role / period"])
+            .style(Style::default().add_modifier(Modifier::BOLD));
+        screen.render_widget(
+            Table::new(rows, widths).header(header).block(Block::default().borders(Borders::TOP)),
+            table,
+        );
+        screen.render_widget(Paragraph::new(self.error_lines()), bottom);
+    }
+
+    fn title_line(&self) -> Line<'static> {
+        let mode = self.mode().map_or("mode: no status frame".to_owned(), |m| format!("mode: {m}"));
+        let mut spans = vec![
+            Span::styled(
+                format!("hilbridge monitor: {}", self.map.name),
+                Style::default().add_modifier(Modifier::BOLD),
+            ),
+            Span::raw(format!("  {mode}  unknown ids: {}", self.unknown)),
+        ];
+        if self.paused {
+            spans.push(Span::styled("  PAUSED", Style::default().fg(Color::Yellow)));
+        }
+        if !self.filter.is_empty() {
+            spans.push(Span::raw(format!("  filter: {}", self.filter)));
+        }
+        spans.push(Span::raw("  (q quit, space pause, / filter)"));
+        Line::from(spans)
+    }
+
+    fn rows(&self, now_s: f64) -> Vec<Row<'static>> {
+        let mut rows = Vec::new();
+        for (index, spec) in self.map.messages.iter().enumerate() {
+            let signals = &self.map.signals[spec.signals.clone()];
+            let message_shown = self.shown(&spec.name);
+            if !message_shown && !signals.iter().any(|s| self.shown(&s.name)) {
+                continue;
+            }
+            rows.push(self.message_row(index, now_s));
+            let watch = &self.watches[index];
+            for (position, signal) in signals.iter().enumerate() {
+                if !message_shown && !self.shown(&signal.name) {
+                    continue;
+                }
+                let present = watch.last.is_some_and(|f| self.map.is_present(index, position, f.padded()));
+                rows.push(self.signal_row(signal, watch.last.filter(|_| present)));
+            }
+        }
+        rows
+    }
+
+    fn message_row(&self, message: usize, now_s: f64) -> Row<'static> {
+        let spec = &self.map.messages[message];
+        let watch = &self.watches[message];
+        let expected = spec.period_ms.or(spec.timeout_ms).map_or("-".to_owned(), |ms| format!("{ms} ms"));
+        let measured = watch.period_s.map_or("-".to_owned(), |p| format!("{:.1} ms", p * 1000.0));
+        let stale = self.is_stale(message, now_s);
+        let bus = &self.map.buses[spec.bus].name;
+        let style = if stale {
+            Style::default().fg(Color::Red)
+        } else {
+            Style::default().add_modifier(Modifier::BOLD)
+        };
+        Row::new(vec![
+            format!("{} ({bus} {})", spec.name, spec.id),
+            format!("{} frames", watch.count),
+            if stale { "STALE".to_owned() } else { String::new() },
+            format!("period {measured} (expected {expected})"),
+        ])
+        .style(style)
+    }
+
+    fn signal_row(&self, signal: &crate::profile::Signal, frame: Option<Frame>) -> Row<'static> {
+        let Some(frame) = frame else {
+            return Row::new(vec![
+                format!("  {}", signal.name),
+                "-".to_owned(),
+                String::new(),
+                String::new(),
+            ]);
+        };
+        let physical = signal.codec.decode(frame.padded());
+        let label = signal.label(physical).map_or(String::new(), |l| format!(" \"{l}\""));
+        let value = format!("{} {}{label}", trim(physical), signal.unit);
+        let role = signal.channel.map_or(String::new(), |c| {
+            let spec = self.map.role_of(c).spec();
+            format!("{} = {} {}", spec.name, trim(self.map.engineering_value(c, physical)), spec.unit)
+        });
+        Row::new(vec![format!("  {}", signal.name), value, bar(signal, physical), role])
+    }
+
+    fn error_lines(&self) -> Vec<Line<'static>> {
+        let mut lines = vec![Line::from(Span::styled(
+            "error frames by cause",
+            Style::default().add_modifier(Modifier::BOLD),
+        ))];
+        for (bus, health) in self.map.buses.iter().zip(&self.health) {
+            lines.push(Line::from(format!("  {}: {:?}, {}", bus.name, health.state, causes(&health.errors))));
+        }
+        lines
+    }
+}
+
+fn causes(errors: &ErrorCounts) -> String {
+    if errors.frames == 0 {
+        return "no error frames".into();
+    }
+    let seen: Vec<String> = ErrorClass::ALL
+        .iter()
+        .filter(|&&c| errors.of(c) > 0)
+        .map(|&c| format!("{} {}", c.name(), errors.of(c)))
+        .collect();
+    format!("{} error frames: {}", errors.frames, seen.join(", "))
+}
+
+fn trim(value: f64) -> String {
+    let text = format!("{value:.4}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" { "0".to_owned() } else { text.to_owned() }
+}
+
+/// A bar of where `physical` lies in the signal's range (its minimum..maximum, else what its
+/// bits can hold).
+fn bar(signal: &crate::profile::Signal, physical: f64) -> String {
+    let (low, high) = match (signal.minimum, signal.maximum) {
+        (Some(low), Some(high)) if high > low => (low, high),
+        _ => {
+            let (a, b) = signal.codec.layout.integer_range();
+            let s = signal.codec.scaling;
+            let (a, b) = (a * s.factor + s.offset, b * s.factor + s.offset);
+            (a.min(b), a.max(b))
+        }
+    };
+    if !(physical.is_finite() && high > low) {
+        return String::new();
+    }
+    let filled = (((physical - low) / (high - low)).clamp(0.0, 1.0) * BAR_WIDTH as f64).round() as usize;
+    format!("{}{}", "█".repeat(filled), "░".repeat(BAR_WIDTH - filled))
+}
