@@ -321,6 +321,50 @@ fn frames_the_kernel_drops_for_a_slow_reader_are_counted_exactly() {
     assert_eq!(received + dropped, count, "received {received} + dropped {dropped}");
 }
 
+/// `hilbridge monitor` on vcan0 in a pseudo-terminal (util-linux `script`) while a DAQ sends
+/// the test DBC's analog frame every 20 ms: the screen shows the message, its measured period
+/// near 20 ms, and the rudder decoded through its role.
+#[test]
+fn the_monitor_watches_a_live_bus() {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let daq = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let mut port = open("vcan0");
+            let frame =
+                Frame::classic(CanId::Standard(0x110), &[0xFF, 0x0F, 0xC8, 0, 0, 0, 0xE8, 0x03]).unwrap();
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                port.try_send(&frame).unwrap();
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        })
+    };
+    let screen = std::env::temp_dir().join(format!("hilbridge-monitor-{}.txt", std::process::id()));
+    let command = format!(
+        "stty rows 50 cols 160; {} monitor --profile vcan-tests/fixtures/dbc/daq-profile.toml --bus cab=socketcan:vcan0 --duration-s 2",
+        env!("CARGO_BIN_EXE_hilbridge")
+    );
+    let status = std::process::Command::new("script")
+        .args(["-qec", &command])
+        .arg(&screen)
+        .current_dir(repo_path(""))
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    daq.join().unwrap();
+    assert!(status.success(), "monitor under script: {status}");
+    let text = String::from_utf8_lossy(&std::fs::read(&screen).unwrap()).into_owned();
+    std::fs::remove_file(&screen).unwrap();
+    assert!(text.contains("hilbridge monitor: dbc-daq"), "the title");
+    assert!(text.contains("helm.rudder = -44.8 deg"), "the rudder through its role");
+    let periods: Vec<f64> = text
+        .match_indices("period ")
+        .filter_map(|(at, _)| text[at + 7..].split(' ').next()?.parse().ok())
+        .collect();
+    assert!(periods.iter().any(|p| (15.0..30.0).contains(p)), "a measured period near 20 ms: {periods:?}");
+}
+
 /// `hilbridge run` on vcan0 (cab), vcan1 (panel) and vcan2 (motion), with a fake DAQ in this
 /// process that encodes console values through the channel map and a panel that keeps the last
 /// frame of every id.

@@ -77,6 +77,9 @@ enum Command {
         /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
         #[arg(long = "bus", required = true)]
         buses: Vec<String>,
+        /// Quit after this many seconds (for scripted checks).
+        #[arg(long)]
+        duration_s: Option<f64>,
     },
 }
 
@@ -238,7 +241,7 @@ pub fn run() -> ExitCode {
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),
         Command::Plot(options) => plot::run(options),
-        Command::Monitor { profile, buses } => monitor::run(&profile, &buses),
+        Command::Monitor { profile, buses, duration_s } => monitor::run(&profile, &buses, duration_s),
     };
     match outcome {
         Ok(code) => code,

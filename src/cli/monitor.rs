@@ -21,14 +21,15 @@ const POLL: Duration = Duration::from_millis(2);
 /// Frames read per bus per poll, at most (a flood must not freeze the screen).
 const MAX_FRAMES_PER_POLL: usize = 10_000;
 
-pub(super) fn run(profile: &Path, buses: &[String]) -> Result<ExitCode> {
+pub(super) fn run(profile: &Path, buses: &[String], duration_s: Option<f64>) -> Result<ExitCode> {
     let map = super::map::load(profile)?;
     let specs = super::run::bus_specs(&map, buses)?;
     let mut transports = Vec::new();
     for spec in &specs {
         transports.push(AnyTransport::open(spec).with_context(|| format!("opening {spec}"))?);
     }
-    watch(map, transports, None)?;
+    let until = duration_s.filter(|d| d.is_finite() && *d >= 0.0).map(Duration::from_secs_f64);
+    watch(map, transports, until)?;
     Ok(ExitCode::SUCCESS)
 }
 
