@@ -281,30 +281,11 @@ fn import_dbc_writes_a_profile_that_checks_and_export_dbc_writes_the_dbc_back() 
 }
 
 #[test]
-fn run_record_then_replay_matches_plot_draws_it_and_a_tampered_recording_is_refused() {
+fn a_recorded_demo_replays_exactly_plots_its_channels_and_a_tampered_recording_is_refused() {
     let dir = std::env::temp_dir().join(format!("hilbridge-cli-record-{}", std::process::id()));
     let record = dir.to_str().unwrap();
-    let run = hilbridge(
-        &[
-            "run",
-            "--profile",
-            UTNRS,
-            "--vehicle",
-            "hw-profiles/vehicles/utnrs.toml",
-            "--bus",
-            "cab=virtual:cab",
-            "--bus",
-            "panel=virtual:panel",
-            "--bus",
-            "motion=virtual:motion",
-            "--duration-s",
-            "1",
-            "--record",
-            record,
-        ],
-        None,
-    );
-    assert!(run.status.success(), "{}", stderr(&run));
+    let demo = hilbridge(&["demo", "--duration-s", "4", "--record", record], None);
+    assert!(demo.status.success(), "{}", stderr(&demo));
     let replay = hilbridge(&["replay", record], None);
     assert!(replay.status.success(), "{}{}", stdout(&replay), stderr(&replay));
     assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));

@@ -4,7 +4,7 @@
 //! dial and lamp frames it receives and prints them once a second.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -53,21 +53,25 @@ const PANEL: &[(&str, &str)] = &[
 ];
 
 pub(super) fn run(
-    profile: &Path,
-    vehicle: &Path,
+    (profile, vehicle): (&Path, &Path),
     duration_s: f64,
     rate_hz: f64,
     monitor: bool,
+    record: Option<PathBuf>,
 ) -> Result<ExitCode> {
     let map = super::map::load(profile)?;
-    let vehicle = hilbridge::vehicle::load(vehicle)?;
+    let vehicle_params = hilbridge::vehicle::load(vehicle)?;
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
     let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let rig_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let monitor_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
-    let sim = Submersible::new(vehicle, Integrator::Rk4)?;
-    let bridge =
-        Bridge::new(map.clone(), sim, bridge_ports, BridgeConfig { rate_hz, ..BridgeConfig::default() });
+    let sim = Submersible::new(vehicle_params, Integrator::Rk4)?;
+    let config = BridgeConfig { rate_hz, ..BridgeConfig::default() };
+    let names: Vec<String> = map.buses.iter().map(|b| b.name.clone()).collect();
+    let record = record.map(|dir| {
+        (dir, super::run::session_header((profile, vehicle), Integrator::Rk4, &config, names, &map))
+    });
+    let bridge = Bridge::new(map.clone(), sim, bridge_ports, config);
     let stop = Arc::new(AtomicBool::new(false));
     let rig = {
         let (map, stop) = (map.clone(), stop.clone());
@@ -81,7 +85,7 @@ pub(super) fn run(
             "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it"
         );
     }
-    let session = Session { rate_hz, record: None, duration_s: Some(duration_s), show_status: false };
+    let session = Session { rate_hz, record, duration_s: Some(duration_s), show_status: false };
     let bridge = if monitor {
         let cycle =
             std::thread::Builder::new().name("demo-bridge".into()).spawn(move || session.execute(bridge))?;

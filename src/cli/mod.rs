@@ -61,6 +61,9 @@ enum Command {
         /// Show the bus monitor instead of the panel lines (q quits the demo).
         #[arg(long)]
         monitor: bool,
+        /// Record the session into this directory, as `run --record` does.
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
@@ -235,8 +238,8 @@ pub fn run() -> ExitCode {
         Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg }) => {
             motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
         }
-        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor } => {
-            demo::run(&profile, &vehicle, duration_s, rate_hz, monitor)
+        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record } => {
+            demo::run((&profile, &vehicle), duration_s, rate_hz, monitor, record)
         }
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),

@@ -53,6 +53,26 @@ pub(super) struct RunOptions {
     pub overrun_fault_streak: u32,
 }
 
+/// What a recording's header says of the session: the files, the settings, the interfaces.
+pub(super) fn session_header(
+    (profile, vehicle): (&Path, &Path),
+    integrator: Integrator,
+    config: &BridgeConfig,
+    interfaces: Vec<String>,
+    map: &ChannelMap,
+) -> SessionHeader {
+    SessionHeader {
+        profile: profile.display().to_string(),
+        vehicle: vehicle.display().to_string(),
+        rate_hz: config.rate_hz,
+        arm_on_start: config.arm_on_start,
+        integrator: integrator_name(integrator).to_owned(),
+        overrun_fault_streak: config.overrun_fault_streak,
+        interfaces,
+        layout: CycleLayout::new(map),
+    }
+}
+
 /// The name `--integrator` takes for an integrator.
 pub(super) fn integrator_name(integrator: Integrator) -> &'static str {
     match integrator {
@@ -91,17 +111,8 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     };
     let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
     let record = options.record.map(|dir| {
-        let header = SessionHeader {
-            profile: options.profile.display().to_string(),
-            vehicle: options.vehicle.display().to_string(),
-            rate_hz,
-            arm_on_start: options.arm,
-            integrator: integrator_name(options.integrator).to_owned(),
-            overrun_fault_streak: config.overrun_fault_streak,
-            interfaces: names.clone(),
-            layout: CycleLayout::new(&map),
-        };
-        (dir, header)
+        let paths = (options.profile.as_path(), options.vehicle.as_path());
+        (dir, session_header(paths, options.integrator, &config, names.clone(), &map))
     });
     let bridge = Bridge::new(map, sim, transports, config);
     let session = Session { rate_hz, record, duration_s: options.duration_s, show_status: true };
