@@ -188,6 +188,21 @@ fn parse_hex_u32(text: &str) -> Option<u32> {
     u32::from_str_radix(text, 16).ok()
 }
 
+/// The frame lines of a log with their 0-based line index; each unreadable line goes to
+/// `skipped` with its 1-based number and its error, and is left out (blank lines too).
+pub fn readable_lines<'a>(
+    text: &'a str,
+    mut skipped: impl FnMut(usize, TextError) + 'a,
+) -> impl Iterator<Item = (usize, LogRecord<'a>)> + 'a {
+    text.lines().enumerate().filter_map(move |(index, line)| match parse_line(line) {
+        Ok(record) => record.map(|r| (index, r)),
+        Err(error) => {
+            skipped(index + 1, error);
+            None
+        }
+    })
+}
+
 /// Reads one line of candump output in any of its styles, or a bare cansend frame.
 /// Blank lines give `Ok(None)`.
 pub fn parse_line(line: &str) -> Result<Option<LogRecord<'_>>, TextError> {

@@ -526,7 +526,12 @@ mod end_to_end {
                 }
                 thread::sleep(Duration::from_millis(20));
             }
-            panic!("timed out waiting for {what}");
+            let ids: Vec<String> = self.seen.lock().unwrap().keys().map(|id| id.to_string()).collect();
+            panic!(
+                "timed out waiting for {what}; the panel has seen ids {} (lamp.armed reads {:?})",
+                ids.join(" "),
+                self.read("lamp.armed")
+            );
         }
 
         fn press(&self, role: &'static str) {

@@ -164,17 +164,13 @@ fn from_log(path: &Path, map: &ChannelMap, names: &[String]) -> Result<Series> {
         units: channels.iter().map(|c| c.unit.clone()).collect(),
     };
     let mut current: Vec<f64> = channels.iter().map(|_| f64::NAN).collect();
-    let (mut first, mut unreadable) = (None::<f64>, 0);
-    for (index, line) in text.lines().enumerate() {
-        let record = match candump::parse_line(line) {
-            Ok(Some(record)) => record,
-            Ok(None) => continue,
-            Err(error) => {
-                eprintln!("{}:{}: {error}; skipped", path.display(), index + 1);
-                unreadable += 1;
-                continue;
-            }
-        };
+    let mut first = None::<f64>;
+    let mut unreadable = 0;
+    let lines = candump::readable_lines(&text, |number, error| {
+        eprintln!("{}:{number}: {error}; skipped", path.display());
+        unreadable += 1;
+    });
+    for (_, record) in lines {
         let Lookup::Found(message) = map.find(None, record.frame.id()) else { continue };
         let mut touched = false;
         for (value, channel) in current.iter_mut().zip(&channels).filter(|(_, c)| c.message == message) {

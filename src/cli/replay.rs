@@ -139,16 +139,11 @@ fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
         std::fs::read_to_string(&log_path).with_context(|| format!("cannot read {}", log_path.display()))?;
     let rig_lines = rig_line_numbers(rows.as_ref(), text.lines().count());
     let (mut first, started, mut sent, mut skipped) = (None::<f64>, Instant::now(), 0u64, 0u64);
-    for (index, line) in text.lines().enumerate() {
-        let parsed = match candump::parse_line(line) {
-            Ok(Some(parsed)) => parsed,
-            Ok(None) => continue,
-            Err(error) => {
-                eprintln!("{}:{}: {error}; skipped", log_path.display(), index + 1);
-                skipped += 1;
-                continue;
-            }
-        };
+    let lines = candump::readable_lines(&text, |number, error| {
+        eprintln!("{}:{number}: {error}; skipped", log_path.display());
+        skipped += 1;
+    });
+    for (index, parsed) in lines {
         if !rig_lines.as_ref().is_none_or(|rig| rig[index]) {
             continue;
         }
