@@ -354,15 +354,39 @@ fn the_monitor_watches_a_live_bus() {
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     daq.join().unwrap();
     assert!(status.success(), "monitor under script: {status}");
-    let text = String::from_utf8_lossy(&std::fs::read(&screen).unwrap()).into_owned();
+    let raw = String::from_utf8_lossy(&std::fs::read(&screen).unwrap()).into_owned();
     std::fs::remove_file(&screen).unwrap();
-    assert!(text.contains("hilbridge monitor: dbc-daq"), "the title");
-    assert!(text.contains("helm.rudder = -44.8 deg"), "the rudder through its role");
+    // ratatui writes only the cells that change, jumping the cursor over the rest: drop the
+    // escape sequences and the blanks, and read the words in order.
+    let text = without_escapes_and_blanks(&raw);
+    assert!(text.contains("hilbridgemonitor:dbc-daq"), "the title");
+    assert!(text.contains("helm.rudder=-44.8deg"), "the rudder through its role");
     let periods: Vec<f64> = text
-        .match_indices("period ")
-        .filter_map(|(at, _)| text[at + 7..].split(' ').next()?.parse().ok())
+        .match_indices("period")
+        .filter_map(|(at, _)| text[at + 6..].split("ms").next()?.parse().ok())
         .collect();
     assert!(periods.iter().any(|p| (15.0..30.0).contains(p)), "a measured period near 20 ms: {periods:?}");
+}
+
+/// Terminal output with its CSI escape sequences and all whitespace removed.
+fn without_escapes_and_blanks(raw: &str) -> String {
+    let mut out = String::new();
+    let mut chars = raw.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '\x1b' {
+            if chars.peek() == Some(&'[') {
+                chars.next();
+                for k in chars.by_ref() {
+                    if k.is_ascii_alphabetic() || k == '~' {
+                        break;
+                    }
+                }
+            }
+        } else if !c.is_whitespace() {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// `hilbridge run` on vcan0 (cab), vcan1 (panel) and vcan2 (motion), with a fake DAQ in this
