@@ -64,7 +64,7 @@ pub(super) fn run(
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
     let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let rig_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
-    let monitor_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+    let monitor_ports: Vec<Option<VirtualPort>> = buses.iter().map(|b| Some(b.attach())).collect();
     let sim = Submersible::new(vehicle_params, Integrator::Rk4)?;
     let config = BridgeConfig { rate_hz, ..BridgeConfig::default() };
     let names: Vec<String> = map.buses.iter().map(|b| b.name.clone()).collect();

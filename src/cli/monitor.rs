@@ -1,5 +1,6 @@
 //! `hilbridge monitor --profile P --bus NAME=TRANSPORT...`: the bus monitor in the terminal
-//! (ratatui), on live buses or on the demo's (`demo --monitor`). Keys: q or Esc quits, space
+//! (ratatui), on live buses (any of the profile's, at least one) or on the demo's
+//! (`demo --monitor`). Keys: q or Esc quits, space
 //! pauses the shown values, `/` starts a filter (Enter ends it, Backspace edits it).
 
 use std::io::IsTerminal;
@@ -23,10 +24,11 @@ const MAX_FRAMES_PER_POLL: usize = 10_000;
 
 pub(super) fn run(profile: &Path, buses: &[String], duration_s: Option<f64>) -> Result<ExitCode> {
     let map = super::map::load(profile)?;
-    let specs = super::run::bus_specs(&map, buses)?;
     let mut transports = Vec::new();
-    for spec in &specs {
-        transports.push(AnyTransport::open(spec).with_context(|| format!("opening {spec}"))?);
+    for spec in super::run::given_specs(&map, buses)? {
+        let transport =
+            spec.map(|s| AnyTransport::open(&s).with_context(|| format!("opening {s}"))).transpose()?;
+        transports.push(transport);
     }
     let until = duration_s.filter(|d| d.is_finite() && *d >= 0.0).map(Duration::from_secs_f64);
     watch(map, transports, until)?;
@@ -34,11 +36,15 @@ pub(super) fn run(profile: &Path, buses: &[String], duration_s: Option<f64>) -> 
 }
 
 /// Runs the monitor until q/Esc, or until `until` has passed; returns true when the user quit.
+/// A bus without a transport (`None`) is shown but never read.
 pub(super) fn watch<T: CanTransport>(
     map: ChannelMap,
-    mut transports: Vec<T>,
+    mut transports: Vec<Option<T>>,
     until: Option<Duration>,
 ) -> Result<bool> {
+    if transports.iter().all(Option::is_none) {
+        bail!("the monitor needs at least one bus (hint: --bus cab=socketcan:vcan0)");
+    }
     if !std::io::stdout().is_terminal() {
         bail!(
             "the monitor draws on a terminal (hint: run it in one; `map decode` reads candump output in a pipe)"
@@ -71,7 +77,7 @@ pub(super) fn watch<T: CanTransport>(
 /// user quit.
 fn read_until_redraw<T: CanTransport>(
     monitor: &mut Monitor,
-    transports: &mut [T],
+    transports: &mut [Option<T>],
     started: Instant,
     filtering: &mut bool,
 ) -> Result<bool> {
@@ -81,7 +87,8 @@ fn read_until_redraw<T: CanTransport>(
         .saturating_sub(started.elapsed().as_nanos() as u64);
     let redraw = Instant::now() + REFRESH;
     while Instant::now() < redraw {
-        for (bus, transport) in transports.iter_mut().enumerate() {
+        for (bus, transport) in transports.iter_mut().enumerate().filter_map(|(b, t)| Some((b, t.as_mut()?)))
+        {
             for _ in 0..MAX_FRAMES_PER_POLL {
                 match transport.try_recv() {
                     Ok(Some(received)) => {

@@ -121,8 +121,23 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The transport of every logical bus, from `--bus NAME=TRANSPORT`.
+/// The transport of every logical bus, from `--bus NAME=TRANSPORT`; every bus needs one.
 pub(super) fn bus_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<TransportSpec>> {
+    let specs = given_specs(map, given)?;
+    let missing: Vec<&str> =
+        map.buses.iter().zip(&specs).filter(|(_, s)| s.is_none()).map(|(b, _)| b.name.as_str()).collect();
+    if !missing.is_empty() {
+        bail!(
+            "no transport for bus {} (hint: --bus {}=socketcan:vcan0, or virtual:NAME)",
+            missing.join(", "),
+            missing[0]
+        );
+    }
+    Ok(specs.into_iter().map(|s| s.expect("checked")).collect())
+}
+
+/// The transports `--bus NAME=TRANSPORT` names, in bus order (`None` for a bus not named).
+pub(super) fn given_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<Option<TransportSpec>>> {
     let mut specs: Vec<Option<TransportSpec>> = vec![None; map.buses.len()];
     for pair in given {
         let (name, transport) = pair
@@ -138,16 +153,7 @@ pub(super) fn bus_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<Transp
         })?;
         specs[index] = Some(TransportSpec::parse(transport)?);
     }
-    let missing: Vec<&str> =
-        map.buses.iter().zip(&specs).filter(|(_, s)| s.is_none()).map(|(b, _)| b.name.as_str()).collect();
-    if !missing.is_empty() {
-        bail!(
-            "no transport for bus {} (hint: --bus {}=socketcan:vcan0, or virtual:NAME)",
-            missing.join(", "),
-            missing[0]
-        );
-    }
-    Ok(specs.into_iter().map(|s| s.expect("checked")).collect())
+    Ok(specs)
 }
 
 /// One running bridge: the cycle thread, the cold side, and how it ends.
