@@ -33,6 +33,7 @@ pub mod frame;
 pub mod monitor;
 pub mod profile;
 pub mod record;
+pub mod rov;
 pub mod scenario;
 pub mod sim;
 pub mod transport;
