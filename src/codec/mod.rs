@@ -5,7 +5,7 @@
 //!   and a mask.
 //! - [`scale`] maps values through calibration curves (two-point linear or a monotonic table),
 //!   with invert, clamp and a continuous deadband.
-//! - [`reference`] is a bit-at-a-time codec written for obviousness, not speed: the oracle the
+//! - [`reference`](mod@reference) is a bit-at-a-time codec written for obviousness, not speed: the oracle the
 //!   tests compare against and the baseline the benchmark measures against.
 //!
 //! The CLI and the real-time cycle share this one implementation; nothing here does I/O, reads a

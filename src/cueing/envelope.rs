@@ -137,7 +137,7 @@ fn move_towards(motion: &mut AxisMotion, limits: &AxisLimits, goal: f64, dt: f64
     *motion = AxisMotion { position, velocity: (position - motion.position) / dt };
 }
 
-/// One axis's path: [`move_towards`] within the velocity and acceleration limits, then a moving
+/// One axis's path: `move_towards` within the velocity and acceleration limits, then a moving
 /// average over [`AxisLimits::jerk_window`] cycles. The average of positions, speeds and
 /// accelerations that respect a limit respects it too, and never leaves the range the raw
 /// path stayed in, so the output keeps every limit and adds the jerk limit (at the cost of

@@ -1,6 +1,6 @@
 //! DBC files: read with the maintained `can-dbc` parser into a plain description of messages and
 //! signals ([`DbcFile`]), with the quirks of files in the wild turned into warnings that name
-//! their line, and written back out ([`write`]) from a channel map.
+//! their line, and written back out ([`write`](fn@write)) from a channel map.
 //!
 //! Reading is pure (text in, description out): the profile compiler turns a `dbc = "…"` bus
 //! into messages from it, and `map import-dbc` prints it as profile TOML.

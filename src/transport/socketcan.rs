@@ -2,7 +2,7 @@
 //!
 //! One raw CAN FD socket receives classic and FD frames. It is non-blocking for the cycle;
 //! the async side registers the same file descriptor with tokio. Error frames are switched on
-//! and counted by cause. Frames are read with our own `recvmsg` ([`receive`]) because two of its
+//! and counted by cause. Frames are read with our own `recvmsg` (`receive`) because two of its
 //! control messages matter and the crate reads only one: `SO_TIMESTAMPNS` (the receive time)
 //! and `SO_RXQ_OVFL` (the kernel's count of frames it dropped for this socket, which becomes
 //! `rx_dropped`, so the counter tells the truth when the reader falls behind). A full transmit queue
