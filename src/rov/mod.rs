@@ -10,3 +10,4 @@ pub mod allocation;
 pub mod heading;
 pub mod tether;
 pub mod thruster;
+pub mod vehicle;

@@ -1,0 +1,467 @@
+//! The SUB 300 as a vehicle: the rigid-body core of [`crate::sim::rigid_body`] (M_RB + M_A,
+//! Coriolis, damping, restoring forces, current) driven by five four-quadrant thrusters whose
+//! commanded rpm comes from the allocation of the pilot's sticks and the heading and depth
+//! holds, with the momentum drag of the vertical thruster and, optionally, the tether. The
+//! simulator modes of seed 002's console: OFF and INITIAL CONDITION put the vehicle back to its
+//! initial state at rest, RUN simulates, HOLD freezes everything exactly.
+//!
+//! Not modelled (left for the vehicle profile of #7's next part): the outflow of one thruster
+//! changing its neighbour's inflow, and the angle-of-incidence side force of the seed's
+//! Figure 7, whose data our copy of the seed does not show.
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+use super::allocation::{self, Allocation, FullScale, Mount, Sticks, THRUSTERS, Uncontrollable};
+use super::heading::{Gains, Hold, heading_setpoint};
+use super::tether::Tether;
+use super::thruster::Propeller;
+use crate::sim::rigid_body;
+
+/// What stays fixed about the vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RovParams {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Inertia about the CG, body axes, kg·m².
+    pub inertia: Matrix3<f64>,
+    /// Added mass M_A, SI.
+    pub added_mass: Matrix6<f64>,
+    /// Linear damping D_L, SI.
+    pub linear_damping: Matrix6<f64>,
+    /// Quadratic damping per axis, SI.
+    pub quadratic_damping: Vector6<f64>,
+    /// Centre of buoyancy relative to the CG, m.
+    pub r_b: Vector3<f64>,
+    /// Weight, N.
+    pub weight_n: f64,
+    /// Buoyancy, N.
+    pub buoyancy_n: f64,
+    /// Where the thrusters sit; the fifth is the vertical one.
+    pub mounts: [Mount; THRUSTERS],
+    /// The propeller every thruster has.
+    pub propeller: Propeller,
+    /// The command at full deflection: X, Y, Z (N), yaw (N·m).
+    pub full_scale: FullScale,
+    /// The heading hold.
+    pub heading_gains: Gains,
+    /// The depth hold.
+    pub depth_gains: Gains,
+    /// The tether and where its garage is (NED, m), when modelled.
+    pub tether: Option<(Tether, Vector3<f64>)>,
+    /// The current, NED, m/s.
+    pub current_ned: Vector3<f64>,
+    /// Gravity, m/s².
+    pub gravity: f64,
+}
+
+/// The simulator mode selector.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RovMode {
+    /// The simulator is off: the vehicle waits at its initial condition.
+    #[default]
+    Off,
+    /// Back to the initial condition.
+    InitialCondition,
+    /// Simulating.
+    Run,
+    /// Everything frozen.
+    Hold,
+}
+
+/// One step's commands.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RovControls {
+    /// The joystick and thumbwheels.
+    pub sticks: Sticks,
+    /// The automatic heading control is on.
+    pub heading_auto: bool,
+    /// The heading setpoint selector, degrees.
+    pub heading_selector_deg: f64,
+    /// The depth hold is on (the Z thumbwheel then does nothing).
+    pub depth_auto: bool,
+    /// The mode selector.
+    pub mode: RovMode,
+}
+
+/// The vehicle's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RovState {
+    /// η: north, east, down (m), roll, pitch, yaw (rad).
+    pub eta: Vector6<f64>,
+    /// ν: u, v, w (m/s), p, q, r (rad/s).
+    pub nu: Vector6<f64>,
+    /// Each thruster's revolutions per second.
+    pub rps: [f64; THRUSTERS],
+    /// Simulated time, s.
+    pub time_s: f64,
+}
+
+/// The SUB 300 under simulation.
+#[derive(Clone, Debug)]
+pub struct Rov {
+    params: RovParams,
+    allocation: Allocation,
+    mass_inverse: Matrix6<f64>,
+    rigid_body_mass: Matrix6<f64>,
+    initial: RovState,
+    state: RovState,
+    heading: Hold,
+    depth: Hold,
+    depth_setpoint_m: Option<f64>,
+}
+
+impl Rov {
+    /// The vehicle at rest at `initial_eta`.
+    pub fn new(params: RovParams, initial_eta: Vector6<f64>) -> Result<Rov, Uncontrollable> {
+        let allocation = Allocation::new(&params.mounts)?;
+        let mut rigid_body_mass = Matrix6::zeros();
+        rigid_body_mass.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * params.mass_kg));
+        rigid_body_mass.fixed_view_mut::<3, 3>(3, 3).copy_from(&params.inertia);
+        let mass_inverse = (rigid_body_mass + params.added_mass).try_inverse().ok_or(Uncontrollable)?;
+        let initial = RovState { eta: initial_eta, nu: Vector6::zeros(), rps: [0.0; THRUSTERS], time_s: 0.0 };
+        Ok(Rov {
+            heading: Hold::heading(params.heading_gains),
+            depth: Hold::depth(params.depth_gains),
+            params,
+            allocation,
+            mass_inverse,
+            rigid_body_mass,
+            initial,
+            state: initial,
+            depth_setpoint_m: None,
+        })
+    }
+
+    /// The state.
+    pub fn state(&self) -> &RovState {
+        &self.state
+    }
+
+    /// The heading the hold follows now, degrees (the ramped setpoint).
+    pub fn heading_setpoint_deg(&self) -> f64 {
+        self.heading.following()
+    }
+
+    /// Heading, degrees [0, 360).
+    pub fn heading_deg(&self) -> f64 {
+        self.state.eta[5].to_degrees().rem_euclid(360.0)
+    }
+
+    /// Depth rate, m/s, positive down.
+    pub fn depth_rate_m_s(&self) -> f64 {
+        let e = &self.state.eta;
+        (rigid_body::rotation(e[3], e[4], e[5]) * self.state.nu.fixed_rows::<3>(0))[2]
+    }
+
+    /// One step of `dt` in the selected mode.
+    pub fn step(&mut self, controls: &RovControls, dt: f64) {
+        match controls.mode {
+            RovMode::Hold => {}
+            RovMode::Off | RovMode::InitialCondition => {
+                self.state = self.initial;
+                self.heading.release();
+                self.depth.release();
+                self.depth_setpoint_m = None;
+            }
+            RovMode::Run => self.run(controls, dt),
+        }
+    }
+
+    fn run(&mut self, controls: &RovControls, dt: f64) {
+        let yaw = self.heading_command(controls, dt);
+        let mut sticks = controls.sticks;
+        if let Some(z) = self.depth_command(controls, dt) {
+            sticks.z = z;
+        }
+        let wrench = allocation::command(&sticks, &self.params.full_scale, yaw);
+        let thrust = self.allocation.allocate(&wrench).thrust_n;
+        let command: [f64; THRUSTERS] = std::array::from_fn(|i| self.rps_for(thrust[i]));
+        let start = self.state;
+        let derivative = |x: &(Vector6<f64>, Vector6<f64>)| self.derivative(x, &command);
+        let k1 = derivative(&(start.eta, start.nu));
+        let mid = |k: &(Vector6<f64>, Vector6<f64>), h: f64| (start.eta + k.0 * h, start.nu + k.1 * h);
+        let k2 = derivative(&mid(&k1, dt / 2.0));
+        let k3 = derivative(&mid(&k2, dt / 2.0));
+        let k4 = derivative(&mid(&k3, dt));
+        let eta = start.eta + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt / 6.0);
+        let nu = start.nu + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt / 6.0);
+        let mut eta = eta;
+        eta[5] = eta[5].rem_euclid(std::f64::consts::TAU);
+        let rps = std::array::from_fn(|i| self.params.propeller.operate(self.inflow(&nu, i), command[i]).rps);
+        self.state = RovState { eta, nu, rps, time_s: start.time_s + dt };
+    }
+
+    fn heading_command(&mut self, controls: &RovControls, dt: f64) -> Option<f64> {
+        if !controls.heading_auto {
+            self.heading.release();
+            return None;
+        }
+        let setpoint = heading_setpoint(controls.heading_selector_deg, controls.sticks.twist);
+        Some(self.heading.step(self.heading_deg(), self.state.nu[5].to_degrees(), setpoint, dt))
+    }
+
+    fn depth_command(&mut self, controls: &RovControls, dt: f64) -> Option<f64> {
+        if !controls.depth_auto {
+            self.depth.release();
+            self.depth_setpoint_m = None;
+            return None;
+        }
+        let depth = self.state.eta[2];
+        let setpoint = *self.depth_setpoint_m.get_or_insert(depth);
+        Some(self.depth.step(depth, self.depth_rate_m_s(), setpoint, dt))
+    }
+
+    /// The rpm that gives `thrust_n` at bollard (β = 0° ahead, 180° astern).
+    fn rps_for(&self, thrust_n: f64) -> f64 {
+        let p = &self.params.propeller;
+        let beta = if thrust_n >= 0.0 { 0.0 } else { 180.0 };
+        let ct = p.table.coefficients(beta).0;
+        let per_rps2 = ct
+            * 0.5
+            * p.density_kg_m3
+            * (0.7 * std::f64::consts::PI * p.diameter_m).powi(2)
+            * std::f64::consts::FRAC_PI_4
+            * p.diameter_m
+            * p.diameter_m;
+        if per_rps2 == 0.0 { 0.0 } else { (thrust_n / per_rps2).abs().sqrt().copysign(thrust_n) }
+    }
+
+    /// The thruster's advance velocity through the water along its axis.
+    fn inflow(&self, nu: &Vector6<f64>, thruster: usize) -> f64 {
+        let mount = &self.params.mounts[thruster];
+        let linear: Vector3<f64> = nu.fixed_rows::<3>(0).into();
+        let angular: Vector3<f64> = nu.fixed_rows::<3>(3).into();
+        (linear + angular.cross(&mount.position_m)).dot(&mount.direction)
+    }
+
+    /// (η̇, ν̇) with the thrusters at `command` rpm (each held to its power limit).
+    fn derivative(
+        &self,
+        (eta, nu): &(Vector6<f64>, Vector6<f64>),
+        command: &[f64; THRUSTERS],
+    ) -> (Vector6<f64>, Vector6<f64>) {
+        let p = &self.params;
+        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
+        let current_body = rot.transpose() * p.current_ned;
+        let mut nu_r = *nu;
+        for axis in 0..3 {
+            nu_r[axis] -= current_body[axis];
+        }
+        let mut tau = Vector6::zeros();
+        for (i, mount) in p.mounts.iter().enumerate() {
+            let thrust = p.propeller.operate(self.inflow(&nu_r, i), command[i]).thrust_n;
+            let moment = mount.position_m.cross(&(mount.direction * thrust));
+            tau += Vector6::new(
+                mount.direction[0] * thrust,
+                mount.direction[1] * thrust,
+                mount.direction[2] * thrust,
+                moment[0],
+                moment[1],
+                moment[2],
+            );
+            if i == THRUSTERS - 1 {
+                tau += self.momentum_drag(thrust, &nu_r);
+            }
+        }
+        if let Some((tether, garage)) = &p.tether {
+            let position: Vector3<f64> = eta.fixed_rows::<3>(0).into();
+            let tether_velocity = rot * nu.fixed_rows::<3>(0) * 0.5;
+            let force =
+                rot.transpose() * tether.force_on_rov(garage, &position, &(p.current_ned - tether_velocity));
+            tau += Vector6::new(force[0], force[1], force[2], 0.0, 0.0, 0.0);
+        }
+        let down = rot.transpose() * Vector3::z();
+        let restoring = rigid_body::restoring(p.weight_n, &Vector3::zeros(), p.buoyancy_n, &p.r_b, &down);
+        let acceleration = self.mass_inverse
+            * (tau
+                - rigid_body::coriolis(&self.rigid_body_mass, nu)
+                - rigid_body::coriolis(&p.added_mass, &nu_r)
+                - rigid_body::damping(&p.linear_damping, &p.quadratic_damping, &nu_r)
+                - restoring);
+        (rigid_body::kinematics(eta, nu, &rot), acceleration)
+    }
+
+    /// The vertical thruster's momentum drag, opposing the horizontal flow through it.
+    fn momentum_drag(&self, thrust: f64, nu_r: &Vector6<f64>) -> Vector6<f64> {
+        let speed = nu_r[0].hypot(nu_r[1]);
+        if speed < 1e-9 {
+            return Vector6::zeros();
+        }
+        let drag = self.params.propeller.momentum_drag_n(thrust, speed);
+        Vector6::new(drag * nu_r[0] / speed, drag * nu_r[1] / speed, 0.0, 0.0, 0.0, 0.0)
+    }
+}
+
+impl RovParams {
+    /// The SUB 300 of seed 002: Ø 1.25 m × 1.00 m, 500 kgf dry, four horizontal thrusters in X-Y
+    /// configuration and one vertical in the doughnut's centre, 5.5 kW each, D = 0.25 m.
+    /// Estimates, each from a stated model (the seed gives the vehicle, not its coefficients):
+    /// - inertia: a uniform cylinder of that size and mass;
+    /// - added mass (after Imlay's expressions for a body of this shape): half the mass in surge
+    ///   and sway (an open frame), 0.8 of it in heave (the flat doughnut), about a third of the
+    ///   inertia in roll, pitch and yaw;
+    /// - quadratic damping from Hoerner's drag of the projected areas: C_D 0.9 on 1.25 m² in surge
+    ///   and sway, 1.1 on 1.23 m² in heave; rotational terms from the same drag at the rim;
+    /// - 5 kgf of positive buoyancy, the centre of buoyancy 0.15 m above the CG (the housing on
+    ///   top);
+    /// - the four-quadrant table: the shape of the seed's Figure 6 (a ducted propeller, P/D 0.85,
+    ///   Ae/Ao 0.50), bollard C_T* 0.55 ahead and −0.45 astern, C_Q* scaled to give the rated
+    ///   5.5 kW at about 1,100 rpm and 1.46 kN of bollard thrust.
+    pub fn sub300() -> RovParams {
+        let mass_kg = 500.0;
+        let (radius, height) = (0.625, 1.0);
+        let i_xx = mass_kg * (3.0 * radius * radius + height * height) / 12.0;
+        let i_zz = 0.5 * mass_kg * radius * radius;
+        let inertia = Matrix3::from_diagonal(&Vector3::new(i_xx, i_xx, i_zz));
+        let added_mass = Matrix6::from_diagonal(&Vector6::new(250.0, 250.0, 400.0, 30.0, 30.0, 35.0));
+        let rho = 1025.0;
+        let drag = |cd: f64, area: f64| 0.5 * rho * cd * area;
+        let quadratic_damping =
+            Vector6::new(drag(0.9, 1.25), drag(0.9, 1.25), drag(1.1, 1.23), 80.0, 80.0, 60.0);
+        let linear_damping = Matrix6::from_diagonal(&Vector6::new(30.0, 30.0, 40.0, 20.0, 20.0, 20.0));
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let corner = |x: f64, y: f64, dx: f64, dy: f64| Mount {
+            position_m: Vector3::new(x, y, 0.1),
+            direction: Vector3::new(dx, dy, 0.0),
+            thrust_max_n: 1400.0,
+        };
+        let mounts = [
+            corner(0.45, 0.45, s, -s),
+            corner(0.45, -0.45, s, s),
+            corner(-0.45, 0.45, s, s),
+            corner(-0.45, -0.45, s, -s),
+            Mount {
+                position_m: Vector3::zeros(),
+                direction: Vector3::new(0.0, 0.0, 1.0),
+                thrust_max_n: 1400.0,
+            },
+        ];
+        let table = super::thruster::FourQuadrant::new(vec![
+            (0.0, 0.55, 0.070),
+            (45.0, 0.25, 0.040),
+            (90.0, -0.45, -0.060),
+            (135.0, -0.80, -0.100),
+            (180.0, -0.45, -0.055),
+            (225.0, -0.20, -0.030),
+            (270.0, 0.50, 0.065),
+            (315.0, 0.85, 0.105),
+        ])
+        .expect("a valid table");
+        let gravity = 9.80665;
+        RovParams {
+            mass_kg,
+            inertia,
+            added_mass,
+            linear_damping,
+            quadratic_damping,
+            r_b: Vector3::new(0.0, 0.0, -0.15),
+            weight_n: mass_kg * gravity,
+            buoyancy_n: (mass_kg + 5.0) * gravity,
+            mounts,
+            propeller: Propeller { diameter_m: 0.25, table, power_max_w: 5500.0, density_kg_m3: rho },
+            full_scale: [2000.0, 2000.0, 1400.0, 900.0],
+            heading_gains: Gains {
+                kp: 0.02,
+                kd: 0.03,
+                ki: 0.0001,
+                integral_limit: 0.1,
+                setpoint_rate_limit: 15.0,
+            },
+            depth_gains: Gains { kp: 0.8, kd: 1.5, ki: 0.02, integral_limit: 0.3, setpoint_rate_limit: 0.5 },
+            tether: None,
+            current_ned: Vector3::zeros(),
+            gravity,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const H: f64 = 0.05;
+
+    fn rov() -> Rov {
+        Rov::new(RovParams::sub300(), Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0)).unwrap()
+    }
+
+    fn run(rov: &mut Rov, controls: &RovControls, seconds: f64) {
+        for _ in 0..(seconds / H).round() as usize {
+            rov.step(controls, H);
+        }
+    }
+
+    #[test]
+    fn full_ahead_reaches_a_steady_speed_with_the_thrusters_power_limited() {
+        let mut rov = rov();
+        let ahead = RovControls {
+            sticks: Sticks { x: 1.0, ..Sticks::default() },
+            mode: RovMode::Run,
+            ..RovControls::default()
+        };
+        run(&mut rov, &ahead, 60.0);
+        let u = rov.state().nu[0];
+        let knots = u / 0.514_444;
+        assert!(knots > 2.0 && knots < 5.0, "full ahead: {knots:.2} kn");
+        assert!(rov.state().nu.iter().all(|v| v.is_finite()));
+        assert!(
+            rov.state().rps[0] > 0.0 && rov.state().rps[1] > 0.0,
+            "both forward thrusters push: {:?}",
+            rov.state().rps
+        );
+    }
+
+    #[test]
+    fn hold_freezes_exactly_and_initial_condition_resets() {
+        let mut rov = rov();
+        let turning = RovControls {
+            sticks: Sticks { x: 0.6, twist: 0.4, z: 0.2, ..Sticks::default() },
+            mode: RovMode::Run,
+            ..RovControls::default()
+        };
+        run(&mut rov, &turning, 10.0);
+        let frozen = *rov.state();
+        run(&mut rov, &RovControls { mode: RovMode::Hold, ..turning }, 20.0);
+        assert_eq!(*rov.state(), frozen, "HOLD changes nothing, bit for bit");
+        run(&mut rov, &turning, 1.0);
+        assert_ne!(*rov.state(), frozen, "RUN goes on from where it was");
+        rov.step(&RovControls { mode: RovMode::InitialCondition, ..turning }, H);
+        assert_eq!(rov.state().eta, Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0));
+        assert_eq!(rov.state().nu, Vector6::zeros());
+    }
+
+    #[test]
+    /// Measured: settles within 1° after 9.8 s, 0.65° of overshoot, depth held to 4 mm.
+    fn the_heading_hold_turns_ninety_degrees_and_settles() {
+        let mut rov = rov();
+        let auto = |selector: f64| RovControls {
+            heading_auto: true,
+            heading_selector_deg: selector,
+            depth_auto: true,
+            mode: RovMode::Run,
+            ..RovControls::default()
+        };
+        run(&mut rov, &auto(0.0), 5.0);
+        let (mut overshoot, mut settled_at, mut t) = (0.0f64, None, 0.0);
+        let depth = rov.state().eta[2];
+        while t < 90.0 {
+            rov.step(&auto(90.0), H);
+            t += H;
+            let error = 90.0 - rov.heading_deg();
+            overshoot = overshoot.max(-error);
+            if error.abs() > 1.0 {
+                settled_at = None;
+            } else if settled_at.is_none() {
+                settled_at = Some(t);
+            }
+        }
+        let settled = settled_at.expect("settles within 1°");
+        assert!(settled < 15.0, "settled after {settled:.1} s (the 15°/s setpoint ramp takes 6 s)");
+        assert!(overshoot < 2.0, "overshoot {overshoot:.2}°");
+        assert!(
+            (rov.state().eta[2] - depth).abs() < 0.2,
+            "the depth hold kept the depth: {} vs {depth}",
+            rov.state().eta[2]
+        );
+    }
+}
