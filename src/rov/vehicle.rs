@@ -392,7 +392,7 @@ mod tests {
     }
 
     #[test]
-    fn full_ahead_reaches_a_steady_speed_with_the_thrusters_power_limited() {
+    fn full_ahead_reaches_a_steady_speed_of_about_three_and_a_half_knots() {
         let mut rov = rov();
         let ahead = RovControls {
             sticks: Sticks { x: 1.0, ..Sticks::default() },
@@ -402,7 +402,7 @@ mod tests {
         run(&mut rov, &ahead, 60.0);
         let u = rov.state().nu[0];
         let knots = u / 0.514_444;
-        assert!(knots > 2.0 && knots < 5.0, "full ahead: {knots:.2} kn");
+        assert!(knots > 3.0 && knots < 4.0, "full ahead (2 kN): {knots:.2} kn (measured 3.41)");
         assert!(rov.state().nu.iter().all(|v| v.is_finite()));
         assert!(
             rov.state().rps[0] > 0.0 && rov.state().rps[1] > 0.0,
