@@ -117,26 +117,8 @@ pub fn command(sticks: &Sticks, full_scale: &FullScale, yaw_command: Option<f64>
 mod tests {
     use super::*;
 
-    /// The SUB 300 layout: four horizontal thrusters at 45° in the X-Y corners of the 1.25 m
-    /// frame, one vertical thruster in the centre.
     fn sub300() -> [Mount; THRUSTERS] {
-        let s = std::f64::consts::FRAC_1_SQRT_2;
-        let corner = |x: f64, y: f64, dx: f64, dy: f64| Mount {
-            position_m: Vector3::new(x, y, 0.1),
-            direction: Vector3::new(dx, dy, 0.0),
-            thrust_max_n: 700.0,
-        };
-        [
-            corner(0.45, 0.45, s, -s),
-            corner(0.45, -0.45, s, s),
-            corner(-0.45, 0.45, s, s),
-            corner(-0.45, -0.45, s, -s),
-            Mount {
-                position_m: Vector3::zeros(),
-                direction: Vector3::new(0.0, 0.0, 1.0),
-                thrust_max_n: 700.0,
-            },
-        ]
+        crate::rov::vehicle::RovParams::sub300().mounts
     }
 
     #[test]
@@ -157,11 +139,11 @@ mod tests {
     #[test]
     fn saturation_keeps_the_direction_of_the_command() {
         let allocation = Allocation::new(&sub300()).unwrap();
-        let command = Wrench::new(2000.0, 1500.0, 0.0, 400.0);
+        let command = Wrench::new(4000.0, 3000.0, 0.0, 800.0);
         let allocated = allocation.allocate(&command);
         assert!(allocated.scale < 1.0, "{allocated:?}");
         let largest = allocated.thrust_n.iter().fold(0.0f64, |m, t| m.max(t.abs()));
-        assert!((largest - 700.0).abs() < 1e-9, "one thruster at its limit: {allocated:?}");
+        assert!((largest - 1400.0).abs() < 1e-9, "one thruster at its limit: {allocated:?}");
         let got = allocation.wrench(&allocated.thrust_n);
         assert!((got - command * allocated.scale).amax() < 1e-9, "the same direction, shorter: {got}");
     }

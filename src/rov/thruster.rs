@@ -185,19 +185,9 @@ impl Propeller {
 mod tests {
     use super::*;
 
-    /// A table shaped like seed 002's Figure 6 (estimated, for the tests).
+    /// The SUB 300's table (shaped like seed 002's Figure 6).
     fn table() -> FourQuadrant {
-        FourQuadrant::new(vec![
-            (0.0, 0.55, 0.070),
-            (45.0, 0.25, 0.040),
-            (90.0, -0.45, -0.060),
-            (135.0, -0.80, -0.100),
-            (180.0, -0.45, -0.055),
-            (225.0, -0.20, -0.030),
-            (270.0, 0.50, 0.065),
-            (315.0, 0.85, 0.105),
-        ])
-        .unwrap()
+        crate::rov::vehicle::RovParams::sub300().propeller.table
     }
 
     fn propeller() -> Propeller {
