@@ -89,7 +89,8 @@ fn a_missing_file_is_named_with_the_reason() {
 #[test]
 fn hw_profiles_readme_documents_every_key_and_role() {
     let readme = std::fs::read_to_string(repo_path("hw-profiles/README.md")).unwrap();
-    let mirrors = ["src/profile/raw.rs", "src/vehicle/raw.rs", "src/scenario/raw.rs"];
+    let mirrors =
+        ["src/profile/raw.rs", "src/vehicle/raw.rs", "src/vehicle/rov_raw.rs", "src/scenario/raw.rs"];
     let mirror: String = mirrors.iter().map(|m| std::fs::read_to_string(repo_path(m)).unwrap()).collect();
     let keys = mirror
         .lines()
@@ -132,4 +133,23 @@ fn axis_limits_that_could_overdrive_a_leg_acceleration_are_refused() {
     let weak_legs = text.replace("leg_acceleration_max_m_s2 = 15.0", "leg_acceleration_max_m_s2 = 10.0");
     let errors = hilbridge::profile::parse("weak-legs.toml", &weak_legs).unwrap_err().to_string();
     assert!(errors.contains("motion.platform.leg_acceleration_max_m_s2 = 10.0: the motion axes' limits can accelerate an actuator at 13.871 m/s², above this limit (hint: lower the [[motion_axis]] velocity_limit_per_s and acceleration_limit_per_s2 values)"), "{errors}");
+}
+
+#[test]
+fn the_sub300_profile_loads_and_a_broken_one_names_each_error() {
+    let path = repo_path("hw-profiles/vehicles/sub300.toml");
+    let params = hilbridge::vehicle::load_rov(&path).unwrap();
+    assert_eq!((params.mass_kg, params.propeller.diameter_m, params.mounts.len()), (500.0, 0.25, 5));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let last = text.rfind("[[thruster]]").unwrap();
+    let heading = text.find("# The automatic heading control").unwrap();
+    let broken = format!("{}{}", &text[..last], &text[heading..])
+        .replace("[90.0, -0.45, -0.060]", "[30.0, -0.45, -0.060]");
+    let errors = hilbridge::vehicle::rov::parse("broken.toml", &broken).unwrap_err().to_string();
+    assert!(errors.contains("thruster: the SUB 300 model has 5 thrusters, not 4 (hint: four horizontal [[thruster]] entries, then the vertical one)"), "{errors}");
+    assert!(errors.contains("propeller.four_quadrant = [ ...: point 2: beta must rise strictly"), "{errors}");
+    assert!(
+        errors.lines().all(|l| l.starts_with("broken.toml:")),
+        "every error names the file and line: {errors}"
+    );
 }

@@ -118,7 +118,7 @@ mod tests {
     use super::*;
 
     fn sub300() -> [Mount; THRUSTERS] {
-        crate::rov::vehicle::RovParams::sub300().mounts
+        crate::vehicle::sub300().mounts
     }
 
     #[test]

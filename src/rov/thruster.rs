@@ -187,7 +187,7 @@ mod tests {
 
     /// The SUB 300's table (shaped like seed 002's Figure 6).
     fn table() -> FourQuadrant {
-        crate::rov::vehicle::RovParams::sub300().propeller.table
+        crate::vehicle::sub300().propeller.table
     }
 
     fn propeller() -> Propeller {

@@ -292,89 +292,6 @@ impl Rov {
     }
 }
 
-impl RovParams {
-    /// The SUB 300 of seed 002: Ø 1.25 m × 1.00 m, 500 kgf dry, four horizontal thrusters in X-Y
-    /// configuration and one vertical in the doughnut's centre, 5.5 kW each, D = 0.25 m.
-    /// Estimates, each from a stated model (the seed gives the vehicle, not its coefficients):
-    /// - inertia: a uniform cylinder of that size and mass;
-    /// - added mass (after Imlay's expressions for a body of this shape): half the mass in surge
-    ///   and sway (an open frame), 0.8 of it in heave (the flat doughnut), about a third of the
-    ///   inertia in roll, pitch and yaw;
-    /// - quadratic damping from Hoerner's drag of the projected areas: C_D 0.9 on 1.25 m² in surge
-    ///   and sway, 1.1 on 1.23 m² in heave; rotational terms from the same drag at the rim;
-    /// - 5 kgf of positive buoyancy, the centre of buoyancy 0.15 m above the CG (the housing on
-    ///   top);
-    /// - the four-quadrant table: the shape of the seed's Figure 6 (a ducted propeller, P/D 0.85,
-    ///   Ae/Ao 0.50), bollard C_T* 0.55 ahead and −0.45 astern, C_Q* scaled to give the rated
-    ///   5.5 kW at about 1,100 rpm and 1.46 kN of bollard thrust.
-    pub fn sub300() -> RovParams {
-        let mass_kg = 500.0;
-        let (radius, height) = (0.625, 1.0);
-        let i_xx = mass_kg * (3.0 * radius * radius + height * height) / 12.0;
-        let i_zz = 0.5 * mass_kg * radius * radius;
-        let inertia = Matrix3::from_diagonal(&Vector3::new(i_xx, i_xx, i_zz));
-        let added_mass = Matrix6::from_diagonal(&Vector6::new(250.0, 250.0, 400.0, 30.0, 30.0, 35.0));
-        let rho = 1025.0;
-        let drag = |cd: f64, area: f64| 0.5 * rho * cd * area;
-        let quadratic_damping =
-            Vector6::new(drag(0.9, 1.25), drag(0.9, 1.25), drag(1.1, 1.23), 80.0, 80.0, 60.0);
-        let linear_damping = Matrix6::from_diagonal(&Vector6::new(30.0, 30.0, 40.0, 20.0, 20.0, 20.0));
-        let s = std::f64::consts::FRAC_1_SQRT_2;
-        let corner = |x: f64, y: f64, dx: f64, dy: f64| Mount {
-            position_m: Vector3::new(x, y, 0.1),
-            direction: Vector3::new(dx, dy, 0.0),
-            thrust_max_n: 1400.0,
-        };
-        let mounts = [
-            corner(0.45, 0.45, s, -s),
-            corner(0.45, -0.45, s, s),
-            corner(-0.45, 0.45, s, s),
-            corner(-0.45, -0.45, s, -s),
-            Mount {
-                position_m: Vector3::zeros(),
-                direction: Vector3::new(0.0, 0.0, 1.0),
-                thrust_max_n: 1400.0,
-            },
-        ];
-        let table = super::thruster::FourQuadrant::new(vec![
-            (0.0, 0.55, 0.070),
-            (45.0, 0.25, 0.040),
-            (90.0, -0.45, -0.060),
-            (135.0, -0.80, -0.100),
-            (180.0, -0.45, -0.055),
-            (225.0, -0.20, -0.030),
-            (270.0, 0.50, 0.065),
-            (315.0, 0.85, 0.105),
-        ])
-        .expect("a valid table");
-        let gravity = 9.80665;
-        RovParams {
-            mass_kg,
-            inertia,
-            added_mass,
-            linear_damping,
-            quadratic_damping,
-            r_b: Vector3::new(0.0, 0.0, -0.15),
-            weight_n: mass_kg * gravity,
-            buoyancy_n: (mass_kg + 5.0) * gravity,
-            mounts,
-            propeller: Propeller { diameter_m: 0.25, table, power_max_w: 5500.0, density_kg_m3: rho },
-            full_scale: [2000.0, 2000.0, 1400.0, 900.0],
-            heading_gains: Gains {
-                kp: 0.02,
-                kd: 0.03,
-                ki: 0.0001,
-                integral_limit: 0.1,
-                setpoint_rate_limit: 15.0,
-            },
-            depth_gains: Gains { kp: 0.8, kd: 1.5, ki: 0.02, integral_limit: 0.3, setpoint_rate_limit: 0.5 },
-            tether: None,
-            current_ned: Vector3::zeros(),
-            gravity,
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -382,7 +299,7 @@ mod tests {
     const H: f64 = 0.05;
 
     fn rov() -> Rov {
-        Rov::new(RovParams::sub300(), Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0)).unwrap()
+        Rov::new(crate::vehicle::sub300(), Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0)).unwrap()
     }
 
     fn run(rov: &mut Rov, controls: &RovControls, seconds: f64) {

@@ -6,6 +6,8 @@
 //! buoyancy, the surfaced reserve and the ballast and mercury aboard.
 
 pub mod raw;
+pub mod rov;
+pub mod rov_raw;
 
 use std::ops::Range;
 use std::path::Path;
@@ -17,6 +19,19 @@ use crate::profile::error::{LoadError, ProfileError, ProfileErrors, Source};
 use crate::sim::params::{BallastParams, ThrusterParams, Thrusters, TrimParams, VehicleParams};
 use crate::sim::{FT, LBF};
 use raw::RawVehicle;
+
+/// Reads and validates an ROV profile (`hw-profiles/vehicles/sub300.toml`).
+pub fn load_rov(path: &Path) -> Result<crate::rov::vehicle::RovParams, LoadError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
+    rov::parse(&file, &text).map_err(LoadError::Invalid)
+}
+
+/// The shipped SUB 300 profile (`hw-profiles/vehicles/sub300.toml`, built in).
+pub fn sub300() -> crate::rov::vehicle::RovParams {
+    let text = include_str!("../../hw-profiles/vehicles/sub300.toml");
+    rov::parse("hw-profiles/vehicles/sub300.toml", text).expect("the shipped SUB 300 profile is valid")
+}
 
 /// Reads and validates a vehicle profile.
 pub fn load(path: &Path) -> Result<VehicleParams, LoadError> {
