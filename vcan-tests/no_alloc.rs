@@ -1,7 +1,8 @@
 //! The hot paths allocate nothing once running: a counting global allocator (this test binary's
 //! own) watches the simulation step under both integrators, the instruments and cues, the codec
 //! decoding a frame, the whole bridge cycle (read → update → write) once started, with and
-//! without the frame tap and the cycle recorder, and the virtual bus passing frames.
+//! without the frame tap and the cycle recorder, the SUB 300 model's step, and the virtual bus
+//! passing frames.
 
 use std::path::PathBuf;
 
@@ -108,6 +109,26 @@ fn hot_paths_allocate_nothing() {
         }
     });
     assert_eq!(count, 0, "bridge cycle while recording: {count} allocations in 2,000 cycles");
+
+    let mut rov = hilbridge::rov::vehicle::Rov::new(
+        hilbridge::vehicle::sub300(),
+        nalgebra::Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0),
+    )
+    .unwrap();
+    let flying = hilbridge::rov::vehicle::RovControls {
+        sticks: hilbridge::rov::allocation::Sticks { x: 0.7, y: -0.3, twist: 0.2, ..Default::default() },
+        heading_auto: true,
+        heading_selector_deg: 90.0,
+        depth_auto: true,
+        mode: hilbridge::rov::vehicle::RovMode::Run,
+    };
+    rov.step(&flying, 0.05);
+    let count = allocations_during(|| {
+        for _ in 0..2000 {
+            rov.step(&flying, 0.05);
+        }
+    });
+    assert_eq!(count, 0, "SUB 300 step: {count} allocations in 2,000 steps");
 
     let bus = VirtualBus::new(64);
     let (mut a, mut b) = (bus.attach(), bus.attach());
