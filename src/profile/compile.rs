@@ -310,7 +310,7 @@ impl Compiler<'_> {
         );
         let (platform, speed, acceleration) = match p.actuator {
             raw::RawActuator::Linear => {
-                self.refuse_keys(p, CRANK_KEYS, "actuator = \"rotary\"");
+                self.refuse_keys(p, &crank_keys(p), "actuator = \"rotary\"");
                 let speed = (&p.leg_velocity_max_m_s, "leg_velocity_max_m_s", "m/s");
                 (
                     stroke.map(|_| linear)?,
@@ -321,7 +321,7 @@ impl Compiler<'_> {
             raw::RawActuator::Rotary => {
                 self.refuse_keys(
                     p,
-                    &["leg_velocity_max_m_s", "leg_acceleration_max_m_s2"],
+                    &linear_only_keys(p),
                     "actuator = \"linear\" (cranks take crank_rate_max_deg_s, crank_acceleration_max_deg_s2)",
                 );
                 let crank = self.compile_crank(spanned, &linear)?;
@@ -417,24 +417,12 @@ impl Compiler<'_> {
     }
 
     /// Keys that the chosen actuator does not use are errors, not silently ignored.
-    fn refuse_keys(&mut self, p: &raw::RawPlatform, keys: &[&str], hint: &str) {
-        for &key in keys {
-            let span = match key {
-                "crank_length_m" => p.crank_length_m.as_ref().map(Spanned::span),
-                "rod_length_m" => p.rod_length_m.as_ref().map(Spanned::span),
-                "crank_angle_max_deg" => p.crank_angle_max_deg.as_ref().map(Spanned::span),
-                "crank_planes_deg" => p.crank_planes_deg.as_ref().map(Spanned::span),
-                "crank_rate_max_deg_s" => p.crank_rate_max_deg_s.as_ref().map(Spanned::span),
-                "crank_acceleration_max_deg_s2" => {
-                    p.crank_acceleration_max_deg_s2.as_ref().map(Spanned::span)
-                }
-                "leg_acceleration_max_m_s2" => p.leg_acceleration_max_m_s2.as_ref().map(Spanned::span),
-                _ => p.leg_velocity_max_m_s.as_ref().map(Spanned::span),
-            };
+    fn refuse_keys(&mut self, p: &raw::RawPlatform, keys: &[(&str, Option<Range<usize>>)], hint: &str) {
+        let actuator = if p.actuator == raw::RawActuator::Rotary { "rotary" } else { "linear" };
+        for (key, span) in keys {
             if let Some(span) = span {
-                let actuator = if p.actuator == raw::RawActuator::Rotary { "rotary" } else { "linear" };
                 self.report(
-                    span,
+                    span.clone(),
                     format!("motion.platform.{key}"),
                     format!("{key} is not used by {actuator} actuators"),
                     Some(format!("remove it, or set {hint}")),
@@ -1287,15 +1275,27 @@ fn exclusive(signals: &[Signal], a: usize, b: usize) -> bool {
 /// reaches throughout.
 const REACHABILITY_SAMPLES: usize = 4096;
 
-/// The `[motion.platform]` keys only rotary actuators use.
-const CRANK_KEYS: &[&str] = &[
-    "crank_length_m",
-    "rod_length_m",
-    "crank_angle_max_deg",
-    "crank_planes_deg",
-    "crank_rate_max_deg_s",
-    "crank_acceleration_max_deg_s2",
-];
+/// The `[motion.platform]` keys only rotary actuators use, with where each was given.
+fn crank_keys(p: &raw::RawPlatform) -> [(&'static str, Option<Range<usize>>); 6] {
+    let at = |v: &Option<Spanned<f64>>| v.as_ref().map(Spanned::span);
+    [
+        ("crank_length_m", at(&p.crank_length_m)),
+        ("rod_length_m", at(&p.rod_length_m)),
+        ("crank_angle_max_deg", at(&p.crank_angle_max_deg)),
+        ("crank_planes_deg", p.crank_planes_deg.as_ref().map(Spanned::span)),
+        ("crank_rate_max_deg_s", at(&p.crank_rate_max_deg_s)),
+        ("crank_acceleration_max_deg_s2", at(&p.crank_acceleration_max_deg_s2)),
+    ]
+}
+
+/// The `[motion.platform]` keys only linear legs use, with where each was given.
+fn linear_only_keys(p: &raw::RawPlatform) -> [(&'static str, Option<Range<usize>>); 2] {
+    let at = |v: &Option<Spanned<f64>>| v.as_ref().map(Spanned::span);
+    [
+        ("leg_velocity_max_m_s", at(&p.leg_velocity_max_m_s)),
+        ("leg_acceleration_max_m_s2", at(&p.leg_acceleration_max_m_s2)),
+    ]
+}
 
 fn curve_span(
     error: &crate::codec::CurveError,
