@@ -123,8 +123,7 @@ fn replay_from_files(
         .collect();
     std::fs::write(dir.join("bus.log"), log).unwrap();
 
-    let file = std::fs::File::open(dir.join("cycles.bin")).unwrap();
-    let (header_back, rows) = record::read_cycles(&mut std::io::BufReader::new(file)).unwrap();
+    let (header_back, rows) = record::read_recording(dir).unwrap();
     assert_eq!(header_back, header, "the header reads back");
     let text = std::fs::read_to_string(dir.join("bus.log")).unwrap();
     let frames: Vec<LoggedFrame> = text

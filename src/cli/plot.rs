@@ -83,8 +83,7 @@ fn unknown(name: &str, known: &[String]) -> anyhow::Error {
 }
 
 fn from_recording(dir: &Path, names: &[String]) -> Result<Series> {
-    let file = std::fs::File::open(dir.join("cycles.bin"))?;
-    let (header, rows) = record::read_cycles(&mut std::io::BufReader::new(file))?;
+    let (header, rows) = record::read_recording(dir).map_err(anyhow::Error::msg)?;
     let columns = &header.layout.columns;
     let at: Vec<usize> = names
         .iter()

@@ -44,8 +44,7 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
             dir.display()
         );
     }
-    let file = std::fs::File::open(&cycles).with_context(|| format!("cannot open {}", cycles.display()))?;
-    let (header, rows) = record::read_cycles(&mut std::io::BufReader::new(file))?;
+    let (header, rows) = record::read_recording(dir).map_err(anyhow::Error::msg)?;
     let profile = options.profile.unwrap_or_else(|| PathBuf::from(&header.profile));
     let vehicle = options.vehicle.unwrap_or_else(|| PathBuf::from(&header.vehicle));
     let log = read_log(&dir.join("bus.log"), &header)?;
@@ -129,12 +128,7 @@ fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
     }
     let (log_path, rig_only) =
         if source.is_dir() { (source.join("bus.log"), true) } else { (source.to_path_buf(), false) };
-    let rows = if rig_only {
-        let file = std::fs::File::open(source.join("cycles.bin"))?;
-        Some(record::read_cycles(&mut std::io::BufReader::new(file))?)
-    } else {
-        None
-    };
+    let rows = rig_only.then(|| record::read_recording(source)).transpose().map_err(anyhow::Error::msg)?;
     let text =
         std::fs::read_to_string(&log_path).with_context(|| format!("cannot read {}", log_path.display()))?;
     let rig_lines = rig_line_numbers(rows.as_ref(), text.lines().count());

@@ -196,6 +196,13 @@ impl From<io::Error> for RecordError {
     }
 }
 
+/// The header and rows of the `cycles.bin` in recording directory `dir`; an error names the file.
+pub fn read_recording(dir: &std::path::Path) -> Result<(SessionHeader, Vec<Vec<f64>>), String> {
+    let path = dir.join("cycles.bin");
+    let file = std::fs::File::open(&path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    read_cycles(&mut io::BufReader::new(file)).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Reads a whole `cycles.bin`: its header and rows (a torn last row is left out).
 pub fn read_cycles(input: &mut impl BufRead) -> Result<(SessionHeader, Vec<Vec<f64>>), RecordError> {
     let mut magic = String::new();
