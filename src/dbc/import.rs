@@ -103,8 +103,8 @@ fn write_signal(out: &mut String, signal: &DbcSignal) {
     if signal.offset != 0.0 {
         let _ = writeln!(out, "  offset = {:?}", signal.offset);
     }
-    if signal.minimum != 0.0 || signal.maximum != 0.0 {
-        let _ = writeln!(out, "  minimum = {:?}\n  maximum = {:?}", signal.minimum, signal.maximum);
+    if let Some((minimum, maximum)) = signal.physical_range() {
+        let _ = writeln!(out, "  minimum = {minimum:?}\n  maximum = {maximum:?}");
     }
     if !signal.unit.is_empty() {
         let _ = writeln!(out, "  unit = {}", quoted(&signal.unit));

@@ -119,6 +119,13 @@ pub struct DbcSignal {
     pub multiplexed: Option<Multiplexed>,
 }
 
+impl DbcSignal {
+    /// Its `[min|max]`, unless both are zero (DBC's way of leaving them unset).
+    pub fn physical_range(&self) -> Option<(f64, f64)> {
+        (self.minimum != 0.0 || self.maximum != 0.0).then_some((self.minimum, self.maximum))
+    }
+}
+
 /// How a signal's raw bits read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SignalKind {

@@ -50,7 +50,7 @@ fn spanned<T>(span: &Range<usize>, value: T) -> Spanned<T> {
 
 fn raw_signal(signal: &DbcSignal, span: &Range<usize>) -> RawSignal {
     let number = |value: f64| spanned(span, value);
-    let informative = signal.minimum != 0.0 || signal.maximum != 0.0;
+    let range = signal.physical_range();
     RawSignal {
         name: spanned(span, signal.name.clone()),
         start_bit: spanned(span, signal.start_bit),
@@ -63,8 +63,8 @@ fn raw_signal(signal: &DbcSignal, span: &Range<usize>) -> RawSignal {
         }),
         factor: Some(number(signal.factor)),
         offset: Some(number(signal.offset)),
-        minimum: informative.then(|| number(signal.minimum)),
-        maximum: informative.then(|| number(signal.maximum)),
+        minimum: range.map(|(low, _)| number(low)),
+        maximum: range.map(|(_, high)| number(high)),
         unit: signal.unit.clone(),
         values: (!signal.values.is_empty()).then(|| {
             spanned(
