@@ -175,9 +175,12 @@ impl Rov {
         }
         let wrench = allocation::command(&sticks, &self.params.full_scale, yaw);
         let thrust = self.allocation.allocate(&wrench).thrust_n;
-        let command: [f64; THRUSTERS] = std::array::from_fn(|i| self.rps_for(thrust[i]));
         let start = self.state;
-        let derivative = |x: &(Vector6<f64>, Vector6<f64>)| self.derivative(x, &command);
+        let inflow_now = self.relative_velocity(&start.eta, &start.nu);
+        let rps: [f64; THRUSTERS] = std::array::from_fn(|i| {
+            self.params.propeller.operate(self.inflow(&inflow_now, i), self.rps_for(thrust[i])).rps
+        });
+        let derivative = |x: &(Vector6<f64>, Vector6<f64>)| self.derivative(x, &rps);
         let k1 = derivative(&(start.eta, start.nu));
         let mid = |k: &(Vector6<f64>, Vector6<f64>), h: f64| (start.eta + k.0 * h, start.nu + k.1 * h);
         let k2 = derivative(&mid(&k1, dt / 2.0));
@@ -187,7 +190,6 @@ impl Rov {
         let nu = start.nu + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt / 6.0);
         let mut eta = eta;
         eta[5] = eta[5].rem_euclid(std::f64::consts::TAU);
-        let rps = std::array::from_fn(|i| self.params.propeller.operate(self.inflow(&nu, i), command[i]).rps);
         self.state = RovState { eta, nu, rps, time_s: start.time_s + dt };
     }
 
@@ -234,22 +236,30 @@ impl Rov {
         (linear + angular.cross(&mount.position_m)).dot(&mount.direction)
     }
 
-    /// (η̇, ν̇) with the thrusters at `command` rpm (each held to its power limit).
-    fn derivative(
-        &self,
-        (eta, nu): &(Vector6<f64>, Vector6<f64>),
-        command: &[f64; THRUSTERS],
-    ) -> (Vector6<f64>, Vector6<f64>) {
-        let p = &self.params;
+    /// ν relative to the water (the current taken out of the linear part).
+    fn relative_velocity(&self, eta: &Vector6<f64>, nu: &Vector6<f64>) -> Vector6<f64> {
         let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
-        let current_body = rot.transpose() * p.current_ned;
+        let current_body = rot.transpose() * self.params.current_ned;
         let mut nu_r = *nu;
         for axis in 0..3 {
             nu_r[axis] -= current_body[axis];
         }
+        nu_r
+    }
+
+    /// (η̇, ν̇) with the thrusters turning at `rps` (limited to their power at the step's start
+    /// and held over it, as the motors' rpm is).
+    fn derivative(
+        &self,
+        (eta, nu): &(Vector6<f64>, Vector6<f64>),
+        rps: &[f64; THRUSTERS],
+    ) -> (Vector6<f64>, Vector6<f64>) {
+        let p = &self.params;
+        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
+        let nu_r = self.relative_velocity(eta, nu);
         let mut tau = Vector6::zeros();
         for (i, mount) in p.mounts.iter().enumerate() {
-            let thrust = p.propeller.operate(self.inflow(&nu_r, i), command[i]).thrust_n;
+            let thrust = p.propeller.thrust_torque(self.inflow(&nu_r, i), rps[i]).0;
             let moment = mount.position_m.cross(&(mount.direction * thrust));
             tau += Vector6::new(
                 mount.direction[0] * thrust,
@@ -348,7 +358,7 @@ mod tests {
     }
 
     #[test]
-    /// Measured: settles within 1° after 9.8 s, 0.65° of overshoot, depth held to 4 mm.
+    /// Measured: settles within 1° after 9.8 s, 0.65° of overshoot, depth held within 4 cm.
     fn the_heading_hold_turns_ninety_degrees_and_settles() {
         let mut rov = rov();
         let auto = |selector: f64| RovControls {
