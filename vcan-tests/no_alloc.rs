@@ -27,6 +27,8 @@ fn repo(path: &str) -> PathBuf {
 
 #[test]
 fn hot_paths_allocate_nothing() {
+    let seen = allocations_during(|| drop(std::hint::black_box(vec![1u8; 16])));
+    assert_eq!(seen, 1, "the counter must see an allocation made on this thread");
     let params = hilbridge::vehicle::load(&repo("hw-profiles/vehicles/utnrs.toml")).unwrap();
     let busy = Controls {
         throttle_main: 0.8,
