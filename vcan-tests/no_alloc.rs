@@ -112,11 +112,7 @@ fn hot_paths_allocate_nothing() {
     });
     assert_eq!(count, 0, "bridge cycle while recording: {count} allocations in 2,000 cycles");
 
-    let mut rov = hilbridge::rov::vehicle::Rov::new(
-        hilbridge::vehicle::sub300(),
-        nalgebra::Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0),
-    )
-    .unwrap();
+    let mut rov = hilbridge::rov::vehicle::Rov::new(hilbridge::vehicle::sub300()).unwrap();
     let flying = hilbridge::rov::vehicle::RovControls {
         sticks: hilbridge::rov::allocation::Sticks { x: 0.7, y: -0.3, twist: 0.2, ..Default::default() },
         heading_auto: true,

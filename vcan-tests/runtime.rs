@@ -144,7 +144,10 @@ fn outputs_stay_neutral_until_armed_then_ramp_without_jumping() {
     rig.console.insert("throttle.aux_right", 1.0);
     rig.run(20.0);
     assert_eq!(rig.bridge.lifecycle(), Lifecycle::Ready);
-    assert!(rig.bridge.sim().instruments().speed_through_water_kn > 1.0, "the sim runs while not armed");
+    assert!(
+        rig.bridge.vehicle().submersible().unwrap().instruments().speed_through_water_kn > 1.0,
+        "the sim runs while not armed"
+    );
     assert_eq!(rig.raw("instrument.speed_through_water"), 0, "but the dial stays neutral");
     assert_eq!(rig.panel("lamp.armed"), 0.0);
     rig.console.insert("console.arm", 1.0);
@@ -161,7 +164,7 @@ fn outputs_stay_neutral_until_armed_then_ramp_without_jumping() {
     }
     assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
     assert_eq!(rig.panel("lamp.armed"), 1.0);
-    let target = rig.bridge.sim().instruments().speed_through_water_kn;
+    let target = rig.bridge.vehicle().submersible().unwrap().instruments().speed_through_water_kn;
     assert!(
         (rig.panel("instrument.speed_through_water") - target).abs() < 1e-3,
         "ramped in: {previous} vs {target}"
@@ -175,7 +178,7 @@ fn dial_frames_carry_the_instruments_scaled_bit_for_bit() {
     rig.console.insert("helm.rudder", 20.0);
     rig.console.insert("ballast.variable_pump", 1.0);
     rig.run(90.0);
-    let i = rig.bridge.sim().instruments();
+    let i = rig.bridge.vehicle().submersible().unwrap().instruments();
     let counts = |value: f64, low: f64, high: f64| {
         ((value - low) / (high - low) * 65535.0).round().clamp(0.0, 65535.0) as u64
     };
@@ -196,21 +199,25 @@ fn freeze_and_zero_buttons_change_the_mode_as_the_seeds_order_them() {
     rig.console.insert("throttle.main", 0.5);
     rig.run(10.0);
     rig.press("console.freeze", 0.1);
-    assert_eq!(rig.bridge.sim().mode(), Mode::Freeze);
-    let held = *rig.bridge.sim().state();
+    assert_eq!(rig.bridge.vehicle().submersible().unwrap().mode(), Mode::Freeze);
+    let held = *rig.bridge.vehicle().submersible().unwrap().state();
     rig.run(2.0);
-    assert_eq!(*rig.bridge.sim().state(), held, "freeze holds");
+    assert_eq!(*rig.bridge.vehicle().submersible().unwrap().state(), held, "freeze holds");
     assert_eq!((rig.panel("status.mode"), rig.panel("lamp.freeze")), (1.0, 1.0));
     rig.press("console.zero_mode", 0.1);
-    assert_eq!(rig.bridge.sim().mode(), Mode::Zero, "zero overrides freeze");
+    assert_eq!(rig.bridge.vehicle().submersible().unwrap().mode(), Mode::Zero, "zero overrides freeze");
     assert_eq!((rig.panel("status.mode"), rig.panel("lamp.zero_mode")), (2.0, 1.0));
     rig.press("console.zero_mode", 0.1);
-    assert_eq!(rig.bridge.sim().mode(), Mode::Freeze, "zero off: still frozen");
+    assert_eq!(rig.bridge.vehicle().submersible().unwrap().mode(), Mode::Freeze, "zero off: still frozen");
     rig.press("console.freeze", 0.1);
-    assert_eq!(rig.bridge.sim().mode(), Mode::Normal);
+    assert_eq!(rig.bridge.vehicle().submersible().unwrap().mode(), Mode::Normal);
     rig.console.insert("console.freeze", 1.0);
     rig.run(0.02);
-    assert_eq!(rig.bridge.sim().mode(), Mode::Normal, "a 20 ms blip is debounced away (30 ms)");
+    assert_eq!(
+        rig.bridge.vehicle().submersible().unwrap().mode(),
+        Mode::Normal,
+        "a 20 ms blip is debounced away (30 ms)"
+    );
 }
 
 #[test]
@@ -234,10 +241,14 @@ fn a_stale_critical_input_faults_holds_the_dials_and_needs_a_rearm() {
     assert_eq!(rig.panel("status.error_code"), 10.0);
     assert_eq!((rig.panel("lamp.fault"), rig.panel("lamp.ready_simulate")), (1.0, 0.0));
     assert!((rig.panel("instrument.speed_through_water") - speed).abs() < 0.05, "dials hold");
-    let frozen = *rig.bridge.sim().state();
+    let frozen = *rig.bridge.vehicle().submersible().unwrap().state();
     rig.daq_silent = false;
     rig.run(1.0);
-    assert_eq!(*rig.bridge.sim().state(), frozen, "still frozen with the frames back: a re-arm is needed");
+    assert_eq!(
+        *rig.bridge.vehicle().submersible().unwrap().state(),
+        frozen,
+        "still frozen with the frames back: a re-arm is needed"
+    );
     rig.console.insert("console.arm", 0.0);
     rig.run(0.2);
     rig.console.insert("console.arm", 1.0);

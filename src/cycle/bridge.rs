@@ -19,11 +19,12 @@ use std::sync::mpsc::SyncSender;
 
 use super::inputs::{InputCounters, InputImage, Staleness};
 use super::outputs::{Drive, OutputImage};
+use super::vehicle::Vehicle;
 use crate::cueing::{Envelope, Pose, Washout, WashoutParams};
 use crate::frame::Frame;
 use crate::profile::{ChannelMap, POSE_AXES, RoleId};
 use crate::record::CycleRecorder;
-use crate::sim::{Mode, Submersible};
+use crate::sim::Mode;
 use crate::transport::{BusErrorKind, BusState, CanTransport, Received, SendOutcome};
 
 /// Frames read from one bus in one cycle at most; the rest wait for the next cycle.
@@ -190,7 +191,7 @@ struct Cueing {
 #[derive(Debug)]
 pub struct Bridge<T: CanTransport> {
     map: ChannelMap,
-    sim: Submersible,
+    sim: Vehicle,
     transports: Vec<T>,
     inputs: InputImage,
     outputs: OutputImage,
@@ -235,11 +236,17 @@ impl Lifecycle {
 
 impl<T: CanTransport> Bridge<T> {
     /// A bridge in `Starting`, outputs neutral; `transports[i]` carries the map's bus `i`.
-    pub fn new(map: ChannelMap, sim: Submersible, transports: Vec<T>, config: BridgeConfig) -> Bridge<T> {
+    pub fn new(
+        map: ChannelMap,
+        sim: impl Into<Vehicle>,
+        transports: Vec<T>,
+        config: BridgeConfig,
+    ) -> Bridge<T> {
+        let sim = sim.into();
         assert_eq!(transports.len(), map.buses.len(), "one transport per logical bus");
         let dt_s = 1.0 / config.rate_hz;
         let cueing = map.motion.as_ref().map(|motion| {
-            let params = WashoutParams { gravity: sim.params().gravity, ..motion.washout };
+            let params = WashoutParams { gravity: sim.gravity(), ..motion.washout };
             Cueing {
                 washout: Washout::new(params, dt_s),
                 envelope: Envelope::new(motion.envelope_limits, motion.platform, dt_s),
@@ -301,8 +308,8 @@ impl<T: CanTransport> Bridge<T> {
         &self.map
     }
 
-    /// The simulation.
-    pub fn sim(&self) -> &Submersible {
+    /// The vehicle under simulation.
+    pub fn vehicle(&self) -> &Vehicle {
         &self.sim
     }
 
@@ -516,8 +523,8 @@ impl<T: CanTransport> Bridge<T> {
             park: faulted || self.lifecycle == Lifecycle::Parking,
         };
         let pose = self.motion_targets();
-        let instruments = self.sim.instruments();
-        let mode = self.sim.mode();
+        let sim = &self.sim;
+        let mode = sim.mode();
         let (tick, code, counters) = (self.tick, self.error_code, self.counters);
         let lifecycle = self.lifecycle;
         let live = matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && !self.overran;
@@ -529,7 +536,7 @@ impl<T: CanTransport> Bridge<T> {
             "status.fault_count" => Some(counters.faults as f64),
             name => match POSE_AXES.iter().position(|axis| *axis == name) {
                 Some(axis) => pose.map(|p| p[axis]),
-                None => instruments.by_quantity(name),
+                None => sim.quantity(name),
             },
         };
         let lamp = |q: RoleId| match q.spec().name {
@@ -538,7 +545,7 @@ impl<T: CanTransport> Bridge<T> {
             "lamp.fault" => Some(matches!(lifecycle, Lifecycle::Fault(_))),
             "lamp.zero_mode" => Some(mode == Mode::Zero),
             "lamp.freeze" => Some(mode == Mode::Freeze),
-            name => instruments.by_quantity(name).map(|v| v != 0.0),
+            name => sim.quantity(name).map(|v| v != 0.0),
         };
         self.outputs.update(&self.map, self.dt_s, drive, target, lamp);
     }
@@ -599,7 +606,7 @@ impl<T: CanTransport> Bridge<T> {
             f64::from(sim.mode().value()),
             self.level,
         ];
-        let state = sim.state();
+        let state = sim.recorded_state();
         recorder.record(|row, rows_dropped| {
             fixed[6] += rows_dropped as f64;
             let mut values = row.iter_mut();

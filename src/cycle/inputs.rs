@@ -5,11 +5,12 @@
 //! calibration (through the channel map), first-order filters, debounce, toggles and pulses,
 //! and staleness: a stale analog input reads its safe value, a stale button reads released
 //! (its debounced history is kept, so its return is not mistaken for a fresh press). Then [`InputImage::controls`] maps
-//! roles onto the simulation's controls. Time is the cycle counter: nothing here reads a clock.
+//! roles onto the vehicle's controls. Time is the cycle counter: nothing here reads a clock.
 
+use super::vehicle::VehicleControls;
 use crate::frame::{Frame, FrameKind};
 use crate::profile::{Channel, ChannelMap, DiscreteKind};
-use crate::sim::Controls;
+use crate::rov::vehicle::RovMode;
 
 /// What happened to one ingested frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,6 +94,73 @@ enum Target {
     FailAthwartship,
     FailAux,
     FailTrim,
+    JoystickX,
+    JoystickY,
+    JoystickTwist,
+    JoystickZ,
+    TrimX,
+    TrimY,
+    TrimYaw,
+    HeadingSelector,
+    HeadingAuto,
+    DepthAuto,
+    Selector(SelectorPosition),
+}
+
+/// A contact of the SUB 300's simulator mode selector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SelectorPosition {
+    On,
+    InitialCondition,
+    Run,
+    Hold,
+}
+
+/// What the mode selector's contacts read this cycle.
+#[derive(Clone, Copy, Debug, Default)]
+struct Selector {
+    mapped: bool,
+    stale: bool,
+    on: Option<bool>,
+    positions_mapped: bool,
+    initial_condition: bool,
+    run: bool,
+    hold: bool,
+}
+
+impl Selector {
+    fn read(&mut self, position: SelectorPosition, fresh: bool, on: bool) {
+        self.mapped = true;
+        self.stale |= !fresh;
+        match position {
+            SelectorPosition::On => self.on = Some(on),
+            SelectorPosition::InitialCondition => self.initial_condition = on,
+            SelectorPosition::Run => self.run = on,
+            SelectorPosition::Hold => self.hold = on,
+        }
+        self.positions_mapped |= position != SelectorPosition::On;
+    }
+
+    /// The mode the contacts select. A console without a selector runs. A stale selector, or
+    /// one between positions, holds: neither may throw a session back to its start.
+    fn mode(&self) -> RovMode {
+        if !self.mapped {
+            return RovMode::Run;
+        }
+        if self.stale {
+            return RovMode::Hold;
+        }
+        if self.on == Some(false) {
+            return RovMode::Off;
+        }
+        match (self.positions_mapped, self.hold, self.initial_condition, self.run) {
+            (false, ..) => RovMode::Run,
+            (true, true, ..) => RovMode::Hold,
+            (true, false, true, _) => RovMode::InitialCondition,
+            (true, false, false, true) => RovMode::Run,
+            (true, false, false, false) => RovMode::Hold,
+        }
+    }
 }
 
 fn target_of(role: &str) -> Option<Target> {
@@ -125,6 +193,20 @@ fn target_of(role: &str) -> Option<Target> {
         "instructor.fail_athwartship_thruster" => Target::FailAthwartship,
         "instructor.fail_aux_thrusters" => Target::FailAux,
         "instructor.fail_trim_pump" => Target::FailTrim,
+        "joystick.x" => Target::JoystickX,
+        "joystick.y" => Target::JoystickY,
+        "joystick.twist" => Target::JoystickTwist,
+        "joystick.z" => Target::JoystickZ,
+        "joystick.trim_x" => Target::TrimX,
+        "joystick.trim_y" => Target::TrimY,
+        "joystick.trim_yaw" => Target::TrimYaw,
+        "heading.setpoint" => Target::HeadingSelector,
+        "heading.auto" => Target::HeadingAuto,
+        "depth.auto" => Target::DepthAuto,
+        "mode.on" => Target::Selector(SelectorPosition::On),
+        "mode.initial_condition" => Target::Selector(SelectorPosition::InitialCondition),
+        "mode.run" => Target::Selector(SelectorPosition::Run),
+        "mode.hold" => Target::Selector(SelectorPosition::Hold),
         _ => return None,
     };
     Some(target)
@@ -280,30 +362,23 @@ impl InputImage {
         })
     }
 
-    /// The simulation controls and the console's requests to the bridge.
-    pub fn controls(&self, map: &ChannelMap) -> (Controls, ConsoleRequests) {
-        let mut c = Controls::default();
-        let mut requests = ConsoleRequests::default();
-        let mut trim = [0i8; 4];
+    /// The vehicle's controls and the console's requests to the bridge. Without an arm switch,
+    /// the SUB 300's ON/OFF switch arms and disarms the outputs.
+    pub fn controls(&self, map: &ChannelMap) -> (VehicleControls, ConsoleRequests) {
+        let mut controls = VehicleControls::default();
         for (index, target) in self.targets.iter().enumerate() {
-            let value = self.analogs[index].value;
-            match target {
-                Some(Target::ThrottleMain) => c.throttle_main = value,
-                Some(Target::ThrottleAthwartship) => c.throttle_athwartship = value,
-                Some(Target::ThrottleAuxLeft) => c.throttle_aux_left = value,
-                Some(Target::ThrottleAuxRight) => c.throttle_aux_right = value,
-                Some(Target::Rudder) => c.rudder_deg = value,
-                Some(Target::Stern) => c.stern_deg = value,
-                Some(Target::Bow) => c.bow_deg = value,
-                Some(Target::VariableBallast) => c.variable_ballast_pump = value,
-                Some(Target::CurrentSpeed) => c.current_speed_kn = value,
-                Some(Target::CurrentDirection) => c.current_direction_deg = value,
-                Some(Target::Altitude) => c.altitude_input_ft = Some(value),
-                _ => {}
+            if let Some(target) = target {
+                analog_control(&mut controls, *target, self.analogs[index].value);
             }
         }
+        let mut requests = ConsoleRequests::default();
+        let mut trim = [0i8; 4];
+        let mut selector = Selector::default();
+        let mut arm_switch = None;
         for (index, target) in self.discrete_targets.iter().enumerate() {
-            let on = self.discretes[index].fresh && self.discrete(index, map.discretes[index].kind);
+            let fresh = self.discretes[index].fresh;
+            let on = fresh && self.discrete(index, map.discretes[index].kind);
+            let c = &mut controls.submersible;
             match target {
                 Some(Target::MainFlood) => c.main_ballast_flood = on,
                 Some(Target::DropWeight(n)) => c.drop_weight[*n] = on,
@@ -314,17 +389,56 @@ impl InputImage {
                 Some(Target::ZeroMode) => c.zero_mode = on,
                 Some(Target::Freeze) => c.freeze = on,
                 Some(Target::Start) => requests.start = on,
-                Some(Target::Arm) => requests.arm = self.discretes[index].fresh.then_some(on),
+                Some(Target::Arm) => arm_switch = Some(fresh.then_some(on)),
                 Some(Target::FailMain) => c.failures.main_thruster = on,
                 Some(Target::FailAthwartship) => c.failures.athwartship_thruster = on,
                 Some(Target::FailAux) => c.failures.aux_thrusters = on,
                 Some(Target::FailTrim) => c.failures.trim_pump = on,
+                Some(Target::HeadingAuto) => controls.rov.heading_auto = on,
+                Some(Target::DepthAuto) => controls.rov.depth_auto = on,
+                Some(Target::Selector(position)) => {
+                    selector.read(*position, fresh, on);
+                    if *position == SelectorPosition::On {
+                        requests.arm = fresh.then_some(on);
+                    }
+                }
                 _ => {}
             }
         }
-        c.trim_pitch = trim[0] - trim[1];
-        c.trim_roll = trim[3] - trim[2];
-        (c, requests)
+        if let Some(arm) = arm_switch {
+            requests.arm = arm;
+        }
+        controls.submersible.trim_pitch = trim[0] - trim[1];
+        controls.submersible.trim_roll = trim[3] - trim[2];
+        controls.rov.mode = selector.mode();
+        (controls, requests)
+    }
+}
+
+/// Puts one conditioned analog value where its role sends it.
+fn analog_control(controls: &mut VehicleControls, target: Target, value: f64) {
+    let (c, sticks) = (&mut controls.submersible, &mut controls.rov.sticks);
+    match target {
+        Target::ThrottleMain => c.throttle_main = value,
+        Target::ThrottleAthwartship => c.throttle_athwartship = value,
+        Target::ThrottleAuxLeft => c.throttle_aux_left = value,
+        Target::ThrottleAuxRight => c.throttle_aux_right = value,
+        Target::Rudder => c.rudder_deg = value,
+        Target::Stern => c.stern_deg = value,
+        Target::Bow => c.bow_deg = value,
+        Target::VariableBallast => c.variable_ballast_pump = value,
+        Target::CurrentSpeed => c.current_speed_kn = value,
+        Target::CurrentDirection => c.current_direction_deg = value,
+        Target::Altitude => c.altitude_input_ft = Some(value),
+        Target::JoystickX => sticks.x = value,
+        Target::JoystickY => sticks.y = value,
+        Target::JoystickTwist => sticks.twist = value,
+        Target::JoystickZ => sticks.z = value,
+        Target::TrimX => sticks.trim_x = value,
+        Target::TrimY => sticks.trim_y = value,
+        Target::TrimYaw => sticks.trim_yaw = value,
+        Target::HeadingSelector => controls.rov.heading_selector_deg = value,
+        _ => {}
     }
 }
 

@@ -3,6 +3,7 @@
 //! - [`inputs`]: the input image (CIV): decode, calibrate, filter, debounce, stamp freshness.
 //! - [`outputs`]: the output image: arming blend, slew and motion limits, encoding (RTIO out).
 //! - [`bridge`]: one synchronous `step` per cycle and the lifecycle (START, faults, shutdown).
+//! - [`vehicle`]: the vehicle the cycle simulates, either model behind one face.
 //! - [`pacing`]: the dedicated thread that runs the cycle at absolute deadlines, skipping and
 //!   counting overruns, and the cycle-time statistics the cold side reads.
 
@@ -10,7 +11,9 @@ pub mod bridge;
 pub mod inputs;
 pub mod outputs;
 pub mod pacing;
+pub mod vehicle;
 
 pub use bridge::{
     Bridge, BridgeConfig, BridgeCounters, CycleReport, FaultCause, Lifecycle, TapDirection, TapRecord,
 };
+pub use vehicle::{Vehicle, VehicleControls};

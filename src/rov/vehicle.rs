@@ -15,7 +15,7 @@ use super::allocation::{self, Allocation, FullScale, Mount, Sticks, THRUSTERS, U
 use super::heading::{Gains, Hold, heading_setpoint};
 use super::tether::Tether;
 use super::thruster::Propeller;
-use crate::sim::rigid_body;
+use crate::sim::{Cues, rigid_body};
 
 /// What stays fixed about the vehicle.
 #[derive(Clone, Debug, PartialEq)]
@@ -52,6 +52,8 @@ pub struct RovParams {
     pub current_ned: Vector3<f64>,
     /// Gravity, m/s².
     pub gravity: f64,
+    /// Where INITIAL CONDITION (and OFF) put the vehicle: η, NED (m) and Euler angles (rad).
+    pub initial_eta: Vector6<f64>,
 }
 
 /// The simulator mode selector.
@@ -108,11 +110,14 @@ pub struct Rov {
     heading: Hold,
     depth: Hold,
     depth_setpoint_m: Option<f64>,
+    heading_display_deg: f64,
+    mode: RovMode,
 }
 
 impl Rov {
-    /// The vehicle at rest at `initial_eta`.
-    pub fn new(params: RovParams, initial_eta: Vector6<f64>) -> Result<Rov, Uncontrollable> {
+    /// The vehicle at rest at its initial condition.
+    pub fn new(params: RovParams) -> Result<Rov, Uncontrollable> {
+        let initial_eta = params.initial_eta;
         let allocation = Allocation::new(&params.mounts)?;
         let mut rigid_body_mass = Matrix6::zeros();
         rigid_body_mass.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * params.mass_kg));
@@ -129,7 +134,14 @@ impl Rov {
             initial,
             state: initial,
             depth_setpoint_m: None,
+            heading_display_deg: initial_eta[5].to_degrees(),
+            mode: RovMode::Off,
         })
+    }
+
+    /// The vehicle's parameters.
+    pub fn params(&self) -> &RovParams {
+        &self.params
     }
 
     /// The state.
@@ -140,6 +152,46 @@ impl Rov {
     /// The heading the hold follows now, degrees (the ramped setpoint).
     pub fn heading_setpoint_deg(&self) -> f64 {
         self.heading.following()
+    }
+
+    /// The mode of the last step.
+    pub fn mode(&self) -> RovMode {
+        self.mode
+    }
+
+    /// The console displays' values by quantity name: thruster rpm, heading setpoint (the one
+    /// the hold follows; the selector's while the hold is off) and heading, depth (m) and
+    /// depth rate (m/min, positive descending).
+    pub fn by_quantity(&self, quantity: &str) -> Option<f64> {
+        let value = match quantity {
+            "rov.heading" => self.heading_deg(),
+            "rov.heading_setpoint" => self.heading_display_deg.rem_euclid(360.0),
+            "rov.depth" => self.state.eta[2],
+            "rov.depth_rate" => self.depth_rate_m_s() * 60.0,
+            name => {
+                let thruster = name.strip_prefix("rov.thruster_rpm_")?.parse::<usize>().ok()?;
+                self.state.rps.get(thruster.checked_sub(1)?)? * 60.0
+            }
+        };
+        Some(value)
+    }
+
+    /// The motion cues at the centre of gravity (as [`crate::sim::Submersible::cues`] gives
+    /// them at the cab): specific force, body rates and Euler angles.
+    pub fn cues(&self) -> Cues {
+        let RovState { eta, nu, rps, .. } = &self.state;
+        let (_, rates) = self.derivative(&(*eta, *nu), rps);
+        let linear: Vector3<f64> = nu.fixed_rows::<3>(0).into();
+        let omega: Vector3<f64> = nu.fixed_rows::<3>(3).into();
+        let linear_rate: Vector3<f64> = rates.fixed_rows::<3>(0).into();
+        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
+        let gravity = rot.row(2).transpose() * self.params.gravity;
+        let force = linear_rate + omega.cross(&linear) - gravity;
+        Cues {
+            specific_force: [force[0], force[1], force[2]],
+            angular_velocity: [omega[0], omega[1], omega[2]],
+            euler: [eta[3], eta[4], eta[5]],
+        }
     }
 
     /// Heading, degrees [0, 360).
@@ -155,6 +207,7 @@ impl Rov {
 
     /// One step of `dt` in the selected mode.
     pub fn step(&mut self, controls: &RovControls, dt: f64) {
+        self.mode = controls.mode;
         match controls.mode {
             RovMode::Hold => {}
             RovMode::Off | RovMode::InitialCondition => {
@@ -162,6 +215,7 @@ impl Rov {
                 self.heading.release();
                 self.depth.release();
                 self.depth_setpoint_m = None;
+                self.heading_display_deg = controls.heading_selector_deg;
             }
             RovMode::Run => self.run(controls, dt),
         }
@@ -196,10 +250,13 @@ impl Rov {
     fn heading_command(&mut self, controls: &RovControls, dt: f64) -> Option<f64> {
         if !controls.heading_auto {
             self.heading.release();
+            self.heading_display_deg = controls.heading_selector_deg;
             return None;
         }
         let setpoint = heading_setpoint(controls.heading_selector_deg, controls.sticks.twist);
-        Some(self.heading.step(self.heading_deg(), self.state.nu[5].to_degrees(), setpoint, dt))
+        let command = self.heading.step(self.heading_deg(), self.state.nu[5].to_degrees(), setpoint, dt);
+        self.heading_display_deg = self.heading.following();
+        Some(command)
     }
 
     fn depth_command(&mut self, controls: &RovControls, dt: f64) -> Option<f64> {
@@ -309,7 +366,7 @@ mod tests {
     const H: f64 = 0.05;
 
     fn rov() -> Rov {
-        Rov::new(crate::vehicle::sub300(), Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0)).unwrap()
+        Rov::new(crate::vehicle::sub300()).unwrap()
     }
 
     fn run(rov: &mut Rov, controls: &RovControls, seconds: f64) {

@@ -20,6 +20,33 @@ use crate::sim::params::{BallastParams, ThrusterParams, Thrusters, TrimParams, V
 use crate::sim::{FT, LBF};
 use raw::RawVehicle;
 
+/// A loaded vehicle profile of either kind.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VehicleProfile {
+    /// A `[vehicle]` profile: the UTNRS submersible model.
+    Submersible(Box<VehicleParams>),
+    /// An `[rov]` profile: the SUB 300 model.
+    Rov(Box<crate::rov::vehicle::RovParams>),
+}
+
+/// Reads and validates a vehicle profile of either kind: one with an `[rov]` table is an ROV
+/// profile, any other a submersible's.
+pub fn load_any(path: &Path) -> Result<VehicleProfile, LoadError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
+    parse_any(&file, &text).map_err(LoadError::Invalid)
+}
+
+/// Validates a vehicle profile's text of either kind; `file` names it in errors.
+pub fn parse_any(file: &str, text: &str) -> Result<VehicleProfile, ProfileErrors> {
+    let is_rov = text.parse::<toml::Table>().is_ok_and(|table| table.contains_key("rov"));
+    if is_rov {
+        rov::parse(file, text).map(|params| VehicleProfile::Rov(Box::new(params)))
+    } else {
+        parse(file, text).map(|params| VehicleProfile::Submersible(Box::new(params)))
+    }
+}
+
 /// Reads and validates an ROV profile (`hw-profiles/vehicles/sub300.toml`).
 pub fn load_rov(path: &Path) -> Result<crate::rov::vehicle::RovParams, LoadError> {
     let file = path.display().to_string();

@@ -7,7 +7,9 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use toml::Spanned;
 
 use super::Checker;
-use super::rov_raw::{RawGains, RawPropeller, RawRovProfile, RawTether, RawThruster};
+use std::f64::consts::TAU;
+
+use super::rov_raw::{RawGains, RawInitialCondition, RawPropeller, RawRovProfile, RawTether, RawThruster};
 use crate::profile::error::{ProfileErrors, Source};
 use crate::rov::allocation::{Allocation, Mount, THRUSTERS};
 use crate::rov::heading::Gains;
@@ -79,7 +81,18 @@ impl Checker<'_> {
                 self.finite_vector(&e.current_ned_m_s, "environment.current_ned_m_s")
             }),
             gravity,
+            initial_eta: raw.initial_condition.as_ref().map_or_else(Vector6::zeros, |i| self.initial_eta(i)),
         }
+    }
+
+    fn initial_eta(&mut self, raw: &RawInitialCondition) -> Vector6<f64> {
+        let position = self.finite_vector(&raw.position_ned_m, "initial_condition.position_ned_m");
+        let heading = *raw.heading_deg.get_ref();
+        if !heading.is_finite() {
+            let key = "initial_condition.heading_deg";
+            self.report(raw.heading_deg.span(), key, "must be a finite number", Some("0 .. 360"));
+        }
+        Vector6::new(position[0], position[1], position[2], 0.0, 0.0, heading.to_radians().rem_euclid(TAU))
     }
 
     fn mounts(&mut self, raw: &Spanned<Vec<RawThruster>>) -> [Mount; THRUSTERS] {

@@ -22,6 +22,8 @@ pub struct RawRovProfile {
     pub tether: Option<RawTether>,
     /// `[environment]`.
     pub environment: Option<RawRovEnvironment>,
+    /// `[initial_condition]`.
+    pub initial_condition: Option<RawInitialCondition>,
 }
 
 /// `[rov]`.
@@ -119,4 +121,14 @@ pub struct RawTether {
 pub struct RawRovEnvironment {
     /// The current, NED, m/s.
     pub current_ned_m_s: Spanned<[f64; 3]>,
+}
+
+/// `[initial_condition]`: where INITIAL CONDITION puts the vehicle, at rest.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawInitialCondition {
+    /// Position, NED, m.
+    pub position_ned_m: Spanned<[f64; 3]>,
+    /// Heading, degrees.
+    pub heading_deg: Spanned<f64>,
 }
