@@ -21,6 +21,8 @@ mod runtime;
 mod scenarios;
 /// The simulation core against the seeds' numbers and laws.
 mod sim;
+/// The SUB 300 console driving the SUB 300 through the bridge.
+mod sub300;
 /// Against the real kernel CAN stack: vcan0..vcan3 up, can-utils installed (scripts/vcan-vm).
 #[cfg(all(feature = "vcan-tests", target_os = "linux"))]
 mod vcan;

@@ -18,34 +18,50 @@ const RATE_HZ: f64 = 100.0;
 /// The bridge on virtual buses, and the rig's end of each bus: a fake DAQ that turns
 /// engineering values into raw counts through the map's calibration (it transforms, it does
 /// not echo), and a panel that keeps the last frame of every id it receives.
-struct Rig {
-    bridge: Bridge<VirtualPort>,
+pub(crate) struct Rig {
+    pub(crate) bridge: Bridge<VirtualPort>,
     buses: Vec<VirtualBus>,
     ports: Vec<VirtualPort>,
-    console: HashMap<&'static str, f64>,
-    daq_silent: bool,
+    pub(crate) console: HashMap<&'static str, f64>,
+    pub(crate) daq_silent: bool,
+    /// Messages the DAQ does not send (by name), while the others go on.
+    pub(crate) muted: Vec<&'static str>,
     received: HashMap<CanId, Frame>,
     sent_log: Vec<Frame>,
 }
 
 impl Rig {
+    /// The UTNRS cab and vehicle at 100 Hz.
     fn new(arm_on_start: bool) -> Rig {
-        let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
         let vehicle = hilbridge::vehicle::load(&repo_path("hw-profiles/vehicles/utnrs.toml")).unwrap();
+        let mut rig = Rig::on(
+            "hw-profiles/utnrs-cab.toml",
+            Submersible::new(vehicle, Integrator::Rk4).unwrap(),
+            arm_on_start,
+        );
+        rig.console.insert("instructor.altitude", 3000.0);
+        rig
+    }
+
+    /// The channel map at `profile` (repository path) driving `vehicle`, at 100 Hz.
+    pub(crate) fn on(
+        profile: &str,
+        vehicle: impl Into<hilbridge::cycle::Vehicle>,
+        arm_on_start: bool,
+    ) -> Rig {
+        let map = ChannelMap::load(&repo_path(profile)).unwrap();
         let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
         let bridge_ports = buses.iter().map(VirtualBus::attach).collect();
         let ports = buses.iter().map(VirtualBus::attach).collect();
-        let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
         let config = BridgeConfig { rate_hz: RATE_HZ, arm_on_start, ..BridgeConfig::default() };
-        let bridge = Bridge::new(map, sim, bridge_ports, config);
-        let mut console = HashMap::new();
-        console.insert("instructor.altitude", 3000.0);
+        let bridge = Bridge::new(map, vehicle, bridge_ports, config);
         Rig {
             bridge,
             buses,
             ports,
-            console,
+            console: HashMap::new(),
             daq_silent: false,
+            muted: Vec::new(),
             received: HashMap::new(),
             sent_log: Vec::new(),
         }
@@ -56,12 +72,15 @@ impl Rig {
     }
 
     /// One cycle: the DAQ sends every from_rig message, the bridge steps, the panel reads.
-    fn cycle(&mut self) -> hilbridge::cycle::CycleReport {
+    pub(crate) fn cycle(&mut self) -> hilbridge::cycle::CycleReport {
         if !self.daq_silent {
             let map = self.bridge.map().clone();
             for (message, spec) in
                 map.messages.iter().enumerate().filter(|(_, m)| m.direction == Direction::FromRig)
             {
+                if self.muted.contains(&spec.name.as_str()) {
+                    continue;
+                }
                 let console = &self.console;
                 let frame = map.encode_message(message, |channel| {
                     let role = map.role_of(channel).spec().name;
@@ -80,14 +99,14 @@ impl Rig {
         report
     }
 
-    fn run(&mut self, seconds: f64) {
+    pub(crate) fn run(&mut self, seconds: f64) {
         for _ in 0..(seconds * RATE_HZ).round() as usize {
             self.cycle();
         }
     }
 
     /// The engineering value a panel-side decoder reads for a quantity from the last frame.
-    fn panel(&self, quantity: &str) -> f64 {
+    pub(crate) fn panel(&self, quantity: &str) -> f64 {
         let map = self.map();
         let signal = map
             .signals
@@ -98,7 +117,7 @@ impl Rig {
         map.engineering_value(signal.channel.unwrap(), signal.codec.decode(frame.padded()))
     }
 
-    fn raw(&self, quantity: &str) -> u64 {
+    pub(crate) fn raw(&self, quantity: &str) -> u64 {
         let map = self.map();
         let signal = map
             .signals

@@ -1,7 +1,9 @@
 //! `hilbridge demo`: the whole rig in one process, no hardware and no root. A scripted console
-//! plays the cab's DAQ on an in-process virtual bus (dive on main ballast, trim, drive, turn,
-//! zero mode to surface); the bridge runs exactly as `hilbridge run` does; a panel decodes the
-//! dial and lamp frames it receives and prints them once a second.
+//! plays the rig's DAQ on an in-process virtual bus: the UTNRS cab (dive on main ballast, trim,
+//! drive, turn, zero mode to surface) or, with `--vehicle sub300`, the SUB 300 console (switch
+//! on, run with the holds, drive, turn by the setpoint, dive, hold); the bridge runs exactly as
+//! `hilbridge run` does; a panel decodes the dial and lamp frames it receives and prints them
+//! once a second.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -16,41 +18,102 @@ use super::number;
 use super::run::Session;
 use hilbridge::cycle::{Bridge, BridgeConfig};
 use hilbridge::profile::{Channel, ChannelMap, Direction};
-use hilbridge::sim::{Integrator, Submersible};
+use hilbridge::sim::Integrator;
 use hilbridge::transport::CanTransport;
 use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
 
-/// The console's script: from this time on, these roles hold these engineering values.
-const SCRIPT: &[(f64, &[(&str, f64)])] = &[
-    (1.0, &[("console.arm", 1.0)]),
-    (3.0, &[("ballast.main_flood", 1.0), ("ballast.variable_pump", 1.0)]),
-    (8.0, &[("throttle.main", 0.7), ("throttle.aux_left", 0.5), ("throttle.aux_right", 0.5)]),
-    (14.0, &[("trim.pitch_forward", 1.0)]),
-    (18.0, &[("trim.pitch_forward", 0.0)]),
-    (22.0, &[("helm.rudder", 30.0)]),
-    (32.0, &[("helm.rudder", 0.0), ("ballast.variable_pump", 0.0)]),
-    (40.0, &[("console.zero_mode", 1.0)]),
-    (
-        41.0,
-        &[
-            ("console.zero_mode", 0.0),
-            ("throttle.main", 0.0),
-            ("throttle.aux_left", 0.0),
-            ("throttle.aux_right", 0.0),
-        ],
-    ),
-];
+/// One demo: what the scripted console does, what the panel prints.
+struct Demo {
+    /// The line printed before it starts.
+    intro: &'static str,
+    /// From each time on (s), these roles hold these engineering values.
+    script: &'static [(f64, &'static [(&'static str, f64)])],
+    /// What the panel prints, in order: quantity and label.
+    panel: &'static [(&'static str, &'static str)],
+    /// The lamps the panel names when they are lit.
+    lamps: &'static [&'static str],
+}
 
-/// What the panel prints, in order: quantity and label.
-const PANEL: &[(&str, &str)] = &[
-    ("instrument.depth", "depth ft"),
-    ("instrument.depth_rate", "rate ft/min"),
-    ("instrument.heading", "heading°"),
-    ("instrument.speed_through_water", "speed kn"),
-    ("instrument.pitch", "pitch°"),
-    ("instrument.rudder_angle", "rudder°"),
-    ("status.mode", "mode"),
-];
+/// The UTNRS cab: dive on main ballast, trim, drive, turn, zero mode to surface.
+const UTNRS: Demo = Demo {
+    intro: "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it",
+    script: &[
+        (1.0, &[("console.arm", 1.0)]),
+        (3.0, &[("ballast.main_flood", 1.0), ("ballast.variable_pump", 1.0)]),
+        (8.0, &[("throttle.main", 0.7), ("throttle.aux_left", 0.5), ("throttle.aux_right", 0.5)]),
+        (14.0, &[("trim.pitch_forward", 1.0)]),
+        (18.0, &[("trim.pitch_forward", 0.0)]),
+        (22.0, &[("helm.rudder", 30.0)]),
+        (32.0, &[("helm.rudder", 0.0), ("ballast.variable_pump", 0.0)]),
+        (40.0, &[("console.zero_mode", 1.0)]),
+        (
+            41.0,
+            &[
+                ("console.zero_mode", 0.0),
+                ("throttle.main", 0.0),
+                ("throttle.aux_left", 0.0),
+                ("throttle.aux_right", 0.0),
+            ],
+        ),
+    ],
+    panel: &[
+        ("instrument.depth", "depth ft"),
+        ("instrument.depth_rate", "rate ft/min"),
+        ("instrument.heading", "heading°"),
+        ("instrument.speed_through_water", "speed kn"),
+        ("instrument.pitch", "pitch°"),
+        ("instrument.rudder_angle", "rudder°"),
+        ("status.mode", "mode"),
+    ],
+    lamps: &[
+        "lamp.ready_simulate",
+        "lamp.armed",
+        "indicator.main_ballast",
+        "indicator.variable_ballast",
+        "indicator.trim_pitch",
+        "lamp.zero_mode",
+        "lamp.fault",
+    ],
+};
+
+/// The SUB 300 console: switch on at INITIAL CONDITION, RUN with the heading and depth holds,
+/// drive ahead, turn to 090 by the setpoint selector, dive on the Z thumbwheel, HOLD, RUN on.
+const SUB300: Demo = Demo {
+    intro: "demo: the SUB 300 console on an in-process bus; ON at 1 s, RUN at 3 s with the heading and depth holds, ahead, turn to 090, dive 10 s, HOLD at 45 s, RUN again at 50 s",
+    script: &[
+        (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0)]),
+        (
+            3.0,
+            &[("mode.initial_condition", 0.0), ("mode.run", 1.0), ("heading.auto", 1.0), ("depth.auto", 1.0)],
+        ),
+        (5.0, &[("joystick.x", 0.6)]),
+        (15.0, &[("heading.setpoint", 90.0)]),
+        (30.0, &[("joystick.x", 0.0), ("depth.auto", 0.0), ("joystick.z", 0.6)]),
+        (40.0, &[("joystick.z", 0.0), ("depth.auto", 1.0)]),
+        (45.0, &[("mode.run", 0.0), ("mode.hold", 1.0)]),
+        (50.0, &[("mode.hold", 0.0), ("mode.run", 1.0), ("joystick.y", 0.5)]),
+    ],
+    panel: &[
+        ("rov.depth", "depth m"),
+        ("rov.depth_rate", "rate m/min"),
+        ("rov.heading_setpoint", "set°"),
+        ("rov.heading", "heading°"),
+        ("rov.thruster_rpm_1", "rpm 1"),
+        ("rov.thruster_rpm_2", "2"),
+        ("rov.thruster_rpm_3", "3"),
+        ("rov.thruster_rpm_4", "4"),
+        ("rov.thruster_rpm_5", "5"),
+    ],
+    lamps: &[],
+};
+
+/// The shipped console profile for a vehicle profile: the SUB 300's for `sub300.toml`, the
+/// UTNRS cab's for any other.
+pub(super) fn console_of(vehicle: &Path) -> PathBuf {
+    let console =
+        if vehicle.file_stem().is_some_and(|s| s == "sub300") { "sub300-console" } else { "utnrs-cab" };
+    PathBuf::from(format!("hw-profiles/{console}.toml"))
+}
 
 pub(super) fn run(
     (profile, vehicle): (&Path, &Path),
@@ -60,12 +123,12 @@ pub(super) fn run(
     record: Option<PathBuf>,
 ) -> Result<ExitCode> {
     let map = super::map::load(profile)?;
-    let vehicle_params = hilbridge::vehicle::load(vehicle)?;
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
     let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let rig_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let monitor_ports: Vec<Option<VirtualPort>> = buses.iter().map(|b| Some(b.attach())).collect();
-    let sim = Submersible::new(vehicle_params, Integrator::Rk4)?;
+    let sim = super::run::load_vehicle(vehicle, Integrator::Rk4, &map)?;
+    let demo = if sim.rov().is_some() { &SUB300 } else { &UTNRS };
     let config = BridgeConfig { rate_hz, ..BridgeConfig::default() };
     let names: Vec<String> = map.buses.iter().map(|b| b.name.clone()).collect();
     let record = record.map(|dir| {
@@ -78,12 +141,10 @@ pub(super) fn run(
         let print = !monitor;
         std::thread::Builder::new()
             .name("demo-rig".into())
-            .spawn(move || play_rig(&map, rig_ports, &stop, print))?
+            .spawn(move || play_rig(demo, &map, rig_ports, &stop, print))?
     };
     if !monitor {
-        println!(
-            "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it"
-        );
+        println!("{}", demo.intro);
     }
     let session = Session { rate_hz, record, duration_s: Some(duration_s), show_status: false };
     let bridge = if monitor {
@@ -113,13 +174,13 @@ pub(super) fn run(
 }
 
 /// The console (DAQ frames every 20 ms, per the script) and the panel (decode and print).
-fn play_rig(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, print: bool) {
+fn play_rig(demo: &Demo, map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, print: bool) {
     let started = Instant::now();
     let mut panel: HashMap<&'static str, f64> = HashMap::new();
     let mut next_print = 1.0;
     while !stop.load(Ordering::Relaxed) {
         let t = started.elapsed().as_secs_f64();
-        let console = console_at(t);
+        let console = console_at(demo, t);
         for (message, spec) in
             map.messages.iter().enumerate().filter(|(_, m)| m.direction == Direction::FromRig)
         {
@@ -132,16 +193,16 @@ fn play_rig(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, pr
             }
         }
         if print && t >= next_print {
-            print_panel(t, &panel);
+            print_panel(demo, t, &panel);
             next_print += 1.0;
         }
         std::thread::sleep(Duration::from_millis(20));
     }
 }
 
-fn console_at(t: f64) -> HashMap<&'static str, f64> {
+fn console_at(demo: &Demo, t: f64) -> HashMap<&'static str, f64> {
     let mut values = HashMap::new();
-    for (_, settings) in SCRIPT.iter().filter(|(at, _)| *at <= t) {
+    for (_, settings) in demo.script.iter().filter(|(at, _)| *at <= t) {
         for (role, value) in settings.iter() {
             values.insert(*role, *value);
         }
@@ -172,24 +233,18 @@ fn read_panel(
     }
 }
 
-fn print_panel(t: f64, panel: &HashMap<&'static str, f64>) {
+fn print_panel(demo: &Demo, t: f64, panel: &HashMap<&'static str, f64>) {
     let mut line = format!("t={t:>4.0}s");
-    for (quantity, label) in PANEL {
+    for (quantity, label) in demo.panel {
         let value = panel.get(quantity).map_or("-".to_owned(), |v| number((v * 10.0).round() / 10.0));
         line += &format!("  {label} {value}");
     }
-    let lamps: Vec<&str> = [
-        "lamp.ready_simulate",
-        "lamp.armed",
-        "indicator.main_ballast",
-        "indicator.variable_ballast",
-        "indicator.trim_pitch",
-        "lamp.zero_mode",
-        "lamp.fault",
-    ]
-    .into_iter()
-    .filter(|l| panel.get(l).is_some_and(|v| *v != 0.0))
-    .map(|l| l.split_once('.').map_or(l, |(_, n)| n))
-    .collect();
+    let lamps: Vec<&str> = demo
+        .lamps
+        .iter()
+        .copied()
+        .filter(|l| panel.get(l).is_some_and(|v| *v != 0.0))
+        .map(|l| l.split_once('.').map_or(l, |(_, n)| n))
+        .collect();
     println!("{line}  [{}]", lamps.join(" "));
 }

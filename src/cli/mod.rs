@@ -46,11 +46,12 @@ enum Command {
     /// The whole rig on an in-process bus, no hardware: a scripted console, the bridge, and a
     /// panel printing the dials it receives.
     Demo {
-        /// The channel map.
-        #[arg(long, default_value = "hw-profiles/utnrs-cab.toml")]
-        profile: PathBuf,
-        /// The vehicle profile.
-        #[arg(long, default_value = "hw-profiles/vehicles/utnrs.toml")]
+        /// The channel map (default: the shipped console of the vehicle: utnrs-cab.toml or
+        /// sub300-console.toml).
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// The vehicle profile: a path, or `utnrs` or `sub300` for the shipped ones.
+        #[arg(long, default_value = "utnrs", value_parser = run::vehicle_path)]
         vehicle: PathBuf,
         /// How long to run, s.
         #[arg(long, default_value_t = 60.0)]
@@ -239,6 +240,7 @@ pub fn run() -> ExitCode {
             motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
         }
         Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record } => {
+            let profile = profile.unwrap_or_else(|| demo::console_of(&vehicle));
             demo::run((&profile, &vehicle), duration_s, rate_hz, monitor, record)
         }
         Command::Run(options) => run::run(options),

@@ -12,7 +12,6 @@ use hilbridge::candump;
 use hilbridge::cycle::{Bridge, BridgeConfig};
 use hilbridge::record::replay::{self, LoggedFrame, ReplayBus};
 use hilbridge::record::{self as record, SessionHeader};
-use hilbridge::sim::Submersible;
 use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 
 /// Options of `hilbridge replay`.
@@ -23,8 +22,9 @@ pub(super) struct ReplayOptions {
     /// The channel map (default: the one recorded in the header).
     #[arg(long)]
     pub profile: Option<PathBuf>,
-    /// The vehicle profile (default: the one recorded in the header).
-    #[arg(long)]
+    /// The vehicle profile (default: the one recorded in the header): a path, or `utnrs` or
+    /// `sub300`.
+    #[arg(long, value_parser = super::run::vehicle_path)]
     pub vehicle: Option<PathBuf>,
     /// Play the recorded rig frames of interface NAME onto TRANSPORT in real time, NAME=TRANSPORT
     /// (repeatable), instead of checking the recording.
@@ -57,7 +57,7 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
         );
     }
     let integrator = super::run::parse_integrator(&header.integrator).map_err(anyhow::Error::msg)?;
-    let sim = Submersible::new(hilbridge::vehicle::load(&vehicle)?, integrator)?;
+    let sim = super::run::load_vehicle(&vehicle, integrator, &map)?;
     let config = BridgeConfig {
         rate_hz: header.rate_hz,
         arm_on_start: header.arm_on_start,

@@ -13,10 +13,10 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result, bail};
 
 use hilbridge::cycle::pacing::{LiveStats, run_paced};
-use hilbridge::cycle::{Bridge, BridgeConfig, BridgeCounters, CycleReport, Lifecycle, TapRecord};
+use hilbridge::cycle::{Bridge, BridgeConfig, BridgeCounters, CycleReport, Lifecycle, TapRecord, Vehicle};
 use hilbridge::profile::ChannelMap;
 use hilbridge::record::{self, CycleLayout, SessionHeader};
-use hilbridge::sim::{Integrator, Submersible};
+use hilbridge::sim::Integrator;
 use hilbridge::transport::reconnect::Reconnecting;
 use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 
@@ -26,8 +26,8 @@ pub(super) struct RunOptions {
     /// The channel map.
     #[arg(long)]
     pub profile: PathBuf,
-    /// The vehicle profile.
-    #[arg(long)]
+    /// The vehicle profile: a path, or `utnrs` or `sub300` for the shipped ones.
+    #[arg(long, value_parser = vehicle_path)]
     pub vehicle: PathBuf,
     /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
     #[arg(long = "bus")]
@@ -89,9 +89,40 @@ pub(super) fn parse_integrator(text: &str) -> Result<Integrator, String> {
     }
 }
 
+/// A shipped vehicle's profile by its name (`utnrs`, `sub300`), or the path given.
+pub(super) fn vehicle_path(text: &str) -> Result<PathBuf, String> {
+    Ok(match text {
+        "utnrs" | "sub300" => PathBuf::from(format!("hw-profiles/vehicles/{text}.toml")),
+        path => PathBuf::from(path),
+    })
+}
+
+/// The vehicle of the profile at `path`, refused unless it gives every quantity the channel
+/// map sends (a console profile run with the other vehicle would leave its dials at neutral).
+pub(super) fn load_vehicle(path: &Path, integrator: Integrator, map: &ChannelMap) -> Result<Vehicle> {
+    let vehicle = Vehicle::new(hilbridge::vehicle::load_any(path)?, integrator)?;
+    let bridge_own = ["status.", "lamp.", "motion."];
+    let missing: Vec<&str> = map
+        .outputs
+        .iter()
+        .map(|o| o.quantity)
+        .chain(map.lamps.iter().map(|l| l.quantity))
+        .map(|q| q.spec().name)
+        .filter(|name| !bridge_own.iter().any(|own| name.starts_with(own)))
+        .filter(|name| vehicle.quantity(name).is_none())
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "{}: the vehicle does not give {} that the channel map sends (hint: a console profile runs with its own vehicle: sub300-console.toml with --vehicle sub300, utnrs-cab.toml with --vehicle utnrs)",
+            path.display(),
+            missing.join(", ")
+        );
+    }
+    Ok(vehicle)
+}
+
 pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     let map = super::map::load(&options.profile)?;
-    let vehicle = hilbridge::vehicle::load(&options.vehicle)?;
     let specs = bus_specs(&map, &options.buses)?;
     let mut transports = Vec::new();
     for spec in &specs {
@@ -102,7 +133,7 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     if !(rate_hz.is_finite() && (1.0..=10_000.0).contains(&rate_hz)) {
         bail!("--rate-hz {rate_hz} is outside 1..=10000");
     }
-    let sim = Submersible::new(vehicle, options.integrator)?;
+    let sim = load_vehicle(&options.vehicle, options.integrator, &map)?;
     let config = BridgeConfig {
         rate_hz,
         arm_on_start: options.arm,

@@ -165,7 +165,10 @@ impl Rov {
     pub fn by_quantity(&self, quantity: &str) -> Option<f64> {
         let value = match quantity {
             "rov.heading" => self.heading_deg(),
-            "rov.heading_setpoint" => self.heading_display_deg.rem_euclid(360.0),
+            "rov.heading_setpoint" => {
+                let setpoint = self.heading_display_deg.rem_euclid(360.0);
+                if setpoint < 360.0 { setpoint } else { 0.0 }
+            }
             "rov.depth" => self.state.eta[2],
             "rov.depth_rate" => self.depth_rate_m_s() * 60.0,
             name => {
@@ -196,7 +199,8 @@ impl Rov {
 
     /// Heading, degrees [0, 360).
     pub fn heading_deg(&self) -> f64 {
-        self.state.eta[5].to_degrees().rem_euclid(360.0)
+        let heading = self.state.eta[5].to_degrees().rem_euclid(360.0);
+        if heading < 360.0 { heading } else { 0.0 }
     }
 
     /// Depth rate, m/s, positive down.
