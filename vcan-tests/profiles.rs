@@ -89,8 +89,13 @@ fn a_missing_file_is_named_with_the_reason() {
 #[test]
 fn hw_profiles_readme_documents_every_key_and_role() {
     let readme = std::fs::read_to_string(repo_path("hw-profiles/README.md")).unwrap();
-    let mirrors =
-        ["src/profile/raw.rs", "src/vehicle/raw.rs", "src/vehicle/rov_raw.rs", "src/scenario/raw.rs"];
+    let mirrors = [
+        "src/profile/raw.rs",
+        "src/vehicle/raw.rs",
+        "src/vehicle/rov_raw.rs",
+        "src/scenario/raw.rs",
+        "src/scenario/rov_raw.rs",
+    ];
     let mirror: String = mirrors.iter().map(|m| std::fs::read_to_string(repo_path(m)).unwrap()).collect();
     let keys = mirror
         .lines()

@@ -144,3 +144,135 @@ fn the_heading_hold_turns_to_the_selector_and_the_twist_trims_it_thirty_degrees(
         rig.panel("rov.heading")
     );
 }
+
+mod scenarios {
+    //! The shipped SUB 300 scenarios (`hw-profiles/scenarios/sub300-*.toml`) for `sim run`.
+
+    use std::process::Command;
+
+    use hilbridge::scenario::rov::{self, RovSample, column};
+
+    use crate::repo_path;
+
+    fn rows_of(name: &str) -> Vec<RovSample> {
+        let scenario = rov::load(&repo_path(&format!("hw-profiles/scenarios/{name}.toml")))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut rows = Vec::new();
+        rov::run(&scenario, |s| rows.push(*s), |_| {}).unwrap();
+        rows
+    }
+
+    fn at(rows: &[RovSample], time_s: f64, name: &str) -> f64 {
+        let row = rows.iter().min_by(|a, b| (a[0] - time_s).abs().total_cmp(&(b[0] - time_s).abs())).unwrap();
+        row[column(name).unwrap()]
+    }
+
+    fn over(rows: &[RovSample], (from_s, to_s): (f64, f64), name: &str, pick: fn(f64, f64) -> f64) -> f64 {
+        let c = column(name).unwrap();
+        rows.iter().filter(|r| r[0] >= from_s && r[0] <= to_s).map(|r| r[c]).reduce(pick).unwrap()
+    }
+
+    /// The first time from which `name` stays within `band` of `target` until `to_s`.
+    fn settled_from(rows: &[RovSample], to_s: f64, name: &str, target: f64, band: f64) -> f64 {
+        let c = column(name).unwrap();
+        let last_out = rows.iter().filter(|r| r[0] <= to_s && (r[c] - target).abs() > band).map(|r| r[0]);
+        last_out.reduce(f64::max).unwrap_or(0.0)
+    }
+
+    #[test]
+    /// Measured: within 1° of 090 from 20.5 s (10.5 s after the change), 0.16° overshoot; the
+    /// twist's trim to 120 settles the same way; depth held within 4 cm.
+    fn the_heading_change_settles_within_eleven_seconds_and_the_twist_trims_thirty_degrees() {
+        let rows = rows_of("sub300-heading-change");
+        let settled = settled_from(&rows, 60.0, "heading_deg", 90.0, 1.0);
+        assert!(settled > 10.0 && settled < 21.0, "within 1° of 090 from {settled} s");
+        let overshoot = over(&rows, (10.0, 60.0), "heading_deg", f64::max) - 90.0;
+        assert!(overshoot < 0.5, "overshoot {overshoot}°");
+        assert_eq!(at(&rows, 70.0, "heading_setpoint_deg"), 120.0, "full twist: +30°");
+        let trimmed = settled_from(&rows, 100.0, "heading_deg", 120.0, 1.0);
+        assert!(trimmed < 71.0, "within 1° of 120 from {trimmed} s");
+        let depth_error = over(&rows, (0.0, 100.0), "depth_m", f64::max) - 50.0;
+        assert!(depth_error.abs() < 0.1, "depth hold: {depth_error} m");
+    }
+
+    #[test]
+    /// Measured: 54 m/min on half Z; the hold catches the depth at 70.0 m with 0.27 m of
+    /// overshoot and holds it within 1 cm; the heading stays at 000.
+    fn the_depth_change_dives_on_the_thumbwheel_and_the_hold_catches_it() {
+        let rows = rows_of("sub300-depth-change");
+        let rate = at(&rows, 25.0, "depth_rate_m_min");
+        assert!(rate > 45.0 && rate < 65.0, "half Z dives at {rate} m/min");
+        let deepest = over(&rows, (0.0, 90.0), "depth_m", f64::max);
+        assert!(deepest > 70.0 && deepest < 70.5, "the hold catches it: deepest {deepest} m");
+        assert!((at(&rows, 90.0, "depth_m") - 70.0).abs() < 0.1, "held: {}", at(&rows, 90.0, "depth_m"));
+        let heading =
+            over(
+                &rows,
+                (0.0, 90.0),
+                "heading_deg",
+                |a, b| if a.min(360.0 - a) > b.min(360.0 - b) { a } else { b },
+            );
+        assert!(heading.min(360.0 - heading) < 0.5, "the heading hold kept 000: worst {heading}°");
+    }
+
+    #[test]
+    /// Measured: 3.8 m of drift in the 20 s hands-off, back within 0.3 m by 40 s and within
+    /// 1.2 cm from 60 s, the two thrusters working against the current at about 140 rpm.
+    fn station_keeping_flies_back_and_holds_against_the_current() {
+        let rows = rows_of("sub300-station-keeping");
+        let drift = at(&rows, 20.0, "station_error_m");
+        assert!(drift > 3.0, "the current sets it off station: {drift} m");
+        assert!(at(&rows, 20.0, "east_m") > 3.0, "to the east, with the current");
+        assert!(at(&rows, 40.0, "station_error_m") < 0.5);
+        let worst = over(&rows, (60.0, 150.0), "station_error_m", f64::max);
+        assert!(worst < 0.05, "held within {worst} m");
+        assert!(at(&rows, 150.0, "rpm_1").abs() > 50.0, "the thrusters hold it against the current");
+    }
+
+    #[test]
+    fn sim_run_runs_an_rov_scenario_into_csv_and_chart() {
+        let dir = std::env::temp_dir().join(format!("hilbridge-rov-run-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (csv, svg) = (dir.join("turn.csv"), dir.join("turn.svg"));
+        let out = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+            .args(["sim", "run", "hw-profiles/scenarios/sub300-heading-change.toml", "-o"])
+            .arg(&csv)
+            .arg("--svg")
+            .arg(&svg)
+            .current_dir(repo_path(""))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let summary = String::from_utf8(out.stdout).unwrap();
+        assert!(summary.starts_with("sub300-heading-change: 100 s simulated in "), "{summary}");
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut lines = text.lines();
+        assert!(
+            lines.next().unwrap().starts_with("time_s,north_m,east_m,depth_m,roll_deg,pitch_deg,heading_deg")
+        );
+        assert_eq!(lines.count(), 401, "a row every 0.25 s plus the initial one");
+        let chart = std::fs::read_to_string(&svg).unwrap();
+        assert!(chart.contains("heading_setpoint_deg [deg]") && chart.contains("rpm_4 [rpm]"));
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn an_rov_scenario_error_names_the_line_key_and_the_modes() {
+        let dir = std::env::temp_dir().join(format!("hilbridge-bad-rov-scenario-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("bad.toml");
+        let vehicle = repo_path("hw-profiles/vehicles/sub300.toml");
+        let text = format!(
+            "[rov_scenario]\nname = \"bad\"\nvehicle = \"{}\"\nstep_s = 0.05\nduration_s = 10\n\n[console]\nmode = \"running\"\n",
+            vehicle.display()
+        );
+        std::fs::write(&file, text).unwrap();
+        let error = rov::load(&file).unwrap_err().to_string();
+        let expected = format!(
+            "{}:8:8: console.mode = \"running\": unknown mode 'running' (hint: off, initial_condition, run or hold)",
+            file.display()
+        );
+        assert!(error.contains(&expected), "{error}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}

@@ -1,5 +1,6 @@
 //! `hilbridge sim run SCENARIO`: the scenario runner, offline and as fast as it can, writing
-//! CSV and an eight-channel strip chart like the seeds' recorder, with a progress bar.
+//! CSV and an eight-channel strip chart like the seeds' recorder, with a progress bar. A
+//! `[scenario]` file runs the UTNRS submersible, an `[rov_scenario]` file the SUB 300.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -11,7 +12,7 @@ use anyhow::{Context, Result};
 
 use super::number;
 use hilbridge::chart::{self, Channel};
-use hilbridge::scenario::{self, COLUMNS, Sample};
+use hilbridge::scenario::{self, COLUMNS, rov};
 
 /// The chart's channels when the scenario names none.
 const DEFAULT_CHART: [&str; 8] = [
@@ -26,45 +27,15 @@ const DEFAULT_CHART: [&str; 8] = [
 ];
 
 pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
+    if scenario::rov::is_rov_scenario(path) {
+        return run_rov(path, csv, svg);
+    }
     let scenario = scenario::load(path)?;
-    let mut writer = csv
-        .map(|p| {
-            File::create(p).map(BufWriter::new).with_context(|| format!("cannot create {}", p.display()))
-        })
-        .transpose()?;
-    if let Some(out) = writer.as_mut() {
-        let header: Vec<&str> = COLUMNS.iter().map(|(name, _)| *name).collect();
-        writeln!(out, "{}", header.join(","))?;
-    }
-    let mut rows: Vec<Sample> = Vec::new();
-    let mut write_error = None;
-    let progress = indicatif::ProgressBar::new(1000);
-    let started = Instant::now();
-    let sub = scenario::run(
-        &scenario,
-        |sample| {
-            if let Some(out) = writer.as_mut()
-                && let Err(e) = write_row(out, sample)
-            {
-                write_error.get_or_insert(e);
-            }
-            if svg.is_some() {
-                rows.push(*sample);
-            }
-        },
-        |done| progress.set_position((done * 1000.0) as u64),
-    )?;
-    progress.finish_and_clear();
-    let elapsed = started.elapsed().as_secs_f64();
-    if let Some(error) = write_error {
-        return Err(error).context("writing the csv");
-    }
-    if let Some(mut out) = writer {
-        out.flush()?;
-    }
-    if let Some(svg_path) = svg {
-        write_chart(&scenario, &rows, svg_path)?;
-    }
+    let chart = chart_columns(&scenario.chart, &DEFAULT_CHART, scenario::column);
+    let title = format!("{}: {}", scenario.name, scenario.description);
+    let output = Output { columns: &COLUMNS, chart, title, csv, svg };
+    let (sub, elapsed) =
+        output.write(|on_row, on_progress| scenario::run(&scenario, |s| on_row(s), on_progress))?;
     let last = scenario::sample(&sub);
     let at = |name: &str| number(last[scenario::column(name).expect("a known column")]);
     println!(
@@ -81,7 +52,118 @@ pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_row(out: &mut impl Write, sample: &Sample) -> std::io::Result<()> {
+fn run_rov(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
+    let scenario = rov::load(path)?;
+    let chart = chart_columns(&scenario.chart, &rov::DEFAULT_CHART, rov::column);
+    let title = format!("{}: {}", scenario.name, scenario.description);
+    let output = Output { columns: &rov::COLUMNS, chart, title, csv, svg };
+    let mut last = None;
+    let (_, elapsed) = output.write(|on_row, on_progress| {
+        rov::run(
+            &scenario,
+            |s| {
+                last = Some(*s);
+                on_row(s)
+            },
+            on_progress,
+        )
+    })?;
+    let last = last.expect("the first sample is always recorded");
+    let at = |name: &str| number((last[rov::column(name).expect("a known column")] * 100.0).round() / 100.0);
+    println!(
+        "{}: {} s simulated in {:.3} s ({:.0}x real time); depth {} m, heading {}° (setpoint {}°), station error {} m",
+        scenario.name,
+        number(scenario.duration_s),
+        elapsed,
+        scenario.duration_s / elapsed.max(1e-9),
+        at("depth_m"),
+        at("heading_deg"),
+        at("heading_setpoint_deg"),
+        at("station_error_m"),
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The chart's columns: the scenario's, else the default ones.
+fn chart_columns(chosen: &[usize], default: &[&str], column: fn(&str) -> Option<usize>) -> Vec<usize> {
+    if chosen.is_empty() { default.iter().filter_map(|name| column(name)).collect() } else { chosen.to_vec() }
+}
+
+/// Where a scenario's rows go: the CSV, and the strip chart of the chosen columns.
+struct Output<'a> {
+    columns: &'a [(&'a str, &'a str)],
+    chart: Vec<usize>,
+    title: String,
+    csv: Option<&'a Path>,
+    svg: Option<&'a Path>,
+}
+
+impl Output<'_> {
+    /// Runs `simulate` (which hands every row and the fraction done to its two callbacks) with
+    /// a progress bar, writes the CSV and the chart; returns its result and the seconds it took.
+    fn write<T, E>(
+        &self,
+        simulate: impl FnOnce(&mut dyn FnMut(&[f64]), &mut dyn FnMut(f64)) -> Result<T, E>,
+    ) -> Result<(T, f64)>
+    where
+        E: std::error::Error + Send + Sync + 'static,
+    {
+        let mut writer = self
+            .csv
+            .map(|p| {
+                File::create(p).map(BufWriter::new).with_context(|| format!("cannot create {}", p.display()))
+            })
+            .transpose()?;
+        if let Some(out) = writer.as_mut() {
+            let header: Vec<&str> = self.columns.iter().map(|(name, _)| *name).collect();
+            writeln!(out, "{}", header.join(","))?;
+        }
+        let mut rows: Vec<Vec<f64>> = Vec::new();
+        let mut write_error = None;
+        let progress = indicatif::ProgressBar::new(1000);
+        let started = Instant::now();
+        let result = simulate(
+            &mut |sample| {
+                if let Some(out) = writer.as_mut()
+                    && let Err(e) = write_row(out, sample)
+                {
+                    write_error.get_or_insert(e);
+                }
+                if self.svg.is_some() {
+                    rows.push(sample.to_vec());
+                }
+            },
+            &mut |done| progress.set_position((done * 1000.0) as u64),
+        )?;
+        progress.finish_and_clear();
+        let elapsed = started.elapsed().as_secs_f64();
+        if let Some(error) = write_error {
+            return Err(error).context("writing the csv");
+        }
+        if let Some(mut out) = writer {
+            out.flush()?;
+        }
+        if let Some(svg_path) = self.svg {
+            self.write_chart(&rows, svg_path)?;
+        }
+        Ok((result, elapsed))
+    }
+
+    fn write_chart(&self, rows: &[Vec<f64>], path: &Path) -> Result<()> {
+        let time: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+        let series: Vec<Vec<f64>> = self.chart.iter().map(|&c| rows.iter().map(|r| r[c]).collect()).collect();
+        let channels: Vec<Channel> = self
+            .chart
+            .iter()
+            .zip(&series)
+            .map(|(&c, samples)| Channel { name: self.columns[c].0, unit: self.columns[c].1, samples })
+            .collect();
+        let svg = chart::strip_chart_svg(&self.title, &time, &channels)?;
+        std::fs::write(path, svg).with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+fn write_row(out: &mut impl Write, sample: &[f64]) -> std::io::Result<()> {
     for (i, value) in sample.iter().enumerate() {
         if i > 0 {
             out.write_all(b",")?;
@@ -89,22 +171,4 @@ fn write_row(out: &mut impl Write, sample: &Sample) -> std::io::Result<()> {
         write!(out, "{value}")?;
     }
     out.write_all(b"\n")
-}
-
-fn write_chart(scenario: &scenario::Scenario, rows: &[Sample], path: &Path) -> Result<()> {
-    let columns: Vec<usize> = if scenario.chart.is_empty() {
-        DEFAULT_CHART.iter().filter_map(|name| scenario::column(name)).collect()
-    } else {
-        scenario.chart.clone()
-    };
-    let time: Vec<f64> = rows.iter().map(|r| r[0]).collect();
-    let series: Vec<Vec<f64>> = columns.iter().map(|&c| rows.iter().map(|r| r[c]).collect()).collect();
-    let channels: Vec<Channel> = columns
-        .iter()
-        .zip(&series)
-        .map(|(&c, samples)| Channel { name: COLUMNS[c].0, unit: COLUMNS[c].1, samples })
-        .collect();
-    let svg =
-        chart::strip_chart_svg(&format!("{}: {}", scenario.name, scenario.description), &time, &channels)?;
-    std::fs::write(path, svg).with_context(|| format!("cannot write {}", path.display()))
 }

@@ -4,14 +4,14 @@
 //! name and the state a cycle record keeps. Pure, like both models: no I/O, no clock, no
 //! allocation per step.
 //!
-//! The SUB 300's mode selector maps onto the runtime's modes: RUN is normal, HOLD is freeze
-//! (everything stops, bit for bit), INITIAL CONDITION and OFF are zero (the vehicle waits at
-//! its initial condition, and the motion cueing goes home as in the UTNRS zero mode).
+//! The SUB 300's mode selector maps onto the runtime's modes by
+//! [`crate::rov::vehicle::RovMode::runtime_mode`]: RUN is normal, HOLD is freeze (everything
+//! stops, bit for bit), INITIAL CONDITION and OFF are zero.
 
 use nalgebra::Vector6;
 
 use crate::rov::allocation::Uncontrollable;
-use crate::rov::vehicle::{Rov, RovControls, RovMode};
+use crate::rov::vehicle::{Rov, RovControls};
 use crate::sim::{Controls, Cues, Integrator, Mode, SingularMass, Submersible};
 use crate::vehicle::VehicleProfile;
 
@@ -46,11 +46,7 @@ impl std::fmt::Display for VehicleError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             VehicleError::SingularMass(error) => error.fmt(f),
-            VehicleError::Uncontrollable(_) => write!(
-                f,
-                "the ROV's thrusters cannot give every surge, sway, heave and yaw command, or its mass \
-                 matrix is singular (hint: check [[thruster]] and the masses)"
-            ),
+            VehicleError::Uncontrollable(error) => error.fmt(f),
         }
     }
 }
@@ -130,11 +126,7 @@ impl Vehicle {
     pub fn mode(&self) -> Mode {
         match self {
             Vehicle::Submersible(sub) => sub.mode(),
-            Vehicle::Rov(rov) => match rov.mode() {
-                RovMode::Run => Mode::Normal,
-                RovMode::Hold => Mode::Freeze,
-                RovMode::InitialCondition | RovMode::Off => Mode::Zero,
-            },
+            Vehicle::Rov(rov) => rov.mode().runtime_mode(),
         }
     }
 

@@ -28,6 +28,18 @@ pub struct Mount {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Uncontrollable;
 
+impl std::fmt::Display for Uncontrollable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the thrusters cannot give every surge, sway, heave and yaw command, or the mass matrix is \
+             singular (hint: check [[thruster]] and the masses)"
+        )
+    }
+}
+
+impl std::error::Error for Uncontrollable {}
+
 /// The allocation: the configuration matrix's pseudo-inverse and the thrust limits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Allocation {

@@ -1,8 +1,10 @@
 //! The SUB 300's automatic heading control (seed 002): a PID on the heading error, the rate of
 //! turn and the integrated error, N = K_p·e − K_d·r + K_i·∫e dt, e = ψ_sp − ψ wrapped to
 //! ±180°. Engaging it starts from the present heading with an empty integral (no jump from
-//! manual); a new setpoint is approached at a limited rate of turn, the shorter way round; the
-//! joystick twist trims the selected setpoint by ±30°. The same controller, without wrapping,
+//! manual); a new setpoint is approached at a limited rate of turn, the shorter way round, and
+//! the integral rests while the followed setpoint ramps (it trims out steady moments such as the
+//! vertical thruster's torque, not the ramp's lag, which would overshoot); the joystick twist
+//! trims the selected setpoint by ±30°. The same controller, without wrapping,
 //! holds depth.
 
 /// Gains and limits of one hold.
@@ -73,7 +75,8 @@ impl Hold {
             if self.wraps { (self.following + towards).rem_euclid(360.0) } else { self.following + towards };
         let error = self.difference(self.following, value);
         let limit = self.gains.integral_limit;
-        if self.gains.ki > 0.0 {
+        let ramping = self.difference(setpoint, self.following).abs() > 1e-9;
+        if self.gains.ki > 0.0 && !ramping {
             self.integral = (self.integral + error * dt).clamp(-limit / self.gains.ki, limit / self.gains.ki);
         }
         (self.gains.kp * error - self.gains.kd * rate + self.gains.ki * self.integral).clamp(-1.0, 1.0)

@@ -15,7 +15,7 @@ use super::allocation::{self, Allocation, FullScale, Mount, Sticks, THRUSTERS, U
 use super::heading::{Gains, Hold, heading_setpoint};
 use super::tether::Tether;
 use super::thruster::Propeller;
-use crate::sim::{Cues, rigid_body};
+use crate::sim::{Cues, Mode, rigid_body};
 
 /// What stays fixed about the vehicle.
 #[derive(Clone, Debug, PartialEq)]
@@ -68,6 +68,18 @@ pub enum RovMode {
     Run,
     /// Everything frozen.
     Hold,
+}
+
+impl RovMode {
+    /// The runtime mode this selector position is: RUN normal, HOLD freeze, INITIAL CONDITION
+    /// and OFF zero (the vehicle waits at its initial condition, the motion cueing goes home).
+    pub fn runtime_mode(self) -> Mode {
+        match self {
+            RovMode::Run => Mode::Normal,
+            RovMode::Hold => Mode::Freeze,
+            RovMode::InitialCondition | RovMode::Off => Mode::Zero,
+        }
+    }
 }
 
 /// One step's commands.
@@ -419,7 +431,7 @@ mod tests {
     }
 
     #[test]
-    /// Measured: settles within 1° after 9.8 s, 0.65° of overshoot, depth held within 4 cm.
+    /// Measured: settles within 1° after 10.3 s, 0.16° of overshoot, depth held within 4 cm.
     fn the_heading_hold_turns_ninety_degrees_and_settles() {
         let mut rov = rov();
         let auto = |selector: f64| RovControls {

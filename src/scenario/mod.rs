@@ -6,6 +6,8 @@
 //! pure: [`run`] steps the simulation and hands each sample to the caller.
 
 pub mod raw;
+pub mod rov;
+pub mod rov_raw;
 
 use std::ops::Range;
 use std::path::Path;
@@ -118,7 +120,7 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
         .map_err(|e| LoadError::Invalid(ProfileErrors(vec![source.syntax_error(&e)])))?;
     let vehicle_path = path.parent().unwrap_or(Path::new(".")).join(&raw.scenario.vehicle);
     let mut vehicle = crate::vehicle::load(&vehicle_path)?;
-    let mut checker = Checker { source: &source, errors: Vec::new() };
+    let mut checker = Checker { source: &source, errors: Vec::new(), columns: &COLUMNS };
     if let Some(floor) = &raw.scenario.floor_depth_ft {
         vehicle.floor_depth_m = checker.positive(floor, "scenario.floor_depth_ft") * FT;
     }
@@ -133,6 +135,8 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
 struct Checker<'a> {
     source: &'a Source<'a>,
     errors: Vec<ProfileError>,
+    /// The columns a trigger or the chart may name.
+    columns: &'static [(&'static str, &'static str)],
 }
 
 impl Checker<'_> {
@@ -149,15 +153,54 @@ impl Checker<'_> {
         v
     }
 
+    fn column_index(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|(n, _)| *n == name)
+    }
+
+    fn closest_columns(&self, name: &str) -> String {
+        format!("closest: {}", closest_names(name, self.columns.iter().map(|(n, _)| *n)).join(", "))
+    }
+
     fn column(&mut self, name: &toml::Spanned<String>, key: &str) -> usize {
-        column(name.get_ref()).unwrap_or_else(|| {
-            let hint = format!(
-                "closest: {}",
-                closest_names(name.get_ref(), COLUMNS.iter().map(|(n, _)| *n)).join(", ")
-            );
+        self.column_index(name.get_ref()).unwrap_or_else(|| {
+            let hint = self.closest_columns(name.get_ref());
             self.report(name.span(), key, "no such column".into(), Some(hint));
             0
         })
+    }
+
+    /// An event's trigger: `at_s`, or `when` a column falls `below` or rises `above` a value.
+    fn trigger(
+        &mut self,
+        at_s: Option<f64>,
+        when: Option<&raw::RawTrigger>,
+        span: Range<usize>,
+        key: &str,
+    ) -> Option<Trigger> {
+        match (at_s, when) {
+            (Some(at), None) => Some(Trigger::At(at)),
+            (None, Some(when)) => {
+                let column = self.column(&when.column, &format!("{key}.when.column"));
+                match (when.below, when.above) {
+                    (Some(v), None) => Some(Trigger::Below(column, v)),
+                    (None, Some(v)) => Some(Trigger::Above(column, v)),
+                    _ => {
+                        let message = "give exactly one of below or above".into();
+                        self.report(when.column.span(), &format!("{key}.when"), message, None);
+                        None
+                    }
+                }
+            }
+            _ => {
+                self.report(
+                    span,
+                    &format!("{key}.at_s"),
+                    "an event needs at_s or when, not both".into(),
+                    Some("at_s = 60.0, or when = { column = \"depth_m\", above = 60.0 }".into()),
+                );
+                None
+            }
+        }
     }
 
     fn build(&mut self, raw: &RawScenario, vehicle: VehicleParams) -> Scenario {
@@ -214,13 +257,10 @@ impl Checker<'_> {
         }
         let mut columns = Vec::new();
         for name in chart.get_ref() {
-            match column(name) {
+            match self.column_index(name) {
                 Some(index) => columns.push(index),
                 None => {
-                    let hint = format!(
-                        "closest: {}",
-                        closest_names(name, COLUMNS.iter().map(|(n, _)| *n)).join(", ")
-                    );
+                    let hint = self.closest_columns(name);
                     self.report(chart.span(), "scenario.chart", format!("no column '{name}'"), Some(hint));
                 }
             }
@@ -261,34 +301,7 @@ impl Checker<'_> {
     fn event(&mut self, spanned: &toml::Spanned<raw::RawEvent>, index: usize) -> Option<Event> {
         let raw = spanned.get_ref();
         let key = format!("event[{index}]");
-        let trigger = match (&raw.at_s, &raw.when) {
-            (Some(at), None) => Trigger::At(*at),
-            (None, Some(when)) => {
-                let column = self.column(&when.column, &format!("{key}.when.column"));
-                match (when.below, when.above) {
-                    (Some(v), None) => Trigger::Below(column, v),
-                    (None, Some(v)) => Trigger::Above(column, v),
-                    _ => {
-                        self.report(
-                            when.column.span(),
-                            &format!("{key}.when"),
-                            "give exactly one of below or above".into(),
-                            None,
-                        );
-                        return None;
-                    }
-                }
-            }
-            _ => {
-                self.report(
-                    spanned.span(),
-                    &format!("{key}.at_s"),
-                    "an event needs at_s or when, not both".into(),
-                    Some("at_s = 60.0, or when = { column = \"pitch_deg\", below = -10.0 }".into()),
-                );
-                return None;
-            }
-        };
+        let trigger = self.trigger(raw.at_s, raw.when.as_ref(), spanned.span(), &key)?;
         for hold in &raw.autopilot.release {
             if hold != "depth" && hold != "speed" {
                 self.report(
@@ -485,7 +498,7 @@ pub fn run(
     Ok(sub)
 }
 
-fn fires(trigger: &Trigger, sample: &Sample) -> bool {
+fn fires(trigger: &Trigger, sample: &[f64]) -> bool {
     match *trigger {
         Trigger::At(t) => sample[0] + 1e-9 >= t,
         Trigger::Below(column, v) => sample[column] <= v,
