@@ -428,12 +428,35 @@ mod end_to_end {
         }
     }
 
+    /// What a rig runs: the channel map, the vehicle, each bus's interface, and the console at
+    /// the start. The DAQ sends on vcan0; the panel listens on vcan1 and vcan2.
+    struct Setup {
+        profile: &'static str,
+        vehicle: &'static str,
+        buses: &'static [&'static str],
+        arm: bool,
+        console: &'static [(&'static str, f64)],
+    }
+
+    /// The UTNRS cab: DAQ on vcan0, panel on vcan1, motion base on vcan2, armed by `--arm`.
+    const UTNRS_CAB: Setup = Setup {
+        profile: "hw-profiles/utnrs-cab.toml",
+        vehicle: "hw-profiles/vehicles/utnrs.toml",
+        buses: &["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"],
+        arm: true,
+        console: &[("instructor.altitude", 3000.0)],
+    };
+
     impl Rig {
-        /// Starts the fake DAQ, the panel and `hilbridge run` (recording to a temp directory when
-        /// `record` is set).
+        /// Starts the fake DAQ, the panel and `hilbridge run` on the UTNRS cab (recording to a
+        /// temp directory when `record` is set).
         fn start(record: bool) -> Rig {
-            let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
-            let console = Arc::new(Mutex::new(HashMap::from([("instructor.altitude", 3000.0)])));
+            Rig::launch(&UTNRS_CAB, record)
+        }
+
+        fn launch(setup: &Setup, record: bool) -> Rig {
+            let map = ChannelMap::load(&repo_path(setup.profile)).unwrap();
+            let console = Arc::new(Mutex::new(setup.console.iter().copied().collect::<HashMap<_, _>>()));
             let (silent, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
             let seen = Arc::new(Mutex::new(HashMap::new()));
             let motion = Arc::new(Mutex::new(Vec::new()));
@@ -491,24 +514,19 @@ mod end_to_end {
                 .args([
                     "run",
                     "--profile",
-                    "hw-profiles/utnrs-cab.toml",
+                    setup.profile,
                     "--vehicle",
-                    "hw-profiles/vehicles/utnrs.toml",
+                    setup.vehicle,
                     // Under qemu's emulated CPUs the host's scheduling stalls the cycle now and
                     // then; the overrun fault is tested on the host, not here.
                     "--overrun-fault-streak",
                     "1000000",
                 ])
-                .args([
-                    "--bus",
-                    "cab=socketcan:vcan0",
-                    "--bus",
-                    "panel=socketcan:vcan1",
-                    "--bus",
-                    "motion=socketcan:vcan2",
-                    "--arm",
-                ])
+                .args(setup.buses.iter().flat_map(|bus| ["--bus", bus]))
                 .current_dir(repo_path(""));
+            if setup.arm {
+                command.arg("--arm");
+            }
             if let Some(path) = &record {
                 command.arg("--record").arg(path);
             }
@@ -644,6 +662,56 @@ mod end_to_end {
             r.read("lamp.armed") == Some(1.0) && r.read("status.error_code") == Some(0.0)
         });
 
+        let (status, took, _) = rig.terminate();
+        assert!(status.success(), "exit status {status}");
+        assert!(took < Duration::from_secs(2), "exited in {took:?}");
+    }
+
+    /// The SUB 300 console: DAQ on vcan0, displays on vcan1; switched off at the start.
+    const SUB300_CONSOLE: Setup = Setup {
+        profile: "hw-profiles/sub300-console.toml",
+        vehicle: "sub300",
+        buses: &["console=socketcan:vcan0", "displays=socketcan:vcan1"],
+        arm: false,
+        console: &[("mode.on", 0.0), ("heading.auto", 1.0), ("depth.auto", 1.0)],
+    };
+
+    #[test]
+    fn the_sub300_console_arms_turns_on_the_heading_hold_freezes_in_hold_and_disarms_off() {
+        // Order: switched off (displays neutral), ON in RUN arms (the 50 m initial depth ramps
+        // in), a 090 setpoint turns the vehicle, HOLD freezes every display frame (candump sees
+        // byte-identical frames), OFF ramps the displays out, SIGTERM.
+        let rig = Rig::launch(&SUB300_CONSOLE, false);
+        thread::sleep(Duration::from_secs(2));
+        assert_eq!(rig.read("rov.depth"), Some(0.0), "neutral while switched off");
+        rig.set("mode.run", 1.0);
+        rig.set("mode.on", 1.0);
+        rig.wait_for("ON to arm the displays", Duration::from_secs(30), |r| {
+            r.read("rov.depth").is_some_and(|depth| (depth - 50.0).abs() < 0.3)
+        });
+        rig.set("heading.setpoint", 90.0);
+        rig.wait_for("the heading hold to turn to 090", Duration::from_secs(60), |r| {
+            r.read("rov.heading_setpoint").is_some_and(|h| (h - 90.0).abs() < 0.15)
+                && r.read("rov.heading").is_some_and(|h| (h - 90.0).abs() < 1.0)
+        });
+        rig.set("joystick.x", 0.5);
+        thread::sleep(Duration::from_secs(2));
+        assert!(rig.read("rov.thruster_rpm_1").is_some_and(|rpm| rpm > 100.0), "ahead on the joystick");
+        rig.set("mode.run", 0.0);
+        rig.set("mode.hold", 1.0);
+        thread::sleep(Duration::from_millis(500));
+        let mut candump = super::Candump::start("vcan1");
+        thread::sleep(Duration::from_secs(1));
+        let frames = candump.frames_until_marker();
+        for id in [0x200u16, 0x201, 0x202] {
+            let sent: Vec<&Frame> = frames.iter().filter(|f| f.id() == CanId::Standard(id)).collect();
+            assert!(sent.len() >= 10, "{id:03X}: {} frames in a second at 20 Hz", sent.len());
+            assert!(sent.windows(2).all(|w| w[0] == w[1]), "{id:03X} frozen in HOLD: {sent:?}");
+        }
+        rig.set("mode.on", 0.0);
+        rig.wait_for("OFF to ramp the displays out", Duration::from_secs(30), |r| {
+            r.read("rov.depth") == Some(0.0) && r.read("rov.thruster_rpm_1") == Some(0.0)
+        });
         let (status, took, _) = rig.terminate();
         assert!(status.success(), "exit status {status}");
         assert!(took < Duration::from_secs(2), "exited in {took:?}");
