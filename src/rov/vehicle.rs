@@ -5,14 +5,17 @@
 //! simulator modes of seed 002's console: OFF and INITIAL CONDITION put the vehicle back to its
 //! initial state at rest, RUN simulates, HOLD freezes everything exactly.
 //!
-//! Not modelled (left for the vehicle profile of #7's next part): the outflow of one thruster
-//! changing its neighbour's inflow, and the angle-of-incidence side force of the seed's
-//! Figure 7, whose data our copy of the seed does not show.
+//! A thruster meets its own motion through the water plus its neighbours' outflow
+//! ([`super::interaction`]), taken at the step's start and held over it, as its rpm is.
+//!
+//! Not modelled: the angle-of-incidence side force of the seed's Figure 7, whose data our copy
+//! of the seed does not show.
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use super::allocation::{self, Allocation, FullScale, Mount, Sticks, THRUSTERS, Uncontrollable};
 use super::heading::{Gains, Hold, heading_setpoint};
+use super::interaction::Interaction;
 use super::tether::Tether;
 use super::thruster::Propeller;
 use crate::sim::{Cues, Mode, rigid_body};
@@ -124,6 +127,9 @@ pub struct Rov {
     depth_setpoint_m: Option<f64>,
     heading_display_deg: f64,
     mode: RovMode,
+    interaction: Interaction,
+    /// Each thruster's advance velocity from its neighbours' outflow, held over a step.
+    jet_inflow: [f64; THRUSTERS],
 }
 
 impl Rov {
@@ -137,6 +143,8 @@ impl Rov {
         let mass_inverse = (rigid_body_mass + params.added_mass).try_inverse().ok_or(Uncontrollable)?;
         let initial = RovState { eta: initial_eta, nu: Vector6::zeros(), rps: [0.0; THRUSTERS], time_s: 0.0 };
         Ok(Rov {
+            interaction: Interaction::new(&params.mounts, params.propeller.diameter_m),
+            jet_inflow: [0.0; THRUSTERS],
             heading: Hold::heading(params.heading_gains),
             depth: Hold::depth(params.depth_gains),
             params,
@@ -228,6 +236,7 @@ impl Rov {
             RovMode::Hold => {}
             RovMode::Off | RovMode::InitialCondition => {
                 self.state = self.initial;
+                self.jet_inflow = [0.0; THRUSTERS];
                 self.heading.release();
                 self.depth.release();
                 self.depth_setpoint_m = None;
@@ -246,9 +255,10 @@ impl Rov {
         let wrench = allocation::command(&sticks, &self.params.full_scale, yaw);
         let thrust = self.allocation.allocate(&wrench).thrust_n;
         let start = self.state;
-        let inflow_now = self.relative_velocity(&start.eta, &start.nu);
+        let nu_r = self.relative_velocity(&start.eta, &start.nu);
+        self.jet_inflow = self.neighbours_outflow(&nu_r, &start.rps);
         let rps: [f64; THRUSTERS] = std::array::from_fn(|i| {
-            self.params.propeller.operate(self.inflow(&inflow_now, i), self.rps_for(thrust[i])).rps
+            self.params.propeller.operate(self.local_inflow(&nu_r, i), self.rps_for(thrust[i])).rps
         });
         let derivative = |x: &(Vector6<f64>, Vector6<f64>)| self.derivative(x, &rps);
         let k1 = derivative(&(start.eta, start.nu));
@@ -301,6 +311,23 @@ impl Rov {
         if per_rps2 == 0.0 { 0.0 } else { (thrust_n / per_rps2).abs().sqrt().copysign(thrust_n) }
     }
 
+    /// What each thruster's advance velocity gains from its neighbours' outflow, with the
+    /// thrusters turning at `rps` (the outflow is twice the induced velocity at the disk).
+    fn neighbours_outflow(&self, nu_r: &Vector6<f64>, rps: &[f64; THRUSTERS]) -> [f64; THRUSTERS] {
+        let propeller = &self.params.propeller;
+        let outflow = std::array::from_fn(|i| {
+            let va = self.inflow(nu_r, i);
+            2.0 * propeller.induced_velocity(va, propeller.thrust_torque(va, rps[i]).0)
+        });
+        self.interaction.inflow_changes(&outflow)
+    }
+
+    /// The advance velocity the thruster meets: its own motion through the water and its
+    /// neighbours' outflow.
+    fn local_inflow(&self, nu_r: &Vector6<f64>, thruster: usize) -> f64 {
+        self.inflow(nu_r, thruster) + self.jet_inflow[thruster]
+    }
+
     /// The thruster's advance velocity through the water along its axis.
     fn inflow(&self, nu: &Vector6<f64>, thruster: usize) -> f64 {
         let mount = &self.params.mounts[thruster];
@@ -332,7 +359,7 @@ impl Rov {
         let nu_r = self.relative_velocity(eta, nu);
         let mut tau = Vector6::zeros();
         for (i, mount) in p.mounts.iter().enumerate() {
-            let thrust = p.propeller.thrust_torque(self.inflow(&nu_r, i), rps[i]).0;
+            let thrust = p.propeller.thrust_torque(self.local_inflow(&nu_r, i), rps[i]).0;
             let moment = mount.position_m.cross(&(mount.direction * thrust));
             tau += Vector6::new(
                 mount.direction[0] * thrust,
@@ -378,6 +405,7 @@ impl Rov {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rov::allocation::Mount;
 
     const H: f64 = 0.05;
 
@@ -409,6 +437,45 @@ mod tests {
             "both forward thrusters push: {:?}",
             rov.state().rps
         );
+    }
+
+    /// The SUB 300 with surge thrusters 1 and 2 on the centreline, 2 astern of 1 by `gap_y`
+    /// metres sideways (0: in 1's slipstream), a sway and a yaw thruster, the vertical one.
+    fn tandem(gap_y: f64) -> Rov {
+        let mut params = crate::vehicle::sub300();
+        let mount = |x: f64, y: f64, d: [f64; 3]| Mount {
+            position_m: Vector3::new(x, y, 0.1),
+            direction: Vector3::from(d),
+            thrust_max_n: 1400.0,
+        };
+        params.mounts[0] = mount(0.45, 0.0, [1.0, 0.0, 0.0]);
+        params.mounts[1] = mount(-0.15, gap_y, [1.0, 0.0, 0.0]);
+        params.mounts[2] = mount(0.0, 0.6, [0.0, 1.0, 0.0]);
+        params.mounts[3] = mount(0.5, -0.6, [0.0, 1.0, 0.0]);
+        Rov::new(params).unwrap()
+    }
+
+    #[test]
+    /// Measured: after 1 s the aft thruster meets 3.7 m/s of its neighbour's outflow, and the
+    /// vehicle makes 1.055 m/s in line against 1.086 m/s with that thruster out of the jet.
+    fn a_thruster_in_its_neighbours_outflow_gives_less_thrust() {
+        let ahead = RovControls {
+            sticks: Sticks { x: 0.6, ..Sticks::default() },
+            mode: RovMode::Run,
+            ..RovControls::default()
+        };
+        let speed = |mut rov: Rov| {
+            run(&mut rov, &ahead, 1.0);
+            assert!(rov.jet_inflow.iter().all(|v| v.is_finite()));
+            (rov.state().nu[0], rov.jet_inflow[1])
+        };
+        let (in_line, jet) = speed(tandem(0.0));
+        let (apart, no_jet) = speed(tandem(0.6));
+        assert!(
+            jet > 1.0 && no_jet == 0.0,
+            "the aft thruster meets {jet} m/s of outflow in line, {no_jet} apart"
+        );
+        assert!(in_line < 0.98 * apart, "in line {in_line} m/s after 1 s, apart {apart} m/s");
     }
 
     #[test]
