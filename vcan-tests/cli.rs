@@ -342,3 +342,41 @@ fn a_recorded_demo_replays_exactly_plots_its_channels_and_a_tampered_recording_i
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_sub300_demo_flies_records_and_replays_exactly_and_a_mismatched_vehicle_is_refused() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-sub300-{}", std::process::id()));
+    let record = dir.to_str().unwrap();
+    let demo = hilbridge(&["demo", "--vehicle", "sub300", "--duration-s", "6", "--record", record], None);
+    assert!(demo.status.success(), "{}", stderr(&demo));
+    let panel = stdout(&demo);
+    assert!(panel.starts_with("demo: the SUB 300 console on an in-process bus"), "{panel}");
+    let line = panel.lines().find(|l| l.starts_with("t=   5s")).expect("the panel line at 5 s");
+    assert!(line.contains("depth m 50"), "at its 50 m initial condition: {line}");
+    let replay = hilbridge(&["replay", record], None);
+    assert!(replay.status.success(), "{}{}", stdout(&replay), stderr(&replay));
+    assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let mixed = hilbridge(
+        &[
+            "run",
+            "--profile",
+            "hw-profiles/sub300-console.toml",
+            "--vehicle",
+            "utnrs",
+            "--bus",
+            "console=virtual:a",
+            "--bus",
+            "displays=virtual:b",
+        ],
+        None,
+    );
+    assert!(!mixed.status.success());
+    let error = stderr(&mixed);
+    assert!(
+        error.contains("hw-profiles/vehicles/utnrs.toml: the vehicle does not give rov.thruster_rpm_1, rov.thruster_rpm_2"),
+        "{error}"
+    );
+    assert!(error.contains("(hint: a console profile runs with its own vehicle"), "{error}");
+}

@@ -27,7 +27,7 @@ pub(crate) struct Rig {
     /// Messages the DAQ does not send (by name), while the others go on.
     pub(crate) muted: Vec<&'static str>,
     received: HashMap<CanId, Frame>,
-    sent_log: Vec<Frame>,
+    pub(crate) sent_log: Vec<Frame>,
 }
 
 impl Rig {

@@ -145,6 +145,24 @@ fn the_heading_hold_turns_to_the_selector_and_the_twist_trims_it_thirty_degrees(
     );
 }
 
+#[test]
+fn the_same_console_gives_the_same_display_frames_bit_for_bit() {
+    let session = || {
+        let mut rig = switched_on_and_running();
+        rig.console.insert("joystick.x", 0.7);
+        rig.console.insert("joystick.y", -0.4);
+        rig.run(5.0);
+        rig.console.insert("heading.setpoint", 200.0);
+        rig.console.insert("depth.auto", 0.0);
+        rig.console.insert("joystick.z", 0.3);
+        rig.run(10.0);
+        rig.sent_log
+    };
+    let (a, b) = (session(), session());
+    assert!(a.len() > 500, "{} frames", a.len());
+    assert_eq!(a, b);
+}
+
 mod scenarios {
     //! The shipped SUB 300 scenarios (`hw-profiles/scenarios/sub300-*.toml`) for `sim run`.
 
