@@ -1,11 +1,15 @@
 //! Cost of one simulation step of the UTNRS submersible: RK4 (four derivative evaluations) and
-//! AB2 (one), in a steady submerged turn with the trim pump and flooding running, and the
-//! allocations per step counted by this binary's own counting allocator.
+//! AB2 (one), in a steady submerged turn with the trim pump and flooding running; and of the
+//! SUB 300 (RK4, allocation, five four-quadrant thrusters with their power limit, heading and
+//! depth holds) flying ahead and sideways under automatic heading; with the allocations per step
+//! counted by this binary's own counting allocator.
 //! Run: `cargo bench --bench sim_step`.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use hilbridge::rov::allocation::Sticks;
+use hilbridge::rov::vehicle::{RovControls, RovMode};
 use hilbridge::sim::{Controls, Integrator, Submersible};
 
 #[path = "../vcan-tests/support/counting_alloc.rs"]
@@ -43,6 +47,21 @@ fn steps(c: &mut Criterion) {
         let per_step = count as f64 / 100_000.0;
         eprintln!("{name}: {per_step} allocations per step over 100,000 steps");
     }
+    let mut rov = hilbridge::rov::vehicle::Rov::new(hilbridge::vehicle::sub300()).unwrap();
+    let flying = RovControls {
+        sticks: Sticks { x: 0.9, y: 0.5, ..Sticks::default() },
+        heading_auto: true,
+        heading_selector_deg: 135.0,
+        depth_auto: true,
+        mode: RovMode::Run,
+    };
+    group.bench_function("sub300", |b| b.iter(|| rov.step(black_box(&flying), 0.02)));
+    let count = allocations_during(|| {
+        for _ in 0..100_000 {
+            rov.step(&flying, 0.02);
+        }
+    });
+    eprintln!("sub300: {} allocations per step over 100,000 steps", count as f64 / 100_000.0);
     group.finish();
 }
 
