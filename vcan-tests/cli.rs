@@ -38,7 +38,7 @@ fn check_accepts_the_shipped_profiles() {
     assert_eq!(
         stdout(&out),
         "ok: hw-profiles/utnrs-cab.toml (3 buses, 15 messages, 71 signals, 69 channels)\n\
-         ok: hw-profiles/sub300-console.toml (2 buses, 6 messages, 26 signals, 25 channels)\n"
+         ok: hw-profiles/sub300-console.toml (2 buses, 7 messages, 31 signals, 30 channels)\n"
     );
 }
 

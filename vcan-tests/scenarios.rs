@@ -103,13 +103,14 @@ fn a_steady_body_force_gives_the_analytic_terminal_heave_velocity() {
     assert!((w + terminal).abs() < 1e-9, "heave {w} m/s, analytic -{terminal}");
 }
 
-#[test]
-fn sim_run_writes_csv_and_an_eight_channel_chart() {
-    let dir = std::env::temp_dir().join(format!("hilbridge-sim-run-{}", std::process::id()));
+/// `hilbridge sim run hw-profiles/scenarios/NAME.toml -o CSV --svg SVG` as a user runs it:
+/// its summary line, the CSV and the chart.
+pub(crate) fn sim_run(name: &str) -> (String, String, String) {
+    let dir = std::env::temp_dir().join(format!("hilbridge-sim-run-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let (csv, svg) = (dir.join("meander.csv"), dir.join("meander.svg"));
+    let (csv, svg) = (dir.join("run.csv"), dir.join("run.svg"));
     let out = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
-        .args(["sim", "run", "hw-profiles/scenarios/meander.toml", "-o"])
+        .args(["sim", "run", &format!("hw-profiles/scenarios/{name}.toml"), "-o"])
         .arg(&csv)
         .arg("--svg")
         .arg(&svg)
@@ -117,9 +118,15 @@ fn sim_run_writes_csv_and_an_eight_channel_chart() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let summary = String::from_utf8(out.stdout).unwrap();
+    let written = (std::fs::read_to_string(&csv).unwrap(), std::fs::read_to_string(&svg).unwrap());
+    std::fs::remove_dir_all(dir).unwrap();
+    (String::from_utf8(out.stdout).unwrap(), written.0, written.1)
+}
+
+#[test]
+fn sim_run_writes_csv_and_an_eight_channel_chart() {
+    let (summary, text, chart) = sim_run("meander");
     assert!(summary.starts_with("meander: 900 s simulated in "), "{summary}");
-    let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert!(
         lines
@@ -128,12 +135,10 @@ fn sim_run_writes_csv_and_an_eight_channel_chart() {
             .starts_with("time_s,north_ft,east_ft,depth_ft,roll_deg,pitch_deg,heading_deg,u_kn")
     );
     assert_eq!(lines.count(), 1801, "a row every 0.5 s plus the initial one");
-    let chart = std::fs::read_to_string(&svg).unwrap();
     for channel in ["pitch_deg [deg]", "depth_ft [ft]", "stern_angle_deg [deg]", "w_ft_min [ft/min]"] {
         assert!(chart.contains(channel), "{channel}");
     }
     assert_eq!(chart.matches("stroke=\"#0000FF\"").count(), 8, "eight traces");
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]

@@ -57,6 +57,7 @@ fn the_on_switch_arms_and_the_selector_positions_are_the_runtime_modes() {
     rig.console.insert("joystick.x", 0.8);
     rig.run(5.0);
     assert_eq!(rig.bridge.vehicle().mode(), Mode::Normal, "RUN");
+    assert_eq!(rig.panel("status.mode"), 0.0);
     assert!(rov(&rig).state().nu[0] > 0.3, "ahead: u = {}", rov(&rig).state().nu[0]);
     for thruster in 1..=4 {
         let rpm = rig.panel(&format!("rov.thruster_rpm_{thruster}"));
@@ -78,6 +79,8 @@ fn hold_freezes_the_vehicle_and_every_display_frame_exactly() {
     rig.console.insert("mode.hold", 1.0);
     rig.run(0.1);
     assert_eq!(rig.bridge.vehicle().mode(), Mode::Freeze);
+    rig.run(0.1);
+    assert_eq!(rig.panel("status.mode"), 1.0, "the status frame says hold (freeze)");
     let frozen = *rov(&rig).state();
     let before: Vec<u64> = ["rov.depth", "rov.heading", "rov.thruster_rpm_1", "rov.thruster_rpm_5"]
         .iter()
@@ -166,8 +169,6 @@ fn the_same_console_gives_the_same_display_frames_bit_for_bit() {
 mod scenarios {
     //! The shipped SUB 300 scenarios (`hw-profiles/scenarios/sub300-*.toml`) for `sim run`.
 
-    use std::process::Command;
-
     use hilbridge::scenario::rov::{self, RovSample, column};
 
     use crate::repo_path;
@@ -249,29 +250,14 @@ mod scenarios {
 
     #[test]
     fn sim_run_runs_an_rov_scenario_into_csv_and_chart() {
-        let dir = std::env::temp_dir().join(format!("hilbridge-rov-run-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let (csv, svg) = (dir.join("turn.csv"), dir.join("turn.svg"));
-        let out = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
-            .args(["sim", "run", "hw-profiles/scenarios/sub300-heading-change.toml", "-o"])
-            .arg(&csv)
-            .arg("--svg")
-            .arg(&svg)
-            .current_dir(repo_path(""))
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let summary = String::from_utf8(out.stdout).unwrap();
+        let (summary, text, chart) = crate::scenarios::sim_run("sub300-heading-change");
         assert!(summary.starts_with("sub300-heading-change: 100 s simulated in "), "{summary}");
-        let text = std::fs::read_to_string(&csv).unwrap();
         let mut lines = text.lines();
         assert!(
             lines.next().unwrap().starts_with("time_s,north_m,east_m,depth_m,roll_deg,pitch_deg,heading_deg")
         );
         assert_eq!(lines.count(), 401, "a row every 0.25 s plus the initial one");
-        let chart = std::fs::read_to_string(&svg).unwrap();
         assert!(chart.contains("heading_setpoint_deg [deg]") && chart.contains("rpm_4 [rpm]"));
-        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]

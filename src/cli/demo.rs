@@ -103,6 +103,7 @@ const SUB300: Demo = Demo {
         ("rov.thruster_rpm_3", "3"),
         ("rov.thruster_rpm_4", "4"),
         ("rov.thruster_rpm_5", "5"),
+        ("status.mode", "mode"),
     ],
     lamps: &[],
 };

@@ -479,6 +479,18 @@ mod tests {
     }
 
     #[test]
+    fn at_rest_the_cue_is_gravity_and_the_slight_positive_buoyancy() {
+        let rov = rov();
+        let p = rov.params();
+        let heave_mass = p.mass_kg + p.added_mass[(2, 2)];
+        let rising = -(p.buoyancy_n - p.weight_n) / heave_mass;
+        let cues = rov.cues();
+        assert!((cues.specific_force[2] - (rising - p.gravity)).abs() < 1e-9, "{:?}", cues.specific_force);
+        assert!(cues.specific_force[0].abs() < 1e-12 && cues.specific_force[1].abs() < 1e-12);
+        assert_eq!(cues.angular_velocity, [0.0; 3]);
+    }
+
+    #[test]
     fn hold_freezes_exactly_and_initial_condition_resets() {
         let mut rov = rov();
         let turning = RovControls {

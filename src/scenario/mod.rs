@@ -113,18 +113,34 @@ pub struct Scenario {
 
 /// Reads a scenario and the vehicle profile it names (relative to the scenario file).
 pub fn load(path: &Path) -> Result<Scenario, LoadError> {
+    load_with(path, &COLUMNS, |checker, raw: &RawScenario| {
+        let mut vehicle = crate::vehicle::load(&beside(path, &raw.scenario.vehicle))?;
+        if let Some(floor) = &raw.scenario.floor_depth_ft {
+            vehicle.floor_depth_m = checker.positive(floor, "scenario.floor_depth_ft") * FT;
+        }
+        Ok(checker.build(raw, vehicle))
+    })
+}
+
+/// A path named in the scenario file at `scenario`, relative to that file.
+fn beside(scenario: &Path, named: &str) -> std::path::PathBuf {
+    scenario.parent().unwrap_or(Path::new(".")).join(named)
+}
+
+/// Reads a scenario file of either kind into its serde mirror `R`, then `build` checks it
+/// (reporting every error with its line) into the scenario; all errors found are returned.
+fn load_with<R: serde::de::DeserializeOwned, S>(
+    path: &Path,
+    columns: &'static [(&'static str, &'static str)],
+    build: impl FnOnce(&mut Checker<'_>, &R) -> Result<S, LoadError>,
+) -> Result<S, LoadError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
     let source = Source { file: &file, text: &text };
-    let raw: RawScenario = toml::from_str(&text)
+    let raw: R = toml::from_str(&text)
         .map_err(|e| LoadError::Invalid(ProfileErrors(vec![source.syntax_error(&e)])))?;
-    let vehicle_path = path.parent().unwrap_or(Path::new(".")).join(&raw.scenario.vehicle);
-    let mut vehicle = crate::vehicle::load(&vehicle_path)?;
-    let mut checker = Checker { source: &source, errors: Vec::new(), columns: &COLUMNS };
-    if let Some(floor) = &raw.scenario.floor_depth_ft {
-        vehicle.floor_depth_m = checker.positive(floor, "scenario.floor_depth_ft") * FT;
-    }
-    let scenario = checker.build(&raw, vehicle);
+    let mut checker = Checker { source: &source, errors: Vec::new(), columns };
+    let scenario = build(&mut checker, &raw)?;
     if checker.errors.is_empty() {
         Ok(scenario)
     } else {

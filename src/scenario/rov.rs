@@ -11,8 +11,8 @@ use std::path::Path;
 use nalgebra::Vector6;
 
 use super::rov_raw::{RawConsole, RawPilot, RawRovScenarioFile};
-use super::{Checker, Trigger, fires};
-use crate::profile::error::{LoadError, ProfileErrors, Source};
+use super::{Checker, Trigger, beside, fires, load_with};
+use crate::profile::error::LoadError;
 use crate::rov::allocation::Uncontrollable;
 use crate::rov::vehicle::{Rov, RovControls, RovMode, RovParams};
 use crate::sim::KNOT;
@@ -115,20 +115,10 @@ pub fn is_rov_scenario(path: &Path) -> bool {
 
 /// Reads an ROV scenario and the ROV profile it names (relative to the scenario file).
 pub fn load(path: &Path) -> Result<RovScenario, LoadError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
-    let source = Source { file: &file, text: &text };
-    let raw: RawRovScenarioFile = toml::from_str(&text)
-        .map_err(|e| LoadError::Invalid(ProfileErrors(vec![source.syntax_error(&e)])))?;
-    let vehicle_path = path.parent().unwrap_or(Path::new(".")).join(&raw.rov_scenario.vehicle);
-    let params = crate::vehicle::load_rov(&vehicle_path)?;
-    let mut checker = Checker { source: &source, errors: Vec::new(), columns: &COLUMNS };
-    let scenario = checker.build_rov(&raw, params);
-    if checker.errors.is_empty() {
-        Ok(scenario)
-    } else {
-        Err(LoadError::Invalid(ProfileErrors(checker.errors)))
-    }
+    load_with(path, &COLUMNS, |checker, raw: &RawRovScenarioFile| {
+        let params = crate::vehicle::load_rov(&beside(path, &raw.rov_scenario.vehicle))?;
+        Ok(checker.build_rov(raw, params))
+    })
 }
 
 impl Checker<'_> {
