@@ -365,53 +365,75 @@ impl InputImage {
     /// The vehicle's controls and the console's requests to the bridge. Without an arm switch,
     /// the SUB 300's ON/OFF switch arms and disarms the outputs.
     pub fn controls(&self, map: &ChannelMap) -> (VehicleControls, ConsoleRequests) {
-        let mut controls = VehicleControls::default();
+        let mut reading = ConsoleReading::default();
         for (index, target) in self.targets.iter().enumerate() {
             if let Some(target) = target {
-                analog_control(&mut controls, *target, self.analogs[index].value);
+                analog_control(&mut reading.controls, *target, self.analogs[index].value);
             }
         }
-        let mut requests = ConsoleRequests::default();
-        let mut trim = [0i8; 4];
-        let mut selector = Selector::default();
-        let mut arm_switch = None;
         for (index, target) in self.discrete_targets.iter().enumerate() {
-            let fresh = self.discretes[index].fresh;
-            let on = fresh && self.discrete(index, map.discretes[index].kind);
-            let c = &mut controls.submersible;
-            match target {
-                Some(Target::MainFlood) => c.main_ballast_flood = on,
-                Some(Target::DropWeight(n)) => c.drop_weight[*n] = on,
-                Some(Target::TrimPitchForward) => trim[0] = i8::from(on),
-                Some(Target::TrimPitchAft) => trim[1] = i8::from(on),
-                Some(Target::TrimRollPort) => trim[2] = i8::from(on),
-                Some(Target::TrimRollStarboard) => trim[3] = i8::from(on),
-                Some(Target::ZeroMode) => c.zero_mode = on,
-                Some(Target::Freeze) => c.freeze = on,
-                Some(Target::Start) => requests.start = on,
-                Some(Target::Arm) => arm_switch = Some(fresh.then_some(on)),
-                Some(Target::FailMain) => c.failures.main_thruster = on,
-                Some(Target::FailAthwartship) => c.failures.athwartship_thruster = on,
-                Some(Target::FailAux) => c.failures.aux_thrusters = on,
-                Some(Target::FailTrim) => c.failures.trim_pump = on,
-                Some(Target::HeadingAuto) => controls.rov.heading_auto = on,
-                Some(Target::DepthAuto) => controls.rov.depth_auto = on,
-                Some(Target::Selector(position)) => {
-                    selector.read(*position, fresh, on);
-                    if *position == SelectorPosition::On {
-                        requests.arm = fresh.then_some(on);
-                    }
-                }
-                _ => {}
+            if let Some(target) = target {
+                let fresh = self.discretes[index].fresh;
+                reading.discrete(*target, fresh, fresh && self.discrete(index, map.discretes[index].kind));
             }
         }
-        if let Some(arm) = arm_switch {
-            requests.arm = arm;
+        reading.finish()
+    }
+}
+
+/// The console's buttons and switches as they are read, role by role, before they are
+/// combined (trim pairs, the mode selector's contacts, the arm switch over the ON switch).
+#[derive(Default)]
+struct ConsoleReading {
+    controls: VehicleControls,
+    requests: ConsoleRequests,
+    trim: [i8; 4],
+    selector: Selector,
+    arm_switch: Option<Option<bool>>,
+}
+
+impl ConsoleReading {
+    /// One discrete input: `on` is its state, `fresh` whether its frame is.
+    fn discrete(&mut self, target: Target, fresh: bool, on: bool) {
+        let c = &mut self.controls.submersible;
+        match target {
+            Target::MainFlood => c.main_ballast_flood = on,
+            Target::DropWeight(n) => c.drop_weight[n] = on,
+            Target::TrimPitchForward => self.trim[0] = i8::from(on),
+            Target::TrimPitchAft => self.trim[1] = i8::from(on),
+            Target::TrimRollPort => self.trim[2] = i8::from(on),
+            Target::TrimRollStarboard => self.trim[3] = i8::from(on),
+            Target::ZeroMode => c.zero_mode = on,
+            Target::Freeze => c.freeze = on,
+            Target::Start => self.requests.start = on,
+            Target::Arm => self.arm_switch = Some(fresh.then_some(on)),
+            Target::FailMain => c.failures.main_thruster = on,
+            Target::FailAthwartship => c.failures.athwartship_thruster = on,
+            Target::FailAux => c.failures.aux_thrusters = on,
+            Target::FailTrim => c.failures.trim_pump = on,
+            Target::HeadingAuto => self.controls.rov.heading_auto = on,
+            Target::DepthAuto => self.controls.rov.depth_auto = on,
+            Target::Selector(position) => {
+                self.selector.read(position, fresh, on);
+                if position == SelectorPosition::On {
+                    self.requests.arm = fresh.then_some(on);
+                }
+            }
+            _ => {}
         }
-        controls.submersible.trim_pitch = trim[0] - trim[1];
-        controls.submersible.trim_roll = trim[3] - trim[2];
-        controls.rov.mode = selector.mode();
-        (controls, requests)
+    }
+
+    /// The controls and requests: trim pairs combined, the selector's mode, and the arm switch
+    /// (when the profile maps one) in place of the ON switch.
+    fn finish(mut self) -> (VehicleControls, ConsoleRequests) {
+        if let Some(arm) = self.arm_switch {
+            self.requests.arm = arm;
+        }
+        let sub = &mut self.controls.submersible;
+        sub.trim_pitch = self.trim[0] - self.trim[1];
+        sub.trim_roll = self.trim[3] - self.trim[2];
+        self.controls.rov.mode = self.selector.mode();
+        (self.controls, self.requests)
     }
 }
 
@@ -469,5 +491,37 @@ fn debounce(
         if kind == DiscreteKind::Toggle {
             slot.latched = !slot.latched;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn selector(contacts: &[(SelectorPosition, bool, bool)]) -> RovMode {
+        let mut selector = Selector::default();
+        for &(position, fresh, on) in contacts {
+            selector.read(position, fresh, on);
+        }
+        selector.mode()
+    }
+
+    #[test]
+    fn the_mode_selector_reads_as_the_seed_names_its_positions_and_holds_when_unsure() {
+        use SelectorPosition::{Hold, InitialCondition, On, Run};
+        let fresh = |position, on| (position, true, on);
+        let all = |on: bool, ic: bool, run: bool, hold: bool| {
+            selector(&[fresh(On, on), fresh(InitialCondition, ic), fresh(Run, run), fresh(Hold, hold)])
+        };
+        assert_eq!(all(false, false, true, false), RovMode::Off, "OFF whatever the selector says");
+        assert_eq!(all(true, true, false, false), RovMode::InitialCondition);
+        assert_eq!(all(true, false, true, false), RovMode::Run);
+        assert_eq!(all(true, false, false, true), RovMode::Hold);
+        assert_eq!(all(true, false, true, true), RovMode::Hold, "two contacts: HOLD wins");
+        assert_eq!(all(true, false, false, false), RovMode::Hold, "between positions");
+        let stale = selector(&[fresh(On, true), (Run, false, false)]);
+        assert_eq!(stale, RovMode::Hold, "a stale contact holds, never resets");
+        assert_eq!(selector(&[]), RovMode::Run, "a console without a selector runs");
+        assert_eq!(selector(&[fresh(On, true)]), RovMode::Run, "only an ON switch: on runs");
     }
 }
