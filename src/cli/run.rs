@@ -102,6 +102,7 @@ pub(super) fn vehicle_path(text: &str) -> Result<PathBuf, String> {
 pub(super) fn load_vehicle(path: &Path, integrator: Integrator, map: &ChannelMap) -> Result<Vehicle> {
     let vehicle = Vehicle::new(hilbridge::vehicle::load_any(path)?, integrator)?;
     let bridge_own = ["status.", "lamp.", "motion."];
+    let readings = vehicle.readings();
     let missing: Vec<&str> = map
         .outputs
         .iter()
@@ -109,7 +110,7 @@ pub(super) fn load_vehicle(path: &Path, integrator: Integrator, map: &ChannelMap
         .chain(map.lamps.iter().map(|l| l.quantity))
         .map(|q| q.spec().name)
         .filter(|name| !bridge_own.iter().any(|own| name.starts_with(own)))
-        .filter(|name| vehicle.quantity(name).is_none())
+        .filter(|name| readings.quantity(name).is_none())
         .collect();
     if !missing.is_empty() {
         bail!(

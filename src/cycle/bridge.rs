@@ -523,8 +523,8 @@ impl<T: CanTransport> Bridge<T> {
             park: faulted || self.lifecycle == Lifecycle::Parking,
         };
         let pose = self.motion_targets();
-        let sim = &self.sim;
-        let mode = sim.mode();
+        let readings = self.sim.readings();
+        let mode = self.sim.mode();
         let (tick, code, counters) = (self.tick, self.error_code, self.counters);
         let lifecycle = self.lifecycle;
         let live = matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && !self.overran;
@@ -536,7 +536,7 @@ impl<T: CanTransport> Bridge<T> {
             "status.fault_count" => Some(counters.faults as f64),
             name => match POSE_AXES.iter().position(|axis| *axis == name) {
                 Some(axis) => pose.map(|p| p[axis]),
-                None => sim.quantity(name),
+                None => readings.quantity(name),
             },
         };
         let lamp = |q: RoleId| match q.spec().name {
@@ -545,7 +545,7 @@ impl<T: CanTransport> Bridge<T> {
             "lamp.fault" => Some(matches!(lifecycle, Lifecycle::Fault(_))),
             "lamp.zero_mode" => Some(mode == Mode::Zero),
             "lamp.freeze" => Some(mode == Mode::Freeze),
-            name => sim.quantity(name).map(|v| v != 0.0),
+            name => readings.quantity(name).map(|v| v != 0.0),
         };
         self.outputs.update(&self.map, self.dt_s, drive, target, lamp);
     }

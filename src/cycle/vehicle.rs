@@ -11,8 +11,8 @@
 use nalgebra::Vector6;
 
 use crate::rov::allocation::Uncontrollable;
-use crate::rov::vehicle::{Rov, RovControls};
-use crate::sim::{Controls, Cues, Integrator, Mode, SingularMass, Submersible};
+use crate::rov::vehicle::{Rov, RovControls, RovDisplays};
+use crate::sim::{Controls, Cues, Instruments, Integrator, Mode, SingularMass, Submersible};
 use crate::vehicle::VehicleProfile;
 
 /// Every control the console can give, for whichever vehicle runs; each vehicle reads its own.
@@ -52,6 +52,27 @@ impl std::fmt::Display for VehicleError {
 }
 
 impl std::error::Error for VehicleError {}
+
+/// What a vehicle shows at one moment: the UTNRS instruments and indicators, or the SUB 300's
+/// displays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Readings {
+    /// The UTNRS submersible's instruments.
+    Submersible(Instruments),
+    /// The SUB 300's displays.
+    Rov(RovDisplays),
+}
+
+impl Readings {
+    /// An output quantity's value by its role name (`instrument.*`, `indicator.*`, `rov.*`);
+    /// `None` when this vehicle has no such quantity.
+    pub fn quantity(&self, name: &str) -> Option<f64> {
+        match self {
+            Readings::Submersible(instruments) => instruments.by_quantity(name),
+            Readings::Rov(displays) => displays.by_quantity(name),
+        }
+    }
+}
 
 /// The state a cycle record keeps: η, ν and the simulated time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,12 +159,11 @@ impl Vehicle {
         }
     }
 
-    /// An output quantity's value by its role name (`instrument.*`, `indicator.*`, `rov.*`);
-    /// `None` when this vehicle has no such quantity.
-    pub fn quantity(&self, name: &str) -> Option<f64> {
+    /// What the vehicle shows now, computed once for a cycle's outputs to read by name.
+    pub fn readings(&self) -> Readings {
         match self {
-            Vehicle::Submersible(sub) => sub.instruments().by_quantity(name),
-            Vehicle::Rov(rov) => rov.by_quantity(name),
+            Vehicle::Submersible(sub) => Readings::Submersible(sub.instruments()),
+            Vehicle::Rov(rov) => Readings::Rov(rov.displays()),
         }
     }
 

@@ -85,6 +85,44 @@ impl RovMode {
     }
 }
 
+/// What the SUB 300 console's displays show.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RovDisplays {
+    /// Each thruster's rpm, in the profile's order.
+    pub thruster_rpm: [f64; THRUSTERS],
+    /// Heading, degrees [0, 360).
+    pub heading_deg: f64,
+    /// The heading setpoint shown, degrees [0, 360).
+    pub heading_setpoint_deg: f64,
+    /// Depth, m.
+    pub depth_m: f64,
+    /// Depth rate, m/min, positive descending.
+    pub depth_rate_m_min: f64,
+}
+
+impl RovDisplays {
+    /// A display's value by its quantity name (`rov.*`).
+    pub fn by_quantity(&self, quantity: &str) -> Option<f64> {
+        let value = match quantity {
+            "rov.heading" => self.heading_deg,
+            "rov.heading_setpoint" => self.heading_setpoint_deg,
+            "rov.depth" => self.depth_m,
+            "rov.depth_rate" => self.depth_rate_m_min,
+            name => {
+                let thruster = name.strip_prefix("rov.thruster_rpm_")?.parse::<usize>().ok()?;
+                *self.thruster_rpm.get(thruster.checked_sub(1)?)?
+            }
+        };
+        Some(value)
+    }
+}
+
+/// An angle in degrees as a display shows it, in [0, 360) (a rounding that lands on 360 is 0).
+fn wrap_display_deg(angle_deg: f64) -> f64 {
+    let wrapped = angle_deg.rem_euclid(360.0);
+    if wrapped < 360.0 { wrapped } else { 0.0 }
+}
+
 /// One step's commands.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RovControls {
@@ -179,24 +217,16 @@ impl Rov {
         self.mode
     }
 
-    /// The console displays' values by quantity name: thruster rpm, heading setpoint (the one
-    /// the hold follows; the selector's while the hold is off) and heading, depth (m) and
-    /// depth rate (m/min, positive descending).
-    pub fn by_quantity(&self, quantity: &str) -> Option<f64> {
-        let value = match quantity {
-            "rov.heading" => self.heading_deg(),
-            "rov.heading_setpoint" => {
-                let setpoint = self.heading_display_deg.rem_euclid(360.0);
-                if setpoint < 360.0 { setpoint } else { 0.0 }
-            }
-            "rov.depth" => self.state.eta[2],
-            "rov.depth_rate" => self.depth_rate_m_s() * 60.0,
-            name => {
-                let thruster = name.strip_prefix("rov.thruster_rpm_")?.parse::<usize>().ok()?;
-                self.state.rps.get(thruster.checked_sub(1)?)? * 60.0
-            }
-        };
-        Some(value)
+    /// The console displays' values: thruster rpm, heading setpoint (the one the hold follows;
+    /// the selector's while the hold is off) and heading, depth and depth rate.
+    pub fn displays(&self) -> RovDisplays {
+        RovDisplays {
+            thruster_rpm: self.state.rps.map(|rps| rps * 60.0),
+            heading_deg: self.heading_deg(),
+            heading_setpoint_deg: wrap_display_deg(self.heading_display_deg),
+            depth_m: self.state.eta[2],
+            depth_rate_m_min: self.depth_rate_m_s() * 60.0,
+        }
     }
 
     /// The motion cues at the centre of gravity (as [`crate::sim::Submersible::cues`] gives
@@ -219,8 +249,7 @@ impl Rov {
 
     /// Heading, degrees [0, 360).
     pub fn heading_deg(&self) -> f64 {
-        let heading = self.state.eta[5].to_degrees().rem_euclid(360.0);
-        if heading < 360.0 { heading } else { 0.0 }
+        wrap_display_deg(self.state.eta[5].to_degrees())
     }
 
     /// Depth rate, m/s, positive down.

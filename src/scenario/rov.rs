@@ -269,7 +269,7 @@ impl StationKeeper {
 /// (north, east: the start position).
 pub fn sample(rov: &Rov, station: [f64; 2]) -> RovSample {
     let s = rov.state();
-    let quantity = |name: &str| rov.by_quantity(name).expect("a SUB 300 quantity");
+    let displays = rov.displays();
     let current = rov.params().current_ned;
     let rot = crate::sim::rigid_body::rotation(s.eta[3], s.eta[4], s.eta[5]);
     let through_water = rot * s.nu.fixed_rows::<3>(0) - current;
@@ -280,20 +280,20 @@ pub fn sample(rov: &Rov, station: [f64; 2]) -> RovSample {
         s.eta[2],
         s.eta[3].to_degrees(),
         s.eta[4].to_degrees(),
-        rov.heading_deg(),
-        quantity("rov.heading_setpoint"),
+        displays.heading_deg,
+        displays.heading_setpoint_deg,
         s.nu[0],
         s.nu[1],
         s.nu[2],
         s.nu[5].to_degrees(),
-        quantity("rov.depth_rate"),
+        displays.depth_rate_m_min,
         through_water.norm() / KNOT,
         (s.eta[0] - station[0]).hypot(s.eta[1] - station[1]),
-        quantity("rov.thruster_rpm_1"),
-        quantity("rov.thruster_rpm_2"),
-        quantity("rov.thruster_rpm_3"),
-        quantity("rov.thruster_rpm_4"),
-        quantity("rov.thruster_rpm_5"),
+        displays.thruster_rpm[0],
+        displays.thruster_rpm[1],
+        displays.thruster_rpm[2],
+        displays.thruster_rpm[3],
+        displays.thruster_rpm[4],
         f64::from(rov.mode().runtime_mode().value()),
     ]
 }
