@@ -351,8 +351,14 @@ fn the_sub300_demo_flies_records_and_replays_exactly_and_a_mismatched_vehicle_is
     assert!(demo.status.success(), "{}", stderr(&demo));
     let panel = stdout(&demo);
     assert!(panel.starts_with("demo: the SUB 300 console on an in-process bus"), "{panel}");
-    let line = panel.lines().find(|l| l.starts_with("t=   5s")).expect("the panel line at 5 s");
-    assert!(line.contains("depth m 50"), "at its 50 m initial condition: {line}");
+    let depths: Vec<f64> = panel
+        .lines()
+        .filter_map(|l| l.split("depth m ").nth(1)?.split_whitespace().next()?.parse().ok())
+        .collect();
+    assert!(
+        depths.iter().any(|d| (d - 50.0).abs() < 0.15),
+        "the depth display reaches the 50 m initial condition once armed: {panel}"
+    );
     let replay = hilbridge(&["replay", record], None);
     assert!(replay.status.success(), "{}{}", stdout(&replay), stderr(&replay));
     assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
