@@ -1,5 +1,5 @@
 //! Strip charts like the seeds' eight-channel recorder: one stacked strip per channel over a
-//! shared time axis, written as SVG with plotters.
+//! shared time axis, drawn with plotters as SVG text or PNG bytes (the caller writes them).
 
 use plotters::prelude::*;
 
@@ -29,28 +29,75 @@ impl std::error::Error for ChartError {}
 const STRIP_HEIGHT: u32 = 130;
 const WIDTH: u32 = 1100;
 
+/// The chart's size in pixels for `strips` strips.
+pub fn chart_size(strips: usize) -> (u32, u32) {
+    (WIDTH, 40 + STRIP_HEIGHT * strips as u32)
+}
+
 /// An SVG strip chart of `channels` against `time_s`, titled `title`.
 pub fn strip_chart_svg(title: &str, time_s: &[f64], channels: &[Channel<'_>]) -> Result<String, ChartError> {
+    check(time_s, channels)?;
+    let mut svg = String::new();
+    draw(
+        SVGBackend::with_string(&mut svg, chart_size(channels.len())).into_drawing_area(),
+        title,
+        time_s,
+        channels,
+    )?;
+    Ok(svg)
+}
+
+/// The same chart as a PNG image (8-bit RGB), its text set in the embedded DejaVu Sans.
+pub fn strip_chart_png(title: &str, time_s: &[f64], channels: &[Channel<'_>]) -> Result<Vec<u8>, ChartError> {
+    check(time_s, channels)?;
+    let (width, height) = chart_size(channels.len());
+    let mut rgb = vec![0u8; width as usize * height as usize * 3];
+    draw(BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area(), title, time_s, channels)?;
+    let mut png_bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut png_bytes, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(draw_error)?;
+    writer.write_image_data(&rgb).map_err(draw_error)?;
+    writer.finish().map_err(draw_error)?;
+    Ok(png_bytes)
+}
+
+fn check(time_s: &[f64], channels: &[Channel<'_>]) -> Result<(), ChartError> {
     if channels.is_empty() || time_s.len() < 2 {
         return Err(ChartError("it needs at least one channel and two time points".into()));
     }
-    let mut svg = String::new();
-    {
-        let height = 40 + STRIP_HEIGHT * channels.len() as u32;
-        let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_error)?;
-        let (header, body) = root.split_vertically(40);
-        header
-            .draw(&Text::new(title.to_owned(), (10, 10), ("sans-serif", 20).into_font()))
-            .map_err(draw_error)?;
-        let strips = body.split_evenly((channels.len(), 1));
-        let (t0, t1) = (time_s[0], time_s[time_s.len() - 1]);
-        for (index, (strip, channel)) in strips.iter().zip(channels).enumerate() {
-            draw_strip(strip, channel, time_s, (t0, t1), index + 1 == channels.len())?;
-        }
-        root.present().map_err(draw_error)?;
+    Ok(())
+}
+
+/// Registers the embedded DejaVu Sans as the charts' "sans-serif", once: plotters measures
+/// (and for bitmaps draws) text with it, so a chart looks the same on every machine.
+fn register_font() -> Result<(), ChartError> {
+    static REGISTERED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let registered = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular()).is_ok()
+    });
+    if registered { Ok(()) } else { Err(ChartError("the embedded font does not load".into())) }
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    time_s: &[f64],
+    channels: &[Channel<'_>],
+) -> Result<(), ChartError> {
+    register_font()?;
+    root.fill(&WHITE).map_err(draw_error)?;
+    let (header, body) = root.split_vertically(40);
+    header
+        .draw(&Text::new(title.to_owned(), (10, 10), ("sans-serif", 20).into_font()))
+        .map_err(draw_error)?;
+    let strips = body.split_evenly((channels.len(), 1));
+    let (t0, t1) = (time_s[0], time_s[time_s.len() - 1]);
+    for (index, (strip, channel)) in strips.iter().zip(channels).enumerate() {
+        draw_strip(strip, channel, time_s, (t0, t1), index + 1 == channels.len())?;
     }
-    Ok(svg)
+    root.present().map_err(draw_error)
 }
 
 fn draw_strip<DB: DrawingBackend>(
@@ -105,5 +152,30 @@ mod tests {
         assert!(svg.starts_with("<svg"));
         assert!(svg.contains("pitch [deg]") && svg.contains("depth [ft]") && svg.contains("test run"));
         assert_eq!(svg.matches("stroke=\"#0000FF\"").count(), 2, "one blue trace per channel");
+    }
+
+    #[test]
+    fn a_png_has_the_chart_size_and_its_traces_in_every_strip() {
+        let time: Vec<f64> = (0..50).map(f64::from).collect();
+        let a: Vec<f64> = time.iter().map(|t| t.sin()).collect();
+        let channels = [Channel { name: "pitch", unit: "deg", samples: &a }; 3];
+        let bytes = strip_chart_png("test run", &time, &channels).unwrap();
+        let mut reader = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().unwrap();
+        let mut rgb = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut rgb).unwrap();
+        assert_eq!((info.width, info.height), chart_size(3));
+        let row = info.width as usize * 3;
+        for strip in 0..3 {
+            let rows = 40 + strip * 130..40 + (strip + 1) * 130;
+            let blue = rows
+                .flat_map(|y| {
+                    rgb[y * row..(y + 1) * row].chunks(3).map(|p| (p[0], p[1], p[2])).collect::<Vec<_>>()
+                })
+                .filter(|&(r, g, b)| b > 200 && r < 80 && g < 80)
+                .count();
+            assert!(blue > 100, "strip {strip}: {blue} blue pixels of its trace");
+        }
+        let dark_title = rgb[..40 * row].chunks(3).filter(|p| p[0] < 100 && p[1] < 100 && p[2] < 100).count();
+        assert!(dark_title > 50, "the title is drawn in text: {dark_title} dark pixels");
     }
 }

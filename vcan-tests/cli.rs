@@ -323,6 +323,17 @@ fn a_recorded_demo_replays_exactly_plots_its_channels_and_a_tampered_recording_i
     );
     assert!(plot.status.success(), "{}", stderr(&plot));
     assert!(std::fs::read_to_string(&chart).unwrap().contains("instrument.depth"));
+    let png = dir.join("chart.png");
+    let plot = hilbridge(
+        &["plot", record, "--channels", "output.instrument.depth,lifecycle", "-o", png.to_str().unwrap()],
+        None,
+    );
+    assert!(plot.status.success(), "{}", stderr(&plot));
+    let image = std::fs::read(&png).unwrap();
+    assert_eq!(&image[..8], b"\x89PNG\r\n\x1a\n", "a PNG file");
+    assert_eq!(&image[16..24], [0, 0, 4, 76, 0, 0, 1, 44], "1100 x 300 pixels: two strips");
+    let bad = hilbridge(&["plot", record, "--channels", "lifecycle", "-o", "chart.jpg"], None);
+    assert!(stderr(&bad).contains("charts are written as SVG or PNG, not 'jpg'"), "{}", stderr(&bad));
 
     let cycles = dir.join("cycles.bin");
     let mut bytes = std::fs::read(&cycles).unwrap();

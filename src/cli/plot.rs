@@ -24,7 +24,7 @@ pub(super) struct PlotOptions {
     /// The profile that decodes a candump log.
     #[arg(long)]
     pub profile: Option<PathBuf>,
-    /// The chart (SVG).
+    /// The chart: SVG, or PNG by its extension.
     #[arg(short, long, default_value = "chart.svg")]
     pub output: PathBuf,
 }
@@ -37,12 +37,14 @@ struct Series {
 }
 
 pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
-    if options.output.extension().is_some_and(|e| e != "svg") {
-        bail!(
-            "{}: only SVG charts are written (hint: -o chart.svg; rsvg-convert or a browser turns it into PNG)",
+    let png = match options.output.extension().and_then(|e| e.to_str()) {
+        Some("png") => true,
+        Some("svg") | None => false,
+        Some(other) => bail!(
+            "{}: charts are written as SVG or PNG, not '{other}' (hint: -o chart.svg or -o chart.png)",
             options.output.display()
-        );
-    }
+        ),
+    };
     let series = if options.source.join("cycles.bin").is_file() {
         from_recording(&options.source, &options.channels)?
     } else if options.source.extension().is_some_and(|e| e == "csv") {
@@ -60,8 +62,13 @@ pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
         .zip(&series.units)
         .map(|((name, samples), unit)| Channel { name, unit, samples })
         .collect();
-    let svg = chart::strip_chart_svg(&options.source.display().to_string(), &series.time_s, &channels)?;
-    std::fs::write(&options.output, svg)
+    let title = options.source.display().to_string();
+    let bytes = if png {
+        chart::strip_chart_png(&title, &series.time_s, &channels)?
+    } else {
+        chart::strip_chart_svg(&title, &series.time_s, &channels)?.into_bytes()
+    };
+    std::fs::write(&options.output, bytes)
         .with_context(|| format!("cannot write {}", options.output.display()))?;
     println!("{}: {} channels, {} samples", options.output.display(), channels.len(), series.time_s.len());
     Ok(ExitCode::SUCCESS)
@@ -97,6 +104,12 @@ fn from_recording(dir: &Path, names: &[String]) -> Result<Series> {
     })
 }
 
+/// The unit of a `sim run` CSV column of either scenario kind ("" for another CSV's column).
+fn scenario_unit(column: &str) -> &'static str {
+    let tables: [&[(&str, &str)]; 2] = [&hilbridge::scenario::COLUMNS, &hilbridge::scenario::rov::COLUMNS];
+    tables.iter().flat_map(|t| t.iter()).find(|(name, _)| *name == column).map_or("", |(_, unit)| unit)
+}
+
 fn from_csv(path: &Path, names: &[String]) -> Result<Series> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut lines = text.lines();
@@ -108,7 +121,7 @@ fn from_csv(path: &Path, names: &[String]) -> Result<Series> {
     let mut series = Series {
         time_s: Vec::new(),
         values: vec![Vec::new(); at.len()],
-        units: vec![String::new(); at.len()],
+        units: names.iter().map(|n| scenario_unit(n).to_owned()).collect(),
     };
     for (index, line) in lines.enumerate() {
         let fields: Vec<f64> = line.split(',').map(|f| f.trim().parse().unwrap_or(f64::NAN)).collect();
