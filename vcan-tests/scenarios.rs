@@ -106,19 +106,30 @@ fn a_steady_body_force_gives_the_analytic_terminal_heave_velocity() {
 /// `hilbridge sim run hw-profiles/scenarios/NAME.toml -o CSV --svg SVG` as a user runs it:
 /// its summary line, the CSV and the chart.
 pub(crate) fn sim_run(name: &str) -> (String, String, String) {
-    let dir = std::env::temp_dir().join(format!("hilbridge-sim-run-{name}-{}", std::process::id()));
+    let (summary, csv, chart) = sim_run_into(name, "svg");
+    (summary, csv, String::from_utf8(chart).unwrap())
+}
+
+/// The same with `--chart run.png`: the summary, the CSV and the PNG's bytes.
+pub(crate) fn sim_run_png(name: &str) -> (String, String, Vec<u8>) {
+    sim_run_into(name, "png")
+}
+
+fn sim_run_into(name: &str, chart_kind: &str) -> (String, String, Vec<u8>) {
+    let dir =
+        std::env::temp_dir().join(format!("hilbridge-sim-run-{name}-{chart_kind}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let (csv, svg) = (dir.join("run.csv"), dir.join("run.svg"));
+    let (csv, chart) = (dir.join("run.csv"), dir.join(format!("run.{chart_kind}")));
     let out = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
         .args(["sim", "run", &format!("hw-profiles/scenarios/{name}.toml"), "-o"])
         .arg(&csv)
-        .arg("--svg")
-        .arg(&svg)
+        .arg(if chart_kind == "svg" { "--svg" } else { "--chart" })
+        .arg(&chart)
         .current_dir(repo_path(""))
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let written = (std::fs::read_to_string(&csv).unwrap(), std::fs::read_to_string(&svg).unwrap());
+    let written = (std::fs::read_to_string(&csv).unwrap(), std::fs::read(&chart).unwrap());
     std::fs::remove_dir_all(dir).unwrap();
     (String::from_utf8(out.stdout).unwrap(), written.0, written.1)
 }

@@ -258,6 +258,9 @@ mod scenarios {
         );
         assert_eq!(lines.count(), 401, "a row every 0.25 s plus the initial one");
         assert!(chart.contains("heading_setpoint_deg [deg]") && chart.contains("rpm_4 [rpm]"));
+        let (kept, _, png) = crate::scenarios::sim_run_png("sub300-station-keeping");
+        assert!(kept.contains("heading 0° (setpoint 0°)"), "a heading just under 360 prints as 0: {kept}");
+        assert_eq!(&png[..4], b"\x89PNG", "--chart FILE.png draws a PNG");
     }
 
     #[test]

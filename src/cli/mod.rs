@@ -122,8 +122,8 @@ enum SimCommand {
         /// Write every output row here as CSV.
         #[arg(short = 'o', long = "output")]
         csv: Option<PathBuf>,
-        /// Draw the strip chart here as SVG.
-        #[arg(long)]
+        /// Draw the strip chart here: SVG, or PNG when the file ends in .png.
+        #[arg(long, visible_alias = "chart")]
         svg: Option<PathBuf>,
     },
 }

@@ -69,7 +69,9 @@ fn run_rov(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCo
         )
     })?;
     let last = last.expect("the first sample is always recorded");
-    let at = |name: &str| number((last[rov::column(name).expect("a known column")] * 100.0).round() / 100.0);
+    let rounded = |name: &str| (last[rov::column(name).expect("a known column")] * 100.0).round() / 100.0;
+    let at = |name: &str| number(rounded(name));
+    let bearing = |name: &str| number(rounded(name).rem_euclid(360.0));
     println!(
         "{}: {} s simulated in {:.3} s ({:.0}x real time); depth {} m, heading {}° (setpoint {}°), station error {} m",
         scenario.name,
@@ -77,8 +79,8 @@ fn run_rov(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCo
         elapsed,
         scenario.duration_s / elapsed.max(1e-9),
         at("depth_m"),
-        at("heading_deg"),
-        at("heading_setpoint_deg"),
+        bearing("heading_deg"),
+        bearing("heading_setpoint_deg"),
         at("station_error_m"),
     );
     Ok(ExitCode::SUCCESS)
@@ -158,8 +160,12 @@ impl Output<'_> {
             .zip(&series)
             .map(|(&c, samples)| Channel { name: self.columns[c].0, unit: self.columns[c].1, samples })
             .collect();
-        let svg = chart::strip_chart_svg(&self.title, &time, &channels)?;
-        std::fs::write(path, svg).with_context(|| format!("cannot write {}", path.display()))
+        let bytes = if path.extension().is_some_and(|e| e == "png") {
+            chart::strip_chart_png(&self.title, &time, &channels)?
+        } else {
+            chart::strip_chart_svg(&self.title, &time, &channels)?.into_bytes()
+        };
+        std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
     }
 }
 
