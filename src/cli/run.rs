@@ -288,7 +288,7 @@ impl Session {
                     },
                 }
             }
-            tracing::info!("stopping: parking the motion base and sending the final frames");
+            tracing::info!("stopping: ramping every output to neutral, parking any motion base, then sending the final frames");
             if terminal && self.show_status {
                 eprintln!();
             }
