@@ -96,8 +96,10 @@ impl Monitor {
         self.filter.is_empty() || name.contains(self.filter.as_str())
     }
 
-    /// The mode the bridge's status frame last reported, if one was seen.
-    fn mode(&self) -> Option<&'static str> {
+    /// The mode the bridge's status frame last reported, if one was seen: its name in the
+    /// signal's value table (the SUB 300 console calls the modes run, hold...), else the
+    /// runtime's own.
+    fn mode(&self) -> Option<&str> {
         let (message, signal) = self.map.signals.iter().enumerate().find_map(|(index, s)| {
             s.channel
                 .filter(|&c| self.map.role_of(c).spec().name == "status.mode")
@@ -105,6 +107,10 @@ impl Monitor {
         })?;
         let frame = self.watches[message].last?;
         let value = self.map.signals[signal].codec.decode(frame.padded());
+        let named = self.map.signals[signal].values.iter().find(|(v, _)| *v as f64 == value);
+        if let Some((_, name)) = named {
+            return Some(name);
+        }
         Some(match value as u8 {
             0 => "normal",
             1 => "sink/freeze",

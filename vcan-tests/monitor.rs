@@ -73,3 +73,17 @@ fn the_monitor_shows_values_periods_a_stale_message_the_mode_and_error_causes() 
     assert!(!filtered.iter().any(|l| l.contains("throttle_main")), "other signals are filtered out");
     assert!(filtered[0].contains("PAUSED") && filtered[0].contains("filter: rudder"), "{}", filtered[0]);
 }
+
+#[test]
+fn the_monitor_names_the_mode_as_the_sub300_console_does() {
+    let map = ChannelMap::load(&repo_path("hw-profiles/sub300-console.toml")).unwrap();
+    let status = map.messages.iter().position(|m| m.name == "bridge_status").unwrap();
+    let mut monitor = Monitor::new(map.clone());
+    for (mode, name) in [(1.0, "mode: hold"), (0.0, "mode: run"), (2.0, "mode: initial condition or off")] {
+        let frame = map
+            .encode_message(status, |c| if map.role_of(c).spec().name == "status.mode" { mode } else { 0.0 });
+        monitor.ingest(map.messages[status].bus, &frame, 1.0);
+        let lines = screen(&monitor, 1.0);
+        assert!(lines[0].contains(name), "{}", lines[0]);
+    }
+}
