@@ -108,11 +108,11 @@ const SUB300: Demo = Demo {
     lamps: &[],
 };
 
-/// The shipped console profile for a vehicle profile: the SUB 300's for `sub300.toml`, the
-/// UTNRS cab's for any other.
+/// The shipped console profile for a vehicle profile: the SUB 300's for an ROV profile, the
+/// UTNRS cab's for any other (an unreadable file is reported when the vehicle loads).
 pub(super) fn console_of(vehicle: &Path) -> PathBuf {
-    let console =
-        if vehicle.file_stem().is_some_and(|s| s == "sub300") { "sub300-console" } else { "utnrs-cab" };
+    let rov = std::fs::read_to_string(vehicle).is_ok_and(|text| hilbridge::vehicle::is_rov_profile(&text));
+    let console = if rov { "sub300-console" } else { "utnrs-cab" };
     PathBuf::from(format!("hw-profiles/{console}.toml"))
 }
 

@@ -37,10 +37,14 @@ pub fn load_any(path: &Path) -> Result<VehicleProfile, LoadError> {
     parse_any(&file, &text).map_err(LoadError::Invalid)
 }
 
+/// True when a vehicle profile's text is an ROV profile (it has an `[rov]` table).
+pub fn is_rov_profile(text: &str) -> bool {
+    text.parse::<toml::Table>().is_ok_and(|table| table.contains_key("rov"))
+}
+
 /// Validates a vehicle profile's text of either kind; `file` names it in errors.
 pub fn parse_any(file: &str, text: &str) -> Result<VehicleProfile, ProfileErrors> {
-    let is_rov = text.parse::<toml::Table>().is_ok_and(|table| table.contains_key("rov"));
-    if is_rov {
+    if is_rov_profile(text) {
         rov::parse(file, text).map(|params| VehicleProfile::Rov(Box::new(params)))
     } else {
         parse(file, text).map(|params| VehicleProfile::Submersible(Box::new(params)))
