@@ -356,9 +356,13 @@ fn the_monitor_watches_a_live_bus() {
     assert!(status.success(), "monitor under script: {status}");
     let raw = String::from_utf8_lossy(&std::fs::read(&screen).unwrap()).into_owned();
     std::fs::remove_file(&screen).unwrap();
-    // ratatui writes only the cells that change, jumping the cursor over the rest: drop the
-    // escape sequences and the blanks, and read the words in order.
-    let text = without_escapes_and_blanks(&raw);
+    // ratatui writes only the cells that change, jumping the cursor over the rest, so the live
+    // screen is not text; a timed session ends by printing its last screen as plain text: read
+    // that, without the blanks.
+    let (_, last_screen) = raw
+        .split_once("hilbridge monitor: the last screen")
+        .unwrap_or_else(|| panic!("the last screen is printed at the end: {raw}"));
+    let text = without_escapes_and_blanks(last_screen);
     assert!(text.contains("hilbridgemonitor:dbc-daq"), "the title");
     assert!(text.contains("helm.rudder=-44.8deg"), "the rudder through its role");
     let periods: Vec<f64> = text
@@ -682,8 +686,9 @@ mod end_to_end {
         // in), a 090 setpoint turns the vehicle, HOLD freezes every display frame (candump sees
         // byte-identical frames), OFF ramps the displays out, SIGTERM.
         let rig = Rig::launch(&SUB300_CONSOLE, false);
-        thread::sleep(Duration::from_secs(2));
-        assert_eq!(rig.read("rov.depth"), Some(0.0), "neutral while switched off");
+        rig.wait_for("the displays, neutral while switched off", Duration::from_secs(30), |r| {
+            r.read("rov.depth") == Some(0.0) && r.read("status.mode") == Some(2.0)
+        });
         rig.set("mode.run", 1.0);
         rig.set("mode.on", 1.0);
         rig.wait_for("ON to arm the displays", Duration::from_secs(30), |r| {

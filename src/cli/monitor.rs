@@ -1,7 +1,8 @@
 //! `hilbridge monitor --profile P --bus NAME=TRANSPORT...`: the bus monitor in the terminal
 //! (ratatui), on live buses (any of the profile's, at least one) or on the demo's
 //! (`demo --monitor`). Keys: q or Esc quits, space
-//! pauses the shown values, `/` starts a filter (Enter ends it, Backspace edits it).
+//! pauses the shown values, `/` starts a filter (Enter ends it, Backspace edits it). A timed
+//! session (`--duration-s`) ends by printing its last screen as plain text.
 
 use std::io::IsTerminal;
 use std::path::Path;
@@ -60,7 +61,10 @@ pub(super) fn watch<T: CanTransport>(
             break Err(error.into());
         }
         if until.is_some_and(|limit| started.elapsed() >= limit) {
-            break Ok(false);
+            let size = terminal.size()?;
+            ratatui::restore();
+            print_last_screen(&monitor, now, (size.width, size.height))?;
+            return Ok(false);
         }
         match read_until_redraw(&mut monitor, &mut transports, started, &mut filtering) {
             Ok(true) => break Ok(true),
@@ -70,6 +74,20 @@ pub(super) fn watch<T: CanTransport>(
     };
     ratatui::restore();
     outcome
+}
+
+/// Prints the screen as it last stood, as plain text, once a timed session (`--duration-s`)
+/// ends: a script or a log keeps what the monitor showed.
+fn print_last_screen(monitor: &Monitor, now_s: f64, (width, height): (u16, u16)) -> Result<()> {
+    let mut snapshot = ratatui::Terminal::new(ratatui::backend::TestBackend::new(width, height))?;
+    snapshot.draw(|screen| monitor.draw(screen, now_s))?;
+    let buffer = snapshot.backend().buffer();
+    println!("hilbridge monitor: the last screen, at {now_s:.1} s");
+    for y in 0..buffer.area.height {
+        let line: String = (0..buffer.area.width).map(|x| buffer[(x, y)].symbol()).collect();
+        println!("{}", line.trim_end());
+    }
+    Ok(())
 }
 
 /// Reads the buses every [`POLL`] until the next redraw (frames timed on arrival, or by the
