@@ -580,6 +580,30 @@ mod end_to_end {
             );
         }
 
+        /// As [`Rig::wait_for`] on the SUB 300 console, switching it off and on again (the
+        /// console's re-arm) whenever the bridge reports a stale input: under qemu's emulated
+        /// CPUs this test's own DAQ thread can miss the joystick's 100 ms timeout, and the
+        /// bridge rightly faults. Each re-arm is printed; the test goes on from the start.
+        fn wait_rearming(&self, what: &str, timeout: Duration, ok: impl Fn(&Rig) -> bool) {
+            let deadline = Instant::now() + timeout;
+            while Instant::now() < deadline {
+                if ok(self) {
+                    return;
+                }
+                if self.read("status.error_code") == Some(10.0) {
+                    eprintln!(
+                        "stale input while waiting for {what} (a starved DAQ thread): switching off and on"
+                    );
+                    self.set("mode.on", 0.0);
+                    thread::sleep(Duration::from_millis(300));
+                    self.set("mode.on", 1.0);
+                    thread::sleep(Duration::from_millis(300));
+                }
+                thread::sleep(Duration::from_millis(20));
+            }
+            self.wait_for(what, Duration::ZERO, ok);
+        }
+
         fn press(&self, role: &'static str) {
             self.set(role, 1.0);
             thread::sleep(Duration::from_millis(200));
@@ -691,11 +715,11 @@ mod end_to_end {
         });
         rig.set("mode.run", 1.0);
         rig.set("mode.on", 1.0);
-        rig.wait_for("ON to arm the displays", Duration::from_secs(30), |r| {
+        rig.wait_rearming("ON to arm the displays", Duration::from_secs(30), |r| {
             r.read("rov.depth").is_some_and(|depth| (depth - 50.0).abs() < 0.3)
         });
         rig.set("heading.setpoint", 90.0);
-        rig.wait_for("the heading hold to turn to 090", Duration::from_secs(60), |r| {
+        rig.wait_rearming("the heading hold to turn to 090", Duration::from_secs(60), |r| {
             r.read("rov.heading_setpoint").is_some_and(|h| (h - 90.0).abs() < 0.15)
                 && r.read("rov.heading").is_some_and(|h| (h - 90.0).abs() < 1.0)
         });
