@@ -233,18 +233,8 @@ impl Rov {
     /// them at the cab): specific force, body rates and Euler angles.
     pub fn cues(&self) -> Cues {
         let RovState { eta, nu, rps, .. } = &self.state;
-        let (_, rates) = self.derivative(&(*eta, *nu), rps);
-        let linear: Vector3<f64> = nu.fixed_rows::<3>(0).into();
-        let omega: Vector3<f64> = nu.fixed_rows::<3>(3).into();
-        let linear_rate: Vector3<f64> = rates.fixed_rows::<3>(0).into();
-        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
-        let gravity = rot.row(2).transpose() * self.params.gravity;
-        let force = linear_rate + omega.cross(&linear) - gravity;
-        Cues {
-            specific_force: [force[0], force[1], force[2]],
-            angular_velocity: [omega[0], omega[1], omega[2]],
-            euler: [eta[3], eta[4], eta[5]],
-        }
+        let (_, nu_dot) = self.derivative(&(*eta, *nu), rps);
+        Cues::at_point(eta, nu, &nu_dot, &Vector3::zeros(), self.params.gravity)
     }
 
     /// Heading, degrees [0, 360).

@@ -2,6 +2,8 @@
 //! the seeds' 14 maneuvering instruments and 5 ballast/trim indicators in their units, and the
 //! specific force and angular velocity at the cab reference point.
 
+use nalgebra::{Matrix3, Vector3, Vector6};
+
 /// The 14 maneuvering instruments (seed 000), in the seeds' units.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Instruments {
@@ -82,4 +84,31 @@ pub struct Cues {
     pub angular_velocity: [f64; 3],
     /// Roll, pitch, yaw, rad.
     pub euler: [f64; 3],
+}
+
+impl Cues {
+    /// The cues felt at `point` (body axes, m from the CG) of a rigid body at attitude and
+    /// velocity `eta`, `nu` whose ν̇ is `nu_dot`, under `gravity` (m/s²): the point's
+    /// acceleration v̇ + ω̇ × r + ω × (v + ω × r) less gravity in body axes.
+    pub fn at_point(
+        eta: &Vector6<f64>,
+        nu: &Vector6<f64>,
+        nu_dot: &Vector6<f64>,
+        point: &Vector3<f64>,
+        gravity: f64,
+    ) -> Cues {
+        let linear: Vector3<f64> = nu.fixed_rows::<3>(0).into();
+        let omega: Vector3<f64> = nu.fixed_rows::<3>(3).into();
+        let linear_rate: Vector3<f64> = nu_dot.fixed_rows::<3>(0).into();
+        let angular_rate: Vector3<f64> = nu_dot.fixed_rows::<3>(3).into();
+        let point_velocity = linear + omega.cross(point);
+        let acceleration = linear_rate + angular_rate.cross(point) + omega.cross(&point_velocity);
+        let rot: Matrix3<f64> = super::rigid_body::rotation(eta[3], eta[4], eta[5]);
+        let force = acceleration - rot.row(2).transpose() * gravity;
+        Cues {
+            specific_force: [force[0], force[1], force[2]],
+            angular_velocity: [omega[0], omega[1], omega[2]],
+            euler: [eta[3], eta[4], eta[5]],
+        }
+    }
 }

@@ -22,7 +22,7 @@ pub mod integrate;
 pub mod params;
 pub mod rigid_body;
 
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix6, Vector3, Vector6};
 
 pub use controls::{Controls, Failures, Mode};
 pub use instruments::{Cues, Instruments};
@@ -391,22 +391,9 @@ impl Submersible {
     pub fn cues(&self) -> Cues {
         let x = pack(&self.state);
         let accel = self.derivative(&self.plan, &Vector6::zeros(), 0.0, &x);
-        let nu = &self.state.nu;
-        let linear: Vector3<f64> = nu.fixed_rows::<3>(0).into();
-        let omega: Vector3<f64> = nu.fixed_rows::<3>(3).into();
-        let linear_rate: Vector3<f64> = accel.fixed_rows::<3>(6).into();
-        let angular_rate: Vector3<f64> = accel.fixed_rows::<3>(9).into();
-        let r = self.params.cab_reference;
-        let point_velocity = linear + omega.cross(&r);
-        let acceleration = linear_rate + angular_rate.cross(&r) + omega.cross(&point_velocity);
-        let rot: Matrix3<f64> = rigid_body::rotation(self.state.eta[3], self.state.eta[4], self.state.eta[5]);
-        let gravity = rot.row(2).transpose() * self.params.gravity;
-        let force = acceleration - gravity;
-        Cues {
-            specific_force: [force[0], force[1], force[2]],
-            angular_velocity: [omega[0], omega[1], omega[2]],
-            euler: [self.state.eta[3], self.state.eta[4], self.state.eta[5]],
-        }
+        let nu_dot: Vector6<f64> = accel.fixed_rows::<6>(6).into();
+        let s = &self.state;
+        Cues::at_point(&s.eta, &s.nu, &nu_dot, &self.params.cab_reference, self.params.gravity)
     }
 }
 
