@@ -57,18 +57,9 @@ fn run_rov(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCo
     let chart = chart_columns(&scenario.chart, &rov::DEFAULT_CHART, rov::column);
     let title = format!("{}: {}", scenario.name, scenario.description);
     let output = Output { columns: &rov::COLUMNS, chart, title, csv, svg };
-    let mut last = None;
-    let (_, elapsed) = output.write(|on_row, on_progress| {
-        rov::run(
-            &scenario,
-            |s| {
-                last = Some(*s);
-                on_row(s)
-            },
-            on_progress,
-        )
-    })?;
-    let last = last.expect("the first sample is always recorded");
+    let (vehicle, elapsed) =
+        output.write(|on_row, on_progress| rov::run(&scenario, |s| on_row(s), on_progress))?;
+    let last = rov::sample(&vehicle, scenario.station());
     let rounded = |name: &str| (last[rov::column(name).expect("a known column")] * 100.0).round() / 100.0;
     let at = |name: &str| number(rounded(name));
     let bearing = |name: &str| number(rounded(name).rem_euclid(360.0));

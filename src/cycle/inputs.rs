@@ -119,7 +119,6 @@ enum SelectorPosition {
 /// What the mode selector's contacts read this cycle.
 #[derive(Clone, Copy, Debug, Default)]
 struct Selector {
-    mapped: bool,
     stale: bool,
     on: Option<bool>,
     positions_mapped: bool,
@@ -130,7 +129,6 @@ struct Selector {
 
 impl Selector {
     fn read(&mut self, position: SelectorPosition, fresh: bool, on: bool) {
-        self.mapped = true;
         self.stale |= !fresh;
         match position {
             SelectorPosition::On => self.on = Some(on),
@@ -144,7 +142,7 @@ impl Selector {
     /// The mode the contacts select. A console without a selector runs. A stale selector, or
     /// one between positions, holds: neither may throw a session back to its start.
     fn mode(&self) -> RovMode {
-        if !self.mapped {
+        if self.on.is_none() && !self.positions_mapped {
             return RovMode::Run;
         }
         if self.stale {

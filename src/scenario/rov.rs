@@ -105,6 +105,14 @@ pub struct RovScenario {
     pub events: Vec<RovEvent>,
 }
 
+impl RovScenario {
+    /// The start position (north, east): the station the pilot keeps and the station error
+    /// is measured from.
+    pub fn station(&self) -> [f64; 2] {
+        [self.params.initial_eta[0], self.params.initial_eta[1]]
+    }
+}
+
 /// True when the file at `path` is an ROV scenario (it has a `[rov_scenario]` table).
 pub fn is_rov_scenario(path: &Path) -> bool {
     std::fs::read_to_string(path)
@@ -306,7 +314,7 @@ pub fn run(
     mut on_progress: impl FnMut(f64),
 ) -> Result<Rov, Uncontrollable> {
     let mut rov = Rov::new(scenario.params.clone())?;
-    let start = [scenario.params.initial_eta[0], scenario.params.initial_eta[1]];
+    let start = scenario.station();
     let mut controls = scenario.console;
     let mut pilot = StationKeeper::default();
     let mut latest = sample(&rov, start);
