@@ -101,17 +101,7 @@ pub(super) fn vehicle_path(text: &str) -> Result<PathBuf, String> {
 /// map sends (a console profile run with the other vehicle would leave its dials at neutral).
 pub(super) fn load_vehicle(path: &Path, integrator: Integrator, map: &ChannelMap) -> Result<Vehicle> {
     let vehicle = Vehicle::new(hilbridge::vehicle::load_any(path)?, integrator)?;
-    let bridge_own = ["status.", "lamp.", "motion."];
-    let readings = vehicle.readings();
-    let missing: Vec<&str> = map
-        .outputs
-        .iter()
-        .map(|o| o.quantity)
-        .chain(map.lamps.iter().map(|l| l.quantity))
-        .map(|q| q.spec().name)
-        .filter(|name| !bridge_own.iter().any(|own| name.starts_with(own)))
-        .filter(|name| readings.quantity(name).is_none())
-        .collect();
+    let missing = vehicle.missing_quantities(map);
     if !missing.is_empty() {
         bail!(
             "{}: the vehicle does not give {} that the channel map sends (hint: a console profile runs with its own vehicle: sub300-console.toml with --vehicle sub300, utnrs-cab.toml with --vehicle utnrs)",

@@ -10,6 +10,7 @@
 
 use nalgebra::Vector6;
 
+use crate::profile::ChannelMap;
 use crate::rov::allocation::Uncontrollable;
 use crate::rov::vehicle::{Rov, RovControls, RovDisplays};
 use crate::sim::{Controls, Cues, Instruments, Integrator, Mode, SingularMass, Submersible};
@@ -165,6 +166,20 @@ impl Vehicle {
             Vehicle::Submersible(sub) => Readings::Submersible(sub.instruments()),
             Vehicle::Rov(rov) => Readings::Rov(rov.displays()),
         }
+    }
+
+    /// The output and lamp quantities `map` sends that neither this vehicle nor the bridge
+    /// itself gives (`status.*` and `lamp.*` are the bridge's own): a console run with the
+    /// other vehicle would leave those dials at neutral.
+    pub fn missing_quantities(&self, map: &ChannelMap) -> Vec<&'static str> {
+        let readings = self.readings();
+        let outputs = map.outputs.iter().map(|o| o.quantity);
+        outputs
+            .chain(map.lamps.iter().map(|l| l.quantity))
+            .map(|q| q.spec().name)
+            .filter(|name| !["status.", "lamp."].iter().any(|own| name.starts_with(own)))
+            .filter(|name| readings.quantity(name).is_none())
+            .collect()
     }
 
     /// η, ν and the simulated time.
