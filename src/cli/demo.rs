@@ -21,9 +21,12 @@ use hilbridge::profile::{Channel, ChannelMap, Direction};
 use hilbridge::sim::Integrator;
 use hilbridge::transport::CanTransport;
 use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
+use hilbridge::vehicle::VehicleProfile;
 
 /// One demo: what the scripted console does, what the panel prints.
 struct Demo {
+    /// The shipped console profile it plays, unless `--profile` names another.
+    console: &'static str,
     /// The line printed before it starts.
     intro: &'static str,
     /// From each time on (s), these roles hold these engineering values.
@@ -36,6 +39,7 @@ struct Demo {
 
 /// The UTNRS cab: dive on main ballast, trim, drive, turn, zero mode to surface.
 const UTNRS: Demo = Demo {
+    console: "hw-profiles/utnrs-cab.toml",
     intro: "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it",
     script: &[
         (1.0, &[("console.arm", 1.0)]),
@@ -79,6 +83,7 @@ const UTNRS: Demo = Demo {
 /// The SUB 300 console: switch on at INITIAL CONDITION, RUN with the heading and depth holds,
 /// drive ahead, turn to 090 by the setpoint selector, dive on the Z thumbwheel, HOLD, RUN on.
 const SUB300: Demo = Demo {
+    console: "hw-profiles/sub300-console.toml",
     intro: "demo: the SUB 300 console on an in-process bus; ON at 1 s, RUN at 3 s with the heading and depth holds, ahead, turn to 090, dive 10 s, HOLD at 45 s, RUN again at 50 s",
     script: &[
         (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0)]),
@@ -108,28 +113,24 @@ const SUB300: Demo = Demo {
     lamps: &[],
 };
 
-/// The shipped console profile for a vehicle profile: the SUB 300's for an ROV profile, the
-/// UTNRS cab's for any other (an unreadable file is reported when the vehicle loads).
-pub(super) fn console_of(vehicle: &Path) -> PathBuf {
-    let rov = std::fs::read_to_string(vehicle).is_ok_and(|text| hilbridge::vehicle::is_rov_profile(&text));
-    let console = if rov { "sub300-console" } else { "utnrs-cab" };
-    PathBuf::from(format!("hw-profiles/{console}.toml"))
-}
-
+/// Runs the demo of the vehicle profile at `vehicle` (the SUB 300's for an ROV profile, the
+/// UTNRS cab's for any other) on its shipped console, or on `profile`.
 pub(super) fn run(
-    (profile, vehicle): (&Path, &Path),
+    (profile, vehicle): (Option<&Path>, &Path),
     duration_s: f64,
     rate_hz: f64,
     monitor: bool,
     record: Option<PathBuf>,
 ) -> Result<ExitCode> {
+    let loaded = hilbridge::vehicle::load_any(vehicle)?;
+    let demo = if matches!(loaded, VehicleProfile::Rov(_)) { &SUB300 } else { &UTNRS };
+    let profile = profile.unwrap_or(Path::new(demo.console));
     let map = super::map::load(profile)?;
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
     let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let rig_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let monitor_ports: Vec<Option<VirtualPort>> = buses.iter().map(|b| Some(b.attach())).collect();
-    let sim = super::run::load_vehicle(vehicle, Integrator::Rk4, &map)?;
-    let demo = if sim.rov().is_some() { &SUB300 } else { &UTNRS };
+    let sim = super::run::checked_vehicle(vehicle, loaded, Integrator::Rk4, &map)?;
     let config = BridgeConfig { rate_hz, ..BridgeConfig::default() };
     let names: Vec<String> = map.buses.iter().map(|b| b.name.clone()).collect();
     let record = record.map(|dir| {

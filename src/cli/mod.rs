@@ -240,8 +240,7 @@ pub fn run() -> ExitCode {
             motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
         }
         Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record } => {
-            let profile = profile.unwrap_or_else(|| demo::console_of(&vehicle));
-            demo::run((&profile, &vehicle), duration_s, rate_hz, monitor, record)
+            demo::run((profile.as_deref(), &vehicle), duration_s, rate_hz, monitor, record)
         }
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),

@@ -19,6 +19,7 @@ use hilbridge::record::{self, CycleLayout, SessionHeader};
 use hilbridge::sim::Integrator;
 use hilbridge::transport::reconnect::Reconnecting;
 use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
+use hilbridge::vehicle::VehicleProfile;
 
 /// Options of `hilbridge run`.
 #[derive(Debug, clap::Args)]
@@ -100,7 +101,17 @@ pub(super) fn vehicle_path(text: &str) -> Result<PathBuf, String> {
 /// The vehicle of the profile at `path`, refused unless it gives every quantity the channel
 /// map sends (a console profile run with the other vehicle would leave its dials at neutral).
 pub(super) fn load_vehicle(path: &Path, integrator: Integrator, map: &ChannelMap) -> Result<Vehicle> {
-    let vehicle = Vehicle::new(hilbridge::vehicle::load_any(path)?, integrator)?;
+    checked_vehicle(path, hilbridge::vehicle::load_any(path)?, integrator, map)
+}
+
+/// The vehicle of `profile`, loaded from `path`, refused as [`load_vehicle`] refuses it.
+pub(super) fn checked_vehicle(
+    path: &Path,
+    profile: VehicleProfile,
+    integrator: Integrator,
+    map: &ChannelMap,
+) -> Result<Vehicle> {
+    let vehicle = Vehicle::new(profile, integrator)?;
     let missing = vehicle.missing_quantities(map);
     if !missing.is_empty() {
         bail!(

@@ -38,7 +38,7 @@ pub fn load_any(path: &Path) -> Result<VehicleProfile, LoadError> {
 }
 
 /// True when a vehicle profile's text is an ROV profile (it has an `[rov]` table).
-pub fn is_rov_profile(text: &str) -> bool {
+fn is_rov_profile(text: &str) -> bool {
     text.parse::<toml::Table>().is_ok_and(|table| table.contains_key("rov"))
 }
 
