@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 
 use super::number;
 use hilbridge::chart::{self, Channel};
-use hilbridge::scenario::{self, COLUMNS, rov};
+use hilbridge::scenario::{self, AnyScenario, COLUMNS, rov};
 
 /// The chart's channels when the scenario names none.
 const DEFAULT_CHART: [&str; 8] = [
@@ -27,10 +27,10 @@ const DEFAULT_CHART: [&str; 8] = [
 ];
 
 pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
-    if scenario::rov::is_rov_scenario(path) {
-        return run_rov(path, csv, svg);
-    }
-    let scenario = scenario::load(path)?;
+    let scenario = match scenario::load_any(path)? {
+        AnyScenario::Submersible(scenario) => scenario,
+        AnyScenario::Rov(scenario) => return run_rov(&scenario, csv, svg),
+    };
     let chart = chart_columns(&scenario.chart, &DEFAULT_CHART, scenario::column);
     let title = format!("{}: {}", scenario.name, scenario.description);
     let output = Output { columns: &COLUMNS, chart, title, csv, svg };
@@ -52,13 +52,12 @@ pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_rov(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
-    let scenario = rov::load(path)?;
+fn run_rov(scenario: &rov::RovScenario, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
     let chart = chart_columns(&scenario.chart, &rov::DEFAULT_CHART, rov::column);
     let title = format!("{}: {}", scenario.name, scenario.description);
     let output = Output { columns: &rov::COLUMNS, chart, title, csv, svg };
     let (vehicle, elapsed) =
-        output.write(|on_row, on_progress| rov::run(&scenario, |s| on_row(s), on_progress))?;
+        output.write(|on_row, on_progress| rov::run(scenario, |s| on_row(s), on_progress))?;
     let last = rov::sample(&vehicle, scenario.station());
     let rounded = |name: &str| (last[rov::column(name).expect("a known column")] * 100.0).round() / 100.0;
     let at = |name: &str| number(rounded(name));

@@ -111,9 +111,33 @@ pub struct Scenario {
     pub events: Vec<Event>,
 }
 
+/// A scenario of either kind.
+#[derive(Clone, Debug)]
+pub enum AnyScenario {
+    /// A `[scenario]` file: the UTNRS submersible.
+    Submersible(Box<Scenario>),
+    /// An `[rov_scenario]` file: the SUB 300.
+    Rov(Box<rov::RovScenario>),
+}
+
+/// Reads a scenario file of either kind (an `[rov_scenario]` table makes it a SUB 300 one),
+/// and the vehicle profile it names.
+pub fn load_any(path: &Path) -> Result<AnyScenario, LoadError> {
+    let text = read(path)?;
+    if text.parse::<toml::Table>().is_ok_and(|table| table.contains_key("rov_scenario")) {
+        rov::from_text(path, &text).map(|s| AnyScenario::Rov(Box::new(s)))
+    } else {
+        from_text(path, &text).map(|s| AnyScenario::Submersible(Box::new(s)))
+    }
+}
+
 /// Reads a scenario and the vehicle profile it names (relative to the scenario file).
 pub fn load(path: &Path) -> Result<Scenario, LoadError> {
-    load_with(path, &COLUMNS, |checker, raw: &RawScenario| {
+    from_text(path, &read(path)?)
+}
+
+fn from_text(path: &Path, text: &str) -> Result<Scenario, LoadError> {
+    load_with(path, text, &COLUMNS, |checker, raw: &RawScenario| {
         let mut vehicle = crate::vehicle::load(&beside(path, &raw.scenario.vehicle))?;
         if let Some(floor) = &raw.scenario.floor_depth_ft {
             vehicle.floor_depth_m = checker.positive(floor, "scenario.floor_depth_ft") * FT;
@@ -122,23 +146,29 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
     })
 }
 
+/// A scenario file's text.
+fn read(path: &Path) -> Result<String, LoadError> {
+    std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: path.display().to_string(), error })
+}
+
 /// A path named in the scenario file at `scenario`, relative to that file.
 fn beside(scenario: &Path, named: &str) -> std::path::PathBuf {
     scenario.parent().unwrap_or(Path::new(".")).join(named)
 }
 
-/// Reads a scenario file of either kind into its serde mirror `R`, then `build` checks it
-/// (reporting every error with its line) into the scenario; all errors found are returned.
+/// Reads the `text` of the scenario file at `path`, of either kind, into its serde mirror `R`,
+/// then `build` checks it (reporting every error with its line) into the scenario; all errors
+/// found are returned.
 fn load_with<R: serde::de::DeserializeOwned, S>(
     path: &Path,
+    text: &str,
     columns: &'static [(&'static str, &'static str)],
     build: impl FnOnce(&mut Checker<'_>, &R) -> Result<S, LoadError>,
 ) -> Result<S, LoadError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
-    let source = Source { file: &file, text: &text };
-    let raw: R = toml::from_str(&text)
-        .map_err(|e| LoadError::Invalid(ProfileErrors(vec![source.syntax_error(&e)])))?;
+    let source = Source { file: &file, text };
+    let raw: R =
+        toml::from_str(text).map_err(|e| LoadError::Invalid(ProfileErrors(vec![source.syntax_error(&e)])))?;
     let mut checker = Checker { source: &source, errors: Vec::new(), columns };
     let scenario = build(&mut checker, &raw)?;
     if checker.errors.is_empty() {

@@ -11,7 +11,7 @@ use std::path::Path;
 use nalgebra::Vector6;
 
 use super::rov_raw::{RawConsole, RawPilot, RawRovScenarioFile};
-use super::{Checker, Trigger, beside, fires, load_with};
+use super::{Checker, Trigger, beside, fires, load_with, read};
 use crate::profile::error::LoadError;
 use crate::rov::allocation::Uncontrollable;
 use crate::rov::vehicle::{Rov, RovControls, RovMode, RovParams};
@@ -113,17 +113,14 @@ impl RovScenario {
     }
 }
 
-/// True when the file at `path` is an ROV scenario (it has a `[rov_scenario]` table).
-pub fn is_rov_scenario(path: &Path) -> bool {
-    std::fs::read_to_string(path)
-        .ok()
-        .and_then(|text| text.parse::<toml::Table>().ok())
-        .is_some_and(|table| table.contains_key("rov_scenario"))
-}
-
 /// Reads an ROV scenario and the ROV profile it names (relative to the scenario file).
 pub fn load(path: &Path) -> Result<RovScenario, LoadError> {
-    load_with(path, &COLUMNS, |checker, raw: &RawRovScenarioFile| {
+    from_text(path, &read(path)?)
+}
+
+/// The ROV scenario whose file at `path` holds `text`.
+pub(super) fn from_text(path: &Path, text: &str) -> Result<RovScenario, LoadError> {
+    load_with(path, text, &COLUMNS, |checker, raw: &RawRovScenarioFile| {
         let params = crate::vehicle::load_rov(&beside(path, &raw.rov_scenario.vehicle))?;
         Ok(checker.build_rov(raw, params))
     })
