@@ -32,8 +32,7 @@ pub enum VehicleProfile {
 /// Reads and validates a vehicle profile of either kind: one with an `[rov]` table is an ROV
 /// profile, any other a submersible's.
 pub fn load_any(path: &Path) -> Result<VehicleProfile, LoadError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
+    let (file, text) = read(path)?;
     parse_any(&file, &text).map_err(LoadError::Invalid)
 }
 
@@ -53,8 +52,7 @@ pub fn parse_any(file: &str, text: &str) -> Result<VehicleProfile, ProfileErrors
 
 /// Reads and validates an ROV profile (`hw-profiles/vehicles/sub300.toml`).
 pub fn load_rov(path: &Path) -> Result<crate::rov::vehicle::RovParams, LoadError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
+    let (file, text) = read(path)?;
     rov::parse(&file, &text).map_err(LoadError::Invalid)
 }
 
@@ -66,18 +64,33 @@ pub fn sub300() -> crate::rov::vehicle::RovParams {
 
 /// Reads and validates a vehicle profile.
 pub fn load(path: &Path) -> Result<VehicleParams, LoadError> {
+    let (file, text) = read(path)?;
+    parse(&file, &text).map_err(LoadError::Invalid)
+}
+
+/// A profile file's name (as errors give it) and text.
+fn read(path: &Path) -> Result<(String, String), LoadError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
-    parse(&file, &text).map_err(LoadError::Invalid)
+    Ok((file, text))
 }
 
 /// Validates a vehicle profile's text; `file` names it in errors.
 pub fn parse(file: &str, text: &str) -> Result<VehicleParams, ProfileErrors> {
+    check_with(file, text, |checker, raw: &RawVehicle| checker.build(raw))
+}
+
+/// Reads `text` into its serde mirror `R`, then `build` checks it (reporting every error with
+/// its line) into the parameters; all errors found are returned.
+fn check_with<R: serde::de::DeserializeOwned, P>(
+    file: &str,
+    text: &str,
+    build: impl FnOnce(&mut Checker<'_>, &R) -> P,
+) -> Result<P, ProfileErrors> {
     let source = Source { file, text };
-    let raw: RawVehicle =
-        toml::from_str(text).map_err(|error| ProfileErrors(vec![source.syntax_error(&error)]))?;
+    let raw: R = toml::from_str(text).map_err(|error| ProfileErrors(vec![source.syntax_error(&error)]))?;
     let mut checker = Checker { source: &source, errors: Vec::new() };
-    let params = checker.build(&raw);
+    let params = build(&mut checker, &raw);
     if checker.errors.is_empty() { Ok(params) } else { Err(ProfileErrors(checker.errors)) }
 }
 

@@ -6,11 +6,11 @@
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use toml::Spanned;
 
-use super::Checker;
+use super::{Checker, check_with};
 use std::f64::consts::TAU;
 
 use super::rov_raw::{RawGains, RawInitialCondition, RawPropeller, RawRovProfile, RawTether, RawThruster};
-use crate::profile::error::{ProfileErrors, Source};
+use crate::profile::error::ProfileErrors;
 use crate::rov::allocation::{Allocation, Mount, THRUSTERS};
 use crate::rov::heading::Gains;
 use crate::rov::tether::Tether;
@@ -19,12 +19,7 @@ use crate::rov::vehicle::RovParams;
 
 /// Validates an ROV profile's text; `file` names it in errors.
 pub fn parse(file: &str, text: &str) -> Result<RovParams, ProfileErrors> {
-    let source = Source { file, text };
-    let raw: RawRovProfile =
-        toml::from_str(text).map_err(|error| ProfileErrors(vec![source.syntax_error(&error)]))?;
-    let mut checker = Checker { source: &source, errors: Vec::new() };
-    let params = checker.build_rov(&raw);
-    if checker.errors.is_empty() { Ok(params) } else { Err(ProfileErrors(checker.errors)) }
+    check_with(file, text, |checker, raw: &RawRovProfile| checker.build_rov(raw))
 }
 
 impl Checker<'_> {
