@@ -46,6 +46,7 @@ pub mod roles;
 pub mod rov;
 pub mod scenario;
 pub mod sim;
+pub mod standard;
 pub mod text;
 pub mod transport;
 pub mod vehicle;

@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 
 use super::number;
 use hilbridge::chart::{self, Channel};
-use hilbridge::scenario::{self, AnyScenario, COLUMNS, rov};
+use hilbridge::scenario::{self, AnyScenario, COLUMNS, auv, rov};
 
 /// The chart's channels when the scenario names none.
 const DEFAULT_CHART: [&str; 8] = [
@@ -30,6 +30,7 @@ pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result
     let scenario = match scenario::load_any(path)? {
         AnyScenario::Submersible(scenario) => scenario,
         AnyScenario::Rov(scenario) => return run_rov(&scenario, csv, svg),
+        AnyScenario::Auv(scenario) => return run_auv(&scenario, csv, svg),
     };
     let chart = chart_columns(&scenario.chart, &DEFAULT_CHART, scenario::column);
     let title = format!("{}: {}", scenario.name, scenario.description);
@@ -70,6 +71,27 @@ fn run_rov(scenario: &rov::RovScenario, csv: Option<&Path>, svg: Option<&Path>) 
         bearing("heading_deg"),
         bearing("heading_setpoint_deg"),
         at("station_error_m"),
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_auv(scenario: &auv::AuvScenario, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
+    let chart = chart_columns(&scenario.chart, &auv::DEFAULT_CHART, auv::column);
+    let title = format!("{}: {}", scenario.name, scenario.description);
+    let output = Output { columns: &auv::COLUMNS, chart, title, csv, svg };
+    let (last, elapsed) =
+        output.write(|on_row, on_progress| auv::run(scenario, |s| on_row(s), on_progress))?;
+    let at = |name: &str| number((last[auv::column(name).expect("a known column")] * 100.0).round() / 100.0);
+    println!(
+        "{}: {} s simulated in {:.3} s ({:.0}x real time); depth {} m, heading {}°, speed {} m/s, rpm {}",
+        scenario.name,
+        number(scenario.duration_s),
+        elapsed,
+        scenario.duration_s / elapsed.max(1e-9),
+        at("depth_m"),
+        at("heading_deg"),
+        at("speed_m_s"),
+        at("rpm"),
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -59,6 +59,16 @@ pub fn mass_matrix(mass_kg: f64, inertia: &Matrix3<f64>) -> Matrix6<f64> {
     m
 }
 
+/// M_RB of a body of `mass_kg` whose CG is at `r_g` from the body origin, with `inertia` about
+/// the origin: [m I, −m S(r_g); m S(r_g), I_o] (Fossen 2011, eq. 3.44).
+pub fn mass_matrix_about(mass_kg: f64, inertia: &Matrix3<f64>, r_g: &Vector3<f64>) -> Matrix6<f64> {
+    let mut m = mass_matrix(mass_kg, inertia);
+    let coupling = r_g.cross_matrix() * mass_kg;
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&-coupling);
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&coupling);
+    m
+}
+
 /// ν_r = ν − ν_c: the body velocities relative to the water, for a current `current_ned`
 /// (m/s) constant in NED, the body at attitude `rot`.
 pub fn relative_velocity(rot: &Matrix3<f64>, nu: &Vector6<f64>, current_ned: &Vector3<f64>) -> Vector6<f64> {

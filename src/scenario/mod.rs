@@ -5,6 +5,8 @@
 //! Loading is two-stage like the profiles ([`raw`], then checks with located errors); running is
 //! pure: [`run`] steps the simulation and hands each sample to the caller.
 
+pub mod auv;
+pub mod auv_raw;
 pub mod common;
 pub mod raw;
 pub mod rov;
@@ -134,14 +136,19 @@ pub enum AnyScenario {
     Submersible(Box<Scenario>),
     /// An `[rov_scenario]` file: the SUB 300.
     Rov(Box<rov::RovScenario>),
+    /// An `[auv_scenario]` file: a standard-equations vehicle.
+    Auv(Box<auv::AuvScenario>),
 }
 
-/// Reads a scenario file of either kind (an `[rov_scenario]` table makes it a SUB 300 one),
-/// and the vehicle profile it names.
+/// Reads a scenario file of any kind (an `[rov_scenario]` table makes it a SUB 300 one, an
+/// `[auv_scenario]` table a standard-equations one), and the vehicle profile it names.
 pub fn load_any(path: &Path) -> Result<AnyScenario, LoadError> {
     let text = read(path)?;
-    if text.parse::<toml::Table>().is_ok_and(|table| table.contains_key("rov_scenario")) {
+    let table = text.parse::<toml::Table>().unwrap_or_default();
+    if table.contains_key("rov_scenario") {
         rov::from_text(path, &text).map(|s| AnyScenario::Rov(Box::new(s)))
+    } else if table.contains_key("auv_scenario") {
+        auv::from_text(path, &text).map(|s| AnyScenario::Auv(Box::new(s)))
     } else {
         from_text(path, &text).map(|s| AnyScenario::Submersible(Box::new(s)))
     }

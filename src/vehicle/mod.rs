@@ -11,6 +11,8 @@ pub mod raw;
 pub mod registry;
 pub mod rov;
 pub mod rov_raw;
+pub mod standard;
+pub mod standard_raw;
 
 use std::path::Path;
 

@@ -29,6 +29,9 @@ pub struct VehicleKind {
     pub build: Build,
 }
 
+/// The UTNRS cab's profile, which the UTNRS and the standard-equations vehicles fly from.
+pub const UTNRS_CAB: &str = "hw-profiles/utnrs-cab.toml";
+
 /// The SUB 300's console profile, which the SUB 300 and the BlueROV2 fly from.
 pub const SUB300_CONSOLE: &str = "hw-profiles/sub300-console.toml";
 
@@ -37,7 +40,7 @@ pub const KINDS: &[VehicleKind] = &[
     VehicleKind {
         name: "utnrs",
         description: "the UTNRS deep submersible of seeds 000/001 (the Fossen model, RK4 or AB2)",
-        console: "hw-profiles/utnrs-cab.toml",
+        console: UTNRS_CAB,
         build: super::build_utnrs,
     },
     VehicleKind {
@@ -51,6 +54,12 @@ pub const KINDS: &[VehicleKind] = &[
         description: "the BlueROV2 Heavy of von Benzon et al. 2022 (eight T200 thrusters), on the SUB 300 console",
         console: SUB300_CONSOLE,
         build: super::bluerov2::build,
+    },
+    VehicleKind {
+        name: "standard_equations",
+        description: "a coefficient-based model of the standard submarine equations (NSRDC 2510), e.g. the NPS AUV II, on the UTNRS cab",
+        console: UTNRS_CAB,
+        build: super::standard::build,
     },
 ];
 
@@ -108,11 +117,14 @@ pub fn flies_from_sub300_console(kind: &VehicleKind) -> bool {
     kind.console == SUB300_CONSOLE
 }
 
-/// A shipped vehicle's profile by its kind's name (`utnrs`, `sub300`...), or the path given.
+/// A shipped vehicle's profile by its name (`utnrs`, `sub300`, `bluerov2`, `npsauv`: a bare word,
+/// no `/` and no extension, names `hw-profiles/vehicles/NAME.toml`), or the path given.
 pub fn profile_path(name_or_path: &str) -> PathBuf {
-    match KINDS.iter().find(|k| k.name == name_or_path) {
-        Some(kind) => PathBuf::from(format!("hw-profiles/vehicles/{}.toml", kind.name)),
-        None => PathBuf::from(name_or_path),
+    let bare = !name_or_path.is_empty() && !name_or_path.contains(['/', '.', '\\']);
+    if bare {
+        PathBuf::from(format!("hw-profiles/vehicles/{name_or_path}.toml"))
+    } else {
+        PathBuf::from(name_or_path)
     }
 }
 

@@ -1,0 +1,89 @@
+//! Stage one of standard-equations scenario loading: the serde mirror of an `[auv_scenario]`
+//! file (`deny_unknown_fields`), SI units and degrees in the keys.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use super::raw::RawTrigger;
+
+/// A whole standard-equations scenario file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAuvScenarioFile {
+    /// `[auv_scenario]`.
+    pub auv_scenario: RawAuvHeader,
+    /// `[start]`: the initial condition, over the profile's.
+    pub start: Option<RawAuvStart>,
+    /// `[commands]`: the commands from the start.
+    #[serde(default)]
+    pub commands: RawCommands,
+    /// `[[event]]`: timed or triggered changes.
+    #[serde(default)]
+    pub event: Vec<Spanned<RawAuvEvent>>,
+}
+
+/// `[auv_scenario]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAuvHeader {
+    /// Its name.
+    pub name: String,
+    /// What it shows.
+    #[serde(default)]
+    pub description: String,
+    /// The standard-equations profile, relative to the scenario file.
+    pub vehicle: String,
+    /// Integration step.
+    pub step_s: Spanned<f64>,
+    /// How long to run.
+    pub duration_s: Spanned<f64>,
+    /// How often to write a CSV row (default: every step).
+    pub output_interval_s: Option<Spanned<f64>>,
+    /// The strip chart's channels (CSV column names), at most 8.
+    pub chart: Option<Spanned<Vec<String>>>,
+}
+
+/// `[start]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAuvStart {
+    /// Depth, m.
+    pub depth_m: Spanned<f64>,
+    /// Heading, degrees.
+    #[serde(default)]
+    pub heading_deg: f64,
+    /// Surge velocity, m/s.
+    #[serde(default)]
+    pub speed_m_s: f64,
+    /// Shaft speed, rpm.
+    #[serde(default)]
+    pub rpm: f64,
+}
+
+/// `[commands]` and an event's `commands`, in the standard equations' signs: the keys given
+/// are set, the others kept.
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCommands {
+    /// Rudder, degrees (positive turns to port).
+    pub rudder_deg: Option<f64>,
+    /// Stern planes, degrees (positive pitches the bow down).
+    pub stern_planes_deg: Option<f64>,
+    /// Both bow planes, degrees (positive pitches the bow up).
+    pub bow_planes_deg: Option<f64>,
+    /// Shaft speed, rpm.
+    pub rpm: Option<f64>,
+}
+
+/// `[[event]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAuvEvent {
+    /// Fires at this time.
+    pub at_s: Option<f64>,
+    /// Or fires once when this trigger first holds.
+    pub when: Option<RawTrigger>,
+    /// Command changes.
+    #[serde(default)]
+    pub commands: RawCommands,
+}
