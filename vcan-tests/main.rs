@@ -23,6 +23,8 @@ mod runtime;
 mod scenarios;
 /// The simulation core against the seeds' numbers and laws.
 mod sim;
+/// The standard-equations vehicle and the NPS AUV II against hand computation and theory.
+mod standard;
 /// The SUB 300 console driving the SUB 300 through the bridge.
 mod sub300;
 /// Against the real kernel CAN stack: vcan0..vcan3 up, can-utils installed (scripts/vcan-vm).

@@ -149,13 +149,14 @@ impl Checker<'_> {
                 None,
             );
         }
-        let finite = [raw.heading_deg, raw.speed_m_s, raw.rpm].iter().all(|v| v.is_finite());
+        let speed_m_s = raw.speed_m_s.unwrap_or_else(|| vehicle.propeller.advance_speed(raw.rpm));
+        let finite = [raw.heading_deg, speed_m_s, raw.rpm].iter().all(|v| v.is_finite());
         if !finite || raw.rpm.abs() > vehicle.propeller.max_rpm {
             let message = "heading_deg, speed_m_s and rpm must be finite, rpm within propeller.max_rpm";
             self.report(raw.depth_m.span(), "start", message, None);
         }
         let yaw = raw.heading_deg.to_radians().rem_euclid(std::f64::consts::TAU);
-        Start { eta: Vector6::new(0.0, 0.0, depth, 0.0, 0.0, yaw), speed_m_s: raw.speed_m_s, rpm: raw.rpm }
+        Start { eta: Vector6::new(0.0, 0.0, depth, 0.0, 0.0, yaw), speed_m_s, rpm: raw.rpm }
     }
 
     fn finite_commands(&mut self, commands: &RawCommands, key: &str) {

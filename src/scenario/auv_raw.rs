@@ -52,9 +52,8 @@ pub struct RawAuvStart {
     /// Heading, degrees.
     #[serde(default)]
     pub heading_deg: f64,
-    /// Surge velocity, m/s.
-    #[serde(default)]
-    pub speed_m_s: f64,
+    /// Surge velocity, m/s (default: the self-propelled speed at `rpm`).
+    pub speed_m_s: Option<f64>,
     /// Shaft speed, rpm.
     #[serde(default)]
     pub rpm: f64,

@@ -225,8 +225,11 @@ impl Checker<'_> {
             })
         };
         let heading = finite(&raw.heading_deg, "start.heading_deg");
-        let speed_m_s = finite(&raw.speed_m_s, "start.speed_m_s");
         let rpm = finite(&raw.rpm, "start.rpm");
+        let speed_m_s = match &raw.speed_m_s {
+            Some(_) => finite(&raw.speed_m_s, "start.speed_m_s"),
+            None => propeller.advance_speed(rpm),
+        };
         if rpm.abs() > propeller.max_rpm {
             let span = raw.rpm.as_ref().map_or(0..0, |r| r.span());
             self.report(span, "start.rpm", "exceeds propeller.max_rpm", None);

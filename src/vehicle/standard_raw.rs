@@ -130,7 +130,7 @@ pub struct RawStart {
     /// Heading, degrees.
     #[serde(default)]
     pub heading_deg: Option<Spanned<f64>>,
-    /// Surge velocity, m/s.
+    /// Surge velocity, m/s (default: the self-propelled speed at `rpm`).
     #[serde(default)]
     pub speed_m_s: Option<Spanned<f64>>,
     /// Shaft speed, rpm.
