@@ -3,7 +3,8 @@
 //! decoding a frame, the whole bridge cycle (read → update → write) once started, with and
 //! without the frame tap and the cycle recorder, with instructor commands and the rig's snapshot,
 //! the SUB 300 and BlueROV2 models' steps and the bridge flying each from the SUB 300 console,
-//! and the virtual bus passing frames.
+//! the NPS AUV II's step (standard equations) and the bridge flying it from the UTNRS cab, and
+//! the virtual bus passing frames.
 
 use std::path::PathBuf;
 
@@ -27,13 +28,27 @@ fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
 }
 
-/// The bridge over the SUB 300 console flying `vehicle` (through the rig's plan, as `run`
-/// builds it): allocations in 2,000 cycles once armed and running.
-fn console_bridge_allocations(vehicle: &str) -> u64 {
+/// The SUB 300 console's settings while it flies: on, run, both holds, ahead, turn to 090.
+const SUB300_FLYING: &[(&str, f64)] = &[
+    ("mode.on", 1.0),
+    ("mode.run", 1.0),
+    ("heading.auto", 1.0),
+    ("depth.auto", 1.0),
+    ("joystick.x", 0.5),
+    ("heading.setpoint", 90.0),
+];
+
+/// The UTNRS cab's settings while it flies: armed, full ahead, rudder and stern angle over.
+const CAB_FLYING: &[(&str, f64)] =
+    &[("console.arm", 1.0), ("throttle.main", 1.0), ("helm.rudder", 10.0), ("helm.stern_angle", -2.0)];
+
+/// The bridge over `console` flying `vehicle` (through the rig's plan, as `run` builds it) with
+/// the console's roles at `settings`: allocations in 2,000 cycles once armed and running.
+fn console_bridge_allocations(console: &str, vehicle: &str, settings: &[(&str, f64)]) -> u64 {
     let request = hilbridge::rig::PlanRequest {
         arm_on_start: true,
         ..hilbridge::rig::PlanRequest::new(
-            repo("hw-profiles/sub300-console.toml"),
+            repo(console),
             repo(&format!("hw-profiles/vehicles/{vehicle}.toml")),
         )
     };
@@ -41,23 +56,26 @@ fn console_bridge_allocations(vehicle: &str) -> u64 {
     let map = plan.map.clone();
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(256)).collect();
     let mut bridge = plan.bridge(buses.iter().map(VirtualBus::attach).collect());
-    let mut console = buses[0].attach();
+    let mut consoles: Vec<_> = buses.iter().map(VirtualBus::attach).collect();
     let on = |channel| {
         let role = map.role_of(channel).spec().name;
-        match role {
-            "mode.on" | "mode.run" | "heading.auto" | "depth.auto" => 1.0,
-            "joystick.x" => 0.5,
-            "heading.setpoint" => 90.0,
-            _ => map.resting_value(channel),
-        }
+        settings
+            .iter()
+            .find(|(name, _)| *name == role)
+            .map_or_else(|| map.resting_value(channel), |(_, v)| *v)
     };
-    let frames: Vec<Frame> = (0..map.messages.len())
+    let frames: Vec<(usize, Frame)> = (0..map.messages.len())
         .filter(|&m| map.messages[m].direction == hilbridge::profile::Direction::FromRig)
-        .map(|m| map.encode_message(m, on))
+        .map(|m| (map.messages[m].bus, map.encode_message(m, on)))
         .collect();
     let mut cycle = || {
-        for frame in &frames {
-            console.try_send(frame).unwrap();
+        for (bus, frame) in &frames {
+            consoles[*bus].try_send(frame).unwrap();
+        }
+        for console in &mut consoles {
+            while let Ok(Some(received)) = console.try_recv() {
+                std::hint::black_box(received);
+            }
         }
         std::hint::black_box(bridge.step(false));
     };
@@ -216,9 +234,29 @@ fn hot_paths_allocate_nothing() {
     assert_eq!(count, 0, "BlueROV2 step: {count} allocations in 2,000 steps");
 
     for vehicle in ["sub300", "bluerov2"] {
-        let count = console_bridge_allocations(vehicle);
+        let count = console_bridge_allocations("hw-profiles/sub300-console.toml", vehicle, SUB300_FLYING);
         assert_eq!(count, 0, "bridge cycle with the {vehicle} on the SUB 300 console: {count} allocations");
     }
+
+    let mut npsauv =
+        hilbridge::vehicle::registry::load(&repo("hw-profiles/vehicles/npsauv.toml"), Integrator::Rk4)
+            .unwrap();
+    let mut helm = hilbridge::dynamics::ControlImage::default();
+    for (role, value) in CAB_FLYING {
+        helm.set(hilbridge::roles::find(role).unwrap(), *value, true);
+    }
+    let mut readings = [0.0; hilbridge::roles::COUNT];
+    npsauv.step(&helm, 0.01);
+    let count = allocations_during(|| {
+        for _ in 0..2000 {
+            npsauv.step(&helm, 0.01);
+            npsauv.read(&mut readings);
+            std::hint::black_box(npsauv.cues());
+        }
+    });
+    assert_eq!(count, 0, "NPS AUV II step: {count} allocations in 2,000 steps");
+    let count = console_bridge_allocations("hw-profiles/utnrs-cab.toml", "npsauv", CAB_FLYING);
+    assert_eq!(count, 0, "bridge cycle with the NPS AUV II on the UTNRS cab: {count} allocations");
 
     let bus = VirtualBus::new(64);
     let (mut a, mut b) = (bus.attach(), bus.attach());

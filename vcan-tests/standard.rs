@@ -208,7 +208,10 @@ fn small_rudder_turns_match_the_linear_theory_and_full_rudder_turns_wider() {
     }
     let (diameter, speed) = steady_turn(&params, 20.0);
     let linear = linear_diameter(20.0);
-    eprintln!("δr 20°: {diameter:.2} m ({:.2} L), linear theory {linear:.2} m, speed {speed:.3} m/s", diameter / L);
+    eprintln!(
+        "δr 20°: {diameter:.2} m ({:.2} L), linear theory {linear:.2} m, speed {speed:.3} m/s",
+        diameter / L
+    );
     assert!(diameter > linear_diameter(20.0) * 1.1, "the cross flow widens a tight turn: {diameter} m");
     assert!((30.0..36.0).contains(&diameter), "20° rudder: {diameter} m ({} L)", diameter / L);
     let loss = 1.0 - speed / params.start.speed_m_s;

@@ -1,7 +1,9 @@
 //! `hilbridge demo`: the whole rig in one process, no hardware and no root. A scripted console
 //! plays the rig's DAQ on an in-process virtual bus: the UTNRS cab (dive on main ballast, trim,
-//! drive, turn, zero mode to surface) or, with `--vehicle sub300`, the SUB 300 console (switch
-//! on, run with the holds, drive, turn by the setpoint, dive, hold); the bridge runs exactly as
+//! drive, turn, zero mode to surface), the same cab flying a standard-equations vehicle with
+//! `--vehicle npsauv` (ahead, dive on the stern planes, turn, zero mode), or, with `--vehicle
+//! sub300`, the SUB 300 console (switch on, run with the holds, drive, turn by the setpoint,
+//! dive, hold); the bridge runs exactly as
 //! `hilbridge run` does; a panel decodes the dial and lamp frames it receives and prints them
 //! once a second.
 
@@ -25,8 +27,8 @@ use hilbridge::vehicle::registry;
 
 /// One demo: what the scripted console does, what the panel prints.
 struct Demo {
-    /// The shipped console profile it plays, unless `--profile` names another.
-    console: &'static str,
+    /// The vehicle kinds it flies.
+    kinds: &'static [&'static str],
     /// The line printed before it starts.
     intro: &'static str,
     /// From each time on (s), these roles hold these engineering values.
@@ -39,7 +41,7 @@ struct Demo {
 
 /// The UTNRS cab: dive on main ballast, trim, drive, turn, zero mode to surface.
 const UTNRS: Demo = Demo {
-    console: "hw-profiles/utnrs-cab.toml",
+    kinds: &["utnrs"],
     intro: "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it",
     script: &[
         (1.0, &[("console.arm", 1.0)]),
@@ -83,7 +85,7 @@ const UTNRS: Demo = Demo {
 /// The SUB 300 console: switch on at INITIAL CONDITION, RUN with the heading and depth holds,
 /// drive ahead, turn to 090 by the setpoint selector, dive on the Z thumbwheel, HOLD, RUN on.
 const SUB300: Demo = Demo {
-    console: "hw-profiles/sub300-console.toml",
+    kinds: &["sub300", "bluerov2"],
     intro: "demo: the SUB 300 console on an in-process bus; ON at 1 s, RUN at 3 s with the heading and depth holds, ahead, turn to 090, dive 10 s, HOLD at 45 s, RUN again at 50 s",
     script: &[
         (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0)]),
@@ -113,6 +115,37 @@ const SUB300: Demo = Demo {
     lamps: &[],
 };
 
+/// A standard-equations vehicle (the NPS AUV II, which starts under way) on the UTNRS cab: arm,
+/// full ahead, dive on
+/// the stern planes (the cab's stern angle down), level off, turn to starboard at full rudder,
+/// straighten, and zero mode returns it to its initial condition.
+const STANDARD: Demo = Demo {
+    kinds: &["standard_equations"],
+    intro: "demo: a standard-equations vehicle on the UTNRS cab on an in-process bus; the console arms at 1 s, holds full ahead from 2 s, dives on the stern planes at 8 s, levels off from 14 s, turns to starboard at 25 s, straightens at 40 s, then zero mode returns it to its start",
+    script: &[
+        (1.0, &[("console.arm", 1.0)]),
+        (2.0, &[("throttle.main", 1.0)]),
+        (8.0, &[("helm.stern_angle", -3.0)]),
+        (14.0, &[("helm.stern_angle", 3.0)]),
+        (18.0, &[("helm.stern_angle", 0.0)]),
+        (25.0, &[("helm.rudder", 20.0)]),
+        (40.0, &[("helm.rudder", 0.0)]),
+        (48.0, &[("console.zero_mode", 1.0)]),
+        (49.0, &[("console.zero_mode", 0.0), ("throttle.main", 0.0)]),
+    ],
+    panel: &[
+        ("instrument.depth", "depth ft"),
+        ("instrument.depth_rate", "rate ft/min"),
+        ("instrument.heading", "heading°"),
+        ("instrument.speed_through_water", "speed kn"),
+        ("instrument.pitch", "pitch°"),
+        ("instrument.roll", "roll°"),
+        ("instrument.rudder_angle", "rudder°"),
+        ("status.mode", "mode"),
+    ],
+    lamps: &["lamp.ready_simulate", "lamp.armed", "lamp.zero_mode", "lamp.fault"],
+};
+
 /// Runs the demo of the vehicle profile at `vehicle` on its kind's shipped console (the SUB 300
 /// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS), or on
 /// `profile`.
@@ -124,8 +157,9 @@ pub(super) fn run(
     record: Option<PathBuf>,
 ) -> Result<ExitCode> {
     let model = registry::load(vehicle, Integrator::Rk4)?;
-    let console = registry::kind(model.kind()).console;
-    let demo = [&UTNRS, &SUB300].into_iter().find(|d| d.console == console).unwrap_or(&SUB300);
+    let kind = model.kind();
+    let demo = [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(&SUB300);
+    let console = registry::kind(kind).console;
     let profile = profile.unwrap_or(Path::new(console));
     let request = PlanRequest { rate_hz, ..PlanRequest::new(profile, vehicle) };
     let plan = Plan::with_vehicle(&request, model)?;
