@@ -435,3 +435,29 @@ fn the_bluerov2_demo_flies_from_the_sub300_console_and_replays_exactly() {
     assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A fourth vehicle, of the standard equations, flies from the UTNRS cab through the same CLI:
+/// `demo --vehicle npsauv` dives it on the stern planes and turns it to starboard at full
+/// rudder, and its recording replays bit for bit.
+#[test]
+fn the_npsauv_demo_flies_from_the_utnrs_cab_and_replays_exactly() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-npsauv-{}", std::process::id()));
+    let record = dir.to_str().unwrap();
+    let demo = hilbridge(&["demo", "--vehicle", "npsauv", "--duration-s", "45", "--record", record], None);
+    assert!(demo.status.success(), "{}", stderr(&demo));
+    let panel = stdout(&demo);
+    let reading = |label: &str| -> Vec<f64> {
+        panel.lines().filter_map(|l| l.split(label).nth(1)?.split_whitespace().next()?.parse().ok()).collect()
+    };
+    let depths = reading("depth ft ");
+    assert!(depths.iter().any(|d| (d - 98.4).abs() < 0.3), "at its 30 m start: {panel}");
+    assert!(depths.iter().any(|d| *d > 100.0), "dived on the stern planes: {panel}");
+    let speeds = reading("speed kn ");
+    assert!(speeds.iter().any(|s| (s - 3.7).abs() < 0.15), "self-propelled at 1500 rpm, 3.66 kn: {panel}");
+    let headings = reading("heading° ");
+    assert!(headings.iter().any(|h| (60.0..120.0).contains(h)), "turned to starboard: {panel}");
+    let replay = hilbridge(&["replay", record], None);
+    assert!(replay.status.success(), "{}{}", stdout(&replay), stderr(&replay));
+    assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -94,6 +94,8 @@ fn hw_profiles_readme_documents_every_key_and_role() {
         "src/vehicle/raw.rs",
         "src/vehicle/rov_raw.rs",
         "src/vehicle/bluerov2_raw.rs",
+        "src/vehicle/standard_raw.rs",
+        "src/scenario/auv_raw.rs",
         "src/scenario/raw.rs",
         "src/scenario/rov_raw.rs",
     ];
@@ -119,6 +121,14 @@ fn hw_profiles_readme_documents_every_key_and_role() {
             "role {} is not documented",
             role.name
         );
+    }
+    for (equation, names) in
+        hilbridge::standard::terms::EQUATIONS.iter().zip(hilbridge::standard::terms::STANDARD_NAMES)
+    {
+        for name in names {
+            let row = format!("| {equation} | `{}` |", name.replace('|', "\\|"));
+            assert!(readme.contains(&row), "coefficient {equation}'{name} is not documented");
+        }
     }
     let start = readme.find("```toml\n").unwrap() + 8;
     let example = &readme[start..start + readme[start..].find("```").unwrap()];
@@ -165,9 +175,9 @@ fn the_sub300_profile_loads_and_a_broken_one_names_each_error() {
 #[test]
 fn every_registered_kind_loads_its_shipped_profile_and_takes_a_body_wrench() {
     use hilbridge::vehicle::registry;
-    assert_eq!(registry::kind_names(), ["utnrs", "sub300", "bluerov2"]);
+    assert_eq!(registry::kind_names(), ["utnrs", "sub300", "bluerov2", "standard_equations"]);
     for kind in registry::KINDS {
-        let path = repo_path(&format!("hw-profiles/vehicles/{}.toml", kind.name));
+        let path = repo_path(kind.profile);
         let mut vehicle =
             registry::load(&path, hilbridge::dynamics::Integrator::Rk4).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(vehicle.kind(), kind.name);
@@ -195,7 +205,10 @@ fn a_vehicle_profile_without_a_kind_or_with_an_unknown_one_says_which_to_write()
         text.lines().filter(|l| !l.starts_with("kind =")).map(|l| format!("{l}\n")).collect();
     let error = registry::kind_of("sub300.toml", &without).unwrap_err().to_string();
     assert!(error.contains("sub300.toml:1:1: kind: no `kind` key"), "{error}");
-    assert!(error.contains("add kind = \"NAME\" at the top, one of utnrs, sub300, bluerov2"), "{error}");
+    assert!(
+        error.contains("add kind = \"NAME\" at the top, one of utnrs, sub300, bluerov2, standard_equations"),
+        "{error}"
+    );
     let typo = text.replace("kind = \"sub300\"", "kind = \"sub30\"");
     let error = registry::kind_of("sub300.toml", &typo).unwrap_err().to_string();
     assert!(error.contains("unknown vehicle kind"), "{error}");

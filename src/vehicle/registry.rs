@@ -25,6 +25,8 @@ pub struct VehicleKind {
     pub description: &'static str,
     /// The console profile that flies it by default (repository-relative).
     pub console: &'static str,
+    /// Its shipped profile (repository-relative).
+    pub profile: &'static str,
     /// Builds its model.
     pub build: Build,
 }
@@ -41,24 +43,28 @@ pub const KINDS: &[VehicleKind] = &[
         name: "utnrs",
         description: "the UTNRS deep submersible of seeds 000/001 (the Fossen model, RK4 or AB2)",
         console: UTNRS_CAB,
+        profile: "hw-profiles/vehicles/utnrs.toml",
         build: super::build_utnrs,
     },
     VehicleKind {
         name: "sub300",
         description: "the TNO SUB 300 ROV of seed 002 (five four-quadrant thrusters, holds)",
         console: SUB300_CONSOLE,
+        profile: "hw-profiles/vehicles/sub300.toml",
         build: super::rov::build,
     },
     VehicleKind {
         name: "bluerov2",
         description: "the BlueROV2 Heavy of von Benzon et al. 2022 (eight T200 thrusters), on the SUB 300 console",
         console: SUB300_CONSOLE,
+        profile: "hw-profiles/vehicles/bluerov2.toml",
         build: super::bluerov2::build,
     },
     VehicleKind {
         name: "standard_equations",
         description: "a coefficient-based model of the standard submarine equations (NSRDC 2510), e.g. the NPS AUV II, on the UTNRS cab",
         console: UTNRS_CAB,
+        profile: "hw-profiles/vehicles/npsauv.toml",
         build: super::standard::build,
     },
 ];
