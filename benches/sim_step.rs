@@ -2,9 +2,10 @@
 //! AB2 (one), in a steady submerged turn with the trim pump and flooding running; and of the
 //! SUB 300 (RK4, allocation, five four-quadrant thrusters with their power limit, heading and
 //! depth holds) and the BlueROV2 (RK4, eight T200 thrusters through its 6 × 8 pseudo-inverse, the
-//! attitude, heading and depth holds) flying ahead and sideways under automatic heading; with
-//! the allocations per step
-//! counted by this binary's own counting allocator.
+//! attitude, heading and depth holds) flying ahead and sideways under automatic heading; and of
+//! the NPS AUV II of the standard equations (RK4, 86 coefficient terms, the 11-station cross-flow
+//! integral, the propeller) turning at 1500 rpm; with the allocations per step counted by this
+//! binary's own counting allocator.
 //! Run: `cargo bench --bench sim_step`.
 
 use std::hint::black_box;
@@ -75,6 +76,22 @@ fn steps(c: &mut Criterion) {
         }
     });
     eprintln!("bluerov2: {} allocations per step over 100,000 steps", count as f64 / 100_000.0);
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/hw-profiles/vehicles/npsauv.toml");
+    let loaded = hilbridge::vehicle::registry::load(std::path::Path::new(path), Integrator::Rk4).unwrap();
+    let mut npsauv = loaded.downcast::<hilbridge::standard::StandardVehicle>().unwrap().clone();
+    let turning = hilbridge::standard::Commands {
+        deflections_rad: [0.2, 0.05, -0.02, -0.02],
+        rpm: 1500.0,
+        ..Default::default()
+    };
+    let normal = hilbridge::dynamics::Mode::Normal;
+    group.bench_function("npsauv", |b| b.iter(|| npsauv.step(black_box(&turning), None, normal, 0.01)));
+    let count = allocations_during(|| {
+        for _ in 0..100_000 {
+            npsauv.step(&turning, None, normal, 0.01);
+        }
+    });
+    eprintln!("npsauv: {} allocations per step over 100,000 steps", count as f64 / 100_000.0);
     group.finish();
 }
 
