@@ -377,19 +377,26 @@ fn freeze_holds_every_state_and_zero_mode_returns_it_to_its_initial_condition() 
     assert_eq!(vehicle.state(), &before, "frozen bit for bit");
     let mut zero = cab(0.0, 0.0, 0.0);
     zero.instructor.mode = Some(Mode::Zero);
+    let start = vehicle.params().start;
+    let initial = Vector6::new(start.speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0);
     for _ in 0..60_000 {
         VehicleModel::step(&mut vehicle, &zero, 0.01);
-        if vehicle.state().nu == Vector6::zeros() && vehicle.state().eta[2] == 30.0 {
+        if vehicle.state().nu == initial {
             break;
         }
     }
     let s = vehicle.state();
     assert_eq!(
-        (s.eta[2], s.eta[3], s.eta[4], s.eta[5], s.rpm),
-        (30.0, 0.0, 0.0, 0.0, 0.0),
-        "back at 30 m, level"
+        (s.eta[2], s.eta[3], s.eta[4], s.eta[5]),
+        (30.0, 0.0, 0.0, 0.0),
+        "back at 30 m, level, heading north"
     );
-    assert_eq!(s.nu, Vector6::zeros());
+    assert_eq!(
+        (s.nu, s.rpm, s.deflections_rad),
+        (initial, 1500.0, [0.0; 4]),
+        "under way again, planes centred"
+    );
+    assert_eq!(VehicleModel::mode(&vehicle), Mode::Zero);
 }
 
 #[test]

@@ -46,11 +46,11 @@ enum Command {
     /// The whole rig on an in-process bus, no hardware: a scripted console, the bridge, and a
     /// panel printing the dials it receives.
     Demo {
-        /// The channel map (default: the shipped console of the vehicle: utnrs-cab.toml or
-        /// sub300-console.toml).
+        /// The channel map (default: the shipped console of the vehicle's kind: utnrs-cab.toml
+        /// for the UTNRS and the standard-equations vehicles, sub300-console.toml for the ROVs).
         #[arg(long)]
         profile: Option<PathBuf>,
-        /// The vehicle profile: a path, or `utnrs` or `sub300` for the shipped ones.
+        /// The vehicle profile: a path, or a shipped one by name (utnrs, sub300, bluerov2, npsauv).
         #[arg(long, default_value = "utnrs", value_parser = run::vehicle_path)]
         vehicle: PathBuf,
         /// How long to run, s.

@@ -23,7 +23,7 @@ pub(super) struct RunOptions {
     /// The channel map.
     #[arg(long)]
     pub profile: PathBuf,
-    /// The vehicle profile: a path, or `utnrs` or `sub300` for the shipped ones.
+    /// The vehicle profile: a path, or a shipped one by name (utnrs, sub300, bluerov2, npsauv).
     #[arg(long, value_parser = vehicle_path)]
     pub vehicle: PathBuf,
     /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
@@ -50,7 +50,7 @@ pub(super) struct RunOptions {
     pub overrun_fault_streak: u32,
 }
 
-/// A shipped vehicle's profile by its kind's name (`utnrs`, `sub300`...), or the path given.
+/// A shipped vehicle's profile by its name (`utnrs`, `sub300`, `bluerov2`, `npsauv`), or the path given.
 pub(super) fn vehicle_path(text: &str) -> Result<PathBuf, String> {
     Ok(hilbridge::vehicle::registry::profile_path(text))
 }

@@ -92,7 +92,7 @@ impl std::fmt::Display for PlanError {
             PlanError::Rate(rate) => write!(f, "--rate-hz {rate} is outside 1..=10000"),
             PlanError::MissingQuantities { vehicle, names } => write!(
                 f,
-                "{}: the vehicle does not give {} that the channel map sends (hint: a console profile runs with its own vehicle: sub300-console.toml with --vehicle sub300 or bluerov2, utnrs-cab.toml with --vehicle utnrs)",
+                "{}: the vehicle does not give {} that the channel map sends (hint: a console profile runs with its own vehicle: sub300-console.toml with --vehicle sub300 or bluerov2, utnrs-cab.toml with --vehicle utnrs or npsauv)",
                 vehicle.display(),
                 names.join(", ")
             ),
