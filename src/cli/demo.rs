@@ -39,6 +39,18 @@ struct Demo {
     lamps: &'static [&'static str],
 }
 
+/// The dials the panel prints for a vehicle flown from the UTNRS cab.
+const CAB_PANEL: &[(&str, &str)] = &[
+    ("instrument.depth", "depth ft"),
+    ("instrument.depth_rate", "rate ft/min"),
+    ("instrument.heading", "heading°"),
+    ("instrument.speed_through_water", "speed kn"),
+    ("instrument.pitch", "pitch°"),
+    ("instrument.roll", "roll°"),
+    ("instrument.rudder_angle", "rudder°"),
+    ("status.mode", "mode"),
+];
+
 /// The UTNRS cab: dive on main ballast, trim, drive, turn, zero mode to surface.
 const UTNRS: Demo = Demo {
     kinds: &["utnrs"],
@@ -62,15 +74,7 @@ const UTNRS: Demo = Demo {
             ],
         ),
     ],
-    panel: &[
-        ("instrument.depth", "depth ft"),
-        ("instrument.depth_rate", "rate ft/min"),
-        ("instrument.heading", "heading°"),
-        ("instrument.speed_through_water", "speed kn"),
-        ("instrument.pitch", "pitch°"),
-        ("instrument.rudder_angle", "rudder°"),
-        ("status.mode", "mode"),
-    ],
+    panel: CAB_PANEL,
     lamps: &[
         "lamp.ready_simulate",
         "lamp.armed",
@@ -133,16 +137,7 @@ const STANDARD: Demo = Demo {
         (48.0, &[("console.zero_mode", 1.0)]),
         (49.0, &[("console.zero_mode", 0.0), ("throttle.main", 0.0)]),
     ],
-    panel: &[
-        ("instrument.depth", "depth ft"),
-        ("instrument.depth_rate", "rate ft/min"),
-        ("instrument.heading", "heading°"),
-        ("instrument.speed_through_water", "speed kn"),
-        ("instrument.pitch", "pitch°"),
-        ("instrument.roll", "roll°"),
-        ("instrument.rudder_angle", "rudder°"),
-        ("status.mode", "mode"),
-    ],
+    panel: CAB_PANEL,
     lamps: &["lamp.ready_simulate", "lamp.armed", "lamp.zero_mode", "lamp.fault"],
 };
 

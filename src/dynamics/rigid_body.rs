@@ -141,6 +141,32 @@ impl Body {
     }
 }
 
+/// Keeps a body whose reference point is at depth `eta[2]` off a sea floor at `floor_depth_m`:
+/// once it reaches it, it stops there, stops sinking, and its horizontal motion dies away by
+/// bottom friction of time constant `friction_s` over a step of `h` seconds. True when it is in
+/// contact.
+pub fn rest_on_floor(
+    eta: &mut Vector6<f64>,
+    nu: &mut Vector6<f64>,
+    floor_depth_m: f64,
+    h: f64,
+    friction_s: f64,
+) -> bool {
+    if eta[2] < floor_depth_m {
+        return false;
+    }
+    eta[2] = floor_depth_m;
+    let rot = rotation(eta[3], eta[4], eta[5]);
+    let mut velocity_ned = rot * nu.fixed_rows::<3>(0);
+    velocity_ned[2] = velocity_ned[2].min(0.0);
+    let friction = (-h / friction_s).exp();
+    velocity_ned[0] *= friction;
+    velocity_ned[1] *= friction;
+    let body = rot.transpose() * velocity_ned;
+    nu.fixed_rows_mut::<3>(0).copy_from(&body);
+    true
+}
+
 /// C(ν)ν for the skew-symmetric parametrisation of a symmetric mass matrix M:
 /// with a = M11 ν1 + M12 ν2 and b = M21 ν1 + M22 ν2, the force is ν2 × a and the moment
 /// ν1 × a + ν2 × b (Fossen 2011, Theorem 3.2). Used for C_RB(ν) and C_A(ν_r) alike.

@@ -10,17 +10,17 @@
 
 use std::path::Path;
 
-use nalgebra::Vector6;
+use nalgebra::{Vector3, Vector6};
 
 use super::auv_raw::{RawAuvEvent, RawAuvScenarioFile, RawCommands};
-use super::common::{COMMON_COLUMNS, YawUnwrap, common_values};
+use super::common::{COMMON_COLUMNS, YawUnwrap, common_values, with_common};
 use super::{Checker, Trigger, beside, fires, load_with, read};
 use crate::dynamics::Mode;
 use crate::profile::error::LoadError;
 use crate::standard::{Commands, StandardParams, StandardVehicle, Start};
 
 /// Every recorded column: name and unit, in CSV order.
-pub const COLUMNS: [(&str, &str); 15 + COMMON_COLUMNS.len()] = [
+pub const COLUMNS: [(&str, &str); 15 + COMMON_COLUMNS.len()] = with_common([
     ("time_s", "s"),
     ("depth_m", "m"),
     ("heading_deg", "deg"),
@@ -36,19 +36,7 @@ pub const COLUMNS: [(&str, &str); 15 + COMMON_COLUMNS.len()] = [
     ("delta_bs_deg", "deg"),
     ("rpm", "rpm"),
     ("mode", "code"),
-    ("north_m", "m"),
-    ("east_m", "m"),
-    ("down_m", "m"),
-    ("roll_rad", "rad"),
-    ("pitch_rad", "rad"),
-    ("yaw_rad", "rad"),
-    ("u_m_s", "m/s"),
-    ("v_m_s", "m/s"),
-    ("w_m_s", "m/s"),
-    ("p_rad_s", "rad/s"),
-    ("q_rad_s", "rad/s"),
-    ("r_rad_s", "rad/s"),
-];
+]);
 
 /// One row of recorded values, in [`COLUMNS`] order.
 pub type AuvSample = [f64; COLUMNS.len()];
@@ -88,6 +76,8 @@ pub struct AuvScenario {
     pub output_interval_s: f64,
     /// The chart's columns.
     pub chart: Vec<usize>,
+    /// The ocean current, NED, m/s (over the profile's).
+    pub current_ned: Option<Vector3<f64>>,
     /// The commands at the start.
     pub commands: Commands,
     /// Events, in file order.
@@ -119,6 +109,8 @@ impl Checker<'_> {
             .as_ref()
             .map_or(step_s, |o| self.positive(o, "auv_scenario.output_interval_s"));
         let chart = header.chart.as_ref().map_or_else(Vec::new, |chart| self.chart(chart));
+        let current_ned =
+            header.current_ned_m_s.as_ref().map(|c| self.finite_vector(c, "auv_scenario.current_ned_m_s"));
         if let Some(start) = &raw.start {
             vehicle.start = self.auv_start(start, &vehicle);
         }
@@ -134,6 +126,7 @@ impl Checker<'_> {
             duration_s,
             output_interval_s,
             chart,
+            current_ned,
             commands,
             events,
         }
@@ -238,7 +231,7 @@ pub fn run(
                 apply_commands(&mut commands, &event.commands);
             }
         }
-        vehicle.step(&commands, None, Mode::Normal, scenario.step_s);
+        vehicle.step(&commands, scenario.current_ned, Mode::Normal, scenario.step_s);
         latest = sample(&vehicle, &mut unwrap);
         if step % rows_every == 0 {
             on_row(&latest);

@@ -5,13 +5,14 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::raw::RawTrigger;
+use super::rov_raw::RawRunHeader;
 
 /// A whole standard-equations scenario file.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawAuvScenarioFile {
     /// `[auv_scenario]`.
-    pub auv_scenario: RawAuvHeader,
+    pub auv_scenario: RawRunHeader,
     /// `[start]`: the initial condition, over the profile's.
     pub start: Option<RawAuvStart>,
     /// `[commands]`: the commands from the start.
@@ -20,27 +21,6 @@ pub struct RawAuvScenarioFile {
     /// `[[event]]`: timed or triggered changes.
     #[serde(default)]
     pub event: Vec<Spanned<RawAuvEvent>>,
-}
-
-/// `[auv_scenario]`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawAuvHeader {
-    /// Its name.
-    pub name: String,
-    /// What it shows.
-    #[serde(default)]
-    pub description: String,
-    /// The standard-equations profile, relative to the scenario file.
-    pub vehicle: String,
-    /// Integration step.
-    pub step_s: Spanned<f64>,
-    /// How long to run.
-    pub duration_s: Spanned<f64>,
-    /// How often to write a CSV row (default: every step).
-    pub output_interval_s: Option<Spanned<f64>>,
-    /// The strip chart's channels (CSV column names), at most 8.
-    pub chart: Option<Spanned<Vec<String>>>,
 }
 
 /// `[start]`.

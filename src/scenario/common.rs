@@ -21,6 +21,25 @@ pub const COMMON_COLUMNS: [(&str, &str); 12] = [
     ("r_rad_s", "rad/s"),
 ];
 
+/// A scenario kind's columns: its `own` (with `time_s` first), then the common ones.
+pub const fn with_common<const OWN: usize, const ALL: usize>(
+    own: [(&'static str, &'static str); OWN],
+) -> [(&'static str, &'static str); ALL] {
+    assert!(OWN + COMMON_COLUMNS.len() == ALL, "ALL is OWN + the common columns");
+    let mut out = [("", ""); ALL];
+    let mut i = 0;
+    while i < OWN {
+        out[i] = own[i];
+        i += 1;
+    }
+    let mut j = 0;
+    while j < COMMON_COLUMNS.len() {
+        out[OWN + j] = COMMON_COLUMNS[j];
+        j += 1;
+    }
+    out
+}
+
 /// Unwraps a yaw kept in [0, 2π) into a continuous angle, step by step.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct YawUnwrap {

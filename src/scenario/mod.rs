@@ -22,11 +22,11 @@ use crate::profile::check::{self, parse_mirror};
 use crate::profile::error::{LoadError, Source};
 use crate::profile::roles::closest_names;
 use crate::sim::{Controls, FT, Integrator, KNOT, LBF, SingularMass, State, Submersible, VehicleParams};
-use common::{COMMON_COLUMNS, YawUnwrap, common_values};
+use common::{COMMON_COLUMNS, YawUnwrap, common_values, with_common};
 use raw::{RawAutopilot, RawControls, RawScenario};
 
 /// Every recorded column: name and unit, in CSV order.
-pub const COLUMNS: [(&str, &str); 27 + COMMON_COLUMNS.len()] = [
+pub const COLUMNS: [(&str, &str); 27 + COMMON_COLUMNS.len()] = with_common([
     ("time_s", "s"),
     ("north_ft", "ft"),
     ("east_ft", "ft"),
@@ -54,19 +54,7 @@ pub const COLUMNS: [(&str, &str); 27 + COMMON_COLUMNS.len()] = [
     ("variable_ballast_lb", "lb"),
     ("drop_weights_aboard", "count"),
     ("mode", "code"),
-    ("north_m", "m"),
-    ("east_m", "m"),
-    ("down_m", "m"),
-    ("roll_rad", "rad"),
-    ("pitch_rad", "rad"),
-    ("yaw_rad", "rad"),
-    ("u_m_s", "m/s"),
-    ("v_m_s", "m/s"),
-    ("w_m_s", "m/s"),
-    ("p_rad_s", "rad/s"),
-    ("q_rad_s", "rad/s"),
-    ("r_rad_s", "rad/s"),
-];
+]);
 
 /// One row of recorded values, in [`COLUMNS`] order.
 pub type Sample = [f64; COLUMNS.len()];

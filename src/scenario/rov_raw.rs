@@ -11,7 +11,7 @@ use super::raw::RawTrigger;
 #[serde(deny_unknown_fields)]
 pub struct RawRovScenarioFile {
     /// `[rov_scenario]`.
-    pub rov_scenario: RawRovHeader,
+    pub rov_scenario: RawRunHeader,
     /// `[console]`: the console from the start.
     #[serde(default)]
     pub console: RawConsole,
@@ -25,16 +25,16 @@ pub struct RawRovScenarioFile {
     pub event: Vec<Spanned<RawRovEvent>>,
 }
 
-/// `[rov_scenario]`.
+/// `[rov_scenario]` and `[auv_scenario]`: a scenario of a vehicle behind the trait.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RawRovHeader {
+pub struct RawRunHeader {
     /// Its name.
     pub name: String,
     /// What it shows.
     #[serde(default)]
     pub description: String,
-    /// The ROV profile, relative to the scenario file.
+    /// The vehicle profile, relative to the scenario file.
     pub vehicle: String,
     /// Integration step.
     pub step_s: Spanned<f64>,

@@ -62,6 +62,13 @@ impl Instruments {
         roles::id("indicator.trim_roll"),
     ];
 
+    /// Writes every value into the first places of `out` (a vehicle's readings), in the order
+    /// of [`Instruments::QUANTITIES`].
+    pub fn write(&self, out: &mut [f64]) {
+        let values = self.values();
+        out[..values.len()].copy_from_slice(&values);
+    }
+
     /// Every instrument and indicator (1 or 0) in the order of [`Instruments::QUANTITIES`].
     pub fn values(&self) -> [f64; 19] {
         let [a, b, c, d, e] = self.indicators.map(|lit| f64::from(u8::from(lit)));

@@ -298,21 +298,9 @@ impl Submersible {
     /// Keeps the keel out of the sea floor: a vehicle that reached it stops sinking and its
     /// horizontal motion dies away by bottom friction. True when it is in contact.
     fn resolve_bottom_contact(&mut self, h: f64) -> bool {
-        let p = &self.params;
-        let floor_cg_depth = p.floor_depth_m - p.height_m / 2.0;
-        if self.state.eta[2] < floor_cg_depth {
-            return false;
-        }
-        self.state.eta[2] = floor_cg_depth;
-        let rot = rigid_body::rotation(self.state.eta[3], self.state.eta[4], self.state.eta[5]);
-        let mut velocity_ned = rot * self.state.nu.fixed_rows::<3>(0);
-        velocity_ned[2] = velocity_ned[2].min(0.0);
-        let friction = (-h / BOTTOM_FRICTION_S).exp();
-        velocity_ned[0] *= friction;
-        velocity_ned[1] *= friction;
-        let body = rot.transpose() * velocity_ned;
-        self.state.nu.fixed_rows_mut::<3>(0).copy_from(&body);
-        true
+        let floor_cg_depth = self.params.floor_depth_m - self.params.height_m / 2.0;
+        let s = &mut self.state;
+        rigid_body::rest_on_floor(&mut s.eta, &mut s.nu, floor_cg_depth, h, BOTTOM_FRICTION_S)
     }
 
     /// Zero mode: the dynamics and ship systems are bypassed and every instrument and motion

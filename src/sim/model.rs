@@ -118,8 +118,7 @@ impl VehicleModel for Submersible {
     }
 
     fn read(&self, out: &mut [f64]) {
-        let values = self.instruments().values();
-        out[..values.len()].copy_from_slice(&values);
+        self.instruments().write(out);
     }
 
     fn failures(&self) -> &'static [&'static str] {

@@ -342,18 +342,8 @@ impl StandardVehicle {
     /// Keeps the origin off the sea floor: a vehicle that reached it stops sinking and its
     /// horizontal motion dies away by bottom friction.
     fn resolve_bottom_contact(&mut self, h: f64) {
-        if self.state.eta[2] < self.params.floor_depth_m {
-            return;
-        }
-        self.state.eta[2] = self.params.floor_depth_m;
-        let rot = rigid_body::rotation(self.state.eta[3], self.state.eta[4], self.state.eta[5]);
-        let mut velocity_ned = rot * self.state.nu.fixed_rows::<3>(0);
-        velocity_ned[2] = velocity_ned[2].min(0.0);
-        let friction = (-h / BOTTOM_FRICTION_S).exp();
-        velocity_ned[0] *= friction;
-        velocity_ned[1] *= friction;
-        let body = rot.transpose() * velocity_ned;
-        self.state.nu.fixed_rows_mut::<3>(0).copy_from(&body);
+        let s = &mut self.state;
+        rigid_body::rest_on_floor(&mut s.eta, &mut s.nu, self.params.floor_depth_m, h, BOTTOM_FRICTION_S);
     }
 
     /// Zero mode: the dynamics are bypassed and every departure from the initial condition

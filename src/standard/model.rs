@@ -132,8 +132,7 @@ impl VehicleModel for StandardVehicle {
     }
 
     fn read(&self, out: &mut [f64]) {
-        let values = self.instruments().values();
-        out[..values.len()].copy_from_slice(&values);
+        self.instruments().write(out);
     }
 
     fn recorded_state(&self) -> RecordedState {
