@@ -411,3 +411,34 @@ fn a_failed_propeller_spins_down_and_the_vehicle_slows() {
     assert!(vehicle.state().nu[0] < 1.4, "coasting down: {} m/s", vehicle.state().nu[0]);
     assert_eq!(VehicleModel::failures(&vehicle)[0], "propeller");
 }
+
+#[test]
+fn sim_run_writes_the_turns_csv_and_chart_and_sums_it_up() {
+    let (summary, csv, chart) = crate::scenarios::sim_run("npsauv-turn");
+    assert!(summary.starts_with("npsauv-turn: 300 s simulated in "), "{summary}");
+    assert!(summary.contains("speed 1.3 m/s, rpm 1500"), "{summary}");
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(
+        header.starts_with("time_s,depth_m,heading_deg,pitch_deg,roll_deg,speed_m_s,sideslip_deg"),
+        "{header}"
+    );
+    assert!(header.ends_with("p_rad_s,q_rad_s,r_rad_s"), "{header}");
+    assert_eq!(lines.count(), 3001, "a row every 0.1 s plus the initial one");
+    for channel in ["delta_r_deg [deg]", "sideslip_deg [deg]", "speed_m_s [m/s]"] {
+        assert!(chart.contains(channel), "{channel}");
+    }
+}
+
+#[test]
+fn an_inertia_tensor_that_is_not_positive_definite_is_refused() {
+    let text = npsauv_text().replace(
+        "products_of_inertia_kg_m2 = [-13.58, -13.58, -13.58]",
+        "products_of_inertia_kg_m2 = [-13.58, -13.58, -9000.0]",
+    );
+    let errors = standard::parse("npsauv.toml", &text).unwrap_err().to_string();
+    assert!(
+        errors.contains("hull.products_of_inertia_kg_m2") && errors.contains("positive definite"),
+        "{errors}"
+    );
+}

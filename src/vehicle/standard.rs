@@ -99,17 +99,25 @@ impl Checker<'_> {
             Some(products) => self.finite_vector(products, "hull.products_of_inertia_kg_m2").into(),
             None => [0.0; 3],
         };
+        #[rustfmt::skip]
+        let tensor = Matrix3::new(
+            inertia[0], -ixy, -ixz,
+            -ixy, inertia[1], -iyz,
+            -ixz, -iyz, inertia[2],
+        );
+        if tensor.iter().all(|v| v.is_finite()) && tensor.cholesky().is_none() {
+            let span = raw.products_of_inertia_kg_m2.as_ref().map_or(raw.inertia_kg_m2.span(), |p| p.span());
+            let message = "the inertia tensor is not positive definite";
+            let hint = Some("each product of inertia must be small beside the moments it couples".into());
+            self.report(span, "hull.products_of_inertia_kg_m2", message, hint);
+        }
         MassProperties {
             length_m: self.positive(&raw.length_m, "hull.length_m"),
             rho: self.positive(&raw.water_density_kg_m3, "hull.water_density_kg_m3"),
             gravity: self.positive(&raw.gravity_m_s2, "hull.gravity_m_s2"),
             weight_n: self.positive(&raw.weight_n, "hull.weight_n"),
             buoyancy_n: self.positive(&raw.buoyancy_n, "hull.buoyancy_n"),
-            inertia: Matrix3::new(
-                inertia[0], -ixy, -ixz, //
-                -ixy, inertia[1], -iyz, //
-                -ixz, -iyz, inertia[2],
-            ),
+            inertia: tensor,
             r_g: self.finite_vector(&raw.cg_m, "hull.cg_m"),
             r_b: self.finite_vector(&raw.cb_m, "hull.cb_m"),
         }
