@@ -93,6 +93,18 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
     let current = set.instructor.current.expect("the current is set");
     assert!((current.speed_m_s() - 1.0).abs() < 1e-12 && (current.towards_deg() - 90.0).abs() < 1e-9);
     assert_eq!(current, Current::towards(1.0, 90.0));
+    let gusts = Command::SetTurbulence { intensity_m_s: 0.3, time_scale_s: 5.0, seed: 42 };
+    assert!(matches!(
+        commands.send(Command::SetTurbulence { intensity_m_s: f64::NAN, time_scale_s: 5.0, seed: 1 }),
+        Err(CommandError::OutOfRange { .. })
+    ));
+    commands.send(gusts).unwrap();
+    let gusty = wait_for(&rig, "turbulence", |s| s.instructor.turbulence.is_some());
+    assert_eq!(gusty.instructor.turbulence, gusts.turbulence());
+    let blown =
+        wait_for(&rig, "a gust", |s| s.instructor.current.is_some_and(|c| c != Current::towards(1.0, 90.0)));
+    let gust = blown.instructor.current.unwrap();
+    assert!((gust.speed_m_s() - 1.0).abs() < 2.0, "gusts about the mean: {gust:?}");
     let depth = roles::find("instrument.depth").unwrap();
     assert!(set.reading(rig.info(), depth).is_some(), "the snapshot carries the vehicle's readings");
     let named: Vec<(&str, &str)> =
@@ -111,7 +123,7 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
     let bridge = rig.stop().unwrap();
     stop.store(true, Ordering::Relaxed);
     console.join().unwrap();
-    assert_eq!(bridge.counters().commands, 6);
+    assert_eq!(bridge.counters().commands, 7);
     assert_eq!(commands.send(Command::Arm), Err(CommandError::Stopped));
 
     let (header, rows) = record::read_recording(&dir).unwrap();
@@ -119,7 +131,7 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
     let applied = read_commands(&dir).unwrap();
     let kinds: Vec<Command> = applied.iter().map(|(_, c)| *c).collect();
     assert_eq!(kinds[0], Command::Arm);
-    assert_eq!(kinds.len(), 6, "{kinds:?}");
+    assert_eq!(kinds.len(), 7, "{kinds:?}");
     let replay_with = |commands: &[(u64, Command)]| {
         let plan = Plan::from_header(&header, None, None).unwrap();
         let mut bridge = plan.bridge((0..header.interfaces.len()).map(|_| ReplayBus::default()).collect());
@@ -133,6 +145,9 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
         replay_with(&without_current).is_err(),
         "the current changed the session: without it the replay differs"
     );
+    let calm: Vec<(u64, Command)> =
+        applied.iter().copied().filter(|(_, c)| !matches!(c, Command::SetTurbulence { .. })).collect();
+    assert!(replay_with(&calm).is_err(), "the gusts changed the session: without them the replay differs");
     let again = Plan::resolve(&request).unwrap().start(Vec::<ReplayBus>::new(), Vec::new(), None);
     assert!(again.is_err(), "transports must match the buses");
     let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();

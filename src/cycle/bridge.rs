@@ -20,6 +20,7 @@ use std::sync::mpsc::{Receiver, SyncSender};
 use super::commands::{Command, MAX_COMMANDS_PER_CYCLE};
 
 use super::inputs::{InputCounters, InputImage, Staleness};
+use super::ocean::Ocean;
 use super::outputs::{Drive, OutputImage};
 use super::sources::{BridgeFacts, Source, Sources};
 use crate::cueing::{Envelope, Pose, Washout, WashoutParams};
@@ -221,6 +222,7 @@ pub struct Bridge<T: CanTransport> {
     command_tap: Option<SyncSender<(u64, Command)>>,
     arm_request: Option<bool>,
     cueing: Option<Cueing>,
+    ocean: Ocean,
     recorder: Option<CycleRecorder>,
     this_cycle: CycleFacts,
 }
@@ -268,6 +270,7 @@ impl<T: CanTransport> Bridge<T> {
         });
         Bridge {
             cueing,
+            ocean: Ocean::default(),
             inputs: InputImage::new(&map),
             controls: InputImage::control_image(&map),
             readings: [0.0; roles::COUNT],
@@ -346,8 +349,14 @@ impl<T: CanTransport> Bridge<T> {
         match command {
             Command::Arm => self.arm_request = Some(true),
             Command::Disarm => self.arm_request = Some(false),
-            Command::SetCurrent { .. } => instructor.current = command.current(),
-            Command::ClearCurrent => instructor.current = None,
+            Command::SetCurrent { .. } | Command::ClearCurrent => {
+                self.ocean.set_current(command.current());
+                instructor.current = command.current();
+            }
+            Command::SetTurbulence { .. } | Command::ClearTurbulence => {
+                self.ocean.set_turbulence(command.turbulence());
+                instructor.turbulence = command.turbulence();
+            }
             Command::SetFailure { index } => instructor.failures |= 1 << index,
             Command::ClearFailure { index } => instructor.failures &= !(1 << index),
             Command::Normal | Command::Freeze | Command::Zero | Command::ConsoleMode => {
@@ -471,7 +480,10 @@ impl<T: CanTransport> Bridge<T> {
         let requests = self.inputs.controls(&self.map, &mut self.controls, self.sim.arm_switch());
         self.update_lifecycle(&staleness, down, requests);
         match self.lifecycle {
-            Lifecycle::Ready | Lifecycle::Armed => self.sim.step(&self.controls, self.dt_s),
+            Lifecycle::Ready | Lifecycle::Armed => {
+                self.controls.instructor.current = self.ocean.current_for_step(self.dt_s);
+                self.sim.step(&self.controls, self.dt_s)
+            }
             Lifecycle::Starting | Lifecycle::Fault(_) | Lifecycle::Parking => {}
         }
         self.update_outputs();

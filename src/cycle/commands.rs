@@ -1,11 +1,12 @@
 //! Commands to a running bridge from outside its buses (the instructor's station, a tool):
-//! arm and disarm, the runtime modes, the ocean current, failures. They arrive through a bounded
+//! arm and disarm, the runtime modes, the ocean current and its turbulence, failures. They arrive through a bounded
 //! box that the cycle drains at the start of each step without allocating or waiting, so a
 //! command takes effect at a cycle boundary, and a recording that logs the applied commands by
 //! cycle replays bit for bit.
 
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 
+use crate::dynamics::turbulence::TurbulenceSettings;
 use crate::dynamics::{Current, Mode};
 
 /// Commands the cycle applies in one step at most; the rest wait for the next.
@@ -16,6 +17,12 @@ pub const COMMAND_BOX_SIZE: usize = 64;
 
 /// Fastest current the instructor can set, m/s (about 19 kn).
 pub const MAX_CURRENT_M_S: f64 = 10.0;
+
+/// Strongest turbulence the instructor can set (σ of the horizontal gusts), m/s.
+pub const MAX_TURBULENCE_M_S: f64 = 2.0;
+
+/// The turbulence's correlation times the instructor can set, s.
+pub const TURBULENCE_TIME_SCALE_S: std::ops::RangeInclusive<f64> = 0.5..=3600.0;
 
 /// One command to the bridge.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -43,6 +50,18 @@ pub enum Command {
     },
     /// Give the current back to the console or the profile.
     ClearCurrent,
+    /// Blow turbulence over the current: seeded Gauss–Markov gusts of `intensity_m_s` (σ,
+    /// horizontal; half that vertically) with correlation time `time_scale_s`.
+    SetTurbulence {
+        /// σ of the horizontal gusts, m/s.
+        intensity_m_s: f64,
+        /// Their correlation time, s.
+        time_scale_s: f64,
+        /// The seed of the gust sequence.
+        seed: u64,
+    },
+    /// Calm the turbulence.
+    ClearTurbulence,
     /// Set failure `index` of the vehicle's list.
     SetFailure {
         /// Its index in the vehicle's failures.
@@ -115,12 +134,33 @@ impl Command {
                 }
                 Ok(())
             }
+            Command::SetTurbulence { intensity_m_s, time_scale_s, .. } => {
+                if !(intensity_m_s.is_finite() && (0.0..=MAX_TURBULENCE_M_S).contains(&intensity_m_s)) {
+                    let (what, range) = ("turbulence intensity m/s", "0..=2");
+                    return Err(CommandError::OutOfRange { what, value: intensity_m_s, range });
+                }
+                if !(time_scale_s.is_finite() && TURBULENCE_TIME_SCALE_S.contains(&time_scale_s)) {
+                    let (what, range) = ("turbulence time scale s", "0.5..=3600");
+                    return Err(CommandError::OutOfRange { what, value: time_scale_s, range });
+                }
+                Ok(())
+            }
             Command::SetFailure { index } | Command::ClearFailure { index }
                 if usize::from(index) >= failures.len().min(32) =>
             {
                 Err(CommandError::NoSuchFailure { index, known: failures })
             }
             _ => Ok(()),
+        }
+    }
+
+    /// The turbulence this command sets, if it sets one.
+    pub fn turbulence(&self) -> Option<TurbulenceSettings> {
+        match *self {
+            Command::SetTurbulence { intensity_m_s, time_scale_s, seed } => {
+                Some(TurbulenceSettings { intensity_m_s, time_scale_s, seed })
+            }
+            _ => None,
         }
     }
 

@@ -12,6 +12,7 @@
 pub mod bridge;
 pub mod commands;
 pub mod inputs;
+pub mod ocean;
 pub mod outputs;
 pub mod pacing;
 pub mod sources;

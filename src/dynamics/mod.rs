@@ -8,6 +8,7 @@ pub mod integrate;
 pub mod mode;
 pub mod model;
 pub mod rigid_body;
+pub mod turbulence;
 
 pub use cues::Cues;
 pub use integrate::Integrator;

@@ -47,6 +47,9 @@ pub struct Instructor {
     pub current: Option<Current>,
     /// Failures set, one bit per entry of [`VehicleModel::failures`].
     pub failures: u32,
+    /// The turbulence blowing over the current, if the instructor has set it (the gusts are
+    /// already in `current`).
+    pub turbulence: Option<super::turbulence::TurbulenceSettings>,
 }
 
 impl Instructor {
