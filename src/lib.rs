@@ -47,6 +47,7 @@ pub mod rov;
 pub mod scenario;
 pub mod sim;
 pub mod standard;
+pub mod station;
 pub mod text;
 pub mod transport;
 pub mod vehicle;

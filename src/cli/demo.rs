@@ -141,16 +141,25 @@ const STANDARD: Demo = Demo {
     lamps: &["lamp.ready_simulate", "lamp.armed", "lamp.zero_mode", "lamp.fault"],
 };
 
+/// How a demo session runs.
+pub(super) struct Session {
+    /// How long, s.
+    pub duration_s: f64,
+    /// The cycle rate (default: the console profile's, else 100 Hz).
+    pub rate_hz: Option<f64>,
+    /// The bus monitor instead of the panel lines.
+    pub monitor: bool,
+    /// Record into this directory.
+    pub record: Option<PathBuf>,
+    /// The instructor's station.
+    pub station: super::station::StationArgs,
+}
+
 /// Runs the demo of the vehicle profile at `vehicle` on its kind's shipped console (the SUB 300
-/// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS), or on
-/// `profile`.
-pub(super) fn run(
-    (profile, vehicle): (Option<&Path>, &Path),
-    duration_s: f64,
-    rate_hz: Option<f64>,
-    monitor: bool,
-    record: Option<PathBuf>,
-) -> Result<ExitCode> {
+/// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS and the
+/// standard-equations vehicles), or on `profile`.
+pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) -> Result<ExitCode> {
+    let Session { duration_s, rate_hz, monitor, record, station } = session;
     let model = registry::load(vehicle, Integrator::Rk4)?;
     let kind = model.kind();
     let demo = [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(&SUB300);
@@ -165,6 +174,7 @@ pub(super) fn run(
     let monitor_ports: Vec<Option<VirtualPort>> = buses.iter().map(|b| Some(b.attach())).collect();
     let names: Vec<String> = map.buses.iter().map(|b| b.name.clone()).collect();
     let rig = plan.start(bridge_ports, names, record.as_deref())?;
+    let station = station.start(rig.link(), &map)?;
     let stop = Arc::new(AtomicBool::new(false));
     let console = {
         let (map, stop) = (map.clone(), stop.clone());
@@ -178,10 +188,11 @@ pub(super) fn run(
     }
     let bridge = if monitor {
         super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)))?;
+        drop(station);
         rig.stop()?
     } else {
         drop(monitor_ports);
-        Watch { duration_s: Some(duration_s), show_status: false }.until_stopped(rig)?
+        Watch { duration_s: Some(duration_s), show_status: false }.until_stopped(rig, station)?
     };
     stop.store(true, Ordering::Relaxed);
     console.join().map_err(|_| anyhow::anyhow!("the demo rig panicked"))?;

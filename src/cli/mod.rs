@@ -15,6 +15,7 @@ mod replay;
 mod run;
 mod show;
 mod sim;
+mod station;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -65,6 +66,9 @@ enum Command {
         /// Record the session into this directory, as `run --record` does.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// The instructor's station.
+        #[command(flatten)]
+        station: station::StationArgs,
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
@@ -239,8 +243,9 @@ pub fn run() -> ExitCode {
         Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg }) => {
             motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
         }
-        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record } => {
-            demo::run((profile.as_deref(), &vehicle), duration_s, rate_hz, monitor, record)
+        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, station } => {
+            let session = demo::Session { duration_s, rate_hz, monitor, record, station };
+            demo::run((profile.as_deref(), &vehicle), session)
         }
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),

@@ -48,6 +48,9 @@ pub(super) struct RunOptions {
     /// Overruns in a row that fault the bridge.
     #[arg(long, default_value_t = 5)]
     pub overrun_fault_streak: u32,
+    /// The instructor's station.
+    #[command(flatten)]
+    pub station: super::station::StationArgs,
 }
 
 /// A shipped vehicle's profile by its name (`utnrs`, `sub300`, `bluerov2`, `npsauv`), or the path given.
@@ -72,9 +75,11 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
         transports.push(Reconnecting::new(spec.clone(), transport));
     }
     let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
+    let map = plan.map.clone();
     let rig = plan.start(transports, names, options.record.as_deref())?;
+    let station = options.station.start(rig.link(), &map)?;
     let watch = Watch { duration_s: options.duration_s, show_status: true };
-    let bridge = watch.until_stopped(rig)?;
+    let bridge = watch.until_stopped(rig, station)?;
     print_summary(&bridge);
     Ok(ExitCode::SUCCESS)
 }
@@ -122,9 +127,17 @@ pub(super) struct Watch {
 }
 
 impl Watch {
-    /// Watches `rig` until it should stop, then stops it (parking first); returns the bridge.
-    pub fn until_stopped<T: CanTransport>(self, rig: RigHandle<T>) -> Result<Bridge<T>> {
+    /// Watches `rig` until it should stop, then stops its station (if any) and the rig
+    /// (parking first); returns the bridge.
+    pub fn until_stopped<T: CanTransport>(
+        self,
+        rig: RigHandle<T>,
+        station: Option<hilbridge::station::Station>,
+    ) -> Result<Bridge<T>> {
         self.wait(&rig)?;
+        if let Some(station) = station {
+            station.stop();
+        }
         Ok(rig.stop()?)
     }
 

@@ -115,6 +115,7 @@ impl Compiler<'_> {
             description: header.description,
             source: self.source.file.to_owned(),
             rate_hz,
+            station_may_arm: header.station_may_arm,
             buses,
             messages: Vec::new(),
             signals: Vec::new(),

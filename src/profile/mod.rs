@@ -37,6 +37,8 @@ pub struct ChannelMap {
     pub source: String,
     /// The cycle rate it asks for.
     pub rate_hz: Option<f64>,
+    /// The instructor's station may arm and disarm the outputs.
+    pub station_may_arm: bool,
     /// Logical buses; a message's `bus` indexes this.
     pub buses: Vec<Bus>,
     /// Messages in file order; a signal's `message` indexes this.

@@ -139,6 +139,9 @@ pub struct RawHeader {
     pub description: String,
     /// The cycle rate the rig is meant to run at.
     pub rate_hz: Option<Spanned<f64>>,
+    /// The instructor's station may arm and disarm the outputs.
+    #[serde(default)]
+    pub station_may_arm: bool,
 }
 
 /// `[[bus]]`.

@@ -85,17 +85,31 @@ impl std::fmt::Display for RigError {
 impl std::error::Error for RigError {}
 
 /// A running rig: the cycle thread at its absolute deadlines, the recorders, and what the cold
-/// side may see and do.
+/// side may see and do (its [`RigLink`]).
 #[derive(Debug)]
 pub struct RigHandle<T: CanTransport> {
     stop: Arc<AtomicBool>,
-    stats: Arc<LiveStats>,
-    snapshot: Arc<Mutex<Snapshot>>,
-    commands: CommandSender,
-    info: RigInfo,
     cycle: JoinHandle<Bridge<T>>,
+    link: RigLink,
+}
+
+/// What a front end (the instructor's station, a DIS gateway) holds of a running rig: the
+/// snapshot to read, the command box to change it through, the statistics, and the recorder
+/// to start and stop. Cloneable and `Send`; holding one never delays a cycle.
+#[derive(Clone, Debug)]
+pub struct RigLink {
+    snapshot: Arc<Mutex<Snapshot>>,
+    info: Arc<RigInfo>,
+    commands: CommandSender,
+    stats: Arc<LiveStats>,
+    recorder: Arc<Mutex<RecorderSlot>>,
+}
+
+/// The recording a rig makes now, if any, and how to hand the cycle its recorders.
+#[derive(Debug)]
+struct RecorderSlot {
     recording: Option<Recording>,
-    recorders: SyncSender<RecorderControl>,
+    control: SyncSender<RecorderControl>,
     header: SessionHeader,
 }
 
@@ -177,10 +191,12 @@ fn start<T: CanTransport + Send + 'static>(
             })
             .map_err(|error| RigError::Io { what: "cannot start the cycle thread".into(), error })?
     };
-    Ok(RigHandle { stop, stats, snapshot, commands, info, cycle, recording, recorders, header })
+    let recorder = Arc::new(Mutex::new(RecorderSlot { recording, control: recorders, header }));
+    let link = RigLink { snapshot, info: Arc::new(info), commands, stats, recorder };
+    Ok(RigHandle { stop, cycle, link })
 }
 
-impl<T: CanTransport> RigHandle<T> {
+impl RigLink {
     /// The rig as it stood at its last published cycle.
     pub fn snapshot(&self) -> Snapshot {
         self.snapshot.lock().map_or_else(|poisoned| poisoned.into_inner().clone(), |s| s.clone())
@@ -201,42 +217,90 @@ impl<T: CanTransport> RigHandle<T> {
         &self.stats
     }
 
-    /// False once the cycle thread has ended (it only ends on [`RigHandle::stop`], or a panic).
-    pub fn is_running(&self) -> bool {
-        !self.cycle.is_finished()
+    fn slot(&self) -> std::sync::MutexGuard<'_, RecorderSlot> {
+        self.recorder.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
     /// Starts recording the running session into `dir` (which must not hold a recording) from
     /// the next cycle on: `bus.log`, `cycles.bin` and `commands.log` as at the start, the header
     /// saying after which cycle it began (such a recording plots and plays onto a bus; only one
     /// made from the session's start replays).
-    pub fn start_recording(&mut self, dir: &Path) -> Result<(), RigError> {
-        if self.recording.is_some() {
+    pub fn start_recording(&self, dir: &Path) -> Result<(), RigError> {
+        let first_tick = self.snapshot().report.tick.max(1);
+        let mut slot = self.slot();
+        if slot.recording.is_some() {
             return Err(RigError::Recording("the rig is recording already (hint: stop_recording first)"));
         }
-        let first_tick = self.snapshot().report.tick.max(1);
-        let header = SessionHeader { first_tick, ..self.header.clone() };
+        let header = SessionHeader { first_tick, ..slot.header.clone() };
         let (recording, ends) = recording::start(dir, &header)?;
-        self.recorders
+        slot.control
             .send(RecorderControl::Attach(Box::new(ends)))
             .map_err(|_| RigError::Recording("the cycle thread has ended"))?;
-        self.recording = Some(recording);
+        slot.recording = Some(recording);
         Ok(())
     }
 
     /// Stops recording: the cycle lets go of the recorders between two cycles, and they write
     /// out what they hold.
-    pub fn stop_recording(&mut self) -> Result<(), RigError> {
-        let recording = self.recording.take().ok_or(RigError::Recording("the rig is not recording"))?;
-        self.recorders
+    pub fn stop_recording(&self) -> Result<(), RigError> {
+        let mut slot = self.slot();
+        let recording = slot.recording.take().ok_or(RigError::Recording("the rig is not recording"))?;
+        slot.control
             .send(RecorderControl::Detach)
             .map_err(|_| RigError::Recording("the cycle thread has ended"))?;
         recording.finish()
     }
 
+    /// Where the rig records now, if it does.
+    pub fn recording_dir(&self) -> Option<PathBuf> {
+        self.slot().recording.as_ref().map(|r| r.dir().to_path_buf())
+    }
+}
+
+impl<T: CanTransport> RigHandle<T> {
+    /// What a front end holds of this rig.
+    pub fn link(&self) -> RigLink {
+        self.link.clone()
+    }
+
+    /// The rig as it stood at its last published cycle.
+    pub fn snapshot(&self) -> Snapshot {
+        self.link.snapshot()
+    }
+
+    /// What names the snapshot's entries.
+    pub fn info(&self) -> &RigInfo {
+        self.link.info()
+    }
+
+    /// The command box's sending end (cloneable; checks every command, never blocks).
+    pub fn commands(&self) -> CommandSender {
+        self.link.commands()
+    }
+
+    /// The cycle-time and wake-up statistics.
+    pub fn stats(&self) -> &LiveStats {
+        self.link.stats()
+    }
+
+    /// False once the cycle thread has ended (it only ends on [`RigHandle::stop`], or a panic).
+    pub fn is_running(&self) -> bool {
+        !self.cycle.is_finished()
+    }
+
+    /// Starts recording into `dir` from the next cycle on ([`RigLink::start_recording`]).
+    pub fn start_recording(&mut self, dir: &Path) -> Result<(), RigError> {
+        self.link.start_recording(dir)
+    }
+
+    /// Stops recording ([`RigLink::stop_recording`]).
+    pub fn stop_recording(&mut self) -> Result<(), RigError> {
+        self.link.stop_recording()
+    }
+
     /// True while the rig records.
     pub fn is_recording(&self) -> bool {
-        self.recording.is_some()
+        self.link.recording_dir().is_some()
     }
 
     /// Stops the rig as SIGINT and SIGTERM do: every output ramps to neutral and the motion base
@@ -248,7 +312,7 @@ impl<T: CanTransport> RigHandle<T> {
         bridge.close_command_box();
         bridge.close_tap();
         bridge.close_cycle_recorder();
-        if let Some(recording) = self.recording {
+        if let Some(recording) = self.link.slot().recording.take() {
             recording.finish()?;
         }
         Ok(bridge)

@@ -93,6 +93,11 @@ pub(super) fn start(dir: &Path, header: &SessionHeader) -> Result<(Recording, Re
 }
 
 impl Recording {
+    /// The directory it writes into.
+    pub(super) fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     /// Waits for every recorder to write out what it was handed (the bridge's taps must be
     /// closed first, which ends their input).
     pub(super) fn finish(self) -> Result<(), RigError> {

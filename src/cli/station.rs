@@ -1,0 +1,51 @@
+//! `--station ADDR:PORT` on `run` and `demo`: the instructor's station served from the bridge
+//! process ([`hilbridge::station`]), its token read from a file or made and printed.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+
+use hilbridge::profile::ChannelMap;
+use hilbridge::rig::RigLink;
+use hilbridge::station::{Station, StationConfig, access};
+
+/// The station's options.
+#[derive(Debug, Clone, clap::Args)]
+pub(super) struct StationArgs {
+    /// Serve the instructor's station on ADDR:PORT (e.g. 127.0.0.1:8080; any other address than
+    /// loopback needs a token).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub station: Option<SocketAddr>,
+    /// The station's token, the first line of this file (default: made at start and printed;
+    /// bound to loopback, no token unless this is given).
+    #[arg(long, value_name = "FILE", requires = "station")]
+    pub station_token_file: Option<PathBuf>,
+    /// Where the station's recordings go, a folder each.
+    #[arg(long, value_name = "DIR", default_value = "recordings", requires = "station")]
+    pub station_recordings: PathBuf,
+}
+
+impl StationArgs {
+    /// Starts the station on `link` if `--station` asks for one, and prints where it is.
+    pub fn start(&self, link: RigLink, map: &ChannelMap) -> Result<Option<Station>> {
+        let Some(bind) = self.station else { return Ok(None) };
+        let token = match &self.station_token_file {
+            Some(file) => Some(
+                access::token_from_file(file)
+                    .with_context(|| format!("cannot read the station token from {}", file.display()))?,
+            ),
+            None if bind.ip().is_loopback() => None,
+            None => Some(access::new_token().context("cannot make a station token")?),
+        };
+        let config =
+            StationConfig { bind, token: token.clone(), recordings: self.station_recordings.clone() };
+        let station = Station::start(link, map, config)?;
+        let address = station.address();
+        match token {
+            Some(token) => eprintln!("instructor station: http://{address}/?token={token}"),
+            None => eprintln!("instructor station: http://{address}/"),
+        }
+        Ok(Some(station))
+    }
+}

@@ -1,0 +1,248 @@
+// The instructor station's page: builds its gauges from GET /api/channels (ranges, units,
+// markings), follows the rig over the /api/live WebSocket, and sends every command through
+// POST /api/command. It keeps no state of the rig's own: what it shows is the last snapshot.
+"use strict";
+
+const token = new URLSearchParams(location.search).get("token");
+const withToken = (path) => (token ? `${path}${path.includes("?") ? "&" : "?"}token=${encodeURIComponent(token)}` : path);
+const $ = (id) => document.getElementById(id);
+const SVG = "http://www.w3.org/2000/svg";
+const CHART_SECONDS = 60;
+const CHART_COLOURS = ["#ffb020", "#36c46f", "#4da6ff", "#ff4d4d", "#c77dff", "#00d1c1", "#f5f5f5", "#ff8fab"];
+let channels = null;
+const history = [];
+
+function say(text) {
+  $("message").textContent = text;
+}
+
+async function post(path, body) {
+  const response = await fetch(withToken(path), {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify(body),
+  });
+  const reply = await response.json().catch(() => ({}));
+  say(response.ok ? `${body.command || body.action}: done` : `refused: ${reply.error || response.status}`);
+  return response.ok;
+}
+
+function element(tag, attributes = {}, parent = null) {
+  const node = document.createElementNS(SVG, tag);
+  for (const [key, value] of Object.entries(attributes)) node.setAttribute(key, value);
+  if (parent) parent.appendChild(node);
+  return node;
+}
+
+function niceStep(span) {
+  const raw = span / 6;
+  const power = 10 ** Math.floor(Math.log10(raw));
+  return [1, 2, 2.5, 5, 10].map((m) => m * power).find((s) => s >= raw) || raw;
+}
+
+function format(value) {
+  if (!Number.isFinite(value)) return "—";
+  const magnitude = Math.abs(value);
+  return magnitude >= 100 ? value.toFixed(0) : magnitude >= 10 ? value.toFixed(1) : value.toFixed(2);
+}
+
+// A 270° dial from low to high with major ticks and labels, its needle, and the value as text.
+function gauge(dial, index) {
+  const box = document.createElement("div");
+  box.className = "gauge";
+  box.dataset.quantity = dial.quantity;
+  const svg = element("svg", { viewBox: "0 0 150 130", role: "img", "aria-label": dial.quantity });
+  const [cx, cy, r] = [75, 72, 56];
+  const angle = (v) => (-225 + (270 * (v - dial.low)) / (dial.high - dial.low)) * (Math.PI / 180);
+  const at = (v, radius) => [cx + radius * Math.cos(angle(v)), cy + radius * Math.sin(angle(v))];
+  const [x0, y0] = at(dial.low, r);
+  const [x1, y1] = at(dial.high, r);
+  element("path", { d: `M ${x0} ${y0} A ${r} ${r} 0 1 1 ${x1} ${y1}`, fill: "none", stroke: "#40505f", "stroke-width": 4 }, svg);
+  const step = niceStep(dial.high - dial.low);
+  for (let v = Math.ceil(dial.low / step) * step; v <= dial.high + step * 1e-9; v += step) {
+    const [ax, ay] = at(v, r - 2);
+    const [bx, by] = at(v, r - 9);
+    element("line", { x1: ax, y1: ay, x2: bx, y2: by, stroke: "#9fb0bf", "stroke-width": 1.5 }, svg);
+    const [lx, ly] = at(v, r - 19);
+    const label = element("text", { x: lx, y: ly + 3, "text-anchor": "middle", "font-size": 8, fill: "#9fb0bf" }, svg);
+    label.textContent = format(v);
+  }
+  const needle = element("line", { x1: cx, y1: cy, x2: cx, y2: cy - r + 12, stroke: "#ffb020", "stroke-width": 3, "stroke-linecap": "round" }, svg);
+  element("circle", { cx, cy, r: 4, fill: "#ffb020" }, svg);
+  const text = element("text", { x: cx, y: cy + 34, "text-anchor": "middle", "font-size": 14, fill: "#d8e2ea" }, svg);
+  const unit = element("text", { x: cx, y: cy + 46, "text-anchor": "middle", "font-size": 9, fill: "#7f8e9b" }, svg);
+  unit.textContent = dial.unit;
+  box.appendChild(svg);
+  const label = document.createElement("div");
+  label.className = "label";
+  label.textContent = dial.quantity.replace(/^[a-z]+\./, "").replaceAll("_", " ");
+  label.title = dial.description;
+  box.appendChild(label);
+  box.update = (value) => {
+    const clamped = Math.min(dial.high, Math.max(dial.low, value));
+    needle.setAttribute("transform", `rotate(${(angle(clamped) * 180) / Math.PI + 90} ${cx} ${cy})`);
+    text.textContent = format(value);
+    box.dataset.value = String(value);
+  };
+  box.index = index;
+  return box;
+}
+
+function field(dial, index) {
+  const box = document.createElement("div");
+  box.className = "field";
+  box.dataset.quantity = dial.quantity;
+  box.title = dial.description;
+  const counts = dial.unit === "count" || dial.unit === "code";
+  box.update = (value) => {
+    box.textContent = `${dial.quantity.replace(/^status\./, "").replaceAll("_", " ")}: ${counts ? value.toFixed(0) : format(value)}${counts ? "" : ` ${dial.unit}`}`;
+    box.dataset.value = String(value);
+  };
+  box.index = index;
+  return box;
+}
+
+function build(c) {
+  channels = c;
+  $("vehicle").textContent = `${c.vehicle_kind} · ${c.profile} · ${c.rate_hz} Hz`;
+  const gauges = $("gauges");
+  c.outputs.forEach((dial, i) => gauges.appendChild(dial.quantity.startsWith("status.") ? field(dial, i) : gauge(dial, i)));
+  c.lamps.forEach((lamp) => {
+    const box = document.createElement("span");
+    box.className = "lampbox";
+    box.innerHTML = `<span class="lamp" data-lamp="${lamp.quantity}"></span>${lamp.quantity.replace(/^[a-z]+\./, "").replaceAll("_", " ")}`;
+    box.title = lamp.description;
+    $("lamps").appendChild(box);
+  });
+  c.axes.forEach((axis) => {
+    const row = document.createElement("div");
+    row.className = "axis";
+    const zero = (100 * (axis.neutral - axis.low)) / (axis.high - axis.low);
+    row.innerHTML = `<span>${axis.quantity} (${axis.unit})</span><span class="bar"><span class="zero" style="left:${zero}%"></span><span class="fill"></span></span><span class="value"></span>`;
+    row.update = (value) => {
+      row.querySelector(".fill").style.left = `${(100 * (value - axis.low)) / (axis.high - axis.low)}%`;
+      row.querySelector(".value").textContent = `${format(value)} / ±${format(Math.max(Math.abs(axis.low), Math.abs(axis.high)))}`;
+    };
+    $("axes").appendChild(row);
+  });
+  c.failures.forEach((name, index) => {
+    const button = document.createElement("button");
+    button.textContent = `fail ${name.replaceAll("_", " ")}`;
+    button.dataset.failure = index;
+    button.id = `fail-${name}`;
+    button.onclick = () => post("/api/command", { command: button.classList.contains("active") ? "clear_failure" : "set_failure", index });
+    $("failures").appendChild(button);
+  });
+  c.readings.forEach((reading, index) => {
+    const option = document.createElement("option");
+    option.value = index;
+    option.textContent = `${reading.quantity} (${reading.unit})`;
+    option.selected = index < 4;
+    $("chart-channels").appendChild(option);
+  });
+  const rov = c.vehicle_kind === "sub300" || c.vehicle_kind === "bluerov2";
+  if (rov) {
+    $("normal").textContent = "Run";
+    $("freeze").textContent = "Hold";
+    $("zero").textContent = "Initial condition";
+  }
+  for (const id of ["arm", "disarm"]) {
+    $(id).disabled = !c.station_may_arm;
+    $(id).title = c.station_may_arm ? "" : "this rig's profile does not let the station arm";
+  }
+}
+
+function show(live) {
+  $("lifecycle").textContent = live.lifecycle;
+  $("lifecycle").className = `badge ${live.lifecycle}`;
+  $("mode").textContent = `mode ${live.mode}${live.instructor_mode ? " (instructor)" : ""}`;
+  $("ready").classList.toggle("on", live.ready_simulate);
+  $("recording").hidden = !live.recording;
+  $("fault").hidden = !live.fault;
+  $("fault").textContent = live.fault ? `FAULT ${live.error_code}: ${live.fault} — re-arm to recover` : "";
+  for (const box of $("gauges").children) box.update(live.outputs[box.index]);
+  document.querySelectorAll("[data-lamp]").forEach((lamp, i) => lamp.classList.toggle("on", live.lamps[i]));
+  [...$("axes").children].forEach((row, i) => row.update(live.axes[i]));
+  for (const id of ["normal", "freeze", "zero"]) $(id).classList.toggle("active", live.instructor_mode === id);
+  document.querySelectorAll("[data-failure]").forEach((b) => b.classList.toggle("active", live.failures.includes(Number(b.dataset.failure))));
+  const current = live.current ? `current ${format(live.current.speed_m_s)} m/s towards ${format(live.current.towards_deg)}°` : "no instructor current";
+  const turbulence = live.turbulence ? `, turbulence σ ${live.turbulence[0]} m/s over ${live.turbulence[1]} s` : "";
+  $("ocean-now").textContent = current + turbulence;
+  const rows = [
+    ["cycle time p99 / max", `${live.cycle_p99_us} / ${live.cycle_max_us} µs`],
+    ["overruns · faults", `${live.overruns} · ${live.faults}`],
+    ["commands applied · refused", `${live.commands[0]} · ${live.commands[1]}`],
+    ["simulated time", `${format(live.time_s)} s (cycle ${live.tick})`],
+    ...live.buses.map((b, i) => [`bus ${channels.buses[i]} (${b.state})`, `rx ${b.rx} · tx ${b.tx} · errors ${b.errors} · dropped ${b.dropped}`]),
+  ];
+  if (live.missing.length) rows.push(["waiting for", live.missing.join(", ")]);
+  $("health").innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join("");
+  chart(live);
+}
+
+function chart(live) {
+  history.push([live.time_s, live.readings]);
+  while (history.length && history[0][0] < live.time_s - CHART_SECONDS) history.shift();
+  const picked = [...$("chart-channels").selectedOptions].slice(0, 8).map((o) => Number(o.value));
+  const svg = $("chart");
+  svg.replaceChildren();
+  const legend = [];
+  picked.forEach((channel, k) => {
+    const values = history.map(([, r]) => r[channel]);
+    let [low, high] = [Math.min(...values), Math.max(...values)];
+    if (high - low < 1e-9) [low, high] = [low - 1, high + 1];
+    const band = 240 / picked.length;
+    const points = history
+      .map(([t, r]) => `${(800 * (t - live.time_s + CHART_SECONDS)) / CHART_SECONDS},${band * (k + 1) - 4 - ((band - 8) * (r[channel] - low)) / (high - low)}`)
+      .join(" ");
+    element("polyline", { points, fill: "none", stroke: CHART_COLOURS[k], "stroke-width": 1.5 }, svg);
+    const reading = channels.readings[channel];
+    legend.push(`<span style="color:${CHART_COLOURS[k]}">${reading.quantity} ${format(values[values.length - 1])} ${reading.unit}</span>`);
+  });
+  $("chart-legend").innerHTML = legend.join("");
+}
+
+function connect() {
+  const socket = new WebSocket(withToken(`ws://${location.host}/api/live`));
+  socket.onmessage = (event) => show(JSON.parse(event.data));
+  socket.onclose = () => {
+    $("lifecycle").textContent = "disconnected";
+    setTimeout(connect, 1000);
+  };
+}
+
+function wire() {
+  document.querySelectorAll("[data-command]").forEach((button) => {
+    button.onclick = () => post("/api/command", { command: button.dataset.command });
+  });
+  for (const id of ["arm", "disarm"]) {
+    $(id).onclick = () => {
+      if (confirm($(id).dataset.confirm)) post("/api/command", { command: id });
+    };
+  }
+  $("set-current").onclick = () =>
+    post("/api/command", { command: "set_current", speed_m_s: Number($("current-speed").value), towards_deg: Number($("current-towards").value) });
+  $("set-turbulence").onclick = () =>
+    post("/api/command", {
+      command: "set_turbulence",
+      intensity_m_s: Number($("turbulence-intensity").value),
+      time_scale_s: Number($("turbulence-time").value),
+      seed: Number($("turbulence-seed").value),
+    });
+  $("record-start").onclick = () => post("/api/recording", { action: "start" });
+  $("record-stop").onclick = () => post("/api/recording", { action: "stop" });
+}
+
+async function start() {
+  wire();
+  const response = await fetch(withToken("/api/channels"));
+  if (!response.ok) {
+    say(`the station refused: ${(await response.json().catch(() => ({}))).error || response.status}`);
+    $("lifecycle").textContent = "refused";
+    return;
+  }
+  build(await response.json());
+  connect();
+}
+
+start();

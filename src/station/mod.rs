@@ -1,0 +1,143 @@
+//! The instructor's station in the browser (seed 000's instructor station: modes, the ocean,
+//! emergencies): an HTTP server in the bridge process that serves one page (embedded in the
+//! binary, no CDN, no build step), a JSON API the page itself uses, and a WebSocket that pushes
+//! the rig's snapshot at [`LIVE_HZ`]. It attaches to the rig through its [`RigLink`] only: what
+//! it shows is the snapshot (never the bus read a second time), what it changes goes through
+//! the command box and the recorder. It runs on a thread and runtime of its own, so a slow or
+//! vanished browser never delays a cycle, and a station that disconnects changes nothing.
+//!
+//! - `GET /` the page; `GET /station.js`, `/station.css` its parts.
+//! - `GET /api/channels` the session's dials, axes, lamps, readings, failures ([`view::Channels`]).
+//! - `GET /api/snapshot` a moment of the rig ([`view::LiveView`]); `GET /api/live` the same over
+//!   a WebSocket, at [`LIVE_HZ`].
+//! - `POST /api/command` one [`crate::cycle::Command`] as JSON (`{"command": "freeze"}`,
+//!   `{"command": "set_current", "speed_m_s": 0.5, "towards_deg": 90}`); arm and disarm only where
+//!   the profile sets `station_may_arm`.
+//! - `POST /api/recording` `{"action": "start"}` or `{"action": "stop"}`: a recording of the
+//!   session into the station's recordings folder.
+//!
+//! Access ([`access`]): bound to a loopback address the station is open to this machine; bound
+//! to any other it needs a token (`Authorization: Bearer TOKEN`, or `?token=TOKEN` where a
+//! browser cannot set a header, as on the WebSocket), given on the command line or made at
+//! start and printed. A request whose `Origin` is not the station's own is refused, and commands
+//! are rate-limited.
+
+pub mod access;
+pub mod api;
+pub mod view;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::thread::JoinHandle;
+
+use tokio::sync::oneshot;
+
+use crate::profile::ChannelMap;
+use crate::rig::RigLink;
+
+/// Snapshots pushed per second over the WebSocket.
+pub const LIVE_HZ: f64 = 20.0;
+
+/// How a station is served.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StationConfig {
+    /// Where it listens.
+    pub bind: SocketAddr,
+    /// The token every request must carry (required when `bind` is not loopback).
+    pub token: Option<String>,
+    /// Where the station's recordings go, one folder each.
+    pub recordings: PathBuf,
+}
+
+/// A station that cannot start.
+#[derive(Debug)]
+pub enum StationError {
+    /// The address cannot be bound.
+    Bind {
+        /// The address.
+        bind: SocketAddr,
+        /// Why.
+        error: std::io::Error,
+    },
+    /// A non-loopback address without a token.
+    NoToken(SocketAddr),
+    /// Its thread or runtime cannot start.
+    Start(std::io::Error),
+}
+
+impl std::fmt::Display for StationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StationError::Bind { bind, error } => {
+                write!(
+                    f,
+                    "cannot serve the station on {bind}: {error} (hint: another port, or a free address)"
+                )
+            }
+            StationError::NoToken(bind) => write!(
+                f,
+                "the station on {bind} would be open to the network without a token (hint: --station-token-file FILE, or bind 127.0.0.1)"
+            ),
+            StationError::Start(error) => write!(f, "cannot start the station: {error}"),
+        }
+    }
+}
+
+impl std::error::Error for StationError {}
+
+/// A running station.
+#[derive(Debug)]
+pub struct Station {
+    address: SocketAddr,
+    shutdown: Option<oneshot::Sender<()>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Station {
+    /// Serves the station of the rig behind `link` (whose channel map is `map`).
+    pub fn start(link: RigLink, map: &ChannelMap, config: StationConfig) -> Result<Station, StationError> {
+        if !config.bind.ip().is_loopback() && config.token.is_none() {
+            return Err(StationError::NoToken(config.bind));
+        }
+        let listener = std::net::TcpListener::bind(config.bind)
+            .map_err(|error| StationError::Bind { bind: config.bind, error })?;
+        listener.set_nonblocking(true).map_err(StationError::Start)?;
+        let address = listener.local_addr().map_err(StationError::Start)?;
+        let state = api::State::new(link, map, &config, address);
+        let (shutdown, stopped) = oneshot::channel();
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(StationError::Start)?;
+        let thread = std::thread::Builder::new()
+            .name("hilbridge-station".into())
+            .spawn(move || runtime.block_on(api::serve(listener, state, stopped)))
+            .map_err(StationError::Start)?;
+        Ok(Station { address, shutdown: Some(shutdown), thread: Some(thread) })
+    }
+
+    /// The address it listens on (the port filled in when 0 was asked for).
+    pub fn address(&self) -> SocketAddr {
+        self.address
+    }
+
+    /// Stops serving: open connections are closed.
+    pub fn stop(mut self) {
+        self.halt();
+    }
+
+    fn halt(&mut self) {
+        if let Some(shutdown) = self.shutdown.take() {
+            let _ = shutdown.send(());
+        }
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+impl Drop for Station {
+    fn drop(&mut self) {
+        self.halt();
+    }
+}

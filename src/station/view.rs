@@ -1,0 +1,292 @@
+//! What the station's HTTP API and WebSocket say, as JSON: the session's channels with their
+//! units, ranges and markings ([`Channels`], fixed for the session), and a moment of the rig
+//! ([`LiveView`], from its snapshot). Both are built on the cold side from what the rig
+//! publishes; nothing here reads a bus.
+
+use serde::Serialize;
+
+use crate::cycle::bridge::FaultCause;
+use crate::cycle::pacing::LiveStats;
+use crate::cycle::{Lifecycle, commands::Command};
+use crate::dynamics::Mode;
+use crate::profile::ChannelMap;
+use crate::rig::{RigInfo, Snapshot};
+use crate::roles::RoleId;
+use crate::transport::BusState;
+
+/// One dial, status field or motion axis the channel map sends.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Dial {
+    /// The quantity, e.g. `instrument.depth`.
+    pub quantity: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// What it shows.
+    pub description: &'static str,
+    /// The low end of its scale, engineering units.
+    pub low: f64,
+    /// The high end.
+    pub high: f64,
+    /// What it reads while inactive.
+    pub neutral: f64,
+}
+
+/// One lamp or indicator.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Lamp {
+    /// The quantity, e.g. `lamp.ready_simulate`.
+    pub quantity: &'static str,
+    /// What it shows.
+    pub description: &'static str,
+}
+
+/// A vehicle reading (what the strip chart can plot).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Reading {
+    /// The quantity.
+    pub quantity: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// What it is.
+    pub description: &'static str,
+}
+
+/// Everything the station shows, named once for the session (`GET /api/channels`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Channels {
+    /// The channel map's name.
+    pub profile: String,
+    /// The vehicle's kind.
+    pub vehicle_kind: &'static str,
+    /// Cycles per second.
+    pub rate_hz: f64,
+    /// The profile lets the station arm and disarm.
+    pub station_may_arm: bool,
+    /// The instructor failures the vehicle knows, by index.
+    pub failures: &'static [&'static str],
+    /// The `[[output]]` dials and status fields, in the order of [`LiveView::outputs`].
+    pub outputs: Vec<Dial>,
+    /// The `[[motion_axis]]` axes with their range, in the order of [`LiveView::axes`].
+    pub axes: Vec<Dial>,
+    /// The `[[lamp]]` lamps, in the order of [`LiveView::lamps`].
+    pub lamps: Vec<Lamp>,
+    /// The vehicle's readings, in the order of [`LiveView::readings`].
+    pub readings: Vec<Reading>,
+    /// The logical buses, in the order of [`LiveView::buses`].
+    pub buses: Vec<String>,
+}
+
+fn dial(quantity: RoleId, scale: (f64, f64), neutral: f64) -> Dial {
+    let spec = quantity.spec();
+    Dial {
+        quantity: spec.name,
+        unit: spec.unit,
+        description: spec.description,
+        low: scale.0,
+        high: scale.1,
+        neutral,
+    }
+}
+
+impl Channels {
+    /// The channels of a session over `map` (whose rig's names are `info`).
+    pub fn of(map: &ChannelMap, info: &RigInfo) -> Channels {
+        let outputs =
+            map.outputs.iter().map(|o| dial(o.quantity, o.scaling.curve.x_range(), o.neutral)).collect();
+        let axes = map.axes.iter().map(|a| dial(a.quantity, a.scaling.curve.x_range(), a.neutral)).collect();
+        let lamps = map
+            .lamps
+            .iter()
+            .map(|l| Lamp { quantity: l.quantity.spec().name, description: l.quantity.spec().description })
+            .collect();
+        let readings = info
+            .quantities
+            .iter()
+            .map(|q| Reading {
+                quantity: q.spec().name,
+                unit: q.spec().unit,
+                description: q.spec().description,
+            })
+            .collect();
+        Channels {
+            profile: map.name.clone(),
+            vehicle_kind: info.vehicle_kind,
+            rate_hz: info.rate_hz,
+            station_may_arm: map.station_may_arm,
+            failures: info.failures,
+            outputs,
+            axes,
+            lamps,
+            readings,
+            buses: info.buses.clone(),
+        }
+    }
+}
+
+/// A bus's health as the station shows it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BusView {
+    /// `active`, `passive`, `bus_off` or `down`.
+    pub state: &'static str,
+    /// Frames received.
+    pub rx: u64,
+    /// Frames sent.
+    pub tx: u64,
+    /// Error frames.
+    pub errors: u64,
+    /// Frames dropped either way.
+    pub dropped: u64,
+}
+
+/// The ocean current the instructor has set.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CurrentView {
+    /// Speed, m/s (with the gusts, when turbulence blows).
+    pub speed_m_s: f64,
+    /// The direction it sets towards, degrees true.
+    pub towards_deg: f64,
+}
+
+/// A moment of the rig (`GET /api/snapshot`, and each WebSocket message).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LiveView {
+    /// The cycle counter.
+    pub tick: u64,
+    /// Simulated time, s (cycles over the rate).
+    pub time_s: f64,
+    /// `starting`, `ready`, `armed`, `fault` or `parking`.
+    pub lifecycle: &'static str,
+    /// `normal`, `freeze` or `zero`.
+    pub mode: &'static str,
+    /// The fault's status code (0 none).
+    pub error_code: u8,
+    /// The fault's reason in words, if the rig is in its fault state.
+    pub fault: Option<String>,
+    /// READY SIMULATE: simulating in real time.
+    pub ready_simulate: bool,
+    /// The messages START still waits for.
+    pub missing: Vec<String>,
+    /// Every `[[output]]` as sent now.
+    pub outputs: Vec<f64>,
+    /// Every `[[motion_axis]]` as sent now.
+    pub axes: Vec<f64>,
+    /// Every `[[lamp]]`.
+    pub lamps: Vec<bool>,
+    /// Every vehicle reading.
+    pub readings: Vec<f64>,
+    /// Each bus's health.
+    pub buses: Vec<BusView>,
+    /// Cycle time p99, µs.
+    pub cycle_p99_us: u128,
+    /// Cycle time, the longest, µs.
+    pub cycle_max_us: u128,
+    /// Overruns since start.
+    pub overruns: u64,
+    /// Faults since start.
+    pub faults: u64,
+    /// Commands applied and refused since start.
+    pub commands: [u64; 2],
+    /// The instructor's mode (`None`: the console's).
+    pub instructor_mode: Option<&'static str>,
+    /// The instructor's current.
+    pub current: Option<CurrentView>,
+    /// The turbulence blowing: σ m/s, time scale s.
+    pub turbulence: Option<[f64; 2]>,
+    /// The instructor failures set, by index.
+    pub failures: Vec<usize>,
+    /// Where the rig records now.
+    pub recording: Option<String>,
+}
+
+fn mode_name(mode: Mode) -> &'static str {
+    match mode {
+        Mode::Normal => "normal",
+        Mode::Freeze => "freeze",
+        Mode::Zero => "zero",
+    }
+}
+
+fn lifecycle_name(lifecycle: Lifecycle) -> &'static str {
+    match lifecycle {
+        Lifecycle::Starting => "starting",
+        Lifecycle::Ready => "ready",
+        Lifecycle::Armed => "armed",
+        Lifecycle::Fault(_) => "fault",
+        Lifecycle::Parking => "parking",
+    }
+}
+
+/// A fault's reason in the instructor's words.
+pub fn fault_reason(cause: FaultCause, info: &RigInfo) -> String {
+    let message = |m: usize| info.messages.get(m).map_or("?", String::as_str).to_owned();
+    let bus = |b: usize| info.buses.get(b).map_or("?", String::as_str).to_owned();
+    match cause {
+        FaultCause::StaleInput(m) => format!("critical input {} went silent", message(m)),
+        FaultCause::BusOff(b) => format!("bus {} went bus-off", bus(b)),
+        FaultCause::BusDown(b) => format!("bus {} went down", bus(b)),
+        FaultCause::Overruns => "the cycle overran its deadline too often".to_owned(),
+        FaultCause::MotionInput => "the motion cueing gave a non-finite pose".to_owned(),
+    }
+}
+
+fn bus_view(health: &crate::transport::Health) -> BusView {
+    let state = match health.state {
+        BusState::Active => "active",
+        BusState::Passive => "passive",
+        BusState::BusOff => "bus_off",
+        BusState::Down => "down",
+    };
+    BusView {
+        state,
+        rx: health.rx_frames,
+        tx: health.tx_frames,
+        errors: health.errors.frames,
+        dropped: health.rx_dropped + health.tx_dropped,
+    }
+}
+
+impl LiveView {
+    /// The view of `snapshot` (named by `info`), with the cycle statistics and the recording.
+    pub fn of(snapshot: &Snapshot, info: &RigInfo, stats: &LiveStats, recording: Option<String>) -> LiveView {
+        let report = &snapshot.report;
+        let instructor = &snapshot.instructor;
+        let fault = match report.lifecycle {
+            Lifecycle::Fault(cause) => Some(fault_reason(cause, info)),
+            _ => None,
+        };
+        let live = matches!(report.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+        LiveView {
+            tick: report.tick,
+            time_s: report.tick as f64 / info.rate_hz,
+            lifecycle: lifecycle_name(report.lifecycle),
+            mode: mode_name(report.mode),
+            error_code: snapshot.error_code,
+            fault,
+            ready_simulate: live,
+            missing: snapshot.missing.iter().filter_map(|m| info.messages.get(*m).cloned()).collect(),
+            outputs: snapshot.outputs.clone(),
+            axes: snapshot.axes.clone(),
+            lamps: snapshot.lamps.clone(),
+            readings: snapshot.readings.clone(),
+            buses: snapshot.buses.iter().map(bus_view).collect(),
+            cycle_p99_us: stats.cycle_time.quantile(0.99).as_micros(),
+            cycle_max_us: stats.cycle_time.max().as_micros(),
+            overruns: snapshot.counters.overruns,
+            faults: snapshot.counters.faults,
+            commands: [snapshot.counters.commands, snapshot.counters.commands_refused],
+            instructor_mode: instructor.mode.map(mode_name),
+            current: instructor
+                .current
+                .map(|c| CurrentView { speed_m_s: c.speed_m_s(), towards_deg: c.towards_deg() }),
+            turbulence: instructor.turbulence.map(|t| [t.intensity_m_s, t.time_scale_s]),
+            failures: (0..32).filter(|i| instructor.failed(*i)).collect(),
+            recording,
+        }
+    }
+}
+
+/// True for a command that arms or disarms (what only a profile with `station_may_arm` lets the
+/// station send).
+pub fn arms(command: &Command) -> bool {
+    matches!(command, Command::Arm | Command::Disarm)
+}
