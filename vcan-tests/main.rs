@@ -25,6 +25,8 @@ mod scenarios;
 mod sim;
 /// The standard-equations vehicle and the NPS AUV II against hand computation and theory.
 mod standard;
+/// The instructor's station over HTTP and its WebSocket.
+mod station;
 /// The SUB 300 console driving the SUB 300 through the bridge.
 mod sub300;
 /// Against the real kernel CAN stack: vcan0..vcan3 up, can-utils installed (scripts/vcan-vm).

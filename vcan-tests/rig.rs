@@ -41,7 +41,8 @@ fn play_console(map: ChannelMap, mut ports: Vec<VirtualPort>, stop: Arc<AtomicBo
 
 /// The UTNRS cab's request and plan, its buses, and its console playing on them until the flag
 /// is set.
-fn cab_with_console() -> (PlanRequest, Plan, Vec<VirtualBus>, Arc<AtomicBool>, std::thread::JoinHandle<()>) {
+pub(crate) fn cab_with_console()
+-> (PlanRequest, Plan, Vec<VirtualBus>, Arc<AtomicBool>, std::thread::JoinHandle<()>) {
     let request = PlanRequest::new(
         repo_path("hw-profiles/utnrs-cab.toml"),
         repo_path("hw-profiles/vehicles/utnrs.toml"),
@@ -58,7 +59,11 @@ fn cab_with_console() -> (PlanRequest, Plan, Vec<VirtualBus>, Arc<AtomicBool>, s
 }
 
 /// Waits (up to 20 s) for the rig's snapshot to satisfy `done`.
-fn wait_for<T: CanTransport>(rig: &RigHandle<T>, what: &str, done: impl Fn(&Snapshot) -> bool) -> Snapshot {
+pub(crate) fn wait_for<T: CanTransport>(
+    rig: &RigHandle<T>,
+    what: &str,
+    done: impl Fn(&Snapshot) -> bool,
+) -> Snapshot {
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
         let snapshot = rig.snapshot();

@@ -198,7 +198,10 @@ async fn recording(Shared(state): Shared<State>, Json(request): Json<RecordingRe
         }
         "stop" => state.link.stop_recording().map(|()| None),
         other => {
-            return refuse(StatusCode::BAD_REQUEST, format!("unknown action '{other}' (hint: start or stop)"));
+            return refuse(
+                StatusCode::BAD_REQUEST,
+                format!("unknown action '{other}' (hint: start or stop)"),
+            );
         }
     };
     match result {
