@@ -59,7 +59,10 @@ fn a_script_drives_the_rig_through_the_station_api() {
 
     let (status, page) = http(address, "GET /", "", &[]);
     assert_eq!(status, 200);
-    assert!(page.contains("<title>hilbridge · instructor station</title>") && page.contains("station.js"));
+    assert!(
+        page.contains("<title>hilbridge · instructor station</title>") && page.contains("new WebSocket"),
+        "the script is inlined"
+    );
     let channels = json(address, "/api/channels");
     assert_eq!(channels["vehicle_kind"], "utnrs");
     assert_eq!(channels["station_may_arm"], true);

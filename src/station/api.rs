@@ -36,6 +36,7 @@ pub struct State {
     token: Option<Arc<str>>,
     recordings: Arc<PathBuf>,
     rate: Arc<Mutex<RateLimit>>,
+    page: Arc<str>,
 }
 
 impl State {
@@ -49,6 +50,7 @@ impl State {
             token: config.token.as_deref().map(Arc::from),
             recordings: Arc::new(config.recordings.clone()),
             rate: Arc::new(Mutex::new(RateLimit::default())),
+            page: Arc::from(page()),
         }
     }
 
@@ -61,9 +63,7 @@ impl State {
 /// The routes of a station.
 pub fn router(state: State) -> Router {
     Router::new()
-        .route("/", get(|| async { html(PAGE) }))
-        .route("/station.js", get(|| async { asset("text/javascript; charset=utf-8", SCRIPT) }))
-        .route("/station.css", get(|| async { asset("text/css; charset=utf-8", STYLE) }))
+        .route("/", get(|Shared(state): Shared<State>| async move { html(state.page) }))
         .route("/api/channels", get(channels))
         .route("/api/snapshot", get(snapshot))
         .route("/api/live", get(live))
@@ -87,12 +87,15 @@ pub async fn serve(listener: std::net::TcpListener, state: State, stopped: onesh
     }
 }
 
-fn html(body: &'static str) -> Response {
-    asset("text/html; charset=utf-8", body)
+/// The page with its script and style inlined: one request, which carries the token.
+fn page() -> String {
+    PAGE.replace(r#"<link rel="stylesheet" href="station.css">"#, &format!("<style>\n{STYLE}</style>"))
+        .replace(r#"<script src="station.js"></script>"#, &format!("<script>\n{SCRIPT}</script>"))
 }
 
-fn asset(content_type: &'static str, body: &'static str) -> Response {
-    ([(header::CONTENT_TYPE, content_type), (header::CACHE_CONTROL, "no-store")], body).into_response()
+fn html(page: Arc<str>) -> Response {
+    let headers = [(header::CONTENT_TYPE, "text/html; charset=utf-8"), (header::CACHE_CONTROL, "no-store")];
+    (headers, page.to_string()).into_response()
 }
 
 fn refuse(status: StatusCode, why: impl std::fmt::Display) -> Response {

@@ -6,7 +6,7 @@
 //! the command box and the recorder. It runs on a thread and runtime of its own, so a slow or
 //! vanished browser never delays a cycle, and a station that disconnects changes nothing.
 //!
-//! - `GET /` the page; `GET /station.js`, `/station.css` its parts.
+//! - `GET /` the page, its script and style inlined (one request, carrying the token).
 //! - `GET /api/channels` the session's dials, axes, lamps, readings, failures ([`view::Channels`]).
 //! - `GET /api/snapshot` a moment of the rig ([`view::LiveView`]); `GET /api/live` the same over
 //!   a WebSocket, at [`LIVE_HZ`].

@@ -1,0 +1,137 @@
+// The instructor station end to end, in headless Chromium (Debian's `chromium`, driven by
+// playwright-core): `hilbridge demo --station` with a token and a recording; a wrong token is
+// refused; the depth gauge follows the scripted dive; clicking freeze freezes every dial frame
+// on the panel bus (checked in the session's bus.log, not on the page); failing the main thruster
+// makes the speed fall; a screenshot is kept; the recording, station commands included, replays
+// bit for bit. Usage: node e2e.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
+import { spawn, spawnSync } from "node:child_process";
+import { mkdtempSync, readFileSync, writeFileSync, mkdirSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join, resolve, dirname } from "node:path";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const [binary, shots = "target/station-e2e"] = process.argv.slice(2);
+const repo = resolve(dirname(fileURLToPath(import.meta.url)), "..");
+const work = mkdtempSync(join(tmpdir(), "hilbridge-station-e2e-"));
+const token = "e2e-0123456789abcdef";
+writeFileSync(join(work, "token"), `${token}\n`);
+const recording = join(work, "session");
+const results = [];
+
+function check(name, ok, detail = "") {
+  results.push([name, ok]);
+  console.log(`test ${name} ... ${ok ? "ok" : `FAILED ${detail}`}`);
+}
+
+async function until(what, probe, timeoutMs = 20000) {
+  const deadline = Date.now() + timeoutMs;
+  for (;;) {
+    const value = await probe();
+    if (value) return value;
+    if (Date.now() > deadline) throw new Error(`timed out waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
+
+const demo = spawn(resolve(binary), [
+  "demo", "--duration-s", "36", "--station", "127.0.0.1:0",
+  "--station-token-file", join(work, "token"), "--record", recording,
+], { cwd: repo, stdio: ["ignore", "pipe", "pipe"] });
+let stderr = "";
+demo.stderr.on("data", (chunk) => (stderr += chunk));
+demo.stdout.on("data", () => {});
+const exited = new Promise((r) => demo.on("exit", (code) => r(code)));
+const url = await until("the station's address", () => stderr.match(/instructor station: (http:\/\/\S+)/)?.[1]);
+const base = url.replace(/\/\?token=.*$/, "");
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+  args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync"],
+});
+const page = await browser.newPage({ viewport: { width: 1400, height: 1100 } });
+page.on("dialog", (dialog) => dialog.accept());
+const gauge = (quantity) => page.$eval(`[data-quantity="${quantity}"]`, (e) => Number(e.dataset.value));
+const snapshot = async () => (await fetch(`${base}/api/snapshot?token=${token}`)).json();
+let frozen = null;
+try {
+  const refused = await fetch(`${base}/api/channels?token=wrong`);
+  const refusedPage = await page.goto(`${base}/?token=wrong`);
+  const shown = await page.textContent("body");
+  check("a_wrong_token_is_refused", refused.status === 401 && refusedPage.status() === 401 && shown.includes("token is required"),
+    `status ${refused.status}, page ${refusedPage.status()}: ${shown}`);
+
+  await page.goto(url);
+  await page.waitForSelector('[data-quantity="instrument.depth"][data-value]');
+  await until("armed", () => page.textContent("#lifecycle").then((t) => t === "armed"));
+  const depthAtArm = await gauge("instrument.depth");
+  const dived = await until("the dive", async () => (await gauge("instrument.depth")) > depthAtArm + 1 && gauge("instrument.depth"));
+  check("the_depth_gauge_follows_the_scripted_dive", dived > depthAtArm + 1, `${depthAtArm} → ${dived}`);
+
+  await until("eight seconds in", async () => (await snapshot()).time_s >= 8);
+  await page.click("#freeze");
+  await until("freeze", () => page.textContent("#mode").then((t) => t.includes("freeze")));
+  const frozenFrom = Date.now();
+  await until("two seconds frozen", async () => Date.now() > frozenFrom + 2500);
+  const frozenTo = Date.now();
+  await page.click("#console_mode");
+  await until("normal again", () => page.textContent("#mode").then((t) => t.includes("normal")));
+  frozen = [frozenFrom, frozenTo];
+
+  await until("fifteen seconds in", async () => (await snapshot()).time_s >= 15);
+  const speedBefore = await gauge("instrument.speed_through_water");
+  await page.click("#fail-main_thruster");
+  await until("the failure set", async () => (await snapshot()).failures.includes(0));
+  const slowed = await until("the speed to fall", async () => {
+    const speed = await gauge("instrument.speed_through_water");
+    return speed < speedBefore - 0.05 && speed;
+  }, 12000).catch(() => null);
+  check("failing_the_main_thruster_makes_the_speed_fall", slowed !== null, `from ${speedBefore} kn`);
+
+  mkdirSync(shots, { recursive: true });
+  await page.screenshot({ path: join(shots, "station.png"), fullPage: true });
+  check("a_screenshot_is_kept", true);
+} catch (error) {
+  check("the_station_session", false, String(error));
+} finally {
+  await browser.close();
+}
+
+const code = await exited;
+check("the_demo_exits_cleanly", code === 0, `exit ${code}: ${stderr.slice(-400)}`);
+
+if (frozen) {
+  const margin = 300;
+  const panel = readFileSync(join(recording, "bus.log"), "utf8")
+    .split("\n")
+    .map((line) => line.match(/^\((\d+)\.(\d+)\) panel (\S+)#(\S*)$/))
+    .filter(Boolean)
+    .map(([, s, us, id, data]) => ({ ms: Number(s) * 1000 + Number(us) / 1000, id, data }))
+    .filter((f) => f.ms > frozen[0] + margin && f.ms < frozen[1] - margin);
+  // The dial frames: the panel's messages that carry no status field (the bridge's heartbeat,
+  // with its cycle counter, goes on counting in freeze).
+  const map = JSON.parse(spawnSync(resolve(binary), ["map", "show", "hw-profiles/utnrs-cab.toml", "--json"],
+    { cwd: repo, encoding: "utf8" }).stdout);
+  const hexId = (m) => (m.id.Standard ?? m.id.Extended).toString(16).toUpperCase().padStart(3, "0");
+  const statusIds = new Set(map.outputs.filter((o) => o.quantity.startsWith("status."))
+    .map((o) => hexId(map.messages[map.signals[o.signal].message])));
+  const dials = panel.filter((f) => !statusIds.has(f.id));
+  const byId = new Map();
+  for (const frame of dials) byId.set(frame.id, (byId.get(frame.id) || new Set()).add(frame.data));
+  const moving = [...byId].filter(([, payloads]) => payloads.size > 1).map(([id]) => id);
+  check("freeze_holds_every_dial_frame_on_the_panel_bus", dials.length > 50 && byId.size >= 3 && moving.length === 0,
+    `${dials.length} frames of ${byId.size} dial messages, changing ids: ${moving.join(" ")}`);
+}
+
+const replay = spawnSync(resolve(binary), ["replay", recording], { cwd: repo, encoding: "utf8" });
+check("the_session_with_station_commands_replays_bit_for_bit",
+  replay.status === 0 && replay.stdout.includes("every cycle row identical"), replay.stdout + replay.stderr);
+const commands = readFileSync(join(recording, "commands.log"), "utf8");
+check("the_station_commands_are_in_the_recording",
+  commands.includes("freeze") && commands.includes("set_failure"), commands);
+
+rmSync(work, { recursive: true, force: true });
+const failed = results.filter(([, ok]) => !ok).length;
+console.log(`test result: ${failed ? "FAILED" : "ok"}. ${results.length - failed} passed; ${failed} failed`);
+process.exit(failed ? 1 : 0);
