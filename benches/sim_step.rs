@@ -58,6 +58,7 @@ fn steps(c: &mut Criterion) {
         depth_auto: true,
         mode: RovMode::Run,
         current_ned: None,
+        failed_thrusters: 0,
     };
     group.bench_function("sub300", |b| b.iter(|| rov.step(black_box(&flying), 0.02)));
     let count = allocations_during(|| {

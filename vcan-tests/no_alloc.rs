@@ -207,6 +207,7 @@ fn hot_paths_allocate_nothing() {
         depth_auto: true,
         mode: hilbridge::rov::vehicle::RovMode::Run,
         current_ned: None,
+        failed_thrusters: 0,
     };
     rov.step(&flying, 0.05);
     let count = allocations_during(|| {

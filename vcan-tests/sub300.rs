@@ -307,3 +307,30 @@ mod scenarios {
         assert!(over(&rows, (5.0, 70.0), "depth_m", f64::max) - 5.0 < 0.05, "the depth hold keeps 5 m");
     }
 }
+
+/// The instructor's thruster failures (the station's emergencies for an ROV): a failed
+/// thruster stops and the vehicle flies on, worse, on the others.
+#[test]
+fn an_instructor_failed_thruster_stops_and_the_others_fly_on() {
+    use hilbridge::dynamics::ControlImage;
+    use hilbridge::roles::find;
+    for (kind, thrusters) in [("sub300", 5), ("bluerov2", 8)] {
+        let path = crate::repo_path(&format!("hw-profiles/vehicles/{kind}.toml"));
+        let mut vehicle = hilbridge::vehicle::registry::load(&path, Default::default()).unwrap();
+        assert_eq!(vehicle.failures().len(), thrusters, "{kind}");
+        assert_eq!(vehicle.failures()[0], "thruster_1");
+        let mut image = ControlImage::default();
+        for role in ["mode.on", "mode.run"] {
+            image.set(find(role).unwrap(), 1.0, true);
+        }
+        image.set(find("joystick.x").unwrap(), 0.8, true);
+        image.instructor.failures = 1;
+        for _ in 0..300 {
+            vehicle.step(&image, 0.02);
+        }
+        let rpm = |n: usize| vehicle.quantity(find(&format!("rov.thruster_rpm_{n}")).unwrap()).unwrap();
+        assert_eq!(rpm(1), 0.0, "{kind}: thruster 1 failed");
+        assert!(rpm(2).abs() > 100.0, "{kind}: thruster 2 runs: {} rpm", rpm(2));
+        assert!(vehicle.recorded_state().nu[0] > 0.05, "{kind}: it still makes way ahead");
+    }
+}

@@ -288,7 +288,8 @@ impl BlueRov2 {
         }
         let demand = self.allocate(&sticks, yaw, self.attitude_moments());
         let follow = 1.0 - (-dt / self.params.thrust_lag_s).exp();
-        for (thrust, wanted) in self.state.thrust_n.iter_mut().zip(demand) {
+        for (index, (thrust, wanted)) in self.state.thrust_n.iter_mut().zip(demand).enumerate() {
+            let wanted = if controls.thruster_failed(index) { 0.0 } else { wanted };
             *thrust += (wanted - *thrust) * follow;
         }
         let tau = self.thrust_wrench();
@@ -409,6 +410,7 @@ mod tests {
             depth_auto,
             mode: RovMode::Run,
             current_ned: None,
+            failed_thrusters: 0,
         }
     }
 

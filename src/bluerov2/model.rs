@@ -79,6 +79,10 @@ impl VehicleModel for BlueRov2 {
         Some(MODE_ON)
     }
 
+    fn failures(&self) -> &'static [&'static str] {
+        &console::THRUSTER_FAILURES[..self.params().thrusters.len()]
+    }
+
     fn as_any(&self) -> &dyn std::any::Any {
         self
     }

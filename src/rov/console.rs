@@ -72,6 +72,7 @@ pub fn controls_from(image: &ControlImage) -> RovControls {
         depth_auto: image.on(DEPTH_AUTO),
         mode: instructor_mode(selector_mode(image), image.instructor.mode),
         current_ned: image.instructor.current.map(|c| Vector3::from(c.ned_m_s)),
+        failed_thrusters: (image.instructor.failures & 0xFF) as u8,
     }
 }
 
@@ -159,10 +160,28 @@ impl VehicleModel for Rov {
         Some(MODE_ON)
     }
 
+    fn failures(&self) -> &'static [&'static str] {
+        &THRUSTER_FAILURES[..5]
+    }
+
     fn as_any(&self) -> &dyn std::any::Any {
         self
     }
 }
+
+/// The failures an instructor can set on an ROV of the SUB 300 console: a failed thruster
+/// stops (the allocation does not know, as a pilot's would not), by thruster number; the SUB 300
+/// has the first five, the BlueROV2 all eight.
+pub const THRUSTER_FAILURES: [&str; 8] = [
+    "thruster_1",
+    "thruster_2",
+    "thruster_3",
+    "thruster_4",
+    "thruster_5",
+    "thruster_6",
+    "thruster_7",
+    "thruster_8",
+];
 
 impl From<Rov> for Box<dyn VehicleModel> {
     fn from(rov: Rov) -> Self {

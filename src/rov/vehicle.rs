@@ -123,6 +123,15 @@ pub struct RovControls {
     pub mode: RovMode,
     /// The instructor's ocean current, NED m/s, over the profile's.
     pub current_ned: Option<Vector3<f64>>,
+    /// Thrusters the instructor has failed, one bit each (bit 0: thruster 1): they stop.
+    pub failed_thrusters: u8,
+}
+
+impl RovControls {
+    /// Thruster `index` (from 0) has been failed.
+    pub fn thruster_failed(&self, index: usize) -> bool {
+        index < 8 && self.failed_thrusters & (1 << index) != 0
+    }
 }
 
 /// What drives the vehicle over a step: its thrusters at fixed rates (rev/s, limited to their
@@ -281,7 +290,8 @@ impl Rov {
         let nu_r = self.relative_velocity(&start.eta, &start.nu);
         self.jet_inflow = self.neighbours_outflow(&nu_r, &start.rps);
         let rps: [f64; THRUSTERS] = std::array::from_fn(|i| {
-            self.params.propeller.operate(self.local_inflow(&nu_r, i), self.rps_for(thrust[i])).rps
+            let wanted = if controls.thruster_failed(i) { 0.0 } else { self.rps_for(thrust[i]) };
+            self.params.propeller.operate(self.local_inflow(&nu_r, i), wanted).rps
         });
         self.integrate(&Propulsion::Thrusters(rps), dt);
     }
