@@ -1,7 +1,8 @@
 //! The hot paths allocate nothing once running: a counting global allocator (this test binary's
 //! own) watches the simulation step under both integrators, the instruments and cues, the codec
 //! decoding a frame, the whole bridge cycle (read → update → write) once started, with and
-//! without the frame tap and the cycle recorder, with instructor commands and the rig's snapshot,
+//! without the frame tap and the cycle recorder, with instructor commands (turbulence included)
+//! and the rig's snapshot, with a station's reader taking that snapshot as fast as it can,
 //! the SUB 300 and BlueROV2 models' steps and the bridge flying each from the SUB 300 console,
 //! the NPS AUV II's step (standard equations) and the bridge flying it from the UTNRS cab, and
 //! the virtual bus passing frames.
@@ -184,9 +185,11 @@ fn hot_paths_allocate_nothing() {
     let instructor = [
         Command::SetCurrent { speed_m_s: 0.5, towards_deg: 45.0 },
         Command::SetFailure { index: 0 },
+        Command::SetTurbulence { intensity_m_s: 0.2, time_scale_s: 10.0, seed: 5 },
         Command::Freeze,
         Command::ConsoleMode,
         Command::ClearFailure { index: 0 },
+        Command::ClearTurbulence,
         Command::ClearCurrent,
     ];
     let count = allocations_during(|| {
@@ -198,6 +201,46 @@ fn hot_paths_allocate_nothing() {
     });
     assert_eq!(count, 0, "bridge cycle with commands and snapshots: {count} allocations in 2,000 cycles");
     assert_eq!(bridge.counters().commands, 2000);
+
+    // With a station attached: its thread takes the published snapshot as fast as it can (lock
+    // and clone, what the station's HTTP and WebSocket handlers do) while the cycle publishes
+    // with try_lock, as the rig's cycle thread does: a busy reader makes the cycle skip a
+    // publication, never wait or allocate.
+    commands.send(Command::SetTurbulence { intensity_m_s: 0.3, time_scale_s: 5.0, seed: 9 }).unwrap();
+    let published = std::sync::Arc::new(std::sync::Mutex::new(snapshot.clone()));
+    let reading = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let station = {
+        let (published, reading) = (published.clone(), reading.clone());
+        std::thread::spawn(move || {
+            let mut taken = 0u64;
+            while reading.load(std::sync::atomic::Ordering::Relaxed) {
+                std::hint::black_box(published.lock().unwrap().clone());
+                taken += 1;
+            }
+            taken
+        })
+    };
+    let mut skipped = 0u64;
+    let count = allocations_during(|| {
+        for _ in 0..5000 {
+            cycle(&mut bridge, &mut daq);
+            let report = bridge.step(false);
+            match published.try_lock() {
+                Ok(mut slot) => slot.fill(&report, &bridge),
+                Err(_) => skipped += 1,
+            }
+        }
+    });
+    reading.store(false, std::sync::atomic::Ordering::Relaxed);
+    let taken = station.join().unwrap();
+    assert_eq!(
+        count, 0,
+        "bridge cycle with a station reading its snapshot: {count} allocations in 5,000 cycles"
+    );
+    assert!(
+        taken > 100,
+        "the station's reader ran alongside: {taken} snapshots taken, {skipped} publications skipped"
+    );
 
     let mut rov = hilbridge::rov::vehicle::Rov::new(hilbridge::vehicle::sub300()).unwrap();
     let flying = hilbridge::rov::vehicle::RovControls {
