@@ -13,9 +13,9 @@ use hilbridge::station::{Station, StationConfig, access};
 /// The station's options.
 #[derive(Debug, Clone, clap::Args)]
 pub(super) struct StationArgs {
-    /// Serve the instructor's station on ADDR:PORT (e.g. 127.0.0.1:8080; any other address than
-    /// loopback needs a token).
-    #[arg(long, value_name = "ADDR:PORT")]
+    /// Serve the instructor's station on ADDR:PORT, or on PORT of 127.0.0.1 (any other address
+    /// than loopback needs a token).
+    #[arg(long, value_name = "ADDR:PORT", value_parser = station_address)]
     pub station: Option<SocketAddr>,
     /// The station's token, the first line of this file (default: made at start and printed;
     /// bound to loopback, no token unless this is given).
@@ -24,6 +24,16 @@ pub(super) struct StationArgs {
     /// Where the station's recordings go, a folder each.
     #[arg(long, value_name = "DIR", default_value = "recordings", requires = "station")]
     pub station_recordings: PathBuf,
+}
+
+/// `ADDR:PORT`, or a bare `PORT` on the loopback address.
+fn station_address(text: &str) -> Result<SocketAddr, String> {
+    match text.parse::<u16>() {
+        Ok(port) => Ok(SocketAddr::from(([127, 0, 0, 1], port))),
+        Err(_) => text
+            .parse()
+            .map_err(|_| format!("'{text}' is not ADDR:PORT or PORT (hint: 127.0.0.1:8080, or 8080)")),
+    }
 }
 
 impl StationArgs {
