@@ -65,7 +65,7 @@ function gauge(dial, index) {
     element("line", { x1: ax, y1: ay, x2: bx, y2: by, stroke: "#9fb0bf", "stroke-width": 1.5 }, svg);
     const [lx, ly] = at(v, r - 19);
     const label = element("text", { x: lx, y: ly + 3, "text-anchor": "middle", "font-size": 8, fill: "#9fb0bf" }, svg);
-    label.textContent = format(v);
+    label.textContent = String(Number(v.toPrecision(6)));
   }
   const needle = element("line", { x1: cx, y1: cy, x2: cx, y2: cy - r + 12, stroke: "#ffb020", "stroke-width": 3, "stroke-linecap": "round" }, svg);
   element("circle", { cx, cy, r: 4, fill: "#ffb020" }, svg);
@@ -140,6 +140,9 @@ function build(c) {
     option.selected = index < 4;
     $("chart-channels").appendChild(option);
   });
+  for (const [list, id] of [[c.lamps, "lamps"], [c.axes, "axes"]]) {
+    if (list.length === 0) $(id).closest("section").hidden = true;
+  }
   const rov = c.vehicle_kind === "sub300" || c.vehicle_kind === "bluerov2";
   if (rov) {
     $("normal").textContent = "Run";
