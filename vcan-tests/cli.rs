@@ -461,3 +461,40 @@ fn the_npsauv_demo_flies_from_the_utnrs_cab_and_replays_exactly() {
     assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `demo | head -1`: the reader goes after the first line; the demo neither panics nor faults,
+/// its console plays on to the end, and it exits 0 (a closed stdout is a quiet exit).
+#[test]
+fn demo_piped_into_head_ends_quietly_without_a_fault() {
+    use std::io::BufRead;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(["demo", "--duration-s", "4"])
+        .current_dir(crate::repo_path(""))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+    assert!(first.starts_with("demo: the UTNRS cab"), "{first}");
+    let out = child.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{log}");
+    assert!(!log.contains("panicked") && !log.contains("fault"), "{log}");
+    assert!(log.contains("armed: outputs follow the simulation"), "the console armed it: {log}");
+}
+
+/// A full disk under stdout is a clear error, not a panic.
+#[test]
+fn a_full_stdout_is_a_clear_error() {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(["map", "check", "hw-profiles/utnrs-cab.toml"])
+        .current_dir(crate::repo_path(""))
+        .stdout(full)
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{log}");
+    assert!(log.contains("No space left on device") && !log.contains("panicked"), "{log}");
+}

@@ -184,7 +184,7 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
             .spawn(move || play_rig(demo, &map, rig_ports, &stop, print))?
     };
     if !monitor {
-        println!("{}", demo.intro);
+        let _ = out!("{}", demo.intro);
     }
     let bridge = if monitor {
         super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)))?;
@@ -197,19 +197,19 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     stop.store(true, Ordering::Relaxed);
     console.join().map_err(|_| anyhow::anyhow!("the demo rig panicked"))?;
     let c = bridge.counters();
-    println!(
+    out!(
         "demo: {} cycles, rx {} tx {}, overruns {}, faults {}",
         bridge.tick(),
         c.rx_frames,
         c.tx_frames,
         c.overruns,
         c.faults
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
 /// The console (DAQ frames every 20 ms, per the script) and the panel (decode and print).
-fn play_rig(demo: &Demo, map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, print: bool) {
+fn play_rig(demo: &Demo, map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, mut print: bool) {
     let started = Instant::now();
     let mut panel: HashMap<&'static str, f64> = HashMap::new();
     let mut next_print = 1.0;
@@ -228,7 +228,8 @@ fn play_rig(demo: &Demo, map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &A
             }
         }
         if print && t >= next_print {
-            print_panel(demo, t, &panel);
+            // A reader that went away (`demo | head`) ends the printing, never the console.
+            print = print_panel(demo, t, &panel).is_ok();
             next_print += 1.0;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -268,7 +269,7 @@ fn read_panel(
     }
 }
 
-fn print_panel(demo: &Demo, t: f64, panel: &HashMap<&'static str, f64>) {
+fn print_panel(demo: &Demo, t: f64, panel: &HashMap<&'static str, f64>) -> std::io::Result<()> {
     let mut line = format!("t={t:>4.0}s");
     for (quantity, label) in demo.panel {
         let value = panel.get(quantity).map_or("-".to_owned(), |v| number((v * 10.0).round() / 10.0));
@@ -281,5 +282,5 @@ fn print_panel(demo: &Demo, t: f64, panel: &HashMap<&'static str, f64>) {
         .filter(|l| panel.get(l).is_some_and(|v| *v != 0.0))
         .map(|l| l.split_once('.').map_or(l, |(_, n)| n))
         .collect();
-    println!("{line}  [{}]", lamps.join(" "));
+    out!("{line}  [{}]", lamps.join(" "))
 }

@@ -42,7 +42,7 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        MapCommand::Check { profiles } => Ok(check(&profiles)),
+        MapCommand::Check { profiles } => check(&profiles),
         MapCommand::Decode { profile, frames, bus } => decode(&load(&profile)?, &frames, bus.as_deref()),
         MapCommand::Encode { profile, assignments } => encode(&load(&profile)?, &assignments),
         MapCommand::ImportDbc { dbc, bus, messages, bridge_node, output } => {
@@ -97,35 +97,35 @@ pub(super) fn load(path: &Path) -> Result<ChannelMap> {
     })
 }
 
-fn check(profiles: &[std::path::PathBuf]) -> ExitCode {
+fn check(profiles: &[std::path::PathBuf]) -> Result<ExitCode> {
     let mut failed = 0;
     for path in profiles {
         match ChannelMap::load(path) {
             Ok(map) => {
                 for warning in &map.warnings {
-                    println!("warning: {warning}");
+                    out!("warning: {warning}")?;
                 }
-                println!(
+                out!(
                     "ok: {} ({} buses, {} messages, {} signals, {} channels)",
                     path.display(),
                     map.buses.len(),
                     map.messages.len(),
                     map.signals.len(),
                     map.signals.iter().filter(|s| s.channel.is_some()).count()
-                )
+                )?;
             }
             Err(LoadError::Invalid(errors)) => {
                 failed += 1;
-                println!("{errors}");
-                println!("{} error(s) in {}", errors.0.len(), path.display());
+                out!("{errors}")?;
+                out!("{} error(s) in {}", errors.0.len(), path.display())?;
             }
             Err(io) => {
                 failed += 1;
-                println!("error: {io}");
+                out!("error: {io}")?;
             }
         }
     }
-    if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) }
+    Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>) -> Result<ExitCode> {

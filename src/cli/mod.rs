@@ -4,6 +4,15 @@
 //! `error: ...` with its causes, and exits 2. A command that ran but found problems (an invalid
 //! profile in `map check`) returns exit code 1 itself.
 
+/// `println!` that reports a closed or full stdout as an error instead of panicking, so
+/// `hilbridge ... | head` ends quietly (a broken pipe is a quiet exit, see [`run`]).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
 mod bus;
 mod decode;
 mod demo;

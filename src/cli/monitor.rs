@@ -82,10 +82,10 @@ fn print_last_screen(monitor: &Monitor, now_s: f64, (width, height): (u16, u16))
     let mut snapshot = ratatui::Terminal::new(ratatui::backend::TestBackend::new(width, height))?;
     snapshot.draw(|screen| monitor.draw(screen, now_s))?;
     let buffer = snapshot.backend().buffer();
-    println!("hilbridge monitor: the last screen, at {now_s:.1} s");
+    out!("hilbridge monitor: the last screen, at {now_s:.1} s")?;
     for y in 0..buffer.area.height {
         let line: String = (0..buffer.area.width).map(|x| buffer[(x, y)].symbol()).collect();
-        println!("{}", line.trim_end());
+        out!("{}", line.trim_end())?;
     }
     Ok(())
 }

@@ -31,7 +31,7 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
     let map = super::map::load(path)?;
     let platform = platform_of(&map)?;
     let limits = map.pose_limits();
-    println!("motion workspace of {}:", map.source);
+    out!("motion workspace of {}:", map.source)?;
     for axis in 0..6 {
         let reach = |direction: f64| {
             let step = (limits[axis].high - limits[axis].low).max(1e-9) / 200.0;
@@ -46,7 +46,7 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
         };
         let ((low, low_limit), (high, high_limit)) = (reach(-1.0), reach(1.0));
         let fits = low <= limits[axis].low && high >= limits[axis].high;
-        println!(
+        out!(
             "  {:<5} configured {}..{} {}, reachable {}..{} ({}){}",
             AXES[axis],
             number(limits[axis].low),
@@ -56,7 +56,7 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
             number((high * 1e4).round() / 1e4),
             [low_limit, high_limit].iter().flatten().map(describe).collect::<Vec<_>>().join(", "),
             if fits { "" } else { "  ← the configured range is NOT all reachable" }
-        );
+        )?;
     }
     let speeds = limits.map(|l| l.velocity);
     let neutral = limits.map(|l| l.neutral);
@@ -68,16 +68,16 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
     let limit = platform
         .actuator_speed_max
         .map_or(format!("no {what} limit given"), |v| format!("limit {} {unit}", number(v)));
-    println!(
+    out!(
         "  {what} at the axes' velocity limits, at neutral: up to {} {unit} ({limit})",
         number((bound * 1000.0).round() / 1000.0)
-    );
+    )?;
     let positions = platform.actuator_positions(&neutral);
-    println!(
+    out!(
         "  actuators at neutral: {} {}",
         positions.iter().map(|p| number((p * 1e4).round() / 1e4)).collect::<Vec<_>>().join(", "),
         if unit == "m/s" { "m of extension" } else { "deg of crank" }
-    );
+    )?;
     let (mut reachable, mut limiting) = (0u32, std::collections::BTreeMap::<String, u32>::new());
     const SAMPLES: u32 = 100_000;
     for pose in hilbridge::cueing::box_samples(&limits, SAMPLES as usize, 0x9E37_79B9_7F4A_7C15) {
@@ -86,19 +86,19 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
             Some(limit) => *limiting.entry(describe(&limit)).or_default() += 1,
         }
     }
-    println!(
+    out!(
         "  {SAMPLES} random combined poses in the configured ranges: {:.3} % reachable",
         f64::from(reachable) * 100.0 / f64::from(SAMPLES)
-    );
+    )?;
     let fraction = map.motion.as_ref().map_or(1.0, |m| m.reachable_fraction);
-    println!(
+    out!(
         "  reachable throughout: {:.1} % of each configured range about neutral (the envelope holds targets inside that box)",
         fraction * 100.0
-    );
+    )?;
     let mut limits_seen: Vec<(String, u32)> = limiting.into_iter().collect();
     limits_seen.sort_by_key(|seen| std::cmp::Reverse(seen.1));
     for (limit, count) in limits_seen.iter().take(6) {
-        println!("    limited by {limit}: {count}");
+        out!("    limited by {limit}: {count}")?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -159,13 +159,13 @@ pub(super) fn response(
         }
     }
     let what = if pulse_s.is_some() { "pulse" } else { "step" };
-    println!(
+    out!(
         "washout response to a {what} of {name} = {} {} ({} s at {} Hz):",
         number(value),
         if axis < 3 { "m/s²" } else { "deg/s" },
         number(duration_s),
         number(1.0 / dt)
-    );
+    )?;
     for (a, series) in outputs.iter().enumerate() {
         let (peak_at, peak) = series
             .iter()
@@ -173,7 +173,7 @@ pub(super) fn response(
             .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
             .map(|(i, v)| (time[i], *v))
             .unwrap_or((0.0, 0.0));
-        println!(
+        out!(
             "  {:<5} peak {} {} at {} s, final {} {}",
             AXES[a],
             number(peak),
@@ -181,7 +181,7 @@ pub(super) fn response(
             number(peak_at),
             number(*series.last().unwrap_or(&0.0)),
             UNITS[a]
-        );
+        )?;
     }
     if let Some(svg) = svg {
         let input_unit = if axis < 3 { "m/s²" } else { "deg/s" };

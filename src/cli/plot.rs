@@ -70,7 +70,7 @@ pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
     };
     std::fs::write(&options.output, bytes)
         .with_context(|| format!("cannot write {}", options.output.display()))?;
-    println!("{}: {} channels, {} samples", options.output.display(), channels.len(), series.time_s.len());
+    out!("{}: {} channels, {} samples", options.output.display(), channels.len(), series.time_s.len())?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -57,17 +57,17 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
     match outcome {
         Ok(report) => {
             let simulated = report.cycles as f64 / header.rate_hz;
-            println!(
+            out!(
                 "replayed {} cycles ({simulated:.1} s simulated) in {wall:.2} s, {:.0}× real time: {} frames read, {} frames written and every cycle row identical to the recording",
                 report.cycles,
                 simulated / wall.max(1e-9),
                 report.frames_read,
                 report.frames_written
-            );
+            )?;
             Ok(ExitCode::SUCCESS)
         }
         Err(difference) => {
-            println!("first difference: {difference}");
+            out!("first difference: {difference}")?;
             Ok(ExitCode::from(1))
         }
     }
@@ -115,9 +115,9 @@ fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
         transport.try_send(&parsed.frame)?;
         sent += 1;
     }
-    println!(
+    out!(
         "played {sent} frames in {:.2} s ({skipped} unreadable lines skipped)",
         started.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }

@@ -38,7 +38,7 @@ pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result
     let (last, elapsed) =
         output.write(|on_row, on_progress| scenario::run(&scenario, |s| on_row(s), on_progress))?;
     let at = |name: &str| number(last[scenario::column(name).expect("a known column")]);
-    println!(
+    out!(
         "{}: {} s simulated in {:.3} s ({:.0}x real time); depth {} ft, pitch {}°, heading {}°, speed {} kn",
         scenario.name,
         number(scenario.duration_s),
@@ -48,7 +48,7 @@ pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result
         at("pitch_deg"),
         at("heading_deg"),
         at("speed_through_water_kn"),
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -61,7 +61,7 @@ fn run_rov(scenario: &rov::RovScenario, csv: Option<&Path>, svg: Option<&Path>) 
     let rounded = |name: &str| (last[rov::column(name).expect("a known column")] * 100.0).round() / 100.0;
     let at = |name: &str| number(rounded(name));
     let bearing = |name: &str| number(rounded(name).rem_euclid(360.0));
-    println!(
+    out!(
         "{}: {} s simulated in {:.3} s ({:.0}x real time); depth {} m, heading {}° (setpoint {}°), station error {} m",
         scenario.name,
         number(scenario.duration_s),
@@ -71,7 +71,7 @@ fn run_rov(scenario: &rov::RovScenario, csv: Option<&Path>, svg: Option<&Path>) 
         bearing("heading_deg"),
         bearing("heading_setpoint_deg"),
         at("station_error_m"),
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -82,7 +82,7 @@ fn run_auv(scenario: &auv::AuvScenario, csv: Option<&Path>, svg: Option<&Path>) 
     let (last, elapsed) =
         output.write(|on_row, on_progress| auv::run(scenario, |s| on_row(s), on_progress))?;
     let at = |name: &str| number((last[auv::column(name).expect("a known column")] * 100.0).round() / 100.0);
-    println!(
+    out!(
         "{}: {} s simulated in {:.3} s ({:.0}x real time); depth {} m, heading {}°, speed {} m/s, rpm {}",
         scenario.name,
         number(scenario.duration_s),
@@ -92,7 +92,7 @@ fn run_auv(scenario: &auv::AuvScenario, csv: Option<&Path>, svg: Option<&Path>) 
         at("heading_deg"),
         at("speed_m_s"),
         at("rpm"),
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
