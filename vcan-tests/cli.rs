@@ -498,3 +498,23 @@ fn a_full_stdout_is_a_clear_error() {
     assert_eq!(out.status.code(), Some(2), "{log}");
     assert!(log.contains("No space left on device") && !log.contains("panicked"), "{log}");
 }
+
+/// `--duration-s -1`, `nan`, `inf`, `1e300` and `0` are refused with the reason (they panicked
+/// with exit 101), in `demo`, `run` and `monitor`.
+#[test]
+fn duration_s_minus_one_nan_inf_1e300_and_zero_are_refused() {
+    for value in ["-1", "nan", "inf", "1e300", "0"] {
+        for command in [
+            vec!["demo"],
+            vec!["run", "--profile", "hw-profiles/utnrs-cab.toml", "--vehicle", "utnrs"],
+            vec!["monitor", "--profile", "hw-profiles/utnrs-cab.toml", "--bus", "cab=virtual:x"],
+        ] {
+            let flag = format!("--duration-s={value}");
+            let args: Vec<&str> = command.iter().copied().chain([flag.as_str()]).collect();
+            let out = hilbridge(&args, None);
+            let log = stderr(&out);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {log}");
+            assert!(log.contains("is not a duration") && !log.contains("panicked"), "{args:?}: {log}");
+        }
+    }
+}

@@ -64,7 +64,7 @@ enum Command {
         #[arg(long, default_value = "utnrs", value_parser = run::vehicle_path)]
         vehicle: PathBuf,
         /// How long to run, s.
-        #[arg(long, default_value_t = 60.0)]
+        #[arg(long, default_value_t = 60.0, value_parser = seconds)]
         duration_s: f64,
         /// Cycle rate, Hz (default: the console profile's rate_hz, else 100).
         #[arg(long)]
@@ -95,7 +95,7 @@ enum Command {
         #[arg(long = "bus", required = true)]
         buses: Vec<String>,
         /// Quit after this many seconds (for scripted checks).
-        #[arg(long)]
+        #[arg(long, value_parser = seconds)]
         duration_s: Option<f64>,
     },
 }
@@ -118,7 +118,7 @@ enum MotionCommand {
         #[arg(long)]
         pulse_s: Option<f64>,
         /// How long to run, s.
-        #[arg(long, default_value_t = 30.0)]
+        #[arg(long, default_value_t = 30.0, value_parser = seconds)]
         duration_s: f64,
         /// Plot input and the six axes here as SVG.
         #[arg(long)]
@@ -276,6 +276,21 @@ fn is_broken_pipe(error: &anyhow::Error) -> bool {
     error.chain().any(|cause| {
         cause.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
+}
+
+/// The longest `--duration-s` taken, s (a year).
+const MAX_DURATION_S: f64 = 365.0 * 86_400.0;
+
+/// A `--duration-s` value: a finite number of seconds above zero, at most a year.
+fn seconds(text: &str) -> Result<f64, String> {
+    let value: f64 = text.parse().map_err(|_| format!("'{text}' is not a number of seconds"))?;
+    if value.is_finite() && value > 0.0 && value <= MAX_DURATION_S {
+        Ok(value)
+    } else {
+        Err(format!(
+            "{text} s is not a duration (hint: a number of seconds above 0, at most {MAX_DURATION_S})"
+        ))
+    }
 }
 
 /// Formats a number with up to six decimals and no trailing zeros.

@@ -43,7 +43,7 @@ pub(super) struct RunOptions {
     #[arg(long, default_value = "rk4")]
     pub integrator: Integrator,
     /// Stop (parking first) after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = super::seconds)]
     pub duration_s: Option<f64>,
     /// Overruns in a row that fault the bridge.
     #[arg(long, default_value_t = 5)]
