@@ -518,3 +518,19 @@ fn duration_s_minus_one_nan_inf_1e300_and_zero_are_refused() {
         }
     }
 }
+
+/// A profile path of `/dev/zero` (reading any file given as a profile was unbounded: 4 GB) is
+/// refused after at most 16 MiB, as a channel map, a vehicle profile and a scenario.
+#[test]
+fn a_profile_path_of_dev_zero_is_refused_not_read_for_ever() {
+    for args in [
+        vec!["map", "check", "/dev/zero"],
+        vec!["demo", "--vehicle", "/dev/zero", "--duration-s", "1"],
+        vec!["sim", "run", "/dev/zero"],
+    ] {
+        let out = hilbridge(&args, None);
+        let said = format!("{}{}", stdout(&out), stderr(&out));
+        assert!(!out.status.success(), "{args:?}: {said}");
+        assert!(said.contains("/dev/zero: it is larger than 16 MiB: not a config file"), "{args:?}: {said}");
+    }
+}

@@ -26,6 +26,28 @@ pub use compile::parse;
 pub use error::{LoadError, ProfileError, ProfileErrors};
 pub use raw::{Direction, DiscreteKind};
 
+/// The largest config file (channel map, vehicle profile, scenario) the bridge reads, bytes.
+pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
+
+/// A config file's text, read to at most [`MAX_CONFIG_BYTES`]: a device such as `/dev/zero` or a
+/// huge file is refused, not read until memory runs out.
+pub fn read_config(path: &Path) -> Result<String, LoadError> {
+    use std::io::Read;
+    let file = path.display().to_string();
+    let io = |error: std::io::Error| LoadError::Io { file: file.clone(), error };
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_CONFIG_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(io)?;
+    if text.len() as u64 > MAX_CONFIG_BYTES {
+        let why = format!("it is larger than {} MiB: not a config file", MAX_CONFIG_BYTES >> 20);
+        return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidData, why)));
+    }
+    Ok(text)
+}
+
 /// A validated channel map, index-based and ready for the real-time path.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ChannelMap {
@@ -338,10 +360,8 @@ impl ChannelMap {
 
     /// Reads and compiles a profile file.
     pub fn load(path: &Path) -> Result<ChannelMap, LoadError> {
-        let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
-        parse(&file, &text).map_err(LoadError::Invalid)
+        let text = read_config(path)?;
+        parse(&path.display().to_string(), &text).map_err(LoadError::Invalid)
     }
 
     /// True when signal `signal` (an index into the message's signals) is present in this

@@ -159,7 +159,7 @@ fn from_text(path: &Path, text: &str) -> Result<Scenario, LoadError> {
 
 /// A scenario file's text.
 fn read(path: &Path) -> Result<String, LoadError> {
-    std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: path.display().to_string(), error })
+    crate::profile::read_config(path)
 }
 
 /// A path named in the scenario file at `scenario`, relative to that file.

@@ -60,7 +60,7 @@ pub fn load(path: &Path) -> Result<VehicleParams, LoadError> {
 /// A profile file's name (as errors give it) and text.
 pub(crate) fn read(path: &Path) -> Result<(String, String), LoadError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Io { file: file.clone(), error })?;
+    let text = crate::profile::read_config(path)?;
     Ok((file, text))
 }
 
