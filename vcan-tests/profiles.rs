@@ -217,3 +217,23 @@ fn a_vehicle_profile_without_a_kind_or_with_an_unknown_one_says_which_to_write()
     let error = hilbridge::vehicle::parse("sub300.toml", &wrong).unwrap_err().to_string();
     assert!(error.contains("unknown field"), "the UTNRS loader refuses an ROV profile's tables: {error}");
 }
+
+/// `tilt_max_deg = 181` (it passed `map check`, then `motion response` and the cycle thread
+/// panicked), a NaN `separation_deg` and `joint_angle_max_deg = 200` are refused where they
+/// enter, each with its line and range.
+#[test]
+fn tilt_max_deg_181_separation_nan_and_joint_angle_200_are_refused() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let bad = text
+        .replace("tilt_max_deg = 15.0", "tilt_max_deg = 181.0")
+        .replace("  separation_deg = 20.0", "  separation_deg = nan")
+        .replace("  joint_angle_max_deg = 70.0", "  joint_angle_max_deg = 200.0");
+    let errors = hilbridge::profile::parse("cab.toml", &bad).unwrap_err().to_string();
+    for expected in [
+        "motion.tilt_max_deg = 181.0: must be between 0 and 60",
+        "motion.platform.separation_deg = nan: must be between 0 and 119",
+        "motion.platform.joint_angle_max_deg = 200.0: must be between 0 and 90",
+    ] {
+        assert!(errors.contains(expected), "{expected}: {errors}");
+    }
+}

@@ -215,6 +215,14 @@ impl Compiler<'_> {
 
     fn compile_motion(&mut self, raw: &raw::RawMotion, map: &ChannelMap) -> super::MotionConfig {
         let mut washout = crate::cueing::WashoutParams::default();
+        if let Some(tilt_max) = &raw.tilt_max_deg {
+            self.check_within(
+                tilt_max,
+                "motion.tilt_max_deg",
+                0.0..=60.0,
+                "a platform tilted past 60° cannot give a gravity cue",
+            );
+        }
         let mut value = |v: &Option<Spanned<f64>>, key: &str, default: f64| match v {
             Some(v) => {
                 self.check_positive(v, format!("motion.{key}"));
@@ -306,6 +314,18 @@ impl Compiler<'_> {
             positive(&p.joint_angle_max_deg, "joint_angle_max_deg"),
         );
         let (base_radius, platform_radius, home_height, joint_angle) = geometry;
+        self.check_within(
+            &p.joint_angle_max_deg,
+            "motion.platform.joint_angle_max_deg",
+            0.0..=90.0,
+            "a joint's cone half-angle",
+        );
+        self.check_within(
+            &p.separation_deg,
+            "motion.platform.separation_deg",
+            0.0..=119.0,
+            "the angle between a pair's joints, below the 120° between pairs",
+        );
         let stroke = self.compile_stroke(spanned);
         let linear = Platform::symmetric(
             base_radius,
@@ -1240,6 +1260,21 @@ impl Compiler<'_> {
                 self.report(span.clone(), format!("{path}.{key}"), error.to_string(), None);
                 None
             }
+        }
+    }
+
+    /// A value inside `range` (its meaning for the hint), reported otherwise.
+    fn check_within(
+        &mut self,
+        value: &Spanned<f64>,
+        path: &str,
+        range: std::ops::RangeInclusive<f64>,
+        what: &str,
+    ) {
+        let v = *value.get_ref();
+        if !(v.is_finite() && range.contains(&v)) {
+            let message = format!("must be between {} and {}", range.start(), range.end());
+            self.report(value.span(), path.to_owned(), message, Some(what.to_owned()));
         }
     }
 
