@@ -382,3 +382,44 @@ fn a_streak_of_overruns_faults_the_bridge_but_a_single_one_does_not() {
     assert_eq!(rig.panel("status.error_code"), 12.0);
     assert_eq!(rig.panel("status.overrun_count"), 9.0);
 }
+
+/// A vehicle whose model diverges (an NPS AUV II given a wildly destabilising yaw coefficient,
+/// N'r = +5, flown from the UTNRS cab): once its state is no longer finite the bridge faults
+/// (code 16), the dials hold their last finite values and nothing non-finite reaches the bus.
+#[test]
+fn a_diverging_vehicle_model_faults_the_bridge_and_never_reaches_a_dial() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/vehicles/npsauv.toml")).unwrap();
+    let unstable = text.replace("r = -1.6e-2\n", "r = 5.0\n");
+    assert_ne!(unstable, text);
+    let params = hilbridge::vehicle::standard::parse("unstable.toml", &unstable).unwrap();
+    let vehicle = hilbridge::standard::StandardVehicle::new(params).unwrap();
+    let boxed: Box<dyn hilbridge::dynamics::VehicleModel> = Box::new(vehicle);
+    let mut rig = Rig::on("hw-profiles/utnrs-cab.toml", boxed, true);
+    rig.console.insert("throttle.main", 1.0);
+    rig.console.insert("helm.rudder", 5.0);
+    for _ in 0..3000 {
+        rig.cycle();
+        if matches!(rig.bridge.lifecycle(), Lifecycle::Fault(_)) {
+            break;
+        }
+    }
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::Simulation));
+    rig.run(1.0);
+    assert_eq!(rig.panel("status.error_code"), 16.0);
+    assert_eq!(rig.panel("lamp.fault"), 1.0);
+    for quantity in ["instrument.heading", "instrument.depth", "instrument.pitch", "instrument.roll"] {
+        assert!(rig.panel(quantity).is_finite(), "{quantity} holds a finite value");
+    }
+    let map = rig.bridge.map().clone();
+    for frame in &rig.sent_log {
+        let Some(message) = map.message_on(1, frame.id()).or_else(|| map.message_on(2, frame.id())) else {
+            continue;
+        };
+        for signal in &map.signals[map.messages[message].signals.clone()] {
+            if let Some(channel) = signal.channel {
+                let value = map.engineering_value(channel, signal.codec.decode(frame.padded()));
+                assert!(value.is_finite(), "{}: {value}", signal.name);
+            }
+        }
+    }
+}

@@ -50,6 +50,8 @@ pub mod error_code {
     pub const BUS_DOWN: u8 = 14;
     /// The motion cueing produced a non-finite pose.
     pub const MOTION_INPUT: u8 = 15;
+    /// The vehicle's state or a reading became non-finite (the model diverged).
+    pub const SIMULATION: u8 = 16;
 }
 
 /// Why the bridge faulted.
@@ -65,6 +67,9 @@ pub enum FaultCause {
     Overruns,
     /// The motion cueing produced a non-finite pose; the envelope held the last good one.
     MotionInput,
+    /// The vehicle's state or one of its readings is no longer finite: the model diverged, and
+    /// nothing it gives may reach a dial or the motion base.
+    Simulation,
 }
 
 impl FaultCause {
@@ -76,6 +81,7 @@ impl FaultCause {
             FaultCause::BusDown(_) => error_code::BUS_DOWN,
             FaultCause::Overruns => error_code::OVERRUNS,
             FaultCause::MotionInput => error_code::MOTION_INPUT,
+            FaultCause::Simulation => error_code::SIMULATION,
         }
     }
 }
@@ -550,7 +556,17 @@ impl<T: CanTransport> Bridge<T> {
         if self.cueing.as_ref().is_some_and(|c| c.envelope.fault()) {
             return Some(FaultCause::MotionInput);
         }
+        if !self.vehicle_finite() {
+            return Some(FaultCause::Simulation);
+        }
         (self.overrun_streak >= self.config.overrun_fault_streak).then_some(FaultCause::Overruns)
+    }
+
+    /// The vehicle's state and every reading it gives are finite numbers.
+    fn vehicle_finite(&self) -> bool {
+        let state = self.sim.recorded_state();
+        let readings = &self.readings[..self.sim.quantities().len()];
+        state.eta.iter().chain(state.nu.iter()).chain(readings).all(|v| v.is_finite())
     }
 
     fn update_lifecycle(
