@@ -237,3 +237,30 @@ fn tilt_max_deg_181_separation_nan_and_joint_angle_200_are_refused() {
         assert!(errors.contains(expected), "{expected}: {errors}");
     }
 }
+
+/// Two signals with the same name in one message (they passed `map check`, and the role bound to
+/// the second: a centred throttle read full astern), a NaN deadband and a NaN or infinite
+/// offset are refused where they enter.
+#[test]
+fn a_signal_name_twice_in_a_message_and_nan_deadband_or_offset_are_refused() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let twice = text.replacen("  name = \"throttle_athwartship\"", "  name = \"throttle_main\"", 1);
+    let errors = hilbridge::profile::parse("cab.toml", &twice).unwrap_err().to_string();
+    assert!(
+        errors.contains(
+            "signal[throttle_main].name = \"throttle_main\": signal name used twice in this message"
+        ),
+        "{errors}"
+    );
+    let nan_deadband = text.replacen("deadband = 0.05", "deadband = nan", 1);
+    let errors = hilbridge::profile::parse("cab.toml", &nan_deadband).unwrap_err().to_string();
+    assert!(errors.contains("deadband = nan: deadband must be at least 0"), "{errors}");
+    let offset = text.replacen(
+        "  length = 12\n  unit = \"counts\"\n",
+        "  length = 12\n  offset = inf\n  unit = \"counts\"\n",
+        1,
+    );
+    assert_ne!(offset, text);
+    let errors = hilbridge::profile::parse("cab.toml", &offset).unwrap_err().to_string();
+    assert!(errors.contains("offset = inf: offset must be a finite number"), "{errors}");
+}

@@ -535,6 +535,7 @@ impl Compiler<'_> {
                 map.signals.push(compiled);
             }
         }
+        self.refuse_repeated_names(&raw.signal, &path);
         self.resolve_multiplexing(&mut map.signals[first_signal..], &raw.signal, &path);
         self.check_overlaps(&map.signals[first_signal..], &raw.signal, &path);
         map.messages.push(Message {
@@ -548,6 +549,24 @@ impl Compiler<'_> {
             description: raw.description.clone(),
             signals: first_signal..map.signals.len(),
         });
+    }
+
+    /// Two signals of one message with the same name: a role naming it would bind to one of them
+    /// silently (a centred throttle read as full astern).
+    fn refuse_repeated_names(&mut self, signals: &[Spanned<raw::RawSignal>], path: &str) {
+        for (index, signal) in signals.iter().enumerate() {
+            let name = signal.get_ref().name.get_ref();
+            if signals[..index].iter().any(|earlier| earlier.get_ref().name.get_ref() == name) {
+                let key = format!("{path}.signal[{name}].name");
+                let hint = Some("give each signal of a message its own name".to_owned());
+                self.report(
+                    signal.get_ref().name.span(),
+                    key,
+                    "signal name used twice in this message",
+                    hint,
+                );
+            }
+        }
     }
 
     fn resolve_bus(&mut self, names: &[String], bus: &Spanned<String>, path: &str) -> Option<usize> {
@@ -695,6 +714,11 @@ impl Compiler<'_> {
             self.report(f.span(), format!("{path}.factor"), "factor must be a finite, non-zero number", None);
         }
         let offset = raw.offset.as_ref().map_or(0.0, |o| *o.get_ref());
+        if let Some(o) = &raw.offset
+            && !offset.is_finite()
+        {
+            self.report(o.span(), format!("{path}.offset"), "offset must be a finite number", None);
+        }
         if let (Some(min), Some(max)) = (&raw.minimum, &raw.maximum)
             && min.get_ref() > max.get_ref()
         {
@@ -961,7 +985,10 @@ impl Compiler<'_> {
         let (low, high) = curve.y_range();
         let deadband = raw.deadband.as_ref().map_or(0.0, |d| *d.get_ref());
         if let Some(d) = &raw.deadband
-            && (deadband < 0.0 || (high > 0.0 && deadband >= high) || (low < 0.0 && deadband >= -low))
+            && (!deadband.is_finite()
+                || deadband < 0.0
+                || (high > 0.0 && deadband >= high)
+                || (low < 0.0 && deadband >= -low))
         {
             self.report(
                 d.span(),
