@@ -177,3 +177,57 @@ fn a_scenario_error_names_the_file_line_and_key() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// Scenario inputs that used to pass: `at_s = nan` or negative, `below = nan`, `throttle_main = 2`,
+/// `stern_deg = nan`, `trim_pitch = 5`, `drop_weights = [0, 9]`, `step_s = 1e-300`: each is
+/// refused with its key.
+#[test]
+fn scenario_at_s_nan_throttle_2_trim_5_drop_weight_9_and_step_1e_300_are_refused() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-bad-inputs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let vehicle = repo_path("hw-profiles/vehicles/utnrs.toml");
+    let text = format!(
+        r#"[scenario]
+name = "bad"
+vehicle = "{}"
+step_s = 1e-300
+duration_s = 10
+
+[controls]
+throttle_main = 2.0
+trim_pitch = 5
+
+[[event]]
+at_s = nan
+controls = {{ stern_deg = nan }}
+
+[[event]]
+at_s = -1
+
+[[event]]
+when = {{ column = "depth_ft", below = nan }}
+
+[[event]]
+at_s = 1
+controls = {{ drop_weights = [0, 9] }}
+"#,
+        vehicle.display()
+    );
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, text).unwrap();
+    let errors = scenario::load(&file).unwrap_err().to_string();
+    for expected in [
+        "scenario.step_s = 1e-300: not a usable step",
+        "controls.throttle_main: 2 is outside -1..1",
+        "controls.trim_pitch: 5 is not +1, 0 or -1",
+        "event[0].at_s: NaN is not a time",
+        "event[0].controls.stern_deg: NaN is not a finite number",
+        "event[1].at_s: -1 is not a time",
+        "event[2].when = \"depth_ft\": the value a trigger compares with must be a finite number",
+        "event[3].controls.drop_weights: there is no drop weight 0",
+        "event[3].controls.drop_weights: there is no drop weight 9",
+    ] {
+        assert!(errors.contains(expected), "{expected}\n{errors}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

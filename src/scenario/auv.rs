@@ -102,8 +102,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<AuvScenario, LoadErro
 impl Checker<'_> {
     fn build_auv(&mut self, raw: &RawAuvScenarioFile, mut vehicle: StandardParams) -> AuvScenario {
         let header = &raw.auv_scenario;
-        let step_s = self.positive(&header.step_s, "auv_scenario.step_s");
-        let duration_s = self.positive(&header.duration_s, "auv_scenario.duration_s");
+        let (step_s, duration_s) = self.step_and_duration(&header.step_s, &header.duration_s, "auv_scenario");
         let output_interval_s = header
             .output_interval_s
             .as_ref()

@@ -214,6 +214,71 @@ impl Checker<'_> {
         format!("closest: {}", closest_names(name, self.columns.iter().map(|(n, _)| *n)).join(", "))
     }
 
+    /// The integration step and the duration: a step of at least a microsecond and at most the
+    /// duration, a duration of at most a simulated year.
+    fn step_and_duration(
+        &mut self,
+        step: &toml::Spanned<f64>,
+        duration: &toml::Spanned<f64>,
+        table: &str,
+    ) -> (f64, f64) {
+        let step_s = self.positive(step, &format!("{table}.step_s"));
+        let duration_s = self.positive(duration, &format!("{table}.duration_s"));
+        if duration_s.is_finite() && duration_s > 365.0 * 86_400.0 {
+            let hint = Some("at most a simulated year".to_owned());
+            self.report(duration.span(), format!("{table}.duration_s"), "too long a run", hint);
+        }
+        if step_s.is_finite() && (step_s < 1e-6 || (duration_s.is_finite() && step_s > duration_s)) {
+            let hint = Some("between 1e-6 s and the duration".to_owned());
+            self.report(step.span(), format!("{table}.step_s"), "not a usable step", hint);
+        }
+        (step_s, duration_s)
+    }
+
+    /// A control patch's numbers: throttles and the ballast pump in −1..=1, angles and the current
+    /// finite, trims +1, 0 or −1, drop weights numbered from 1 to the vehicle's `weights`.
+    fn check_controls(&mut self, patch: &RawControls, span: Range<usize>, key: &str, weights: usize) {
+        let unit = [
+            ("throttle_main", patch.throttle_main),
+            ("throttle_athwartship", patch.throttle_athwartship),
+            ("throttle_aux_left", patch.throttle_aux_left),
+            ("throttle_aux_right", patch.throttle_aux_right),
+            ("variable_ballast_pump", patch.variable_ballast_pump),
+        ];
+        for (name, value) in unit {
+            if let Some(v) = value.filter(|v| !(v.is_finite() && (-1.0..=1.0).contains(v))) {
+                self.report(span.clone(), format!("{key}.{name}"), format!("{v} is outside -1..1"), None);
+            }
+        }
+        let finite = [
+            ("rudder_deg", patch.rudder_deg),
+            ("stern_deg", patch.stern_deg),
+            ("bow_deg", patch.bow_deg),
+            ("current_speed_kn", patch.current_speed_kn),
+            ("current_direction_deg", patch.current_direction_deg),
+        ];
+        for (name, value) in finite {
+            if let Some(v) = value.filter(|v| !v.is_finite()) {
+                self.report(
+                    span.clone(),
+                    format!("{key}.{name}"),
+                    format!("{v} is not a finite number"),
+                    None,
+                );
+            }
+        }
+        for (name, trim) in [("trim_pitch", patch.trim_pitch), ("trim_roll", patch.trim_roll)] {
+            if let Some(t) = trim.filter(|t| !(-1..=1).contains(t)) {
+                self.report(span.clone(), format!("{key}.{name}"), format!("{t} is not +1, 0 or -1"), None);
+            }
+        }
+        for n in patch.drop_weights.iter().flatten().filter(|n| !(1..=weights).contains(*n)) {
+            let message = format!("there is no drop weight {n}");
+            let hint = Some(format!("the vehicle carries weights 1 to {weights}"));
+            self.report(span.clone(), format!("{key}.drop_weights"), message, hint);
+        }
+    }
+
     fn column(&mut self, name: &toml::Spanned<String>, key: &str) -> usize {
         self.column_index(name.get_ref()).unwrap_or_else(|| {
             let hint = self.closest_columns(name.get_ref());
@@ -231,7 +296,17 @@ impl Checker<'_> {
         key: &str,
     ) -> Option<Trigger> {
         match (at_s, when) {
+            (Some(at), None) if !(at.is_finite() && at >= 0.0) => {
+                let hint = Some("seconds from the start, 0 or more".to_owned());
+                self.report(span, format!("{key}.at_s"), format!("{at} is not a time"), hint);
+                None
+            }
             (Some(at), None) => Some(Trigger::At(at)),
+            (None, Some(when)) if when.below.or(when.above).is_some_and(|v| !v.is_finite()) => {
+                let message = "the value a trigger compares with must be a finite number";
+                self.report(when.column.span(), format!("{key}.when"), message, None);
+                None
+            }
             (None, Some(when)) => {
                 let column = self.column(&when.column, &format!("{key}.when.column"));
                 match (when.below, when.above) {
@@ -267,14 +342,23 @@ impl Checker<'_> {
                 Integrator::Rk4
             }
         };
-        let step_s = self.positive(&header.step_s, "scenario.step_s");
-        let duration_s = self.positive(&header.duration_s, "scenario.duration_s");
+        let (step_s, duration_s) = self.step_and_duration(&header.step_s, &header.duration_s, "scenario");
         let output_interval_s = header
             .output_interval_s
             .as_ref()
             .map_or(step_s, |o| self.positive(o, "scenario.output_interval_s"));
         let chart = header.chart.as_ref().map_or_else(Vec::new, |chart| self.chart(chart));
         let initial = self.initial(raw, &vehicle);
+        let weights = vehicle.ballast.drop_weights_n.len();
+        self.check_controls(&raw.controls, 0..0, "controls", weights);
+        for (index, event) in raw.event.iter().enumerate() {
+            self.check_controls(
+                &event.get_ref().controls,
+                event.span(),
+                &format!("event[{index}].controls"),
+                weights,
+            );
+        }
         let mut controls = Controls::default();
         apply_controls(&mut controls, &raw.controls);
         let events = raw.event.iter().enumerate().filter_map(|(i, e)| self.event(e, i)).collect();

@@ -193,8 +193,7 @@ fn console_vehicle(path: &Path) -> Result<ScenarioVehicle, LoadError> {
 impl Checker<'_> {
     fn build_rov(&mut self, raw: &RawRovScenarioFile, vehicle: ScenarioVehicle) -> RovScenario {
         let header = &raw.rov_scenario;
-        let step_s = self.positive(&header.step_s, "rov_scenario.step_s");
-        let duration_s = self.positive(&header.duration_s, "rov_scenario.duration_s");
+        let (step_s, duration_s) = self.step_and_duration(&header.step_s, &header.duration_s, "rov_scenario");
         let output_interval_s = header
             .output_interval_s
             .as_ref()
