@@ -161,7 +161,7 @@ impl VehicleModel for Rov {
     }
 
     fn failures(&self) -> &'static [&'static str] {
-        &THRUSTER_FAILURES[..5]
+        &THRUSTER_FAILURES[..crate::rov::allocation::THRUSTERS]
     }
 
     fn as_any(&self) -> &dyn std::any::Any {

@@ -357,9 +357,7 @@ impl StandardVehicle {
         for i in 2..5 {
             s.eta[i] = start.eta[i] + (s.eta[i] - start.eta[i]) * k;
         }
-        let yaw_error = (s.eta[5] - start.eta[5] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
-        s.eta[5] = (start.eta[5] + yaw_error * k).rem_euclid(std::f64::consts::TAU);
+        s.eta[5] = (start.eta[5] + yaw_offset(start.eta[5], s.eta[5]) * k).rem_euclid(std::f64::consts::TAU);
         s.nu = target.nu + (s.nu - target.nu) * k;
         s.deflections_rad.iter_mut().for_each(|d| *d *= k);
         s.rpm = start.rpm + (s.rpm - start.rpm) * k;
@@ -376,8 +374,7 @@ impl StandardVehicle {
     fn near_initial_condition(&self, target: &State) -> bool {
         let s = &self.state;
         let angle = 0.05f64.to_radians();
-        let yaw_error = (s.eta[5] - target.eta[5] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
+        let yaw_error = yaw_offset(target.eta[5], s.eta[5]);
         (s.eta[2] - target.eta[2]).abs() < 0.03
             && (3..5).all(|i| (s.eta[i] - target.eta[i]).abs() < angle)
             && yaw_error.abs() < angle
@@ -404,6 +401,11 @@ impl StandardVehicle {
     pub fn speed_through_water(&self) -> f64 {
         (self.velocity_ned() - self.plan.current_ned).norm()
     }
+}
+
+/// The yaw `to` less the yaw `from`, the short way round: in [−π, π), rad.
+fn yaw_offset(from: f64, to: f64) -> f64 {
+    (to - from + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 /// The state of initial condition `start` at time `time_s`.

@@ -83,7 +83,7 @@ impl StandardVehicle {
             fathometer_ft: ((p.floor_depth_m - s.eta[2]) / FT).max(0.0),
             heading_deg: s.eta[5].to_degrees().rem_euclid(360.0),
             speed_over_bottom_kn: velocity.fixed_rows::<2>(0).norm() / KNOT,
-            speed_through_water_kn: self.speed_through_water() / KNOT,
+            speed_through_water_kn: (velocity - self.current_ned()).norm() / KNOT,
             main_thruster_speed_kn: p.propeller.advance_speed(s.rpm).abs() / KNOT,
             side_thruster_speed_kn: 0.0,
             aux_thruster_speed_kn: 0.0,
