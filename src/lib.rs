@@ -16,6 +16,8 @@
 //! - [`dynamics`]: what every vehicle shares: rigid-body terms, integrators, cues, and the
 //!   `VehicleModel` trait the cycle steps.
 //! - [`roles`]: the one list of roles and quantities, with their units.
+//! - [`dis`]: the vehicle on a DIS exercise (IEEE 1278.1): Entity State PDUs out, the other
+//!   entities in, on the cold side of a running rig.
 //! - [`frame`]: the `Copy` CAN frame value shared by everything.
 //! - [`candump`]: the can-utils text formats (cansend frames, every candump style).
 //! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
@@ -36,6 +38,7 @@ pub mod codec;
 pub mod cueing;
 pub mod cycle;
 pub mod dbc;
+pub mod dis;
 pub mod dynamics;
 pub mod frame;
 pub mod monitor;

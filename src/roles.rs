@@ -251,6 +251,18 @@ pub const ROLES: &[RoleSpec] = &[
     role("rov.heading", Q, "deg", "actual heading display, 0..360°"),
     role("rov.depth", Q, "m", "depth display"),
     role("rov.depth_rate", Q, "m/min", "depth rate display (positive descending)"),
+    // The exercise network (DIS): the other entities the gateway hears, for a sonar or a chart.
+    role("exercise.contacts", Q, "count", "other entities of the DIS exercise held now"),
+    role("exercise.nearest_range", Q, "m", "horizontal range to the nearest other entity"),
+    role("exercise.nearest_bearing", Q, "deg", "true bearing of the nearest other entity, 0..360°"),
+    role(
+        "exercise.nearest_relative_bearing",
+        Q,
+        "deg",
+        "bearing of the nearest other entity from the own heading, -180..180° (positive starboard)",
+    ),
+    role("exercise.nearest_depth", Q, "m", "depth of the nearest other entity (negative above the surface)"),
+    role("exercise.contact", I, "bool", "an other entity of the DIS exercise is held"),
 ];
 
 /// How many roles and quantities there are: the size of a per-role table.

@@ -24,6 +24,7 @@ use super::ocean::Ocean;
 use super::outputs::{Drive, OutputImage};
 use super::sources::{BridgeFacts, Source, Sources};
 use crate::cueing::{Envelope, Pose, Washout, WashoutParams};
+use crate::dis::contacts::Nearest;
 use crate::dynamics::{ControlImage, Mode, VehicleModel};
 use crate::frame::Frame;
 use crate::profile::ChannelMap;
@@ -229,6 +230,7 @@ pub struct Bridge<T: CanTransport> {
     arm_request: Option<bool>,
     cueing: Option<Cueing>,
     ocean: Ocean,
+    nearest: Option<Nearest>,
     recorder: Option<CycleRecorder>,
     this_cycle: CycleFacts,
 }
@@ -277,6 +279,7 @@ impl<T: CanTransport> Bridge<T> {
         Bridge {
             cueing,
             ocean: Ocean::default(),
+            nearest: None,
             inputs: InputImage::new(&map),
             controls: InputImage::control_image(&map),
             readings: [0.0; roles::COUNT],
@@ -363,6 +366,8 @@ impl<T: CanTransport> Bridge<T> {
                 self.ocean.set_turbulence(command.turbulence());
                 instructor.turbulence = command.turbulence();
             }
+            Command::SetNearestContact(nearest) => self.nearest = Some(nearest),
+            Command::ClearContacts => self.nearest = None,
             Command::SetFailure { index } => instructor.failures |= 1 << index,
             Command::ClearFailure { index } => instructor.failures &= !(1 << index),
             Command::Normal | Command::Freeze | Command::Zero | Command::ConsoleMode => {
@@ -432,6 +437,11 @@ impl<T: CanTransport> Bridge<T> {
     /// Cycles per second.
     pub fn rate_hz(&self) -> f64 {
         self.config.rate_hz
+    }
+
+    /// The nearest other entity of the exercise, as the DIS gateway last told it.
+    pub fn nearest_contact(&self) -> Option<Nearest> {
+        self.nearest
     }
 
     /// What the instructor has set (through [`Bridge::apply`]).
@@ -650,18 +660,21 @@ impl<T: CanTransport> Bridge<T> {
             live: matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && !self.overran,
             armed: lifecycle == Lifecycle::Armed,
             faulted,
+            nearest: self.nearest,
         };
         let readings = &self.readings;
         let target = |source: Source| match source {
             Source::Vehicle(index) => Some(readings[index]),
             Source::Status(field) => Some(facts.status(field)),
             Source::Pose(axis) => pose.map(|p| p[axis]),
-            Source::Lamp(_) | Source::Neutral => None,
+            Source::Exercise(field) => facts.exercise(field),
+            Source::Lamp(_) | Source::ExerciseContact | Source::Neutral => None,
         };
         let lamp = |source: Source| match source {
             Source::Vehicle(index) => Some(readings[index] != 0.0),
             Source::Lamp(lamp) => Some(facts.lamp(lamp)),
-            Source::Status(_) | Source::Pose(_) | Source::Neutral => None,
+            Source::ExerciseContact => Some(facts.nearest.is_some()),
+            Source::Status(_) | Source::Pose(_) | Source::Exercise(_) | Source::Neutral => None,
         };
         self.outputs.update(&self.map, self.dt_s, drive, &self.sources, target, lamp);
     }

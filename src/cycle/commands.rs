@@ -6,6 +6,7 @@
 
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 
+use crate::dis::contacts::Nearest;
 use crate::dynamics::turbulence::TurbulenceSettings;
 use crate::dynamics::{Current, Mode};
 
@@ -72,6 +73,11 @@ pub enum Command {
         /// Its index in the vehicle's failures.
         index: u8,
     },
+    /// The nearest other entity of the exercise (from the DIS gateway), for the
+    /// `exercise.*` quantities.
+    SetNearestContact(Nearest),
+    /// The exercise holds no other entity.
+    ClearContacts,
 }
 
 /// Why a command was refused before it reached the cycle.
@@ -145,6 +151,7 @@ impl Command {
                 }
                 Ok(())
             }
+            Command::SetNearestContact(nearest) => check_nearest(&nearest),
             Command::SetFailure { index } | Command::ClearFailure { index }
                 if usize::from(index) >= failures.len().min(32) =>
             {
@@ -182,6 +189,22 @@ impl Command {
             _ => mode,
         }
     }
+}
+
+/// The ranges an exercise contact's numbers must lie in.
+fn check_nearest(nearest: &Nearest) -> Result<(), CommandError> {
+    let checks: [(&'static str, f64, &'static str, std::ops::RangeInclusive<f64>); 4] = [
+        ("contact range m", nearest.range_m, "0..=1e8", 0.0..=1e8),
+        ("contact bearing deg", nearest.bearing_deg, "0..=360", 0.0..=360.0),
+        ("contact relative bearing deg", nearest.relative_bearing_deg, "-180..=180", -180.0..=180.0),
+        ("contact depth m", nearest.depth_m, "-1e8..=1e8", -1e8..=1e8),
+    ];
+    for (what, value, range, allowed) in checks {
+        if !(value.is_finite() && allowed.contains(&value)) {
+            return Err(CommandError::OutOfRange { what, value, range });
+        }
+    }
+    Ok(())
 }
 
 /// The sending end of a bridge's command box: cloneable, checked, never blocking.

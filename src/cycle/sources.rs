@@ -37,6 +37,21 @@ pub enum BridgeLamp {
     Freeze,
 }
 
+/// A quantity of the exercise network: the nearest other entity the DIS gateway holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExerciseField {
+    /// Entities held.
+    Contacts,
+    /// Horizontal range to the nearest, m.
+    Range,
+    /// Its true bearing, deg.
+    Bearing,
+    /// Its bearing from the own heading, deg.
+    RelativeBearing,
+    /// Its depth, m.
+    Depth,
+}
+
 /// Where an output's value comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Source {
@@ -48,6 +63,10 @@ pub enum Source {
     Lamp(BridgeLamp),
     /// A pose axis (0..6, surge to yaw) of the motion cueing.
     Pose(usize),
+    /// A quantity of the exercise network.
+    Exercise(ExerciseField),
+    /// The exercise network holds another entity.
+    ExerciseContact,
     /// Nothing gives it: it stays at neutral.
     Neutral,
 }
@@ -65,6 +84,12 @@ fn bridge_source(name: &str) -> Option<Source> {
         "lamp.fault" => Source::Lamp(BridgeLamp::Fault),
         "lamp.zero_mode" => Source::Lamp(BridgeLamp::ZeroMode),
         "lamp.freeze" => Source::Lamp(BridgeLamp::Freeze),
+        "exercise.contacts" => Source::Exercise(ExerciseField::Contacts),
+        "exercise.nearest_range" => Source::Exercise(ExerciseField::Range),
+        "exercise.nearest_bearing" => Source::Exercise(ExerciseField::Bearing),
+        "exercise.nearest_relative_bearing" => Source::Exercise(ExerciseField::RelativeBearing),
+        "exercise.nearest_depth" => Source::Exercise(ExerciseField::Depth),
+        "exercise.contact" => Source::ExerciseContact,
         name => return POSE_AXES.iter().position(|axis| *axis == name).map(Source::Pose),
     };
     Some(source)
@@ -139,6 +164,8 @@ pub struct BridgeFacts {
     pub armed: bool,
     /// In the fault state.
     pub faulted: bool,
+    /// The nearest other entity of the exercise, if the gateway holds one.
+    pub nearest: Option<crate::dis::contacts::Nearest>,
 }
 
 impl BridgeFacts {
@@ -151,6 +178,20 @@ impl BridgeFacts {
             StatusField::OverrunCount => self.overruns as f64,
             StatusField::FaultCount => self.faults as f64,
         }
+    }
+
+    /// An exercise quantity's value: the count always, the others while an entity is held.
+    pub fn exercise(&self, field: ExerciseField) -> Option<f64> {
+        let Some(nearest) = self.nearest else {
+            return (field == ExerciseField::Contacts).then_some(0.0);
+        };
+        Some(match field {
+            ExerciseField::Contacts => f64::from(nearest.contacts),
+            ExerciseField::Range => nearest.range_m,
+            ExerciseField::Bearing => nearest.bearing_deg,
+            ExerciseField::RelativeBearing => nearest.relative_bearing_deg,
+            ExerciseField::Depth => nearest.depth_m,
+        })
     }
 
     /// A bridge lamp's state.

@@ -4,7 +4,7 @@
 //! publishing never waits and never allocates; the cold side takes a copy.
 
 use crate::cycle::{Bridge, BridgeCounters, CycleReport};
-use crate::dynamics::Instructor;
+use crate::dynamics::{Cues, Instructor, RecordedState};
 use crate::roles::RoleId;
 use crate::transport::{CanTransport, Health};
 
@@ -29,6 +29,8 @@ pub struct RigInfo {
     pub messages: Vec<String>,
     /// Cycles per second.
     pub rate_hz: f64,
+    /// The vehicle's gravity, m/s².
+    pub gravity_m_s2: f64,
 }
 
 impl RigInfo {
@@ -46,6 +48,7 @@ impl RigInfo {
             buses: map.buses.iter().map(|b| b.name.clone()).collect(),
             messages: map.messages.iter().map(|m| m.name.clone()).collect(),
             rate_hz: bridge.rate_hz(),
+            gravity_m_s2: vehicle.gravity(),
         }
     }
 }
@@ -73,6 +76,10 @@ pub struct Snapshot {
     pub buses: Vec<Health>,
     /// What the instructor has set.
     pub instructor: Instructor,
+    /// The vehicle's position, attitude and velocities, and the simulated time.
+    pub state: RecordedState,
+    /// The motion cues at the vehicle's reference point.
+    pub cues: Cues,
 }
 
 impl Snapshot {
@@ -97,6 +104,8 @@ impl Snapshot {
             lamps: vec![false; map.lamps.len()],
             buses: vec![Health::default(); map.buses.len()],
             instructor: Instructor::default(),
+            state: bridge.vehicle().recorded_state(),
+            cues: Cues::default(),
         };
         snapshot.fill(&report, bridge);
         snapshot
@@ -125,6 +134,8 @@ impl Snapshot {
             *health = transport.health();
         }
         self.instructor = bridge.instructor();
+        self.state = bridge.vehicle().recorded_state();
+        self.cues = bridge.vehicle().cues();
     }
 
     /// The vehicle's reading of `quantity`, if it gives one.
