@@ -43,7 +43,12 @@ fn command(address: SocketAddr, body: &str, headers: &[(&str, &str)]) -> (u16, S
 }
 
 fn loopback(token: Option<&str>, recordings: std::path::PathBuf) -> StationConfig {
-    StationConfig { bind: "127.0.0.1:0".parse().unwrap(), token: token.map(str::to_owned), recordings }
+    StationConfig {
+        bind: "127.0.0.1:0".parse().unwrap(),
+        token: token.map(str::to_owned),
+        recordings,
+        exercise: None,
+    }
 }
 
 #[test]
@@ -137,7 +142,12 @@ fn off_loopback_a_token_is_required_and_a_wrong_one_refused() {
     let map = plan.map.clone();
     let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
     let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
-    let open = StationConfig { bind: "0.0.0.0:0".parse().unwrap(), token: None, recordings: "r".into() };
+    let open = StationConfig {
+        bind: "0.0.0.0:0".parse().unwrap(),
+        token: None,
+        recordings: "r".into(),
+        exercise: None,
+    };
     let error = Station::start(rig.link(), &map, open).unwrap_err().to_string();
     assert!(error.contains("without a token") && error.contains("--station-token-file"), "{error}");
     let station = Station::start(rig.link(), &map, loopback(Some("s3cret"), "r".into())).unwrap();

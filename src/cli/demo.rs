@@ -153,13 +153,15 @@ pub(super) struct Session {
     pub record: Option<PathBuf>,
     /// The instructor's station.
     pub station: super::station::StationArgs,
+    /// The DIS exercise.
+    pub dis: super::dis::DisArgs,
 }
 
 /// Runs the demo of the vehicle profile at `vehicle` on its kind's shipped console (the SUB 300
 /// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS and the
 /// standard-equations vehicles), or on `profile`.
 pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) -> Result<ExitCode> {
-    let Session { duration_s, rate_hz, monitor, record, station } = session;
+    let Session { duration_s, rate_hz, monitor, record, station, dis } = session;
     let model = registry::load(vehicle, Integrator::Rk4)?;
     let kind = model.kind();
     let demo = [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(&SUB300);
@@ -174,7 +176,8 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     let monitor_ports: Vec<Option<VirtualPort>> = buses.iter().map(|b| Some(b.attach())).collect();
     let names: Vec<String> = map.buses.iter().map(|b| b.name.clone()).collect();
     let rig = plan.start(bridge_ports, names, record.as_deref())?;
-    let station = station.start(rig.link(), &map)?;
+    let gateway = dis.start(rig.link(), &map, vehicle)?;
+    let station = station.start(rig.link(), &map, gateway.as_ref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let console = {
         let (map, stop) = (map.clone(), stop.clone());
@@ -189,10 +192,12 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     let bridge = if monitor {
         super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)))?;
         drop(station);
-        rig.stop()?
+        let bridge = rig.stop()?;
+        super::dis::stop(gateway);
+        bridge
     } else {
         drop(monitor_ports);
-        Watch { duration_s: Some(duration_s), show_status: false }.until_stopped(rig, station)?
+        Watch { duration_s: Some(duration_s), show_status: false }.until_stopped(rig, station, gateway)?
     };
     stop.store(true, Ordering::Relaxed);
     console.join().map_err(|_| anyhow::anyhow!("the demo rig panicked"))?;

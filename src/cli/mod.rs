@@ -16,6 +16,7 @@ macro_rules! out {
 mod bus;
 mod decode;
 mod demo;
+mod dis;
 mod map;
 mod monitor;
 mod motion;
@@ -78,6 +79,9 @@ enum Command {
         /// The instructor's station.
         #[command(flatten)]
         station: station::StationArgs,
+        /// The DIS exercise.
+        #[command(flatten)]
+        dis: dis::DisArgs,
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
@@ -252,8 +256,8 @@ pub fn run() -> ExitCode {
         Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg }) => {
             motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
         }
-        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, station } => {
-            let session = demo::Session { duration_s, rate_hz, monitor, record, station };
+        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, station, dis } => {
+            let session = demo::Session { duration_s, rate_hz, monitor, record, station, dis };
             demo::run((profile.as_deref(), &vehicle), session)
         }
         Command::Run(options) => run::run(options),

@@ -51,6 +51,9 @@ pub(super) struct RunOptions {
     /// The instructor's station.
     #[command(flatten)]
     pub station: super::station::StationArgs,
+    /// The DIS exercise.
+    #[command(flatten)]
+    pub dis: super::dis::DisArgs,
 }
 
 /// A shipped vehicle's profile by its name (`utnrs`, `sub300`, `bluerov2`, `npsauv`), or the path given.
@@ -77,9 +80,10 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
     let map = plan.map.clone();
     let rig = plan.start(transports, names, options.record.as_deref())?;
-    let station = options.station.start(rig.link(), &map)?;
+    let gateway = options.dis.start(rig.link(), &map, &options.vehicle)?;
+    let station = options.station.start(rig.link(), &map, gateway.as_ref())?;
     let watch = Watch { duration_s: options.duration_s, show_status: true };
-    let bridge = watch.until_stopped(rig, station)?;
+    let bridge = watch.until_stopped(rig, station, gateway)?;
     print_summary(&bridge);
     Ok(ExitCode::SUCCESS)
 }
@@ -127,18 +131,22 @@ pub(super) struct Watch {
 }
 
 impl Watch {
-    /// Watches `rig` until it should stop, then stops its station (if any) and the rig
-    /// (parking first); returns the bridge.
+    /// Watches `rig` until it should stop, then stops its station (if any), the rig (parking
+    /// first) and its DIS gateway (if any: the vehicle leaves the exercise where it parked);
+    /// returns the bridge.
     pub fn until_stopped<T: CanTransport>(
         self,
         rig: RigHandle<T>,
         station: Option<hilbridge::station::Station>,
+        gateway: Option<hilbridge::dis::Gateway>,
     ) -> Result<Bridge<T>> {
         self.wait(&rig)?;
         if let Some(station) = station {
             station.stop();
         }
-        Ok(rig.stop()?)
+        let bridge = rig.stop()?;
+        super::dis::stop(gateway);
+        Ok(bridge)
     }
 
     fn wait<T: CanTransport>(&self, rig: &RigHandle<T>) -> Result<()> {

@@ -38,7 +38,12 @@ fn station_address(text: &str) -> Result<SocketAddr, String> {
 
 impl StationArgs {
     /// Starts the station on `link` if `--station` asks for one, and prints where it is.
-    pub fn start(&self, link: RigLink, map: &ChannelMap) -> Result<Option<Station>> {
+    pub fn start(
+        &self,
+        link: RigLink,
+        map: &ChannelMap,
+        gateway: Option<&hilbridge::dis::Gateway>,
+    ) -> Result<Option<Station>> {
         let Some(bind) = self.station else { return Ok(None) };
         let token = match &self.station_token_file {
             Some(file) => Some(
@@ -48,8 +53,12 @@ impl StationArgs {
             None if bind.ip().is_loopback() => None,
             None => Some(access::new_token().context("cannot make a station token")?),
         };
-        let config =
-            StationConfig { bind, token: token.clone(), recordings: self.station_recordings.clone() };
+        let config = StationConfig {
+            bind,
+            token: token.clone(),
+            recordings: self.station_recordings.clone(),
+            exercise: gateway.map(hilbridge::dis::Gateway::board),
+        };
         let station = Station::start(link, map, config)?;
         let address = station.address();
         match token {

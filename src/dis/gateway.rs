@@ -48,14 +48,16 @@ pub struct GatewayConfig {
     pub listen: SocketAddr,
 }
 
-/// Where a gateway sending to `target` listens by default: the same port, on loopback for a
-/// loopback target, the group for a multicast one, every address otherwise.
+/// Where a gateway sending to `target` listens by default. On loopback the next port up (two
+/// programs on one machine cannot both receive one unicast port, and the target's belongs to
+/// the peer); otherwise the exercise's own port, as DIS applications share it: the group for a
+/// multicast target, every address for a broadcast or unicast one.
 pub fn default_listen(target: SocketAddr) -> SocketAddr {
-    let ip = match target.ip() {
-        ip if ip.is_loopback() || ip.is_multicast() => ip,
-        _ => IpAddr::V4(Ipv4Addr::UNSPECIFIED),
-    };
-    SocketAddr::new(ip, target.port())
+    match target.ip() {
+        ip if ip.is_loopback() => SocketAddr::new(ip, target.port().wrapping_add(1).max(1)),
+        ip if ip.is_multicast() => target,
+        _ => SocketAddr::new(IpAddr::V4(Ipv4Addr::UNSPECIFIED), target.port()),
+    }
 }
 
 /// A gateway that cannot start.
@@ -327,7 +329,9 @@ fn receive(socket: &UdpSocket, shared: &Shared) {
     }
 }
 
-/// The own vehicle as the exercise is told it, from a snapshot of the rig.
+/// The own vehicle as the exercise is told it, from a snapshot of the rig: frozen (at rest,
+/// not to be reckoned on) whenever the simulation does not run, in freeze mode and while the rig
+/// starts, faults or parks.
 pub fn own_state(snapshot: &Snapshot, info: &RigInfo, plane: &TangentPlane) -> (Kinematics, Appearance) {
     let state = &snapshot.state;
     let eta = &state.eta;
@@ -335,8 +339,8 @@ pub fn own_state(snapshot: &Snapshot, info: &RigInfo, plane: &TangentPlane) -> (
     let body_to_ned = body_to_frame(&[eta[5], eta[4], eta[3]]);
     let position = plane.position_to_ecef(&Vector3::new(eta[0], eta[1], eta[2]));
     let orientation = plane.ned_to_ecef() * body_to_ned;
-    let frozen =
-        snapshot.report.mode == Mode::Freeze || matches!(snapshot.report.lifecycle, Lifecycle::Fault(_));
+    let simulating = matches!(snapshot.report.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+    let frozen = !simulating || snapshot.report.mode == Mode::Freeze;
     let appearance = Appearance { frozen, deactivated: false };
     if frozen {
         return (Kinematics::at_rest(position, orientation), appearance);
@@ -384,7 +388,8 @@ impl Sender {
         let mut looks = 0u32;
         while !shared.stop.load(Ordering::Relaxed) {
             let snapshot = self.link.snapshot();
-            if self.last_tick != Some(snapshot.report.tick) {
+            // Tick 0 is the rig before its first cycle: nothing to tell the exercise yet.
+            if snapshot.report.tick > 0 && self.last_tick != Some(snapshot.report.tick) {
                 self.last_tick = Some(snapshot.report.tick);
                 self.publish(&snapshot, shared);
             }

@@ -223,11 +223,16 @@ pub fn entity_state(
         .with_orientation(Orientation::new(psi as f32, theta as f32, phi as f32))
         .with_appearance(EntityAppearance::from_bytes(appearance_bits(appearance), &entity_type))
         .with_dead_reckoning_parameters(dead_reckoning)
-        .with_marking(EntityMarking::new(identity.marking.clone(), EntityMarkingCharacterSet::ASCII))
+        .with_marking(EntityMarking::new(marking(&identity.marking), EntityMarkingCharacterSet::ASCII))
         .build()
         .into_pdu_body();
     let header = PduHeader::new_v7(identity.exercise, PduType::EntityState);
     Pdu::finalize_from_parts(header, body, relative_timestamp(seconds))
+}
+
+/// A marking as the wire holds it: printable ASCII, at most [`MARKING_CHARACTERS`].
+fn marking(text: &str) -> String {
+    text.chars().filter(|c| c.is_ascii_graphic() || *c == ' ').take(MARKING_CHARACTERS).collect()
 }
 
 /// `pdu` on the wire, in `buffer` (cleared first, grown if needed).
@@ -283,7 +288,7 @@ fn report(exercise: u8, timestamp: u32, state: &EntityState) -> Result<EntityRep
         key,
         entity_type: TypeCode::of_dis(&state.entity_type),
         force: state.force_id.into(),
-        marking: state.entity_marking.marking_string.trim_end_matches('\0').to_owned(),
+        marking: state.entity_marking.marking_string.trim_end_matches(['\0', ' ']).to_owned(),
         kinematics,
         algorithm: Algorithm::from_number(dr.algorithm.into()),
         appearance: Appearance { frozen: bits & FROZEN_BIT != 0, deactivated: bits & DEACTIVATED_BIT != 0 },

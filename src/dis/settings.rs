@@ -18,7 +18,7 @@ pub struct DisProfile {
     pub entity_type: Option<TypeCode>,
     /// The force.
     pub force: u8,
-    /// The marking (default: the vehicle kind in capitals).
+    /// The marking (default: the vehicle profile's file name in capitals).
     pub marking: Option<String>,
     /// The geodetic origin of the simulation's north, east, down.
     pub origin: Geodetic,
@@ -96,15 +96,16 @@ pub struct ExerciseSettings {
 }
 
 impl ExerciseSettings {
-    /// The settings of `profile` (the map's `[dis]`, or the defaults) for a vehicle of `kind`.
-    pub fn new(profile: &DisProfile, kind: &str) -> ExerciseSettings {
+    /// The settings of `profile` (the map's `[dis]`, or the defaults) for a vehicle of `kind`
+    /// called `name` (the default marking).
+    pub fn new(profile: &DisProfile, kind: &str, name: &str) -> ExerciseSettings {
         ExerciseSettings {
             identity: Identity {
                 exercise: profile.exercise,
                 key: profile.key,
                 entity_type: profile.entity_type.unwrap_or_else(|| default_entity_type(kind)),
                 force: profile.force,
-                marking: profile.marking.clone().unwrap_or_else(|| marking_of(kind)),
+                marking: profile.marking.clone().unwrap_or_else(|| marking_of(name)),
             },
             origin: profile.origin,
             thresholds: profile.thresholds,
@@ -120,11 +121,14 @@ mod tests {
 
     #[test]
     fn defaults_follow_the_standard_and_the_vehicle() {
-        let settings = ExerciseSettings::new(&DisProfile::default(), "npsauv");
+        let settings = ExerciseSettings::new(&DisProfile::default(), "standard_equations", "npsauv");
         assert_eq!(settings.identity.entity_type.to_string(), "1.4.225.8.0.0.0");
         assert_eq!(settings.identity.marking, "NPSAUV");
         assert_eq!(settings.contact_timeout_s, 12.0);
-        assert_eq!(ExerciseSettings::new(&DisProfile::default(), "utnrs").identity.entity_type.category, 7);
+        assert_eq!(
+            ExerciseSettings::new(&DisProfile::default(), "utnrs", "utnrs").identity.entity_type.category,
+            7
+        );
         assert_eq!(marking_of("Deep sub-1 trainer!"), "DEEP SUB1 T");
     }
 }

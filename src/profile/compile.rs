@@ -32,7 +32,7 @@ pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
 }
 
 /// The shared stage-two checker, compiling a channel map.
-struct Compiler<'a> {
+pub(super) struct Compiler<'a> {
     check: Checker<'a>,
 }
 
@@ -128,6 +128,7 @@ impl Compiler<'_> {
             lookup: Vec::new(),
             keys: Vec::new(),
             motion: None,
+            dis: None,
             warnings,
         };
         let names: Vec<String> = raw.bus.iter().map(|b| b.get_ref().name.get_ref().clone()).collect();
@@ -162,6 +163,7 @@ impl Compiler<'_> {
             .filter(|m| m.washout || m.platform.is_some())
             .map(|m| self.compile_motion(m, &map));
         self.check_actuator_axes(&raw.motion_axis, &map);
+        map.dis = raw.dis.as_ref().map(|dis| self.compile_dis(dis));
         map
     }
 
@@ -1291,7 +1293,7 @@ impl Compiler<'_> {
     }
 
     /// A value inside `range` (its meaning for the hint), reported otherwise.
-    fn check_within(
+    pub(super) fn check_within(
         &mut self,
         value: &Spanned<f64>,
         path: &str,

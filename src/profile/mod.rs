@@ -11,6 +11,7 @@ pub mod compile;
 pub mod dbc_export;
 mod dbc_source;
 pub mod error;
+mod exercise;
 pub mod raw;
 pub use crate::roles;
 
@@ -80,6 +81,9 @@ pub struct ChannelMap {
     /// Motion cueing, when the profile asks for it.
     #[serde(skip)]
     pub motion: Option<MotionConfig>,
+    /// The vehicle on a DIS exercise, when the profile has a `[dis]` section.
+    #[serde(skip)]
+    pub dis: Option<crate::dis::DisProfile>,
     /// The signals' codecs, parallel to `signals`, so a message decodes from one slice.
     #[serde(skip)]
     pub codecs: Vec<SignalCodec>,

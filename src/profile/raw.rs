@@ -38,6 +38,44 @@ pub struct RawProfile {
     pub motion_axis: Vec<Spanned<RawOutput>>,
     /// `[motion]`: motion cueing and the platform.
     pub motion: Option<RawMotion>,
+    /// `[dis]`: the vehicle on a DIS exercise.
+    pub dis: Option<RawDis>,
+}
+
+/// `[dis]`: who the vehicle is on a DIS exercise and how it is published (every key optional).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDis {
+    /// The exercise id, 1..255.
+    pub exercise_id: Option<Spanned<i64>>,
+    /// The site id, 1..65534.
+    pub site_id: Option<Spanned<i64>>,
+    /// The application id, 1..65534.
+    pub application_id: Option<Spanned<i64>>,
+    /// The entity id, 1..65534.
+    pub entity_id: Option<Spanned<i64>>,
+    /// `kind.domain.country.category.subcategory.specific.extra`.
+    pub entity_type: Option<Spanned<String>>,
+    /// `other`, `friendly`, `opposing` or `neutral`.
+    pub force: Option<Spanned<String>>,
+    /// At most 11 ASCII characters.
+    pub marking: Option<Spanned<String>>,
+    /// Latitude of the simulation's origin.
+    pub origin_latitude_deg: Option<Spanned<f64>>,
+    /// Longitude of the simulation's origin.
+    pub origin_longitude_deg: Option<Spanned<f64>>,
+    /// Height of the origin (the sea surface) above the WGS-84 ellipsoid.
+    pub origin_height_m: Option<Spanned<f64>>,
+    /// Position threshold of the issuance rule.
+    pub position_threshold_m: Option<Spanned<f64>>,
+    /// Orientation threshold of the issuance rule.
+    pub orientation_threshold_deg: Option<Spanned<f64>>,
+    /// Longest time between two PDUs.
+    pub heartbeat_s: Option<Spanned<f64>>,
+    /// Silence after which another entity is dropped.
+    pub contact_timeout_s: Option<Spanned<f64>>,
+    /// The dead-reckoning algorithm the vehicle is published with.
+    pub dead_reckoning: Option<Spanned<String>>,
 }
 
 /// `[motion]`: classical washout parameters (defaults from the motion notes) and, optionally,

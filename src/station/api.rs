@@ -37,6 +37,7 @@ pub struct State {
     recordings: Arc<PathBuf>,
     rate: Arc<Mutex<RateLimit>>,
     page: Arc<str>,
+    exercise: Option<crate::dis::ExerciseBoard>,
 }
 
 impl State {
@@ -51,12 +52,14 @@ impl State {
             recordings: Arc::new(config.recordings.clone()),
             rate: Arc::new(Mutex::new(RateLimit::default())),
             page: Arc::from(page()),
+            exercise: config.exercise.clone(),
         }
     }
 
     fn live(&self) -> LiveView {
         let recording = self.link.recording_dir().map(|d| d.display().to_string());
-        LiveView::of(&self.link.snapshot(), self.link.info(), self.link.stats(), recording)
+        let exercise = self.exercise.as_ref().map(crate::dis::ExerciseBoard::read);
+        LiveView::of(&self.link.snapshot(), self.link.info(), self.link.stats(), recording, exercise)
     }
 }
 

@@ -47,6 +47,8 @@ pub struct StationConfig {
     pub token: Option<String>,
     /// Where the station's recordings go, one folder each.
     pub recordings: PathBuf,
+    /// The DIS exercise's board, when the rig has joined one.
+    pub exercise: Option<crate::dis::ExerciseBoard>,
 }
 
 /// A station that cannot start.

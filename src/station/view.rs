@@ -196,6 +196,8 @@ pub struct LiveView {
     pub failures: Vec<usize>,
     /// Where the rig records now.
     pub recording: Option<String>,
+    /// The DIS exercise, when the rig has joined one.
+    pub exercise: Option<crate::dis::Board>,
 }
 
 fn mode_name(mode: Mode) -> &'static str {
@@ -247,8 +249,15 @@ fn bus_view(health: &crate::transport::Health) -> BusView {
 }
 
 impl LiveView {
-    /// The view of `snapshot` (named by `info`), with the cycle statistics and the recording.
-    pub fn of(snapshot: &Snapshot, info: &RigInfo, stats: &LiveStats, recording: Option<String>) -> LiveView {
+    /// The view of `snapshot` (named by `info`), with the cycle statistics, the recording and
+    /// the DIS exercise.
+    pub fn of(
+        snapshot: &Snapshot,
+        info: &RigInfo,
+        stats: &LiveStats,
+        recording: Option<String>,
+        exercise: Option<crate::dis::Board>,
+    ) -> LiveView {
         let report = &snapshot.report;
         let instructor = &snapshot.instructor;
         let fault = match report.lifecycle {
@@ -282,6 +291,7 @@ impl LiveView {
             turbulence: instructor.turbulence.map(|t| [t.intensity_m_s, t.time_scale_s]),
             failures: (0..32).filter(|i| instructor.failed(*i)).collect(),
             recording,
+            exercise,
         }
     }
 }

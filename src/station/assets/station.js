@@ -180,7 +180,25 @@ function show(live) {
   ];
   if (live.missing.length) rows.push(["waiting for", live.missing.join(", ")]);
   $("health").innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join("");
+  exercise(live.exercise);
   chart(live);
+}
+
+const FORCES = ["other", "friendly", "opposing", "neutral"];
+
+function exercise(board) {
+  $("exercise-section").hidden = !board;
+  if (!board) return;
+  const s = board.stats;
+  const own = board.own ? `own ${board.own.latitude_deg.toFixed(6)}°, ${board.own.longitude_deg.toFixed(6)}°` : "own position not yet known";
+  $("exercise-own").textContent = `${own} · sent ${s.sent} (errors ${s.send_errors}) · heard ${s.reports} reports, ${s.malformed} not DIS`;
+  const head = "<tr><th>entity</th><th>marking</th><th>type</th><th>force</th><th>range m</th><th>bearing°</th><th>depth m</th><th>heading°</th><th>speed m/s</th><th>age s</th></tr>";
+  const text = (value) => String(value).replace(/[&<>"]/g, (c) => `&#${c.charCodeAt(0)};`);
+  const rows = board.contacts.map((c) =>
+    `<tr data-entity="${text(c.id)}"><td>${text(c.id)}</td><td>${text(c.marking)}</td><td>${text(c.entity_type)}</td><td>${FORCES[c.force] ?? c.force}</td>` +
+    `<td>${format(c.range_m)}</td><td>${format(c.bearing_deg)}</td><td>${format(c.ned_m[2])}</td><td>${format(c.heading_deg)}</td>` +
+    `<td>${format(c.speed_m_s)}</td><td>${c.age_s.toFixed(1)}${c.frozen ? " (frozen)" : ""}</td></tr>`);
+  $("exercise").innerHTML = head + (rows.length ? rows.join("") : `<tr><td colspan="10">no other entity heard</td></tr>`);
 }
 
 function chart(live) {
