@@ -22,6 +22,7 @@ Prints one line per check and a cargo-style "test result:" line.
 import json
 import math
 import os
+import signal
 import socket
 import struct
 import subprocess
@@ -197,9 +198,34 @@ def main():
     check("the demo ran with --dis and exited 0", demo.returncode == 0, "".join(lines)[-300:] if demo.returncode else "")
     check_board(board, seen_at)
     check_pdus(received, read_cycles(os.path.join(record, "cycles.bin")))
+    check_sigterm(hilbridge)
     failed = results.count(False)
     print(f"test result: {'ok' if failed == 0 else 'FAILED'}. {len(results) - failed} passed; {failed} failed; 0 ignored")
     return 1 if failed else 0
+
+
+def check_sigterm(hilbridge):
+    """SIGTERM: the bridge parks, and the vehicle leaves the exercise with a deactivated PDU."""
+    port = free_port()
+    inbox = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    inbox.bind(("127.0.0.1", port))
+    inbox.settimeout(20)
+    demo = subprocess.Popen([hilbridge, "demo", "--vehicle", "sub300", "--duration-s", "600", "--dis", f"127.0.0.1:{port}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    first = createPdu(inbox.recvfrom(8192)[0])
+    demo.send_signal(signal.SIGTERM)
+    _, stderr = demo.communicate(timeout=60)
+    pdus = [first]
+    inbox.settimeout(0.5)
+    try:
+        while True:
+            pdus.append(createPdu(inbox.recvfrom(8192)[0]))
+    except socket.timeout:
+        pass
+    last = pdus[-1]
+    check("SIGTERM: exit 0 and a last PDU marking the SUB 300 deactivated",
+          demo.returncode == 0 and bool(last.entityAppearance & (1 << 23)) and last.marking.charactersString().strip() == "SUB300",
+          f"exit {demo.returncode}, {len(pdus)} PDUs, last appearance {hex(last.entityAppearance)}")
 
 
 def check_board(board, seen_at):

@@ -7,6 +7,8 @@ mod cli;
 mod codec;
 /// DBC import and export against cantools' decoding, quirks and malformed files.
 mod dbc;
+/// The DIS gateway on a running rig, on loopback.
+mod dis;
 /// The monitor screen on ratatui's TestBackend.
 mod monitor;
 /// The motion safety envelope under random abuse.

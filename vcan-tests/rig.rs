@@ -21,7 +21,7 @@ use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
 use crate::repo_path;
 
 /// The UTNRS cab's DAQ at rest (altitude 3000 ft, so not in zero mode), every 10 ms.
-fn play_console(map: ChannelMap, mut ports: Vec<VirtualPort>, stop: Arc<AtomicBool>) {
+pub(crate) fn play_console(map: ChannelMap, mut ports: Vec<VirtualPort>, stop: Arc<AtomicBool>) {
     let altitude = roles::find("instructor.altitude").unwrap();
     let value = |channel: Channel| {
         if map.role_of(channel) == altitude { 3000.0 } else { map.resting_value(channel) }
