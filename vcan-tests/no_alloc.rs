@@ -191,6 +191,14 @@ fn hot_paths_allocate_nothing() {
         Command::ClearFailure { index: 0 },
         Command::ClearTurbulence,
         Command::ClearCurrent,
+        Command::SetNearestContact(hilbridge::dis::contacts::Nearest {
+            contacts: 2,
+            range_m: 1500.0,
+            bearing_deg: 45.0,
+            relative_bearing_deg: -30.0,
+            depth_m: 20.0,
+        }),
+        Command::ClearContacts,
     ];
     let count = allocations_during(|| {
         for i in 0..2000 {
@@ -200,7 +208,7 @@ fn hot_paths_allocate_nothing() {
         }
     });
     assert_eq!(count, 0, "bridge cycle with commands and snapshots: {count} allocations in 2,000 cycles");
-    assert_eq!(bridge.counters().commands, 2000);
+    assert_eq!(bridge.counters().commands, 2000, "the DIS gateway's nearest contact among them");
 
     // With a station attached: its thread takes the published snapshot as fast as it can (lock
     // and clone, what the station's HTTP and WebSocket handlers do) while the cycle publishes
