@@ -11,6 +11,7 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Paragraph, Row, Table};
 
+use crate::dis::contacts::ContactView;
 use crate::frame::Frame;
 use crate::profile::{ChannelMap, Direction};
 use crate::transport::{ErrorClass, ErrorCounts, Health};
@@ -42,14 +43,24 @@ pub struct Monitor {
     pub filter: String,
     /// While paused, frames are counted but the shown values do not change.
     pub paused: bool,
+    /// The DIS exercise's other entities, when the monitor listens to one.
+    exercise: Option<Vec<ContactView>>,
 }
+
+/// Entity rows the exercise panel shows at most.
+const EXERCISE_ROWS: usize = 8;
 
 impl Monitor {
     /// A monitor of `map`'s messages, nothing seen yet.
     pub fn new(map: ChannelMap) -> Monitor {
         let watches = vec![Watch::default(); map.messages.len()];
         let health = vec![Health::default(); map.buses.len()];
-        Monitor { map, watches, health, unknown: 0, filter: String::new(), paused: false }
+        Monitor { map, watches, health, unknown: 0, filter: String::new(), paused: false, exercise: None }
+    }
+
+    /// The DIS exercise's other entities as they stand (shown in a panel of their own).
+    pub fn set_exercise(&mut self, contacts: Vec<ContactView>) {
+        self.exercise = Some(contacts);
     }
 
     /// A frame seen on logical bus `bus` at `now_s`.
@@ -121,9 +132,12 @@ impl Monitor {
 
     /// Draws the whole screen as of `now_s`.
     pub fn draw(&self, screen: &mut Screen, now_s: f64) {
-        let [top, table, bottom] = Layout::vertical([
+        let exercise_height =
+            self.exercise.as_ref().map_or(0, |c| 2 + c.len().clamp(1, EXERCISE_ROWS) as u16);
+        let [top, table, exercise, bottom] = Layout::vertical([
             Constraint::Length(1),
             Constraint::Min(3),
+            Constraint::Length(exercise_height),
             Constraint::Length(1 + self.health.len() as u16),
         ])
         .areas(screen.area());
@@ -141,6 +155,9 @@ impl Monitor {
             Table::new(rows, widths).header(header).block(Block::default().borders(Borders::TOP)),
             table,
         );
+        if let Some(contacts) = &self.exercise {
+            screen.render_widget(Paragraph::new(exercise_lines(contacts)), exercise);
+        }
         screen.render_widget(Paragraph::new(self.error_lines()), bottom);
     }
 
@@ -271,4 +288,31 @@ fn bar(signal: &crate::profile::Signal, physical: f64) -> String {
     }
     let filled = (((physical - low) / (high - low)).clamp(0.0, 1.0) * BAR_WIDTH as f64).round() as usize;
     format!("{}{}", "█".repeat(filled), "░".repeat(BAR_WIDTH - filled))
+}
+
+/// The exercise panel: a line per other entity, nearest first.
+fn exercise_lines(contacts: &[ContactView]) -> Vec<Line<'static>> {
+    let title = format!("DIS exercise: {} entities heard", contacts.len());
+    let mut lines = vec![Line::from(Span::styled(title, Style::default().add_modifier(Modifier::BOLD)))];
+    let mut nearest: Vec<&ContactView> = contacts.iter().collect();
+    nearest.sort_by(|a, b| a.range_m.total_cmp(&b.range_m));
+    for c in nearest.iter().take(EXERCISE_ROWS) {
+        lines.push(Line::from(format!(
+            "  {:<12} {:<11} {:<15} range {:>7.0} m  bearing {:>5.1}°  depth {:>6.1} m  heading {:>5.1}°  {:>4.1} m/s  {:.1} s ago{}",
+            c.id,
+            c.marking,
+            c.entity_type,
+            c.range_m,
+            c.bearing_deg,
+            c.ned_m[2],
+            c.heading_deg,
+            c.speed_m_s,
+            c.age_s,
+            if c.frozen { "  frozen" } else { "" }
+        )));
+    }
+    if contacts.is_empty() {
+        lines.push(Line::from("  no other entity heard"));
+    }
+    lines
 }

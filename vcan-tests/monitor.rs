@@ -87,3 +87,47 @@ fn the_monitor_names_the_mode_as_the_sub300_console_does() {
         assert!(lines[0].contains(name), "{}", lines[0]);
     }
 }
+
+#[test]
+fn the_monitor_lists_the_dis_exercise_nearest_first() {
+    let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let mut monitor = Monitor::new(map);
+    let contact = |id: &str, marking: &str, range_m: f64| hilbridge::dis::contacts::ContactView {
+        id: id.into(),
+        marking: marking.into(),
+        entity_type: "1.3.225.6.0.0.0".into(),
+        force: 2,
+        position: hilbridge::dis::geodesy::Geodetic {
+            latitude_deg: 32.66,
+            longitude_deg: -117.3,
+            height_m: 0.0,
+        },
+        ned_m: [range_m, 0.0, 12.5],
+        range_m,
+        bearing_deg: 0.0,
+        heading_deg: 90.0,
+        speed_m_s: 5.0,
+        age_s: 0.4,
+        frozen: id == "2:3:5",
+    };
+    monitor.set_exercise(vec![contact("2:3:4", "FAR", 3000.0), contact("2:3:5", "NEAR", 800.0)]);
+    let lines = screen(&monitor, 1.0);
+    assert!(line_with(&lines, "DIS exercise").contains("2 entities heard"));
+    let near = lines.iter().position(|l| l.contains("NEAR")).unwrap();
+    let far = lines.iter().position(|l| l.contains("FAR")).unwrap();
+    assert!(near < far, "nearest first");
+    let row = line_with(&lines, "NEAR");
+    for text in [
+        "2:3:5",
+        "1.3.225.6.0.0.0",
+        "range     800 m",
+        "depth   12.5 m",
+        "heading  90.0°",
+        "5.0 m/s",
+        "frozen",
+    ] {
+        assert!(row.contains(text), "{text:?} in {row:?}");
+    }
+    monitor.set_exercise(Vec::new());
+    assert!(line_with(&screen(&monitor, 1.0), "no other entity heard").trim_start().starts_with("no other"));
+}

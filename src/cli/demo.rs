@@ -190,7 +190,10 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
         let _ = out!("{}", demo.intro);
     }
     let bridge = if monitor {
-        super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)))?;
+        let board = gateway.as_ref().map(hilbridge::dis::Gateway::board);
+        let contacts = || board.as_ref().map_or_else(Vec::new, |b| b.read().contacts);
+        let feed = board.is_some().then_some(&contacts as super::monitor::ExerciseFeed);
+        super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)), feed)?;
         drop(station);
         let bridge = rig.stop()?;
         super::dis::stop(gateway);

@@ -35,7 +35,7 @@ pub(super) struct DisArgs {
 }
 
 /// `ADDR:PORT`, or a bare `PORT` on loopback.
-fn address(text: &str) -> Result<SocketAddr, String> {
+pub(super) fn address(text: &str) -> Result<SocketAddr, String> {
     match text.parse::<u16>() {
         Ok(port) => Ok(SocketAddr::from(([127, 0, 0, 1], port))),
         Err(_) => {

@@ -101,6 +101,10 @@ enum Command {
         /// Quit after this many seconds (for scripted checks).
         #[arg(long, value_parser = seconds)]
         duration_s: Option<f64>,
+        /// Also show the DIS exercise heard on ADDR:PORT (bare --dis: 127.0.0.1:3000, where
+        /// `run --dis` sends by default); positions about the profile's [dis] origin.
+        #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:3000", value_parser = dis::address)]
+        dis: Option<std::net::SocketAddr>,
     },
 }
 
@@ -263,7 +267,9 @@ pub fn run() -> ExitCode {
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),
         Command::Plot(options) => plot::run(options),
-        Command::Monitor { profile, buses, duration_s } => monitor::run(&profile, &buses, duration_s),
+        Command::Monitor { profile, buses, duration_s, dis } => {
+            monitor::run(&profile, &buses, duration_s, dis)
+        }
     };
     match outcome {
         Ok(code) => code,

@@ -5,6 +5,7 @@
 //! session (`--duration-s`) ends by printing its last screen as plain text.
 
 use std::io::IsTerminal;
+use std::net::SocketAddr;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -12,6 +13,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
 
+use hilbridge::dis::Listener;
 use hilbridge::monitor::Monitor;
 use hilbridge::profile::ChannelMap;
 use hilbridge::transport::{AnyTransport, CanTransport};
@@ -23,8 +25,26 @@ const POLL: Duration = Duration::from_millis(2);
 /// Frames read per bus per poll, at most (a flood must not freeze the screen).
 const MAX_FRAMES_PER_POLL: usize = 10_000;
 
-pub(super) fn run(profile: &Path, buses: &[String], duration_s: Option<f64>) -> Result<ExitCode> {
+/// Where the exercise's entities come from: a running gateway's board (`demo --monitor --dis`)
+/// or a listener of the monitor's own (`monitor --dis`).
+pub(super) type ExerciseFeed<'a> = &'a dyn Fn() -> Vec<hilbridge::dis::contacts::ContactView>;
+
+pub(super) fn run(
+    profile: &Path,
+    buses: &[String],
+    duration_s: Option<f64>,
+    dis: Option<SocketAddr>,
+) -> Result<ExitCode> {
     let map = super::map::load(profile)?;
+    let listener = match dis {
+        Some(listen) => {
+            let settings = map.dis.clone().unwrap_or_default();
+            let timeout = settings.contact_timeout_s;
+            Some(Listener::start(listen, settings.exercise, settings.origin, timeout)?)
+        }
+        None => None,
+    };
+    let contacts = || listener.as_ref().map_or_else(Vec::new, Listener::contacts);
     let mut transports = Vec::new();
     for spec in super::run::given_specs(&map, buses)? {
         let transport =
@@ -32,7 +52,7 @@ pub(super) fn run(profile: &Path, buses: &[String], duration_s: Option<f64>) -> 
         transports.push(transport);
     }
     let until = duration_s.filter(|d| d.is_finite() && *d >= 0.0).map(Duration::from_secs_f64);
-    watch(map, transports, until)?;
+    watch(map, transports, until, listener.is_some().then_some(&contacts as ExerciseFeed))?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -42,6 +62,7 @@ pub(super) fn watch<T: CanTransport>(
     map: ChannelMap,
     mut transports: Vec<Option<T>>,
     until: Option<Duration>,
+    exercise: Option<ExerciseFeed>,
 ) -> Result<bool> {
     if transports.iter().all(Option::is_none) {
         bail!("the monitor needs at least one bus (hint: --bus cab=socketcan:vcan0)");
@@ -57,6 +78,9 @@ pub(super) fn watch<T: CanTransport>(
     let mut filtering = false;
     let outcome = loop {
         let now = started.elapsed().as_secs_f64();
+        if let Some(feed) = exercise {
+            monitor.set_exercise(feed());
+        }
         if let Err(error) = terminal.draw(|screen| monitor.draw(screen, now)) {
             break Err(error.into());
         }

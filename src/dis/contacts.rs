@@ -161,6 +161,12 @@ impl ContactTable {
     }
 }
 
+/// An angle (rad) as a compass reads it, degrees in [0, 360): a hair west of north is 0, not 360.
+fn compass_deg(angle_rad: f64) -> f64 {
+    let degrees = angle_rad.to_degrees().rem_euclid(360.0);
+    if degrees >= 360.0 { 0.0 } else { degrees }
+}
+
 fn view(contact: &Contact, plane: &TangentPlane, own_ned: &Vector3<f64>, now_s: f64) -> ContactView {
     let report = &contact.report;
     let age_s = (now_s - contact.received_s).max(0.0);
@@ -181,8 +187,8 @@ fn view(contact: &Contact, plane: &TangentPlane, own_ned: &Vector3<f64>, now_s: 
         position: ecef_to_geodetic(&position),
         ned_m: [ned.x, ned.y, ned.z],
         range_m: offset.x.hypot(offset.y),
-        bearing_deg: offset.y.atan2(offset.x).to_degrees().rem_euclid(360.0),
-        heading_deg: heading.to_degrees().rem_euclid(360.0),
+        bearing_deg: compass_deg(offset.y.atan2(offset.x)),
+        heading_deg: compass_deg(heading),
         speed_m_s: speed,
         age_s,
         frozen: report.appearance.frozen,

@@ -246,6 +246,64 @@ impl Drop for Gateway {
     }
 }
 
+/// A passive member of the exercise: the entities heard, nothing published (what the monitor
+/// runs). It holds every entity, the bridge's own vehicle included, seen from the origin.
+#[derive(Debug)]
+pub struct Listener {
+    shared: Arc<Shared>,
+    plane: TangentPlane,
+    receiver: Option<JoinHandle<()>>,
+    listening: SocketAddr,
+}
+
+impl Listener {
+    /// Listens on `listen` for exercise `exercise`, positions about `origin`, dropping an
+    /// entity silent for `timeout_s`.
+    pub fn start(
+        listen: SocketAddr,
+        exercise: u8,
+        origin: Geodetic,
+        timeout_s: f64,
+    ) -> Result<Listener, GatewayError> {
+        let incoming = listening_socket(listen)?;
+        let listening = incoming.local_addr().map_err(socket_error("cannot read the listening address"))?;
+        let nobody = super::pdu::EntityKey { site: 0, application: 0, entity: 0 };
+        let shared = Arc::new(Shared {
+            table: Mutex::new(ContactTable::new(nobody, exercise, timeout_s)),
+            stats: Mutex::new(GatewayStats::default()),
+            started: Instant::now(),
+            stop: AtomicBool::new(false),
+        });
+        let receiver = spawn("hilbridge-dis-in", {
+            let shared = shared.clone();
+            move || receive(&incoming, &shared)
+        })?;
+        Ok(Listener { shared, plane: TangentPlane::at(origin), receiver: Some(receiver), listening })
+    }
+
+    /// The address it listens on.
+    pub fn listening(&self) -> SocketAddr {
+        self.listening
+    }
+
+    /// Every entity held, reckoned to now and seen from the origin.
+    pub fn contacts(&self) -> Vec<ContactView> {
+        let now_s = self.shared.now_s();
+        let mut table = self.shared.table();
+        table.expire(now_s);
+        table.views(&self.plane, &Vector3::zeros(), now_s)
+    }
+}
+
+impl Drop for Listener {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        if let Some(thread) = self.receiver.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
 fn spawn(name: &str, body: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>, GatewayError> {
     std::thread::Builder::new()
         .name(name.into())

@@ -18,5 +18,7 @@ pub mod pdu;
 pub mod publish;
 pub mod settings;
 
-pub use gateway::{Board, ExerciseBoard, Gateway, GatewayConfig, GatewayError, GatewayStats, default_listen};
+pub use gateway::{
+    Board, ExerciseBoard, Gateway, GatewayConfig, GatewayError, GatewayStats, Listener, default_listen,
+};
 pub use settings::{DisProfile, ExerciseSettings};
