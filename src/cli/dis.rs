@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use hilbridge::dis::pdu::EntityKey;
-use hilbridge::dis::{DisProfile, ExerciseSettings, Gateway, GatewayConfig, GatewayStats, default_listen};
+use hilbridge::dis::{ExerciseSettings, Gateway, GatewayConfig, GatewayStats, default_listen};
 use hilbridge::profile::ChannelMap;
 use hilbridge::rig::RigLink;
 
@@ -62,7 +62,7 @@ impl DisArgs {
     /// names it when the map gives no marking.
     pub fn start(&self, link: RigLink, map: &ChannelMap, vehicle: &Path) -> Result<Option<Gateway>> {
         let Some(target) = self.dis else { return Ok(None) };
-        let mut profile = map.dis.clone().unwrap_or_else(DisProfile::default);
+        let mut profile = map.dis.clone().unwrap_or_default();
         profile.exercise = self.dis_exercise.unwrap_or(profile.exercise);
         profile.key = self.dis_entity.unwrap_or(profile.key);
         let name = vehicle.file_stem().map_or_else(|| "vehicle".into(), |s| s.to_string_lossy());
