@@ -158,6 +158,15 @@ struct Shared {
 }
 
 impl Shared {
+    fn new(table: ContactTable) -> Arc<Shared> {
+        Arc::new(Shared {
+            table: Mutex::new(table),
+            stats: Mutex::new(GatewayStats::default()),
+            started: Instant::now(),
+            stop: AtomicBool::new(false),
+        })
+    }
+
     fn table(&self) -> MutexGuard<'_, ContactTable> {
         self.table.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
     }
@@ -188,16 +197,8 @@ impl Gateway {
         let incoming = listening_socket(config.listen)?;
         let listening = incoming.local_addr().map_err(socket_error("cannot read the listening address"))?;
         let identity = &config.settings.identity;
-        let shared = Arc::new(Shared {
-            table: Mutex::new(ContactTable::new(
-                identity.key,
-                identity.exercise,
-                config.settings.contact_timeout_s,
-            )),
-            stats: Mutex::new(GatewayStats::default()),
-            started: Instant::now(),
-            stop: AtomicBool::new(false),
-        });
+        let timeout_s = config.settings.contact_timeout_s;
+        let shared = Shared::new(ContactTable::new(identity.key, identity.exercise, timeout_s));
         let board = ExerciseBoard::default();
         let receiver = spawn("hilbridge-dis-in", {
             let shared = shared.clone();
@@ -268,12 +269,7 @@ impl Listener {
         let incoming = listening_socket(listen)?;
         let listening = incoming.local_addr().map_err(socket_error("cannot read the listening address"))?;
         let nobody = super::pdu::EntityKey { site: 0, application: 0, entity: 0 };
-        let shared = Arc::new(Shared {
-            table: Mutex::new(ContactTable::new(nobody, exercise, timeout_s)),
-            stats: Mutex::new(GatewayStats::default()),
-            started: Instant::now(),
-            stop: AtomicBool::new(false),
-        });
+        let shared = Shared::new(ContactTable::new(nobody, exercise, timeout_s));
         let receiver = spawn("hilbridge-dis-in", {
             let shared = shared.clone();
             move || receive(&incoming, &shared)
