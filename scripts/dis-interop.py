@@ -15,6 +15,9 @@ independent WGS-84 conversion (pymap3d):
   deactivated; and that the bridge's own board (the station's /api/snapshot) holds the ship where
   it truly is, reckoned between its PDUs, with the foreign and malformed datagrams counted.
 
+Last, if this machine can make a network namespace (root, iproute2), the same PDUs multicast to
+239.1.2.3 inside one with only lo up: never onto a real interface.
+
 Usage: dis-interop.py path/to/hilbridge
 Prints one line per check and a cargo-style "test result:" line.
 """
@@ -179,9 +182,10 @@ def main():
          "--dis-listen", f"127.0.0.1:{ours_from}", "--station", str(station_port), "--record", record],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     lines = []
+    # The gateway says where it sends ("dis: ..."), then the station where it serves: both up.
     for line in demo.stderr:
         lines.append(line)
-        if line.startswith("dis:"):
+        if line.startswith("instructor station:"):
             break
     started = time.monotonic()
     threading.Thread(target=play_ship, args=(ours_from, started, stop), daemon=True).start()
@@ -199,9 +203,59 @@ def main():
     check_board(board, seen_at)
     check_pdus(received, read_cycles(os.path.join(record, "cycles.bin")))
     check_sigterm(hilbridge)
+    check_multicast(hilbridge)
     failed = results.count(False)
     print(f"test result: {'ok' if failed == 0 else 'FAILED'}. {len(results) - failed} passed; {failed} failed; 0 ignored")
     return 1 if failed else 0
+
+
+GROUP = "239.1.2.3"
+
+
+def multicast_listener(seconds):
+    """Inside the test's network namespace: Open-DIS decodes what arrives on the group."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.bind(("0.0.0.0", 3000))
+    membership = struct.pack("4s4s", socket.inet_aton(GROUP), socket.inet_aton("0.0.0.0"))
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+    sock.settimeout(seconds)
+    markings = []
+    try:
+        while True:
+            pdu = createPdu(sock.recvfrom(8192)[0])
+            markings.append(pdu.marking.charactersString().strip())
+    except socket.timeout:
+        pass
+    print(json.dumps(markings), flush=True)
+
+
+def check_multicast(hilbridge):
+    """Multicast, in a network namespace of its own with only lo up (never a real interface)."""
+    namespace = f"hilbridge-dis-{os.getpid()}"
+    setup = [["ip", "netns", "add", namespace], ["ip", "-n", namespace, "link", "set", "lo", "up"],
+             ["ip", "-n", namespace, "link", "set", "lo", "multicast", "on"],
+             ["ip", "-n", namespace, "route", "add", "224.0.0.0/4", "dev", "lo"]]
+    try:
+        for command in setup:
+            subprocess.run(command, check=True, capture_output=True)
+    except (OSError, subprocess.CalledProcessError) as error:
+        print(f"skip multicast: cannot make a network namespace here ({error})")
+        subprocess.run(["ip", "netns", "del", namespace], capture_output=True)
+        return
+    try:
+        inside = ["ip", "netns", "exec", namespace]
+        listener = subprocess.Popen(inside + [sys.executable, __file__, "--multicast-listener", "6"], stdout=subprocess.PIPE, text=True)
+        time.sleep(0.5)
+        demo = subprocess.run(inside + [hilbridge, "demo", "--vehicle", "sub300", "--duration-s", "3", "--dis", f"{GROUP}:3000"],
+                              capture_output=True, text=True, timeout=60)
+        markings = json.loads(listener.communicate(timeout=30)[0])
+        own = [line for line in demo.stderr.splitlines() if line.startswith("dis: sent")]
+        check("multicast to 239.1.2.3 in a namespace with only lo: Open-DIS decodes every PDU, the bridge ignores its own",
+              demo.returncode == 0 and len(markings) >= 2 and set(markings) == {"SUB300"} and own and " 0 entity reports" in own[0],
+              f"{len(markings)} PDUs; {own[0] if own else demo.stderr[-200:]}")
+    finally:
+        subprocess.run(["ip", "netns", "del", namespace], capture_output=True)
 
 
 def check_sigterm(hilbridge):
@@ -350,4 +404,7 @@ def axis_angle(vector):
 
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--multicast-listener"]:
+        multicast_listener(float(sys.argv[2]))
+        sys.exit(0)
     sys.exit(main())
