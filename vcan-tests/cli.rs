@@ -121,7 +121,9 @@ fn decode_reads_what_encode_wrote() {
     assert!(out.status.success());
     let text = stdout(&out);
     assert!(
-        text.contains("bow_angle            raw 0x546  value 1350 counts  → helm.bow_angle = 29.992592 deg"),
+        text.contains(
+            "bow_angle            raw 0x546  value 1350 counts  → helm.bow_angle = 29.992591677984933 deg"
+        ),
         "{text}"
     );
     assert!(

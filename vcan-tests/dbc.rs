@@ -239,3 +239,110 @@ proptest::proptest! {
         }
     }
 }
+
+/// Each quirk of real DBC files, in a small file of its own, read with its exact warnings, and
+/// imported to a profile that `map check` accepts (`scripts/dbc-wild.py` decodes them all
+/// against cantools).
+#[test]
+fn every_quirk_of_the_wild_imports_to_a_valid_profile_with_its_warning_by_line() {
+    let expected: &[(&str, &[&str])] = &[
+        ("bare_m.dbc", &[]),
+        (
+            "fd_lengths.dbc",
+            &[
+                "9: message ten_bytes: 10 bytes is no CAN FD frame length; imported as 12, the frame that carries it",
+                "13: message too_long: 100 bytes is longer than any CAN frame (64); skipped",
+            ],
+        ),
+        (
+            "ids.dbc",
+            &[
+                "9: message thirty_bit_id: id 1075054137 (0x40140639) has bits above the 29 of an extended CAN id; no frame carries it, so the message is skipped (never imported with a changed id)",
+                "12: message VECTOR__INDEPENDENT_SIG_MSG (id 0xC0000000) is Vector's holder for signals placed in no frame, not a frame; skipped",
+                "18: message big_standard_id: id 4660 (0x1234) is above 0x7FF but bit 31 is not set; read as the 29-bit extended id 0x1234",
+            ],
+        ),
+        (
+            "inverted_range.dbc",
+            &["10: message sensors: signal pressure has [1|0], max below min; read as unset"],
+        ),
+        (
+            "names.dbc",
+            &[
+                "9: message name 2nd_gen_status starts with a digit; kept, but C code generators reject it",
+                "10: signal name 4wd_engaged starts with a digit; kept, but C code generators reject it",
+                "13: CM_ statement without its ';'; read as ended here",
+                "15: VAL_ statement without its ';'; read as ended here",
+            ],
+        ),
+        (
+            "overlap.dbc",
+            &[
+                "9: message group_status: signals status_group and status_a share bit 0 and no multiplexer keeps them apart; imported as decode-only (overlapping_signals = \"decode_only\"): each signal decodes its own bits, the message is never encoded or sent",
+            ],
+        ),
+        (
+            "past_dlc.dbc",
+            &[
+                "11: message short_frame: signal past_the_end does not fit: the signal needs byte 4, past the dlc of 4 bytes; dropped",
+                "12: message short_frame: signal starts_past does not fit: start bit 40 is past the 4-byte payload (bits 0..=31); dropped",
+            ],
+        ),
+        (
+            "value_keys.dbc",
+            &[
+                "13: message gear: VAL_ keys 4 of signal selector are outside the 0..3 its 2 bits hold; dropped",
+                "14: message gear: VAL_ keys -1 of signal mode are outside the 0..15 its 4 bits hold; dropped",
+                "15: VAL_ for missing_signal is unused: message gear has no signal missing_signal; skipped",
+            ],
+        ),
+    ];
+    let files: Vec<String> = std::fs::read_dir(repo_path("vcan-tests/fixtures/dbc/wild"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(files.len(), expected.len(), "every quirk file has its expectation: {files:?}");
+    for (file, warnings) in expected {
+        let text =
+            std::fs::read_to_string(repo_path(&format!("vcan-tests/fixtures/dbc/wild/{file}"))).unwrap();
+        let dbc = dbc::read(file, &text).unwrap();
+        let got: Vec<String> = dbc.warnings.iter().map(|w| format!("{}: {}", w.line, w.message)).collect();
+        assert_eq!(got, *warnings, "{file}");
+        let options = dbc::ImportOptions { bus: "cab", source: file, ..Default::default() };
+        let profile = dbc::to_profile(&dbc, &options).unwrap();
+        let map =
+            hilbridge::profile::parse(file, &profile).unwrap_or_else(|e| panic!("{file}: {e}\n{profile}"));
+        if *file == "overlap.dbc" {
+            let group = map.messages.iter().find(|m| m.name == "group_status").unwrap();
+            assert!(
+                group.decode_only && !map.messages.iter().find(|m| m.name == "plain").unwrap().decode_only
+            );
+        }
+        if *file == "bare_m.dbc" {
+            let detail = map.signals.iter().find(|s| s.name == "detail").unwrap();
+            let multiplexer = detail.multiplexed.as_ref().expect("a bare m read by its SG_MUL_VAL_ line");
+            assert_eq!(map.signals[multiplexer.switch].name, "page");
+        }
+    }
+}
+
+#[test]
+fn a_decode_only_message_cannot_be_sent_and_a_bad_value_is_named() {
+    let profile = "[profile]\nname = \"x\"\n\n[[bus]]\nname = \"cab\"\n\n[[message]]\nname = \"group\"\nbus = \"cab\"\nid = 0x100\ndlc = 2\ndirection = \"to_rig\"\nperiod_ms = 100\noverlapping_signals = \"decode_only\"\n\n  [[message.signal]]\n  name = \"all\"\n  start_bit = 0\n  length = 16\n\n  [[message.signal]]\n  name = \"low\"\n  start_bit = 0\n  length = 8\n";
+    let errors = hilbridge::profile::parse("group.toml", profile).unwrap_err().to_string();
+    assert!(errors.contains("group.toml:12:13: message[group].direction = \"to_rig\": a decode-only message (overlapping_signals) cannot be sent to the rig"), "{errors}");
+    let unknown = profile
+        .replace("\"decode_only\"", "\"sometimes\"")
+        .replace("to_rig\"\nperiod_ms = 100", "from_rig\"");
+    let errors = hilbridge::profile::parse("group.toml", &unknown).unwrap_err().to_string();
+    assert!(
+        errors.contains("message[group].overlapping_signals = \"sometimes\": 'sometimes' is not known"),
+        "{errors}"
+    );
+    assert!(
+        errors.contains("signal 'low' overlaps signal 'all' at bit 0"),
+        "without decode_only the overlap is an error: {errors}"
+    );
+    let reading = profile.replace("to_rig\"\nperiod_ms = 100", "from_rig\"");
+    assert!(hilbridge::profile::parse("group.toml", &reading).is_ok());
+}

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 
-use super::decode::{DecodeTally, decode_record};
+use super::decode::{DecodeTally, Style, decode_record};
 use super::{MapCommand, number, show};
 use hilbridge::candump;
 use hilbridge::frame::Frame;
@@ -43,7 +43,14 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         MapCommand::Check { profiles } => check(&profiles),
-        MapCommand::Decode { profile, frames, bus } => decode(&load(&profile)?, &frames, bus.as_deref()),
+        MapCommand::Decode { profile, frames, bus, single_line, json } => {
+            let style = match (single_line, json) {
+                (_, true) => Style::Json,
+                (true, _) => Style::SingleLine,
+                _ => Style::Lines,
+            };
+            decode(&load(&profile)?, &frames, bus.as_deref(), style)
+        }
         MapCommand::Encode { profile, assignments } => encode(&load(&profile)?, &assignments),
         MapCommand::ImportDbc { dbc, bus, messages, bridge_node, output } => {
             import_dbc(&dbc, &bus, &messages, bridge_node.as_deref(), output.as_deref())
@@ -128,7 +135,10 @@ fn check(profiles: &[std::path::PathBuf]) -> Result<ExitCode> {
     Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>) -> Result<ExitCode> {
+/// Decodes the frames given, or candump lines from stdin: written through a large buffer that
+/// is flushed whenever the input has nothing more waiting (so a live `candump | map decode`
+/// shows each frame at once, and a log file decodes at full speed).
+fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>, style: Style) -> Result<ExitCode> {
     let bus = match bus {
         Some(name) => Some(map.bus_index(name).with_context(|| {
             let known: Vec<&str> = map.buses.iter().map(|b| b.name.as_str()).collect();
@@ -136,27 +146,38 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>) -> Result<Exit
         })?),
         None => None,
     };
-    let mut out = io::stdout().lock();
+    let mut out = io::BufWriter::with_capacity(1 << 16, io::stdout().lock());
     let mut tally = DecodeTally::default();
     if !frames.is_empty() {
         for text in frames {
             let record = candump::parse_line(text)?.with_context(|| "an empty frame argument")?;
-            decode_record(&mut out, Some(map), bus, &record, &mut tally)?;
+            decode_record(&mut out, Some(map), bus, &record, &mut tally, style)?;
         }
+        out.flush()?;
         return Ok(ExitCode::SUCCESS);
     }
-    for (number, line) in io::stdin().lock().lines().enumerate() {
-        let line = line.context("reading stdin")?;
-        match candump::parse_line(&line) {
-            Ok(Some(record)) => decode_record(&mut out, Some(map), bus, &record, &mut tally)?,
+    let mut input = io::BufReader::with_capacity(1 << 16, io::stdin().lock());
+    let mut line = String::new();
+    let mut number = 0usize;
+    loop {
+        line.clear();
+        if input.read_line(&mut line).context("reading stdin")? == 0 {
+            break;
+        }
+        number += 1;
+        match candump::parse_line(line.trim_end_matches(['\n', '\r'])) {
+            Ok(Some(record)) => decode_record(&mut out, Some(map), bus, &record, &mut tally, style)?,
             Ok(None) => {}
             Err(error) => {
                 tally.unreadable += 1;
-                eprintln!("line {}: {error}", number + 1);
+                eprintln!("line {number}: {error}");
             }
         }
-        out.flush()?;
+        if input.buffer().is_empty() {
+            out.flush()?;
+        }
     }
+    out.flush()?;
     eprintln!("{}", tally.summary());
     Ok(ExitCode::SUCCESS)
 }
@@ -172,6 +193,12 @@ fn encode(map: &ChannelMap, assignments: &[String]) -> Result<ExitCode> {
         })?;
         let (signal, physical) = resolve_target(map, target, value)?;
         let message = map.signals[signal].message;
+        if map.messages[message].decode_only {
+            bail!(
+                "message {} is decode-only (overlapping_signals): its signals share bits, so no frame of it can be encoded (hint: decode it with `map decode`)",
+                map.messages[message].name
+            );
+        }
         let payload = payloads[message].get_or_insert_with(|| resting_payload(map, message));
         if let Some(saturation) = map.signals[signal].codec.encode(payload, physical) {
             eprintln!(

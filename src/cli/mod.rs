@@ -209,6 +209,13 @@ enum MapCommand {
         /// Only look ids up on this logical bus.
         #[arg(long)]
         bus: Option<String>,
+        /// One line per frame: `message(signal: value unit, ...)`, as cantools' --single-line.
+        #[arg(long, conflicts_with = "json")]
+        single_line: bool,
+        /// One JSON object per frame: t, iface, id, extended, dlc, bus, message, and each
+        /// signal's raw, value, unit, label, role and engineering value.
+        #[arg(long)]
+        json: bool,
     },
     /// Encode ROLE=VALUE (engineering units) or MESSAGE.SIGNAL=VALUE (physical) into frames,
     /// printed in cansend syntax; other signals of those messages take their resting values.

@@ -64,6 +64,9 @@ impl fmt::Display for LayoutError {
             LayoutError::BadFloatLength(len) => {
                 write!(f, "a float signal is 32 or 64 bits long, not {len}")
             }
+            LayoutError::StartPastEnd { start_bit, payload_len: 0 } => {
+                write!(f, "start bit {start_bit} is past the payload: the message has no bytes (dlc 0)")
+            }
             LayoutError::StartPastEnd { start_bit, payload_len } => write!(
                 f,
                 "start bit {start_bit} is past the {payload_len}-byte payload (bits 0..={})",

@@ -63,6 +63,12 @@ fn write_message(out: &mut String, message: &DbcMessage, options: &ImportOptions
         message.dlc
     );
     match message.timing(options.bridge_node) {
+        Timing::ToRig { .. } if message.decode_only => {
+            out.push_str(
+                "# the bridge's node sends it in the DBC, but a decode-only message is never sent\n",
+            );
+            out.push_str("direction = \"from_rig\"\n");
+        }
         Timing::ToRig { period_ms } => {
             let _ = writeln!(out, "direction = \"to_rig\"\nperiod_ms = {period_ms}");
         }
@@ -75,6 +81,9 @@ fn write_message(out: &mut String, message: &DbcMessage, options: &ImportOptions
     }
     if !message.comment.is_empty() {
         let _ = writeln!(out, "description = {}", quoted(&message.comment));
+    }
+    if message.decode_only {
+        out.push_str("overlapping_signals = \"decode_only\"\n");
     }
     for signal in &message.signals {
         write_signal(out, signal);

@@ -7,11 +7,13 @@
 //! into messages from it, and `map import-dbc` prints it as profile TOML.
 //!
 //! What `can-dbc` would otherwise guess silently is checked on the text first: a standard id
-//! above 0x7FF (bit 31 missing) is read as the 29-bit id it must be, with a warning; `VAL_`
-//! entries for signals that do not exist are reported and skipped.
+//! above 0x7FF (bit 31 missing) is read as the 29-bit id it must be, with a warning; a message
+//! whose id is no CAN id is skipped, with a warning; `VAL_` entries for signals that do not exist
+//! are reported and skipped. What no channel map may hold is then repaired ([`repair`]), by line.
 
 mod import;
 mod quirks;
+pub mod repair;
 
 pub use import::{ImportOptions, to_profile};
 
@@ -83,6 +85,8 @@ pub struct DbcMessage {
     pub comment: String,
     /// Its signals.
     pub signals: Vec<DbcSignal>,
+    /// Its signals share bits: decoded, never encoded or sent.
+    pub decode_only: bool,
 }
 
 /// One `SG_`.
@@ -222,12 +226,52 @@ pub fn read(file: &str, text: &str) -> Result<DbcFile, DbcError> {
                 cycle_time_ms,
                 comment: dbc.message_comment(message.id).unwrap_or_default().to_owned(),
                 signals: message.signals.iter().map(|s| signal(&dbc, message, s)).collect(),
+                decode_only: false,
             }
         })
         .collect::<Vec<_>>();
+    let mut messages = messages;
+    repair::repair(&mut messages, &scan, &mut warnings);
     warn_unused_values(&dbc, &messages, &scan, &mut warnings);
+    use_long_names(&dbc, &mut messages);
     warnings.sort_by_key(|w| w.line);
     Ok(DbcFile { messages, warnings })
+}
+
+/// The attributes in which Vector's tools keep names longer than DBC's 32 characters.
+const LONG_NAMES: (&str, &str) = ("SystemMessageLongSymbol", "SystemSignalLongSymbol");
+
+/// Gives messages and signals their long names where the file has them (as cantools does), the
+/// multiplexers' references included.
+fn use_long_names(dbc: &Dbc, messages: &mut [DbcMessage]) {
+    let text = |value: &AttributeValue| match value {
+        AttributeValue::String(name) if !name.is_empty() => Some(name.clone()),
+        _ => None,
+    };
+    for message in messages.iter_mut() {
+        let raw_id = message.id | if message.extended { 1 << 31 } else { 0 };
+        let id = dbc.messages.iter().map(|m| m.id).find(|id| id.raw() == raw_id);
+        let Some(id) = id else { continue };
+        let long_signal = |short: &str| {
+            dbc.attribute_values_signal
+                .iter()
+                .find(|a| a.name == LONG_NAMES.1 && a.message_id == id && a.signal_name == short)
+                .and_then(|a| text(&a.value))
+        };
+        for signal in message.signals.iter_mut() {
+            if let Some(m) = signal.multiplexed.as_mut()
+                && let Some(long) = long_signal(&m.switch)
+            {
+                m.switch = long;
+            }
+            if let Some(long) = long_signal(&signal.name) {
+                signal.name = long;
+            }
+        }
+        if let Some(long) = dbc.message_attribute(id, LONG_NAMES.0).and_then(text) {
+            message.name = long;
+        }
+    }
 }
 
 fn split_id(id: MessageId) -> (u32, bool) {
@@ -285,14 +329,8 @@ fn signal(dbc: &Dbc, message: &can_dbc::Message, s: &can_dbc::Signal) -> DbcSign
 }
 
 /// The condition of a multiplexed signal: `SG_MUL_VAL_` when the file has one for it
-/// (extended multiplexing), else the message's one multiplexer and the `mN` value.
+/// (extended multiplexing), else the message's one multiplexer and the `mN` value. `m` (no value) is read as cantools reads it: by its `SG_MUL_VAL_` line.
 fn multiplexed(dbc: &Dbc, message: &can_dbc::Message, s: &can_dbc::Signal) -> Option<Multiplexed> {
-    let value = match s.multiplexer_indicator {
-        MultiplexIndicator::MultiplexedSignal(v) | MultiplexIndicator::MultiplexorAndMultiplexedSignal(v) => {
-            v
-        }
-        MultiplexIndicator::Multiplexor | MultiplexIndicator::Plain => return None,
-    };
     let extended =
         dbc.extended_multiplex.iter().find(|x| x.message_id == message.id && x.signal_name == s.name);
     if let Some(x) = extended {
@@ -301,6 +339,12 @@ fn multiplexed(dbc: &Dbc, message: &can_dbc::Message, s: &can_dbc::Signal) -> Op
             ranges: x.mappings.iter().map(|m| (m.min_value, m.max_value)).collect(),
         });
     }
+    let value = match s.multiplexer_indicator {
+        MultiplexIndicator::MultiplexedSignal(v) | MultiplexIndicator::MultiplexorAndMultiplexedSignal(v) => {
+            v
+        }
+        MultiplexIndicator::Multiplexor | MultiplexIndicator::Plain => return None,
+    };
     let switch = message.signals.iter().find(|other| {
         other.name != s.name
             && matches!(

@@ -539,7 +539,10 @@ impl Compiler<'_> {
         }
         self.refuse_repeated_names(&raw.signal, &path);
         self.resolve_multiplexing(&mut map.signals[first_signal..], &raw.signal, &path);
-        self.check_overlaps(&map.signals[first_signal..], &raw.signal, &path);
+        let decode_only = self.decode_only(raw, &path);
+        if !decode_only {
+            self.check_overlaps(&map.signals[first_signal..], &raw.signal, &path);
+        }
         map.messages.push(Message {
             name,
             bus: bus.unwrap_or(0),
@@ -549,8 +552,30 @@ impl Compiler<'_> {
             period_ms: raw.period_ms.as_ref().map(|p| *p.get_ref()),
             timeout_ms: raw.timeout_ms.as_ref().map(|t| *t.get_ref()),
             description: raw.description.clone(),
+            decode_only,
             signals: first_signal..map.signals.len(),
         });
+    }
+
+    /// `overlapping_signals = "decode_only"`: allowed on a message the bridge only reads.
+    fn decode_only(&mut self, raw: &raw::RawMessage, path: &str) -> bool {
+        let Some(value) = &raw.overlapping_signals else { return false };
+        if value.get_ref() != "decode_only" {
+            let message = format!("'{}' is not known", value.get_ref());
+            let hint =
+                Some("the one value is \"decode_only\" (signals may share bits; read, never sent)".into());
+            self.report(value.span(), format!("{path}.overlapping_signals"), message, hint);
+            return false;
+        }
+        if *raw.direction.get_ref() == Direction::ToRig {
+            self.report(
+                raw.direction.span(),
+                format!("{path}.direction"),
+                "a decode-only message (overlapping_signals) cannot be sent to the rig: its signals share bits",
+                Some("from_rig, or give each signal bits of its own".into()),
+            );
+        }
+        true
     }
 
     /// Two signals of one message with the same name: a role naming it would bind to one of them

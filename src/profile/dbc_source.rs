@@ -22,6 +22,8 @@ pub fn raw_messages(
         .iter()
         .map(|message| {
             let (direction, period_ms, timeout_ms) = match message.timing(bridge_node) {
+                // A decode-only message (its signals share bits) is read, never sent.
+                Timing::ToRig { .. } if message.decode_only => (Direction::FromRig, None, None),
                 Timing::ToRig { period_ms } => (Direction::ToRig, Some(period_ms), None),
                 Timing::FromRig { timeout_ms } => (Direction::FromRig, None, timeout_ms),
             };
@@ -37,6 +39,7 @@ pub fn raw_messages(
                     period_ms: period_ms.map(|p| spanned(span, p)),
                     timeout_ms: timeout_ms.map(|t| spanned(span, t)),
                     description: message.comment.clone(),
+                    overlapping_signals: message.decode_only.then(|| spanned(span, "decode_only".to_owned())),
                     signal: message.signals.iter().map(|s| spanned(span, raw_signal(s, span))).collect(),
                 },
             )

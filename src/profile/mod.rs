@@ -145,6 +145,9 @@ pub struct Message {
     pub timeout_ms: Option<u32>,
     /// What it is.
     pub description: String,
+    /// Its signals may share bits (`overlapping_signals = "decode_only"`): decoded, never
+    /// encoded or sent.
+    pub decode_only: bool,
     /// Its signals: a range of [`ChannelMap::signals`].
     pub signals: Range<usize>,
 }

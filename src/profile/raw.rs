@@ -234,6 +234,8 @@ pub struct RawMessage {
     /// What it is.
     #[serde(default)]
     pub description: String,
+    /// `"decode_only"`: its signals may share bits; it is decoded, never encoded or sent.
+    pub overlapping_signals: Option<Spanned<String>>,
     /// Its signals.
     #[serde(default)]
     pub signal: Vec<Spanned<RawSignal>>,

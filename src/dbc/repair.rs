@@ -1,0 +1,220 @@
+//! What a DBC from the wild says that no channel map may: each repaired as cantools (with
+//! `strict=False`) reads it, and said by line. A signal that does not fit its message (past the
+//! dlc, no bits, a float that is not 32 or 64 bits) is dropped; a value-table key the signal
+//! cannot hold is dropped; `[min|max]` with max below min is read as unset; a message whose
+//! signals share bits (and no multiplexer keeps them apart) is kept as decode-only: every signal
+//! decoded from its own bits, the message never encoded or sent.
+
+use super::{DbcMessage, DbcSignal, DbcWarning, SignalKind};
+use crate::codec::{ByteOrder, SignalLayout, ValueType};
+use crate::frame::FD_LENGTHS;
+
+/// The longest CAN FD payload, bytes.
+const CAN_FD_MAX: usize = 64;
+
+/// Repairs every message of a file, in place, warning by the lines of `lines`.
+pub(super) fn repair(
+    messages: &mut Vec<DbcMessage>,
+    lines: &super::quirks::Scan,
+    warnings: &mut Vec<DbcWarning>,
+) {
+    messages.retain(|message| fits_a_frame(message, lines, warnings));
+    for message in messages.iter_mut() {
+        let raw_id = message.id | if message.extended { 1 << 31 } else { 0 };
+        round_up_to_a_frame_length(message, lines.message_line_of(raw_id), warnings);
+        let line_of = |signal: &str| lines.signal_line(raw_id, signal);
+        drop_unfitting(message, &line_of, warnings);
+        for signal in &mut message.signals {
+            unset_inverted_range(&message.name, signal, line_of(&signal.name), warnings);
+            let values_line = lines.value_line(raw_id, &signal.name);
+            drop_impossible_keys(&message.name, signal, values_line, warnings);
+        }
+        if let Some((a, b, bit)) = first_overlap(message) {
+            message.decode_only = true;
+            warnings.push(DbcWarning {
+                line: lines.message_line_of(raw_id),
+                message: format!(
+                    "message {}: signals {a} and {b} share bit {bit} and no multiplexer keeps them apart; imported as decode-only (overlapping_signals = \"decode_only\"): each signal decodes its own bits, the message is never encoded or sent",
+                    message.name
+                ),
+            });
+        }
+    }
+}
+
+/// A message longer than any CAN frame (64 bytes) is dropped, with a warning.
+fn fits_a_frame(message: &DbcMessage, lines: &super::quirks::Scan, warnings: &mut Vec<DbcWarning>) -> bool {
+    let fits = usize::from(message.dlc) <= CAN_FD_MAX;
+    if !fits {
+        let raw_id = message.id | if message.extended { 1 << 31 } else { 0 };
+        warnings.push(DbcWarning {
+            line: lines.message_line_of(raw_id),
+            message: format!(
+                "message {}: {} bytes is longer than any CAN frame (64); skipped",
+                message.name, message.dlc
+            ),
+        });
+    }
+    fits
+}
+
+/// A length between 8 and 64 bytes that no CAN FD frame has (10, say) is carried by the next
+/// frame length up: imported as that, with a warning.
+fn round_up_to_a_frame_length(message: &mut DbcMessage, line: usize, warnings: &mut Vec<DbcWarning>) {
+    let length = usize::from(message.dlc);
+    if length <= 8 || FD_LENGTHS.contains(&message.dlc) {
+        return;
+    }
+    let Some(&frame) = FD_LENGTHS.iter().find(|l| usize::from(**l) >= length) else { return };
+    warnings.push(DbcWarning {
+        line,
+        message: format!(
+            "message {}: {length} bytes is no CAN FD frame length; imported as {frame}, the frame that carries it",
+            message.name
+        ),
+    });
+    message.dlc = frame;
+}
+
+/// The layout a signal has in its message, or why it has none.
+pub fn layout_of(signal: &DbcSignal, dlc: u8) -> Result<SignalLayout, crate::codec::LayoutError> {
+    let order = if signal.motorola { ByteOrder::Motorola } else { ByteOrder::Intel };
+    let value_type = match signal.kind {
+        SignalKind::Unsigned => ValueType::Unsigned,
+        SignalKind::Signed => ValueType::Signed,
+        SignalKind::Float => ValueType::Float,
+    };
+    SignalLayout::new(signal.start_bit, signal.length, order, value_type, usize::from(dlc))
+}
+
+fn drop_unfitting(message: &mut DbcMessage, line_of: &dyn Fn(&str) -> usize, warnings: &mut Vec<DbcWarning>) {
+    let dlc = message.dlc;
+    let name = message.name.clone();
+    message.signals.retain(|signal| match layout_of(signal, dlc) {
+        Ok(_) => true,
+        Err(why) => {
+            warnings.push(DbcWarning {
+                line: line_of(&signal.name),
+                message: format!("message {name}: signal {} does not fit: {why}; dropped", signal.name),
+            });
+            false
+        }
+    });
+    let names: Vec<String> = message.signals.iter().map(|s| s.name.clone()).collect();
+    for signal in &mut message.signals {
+        if signal.multiplexed.as_ref().is_some_and(|m| !names.contains(&m.switch)) {
+            warnings.push(DbcWarning {
+                line: line_of(&signal.name),
+                message: format!(
+                    "message {name}: signal {}'s multiplexer was dropped; it is read whatever the multiplexer says",
+                    signal.name
+                ),
+            });
+            signal.multiplexed = None;
+        }
+    }
+}
+
+fn unset_inverted_range(message: &str, signal: &mut DbcSignal, line: usize, warnings: &mut Vec<DbcWarning>) {
+    if signal.maximum < signal.minimum {
+        warnings.push(DbcWarning {
+            line,
+            message: format!(
+                "message {message}: signal {} has [{}|{}], max below min; read as unset",
+                signal.name, signal.minimum, signal.maximum
+            ),
+        });
+        signal.minimum = 0.0;
+        signal.maximum = 0.0;
+    }
+}
+
+/// The raw integers a signal can hold (a float's value table keys are not raw bits: any goes).
+fn raw_range(signal: &DbcSignal) -> Option<(i128, i128)> {
+    let bits = u32::from(signal.length.min(64));
+    match signal.kind {
+        SignalKind::Unsigned => Some((0, (1i128 << bits) - 1)),
+        SignalKind::Signed => Some((-(1i128 << (bits - 1)), (1i128 << (bits - 1)) - 1)),
+        SignalKind::Float => None,
+    }
+}
+
+fn drop_impossible_keys(message: &str, signal: &mut DbcSignal, line: usize, warnings: &mut Vec<DbcWarning>) {
+    let Some((low, high)) = raw_range(signal) else { return };
+    let impossible: Vec<i64> =
+        signal.values.iter().map(|(k, _)| *k).filter(|k| !(low..=high).contains(&i128::from(*k))).collect();
+    if impossible.is_empty() {
+        return;
+    }
+    signal.values.retain(|(k, _)| (low..=high).contains(&i128::from(*k)));
+    let keys: Vec<String> = impossible.iter().map(i64::to_string).collect();
+    warnings.push(DbcWarning {
+        line,
+        message: format!(
+            "message {message}: VAL_ keys {} of signal {} are outside the {low}..{high} its {} bits hold; dropped",
+            keys.join(", "),
+            signal.name,
+            signal.length
+        ),
+    });
+}
+
+/// Two signals sharing a bit that no multiplexer keeps apart (the same multiplexer selecting
+/// them at disjoint values), with the first bit they share.
+fn first_overlap(message: &DbcMessage) -> Option<(String, String, u16)> {
+    let masks: Vec<[u64; 8]> = message
+        .signals
+        .iter()
+        .map(|s| {
+            let mut mask = [0u64; 8];
+            if let Ok(layout) = layout_of(s, message.dlc) {
+                for bit in layout.bits() {
+                    mask[usize::from(bit / 64)] |= 1 << (bit % 64);
+                }
+            }
+            mask
+        })
+        .collect();
+    for (i, a) in message.signals.iter().enumerate() {
+        for (j, b) in message.signals.iter().enumerate().take(i) {
+            let shared = (0..8).find_map(|w| {
+                let both = masks[i][w] & masks[j][w];
+                (both != 0).then(|| w as u16 * 64 + both.trailing_zeros() as u16)
+            });
+            if let Some(bit) = shared
+                && !kept_apart(message, a, b)
+            {
+                return Some((b.name.clone(), a.name.clone(), bit));
+            }
+        }
+    }
+    None
+}
+
+/// Some multiplexer on both signals' chains (a signal's multiplexer, its multiplexer's, and so
+/// on) selects them at values that never meet: they are never present together.
+fn kept_apart(message: &DbcMessage, a: &DbcSignal, b: &DbcSignal) -> bool {
+    let (x, y) = (chain(message, a), chain(message, b));
+    x.iter().any(|(switch, ranges)| {
+        y.iter().any(|(other, others)| {
+            switch == other && ranges.iter().all(|(lo, hi)| others.iter().all(|(l, h)| hi < l || h < lo))
+        })
+    })
+}
+
+/// The (multiplexer, its values) conditions a signal is present under, nearest first.
+fn chain<'m>(message: &'m DbcMessage, signal: &'m DbcSignal) -> Vec<(&'m str, &'m [(u64, u64)])> {
+    let mut conditions = Vec::new();
+    let mut at = signal;
+    while let Some(m) = &at.multiplexed {
+        if conditions.len() > message.signals.len() {
+            break;
+        }
+        conditions.push((m.switch.as_str(), m.ranges.as_slice()));
+        match message.signals.iter().find(|s| s.name == m.switch) {
+            Some(next) => at = next,
+            None => break,
+        }
+    }
+    conditions
+}
