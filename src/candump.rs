@@ -211,8 +211,22 @@ pub fn parse_line(line: &str) -> Result<Option<LogRecord<'_>>, TextError> {
         return Ok(None);
     }
     let (timestamp, rest) = split_timestamp(trimmed)?;
-    let tokens: Vec<&str> = rest.split_whitespace().collect();
-    let record = match tokens.as_slice() {
+    let mut few = [""; 16];
+    let mut count = 0;
+    for token in rest.split_whitespace() {
+        if let Some(slot) = few.get_mut(count) {
+            *slot = token;
+        }
+        count += 1;
+    }
+    let many: Vec<&str>;
+    let tokens = if count <= few.len() {
+        &few[..count]
+    } else {
+        many = rest.split_whitespace().collect();
+        &many[..]
+    };
+    let record = match tokens {
         [frame] => compact_record(timestamp, None, frame, None)?,
         [iface, frame, tail @ ..] if frame.contains('#') => {
             compact_record(timestamp, Some(iface), frame, direction_suffix(trimmed, tail)?)?

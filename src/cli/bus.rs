@@ -8,7 +8,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result, bail};
 
 use super::BusCommand;
-use super::decode::{DecodeTally, Style, decode_record};
+use super::decode::{DecodeTally, Input, Style, decode_record};
 use hilbridge::candump::{self, LogRecord, Timestamp};
 use hilbridge::profile::ChannelMap;
 use hilbridge::transport::{
@@ -94,7 +94,8 @@ async fn dump(
             Ok(received) => {
                 seen += 1;
                 let record = log_record(&spec, &received);
-                decode_record(&mut out, map, bus, &record, &mut tally, Style::Lines)?;
+                let input = Input { record: &record, text: None, keys: None };
+                decode_record(&mut out, map, bus, input, &mut tally, Style::Lines)?;
                 out.flush()?;
             }
             Err(error) if error.kind == BusErrorKind::Down => {

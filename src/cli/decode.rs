@@ -83,15 +83,27 @@ fn read_frame(map: Option<&ChannelMap>, bus: Option<usize>, frame: &Frame) -> Re
     })
 }
 
+/// One frame to print: the record read, and the text it was read from, when it came as text
+/// (echoed as it was, as cantools does, rather than formatted again).
+pub(super) struct Input<'a> {
+    /// The frame and what came with it.
+    pub record: &'a LogRecord<'a>,
+    /// The candump line it was read from.
+    pub text: Option<&'a str>,
+    /// The map's JSON fragments, made once for a stream (`--json`).
+    pub keys: Option<&'a JsonKeys>,
+}
+
 /// Prints one frame in `style`, with what the map makes of it (when a map is given).
 pub(super) fn decode_record(
     out: &mut impl Write,
     map: Option<&ChannelMap>,
     bus: Option<usize>,
-    record: &LogRecord,
+    input: Input,
     tally: &mut DecodeTally,
     style: Style,
 ) -> Result<()> {
+    let record = input.record;
     let reading = read_frame(map, bus, &record.frame)?;
     match reading {
         Reading::Unknown => tally.unknown += 1,
@@ -99,13 +111,17 @@ pub(super) fn decode_record(
         _ => tally.decoded += 1,
     }
     match (style, map) {
-        (Style::Json, _) => write_json(out, map, record, &reading),
-        (_, Some(map)) if style == Style::SingleLine => write_single_line(out, map, record, &reading),
-        _ => write_lines(out, map, record, &reading),
+        (Style::Json, _) => write_json(out, map, record, &reading, input.keys),
+        (_, Some(map)) if style == Style::SingleLine => write_single_line(out, map, &input, &reading),
+        _ => write_lines(out, map, &input, &reading),
     }
 }
 
-fn write_head(out: &mut impl Write, record: &LogRecord) -> Result<()> {
+fn write_head(out: &mut impl Write, input: &Input) -> Result<()> {
+    if let Some(text) = input.text {
+        return Ok(out.write_all(text.as_bytes())?);
+    }
+    let record = input.record;
     if let Some(stamp) = record.timestamp {
         write!(out, "({}.{:06}) ", stamp.secs, stamp.nanos / 1000)?;
     }
@@ -118,11 +134,11 @@ fn write_head(out: &mut impl Write, record: &LogRecord) -> Result<()> {
 fn write_lines(
     out: &mut impl Write,
     map: Option<&ChannelMap>,
-    record: &LogRecord,
+    input: &Input,
     reading: &Reading,
 ) -> Result<()> {
-    write_head(out, record)?;
-    let frame = &record.frame;
+    write_head(out, input)?;
+    let frame = &input.record.frame;
     let map = match (reading, map) {
         (Reading::Error(report), _) => return Ok(writeln!(out, "  error frame: {report}")?),
         (Reading::Raw, _) | (_, None) => return Ok(writeln!(out)?),
@@ -149,38 +165,34 @@ fn write_lines(
             frame.len(),
             spec.dlc
         )?),
-        _ => each_signal(map, message, frame, |signal, value| {
-            let digits = usize::from(value.codec_length).div_ceil(4);
-            write!(
-                out,
-                "  {:<20} raw 0x{:0digits$X}  value {}",
-                signal.name,
-                value.raw,
-                Shortest(value.physical)
-            )?;
+        _ => each_signal(map, message, frame, |_, signal, value| {
+            out.write_all(b"  ")?;
+            write_padded(out, &signal.name, 20)?;
+            out.write_all(b" raw 0x")?;
+            write_hex(out, value.raw, usize::from(value.codec_length).div_ceil(4))?;
+            out.write_all(b"  value ")?;
+            write_number(out, value.physical)?;
             if !signal.unit.is_empty() {
-                write!(out, " {}", signal.unit)?;
+                out.write_all(b" ")?;
+                out.write_all(signal.unit.as_bytes())?;
             }
             if let Some(label) = value.label {
-                write!(out, " \"{label}\"")?;
+                out.write_all(b" \"")?;
+                out.write_all(label.as_bytes())?;
+                out.write_all(b"\"")?;
             }
             if let Some(channel) = signal.channel {
-                write!(out, "  → ")?;
+                out.write_all("  → ".as_bytes())?;
                 write_reading(out, map, channel, value.physical)?;
             }
-            Ok(writeln!(out)?)
+            Ok(out.write_all(b"\n")?)
         }),
     }
 }
 
-fn write_single_line(
-    out: &mut impl Write,
-    map: &ChannelMap,
-    record: &LogRecord,
-    reading: &Reading,
-) -> Result<()> {
-    write_head(out, record)?;
-    let frame = &record.frame;
+fn write_single_line(out: &mut impl Write, map: &ChannelMap, input: &Input, reading: &Reading) -> Result<()> {
+    write_head(out, input)?;
+    let frame = &input.record.frame;
     let message = match *reading {
         Reading::Error(ref report) => return Ok(writeln!(out, " :: error frame: {report}")?),
         Reading::Raw => return Ok(writeln!(out)?),
@@ -198,42 +210,61 @@ fn write_single_line(
         }
         Reading::Message(m) => m,
     };
-    write!(out, " :: {}(", map.messages[message].name)?;
+    out.write_all(b" :: ")?;
+    out.write_all(map.messages[message].name.as_bytes())?;
+    out.write_all(b"(")?;
     let mut first = true;
-    each_signal(map, message, frame, |signal, value| {
-        write!(out, "{}{}: ", if first { "" } else { ", " }, signal.name)?;
-        first = false;
-        match value.label {
-            Some(label) => write!(out, "'{label}'")?,
-            None => write!(out, "{}", Shortest(value.physical))?,
+    each_signal(map, message, frame, |_, signal, value| {
+        if !first {
+            out.write_all(b", ")?;
         }
-        if !signal.unit.is_empty() && value.label.is_none() {
-            write!(out, " {}", signal.unit)?;
+        first = false;
+        out.write_all(signal.name.as_bytes())?;
+        out.write_all(b": ")?;
+        match value.label {
+            Some(label) => {
+                out.write_all(b"'")?;
+                out.write_all(label.as_bytes())?;
+                out.write_all(b"'")?;
+            }
+            None => {
+                write_number(out, value.physical)?;
+                if !signal.unit.is_empty() {
+                    out.write_all(b" ")?;
+                    out.write_all(signal.unit.as_bytes())?;
+                }
+            }
         }
         Ok(())
     })?;
-    Ok(writeln!(out, ")")?)
+    Ok(out.write_all(b")\n")?)
 }
 
 /// One frame as JSON: `t` (s, or null), `iface`, `id`, `extended`, `dlc` (the frame's length),
-/// and, with a map, `bus`, `message` and `signals` (each `raw`, `value`, `unit`, `label`,
-/// `role`, `engineering`), or `unknown`, `remote`, `misfit`; an error frame has `error`.
+/// and, with a map, `bus`, `message` and `signals` (each `raw`, `value`, `unit`; `label` when
+/// its value table names the value; `role` and `engineering` when mapped), or `unknown`,
+/// `remote`, `misfit`; an error frame has `error`.
 fn write_json(
     out: &mut impl Write,
     map: Option<&ChannelMap>,
     record: &LogRecord,
     reading: &Reading,
+    keys: Option<&JsonKeys>,
 ) -> Result<()> {
     let frame = &record.frame;
-    write!(out, "{{\"t\":")?;
+    out.write_all(b"{\"t\":")?;
     match record.timestamp {
+        Some(stamp) if stamp.nanos % 1000 == 0 => write!(out, "{}.{:06}", stamp.secs, stamp.nanos / 1000)?,
         Some(stamp) => write!(out, "{}.{:09}", stamp.secs, stamp.nanos)?,
-        None => write!(out, "null")?,
+        None => out.write_all(b"null")?,
     }
-    write!(out, ",\"iface\":")?;
+    out.write_all(b",\"iface\":")?;
     json_string_or_null(out, record.iface)?;
     let extended = matches!(frame.id(), hilbridge::frame::CanId::Extended(_));
-    write!(out, ",\"id\":{},\"extended\":{extended},\"dlc\":{}", frame.id().raw(), frame.len())?;
+    out.write_all(b",\"id\":")?;
+    out.write_all(itoa::Buffer::new().format(frame.id().raw()).as_bytes())?;
+    out.write_all(if extended { b",\"extended\":true,\"dlc\":" } else { b",\"extended\":false,\"dlc\":" })?;
+    out.write_all(itoa::Buffer::new().format(frame.len()).as_bytes())?;
     let (map, message) = match (reading, map) {
         (Reading::Error(report), _) => {
             write!(out, ",\"error\":")?;
@@ -244,56 +275,93 @@ fn write_json(
         (Reading::Remote(m) | Reading::Misfit(m) | Reading::Message(m), Some(map)) => (map, *m),
         _ => return Ok(writeln!(out, "}}")?),
     };
-    let spec = &map.messages[message];
-    write!(out, ",\"bus\":")?;
-    json_string(out, &map.buses[spec.bus].name)?;
-    write!(out, ",\"message\":")?;
-    json_string(out, &spec.name)?;
+    let made;
+    let keys = match keys {
+        Some(keys) => keys,
+        None => {
+            made = JsonKeys::of(map);
+            &made
+        }
+    };
+    out.write_all(&keys.message[message])?;
     match reading {
         Reading::Remote(_) => return Ok(writeln!(out, ",\"remote\":true}}")?),
         Reading::Misfit(_) => return Ok(writeln!(out, ",\"misfit\":true}}")?),
         _ => {}
     }
-    write!(out, ",\"signals\":{{")?;
+    out.write_all(b",\"signals\":{")?;
     let mut first = true;
-    each_signal(map, message, frame, |signal, value| {
+    each_signal(map, message, frame, |at, signal, value| {
         if !first {
-            write!(out, ",")?;
+            out.write_all(b",")?;
         }
         first = false;
-        json_string(out, &signal.name)?;
-        write!(out, ":{{\"raw\":")?;
+        out.write_all(&keys.name[at])?;
         match value.signed_raw {
-            Some(raw) => write!(out, "{raw}")?,
-            None => write!(out, "{}", value.raw)?,
+            Some(raw) => out.write_all(itoa::Buffer::new().format(raw).as_bytes())?,
+            None => out.write_all(itoa::Buffer::new().format(value.raw).as_bytes())?,
         }
-        write!(out, ",\"value\":")?;
+        out.write_all(b",\"value\":")?;
         json_number(out, value.physical)?;
-        write!(out, ",\"unit\":")?;
-        json_string(out, &signal.unit)?;
-        write!(out, ",\"label\":")?;
-        json_string_or_null(out, value.label)?;
+        out.write_all(&keys.unit[at])?;
+        if let Some(label) = value.label {
+            out.write_all(b",\"label\":")?;
+            json_string(out, label)?;
+        }
         if let Some(channel) = signal.channel {
-            write!(out, ",\"role\":")?;
-            json_string(out, map.role_of(channel).spec().name)?;
-            write!(out, ",\"engineering\":")?;
+            out.write_all(&keys.role[at])?;
             json_number(out, map.engineering_value(channel, value.physical))?;
         }
-        Ok(write!(out, "}}")?)
+        Ok(out.write_all(b"}")?)
     })?;
     Ok(writeln!(out, "}}}}")?)
 }
 
-fn json_number(out: &mut impl Write, value: f64) -> Result<()> {
-    if value.is_finite() {
-        write!(out, "{}", Shortest(value))?
-    } else {
-        write!(out, "null")?
-    }
-    Ok(())
+/// Each message's and signal's fixed JSON, written once per map rather than escaped again for
+/// every frame: `,"bus":"cab","message":"name"`, `"name":{"raw":`, `,"unit":"V"` and
+/// `,"role":"x","engineering":`.
+pub(super) struct JsonKeys {
+    message: Vec<Vec<u8>>,
+    name: Vec<Vec<u8>>,
+    unit: Vec<Vec<u8>>,
+    role: Vec<Vec<u8>>,
 }
 
+impl JsonKeys {
+    /// The fragments of every signal of `map`.
+    pub(super) fn of(map: &ChannelMap) -> JsonKeys {
+        let quoted = |text: &str| serde_json::to_string(text).unwrap_or_else(|_| "\"\"".into());
+        let each = |fragment: &dyn Fn(&Signal) -> String| {
+            map.signals.iter().map(|s| fragment(s).into_bytes()).collect::<Vec<_>>()
+        };
+        let message = map.messages.iter().map(|m| {
+            format!(",\"bus\":{},\"message\":{}", quoted(&map.buses[m.bus].name), quoted(&m.name))
+                .into_bytes()
+        });
+        JsonKeys {
+            message: message.collect(),
+            name: each(&|s| format!("{}:{{\"raw\":", quoted(&s.name))),
+            unit: each(&|s| format!(",\"unit\":{}", quoted(&s.unit))),
+            role: each(&|s| {
+                let role = s.channel.map_or("", |c| map.role_of(c).spec().name);
+                format!(",\"role\":{},\"engineering\":", quoted(role))
+            }),
+        }
+    }
+}
+
+fn json_number(out: &mut impl Write, value: f64) -> Result<()> {
+    if value.is_finite() { write_number(out, value) } else { Ok(out.write_all(b"null")?) }
+}
+
+/// A string in JSON: as it is, in quotes, when nothing in it needs escaping (names and units
+/// nearly always), else through serde_json.
 fn json_string(out: &mut impl Write, text: &str) -> Result<()> {
+    if text.bytes().all(|b| b >= 0x20 && b != b'"' && b != b'\\') {
+        out.write_all(b"\"")?;
+        out.write_all(text.as_bytes())?;
+        return Ok(out.write_all(b"\"")?);
+    }
     Ok(serde_json::to_writer(out, text)?)
 }
 
@@ -319,13 +387,20 @@ fn each_signal<'m>(
     map: &'m ChannelMap,
     message: usize,
     frame: &Frame,
-    mut write: impl FnMut(&'m Signal, Value<'m>) -> Result<()>,
+    mut write: impl FnMut(usize, &'m Signal, Value<'m>) -> Result<()>,
 ) -> Result<()> {
     let codecs = map.codecs_of(message);
-    let mut physical = [0.0f64; 512];
-    decode_message(codecs, frame.padded(), &mut physical);
+    let mut few = [0.0f64; 64];
+    let mut many = Vec::new();
+    let physical: &mut [f64] = if codecs.len() <= few.len() {
+        &mut few
+    } else {
+        many.resize(codecs.len(), 0.0);
+        &mut many
+    };
+    decode_message(codecs, frame.padded(), physical);
     let signals = &map.signals[map.messages[message].signals.clone()];
-    for (index, ((signal, codec), &value)) in signals.iter().zip(codecs).zip(&physical).enumerate() {
+    for (index, ((signal, codec), &value)) in signals.iter().zip(codecs).zip(physical.iter()).enumerate() {
         if !map.is_present(message, index, frame.padded()) {
             continue;
         }
@@ -336,7 +411,8 @@ fn each_signal<'m>(
             ((raw << unused) as i64) >> unused
         });
         let label = signal.label(layout.number(raw));
-        write(signal, Value { raw, signed_raw, physical: value, label, codec_length: layout.length() })?;
+        let at = map.messages[message].signals.start + index;
+        write(at, signal, Value { raw, signed_raw, physical: value, label, codec_length: layout.length() })?;
     }
     Ok(())
 }
@@ -353,11 +429,98 @@ fn write_reading(out: &mut impl Write, map: &ChannelMap, channel: Channel, physi
     Ok(())
 }
 
+/// `text`, then spaces up to `width` characters (what `{:<width$}` gives).
+fn write_padded(out: &mut impl Write, text: &str, width: usize) -> Result<()> {
+    out.write_all(text.as_bytes())?;
+    let pad = width.saturating_sub(text.chars().count());
+    Ok(out.write_all(&b"                                "[..pad.min(32)])?)
+}
+
+/// `value` in upper-case hex, zero-padded to `digits` (what `{:0digits$X}` gives).
+fn write_hex(out: &mut impl Write, value: u64, digits: usize) -> Result<()> {
+    const HEX: &[u8; 16] = b"0123456789ABCDEF";
+    let mut text = [b'0'; 16];
+    let needed = (16 - value.leading_zeros() as usize / 4).max(1);
+    let width = needed.max(digits).min(16);
+    for (i, slot) in text[16 - width..].iter_mut().rev().enumerate() {
+        *slot = HEX[((value >> (4 * i)) & 0xF) as usize];
+    }
+    Ok(out.write_all(&text[16 - width..])?)
+}
+
+/// An f64 in shortest round-trip form (what `{}` gives), fast: an integer below 2^53 by itoa,
+/// a fraction between 1e-4 and 1e15 of at most 15 digits by ryu (the same shortest digits, and
+/// there both write them without an exponent), the rest by the standard formatter.
+fn write_number(out: &mut impl Write, value: f64) -> Result<()> {
+    const EXACT: f64 = 9_007_199_254_740_992.0;
+    let magnitude = value.abs();
+    if value.fract() == 0.0 && magnitude < EXACT {
+        return Ok(out.write_all(itoa::Buffer::new().format(value as i64).as_bytes())?);
+    }
+    if (1e-4..1e15).contains(&magnitude) {
+        let mut buffer = ryu::Buffer::new();
+        let text = buffer.format_finite(value);
+        // Where 16 or 17 digits are needed, an exact tie may round the last one either way:
+        // there the standard formatter decides.
+        if text.bytes().filter(u8::is_ascii_digit).skip_while(|d| *d == b'0').count() < 16 {
+            return Ok(out.write_all(text.as_bytes())?);
+        }
+    }
+    Ok(write!(out, "{}", Shortest(value))?)
+}
+
 /// An f64 in shortest round-trip form, `-0` written `0`.
 struct Shortest(f64);
 
 impl std::fmt::Display for Shortest {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.0 == 0.0 { f.write_str("0") } else { write!(f, "{}", self.0) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn written(value: f64) -> String {
+        let mut out = Vec::new();
+        write_number(&mut out, value).unwrap();
+        String::from_utf8(out).unwrap()
+    }
+
+    #[test]
+    fn numbers_print_exactly_as_the_standard_shortest_round_trip_form() {
+        let edges =
+            [0.0, -0.0, 1e15, 1e-4, 9.999e-5, 9_007_199_254_740_992.0, -3.5, 0.1 + 0.2, 1e300, 5e-324];
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let random = (0..2_000_000).map(|_| {
+            let mantissa = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let exponent = (next() % 40) as i32 - 20;
+            let sign = if next() % 2 == 0 { 1.0 } else { -1.0 };
+            sign * mantissa * 10f64.powi(exponent)
+        });
+        for value in edges.into_iter().chain(random) {
+            assert_eq!(written(value), Shortest(value).to_string(), "{value:e}");
+            assert_eq!(written(value).parse::<f64>().unwrap(), value, "round trip of {value:e}");
+        }
+    }
+
+    #[test]
+    fn hex_and_padding_match_the_format_specifiers() {
+        let mut out = Vec::new();
+        for (value, digits) in [(0u64, 1), (0x546, 3), (0xF, 4), (u64::MAX, 16), (0x1_0000, 2)] {
+            out.clear();
+            write_hex(&mut out, value, digits).unwrap();
+            assert_eq!(String::from_utf8(out.clone()).unwrap(), format!("{value:0digits$X}"));
+        }
+        out.clear();
+        write_padded(&mut out, "arm", 20).unwrap();
+        assert_eq!(String::from_utf8(out).unwrap(), format!("{:<20}", "arm"));
     }
 }

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 
-use super::decode::{DecodeTally, Style, decode_record};
+use super::decode::{DecodeTally, Input, JsonKeys, Style, decode_record};
 use super::{MapCommand, number, show};
 use hilbridge::candump;
 use hilbridge::frame::Frame;
@@ -151,35 +151,87 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>, style: Style) 
     if !frames.is_empty() {
         for text in frames {
             let record = candump::parse_line(text)?.with_context(|| "an empty frame argument")?;
-            decode_record(&mut out, Some(map), bus, &record, &mut tally, style)?;
+            decode_record(
+                &mut out,
+                Some(map),
+                bus,
+                Input { record: &record, text: None, keys: None },
+                &mut tally,
+                style,
+            )?;
         }
         out.flush()?;
         return Ok(ExitCode::SUCCESS);
     }
+    let keys = (style == Style::Json).then(|| JsonKeys::of(map));
     let mut input = io::BufReader::with_capacity(1 << 16, io::stdin().lock());
-    let mut line = String::new();
-    let mut number = 0usize;
-    loop {
-        line.clear();
-        if input.read_line(&mut line).context("reading stdin")? == 0 {
-            break;
-        }
-        number += 1;
-        match candump::parse_line(line.trim_end_matches(['\n', '\r'])) {
-            Ok(Some(record)) => decode_record(&mut out, Some(map), bus, &record, &mut tally, style)?,
-            Ok(None) => {}
-            Err(error) => {
+    each_line(&mut input, |number, line, idle| {
+        let decoded = match std::str::from_utf8(line).map(|text| (text, candump::parse_line(text))) {
+            Ok((text, Ok(Some(record)))) => {
+                // A line already in cansend/-L form is echoed as it came; columns are rewritten.
+                let echo = text.contains('#').then(|| text.trim());
+                let input = Input { record: &record, text: echo, keys: keys.as_ref() };
+                decode_record(&mut out, Some(map), bus, input, &mut tally, style)
+            }
+            Ok((_, Ok(None))) => Ok(()),
+            Ok((_, Err(error))) => {
                 tally.unreadable += 1;
                 eprintln!("line {number}: {error}");
+                Ok(())
             }
-        }
-        if input.buffer().is_empty() {
+            Err(_) => {
+                tally.unreadable += 1;
+                eprintln!("line {number}: not UTF-8 text (counted, not decoded)");
+                Ok(())
+            }
+        };
+        decoded?;
+        if idle {
             out.flush()?;
         }
-    }
+        Ok(())
+    })?;
     out.flush()?;
     eprintln!("{}", tally.summary());
     Ok(ExitCode::SUCCESS)
+}
+
+/// Calls `each` for every line of `input` (without its `\n` or `\r\n`), with its number and
+/// whether nothing more is waiting after it; lines are read in place from the reader's buffer,
+/// only one that straddles two reads is copied.
+fn each_line(input: &mut impl BufRead, mut each: impl FnMut(usize, &[u8], bool) -> Result<()>) -> Result<()> {
+    let mut straddling = Vec::new();
+    let mut number = 0usize;
+    loop {
+        let buffer = input.fill_buf().context("reading stdin")?;
+        if buffer.is_empty() {
+            if !straddling.is_empty() {
+                number += 1;
+                each(number, trim_newline(&straddling), true)?;
+            }
+            return Ok(());
+        }
+        let Some(end) = buffer.iter().position(|&b| b == b'\n') else {
+            straddling.extend_from_slice(buffer);
+            let taken = buffer.len();
+            input.consume(taken);
+            continue;
+        };
+        number += 1;
+        let idle = end + 1 == buffer.len();
+        if straddling.is_empty() {
+            each(number, trim_newline(&buffer[..end]), idle)?;
+        } else {
+            straddling.extend_from_slice(&buffer[..end]);
+            each(number, trim_newline(&straddling), idle)?;
+            straddling.clear();
+        }
+        input.consume(end + 1);
+    }
+}
+
+fn trim_newline(line: &[u8]) -> &[u8] {
+    line.strip_suffix(b"\r").unwrap_or(line)
 }
 
 fn encode(map: &ChannelMap, assignments: &[String]) -> Result<ExitCode> {

@@ -390,8 +390,10 @@ impl ChannelMap {
 
     /// The message for an id on one bus, or on any bus when `bus` is `None`.
     pub fn find(&self, bus: Option<usize>, id: CanId) -> Lookup {
-        let matches = self.lookup.iter().filter(|(b, i, _)| *i == id && bus.is_none_or(|want| want == *b));
-        let mut found = matches.map(|&(_, _, message)| message);
+        if let Some(bus) = bus {
+            return self.message_on(bus, id).map_or(Lookup::Unknown, Lookup::Found);
+        }
+        let mut found = (0..self.buses.len()).filter_map(|bus| self.message_on(bus, id));
         match (found.next(), found.next()) {
             (Some(message), None) => Lookup::Found(message),
             (None, _) => Lookup::Unknown,
