@@ -206,6 +206,9 @@ pub fn readable_lines<'a>(
 /// Reads one line of candump output in any of its styles, or a bare cansend frame.
 /// Blank lines give `Ok(None)`.
 pub fn parse_line(line: &str) -> Result<Option<LogRecord<'_>>, TextError> {
+    if let Some(record) = log_line(line) {
+        return Ok(Some(record));
+    }
     let trimmed = line.trim();
     if trimmed.is_empty() {
         return Ok(None);
@@ -235,6 +238,33 @@ pub fn parse_line(line: &str) -> Result<Option<LogRecord<'_>>, TextError> {
         [] => return Err(text_error(trimmed, "a timestamp with no frame")),
     };
     Ok(Some(record))
+}
+
+/// The common case read in one pass: `(SECONDS.MICROS) IFACE FRAME`, as `candump -L` and
+/// `candump -l` write it (a six- or nine-digit fraction, single spaces, nothing after the
+/// frame). Anything else is left to the general reader.
+fn log_line(line: &str) -> Option<LogRecord<'_>> {
+    let at = |text: &str, byte: u8| text.bytes().position(|b| b == byte);
+    let rest = line.strip_prefix('(')?;
+    let close = at(rest, b')')?;
+    let (stamp, rest) = (&rest[..close], rest[close + 1..].strip_prefix(' ')?);
+    let dot = at(stamp, b'.')?;
+    let (secs, fraction) = (&stamp[..dot], &stamp[dot + 1..]);
+    if !(fraction.len() == 6 || fraction.len() == 9) || secs.is_empty() || secs.len() > 19 {
+        return None;
+    }
+    let digits = |text: &str| {
+        text.bytes().try_fold(0u64, |n, b| b.is_ascii_digit().then(|| n * 10 + u64::from(b - b'0')))
+    };
+    let secs = digits(secs)?;
+    let nanos = u32::try_from(digits(fraction)? * if fraction.len() == 6 { 1000 } else { 1 }).ok()?;
+    let space = at(rest, b' ')?;
+    let (iface, frame) = (&rest[..space], &rest[space + 1..]);
+    if iface.is_empty() || frame.is_empty() || frame.bytes().any(|b| b == b' ' || b == b'\t') {
+        return None;
+    }
+    let frame = parse_compact(frame.strip_suffix('\r').unwrap_or(frame)).ok()?;
+    Some(LogRecord { timestamp: Some(Timestamp { secs, nanos }), iface: Some(iface), frame, direction: None })
 }
 
 fn compact_record<'a>(

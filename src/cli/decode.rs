@@ -432,7 +432,8 @@ fn write_reading(out: &mut impl Write, map: &ChannelMap, channel: Channel, physi
 /// `text`, then spaces up to `width` characters (what `{:<width$}` gives).
 fn write_padded(out: &mut impl Write, text: &str, width: usize) -> Result<()> {
     out.write_all(text.as_bytes())?;
-    let pad = width.saturating_sub(text.chars().count());
+    let shown = if text.is_ascii() { text.len() } else { text.chars().count() };
+    let pad = width.saturating_sub(shown);
     Ok(out.write_all(&b"                                "[..pad.min(32)])?)
 }
 

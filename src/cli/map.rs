@@ -146,7 +146,7 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>, style: Style) 
         })?),
         None => None,
     };
-    let mut out = io::BufWriter::with_capacity(1 << 16, io::stdout().lock());
+    let mut out = io::BufWriter::with_capacity(1 << 18, io::stdout().lock());
     let mut tally = DecodeTally::default();
     if !frames.is_empty() {
         for text in frames {
@@ -169,7 +169,7 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>, style: Style) 
         let decoded = match std::str::from_utf8(line).map(|text| (text, candump::parse_line(text))) {
             Ok((text, Ok(Some(record)))) => {
                 // A line already in cansend/-L form is echoed as it came; columns are rewritten.
-                let echo = text.contains('#').then(|| text.trim());
+                let echo = (style != Style::Json && text.contains('#')).then(|| text.trim());
                 let input = Input { record: &record, text: echo, keys: keys.as_ref() };
                 decode_record(&mut out, Some(map), bus, input, &mut tally, style)
             }
