@@ -346,3 +346,20 @@ fn a_decode_only_message_cannot_be_sent_and_a_bad_value_is_named() {
     let reading = profile.replace("to_rig\"\nperiod_ms = 100", "from_rig\"");
     assert!(hilbridge::profile::parse("group.toml", &reading).is_ok());
 }
+
+/// The fuzz target's seeds and every input it ever crashed on (`fuzz/regressions/`) replay
+/// through the same promise on stable, in every CI run.
+#[test]
+fn the_fuzz_seeds_and_regressions_keep_the_import_promise() {
+    let mut replayed = 0;
+    for folder in ["fuzz/seeds/dbc_import", "fuzz/regressions/dbc_import"] {
+        let Ok(entries) = std::fs::read_dir(repo_path(folder)) else { continue };
+        for entry in entries {
+            let path = entry.unwrap().path();
+            let bytes = std::fs::read(&path).unwrap();
+            dbc::import_keeps_its_promise(&bytes).unwrap_or_else(|broken| panic!("{}: {broken}", path.display()));
+            replayed += 1;
+        }
+    }
+    assert!(replayed >= 10, "{replayed} inputs replayed");
+}

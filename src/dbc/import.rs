@@ -20,6 +20,12 @@ pub struct ImportOptions<'a> {
     pub source: &'a str,
 }
 
+/// Text as a TOML comment may hold it: control characters (a DBC's bytes, quoted in a
+/// warning) written as `\u{..}` escapes.
+fn comment_safe(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { c.escape_unicode().to_string() } else { c.to_string() }).collect()
+}
+
 fn quoted(text: &str) -> String {
     toml::Value::String(text.to_owned()).to_string()
 }
@@ -41,7 +47,8 @@ pub fn to_profile(dbc: &DbcFile, options: &ImportOptions) -> Result<String, Vec<
         options.source
     );
     for warning in &dbc.warnings {
-        let _ = writeln!(out, "# warning: {}:{}: {}", options.source, warning.line, warning.message);
+        let text = format!("{}:{}: {}", options.source, warning.line, warning.message);
+        let _ = writeln!(out, "# warning: {}", comment_safe(&text));
     }
     let _ = writeln!(out, "[profile]\nname = {}\n", quoted(options.bus));
     let fd = chosen.iter().any(|m| m.dlc > 8);

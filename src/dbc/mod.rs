@@ -193,6 +193,25 @@ pub fn decode_text(bytes: &[u8]) -> (std::borrow::Cow<'_, str>, Option<DbcWarnin
     }
 }
 
+/// What `map import-dbc` promises of any bytes: they are read, or refused with a located error,
+/// and the profile written from what was read passes `map check` and decodes a frame of each of
+/// its messages. The fuzz target (`fuzz/`) and its replay in the tests run this; an `Err` names
+/// the broken promise.
+pub fn import_keeps_its_promise(bytes: &[u8]) -> Result<(), String> {
+    let Ok(file) = read_bytes("fuzz.dbc", bytes) else { return Ok(()) };
+    let options = ImportOptions { bus: "cab", source: "fuzz.dbc", ..Default::default() };
+    let Ok(profile) = to_profile(&file, &options) else { return Ok(()) };
+    let map = crate::profile::parse("fuzz.toml", &profile)
+        .map_err(|errors| format!("an imported profile fails map check:\n{errors}\n{profile}"))?;
+    let payload = [0xA5u8; 64];
+    let mut out = Vec::new();
+    for message in 0..map.messages.len() {
+        out.resize(map.codecs_of(message).len(), 0.0);
+        crate::codec::decode_message(map.codecs_of(message), &payload, &mut out);
+    }
+    Ok(())
+}
+
 /// Reads a DBC file's bytes (see [`decode_text`]); `file` names it in errors.
 pub fn read_bytes(file: &str, bytes: &[u8]) -> Result<DbcFile, DbcError> {
     let (text, encoding) = decode_text(bytes);

@@ -91,6 +91,16 @@ fn drop_unfitting(message: &mut DbcMessage, line_of: &dyn Fn(&str) -> usize, war
     let dlc = message.dlc;
     let name = message.name.clone();
     message.signals.retain(|signal| match layout_of(signal, dlc) {
+        Ok(_) if signal.factor == 0.0 || !signal.factor.is_finite() || !signal.offset.is_finite() => {
+            warnings.push(DbcWarning {
+                line: line_of(&signal.name),
+                message: format!(
+                    "message {name}: signal {} has factor {} and offset {}: no physical value follows from its bits; dropped",
+                    signal.name, signal.factor, signal.offset
+                ),
+            });
+            false
+        }
         Ok(_) => true,
         Err(why) => {
             warnings.push(DbcWarning {
@@ -116,6 +126,17 @@ fn drop_unfitting(message: &mut DbcMessage, line_of: &dyn Fn(&str) -> usize, war
 }
 
 fn unset_inverted_range(message: &str, signal: &mut DbcSignal, line: usize, warnings: &mut Vec<DbcWarning>) {
+    if !(signal.minimum.is_finite() && signal.maximum.is_finite()) {
+        warnings.push(DbcWarning {
+            line,
+            message: format!(
+                "message {message}: signal {} has [{}|{}], not finite; read as unset",
+                signal.name, signal.minimum, signal.maximum
+            ),
+        });
+        signal.minimum = 0.0;
+        signal.maximum = 0.0;
+    }
     if signal.maximum < signal.minimum {
         warnings.push(DbcWarning {
             line,
