@@ -363,3 +363,11 @@ fn the_fuzz_seeds_and_regressions_keep_the_import_promise() {
     }
     assert!(replayed >= 10, "{replayed} inputs replayed");
 }
+
+#[test]
+fn a_megabyte_on_one_line_is_an_error_that_quotes_a_short_stretch_of_it() {
+    let text = format!("BO_ {}", "9".repeat(1 << 20));
+    let error = dbc::read("one-line.dbc", &text).unwrap_err().to_string();
+    assert!(error.starts_with("one-line.dbc:1:"), "{}", &error[..80]);
+    assert!(error.len() < 600 && error.contains("9999…`"), "{} bytes: {}", error.len(), &error[..200.min(error.len())]);
+}

@@ -396,6 +396,15 @@ fn warn_unused_values(
     }
 }
 
+/// A line as an error quotes it: at most 120 characters, then `…`.
+fn shortened(line: &str) -> String {
+    const SHOWN: usize = 120;
+    match line.char_indices().nth(SHOWN) {
+        Some((end, _)) => format!("{}…", &line[..end]),
+        None => line.to_owned(),
+    }
+}
+
 fn syntax_error(file: &str, text: &str, error: &can_dbc::DbcError) -> DbcError {
     let (line, column, message) = match error {
         can_dbc::DbcError::Pest(pest) => {
@@ -403,7 +412,7 @@ fn syntax_error(file: &str, text: &str, error: &can_dbc::DbcError) -> DbcError {
                 pest::error::LineColLocation::Pos(at) | pest::error::LineColLocation::Span(at, _) => at,
             };
             let found = text.lines().nth(line.saturating_sub(1)).unwrap_or_default().trim();
-            (line, column, format!("cannot read `{found}`"))
+            (line, column, format!("cannot read `{}`", shortened(found)))
         }
         other => (1, 1, other.to_string()),
     };
