@@ -357,7 +357,8 @@ fn the_fuzz_seeds_and_regressions_keep_the_import_promise() {
         for entry in entries {
             let path = entry.unwrap().path();
             let bytes = std::fs::read(&path).unwrap();
-            dbc::import_keeps_its_promise(&bytes).unwrap_or_else(|broken| panic!("{}: {broken}", path.display()));
+            dbc::import_keeps_its_promise(&bytes)
+                .unwrap_or_else(|broken| panic!("{}: {broken}", path.display()));
             replayed += 1;
         }
     }
@@ -369,5 +370,10 @@ fn a_megabyte_on_one_line_is_an_error_that_quotes_a_short_stretch_of_it() {
     let text = format!("BO_ {}", "9".repeat(1 << 20));
     let error = dbc::read("one-line.dbc", &text).unwrap_err().to_string();
     assert!(error.starts_with("one-line.dbc:1:"), "{}", &error[..80]);
-    assert!(error.len() < 600 && error.contains("9999…`"), "{} bytes: {}", error.len(), &error[..200.min(error.len())]);
+    assert!(
+        error.len() < 600 && error.contains("9999…`"),
+        "{} bytes: {}",
+        error.len(),
+        &error[..200.min(error.len())]
+    );
 }

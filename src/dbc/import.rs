@@ -23,7 +23,9 @@ pub struct ImportOptions<'a> {
 /// Text as a TOML comment may hold it: control characters (a DBC's bytes, quoted in a
 /// warning) written as `\u{..}` escapes.
 fn comment_safe(text: &str) -> String {
-    text.chars().map(|c| if c.is_control() { c.escape_unicode().to_string() } else { c.to_string() }).collect()
+    text.chars()
+        .map(|c| if c.is_control() { c.escape_unicode().to_string() } else { c.to_string() })
+        .collect()
 }
 
 fn quoted(text: &str) -> String {

@@ -38,9 +38,16 @@ impl Scan {
     }
 }
 
+/// The number a message id word starts with (the parser reads `46602name:` as id 46602 and
+/// name `name`, so the scan reads it the same way).
+fn id_value(word: &str) -> Option<u64> {
+    let digits = word.len() - word.trim_start_matches(|c: char| c.is_ascii_digit()).len();
+    word[..digits].parse().ok()
+}
+
 /// The raw id of a `BO_` that is no CAN id: bits set above the 29 of an extended id.
 fn not_a_can_id(id: &str) -> Option<u64> {
-    let value: u64 = id.parse().ok()?;
+    let value = id_value(id)?;
     let without_flag = value & !u64::from(EXTENDED_FLAG);
     (without_flag > 0x1FFF_FFFF).then_some(value)
 }
@@ -59,7 +66,7 @@ fn id_position(words: &[&str]) -> Option<usize> {
 
 /// A standard id written above 0x7FF: the 29-bit id with bit 31 it must mean.
 fn corrected(id: &str) -> Option<u64> {
-    let value: u64 = id.parse().ok()?;
+    let value = id_value(id)?;
     (value & u64::from(EXTENDED_FLAG) == 0 && value > 0x7FF && value <= 0x1FFF_FFFF)
         .then_some(value | u64::from(EXTENDED_FLAG))
 }
@@ -96,7 +103,10 @@ pub fn scan(text: &str) -> Scan {
         let fixed = id_position(&words).and_then(|at| Some((at, corrected(words.get(at)?)?)));
         match words.as_slice() {
             ["BO_", id, name, ..] => {
-                message = fixed.map_or_else(|| id.parse().ok(), |(_, v)| u32::try_from(v).ok());
+                message = fixed.map_or_else(
+                    || id_value(id).and_then(|v| u32::try_from(v).ok()),
+                    |(_, v)| u32::try_from(v).ok(),
+                );
                 if let Some(id) = message {
                     scan.messages.push((id, number));
                 }
@@ -109,7 +119,10 @@ pub fn scan(text: &str) -> Scan {
                 scan.name_starting_with_a_digit(number, "signal", name)
             }
             ["VAL_", id, name, ..] => {
-                let id = fixed.map_or_else(|| id.parse().ok(), |(_, v)| u32::try_from(v).ok());
+                let id = fixed.map_or_else(
+                    || id_value(id).and_then(|v| u32::try_from(v).ok()),
+                    |(_, v)| u32::try_from(v).ok(),
+                );
                 if let Some(id) = id {
                     scan.values.push((id, (*name).to_owned(), number));
                 }
@@ -119,7 +132,9 @@ pub fn scan(text: &str) -> Scan {
         match fixed {
             Some((at, value)) => {
                 let mut rewritten = words.clone();
-                let replacement = value.to_string();
+                let word = words[at];
+                let rest = word.trim_start_matches(|c: char| c.is_ascii_digit());
+                let replacement = format!("{value}{rest}");
                 rewritten[at] = &replacement;
                 let indent = &line[..line.len() - line.trim_start().len()];
                 scan.text.push_str(indent);
@@ -189,7 +204,7 @@ impl Statement {
 
 /// Why a message with no CAN id is skipped.
 fn impossible_message(id: &str, name: &str) -> String {
-    let value: u64 = id.parse().unwrap_or_default();
+    let value = id_value(id).unwrap_or_default();
     if name == "VECTOR__INDEPENDENT_SIG_MSG" {
         format!(
             "message {name} (id 0x{value:X}) is Vector's holder for signals placed in no frame, not a frame; skipped"
@@ -205,7 +220,7 @@ fn impossible_message(id: &str, name: &str) -> String {
 fn names_impossible(words: &[&str], impossible: &[(String, usize, String)]) -> bool {
     id_position(words)
         .and_then(|at| words.get(at))
-        .is_some_and(|id| impossible.iter().any(|(bad, _, _)| bad == id))
+        .is_some_and(|id| impossible.iter().any(|(bad, _, _)| id_value(bad) == id_value(id)))
 }
 
 /// What is being blanked out after a line naming an impossible id: its `SG_` lines, or the rest
@@ -248,7 +263,7 @@ impl Scan {
         let name = name.trim_end_matches(':');
         self.name_starting_with_a_digit(line, "message", name);
         if corrected(id).is_some() {
-            let id: u64 = id.parse().unwrap_or_default();
+            let id = id_value(id).unwrap_or_default();
             self.warnings.push(DbcWarning {
                 line,
                 message: format!(

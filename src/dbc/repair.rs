@@ -19,15 +19,19 @@ pub(super) fn repair(
     warnings: &mut Vec<DbcWarning>,
 ) {
     messages.retain(|message| fits_a_frame(message, lines, warnings));
+    drop_second_definitions(messages, lines, warnings);
     for message in messages.iter_mut() {
         let raw_id = message.id | if message.extended { 1 << 31 } else { 0 };
         round_up_to_a_frame_length(message, lines.message_line_of(raw_id), warnings);
         let line_of = |signal: &str| lines.signal_line(raw_id, signal);
         drop_unfitting(message, &line_of, warnings);
+        drop_repeated_signal_names(message, &line_of, warnings);
+        drop_inverted_multiplexer_ranges(message, &line_of, warnings);
         for signal in &mut message.signals {
             unset_inverted_range(&message.name, signal, line_of(&signal.name), warnings);
             let values_line = lines.value_line(raw_id, &signal.name);
             drop_impossible_keys(&message.name, signal, values_line, warnings);
+            drop_repeated_keys(&message.name, signal, values_line, warnings);
         }
         if let Some((a, b, bit)) = first_overlap(message) {
             message.decode_only = true;
@@ -39,6 +43,112 @@ pub(super) fn repair(
                 ),
             });
         }
+    }
+}
+
+/// A second message with an id or a name already used is skipped: a bridge acting on one id
+/// must know which message it is.
+fn drop_second_definitions(
+    messages: &mut Vec<DbcMessage>,
+    lines: &super::quirks::Scan,
+    warnings: &mut Vec<DbcWarning>,
+) {
+    let mut kept: Vec<DbcMessage> = Vec::with_capacity(messages.len());
+    for message in messages.drain(..) {
+        let same =
+            |k: &&DbcMessage| (k.id, k.extended) == (message.id, message.extended) || k.name == message.name;
+        let Some(first) = kept.iter().find(same) else {
+            kept.push(message);
+            continue;
+        };
+        let raw_id = message.id | if message.extended { 1 << 31 } else { 0 };
+        let what = if first.name == message.name { "name" } else { "id" };
+        warnings.push(DbcWarning {
+            line: lines.message_line_of(raw_id),
+            message: format!(
+                "message {} (id 0x{:X}): its {what} is already message {}'s; skipped",
+                message.name, message.id, first.name
+            ),
+        });
+    }
+    *messages = kept;
+}
+
+/// A second signal of one message with a name already used is dropped (a role naming it would
+/// bind to one of them silently).
+fn drop_repeated_signal_names(
+    message: &mut DbcMessage,
+    line_of: &dyn Fn(&str) -> usize,
+    warnings: &mut Vec<DbcWarning>,
+) {
+    let mut seen: Vec<String> = Vec::with_capacity(message.signals.len());
+    let name = message.name.clone();
+    message.signals.retain(|signal| {
+        if seen.contains(&signal.name) {
+            warnings.push(DbcWarning {
+                line: line_of(&signal.name),
+                message: format!("message {name}: a second signal {}; dropped", signal.name),
+            });
+            return false;
+        }
+        seen.push(signal.name.clone());
+        true
+    });
+}
+
+/// An `SG_MUL_VAL_` range with its low end above its high end selects nothing: dropped; a signal
+/// left with no range is never present, and dropped.
+fn drop_inverted_multiplexer_ranges(
+    message: &mut DbcMessage,
+    line_of: &dyn Fn(&str) -> usize,
+    warnings: &mut Vec<DbcWarning>,
+) {
+    let name = message.name.clone();
+    message.signals.retain_mut(|signal| {
+        let Some(multiplexed) = signal.multiplexed.as_mut() else { return true };
+        let before = multiplexed.ranges.len();
+        multiplexed.ranges.retain(|(low, high)| low <= high);
+        if multiplexed.ranges.len() == before {
+            return true;
+        }
+        let kept = !multiplexed.ranges.is_empty();
+        warnings.push(DbcWarning {
+            line: line_of(&signal.name),
+            message: format!(
+                "message {name}: signal {}'s multiplexer ranges with low above high select nothing; {}",
+                signal.name,
+                if kept {
+                    "those dropped"
+                } else {
+                    "no range is left, so the signal (never present) is dropped"
+                }
+            ),
+        });
+        kept
+    });
+}
+
+/// A value-table key given twice keeps its first label.
+fn drop_repeated_keys(message: &str, signal: &mut DbcSignal, line: usize, warnings: &mut Vec<DbcWarning>) {
+    let mut seen: Vec<i64> = Vec::with_capacity(signal.values.len());
+    let mut repeated: Vec<String> = Vec::new();
+    signal.values.retain(|(key, _)| {
+        if seen.contains(key) {
+            repeated.push(key.to_string());
+            return false;
+        }
+        seen.push(*key);
+        true
+    });
+    if !repeated.is_empty() {
+        warnings.push(DbcWarning {
+            line,
+            message: format!(
+                "message {message}: VAL_ keys {} of signal {} given twice; the first label kept",
+                repeated.join(", "),
+                signal.name
+            ),
+        });
     }
 }
 
@@ -126,28 +236,22 @@ fn drop_unfitting(message: &mut DbcMessage, line_of: &dyn Fn(&str) -> usize, war
 }
 
 fn unset_inverted_range(message: &str, signal: &mut DbcSignal, line: usize, warnings: &mut Vec<DbcWarning>) {
-    if !(signal.minimum.is_finite() && signal.maximum.is_finite()) {
-        warnings.push(DbcWarning {
-            line,
-            message: format!(
-                "message {message}: signal {} has [{}|{}], not finite; read as unset",
-                signal.name, signal.minimum, signal.maximum
-            ),
-        });
-        signal.minimum = 0.0;
-        signal.maximum = 0.0;
-    }
-    if signal.maximum < signal.minimum {
-        warnings.push(DbcWarning {
-            line,
-            message: format!(
-                "message {message}: signal {} has [{}|{}], max below min; read as unset",
-                signal.name, signal.minimum, signal.maximum
-            ),
-        });
-        signal.minimum = 0.0;
-        signal.maximum = 0.0;
-    }
+    let why = if !(signal.minimum.is_finite() && signal.maximum.is_finite()) {
+        "not finite"
+    } else if signal.maximum < signal.minimum {
+        "max below min"
+    } else {
+        return;
+    };
+    warnings.push(DbcWarning {
+        line,
+        message: format!(
+            "message {message}: signal {} has [{}|{}], {why}; read as unset",
+            signal.name, signal.minimum, signal.maximum
+        ),
+    });
+    signal.minimum = 0.0;
+    signal.maximum = 0.0;
 }
 
 /// The raw integers a signal can hold (a float's value table keys are not raw bits: any goes).
