@@ -38,6 +38,21 @@ impl Scan {
     }
 }
 
+/// A line's words, a keyword written against its id (`BO_11792`, which the parser accepts) split
+/// in two.
+fn statement_words(line: &str) -> Vec<&str> {
+    let mut words: Vec<&str> = line.split_whitespace().collect();
+    if let Some(first) = words.first().copied() {
+        let keyword = ["BO_TX_BU_", "BO_", "VAL_", "SIG_VALTYPE_", "SG_MUL_VAL_"].into_iter().find(|k| {
+            first.strip_prefix(k).is_some_and(|rest| rest.starts_with(|c: char| c.is_ascii_digit()))
+        });
+        if let Some(keyword) = keyword {
+            words.splice(0..1, [&first[..keyword.len()], &first[keyword.len()..]]);
+        }
+    }
+    words
+}
+
 /// The number a message id word starts with (the parser reads `46602name:` as id 46602 and
 /// name `name`, so the scan reads it the same way).
 fn id_value(word: &str) -> Option<u64> {
@@ -75,7 +90,7 @@ fn corrected(id: &str) -> Option<u64> {
 fn impossible_ids(text: &str) -> Vec<(String, usize, String)> {
     text.lines()
         .enumerate()
-        .filter_map(|(index, line)| match line.split_whitespace().collect::<Vec<_>>().as_slice() {
+        .filter_map(|(index, line)| match statement_words(line).as_slice() {
             ["BO_", id, name, ..] if not_a_can_id(id).is_some() => {
                 Some(((*id).to_owned(), index + 1, name.trim_end_matches(':').to_owned()))
             }
@@ -93,7 +108,7 @@ pub fn scan(text: &str) -> Scan {
     let mut statement = Statement::default();
     for (index, line) in text.lines().enumerate() {
         let number = index + 1;
-        let words: Vec<&str> = line.split_whitespace().collect();
+        let words = statement_words(line);
         if blanking.goes_on(&words) || names_impossible(&words, &impossible) {
             blanking = blanking.next(&words, line);
             scan.text.push('\n');
