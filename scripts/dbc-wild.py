@@ -119,7 +119,7 @@ refused = {}
 
 
 def compare(name, database, profile, text, warnings, tmp, figures, failures, notes):
-    rng = random.Random(name)
+    rng = random.Random(os.path.basename(name))  # the same payloads whatever folder the file is in
     log_lines, expected = [], []
     for message in database.messages:
         if f'name = "{message.name}"' not in text:

@@ -206,7 +206,9 @@ fn candump_piped_into_map_decode_reads_what_map_encode_wrote() {
     );
     assert!(text.contains("freeze               raw 0x0  value 0  → console.freeze = active"), "{text}");
     assert!(
-        text.contains("depth                raw 0x8000  value 32768  → instrument.depth = 4500.068666 ft"),
+        text.contains(
+            "depth                raw 0x8000  value 32768  → instrument.depth = 4500.0686655985355 ft"
+        ),
         "{text}"
     );
     assert!(text.contains("7FE#00  unknown id 0x7FE (not in the map)"), "{text}");
