@@ -97,13 +97,14 @@ fn drop_repeated_signal_names(
 }
 
 /// An `SG_MUL_VAL_` range with its low end above its high end selects nothing: dropped; a signal
-/// left with no range is never present, and dropped.
+/// left with no range is never present, and dropped, and so is every signal it selects.
 fn drop_inverted_multiplexer_ranges(
     message: &mut DbcMessage,
     line_of: &dyn Fn(&str) -> usize,
     warnings: &mut Vec<DbcWarning>,
 ) {
     let name = message.name.clone();
+    let before: Vec<String> = message.signals.iter().map(|s| s.name.clone()).collect();
     message.signals.retain_mut(|signal| {
         let Some(multiplexed) = signal.multiplexed.as_mut() else { return true };
         let before = multiplexed.ranges.len();
@@ -126,6 +127,24 @@ fn drop_inverted_multiplexer_ranges(
         });
         kept
     });
+    let mut never_present: Vec<String> =
+        before.into_iter().filter(|n| !message.signals.iter().any(|s| &s.name == n)).collect();
+    while let Some(switch) = never_present.pop() {
+        message.signals.retain(|signal| {
+            let selected = signal.multiplexed.as_ref().is_some_and(|m| m.switch == switch);
+            if selected {
+                warnings.push(DbcWarning {
+                    line: line_of(&signal.name),
+                    message: format!(
+                        "message {name}: signal {} is selected by {switch}, which is never present; dropped",
+                        signal.name
+                    ),
+                });
+                never_present.push(signal.name.clone());
+            }
+            !selected
+        });
+    }
 }
 
 /// A value-table key given twice keeps its first label.
