@@ -149,6 +149,12 @@ pub const ROLES: &[RoleSpec] = &[
     role("status.error_code", Q, "code", "last error code (0 none)"),
     role("status.overrun_count", Q, "count", "cycles that overran their deadline"),
     role("status.fault_count", Q, "count", "faults since start"),
+    role(
+        "status.realtime",
+        Q,
+        "flag",
+        "1 while the cycle runs real-time (run --realtime: SCHED_FIFO, memory locked)",
+    ),
     // Motion base axes (the UTNRS cab's six axes).
     role("motion.surge", M, "m", "motion base surge, positive forward"),
     role("motion.sway", M, "m", "motion base sway, positive starboard"),

@@ -37,8 +37,8 @@ fn check_accepts_the_shipped_profiles() {
     assert!(out.status.success(), "{}", stdout(&out));
     assert_eq!(
         stdout(&out),
-        "ok: hw-profiles/utnrs-cab.toml (3 buses, 15 messages, 71 signals, 69 channels)\n\
-         ok: hw-profiles/sub300-console.toml (2 buses, 7 messages, 31 signals, 30 channels)\n"
+        "ok: hw-profiles/utnrs-cab.toml (3 buses, 15 messages, 72 signals, 70 channels)\n\
+         ok: hw-profiles/sub300-console.toml (2 buses, 7 messages, 32 signals, 31 channels)\n"
     );
 }
 
@@ -400,13 +400,17 @@ fn the_sub300_demo_flies_records_and_replays_exactly_and_a_mismatched_vehicle_is
     assert!(error.contains("(hint: a console profile runs with its own vehicle"), "{error}");
 }
 
-/// Recordings made by `demo --record` before the rig library (commit bd454bf), kept as fixtures:
-/// every later change to the runtime must still replay them bit for bit.
+/// Recordings made by `demo --record` before the rig library (commit bd454bf), kept as fixtures
+/// with the console profiles they ran with (before the status frame's real-time flag): every
+/// later change to the runtime must still replay them bit for bit.
 #[test]
 fn recordings_made_before_the_rig_library_replay_bit_for_bit() {
-    for (dir, cycles) in [("utnrs-demo-v1", 750), ("sub300-demo-v1", 952)] {
+    for (dir, profile, cycles) in
+        [("utnrs-demo-v1", "utnrs-cab.toml", 750), ("sub300-demo-v1", "sub300-console.toml", 952)]
+    {
         let path = format!("vcan-tests/fixtures/recordings/{dir}");
-        let out = hilbridge(&["replay", &path], None);
+        let profile = format!("{path}/{profile}");
+        let out = hilbridge(&["replay", &path, "--profile", &profile], None);
         let text = stdout(&out);
         assert!(out.status.success(), "{dir}: {text}{}", stderr(&out));
         assert!(text.starts_with(&format!("replayed {cycles} cycles")), "{dir}: {text}");

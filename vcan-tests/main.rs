@@ -15,6 +15,8 @@ mod monitor;
 mod motion;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
+/// `run --realtime`: SCHED_FIFO on the cycle thread only, the status flag, the refusals.
+mod realtime;
 /// Record and replay: a 10-minute session replayed bit for bit.
 mod replay;
 /// The rig library: a running rig watched through its snapshot, commanded through its box.

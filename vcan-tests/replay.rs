@@ -110,6 +110,7 @@ fn replay_from_files(
         interfaces: map.buses.iter().map(|b| format!("v{}", b.name)).collect(),
         layout: recording.layout.clone(),
         first_tick: 0,
+        realtime: false,
     };
     std::fs::create_dir_all(dir).unwrap();
     let mut cycles = std::io::BufWriter::new(std::fs::File::create(dir.join("cycles.bin")).unwrap());

@@ -10,6 +10,7 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 
 use hilbridge::cycle::pacing::LiveStats;
+use hilbridge::cycle::realtime::RealtimeRequest;
 use hilbridge::cycle::{Bridge, Lifecycle};
 use hilbridge::dynamics::Integrator;
 use hilbridge::profile::ChannelMap;
@@ -48,6 +49,16 @@ pub(super) struct RunOptions {
     /// Overruns in a row that fault the bridge.
     #[arg(long, default_value_t = 5)]
     pub overrun_fault_streak: u32,
+    /// Run the cycle thread (only it) under SCHED_FIFO with all memory locked; refuse to start
+    /// if the kernel does not allow it (needs CAP_SYS_NICE and CAP_IPC_LOCK, or the limits).
+    #[arg(long)]
+    pub realtime: bool,
+    /// The cycle thread's SCHED_FIFO priority under --realtime, 1..=99.
+    #[arg(long, requires = "realtime", default_value_t = hilbridge::cycle::realtime::DEFAULT_PRIORITY)]
+    pub priority: i32,
+    /// Pin the cycle thread to this CPU under --realtime.
+    #[arg(long, requires = "realtime")]
+    pub cpu: Option<usize>,
     /// The instructor's station.
     #[command(flatten)]
     pub station: super::station::StationArgs,
@@ -69,7 +80,13 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
         integrator: options.integrator,
         arm_on_start: options.arm,
         overrun_fault_streak: options.overrun_fault_streak,
+        realtime: options
+            .realtime
+            .then_some(RealtimeRequest { priority: options.priority, cpu: options.cpu }),
     };
+    if let Some(request) = &request.realtime {
+        hilbridge::cycle::realtime::check(request)?;
+    }
     let plan = Plan::resolve(&request)?;
     let specs = bus_specs(&plan.map, &options.buses)?;
     let mut transports = Vec::new();
@@ -80,6 +97,7 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
     let map = plan.map.clone();
     let rig = plan.start(transports, names, options.record.as_deref())?;
+    tracing::info!("cycle at {} Hz, {}", rig.info().rate_hz, scheduling(rig.info()));
     let gateway = options.dis.start(rig.link(), &map, &options.vehicle)?;
     let station = options.station.start(rig.link(), &map, gateway.as_ref())?;
     let watch = Watch { duration_s: options.duration_s, show_status: true };
@@ -206,13 +224,19 @@ fn log_transition(last: &mut Option<Lifecycle>, current: &Snapshot) {
     *last = Some(now);
 }
 
+/// How the cycle thread is scheduled, in the status line's words.
+fn scheduling(info: &RigInfo) -> String {
+    info.realtime.map_or_else(|| "timeshared".to_owned(), |r| format!("real-time {r}"))
+}
+
 fn status_line(stats: &LiveStats, s: &Snapshot, info: &RigInfo) -> String {
     let us = |d: Duration| d.as_micros();
     let timing = format!(
-        "cycle p50 {}µs p99 {}µs max {}µs",
+        "cycle p50 {}µs p99 {}µs max {}µs wake p99 {}µs",
         us(stats.cycle_time.quantile(0.5)),
         us(stats.cycle_time.quantile(0.99)),
-        us(stats.cycle_time.max())
+        us(stats.cycle_time.max()),
+        us(stats.lateness.quantile(0.99))
     );
     let lifecycle = match s.report.lifecycle {
         Lifecycle::Starting => {
@@ -225,8 +249,9 @@ fn status_line(stats: &LiveStats, s: &Snapshot, info: &RigInfo) -> String {
         Lifecycle::Parking => "parking".to_owned(),
     };
     let c = s.counters;
+    let scheduling = scheduling(info);
     format!(
-        "{lifecycle} | mode {:?} | {timing} | overruns {} | rx {} tx {} err {} unknown {} | stale {}",
+        "{lifecycle} | mode {:?} | {scheduling} | {timing} | overruns {} | rx {} tx {} err {} unknown {} | stale {}",
         s.report.mode,
         c.overruns,
         c.rx_frames,

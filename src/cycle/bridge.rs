@@ -115,11 +115,19 @@ pub struct BridgeConfig {
     pub arm_ramp_s: f64,
     /// Overruns in a row that fault the bridge.
     pub overrun_fault_streak: u32,
+    /// The cycle runs real-time (`run --realtime`): `status.realtime` says so on the bus.
+    pub realtime: bool,
 }
 
 impl Default for BridgeConfig {
     fn default() -> Self {
-        BridgeConfig { rate_hz: 100.0, arm_on_start: false, arm_ramp_s: 2.0, overrun_fault_streak: 5 }
+        BridgeConfig {
+            rate_hz: 100.0,
+            arm_on_start: false,
+            arm_ramp_s: 2.0,
+            overrun_fault_streak: 5,
+            realtime: false,
+        }
     }
 }
 
@@ -657,6 +665,7 @@ impl<T: CanTransport> Bridge<T> {
             error_code: self.error_code,
             overruns: self.counters.overruns,
             faults: self.counters.faults,
+            realtime: self.config.realtime,
             live: matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && !self.overran,
             armed: lifecycle == Lifecycle::Armed,
             faulted,

@@ -8,6 +8,8 @@
 //!   bridge, a pose axis), resolved once by index.
 //! - [`pacing`]: the dedicated thread that runs the cycle at absolute deadlines, skipping and
 //!   counting overruns, and the cycle-time statistics the cold side reads.
+//! - [`realtime`]: what the cycle thread asks of Linux (timer slack, absolute sleeps, and under
+//!   `--realtime` SCHED_FIFO, a CPU, locked memory), with the errors that name the fix.
 
 pub mod bridge;
 pub mod commands;
@@ -15,6 +17,7 @@ pub mod inputs;
 pub mod ocean;
 pub mod outputs;
 pub mod pacing;
+pub mod realtime;
 pub mod sources;
 
 pub use bridge::{

@@ -1,5 +1,6 @@
 //! Pacing: the dedicated thread that runs [`Bridge::step`] at absolute deadlines
-//! (start + k·period, so the rate never drifts), and the statistics it leaves for the cold side.
+//! (start + k·period, so the rate never drifts; slept to with `clock_nanosleep(TIMER_ABSTIME)`),
+//! and the statistics it leaves for the cold side.
 //!
 //! A cycle that finishes after the next deadline is an overrun: it is counted, reported to the
 //! next cycle (status frame, ready-simulate light, fault after a streak) and the missed slots are
@@ -10,6 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use super::bridge::{Bridge, CycleReport};
+use super::realtime::AbsoluteSleeper;
 use crate::transport::CanTransport;
 
 /// Histogram buckets: 8 per octave from 1 µs to about 1 s.
@@ -114,6 +116,7 @@ pub fn run_paced<T: CanTransport>(
     mut on_cycle: impl FnMut(&CycleReport, &Bridge<T>),
 ) {
     let period = Duration::from_secs_f64(1.0 / rate_hz);
+    let sleeper = AbsoluteSleeper::new();
     let start = Instant::now();
     let mut slot: u32 = 0;
     let mut overran = false;
@@ -123,7 +126,7 @@ pub fn run_paced<T: CanTransport>(
         let deadline = start + period * slot;
         let now = Instant::now();
         if now < deadline {
-            std::thread::sleep(deadline - now);
+            sleeper.sleep_until(deadline);
         }
         let woke = Instant::now();
         stats.lateness.record(woke.saturating_duration_since(deadline));

@@ -20,6 +20,8 @@ pub enum StatusField {
     OverrunCount,
     /// Faults since start.
     FaultCount,
+    /// 1 while the cycle runs real-time (SCHED_FIFO, memory locked), else 0.
+    Realtime,
 }
 
 /// A lamp the bridge itself lights.
@@ -79,6 +81,7 @@ fn bridge_source(name: &str) -> Option<Source> {
         "status.error_code" => Source::Status(StatusField::ErrorCode),
         "status.overrun_count" => Source::Status(StatusField::OverrunCount),
         "status.fault_count" => Source::Status(StatusField::FaultCount),
+        "status.realtime" => Source::Status(StatusField::Realtime),
         "lamp.ready_simulate" => Source::Lamp(BridgeLamp::ReadySimulate),
         "lamp.armed" => Source::Lamp(BridgeLamp::Armed),
         "lamp.fault" => Source::Lamp(BridgeLamp::Fault),
@@ -158,6 +161,8 @@ pub struct BridgeFacts {
     pub overruns: u64,
     /// Faults since start.
     pub faults: u64,
+    /// The cycle runs real-time.
+    pub realtime: bool,
     /// Simulating in real time (ready or armed, and the last cycle kept its deadline).
     pub live: bool,
     /// Armed.
@@ -177,6 +182,7 @@ impl BridgeFacts {
             StatusField::ErrorCode => f64::from(self.error_code),
             StatusField::OverrunCount => self.overruns as f64,
             StatusField::FaultCount => self.faults as f64,
+            StatusField::Realtime => f64::from(u8::from(self.realtime)),
         }
     }
 

@@ -112,6 +112,10 @@ pub struct SessionHeader {
     /// bridge, but plots and plays like any other.
     #[serde(default)]
     pub first_tick: u64,
+    /// The cycle ran real-time (`run --realtime`), as its status frames said; a replay says
+    /// the same.
+    #[serde(default)]
+    pub realtime: bool,
 }
 
 /// The real-time side of the cycle record: a pool of row buffers, taken and handed back

@@ -28,6 +28,7 @@ use std::thread::JoinHandle;
 
 use crate::cycle::commands::command_box;
 use crate::cycle::pacing::{LiveStats, run_paced};
+use crate::cycle::realtime::{RealtimeError, RealtimeRequest, prepare_cycle_thread};
 use crate::cycle::{Bridge, CommandSender};
 use crate::record::SessionHeader;
 use crate::transport::CanTransport;
@@ -62,6 +63,8 @@ pub enum RigError {
     Panicked(String),
     /// Recording was asked to start while recording, or to stop while not.
     Recording(&'static str),
+    /// The kernel refused the real-time cycle `run --realtime` asked for.
+    Realtime(RealtimeError),
 }
 
 impl std::fmt::Display for RigError {
@@ -78,6 +81,7 @@ impl std::fmt::Display for RigError {
             RigError::Io { what, error } => write!(f, "{what}: {error}"),
             RigError::Panicked(what) => write!(f, "{what} panicked"),
             RigError::Recording(what) => f.write_str(what),
+            RigError::Realtime(why) => why.fmt(f),
         }
     }
 }
@@ -147,38 +151,44 @@ impl Plan {
             return Err(RigError::Buses { expected: self.map.buses.len(), given: transports.len() });
         }
         let header = self.header(interfaces);
-        let mut bridge = self.bridge(transports);
-        let recording = match record {
-            Some(dir) => {
-                let (recording, ends) = recording::start(dir, &header)?;
-                ends.attach(&mut bridge);
-                Some(recording)
-            }
-            None => None,
-        };
-        start(bridge, recording, header)
+        let realtime = self.realtime;
+        let bridge = self.bridge(transports);
+        start(bridge, realtime, record, header)
     }
 }
 
+/// Starts the cycle thread, which prepares itself (timer slack; under `realtime` SCHED_FIFO,
+/// its CPU, locked memory) and says how that went before it runs a cycle; only then is the
+/// recording made (so a refused start leaves no directory behind) and the thread let go, its
+/// recorders attached before its first cycle.
 fn start<T: CanTransport + Send + 'static>(
     mut bridge: Bridge<T>,
-    recording: Option<Recording>,
+    realtime: Option<RealtimeRequest>,
+    record: Option<&Path>,
     header: SessionHeader,
 ) -> Result<RigHandle<T>, RigError> {
     let (recorders, recorder_control) = sync_channel(2);
     let (commands, box_) = command_box(bridge.vehicle().failures());
     bridge.set_command_box(box_);
-    let info = RigInfo::of(&bridge);
+    let info = RigInfo { realtime, ..RigInfo::of(&bridge) };
     let snapshot = Arc::new(Mutex::new(Snapshot::of(&bridge)));
     let stop = Arc::new(AtomicBool::new(false));
     let stats = Arc::new(LiveStats::default());
     let every = (bridge.rate_hz() / SNAPSHOTS_PER_S).round().max(1.0) as u64;
+    let (prepared_tx, prepared) = sync_channel(1);
+    let (go, go_rx) = sync_channel::<()>(1);
     let cycle = {
         let (stop, stats, snapshot) = (stop.clone(), stats.clone(), snapshot.clone());
         let rate = bridge.rate_hz();
         std::thread::Builder::new()
             .name("hilbridge-cycle".into())
             .spawn(move || {
+                let ready = prepare_cycle_thread(realtime.as_ref());
+                let refused = ready.is_err();
+                let _ = prepared_tx.send(ready);
+                if refused || go_rx.recv().is_err() {
+                    return bridge;
+                }
                 let before = |bridge: &mut Bridge<T>| apply_recorder_control(&recorder_control, bridge);
                 run_paced(&mut bridge, rate, &stop, &stats, before, |report, bridge| {
                     if report.tick % every == 0
@@ -191,9 +201,35 @@ fn start<T: CanTransport + Send + 'static>(
             })
             .map_err(|error| RigError::Io { what: "cannot start the cycle thread".into(), error })?
     };
+    let recording = match prepared_then_recording(&prepared, record, &header) {
+        Ok(Some((recording, ends))) => {
+            recorders.send(RecorderControl::Attach(Box::new(ends))).expect("the control channel is empty");
+            Some(recording)
+        }
+        Ok(None) => None,
+        Err(error) => {
+            drop(go);
+            let _ = cycle.join();
+            return Err(error);
+        }
+    };
+    go.send(()).expect("the cycle thread waits for the word");
     let recorder = Arc::new(Mutex::new(RecorderSlot { recording, control: recorders, header }));
     let link = RigLink { snapshot, info: Arc::new(info), commands, stats, recorder };
     Ok(RigHandle { stop, cycle, link })
+}
+
+/// Waits for the cycle thread's word on its preparation; if it is ready, starts the recording.
+fn prepared_then_recording(
+    prepared: &Receiver<Result<(), RealtimeError>>,
+    record: Option<&Path>,
+    header: &SessionHeader,
+) -> Result<Option<(Recording, RecorderEnds)>, RigError> {
+    match prepared.recv() {
+        Ok(Ok(())) => record.map(|dir| recording::start(dir, header)).transpose(),
+        Ok(Err(why)) => Err(RigError::Realtime(why)),
+        Err(_) => Err(RigError::Panicked("the cycle thread, preparing,".into())),
+    }
 }
 
 impl RigLink {

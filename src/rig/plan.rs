@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::cycle::realtime::RealtimeRequest;
 use crate::cycle::{Bridge, BridgeConfig, missing_quantities};
 use crate::dynamics::{Integrator, VehicleModel};
 use crate::profile::ChannelMap;
@@ -36,6 +37,8 @@ pub struct PlanRequest {
     pub arm_on_start: bool,
     /// Overruns in a row that fault the bridge (at least 1).
     pub overrun_fault_streak: u32,
+    /// Run the cycle thread real-time (SCHED_FIFO, memory locked), or refuse to start.
+    pub realtime: Option<RealtimeRequest>,
 }
 
 impl PlanRequest {
@@ -48,6 +51,7 @@ impl PlanRequest {
             integrator: Integrator::Rk4,
             arm_on_start: false,
             overrun_fault_streak: BridgeConfig::default().overrun_fault_streak,
+            realtime: None,
         }
     }
 }
@@ -118,6 +122,8 @@ pub struct Plan {
     pub integrator: Integrator,
     /// The runtime's settings.
     pub config: BridgeConfig,
+    /// How the cycle thread is scheduled: real-time, or (`None`) under the default scheduler.
+    pub realtime: Option<RealtimeRequest>,
 }
 
 impl Plan {
@@ -142,6 +148,7 @@ impl Plan {
             rate_hz,
             arm_on_start: request.arm_on_start,
             overrun_fault_streak: request.overrun_fault_streak.max(1),
+            realtime: request.realtime.is_some(),
             ..BridgeConfig::default()
         };
         Ok(Plan {
@@ -151,6 +158,7 @@ impl Plan {
             vehicle,
             integrator: request.integrator,
             config,
+            realtime: request.realtime,
         })
     }
 
@@ -175,8 +183,10 @@ impl Plan {
             integrator,
             arm_on_start: header.arm_on_start,
             overrun_fault_streak: header.overrun_fault_streak,
+            realtime: None,
         };
-        let plan = Plan::resolve(&request)?;
+        let mut plan = Plan::resolve(&request)?;
+        plan.config.realtime = header.realtime;
         if CycleLayout::new(&plan.map) != header.layout {
             return Err(PlanError::Recording(format!(
                 "{} does not give the recorded cycle layout (hint: replay with the profile the session ran with, {})",
@@ -200,6 +210,7 @@ impl Plan {
             interfaces,
             layout: CycleLayout::new(&self.map),
             first_tick: 0,
+            realtime: self.config.realtime,
         }
     }
 

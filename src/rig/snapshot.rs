@@ -31,6 +31,8 @@ pub struct RigInfo {
     pub rate_hz: f64,
     /// The vehicle's gravity, m/s².
     pub gravity_m_s2: f64,
+    /// How the cycle thread is scheduled: real-time, or (`None`) under the default scheduler.
+    pub realtime: Option<crate::cycle::realtime::RealtimeRequest>,
 }
 
 impl RigInfo {
@@ -49,6 +51,7 @@ impl RigInfo {
             messages: map.messages.iter().map(|m| m.name.clone()).collect(),
             rate_hz: bridge.rate_hz(),
             gravity_m_s2: vehicle.gravity(),
+            realtime: None,
         }
     }
 }
