@@ -435,13 +435,16 @@ mod end_to_end {
     }
 
     /// What a rig runs: the channel map, the vehicle, each bus's interface, and the console at
-    /// the start. The DAQ sends on vcan0; the panel listens on vcan1 and vcan2.
-    struct Setup {
+    /// the start; the interface the DAQ sends on, and the two the panel listens on (the second
+    /// is the motion base's).
+    pub(super) struct Setup {
         profile: &'static str,
         vehicle: &'static str,
         buses: &'static [&'static str],
         arm: bool,
         console: &'static [(&'static str, f64)],
+        daq: &'static str,
+        listen: [&'static str; 2],
     }
 
     /// The UTNRS cab: DAQ on vcan0, panel on vcan1, motion base on vcan2, armed by `--arm`.
@@ -451,6 +454,17 @@ mod end_to_end {
         buses: &["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"],
         arm: true,
         console: &[("instructor.altitude", 3000.0)],
+        daq: "vcan0",
+        listen: ["vcan1", "vcan2"],
+    };
+
+    /// The UTNRS cab with its cab and panel buses on the SJA1000 controller can1 (the DAQ and
+    /// the panel on can0, across qemu's emulated CAN bus), the motion base on vcan2.
+    const UTNRS_CAB_ON_SJA1000: Setup = Setup {
+        buses: &["cab=socketcan:can1", "panel=socketcan:can1", "motion=socketcan:vcan2"],
+        daq: "can0",
+        listen: ["can0", "vcan2"],
+        ..UTNRS_CAB
     };
 
     impl Rig {
@@ -469,8 +483,9 @@ mod end_to_end {
             let daq = {
                 let (map, console, silent, stop) =
                     (map.clone(), console.clone(), silent.clone(), stop.clone());
+                let iface = setup.daq;
                 thread::spawn(move || {
-                    let mut port = SocketCanTransport::open("vcan0", &SocketCanOptions::default()).unwrap();
+                    let mut port = SocketCanTransport::open(iface, &SocketCanOptions::default()).unwrap();
                     while !stop.load(Ordering::Relaxed) {
                         if !silent.load(Ordering::Relaxed) {
                             let values = console.lock().unwrap().clone();
@@ -495,8 +510,9 @@ mod end_to_end {
             };
             let panel = {
                 let (seen, motion, stop) = (seen.clone(), motion.clone(), stop.clone());
+                let listen = setup.listen;
                 thread::spawn(move || {
-                    let mut ports: Vec<SocketCanTransport> = ["vcan1", "vcan2"]
+                    let mut ports: Vec<SocketCanTransport> = listen
                         .iter()
                         .map(|i| SocketCanTransport::open(i, &SocketCanOptions::default()).unwrap())
                         .collect();
@@ -697,6 +713,39 @@ mod end_to_end {
         assert!(took < Duration::from_secs(2), "exited in {took:?}");
     }
 
+    /// The UTNRS cab's DAQ and panel across two SJA1000 controllers: armed, the rudder dial
+    /// bit-exact, then can1 restarted under it with `bus up` (down, bit timing, up): the bridge
+    /// faults naming the interface (code 14), holds the fault once it is back, and START re-arms.
+    #[test]
+    fn the_bridge_runs_through_two_sja1000_controllers_and_recovers_when_one_is_restarted() {
+        if !super::sja1000::controllers_present() {
+            return;
+        }
+        super::sja1000::both_up();
+        let rig = Rig::launch(&UTNRS_CAB_ON_SJA1000, false);
+        rig.set("helm.rudder", 20.0);
+        rig.wait_for("the bridge to arm through the controllers", Duration::from_secs(30), |r| {
+            r.read("lamp.armed") == Some(1.0) && r.read("instrument.rudder_angle").is_some_and(|v| v > 19.0)
+        });
+        let restart = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+            .args(["bus", "up", "can1", "--bitrate", "500000", "--restart-ms", "100", "--txqueuelen", "1000"])
+            .output()
+            .unwrap();
+        assert!(restart.status.success(), "{}", String::from_utf8_lossy(&restart.stderr));
+        rig.wait_for("the interface-down fault", Duration::from_secs(10), |r| {
+            r.read("status.error_code") == Some(14.0)
+        });
+        thread::sleep(Duration::from_millis(500));
+        assert_eq!(rig.read("lamp.fault"), Some(1.0), "still faulted once the controller is back");
+        rig.press("console.start");
+        rig.wait_for("re-armed after the restart", Duration::from_secs(10), |r| {
+            r.read("lamp.armed") == Some(1.0) && r.read("status.error_code") == Some(0.0)
+        });
+        let (status, took, _) = rig.terminate();
+        assert!(status.success(), "exit status {status}");
+        assert!(took < Duration::from_secs(2), "exited in {took:?}");
+    }
+
     /// The SUB 300 console: DAQ on vcan0, displays on vcan1; switched off at the start.
     const SUB300_CONSOLE: Setup = Setup {
         profile: "hw-profiles/sub300-console.toml",
@@ -704,6 +753,8 @@ mod end_to_end {
         buses: &["console=socketcan:vcan0", "displays=socketcan:vcan1"],
         arm: false,
         console: &[("mode.on", 0.0), ("heading.auto", 1.0), ("depth.auto", 1.0)],
+        daq: "vcan0",
+        listen: ["vcan1", "vcan2"],
     };
 
     #[test]
@@ -851,5 +902,288 @@ mod end_to_end {
         // timing; the host test on the virtual bus floods without limit and loses no cycle.
         assert!(cycles > 0.5 * expected, "{cycles} cycles in a flood, {expected} expected");
         assert_eq!(rig.read("lamp.armed"), Some(1.0), "still armed after the flood");
+    }
+}
+
+/// Two real CAN controllers: qemu's emulated Kvaser PCI cards (SJA1000) as can0 and can1 on one
+/// emulated bus, driven by the kernel's sja1000 and kvaser_pci drivers (`scripts/vcan-vm`).
+/// `bus up`, `bus status`, `bus send` and `bus dump` against them, with `ip` and candump as the
+/// independent judges. Skipped (loudly) outside the VM when the host has no such controllers.
+mod sja1000 {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Output, Stdio};
+    use std::sync::mpsc;
+    use std::thread;
+    use std::time::Duration;
+
+    use serde_json::Value;
+
+    use crate::repo_path;
+
+    /// Whether can0 and can1 exist; in the VM they must.
+    pub(super) fn controllers_present() -> bool {
+        let present = std::path::Path::new("/sys/class/net/can0").exists()
+            && std::path::Path::new("/sys/class/net/can1").exists();
+        assert!(present || std::env::var_os("HILBRIDGE_IN_VM").is_none(), "the VM has no can0/can1");
+        if !present {
+            eprintln!("skipped: no SJA1000 controllers can0 and can1 (scripts/vcan-vm has them)");
+        }
+        present
+    }
+
+    fn hilbridge(args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_hilbridge")).args(args).current_dir(repo_path("")).output().unwrap()
+    }
+
+    fn ok(args: &[&str]) -> String {
+        let out = hilbridge(args);
+        let text = String::from_utf8(out.stdout).unwrap();
+        assert!(out.status.success(), "{args:?}: {text}{}", String::from_utf8_lossy(&out.stderr));
+        text
+    }
+
+    /// Both controllers up at 500 kbit/s, restarting 100 ms after a bus-off, with room for a
+    /// cycle's frames in the transmit queue (an SJA1000 has one transmit buffer).
+    pub(super) fn both_up() {
+        for iface in ["can0", "can1"] {
+            ok(&[
+                "bus",
+                "up",
+                iface,
+                "--bitrate",
+                "500000",
+                "--sample-point",
+                "0.875",
+                "--restart-ms",
+                "100",
+                "--txqueuelen",
+                "1000",
+            ]);
+        }
+    }
+
+    fn ip_json(iface: &str) -> Value {
+        let out = Command::new("ip")
+            .args(["-details", "-statistics", "-json", "link", "show", iface])
+            .output()
+            .unwrap();
+        let all: Value = serde_json::from_slice(&out.stdout).unwrap();
+        all[0].clone()
+    }
+
+    fn status_json(iface: &str) -> Value {
+        serde_json::from_str(&ok(&["bus", "status", iface, "--json"])).unwrap()
+    }
+
+    #[test]
+    fn bus_up_sets_the_bit_rate_and_bus_status_reports_what_the_kernel_reports() {
+        if !controllers_present() {
+            return;
+        }
+        let shown = ok(&[
+            "bus",
+            "up",
+            "can0",
+            "--bitrate",
+            "500000",
+            "--sample-point",
+            "0.875",
+            "--restart-ms",
+            "100",
+            "--txqueuelen",
+            "64",
+        ]);
+        assert!(shown.contains("can0: can UP mtu 16 qlen 64"), "{shown}");
+        assert!(shown.contains("can state ERROR-ACTIVE (berr-counter tx 0 rx 0) restart-ms 100"), "{shown}");
+        assert!(shown.contains("bitrate 500000 sample-point 0.875"), "{shown}");
+        assert!(shown.contains("controller sja1000 clock 8000000"), "{shown}");
+        let ours = status_json("can0");
+        let kernel = ip_json("can0");
+        let data = &kernel["linkinfo"]["info_data"];
+        let timing = &data["bittiming"];
+        assert_eq!(ours["kind"], kernel["linkinfo"]["info_kind"]);
+        assert_eq!(ours["txqueuelen"], kernel["txqlen"]);
+        assert_eq!(ours["mtu"], kernel["mtu"]);
+        assert_eq!(ours["state"], data["state"]);
+        assert_eq!(ours["restart_ms"], data["restart_ms"]);
+        assert_eq!(ours["clock_hz"], data["clock"]);
+        assert_eq!(ours["controller"], data["bittiming_const"]["name"]);
+        assert_eq!(ours["berr"], serde_json::json!([data["berr_counter"]["tx"], data["berr_counter"]["rx"]]));
+        let sample_point: f64 = timing["sample_point"].as_str().unwrap().parse().unwrap();
+        assert_eq!(ours["bit_timing"]["sample_point"].as_f64(), Some(sample_point));
+        for (mine, theirs) in [
+            ("bitrate", "bitrate"),
+            ("tq_ns", "tq"),
+            ("prop_seg", "prop_seg"),
+            ("phase_seg1", "phase_seg1"),
+            ("phase_seg2", "phase_seg2"),
+            ("sjw", "sjw"),
+            ("brp", "brp"),
+        ] {
+            assert_eq!(ours["bit_timing"][mine], timing[theirs], "{mine}");
+        }
+        let xstats = &kernel["linkinfo"]["info_xstats"];
+        for field in
+            ["restarts", "bus_error", "arbitration_lost", "error_warning", "error_passive", "bus_off"]
+        {
+            assert_eq!(ours["controller_stats"][field], xstats[field], "{field}");
+        }
+        for (direction, stats) in [("rx", &kernel["stats64"]["rx"]), ("tx", &kernel["stats64"]["tx"])] {
+            for field in ["packets", "bytes", "errors", "dropped"] {
+                assert_eq!(
+                    ours["traffic"][format!("{direction}_{field}")],
+                    stats[field],
+                    "{direction} {field}"
+                );
+            }
+        }
+        ok(&["bus", "up", "can1", "--bitrate", "500000"]);
+    }
+
+    /// `bus dump IFACE` in the background, its lines read by a thread.
+    fn dump(iface: &str) -> (std::process::Child, mpsc::Receiver<String>) {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+            .args(["bus", "dump", iface, "--idle-timeout-ms", "20000"])
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stdout = child.stdout.take().unwrap();
+        let (tx, lines) = mpsc::channel();
+        thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        (child, lines)
+    }
+
+    fn counter(iface: &str, field: &str) -> u64 {
+        status_json(iface)["traffic"][field].as_u64().unwrap()
+    }
+
+    #[test]
+    fn frames_cross_from_can0_to_can1_through_bus_send_and_bus_dump_as_candump_sees_them() {
+        if !controllers_present() {
+            return;
+        }
+        both_up();
+        let (mut child, lines) = dump("can1");
+        let mut candump = super::Candump::start("can1");
+        let synced = (0..100).any(|_| {
+            ok(&["bus", "send", "can0", "7FD#A5"]);
+            lines.recv_timeout(Duration::from_millis(200)).is_ok_and(|l| l.ends_with("7FD#A5"))
+        });
+        assert!(synced, "bus dump on can1 never saw a frame sent on can0");
+        while lines.recv_timeout(Duration::from_millis(100)).is_ok() {}
+        let (sent_before, received_before) = (counter("can0", "tx_packets"), counter("can1", "rx_packets"));
+        let frames = ["123#DEADBEEF", "1ABCDEF0#00FF", "7FF#0102030405060708", "000#", "456#R"];
+        let mut args = vec!["bus", "send", "can0"];
+        args.extend(frames);
+        ok(&args);
+        let got: Vec<String> =
+            (0..frames.len()).map(|_| lines.recv_timeout(Duration::from_secs(10)).unwrap()).collect();
+        for (line, frame) in got.iter().zip(frames) {
+            assert!(line.ends_with(&format!(" can1 {frame}")), "{line} for {frame}");
+        }
+        let seen: Vec<String> = candump.frames_until_marker().iter().map(|f| f.to_string()).collect();
+        assert_eq!(seen.iter().filter(|f| !f.starts_with("7FD#")).cloned().collect::<Vec<_>>(), frames);
+        assert_eq!(counter("can0", "tx_packets") - sent_before, frames.len() as u64);
+        assert!(counter("can1", "rx_packets") - received_before >= frames.len() as u64);
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+
+    /// What qemu's CAN bus does not model: an acknowledgement. A controller alone on the bus
+    /// (its peer down) sends as if heard: no bus error, no error counter, no state change; on a
+    /// real bus the same frames would take it to error-passive. Asserted so that a qemu that
+    /// starts modelling it is noticed (and the README's list updated).
+    #[test]
+    fn a_controller_alone_on_the_emulated_bus_sends_without_an_error_which_a_real_bus_would_not() {
+        if !controllers_present() {
+            return;
+        }
+        both_up();
+        ok(&["bus", "down", "can1"]);
+        let before = status_json("can0");
+        for _ in 0..4 {
+            ok(&["bus", "send", "can0", "321#11", "321#22", "321#33", "321#44", "321#55"]);
+        }
+        thread::sleep(Duration::from_millis(300));
+        let after = status_json("can0");
+        assert_eq!(after["state"], "ERROR-ACTIVE");
+        assert_eq!(after["berr"], serde_json::json!([0, 0]));
+        let sent = after["traffic"]["tx_packets"].as_u64().unwrap()
+            - before["traffic"]["tx_packets"].as_u64().unwrap();
+        assert_eq!(sent, 20);
+        assert_eq!(after["controller_stats"]["bus_error"], before["controller_stats"]["bus_error"]);
+        assert_eq!(after["traffic"]["tx_errors"], 0);
+        let down = status_json("can1");
+        assert_eq!((down["up"].as_bool(), down["state"].as_str()), (Some(false), Some("STOPPED")));
+        both_up();
+    }
+
+    #[test]
+    fn bus_up_refuses_what_the_interface_cannot_do_by_name() {
+        if !controllers_present() {
+            return;
+        }
+        for (args, expected) in [
+            (
+                vec!["bus", "up", "vcan3", "--bitrate", "500000"],
+                "vcan3 is a virtual CAN interface (vcan): it has no bit rate or controller",
+            ),
+            (vec!["bus", "up", "can0"], "can0 is a CAN controller: it needs --bitrate"),
+            (
+                vec!["bus", "up", "can0", "--bitrate", "500000", "--fd", "--dbitrate", "2000000"],
+                "can0 refused CAN FD on: the controller is a classic CAN controller, without CAN FD",
+            ),
+            (
+                vec!["bus", "up", "can0", "--bitrate", "2000000"],
+                "--bitrate 2000000 is outside 1..=1000000 bit/s",
+            ),
+            (
+                vec!["bus", "up", "can0", "--bitrate", "500000", "--sample-point", "1.5"],
+                "--sample-point 1.5 is not a fraction of the bit",
+            ),
+            (vec!["bus", "status", "can9"], "no interface 'can9'"),
+            (vec!["bus", "status", "lo"], "lo is not a CAN interface (link kind none)"),
+        ] {
+            let out = hilbridge(&args);
+            let text = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success(), "{args:?}");
+            assert!(text.contains(expected), "{args:?}: {text}");
+        }
+        let out = hilbridge(&["bus", "up", "can0", "--bitrate", "123457"]);
+        assert!(out.status.success());
+        let warning = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            warning.contains(
+                "warning: --bitrate 123457: the controller's clock gives 123076 bit/s, -0.31 % from it"
+            ),
+            "{warning}"
+        );
+        let copy = std::env::temp_dir().join(format!("hilbridge-nobody-{}", std::process::id()));
+        std::fs::copy(env!("CARGO_BIN_EXE_hilbridge"), &copy).unwrap();
+        let out = Command::new("setpriv")
+            .args([
+                "--reuid=nobody",
+                "--regid=nogroup",
+                "--clear-groups",
+                "--inh-caps=-all",
+                "--bounding-set=-all",
+            ])
+            .arg(&copy)
+            .args(["bus", "up", "can0", "--bitrate", "500000"])
+            .output()
+            .unwrap();
+        std::fs::remove_file(&copy).unwrap();
+        let text = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            text.contains(
+                "cannot configure can0: operation not permitted (hint: run as root or with CAP_NET_ADMIN"
+            ),
+            "{text}"
+        );
+        both_up();
     }
 }

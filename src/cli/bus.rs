@@ -1,5 +1,9 @@
 //! `hilbridge bus dump|send`: candump and cansend on the project's own transports, so a
 //! technician needs no other tool to poke the rig. Async, on a current-thread tokio runtime.
+//! `bus up|down|status` are in [`link`].
+
+#[cfg(target_os = "linux")]
+mod link;
 
 use std::io::{self, Write};
 use std::process::ExitCode;
@@ -26,6 +30,10 @@ pub(super) fn run(command: BusCommand) -> Result<ExitCode> {
                 dump(&transport, &filters, map.as_ref(), bus, options).await
             }
             BusCommand::Send { transport, frames } => send(&transport, &frames).await,
+            #[cfg(target_os = "linux")]
+            command => link::run(command),
+            #[cfg(not(target_os = "linux"))]
+            _ => bail!("bus up, down and status need Linux's CAN stack"),
         }
     })
 }

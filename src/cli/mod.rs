@@ -179,6 +179,45 @@ enum BusCommand {
         #[arg(required = true)]
         frames: Vec<String>,
     },
+    /// Bring a CAN interface up at a bit rate (through rtnetlink, as `ip link set ... type can`).
+    Up {
+        /// The interface (can0, or socketcan:can0); a vcan takes no bit rate.
+        iface: String,
+        /// Nominal bit rate, bit/s (125000, 250000, 500000, 1000000).
+        #[arg(long)]
+        bitrate: Option<u32>,
+        /// Sample point as a fraction of the bit (default: the driver's, 0.875 at most rates).
+        #[arg(long)]
+        sample_point: Option<f64>,
+        /// CAN FD (needs --dbitrate).
+        #[arg(long, requires = "dbitrate")]
+        fd: bool,
+        /// CAN FD data-phase bit rate, bit/s.
+        #[arg(long, requires = "fd")]
+        dbitrate: Option<u32>,
+        /// CAN FD data-phase sample point.
+        #[arg(long, requires = "fd")]
+        dsample_point: Option<f64>,
+        /// Restart the controller this long after bus-off, ms (0: never by itself).
+        #[arg(long)]
+        restart_ms: Option<u32>,
+        /// Transmit queue length, frames.
+        #[arg(long)]
+        txqueuelen: Option<u32>,
+    },
+    /// Bring a CAN interface down.
+    Down {
+        /// The interface.
+        iface: String,
+    },
+    /// Show a CAN interface's state, error counters, bit timing and statistics.
+    Status {
+        /// The interface.
+        iface: String,
+        /// Print it as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Debug, Subcommand)]

@@ -131,8 +131,9 @@ fn soft_limit(resource: libc::__rlimit_resource_t) -> u64 {
     if read == 0 { limit.rlim_cur } else { 0 }
 }
 
-/// Whether the process's effective capability set holds capability number `bit`.
-fn holds_capability(bit: u32) -> bool {
+/// Whether the process's effective capability set holds capability number `bit`
+/// (`linux/capability.h`: 12 CAP_NET_ADMIN, 14 CAP_IPC_LOCK, 23 CAP_SYS_NICE).
+pub fn holds_capability(bit: u32) -> bool {
     let Ok(status) = std::fs::read_to_string("/proc/self/status") else { return false };
     status
         .lines()

@@ -7,8 +7,12 @@
 //! - Backends: [`virtual_bus`] (in process, deterministic, with fault hooks) and, on Linux,
 //!   [`socketcan`] (the kernel's CAN stack). A transport is named on the command line as
 //!   `socketcan:vcan0` or `virtual:rig` ([`TransportSpec`]) and opened as an [`AnyTransport`].
+//! - [`link`]: a CAN interface's link (bit rate, state, counters) through rtnetlink, for
+//!   `bus up|down|status`.
 
 pub mod error_frame;
+#[cfg(target_os = "linux")]
+pub mod link;
 pub mod pending;
 pub mod reconnect;
 #[cfg(target_os = "linux")]
