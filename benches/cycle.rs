@@ -1,11 +1,14 @@
 //! The runtime's timing, side by side in one run on the in-process virtual bus:
-//! - wake-up jitter p99 of the bridge's cycle against a minimal absolute-deadline sleep loop,
-//!   at 100 Hz and 1 kHz (ratio);
-//! - latency from a DAQ frame to the first dial frame that reflects it, p50/p99, with every
-//!   output message sent every cycle;
+//! - wake-up lateness p50/p99/p99.9/max of the bridge's cycle against a bare absolute-deadline
+//!   loop (`clock_nanosleep(TIMER_ABSTIME)`, 1 ns timer slack) under the same scheduler, at
+//!   100 Hz and 1 kHz, timeshared and real-time (SCHED_FIFO 50, memory locked: what
+//!   `run --realtime` does), with the ratio of the p99s;
+//! - latency from a DAQ frame to the first dial frame that reflects it, the same quantiles,
+//!   with every output message sent every cycle;
 //! - time in the cycle per received frame, for the cost of a full 1 Mbit/s bus (8,000 frames/s).
 //!
-//! Run: `cargo bench --bench cycle`.
+//! Run: `cargo bench --bench cycle` (the real-time rows need root or CAP_SYS_NICE and
+//! CAP_IPC_LOCK; without them they say why and are left out).
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,6 +17,7 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use hilbridge::cycle::pacing::{Histogram, LiveStats, run_paced};
+use hilbridge::cycle::realtime::{AbsoluteSleeper, RealtimeRequest, prepare_cycle_thread};
 use hilbridge::cycle::{Bridge, BridgeConfig};
 use hilbridge::profile::{ChannelMap, Direction};
 use hilbridge::sim::{Integrator, Submersible};
@@ -35,19 +39,24 @@ fn profile(rate_hz: f64) -> ChannelMap {
     hilbridge::profile::parse("bench profile", &text).unwrap()
 }
 
-fn minimal_loop(rate_hz: f64, cycles: u32) -> Histogram {
-    let lateness = Histogram::default();
-    let period = Duration::from_secs_f64(1.0 / rate_hz);
-    let start = Instant::now();
-    for slot in 1..=cycles {
-        let deadline = start + period * slot;
-        let now = Instant::now();
-        if now < deadline {
-            thread::sleep(deadline - now);
+/// The bare loop: on a thread of its own, prepared as the cycle thread is, sleeping to each
+/// absolute deadline and recording how late it woke.
+fn bare_loop(rate_hz: f64, cycles: u32, scheduling: Option<RealtimeRequest>) -> Histogram {
+    thread::spawn(move || {
+        prepare_cycle_thread(scheduling.as_ref()).expect("checked by the caller");
+        let lateness = Histogram::default();
+        let period = Duration::from_secs_f64(1.0 / rate_hz);
+        let sleeper = AbsoluteSleeper::new();
+        let start = Instant::now();
+        for slot in 1..=cycles {
+            let deadline = start + period * slot;
+            sleeper.sleep_until(deadline);
+            lateness.record(Instant::now().saturating_duration_since(deadline));
         }
-        lateness.record(Instant::now().saturating_duration_since(deadline));
-    }
-    lateness
+        lateness
+    })
+    .join()
+    .unwrap()
 }
 
 struct Measured {
@@ -57,7 +66,7 @@ struct Measured {
 
 /// The bridge at `rate_hz` for `seconds` with a DAQ flipping the rudder every 20 ms and a panel
 /// timing each flip's first dial frame.
-fn bridge_run(rate_hz: f64, seconds: f64) -> Measured {
+fn bridge_run(rate_hz: f64, seconds: f64, scheduling: Option<RealtimeRequest>) -> Measured {
     let map = profile(rate_hz);
     let vehicle = hilbridge::vehicle::load(&Path::new(ROOT).join("hw-profiles/vehicles/utnrs.toml")).unwrap();
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
@@ -76,7 +85,10 @@ fn bridge_run(rate_hz: f64, seconds: f64) -> Measured {
     let mut panel = buses[1].attach();
     let cycle = {
         let (stop, stats) = (stop.clone(), stats.clone());
-        thread::spawn(move || run_paced(&mut bridge, rate_hz, &stop, &stats, |_| {}, |_, _| {}))
+        thread::spawn(move || {
+            prepare_cycle_thread(scheduling.as_ref()).expect("checked by the caller");
+            run_paced(&mut bridge, rate_hz, &stop, &stats, |_| {}, |_, _| {})
+        })
     };
     let daq_thread = {
         let (map, stop, flip_sent) = (map.clone(), stop.clone(), flip_sent.clone());
@@ -137,28 +149,61 @@ fn us(d: Duration) -> f64 {
     d.as_secs_f64() * 1e6
 }
 
-fn main() {
-    if std::env::args().any(|a| a == "--list") {
-        return;
-    }
+fn quantiles(h: &Histogram) -> String {
+    format!(
+        "p50 {:.0} p99 {:.0} p99.9 {:.0} max {:.0} µs",
+        us(h.quantile(0.5)),
+        us(h.quantile(0.99)),
+        us(h.quantile(0.999)),
+        us(h.max())
+    )
+}
+
+/// Whether this process may run a thread real-time; the reason if not.
+fn realtime_allowed(request: &RealtimeRequest) -> Result<(), String> {
+    thread::spawn({
+        let request = *request;
+        move || prepare_cycle_thread(Some(&request)).map_err(|e| e.to_string())
+    })
+    .join()
+    .unwrap()
+}
+
+/// The rows of one scheduler, at 100 Hz and 1 kHz (timeshared ones first: locking the memory
+/// for the real-time ones is for the whole process).
+fn rows(name: &str, scheduling: Option<RealtimeRequest>) {
     for (rate, seconds) in [(100.0, 10.0), (1000.0, 5.0)] {
-        let baseline = minimal_loop(rate, (rate * seconds) as u32);
-        let run = bridge_run(rate, seconds);
+        let baseline = bare_loop(rate, (rate * seconds) as u32, scheduling);
+        let run = bridge_run(rate, seconds, scheduling);
         let (base_p99, bridge_p99) = (us(baseline.quantile(0.99)), us(run.stats.lateness.quantile(0.99)));
+        println!("{rate} Hz {name}: wake-up lateness, bridge {}", quantiles(&run.stats.lateness));
+        println!("{rate} Hz {name}: wake-up lateness, bare loop {}", quantiles(&baseline));
         println!(
-            "{rate} Hz: wake-up jitter p99 {bridge_p99:.0} µs (bridge) vs {base_p99:.0} µs (minimal sleep loop): ratio {:.2}; cycle time p50 {:.0} µs p99 {:.0} µs; overrun slots skipped {}",
+            "{rate} Hz {name}: p99 ratio bridge / bare loop {:.2}; cycle time p50 {:.0} µs p99 {:.0} µs; overrun slots skipped {}",
             bridge_p99 / base_p99.max(1.0),
             us(run.stats.cycle_time.quantile(0.5)),
             us(run.stats.cycle_time.quantile(0.99)),
             run.stats.skipped_slots.load(Ordering::Relaxed),
         );
         println!(
-            "{rate} Hz: input-to-output latency p50 {:.0} µs p99 {:.0} µs over {} rudder flips (period {:.0} µs)",
-            us(run.latency.quantile(0.5)),
-            us(run.latency.quantile(0.99)),
+            "{rate} Hz {name}: input-to-output latency {} over {} rudder flips (period {:.0} µs, goal p99 ≤ {:.0} µs)",
+            quantiles(&run.latency),
             run.latency.count(),
-            1e6 / rate
+            1e6 / rate,
+            1e6 / rate + 100.0
         );
+    }
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    rows("timeshared", None);
+    let fifo = RealtimeRequest { priority: 50, cpu: None };
+    match realtime_allowed(&fifo) {
+        Ok(()) => rows("real-time", Some(fifo)),
+        Err(why) => println!("real-time rows left out: {why}"),
     }
     per_frame_cost();
 }
