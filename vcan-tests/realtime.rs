@@ -198,3 +198,86 @@ fn a_bad_priority_or_cpu_or_a_priority_without_realtime_is_refused_before_anythi
         assert!(text(&out).contains(expected), "{extra:?}: {}", text(&out));
     }
 }
+
+/// `deploy/hilbridge.env` as systemd reads it: KEY=VALUE lines, `#` comments.
+fn deploy_env() -> Vec<(String, String)> {
+    std::fs::read_to_string(repo_path("deploy/hilbridge.env"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .filter_map(|l| l.split_once('='))
+        .map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned()))
+        .collect()
+}
+
+/// A unit line's command with `${KEY}` (one word) and `$KEY` (split on spaces) expanded.
+fn expand(command: &str, env: &[(String, String)]) -> Vec<String> {
+    let value = |key: &str| env.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone()).unwrap_or_default();
+    command
+        .split_whitespace()
+        .flat_map(|word| {
+            if let Some(key) = word.strip_prefix("${").and_then(|w| w.strip_suffix('}')) {
+                vec![value(key)]
+            } else if let Some(key) = word.strip_prefix('$') {
+                value(key).split_whitespace().map(str::to_owned).collect()
+            } else {
+                vec![word.to_owned()]
+            }
+        })
+        .collect()
+}
+
+fn unit_line(key: &str) -> String {
+    let unit = std::fs::read_to_string(repo_path("deploy/hilbridge.service")).unwrap();
+    unit.lines()
+        .find_map(|l| l.strip_prefix(key))
+        .unwrap_or_else(|| panic!("no {key} in the unit"))
+        .to_owned()
+}
+
+#[test]
+fn the_systemd_unit_verifies_and_its_command_line_runs_the_bridge_real_time() {
+    let env = deploy_env();
+    let run = expand(&unit_line("ExecStart="), &env);
+    assert_eq!(run[0], "/usr/local/bin/hilbridge");
+    let profile = run.iter().position(|a| a == "--profile").unwrap() + 1;
+    assert_eq!(run[profile], "/etc/hilbridge/utnrs-cab.toml");
+    let mut args: Vec<String> = run[1..].to_vec();
+    args[profile - 1] = "hw-profiles/utnrs-cab.toml".into();
+    let buses: Vec<usize> =
+        args.iter().enumerate().filter(|(_, a)| *a == "--bus").map(|(i, _)| i + 1).collect();
+    assert_eq!(buses.len(), 3, "{args:?}");
+    for (n, at) in buses.into_iter().enumerate() {
+        let name = args[at].split('=').next().unwrap().to_owned();
+        args[at] = format!("{name}=virtual:unit-{n}");
+    }
+    args.extend(["--duration-s".into(), "0.5".into()]);
+    let arg_refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = hilbridge_as(&[], &arg_refs);
+    if is_root() {
+        assert!(out.status.success(), "{args:?}: {}", text(&out));
+        assert!(text(&out).contains("cycle at 100 Hz, real-time SCHED_FIFO 49"), "{}", text(&out));
+    }
+    let up = expand(&unit_line("ExecStartPre=+"), &env);
+    assert_eq!(up[1..6], ["bus", "up", "can0", "--bitrate", "500000"], "{up:?}");
+    let Ok(verify) = Command::new("systemd-analyze").arg("--version").output() else {
+        eprintln!("systemd-analyze not installed: the unit's syntax is not verified");
+        return;
+    };
+    assert!(verify.status.success());
+    let dir = std::env::temp_dir().join(format!("hilbridge-unit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let unit = std::fs::read_to_string(repo_path("deploy/hilbridge.service"))
+        .unwrap()
+        .replace("/usr/local/bin/hilbridge", env!("CARGO_BIN_EXE_hilbridge"))
+        .replace("/etc/hilbridge/hilbridge.env", repo_path("deploy/hilbridge.env").to_str().unwrap());
+    std::fs::write(dir.join("hilbridge.service"), unit).unwrap();
+    let verified = Command::new("systemd-analyze")
+        .args(["verify", "--man=no"])
+        .arg(dir.join("hilbridge.service"))
+        .output()
+        .unwrap();
+    let said = text(&verified);
+    assert!(verified.status.success() && said.trim().is_empty(), "systemd-analyze verify: {said}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
