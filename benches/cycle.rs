@@ -8,7 +8,8 @@
 //! - time in the cycle per received frame, for the cost of a full 1 Mbit/s bus (8,000 frames/s).
 //!
 //! Run: `cargo bench --bench cycle` (the real-time rows need root or CAP_SYS_NICE and
-//! CAP_IPC_LOCK; without them they say why and are left out).
+//! CAP_IPC_LOCK; without them they say why and are left out); `-- --vcan` runs the bridge on
+//! the kernel's vcan0..vcan2 instead (`scripts/bench-vcan cycle` does that in the VM).
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,6 +23,7 @@ use hilbridge::cycle::{Bridge, BridgeConfig};
 use hilbridge::profile::{ChannelMap, Direction};
 use hilbridge::sim::{Integrator, Submersible};
 use hilbridge::transport::CanTransport;
+use hilbridge::transport::socketcan::{SocketCanOptions, SocketCanTransport};
 use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -66,11 +68,39 @@ struct Measured {
 
 /// The bridge at `rate_hz` for `seconds` with a DAQ flipping the rudder every 20 ms and a panel
 /// timing each flip's first dial frame.
-fn bridge_run(rate_hz: f64, seconds: f64, scheduling: Option<RealtimeRequest>) -> Measured {
+fn bridge_run(rate_hz: f64, seconds: f64, scheduling: Option<RealtimeRequest>, on: Buses) -> Measured {
     let map = profile(rate_hz);
+    match on {
+        Buses::Virtual => {
+            let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
+            let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+            measure(map, ports, buses[0].attach(), buses[1].attach(), rate_hz, seconds, scheduling)
+        }
+        Buses::Vcan => {
+            let open = |iface: &str| SocketCanTransport::open(iface, &SocketCanOptions::default()).unwrap();
+            let ports = vec![open("vcan0"), open("vcan1"), open("vcan2")];
+            measure(map, ports, open("vcan0"), open("vcan1"), rate_hz, seconds, scheduling)
+        }
+    }
+}
+
+/// Where the bridge runs: the in-process virtual bus, or vcan0..vcan2 of the kernel.
+#[derive(Clone, Copy)]
+enum Buses {
+    Virtual,
+    Vcan,
+}
+
+fn measure<T: CanTransport + Send + 'static, D: CanTransport + Send + 'static>(
+    map: ChannelMap,
+    ports: Vec<T>,
+    mut daq: D,
+    mut panel: impl CanTransport,
+    rate_hz: f64,
+    seconds: f64,
+    scheduling: Option<RealtimeRequest>,
+) -> Measured {
     let vehicle = hilbridge::vehicle::load(&Path::new(ROOT).join("hw-profiles/vehicles/utnrs.toml")).unwrap();
-    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
-    let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
     let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
     let mut bridge = Bridge::new(
         map.clone(),
@@ -81,8 +111,6 @@ fn bridge_run(rate_hz: f64, seconds: f64, scheduling: Option<RealtimeRequest>) -
     let stop = Arc::new(AtomicBool::new(false));
     let stats = Arc::new(LiveStats::default());
     let flip_sent: Arc<Mutex<Option<(Instant, bool)>>> = Arc::new(Mutex::new(None));
-    let mut daq = buses[0].attach();
-    let mut panel = buses[1].attach();
     let cycle = {
         let (stop, stats) = (stop.clone(), stats.clone());
         thread::spawn(move || {
@@ -171,10 +199,10 @@ fn realtime_allowed(request: &RealtimeRequest) -> Result<(), String> {
 
 /// The rows of one scheduler, at 100 Hz and 1 kHz (timeshared ones first: locking the memory
 /// for the real-time ones is for the whole process).
-fn rows(name: &str, scheduling: Option<RealtimeRequest>) {
+fn rows(name: &str, scheduling: Option<RealtimeRequest>, on: Buses) {
     for (rate, seconds) in [(100.0, 10.0), (1000.0, 5.0)] {
         let baseline = bare_loop(rate, (rate * seconds) as u32, scheduling);
-        let run = bridge_run(rate, seconds, scheduling);
+        let run = bridge_run(rate, seconds, scheduling, on);
         let (base_p99, bridge_p99) = (us(baseline.quantile(0.99)), us(run.stats.lateness.quantile(0.99)));
         println!("{rate} Hz {name}: wake-up lateness, bridge {}", quantiles(&run.stats.lateness));
         println!("{rate} Hz {name}: wake-up lateness, bare loop {}", quantiles(&baseline));
@@ -199,13 +227,16 @@ fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    rows("timeshared", None);
+    let on = if std::env::args().any(|a| a == "--vcan") { Buses::Vcan } else { Buses::Virtual };
+    rows("timeshared", None, on);
     let fifo = RealtimeRequest { priority: 50, cpu: None };
     match realtime_allowed(&fifo) {
-        Ok(()) => rows("real-time", Some(fifo)),
+        Ok(()) => rows("real-time", Some(fifo), on),
         Err(why) => println!("real-time rows left out: {why}"),
     }
-    per_frame_cost();
+    if matches!(on, Buses::Virtual) {
+        per_frame_cost();
+    }
 }
 
 /// Time in `step` per received frame: one cycle draining 4,000 queued DAQ frames (half a
