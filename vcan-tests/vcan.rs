@@ -1093,12 +1093,13 @@ mod sja1000 {
         let _ = child.wait();
     }
 
-    /// What qemu's CAN bus does not model: an acknowledgement. A controller alone on the bus
-    /// (its peer down) sends as if heard: no bus error, no error counter, no state change; on a
-    /// real bus the same frames would take it to error-passive. Asserted so that a qemu that
-    /// starts modelling it is noticed (and the README's list updated).
+    /// What qemu's CAN bus does not model: an acknowledgement and bit timing. A controller
+    /// alone on the bus (its peer down) sends as if heard: no bus error, no error counter, no
+    /// state change, where on a real bus the same frames would take it to error-passive; and a
+    /// peer at another bit rate hears it. Asserted so that a qemu that starts modelling either is
+    /// noticed (and the README's list updated).
     #[test]
-    fn a_controller_alone_on_the_emulated_bus_sends_without_an_error_which_a_real_bus_would_not() {
+    fn the_emulated_bus_models_no_acknowledgement_and_no_bit_timing_which_a_real_bus_does() {
         if !controllers_present() {
             return;
         }
@@ -1119,6 +1120,15 @@ mod sja1000 {
         assert_eq!(after["traffic"]["tx_errors"], 0);
         let down = status_json("can1");
         assert_eq!((down["up"].as_bool(), down["state"].as_str()), (Some(false), Some("STOPPED")));
+        ok(&["bus", "up", "can1", "--bitrate", "250000"]);
+        let (mut child, lines) = dump("can1");
+        let heard = (0..100).any(|_| {
+            ok(&["bus", "send", "can0", "7FC#C3"]);
+            lines.recv_timeout(Duration::from_millis(200)).is_ok_and(|l| l.ends_with("7FC#C3"))
+        });
+        assert!(heard, "can1 at 250 kbit/s hears can0 at 500 kbit/s on qemu's bus (no bit timing)");
+        let _ = child.kill();
+        let _ = child.wait();
         both_up();
     }
 
