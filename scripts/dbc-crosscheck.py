@@ -42,8 +42,8 @@ with tempfile.TemporaryDirectory() as tmp:
     for path in paths:
         name = os.path.relpath(path, root)
         profile, exported = os.path.join(tmp, "p.toml"), os.path.join(tmp, "e.dbc")
-        subprocess.run([binary, "map", "import-dbc", path, "-o", profile], check=True, capture_output=True)
-        subprocess.run([binary, "map", "export-dbc", profile, "-o", exported], check=True)
+        subprocess.run([binary, "map", "import-dbc", path, "-o", profile, "--force"], check=True, capture_output=True)
+        subprocess.run([binary, "map", "export-dbc", profile, "-o", exported, "--force"], check=True)
         original = cantools.database.load_file(path, strict=False, encoding="cp1252")
         again = cantools.database.load_file(exported, strict=False)
         rng = random.Random(name)

@@ -320,6 +320,7 @@ fn a_recorded_demo_replays_exactly_plots_its_channels_and_a_tampered_recording_i
             "instrument.depth,motion.pitch",
             "-o",
             chart.to_str().unwrap(),
+            "--force",
         ],
         None,
     );
@@ -539,4 +540,96 @@ fn a_profile_path_of_dev_zero_is_refused_not_read_for_ever() {
         assert!(!out.status.success(), "{args:?}: {said}");
         assert!(said.contains("/dev/zero: it is larger than 16 MiB: not a config file"), "{args:?}: {said}");
     }
+}
+
+/// A scratch directory holding copies of `files` (repository paths), by their file names.
+fn scratch_with(name: &str, files: &[&str]) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in files {
+        let path = repo_path(file);
+        std::fs::copy(&path, dir.join(path.file_name().unwrap())).unwrap();
+    }
+    dir
+}
+
+fn refused_keeping(args: &[&str], kept: &std::path::Path, expected: &str) {
+    let before = std::fs::read(kept).unwrap();
+    let out = hilbridge(args, None);
+    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    assert!(stderr(&out).contains(expected), "{args:?}: {}", stderr(&out));
+    assert_eq!(std::fs::read(kept).unwrap(), before, "{} was changed", kept.display());
+}
+
+#[test]
+fn import_dbc_x_dbc_o_x_dbc_and_export_dbc_p_toml_o_p_toml_are_refused_and_the_input_kept() {
+    let dir = scratch_with("same-file", &["vcan-tests/fixtures/dbc/wild/ids.dbc", UTNRS]);
+    let (dbc, toml) = (dir.join("ids.dbc"), dir.join("utnrs-cab.toml"));
+    let (dbc_s, toml_s) = (dbc.to_str().unwrap(), toml.to_str().unwrap());
+    for force in [None, Some("--force")] {
+        let mut import = vec!["map", "import-dbc", dbc_s, "-o", dbc_s];
+        import.extend(force);
+        refused_keeping(&import, &dbc, "is this command's input");
+        let mut export = vec!["map", "export-dbc", toml_s, "-o", toml_s];
+        export.extend(force);
+        refused_keeping(&export, &toml, "is this command's input");
+    }
+    let profile = dir.join("imported.toml");
+    std::fs::write(&profile, "mine").unwrap();
+    let profile_s = profile.to_str().unwrap();
+    refused_keeping(
+        &["map", "import-dbc", dbc_s, "-o", profile_s],
+        &profile,
+        "imported.toml exists (hint: --force replaces it",
+    );
+    let forced = hilbridge(&["map", "import-dbc", dbc_s, "-o", profile_s, "--force"], None);
+    assert!(forced.status.success(), "{}", stderr(&forced));
+    assert!(std::fs::read_to_string(&profile).unwrap().contains("[[message]]"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sim_run_s_toml_o_s_toml_and_o_a_csv_svg_a_csv_are_refused_and_nothing_is_written() {
+    let dir = scratch_with("sim-outputs", &["hw-profiles/scenarios/acceleration.toml"]);
+    let scenario = dir.join("acceleration.toml");
+    let text = std::fs::read_to_string(&scenario).unwrap();
+    std::fs::write(
+        &scenario,
+        text.replace("../vehicles/", &format!("{}/", repo_path("hw-profiles/vehicles").display())),
+    )
+    .unwrap();
+    let s = scenario.to_str().unwrap();
+    refused_keeping(&["sim", "run", s, "-o", s], &scenario, "is this command's input");
+    let csv = dir.join("a.csv");
+    let c = csv.to_str().unwrap();
+    let out = hilbridge(&["sim", "run", s, "-o", c, "--svg", c], None);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("are one file given as two outputs"), "{}", stderr(&out));
+    assert!(!csv.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn plot_without_o_does_not_replace_an_existing_chart_svg() {
+    let dir = scratch_with("plot-default", &["vcan-tests/fixtures/recordings/utnrs-demo-v1/cycles.bin"]);
+    let chart = dir.join("chart.svg");
+    std::fs::write(&chart, "<svg>mine</svg>").unwrap();
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+            .args(["plot", ".", "--channels", "tick"])
+            .args(extra)
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    let refused = run(&[]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(stderr(&refused).contains("chart.svg exists (hint: --force replaces it"), "{}", stderr(&refused));
+    assert_eq!(std::fs::read_to_string(&chart).unwrap(), "<svg>mine</svg>");
+    let into_input = run(&["-o", "cycles.bin", "--force"]);
+    assert!(stderr(&into_input).contains("is this command's input"), "{}", stderr(&into_input));
+    let forced = run(&["--force"]);
+    assert!(forced.status.success(), "{}", stderr(&forced));
+    assert!(std::fs::read_to_string(&chart).unwrap().starts_with("<svg"));
+    std::fs::remove_dir_all(&dir).unwrap();
 }

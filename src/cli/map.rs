@@ -52,11 +52,14 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             decode(&load(&profile)?, &frames, bus.as_deref(), style)
         }
         MapCommand::Encode { profile, assignments } => encode(&load(&profile)?, &assignments),
-        MapCommand::ImportDbc { dbc, bus, messages, bridge_node, output } => {
-            import_dbc(&dbc, &bus, &messages, bridge_node.as_deref(), output.as_deref())
+        MapCommand::ImportDbc { dbc, bus, messages, bridge_node, output, force } => {
+            let output = Output { path: output.as_deref(), force };
+            import_dbc(&dbc, &bus, &messages, bridge_node.as_deref(), output)
         }
-        MapCommand::ExportDbc { profile, output } => {
-            write_output(output.as_deref(), &hilbridge::profile::dbc_export::write(&load(&profile)?))?;
+        MapCommand::ExportDbc { profile, output, force } => {
+            let output = Output { path: output.as_deref(), force };
+            output.check(&profile)?;
+            output.write(&hilbridge::profile::dbc_export::write(&load(&profile)?))?;
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -67,8 +70,9 @@ fn import_dbc(
     bus: &str,
     messages: &[String],
     bridge_node: Option<&str>,
-    output: Option<&Path>,
+    output: Output,
 ) -> Result<ExitCode> {
+    output.check(path)?;
     let source = path.display().to_string();
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {source}"))?;
     let dbc = hilbridge::dbc::read_bytes(&source, &bytes)?;
@@ -80,14 +84,28 @@ fn import_dbc(
         let known: Vec<&str> = dbc.messages.iter().map(|m| m.name.as_str()).collect();
         anyhow::anyhow!("{source}: no message {} (hint: it has {})", missing.join(", "), known.join(", "))
     })?;
-    write_output(output, &profile)?;
+    output.write(&profile)?;
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_output(path: Option<&Path>, text: &str) -> Result<()> {
-    match path {
-        Some(path) => std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display())),
-        None => Ok(io::stdout().lock().write_all(text.as_bytes())?),
+/// `-o FILE [--force]`, or stdout.
+struct Output<'a> {
+    path: Option<&'a Path>,
+    force: bool,
+}
+
+impl Output<'_> {
+    /// Refuses an output that is `input`, or that exists without `--force`.
+    fn check(&self, input: &Path) -> Result<()> {
+        let outputs: Vec<&Path> = self.path.into_iter().collect();
+        super::output::check(&[input], &outputs, self.force)
+    }
+
+    fn write(&self, text: &str) -> Result<()> {
+        match self.path {
+            Some(path) => super::output::write_file(path, text.as_bytes()),
+            None => Ok(io::stdout().lock().write_all(text.as_bytes())?),
+        }
     }
 }
 

@@ -20,6 +20,7 @@ mod dis;
 mod map;
 mod monitor;
 mod motion;
+mod output;
 mod plot;
 mod replay;
 mod run;
@@ -131,6 +132,9 @@ enum MotionCommand {
         /// Plot input and the six axes here as SVG.
         #[arg(long)]
         svg: Option<PathBuf>,
+        /// Replace the chart file if it exists.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -146,6 +150,9 @@ enum SimCommand {
         /// Draw the strip chart here: SVG, or PNG when the file ends in .png.
         #[arg(long, visible_alias = "chart")]
         svg: Option<PathBuf>,
+        /// Replace the output files if they exist.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -282,6 +289,9 @@ enum MapCommand {
         /// Write the profile here instead of stdout.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Replace the output file if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Write a profile's messages and signals as a DBC file (cantools and other tools load it).
     ExportDbc {
@@ -290,6 +300,9 @@ enum MapCommand {
         /// Write the DBC here instead of stdout.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Replace the output file if it exists.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -299,12 +312,12 @@ pub fn run() -> ExitCode {
     let outcome = match cli.command {
         Command::Map(command) => map::run(command),
         Command::Bus(command) => bus::run(command),
-        Command::Sim(SimCommand::Run { scenario, csv, svg }) => {
-            sim::run(&scenario, csv.as_deref(), svg.as_deref())
+        Command::Sim(SimCommand::Run { scenario, csv, svg, force }) => {
+            sim::run(&scenario, sim::Files { csv: csv.as_deref(), svg: svg.as_deref(), force })
         }
         Command::Motion(MotionCommand::Check { profile }) => motion::check(&profile),
-        Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg }) => {
-            motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref())
+        Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg, force }) => {
+            motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref(), force)
         }
         Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, station, dis } => {
             let session = demo::Session { duration_s, rate_hz, monitor, record, station, dis };

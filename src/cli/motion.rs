@@ -122,7 +122,9 @@ pub(super) fn response(
     pulse_s: Option<f64>,
     duration_s: f64,
     svg: Option<&Path>,
+    force: bool,
 ) -> Result<ExitCode> {
+    super::output::check(&[path], &svg.into_iter().collect::<Vec<_>>(), force)?;
     let map = super::map::load(path)?;
     let (name, value) = step
         .split_once('=')
@@ -193,7 +195,7 @@ pub(super) fn response(
         }));
         let title = format!("washout: {what} of {name} = {}", number(value));
         let drawn = chart::strip_chart_svg(&title, &time, &channels)?;
-        std::fs::write(svg, drawn).with_context(|| format!("cannot write {}", svg.display()))?;
+        super::output::write_file(svg, drawn.as_bytes())?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -27,6 +27,9 @@ pub(super) struct PlotOptions {
     /// The chart: SVG, or PNG by its extension.
     #[arg(short, long, default_value = "chart.svg")]
     pub output: PathBuf,
+    /// Replace the chart file if it exists.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Samples on a shared time axis, one series per channel.
@@ -37,6 +40,11 @@ struct Series {
 }
 
 pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
+    let recording = ["cycles.bin", "bus.log", "commands.log"].map(|f| options.source.join(f));
+    let mut inputs: Vec<&Path> = vec![&options.source];
+    inputs.extend(recording.iter().map(PathBuf::as_path));
+    inputs.extend(options.profile.as_deref());
+    super::output::check(&inputs, &[&options.output], options.force)?;
     let png = match options.output.extension().and_then(|e| e.to_str()) {
         Some("png") => true,
         Some("svg") | None => false,
@@ -68,8 +76,7 @@ pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
     } else {
         chart::strip_chart_svg(&title, &series.time_s, &channels)?.into_bytes()
     };
-    std::fs::write(&options.output, bytes)
-        .with_context(|| format!("cannot write {}", options.output.display()))?;
+    super::output::write_file(&options.output, &bytes)?;
     out!("{}: {} channels, {} samples", options.output.display(), channels.len(), series.time_s.len())?;
     Ok(ExitCode::SUCCESS)
 }

@@ -2,8 +2,7 @@
 //! CSV and an eight-channel strip chart like the seeds' recorder, with a progress bar. A
 //! `[scenario]` file runs the UTNRS submersible, an `[rov_scenario]` file the SUB 300.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -11,6 +10,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 
 use super::number;
+use super::output::PendingFile;
 use hilbridge::chart::{self, Channel};
 use hilbridge::scenario::{self, AnyScenario, COLUMNS, auv, rov};
 
@@ -26,7 +26,17 @@ const DEFAULT_CHART: [&str; 8] = [
     "rudder_angle_deg",
 ];
 
-pub(super) fn run(path: &Path, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
+/// Where `sim run` writes: `-o` CSV, `--svg` chart, `--force`.
+pub(super) struct Files<'a> {
+    pub csv: Option<&'a Path>,
+    pub svg: Option<&'a Path>,
+    pub force: bool,
+}
+
+pub(super) fn run(path: &Path, files: Files) -> Result<ExitCode> {
+    let outputs: Vec<&Path> = files.csv.into_iter().chain(files.svg).collect();
+    super::output::check(&[path], &outputs, files.force)?;
+    let Files { csv, svg, .. } = files;
     let scenario = match scenario::load_any(path)? {
         AnyScenario::Submersible(scenario) => scenario,
         AnyScenario::Rov(scenario) => return run_rov(&scenario, csv, svg),
@@ -120,12 +130,8 @@ impl Output<'_> {
     where
         E: std::error::Error + Send + Sync + 'static,
     {
-        let mut writer = self
-            .csv
-            .map(|p| {
-                File::create(p).map(BufWriter::new).with_context(|| format!("cannot create {}", p.display()))
-            })
-            .transpose()?;
+        let mut csv = self.csv.map(PendingFile::create).transpose()?;
+        let mut writer = csv.as_mut().map(PendingFile::writer);
         if let Some(out) = writer.as_mut() {
             let header: Vec<&str> = self.columns.iter().map(|(name, _)| *name).collect();
             writeln!(out, "{}", header.join(","))?;
@@ -152,8 +158,8 @@ impl Output<'_> {
         if let Some(error) = write_error {
             return Err(error).context("writing the csv");
         }
-        if let Some(mut out) = writer {
-            out.flush()?;
+        if let Some(file) = csv {
+            file.commit()?;
         }
         if let Some(svg_path) = self.svg {
             self.write_chart(&rows, svg_path)?;
@@ -175,7 +181,7 @@ impl Output<'_> {
         } else {
             chart::strip_chart_svg(&self.title, &time, &channels)?.into_bytes()
         };
-        std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+        super::output::write_file(path, &bytes)
     }
 }
 
