@@ -633,3 +633,31 @@ fn plot_without_o_does_not_replace_an_existing_chart_svg() {
     assert!(std::fs::read_to_string(&chart).unwrap().starts_with("<svg"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The last frames a session sends (every message once, at neutral, after parking) are in its
+/// `bus.log` like every other: the log holds exactly rx + tx frames, and the replay checks the
+/// final ones too.
+#[test]
+fn the_final_frames_sent_at_shutdown_are_written_to_bus_log() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-finals-{}", std::process::id()));
+    let record = dir.join("session");
+    let demo = hilbridge(&["demo", "--duration-s", "2", "--record", record.to_str().unwrap()], None);
+    assert!(demo.status.success(), "{}", stderr(&demo));
+    let summary = stdout(&demo).lines().last().unwrap().to_owned();
+    let count = |label: &str| -> usize {
+        summary.split(label).nth(1).unwrap().split([' ', ',']).next().unwrap().parse().unwrap()
+    };
+    let log = std::fs::read_to_string(record.join("bus.log")).unwrap();
+    assert_eq!(log.lines().count(), count(" rx ") + count(" tx "), "{summary}");
+    let map = hilbridge::profile::ChannelMap::load(&repo_path(UTNRS)).unwrap();
+    let to_rig = map.messages.iter().filter(|m| m.direction == hilbridge::profile::Direction::ToRig).count();
+    let finals: Vec<&str> = log.lines().rev().take(to_rig).collect();
+    let mut ids: Vec<&str> =
+        finals.iter().map(|l| l.split(' ').nth(2).unwrap().split('#').next().unwrap()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), to_rig, "one final frame of each message: {finals:?}");
+    let replay = hilbridge(&["replay", record.to_str().unwrap()], None);
+    assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -484,11 +484,12 @@ impl<T: CanTransport> Bridge<T> {
 
     /// Sends every to_rig message once more, now (the final neutral frames of a shutdown).
     pub fn send_final_frames(&mut self) {
-        let Bridge { outputs, map, transports, counters, .. } = self;
+        let Bridge { outputs, map, transports, counters, tap, tick, .. } = self;
         outputs.encode_all(map, |bus, frame| {
             if transports[bus].try_send(frame).is_ok() {
                 counters.tx_frames += 1;
             }
+            tap_tx(tap.as_ref(), counters, *tick, bus, frame);
         });
     }
 
@@ -708,19 +709,7 @@ impl<T: CanTransport> Bridge<T> {
                 Ok(SendOutcome::Parked) => sent[1] += 1,
                 Err(_) => counters.bus_errors += 1,
             }
-            if let Some(tap) = tap
-                && tap
-                    .try_send(TapRecord {
-                        tick: *tick,
-                        bus,
-                        frame: *frame,
-                        timestamp_ns: None,
-                        direction: TapDirection::Tx,
-                    })
-                    .is_err()
-            {
-                counters.records_dropped += 1;
-            }
+            tap_tx(tap.as_ref(), counters, *tick, bus, frame);
         });
         self.counters.tx_frames += sent[0] as u64;
         self.counters.tx_parked += sent[1] as u64;
@@ -780,5 +769,23 @@ impl<T: CanTransport> Bridge<T> {
             }
         });
         self.recorder = Some(recorder);
+    }
+}
+
+/// Hands a frame the bridge wrote to the bus tap, if one is attached (a full tap counts a
+/// dropped record).
+fn tap_tx(
+    tap: Option<&SyncSender<TapRecord>>,
+    counters: &mut BridgeCounters,
+    tick: u64,
+    bus: usize,
+    frame: &Frame,
+) {
+    if let Some(tap) = tap
+        && tap
+            .try_send(TapRecord { tick, bus, frame: *frame, timestamp_ns: None, direction: TapDirection::Tx })
+            .is_err()
+    {
+        counters.records_dropped += 1;
     }
 }

@@ -176,6 +176,13 @@ pub fn replay(
         report.frames_read += rx as u64;
         report.frames_written += tx as u64;
     }
+    let finals = &log[next.min(log.len())..];
+    if !finals.is_empty() {
+        bridge.send_final_frames();
+        let last = rows.last().map_or(0, |row| row[c_tick] as u64);
+        compare_frames(bridge, last, finals)?;
+        report.frames_written += finals.len() as u64;
+    }
     Ok(report)
 }
 
