@@ -661,3 +661,125 @@ fn the_final_frames_sent_at_shutdown_are_written_to_bus_log() {
     assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A clean demo recording, made once per test that asks.
+fn demo_recording(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-{name}-{}", std::process::id()));
+    let record = dir.join("session");
+    let demo = hilbridge(&["demo", "--duration-s", "2", "--record", record.to_str().unwrap()], None);
+    assert!(demo.status.success(), "{}", stderr(&demo));
+    record
+}
+
+fn copy_recording(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for file in ["bus.log", "cycles.bin", "commands.log"] {
+        std::fs::copy(from.join(file), to.join(file)).unwrap();
+    }
+}
+
+/// What a kill (SIGKILL, power loss) can leave: either file cut at any byte, the other whole
+/// or cut too. Every such prefix replays (exit 0, every row identical) with a warning that it
+/// ends early; none is an error or a panic.
+#[test]
+fn a_recording_cut_at_any_byte_by_a_kill_replays_its_prefix_with_a_warning() {
+    let clean = demo_recording("torn");
+    let (log_len, rows_len) = (
+        std::fs::metadata(clean.join("bus.log")).unwrap().len(),
+        std::fs::metadata(clean.join("cycles.bin")).unwrap().len(),
+    );
+    let cut = clean.parent().unwrap().join("cut");
+    for step in 1..=12u64 {
+        for (file, len) in [("bus.log", log_len), ("cycles.bin", rows_len)] {
+            let _ = std::fs::remove_dir_all(&cut);
+            copy_recording(&clean, &cut);
+            let at = len * step / 13 + step * 7 % 13;
+            std::fs::OpenOptions::new().write(true).open(cut.join(file)).unwrap().set_len(at).unwrap();
+            let out = hilbridge(&["replay", cut.to_str().unwrap()], None);
+            let said = format!("{}{}", stdout(&out), stderr(&out));
+            assert!(out.status.success(), "{file} cut at {at}: {said}");
+            assert!(
+                said.contains("every cycle row identical to the recording"),
+                "{file} cut at {at}: {said}"
+            );
+            assert!(
+                said.contains("warning: the recording ends early at cycle") || said.contains("cut off"),
+                "{file} cut at {at}: {said}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(clean.parent().unwrap()).unwrap();
+}
+
+/// A `cycles.bin` whose header says something no session ran with is refused by name, never
+/// a panic, a stack overflow or a hang.
+#[test]
+fn a_corrupted_cycles_bin_header_is_refused_by_name() {
+    let clean = demo_recording("header");
+    let bytes = std::fs::read(clean.join("cycles.bin")).unwrap();
+    let first = bytes.iter().position(|b| *b == b'\n').unwrap() + 1;
+    let end = first + bytes[first..].iter().position(|b| *b == b'\n').unwrap();
+    let header: serde_json::Value = serde_json::from_slice(&bytes[first..end]).unwrap();
+    let bad = clean.parent().unwrap().join("bad");
+    for (key, value, expected) in [
+        ("rate_hz", serde_json::json!(0.0), "rate_hz 0 is outside 1..=10000"),
+        ("rate_hz", serde_json::json!(-1.0), "rate_hz -1 is outside 1..=10000"),
+        ("layout", serde_json::json!({ "columns": [] }), "the columns do not start with tick"),
+        ("interfaces", serde_json::json!([]), "0 interfaces for 3 bus state columns"),
+        ("profile", serde_json::json!("/dev/zero"), "/dev/zero"),
+    ] {
+        let mut changed = header.clone();
+        changed[key] = value;
+        let _ = std::fs::remove_dir_all(&bad);
+        copy_recording(&clean, &bad);
+        let mut text = bytes[..first].to_vec();
+        text.extend(serde_json::to_vec(&changed).unwrap());
+        text.extend(&bytes[end..]);
+        std::fs::write(bad.join("cycles.bin"), text).unwrap();
+        let out = hilbridge(&["replay", bad.to_str().unwrap()], None);
+        assert_eq!(out.status.code(), Some(2), "{key}: {}{}", stdout(&out), stderr(&out));
+        assert!(stderr(&out).contains(expected), "{key}: {}", stderr(&out));
+    }
+    std::fs::write(bad.join("cycles.bin"), b"hilbridge cycles 1\n{\"never ends").unwrap();
+    let out = hilbridge(&["replay", bad.to_str().unwrap()], None);
+    assert!(stderr(&out).contains("the header line is cut off"), "{}", stderr(&out));
+    std::fs::remove_dir_all(clean.parent().unwrap()).unwrap();
+}
+
+/// A real SIGKILL in the middle of a recorded session: what it left replays.
+#[test]
+fn a_session_killed_while_recording_replays_what_it_wrote() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-killed-{}", std::process::id()));
+    let record = dir.join("session");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args([
+            "run",
+            "--profile",
+            UTNRS,
+            "--vehicle",
+            "utnrs",
+            "--bus",
+            "cab=virtual:k1",
+            "--bus",
+            "panel=virtual:k2",
+            "--bus",
+            "motion=virtual:k3",
+            "--record",
+        ])
+        .arg(&record)
+        .current_dir(repo_path(""))
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while std::fs::metadata(record.join("bus.log")).map_or(0, |m| m.len()) < 20_000 {
+        assert!(std::time::Instant::now() < deadline, "the recording never grew");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let out = hilbridge(&["replay", record.to_str().unwrap()], None);
+    assert!(out.status.success(), "{}{}", stdout(&out), stderr(&out));
+    assert!(stdout(&out).contains("every cycle row identical to the recording"), "{}", stdout(&out));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

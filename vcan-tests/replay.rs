@@ -126,7 +126,7 @@ fn replay_from_files(
         .collect();
     std::fs::write(dir.join("bus.log"), log).unwrap();
 
-    let (header_back, rows) = record::read_recording(dir).unwrap();
+    let record::Recorded { header: header_back, rows, .. } = record::read_recording(dir).unwrap();
     assert_eq!(header_back, header, "the header reads back");
     let text = std::fs::read_to_string(dir.join("bus.log")).unwrap();
     let frames: Vec<LoggedFrame> = text

@@ -131,8 +131,8 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
     assert_eq!(bridge.counters().commands, 7);
     assert_eq!(commands.send(Command::Arm), Err(CommandError::Stopped));
 
-    let (header, rows) = record::read_recording(&dir).unwrap();
-    let log = record::read_bus_log(&dir.join("bus.log"), &header.interfaces).unwrap();
+    let record::Recorded { header, rows, .. } = record::read_recording(&dir).unwrap();
+    let log = record::read_bus_log(&dir.join("bus.log"), &header.interfaces).unwrap().frames;
     let applied = read_commands(&dir).unwrap();
     let kinds: Vec<Command> = applied.iter().map(|(_, c)| *c).collect();
     assert_eq!(kinds[0], Command::Arm);
@@ -188,7 +188,7 @@ fn a_running_rig_records_a_stretch_of_its_session_on_request() {
     stop.store(true, Ordering::Relaxed);
     console.join().unwrap();
 
-    let (header, rows) = record::read_recording(&dir).unwrap();
+    let record::Recorded { header, rows, .. } = record::read_recording(&dir).unwrap();
     assert!(header.first_tick >= ready.report.tick, "the header says when it began: {}", header.first_tick);
     let ticks: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     assert!(ticks.len() > 50, "{} rows", ticks.len());
@@ -197,7 +197,7 @@ fn a_running_rig_records_a_stretch_of_its_session_on_request() {
     let commands = read_commands(&dir).unwrap();
     assert_eq!(commands.iter().map(|(_, c)| *c).collect::<Vec<_>>(), [Command::Arm], "the arm is in it");
     let log = record::read_bus_log(&dir.join("bus.log"), &header.interfaces).unwrap();
-    assert!(!log.is_empty());
+    assert!(!log.frames.is_empty());
     let refused = Plan::from_header(&header, None, None).unwrap_err().to_string();
     assert!(refused.contains("starts after cycle"), "{refused}");
     std::fs::remove_dir_all(&dir).unwrap();

@@ -97,7 +97,7 @@ fn unknown(name: &str, known: &[String]) -> anyhow::Error {
 }
 
 fn from_recording(dir: &Path, names: &[String]) -> Result<Series> {
-    let (header, rows) = record::read_recording(dir).map_err(anyhow::Error::msg)?;
+    let record::Recorded { header, rows, .. } = record::read_recording(dir).map_err(anyhow::Error::msg)?;
     let columns = &header.layout.columns;
     let at: Vec<usize> = names
         .iter()

@@ -45,17 +45,36 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
             dir.display()
         );
     }
-    let (header, rows) = record::read_recording(dir).map_err(anyhow::Error::msg)?;
+    let record::Recorded { header, rows, torn_bytes } =
+        record::read_recording(dir).map_err(anyhow::Error::msg)?;
     let log = record::read_bus_log(&dir.join("bus.log"), &header.interfaces).map_err(anyhow::Error::msg)?;
+    if let Some(line) = log.torn_line {
+        eprintln!(
+            "warning: {}:{line}: cut off before its end (the session was killed or lost power); left out",
+            dir.join("bus.log").display()
+        );
+    }
+    if torn_bytes > 0 {
+        eprintln!(
+            "warning: {}: its last row is cut off after {torn_bytes} bytes (the session was killed or lost power); left out",
+            dir.join("cycles.bin").display()
+        );
+    }
     let commands = read_commands(dir).map_err(anyhow::Error::msg)?;
     let plan = Plan::from_header(&header, options.profile.as_deref(), options.vehicle.as_deref())?;
     let buses = plan.map.buses.len();
     let mut bridge = plan.bridge((0..buses).map(|_| ReplayBus::default()).collect());
     let started = Instant::now();
-    let outcome = replay::replay(&mut bridge, &header.layout, &rows, &log, &commands);
+    let outcome = replay::replay(&mut bridge, &header.layout, &rows, &log.frames, &commands);
     let wall = started.elapsed().as_secs_f64();
     match outcome {
         Ok(report) => {
+            if let Some(tick) = report.ends_early_at {
+                eprintln!(
+                    "warning: the recording ends early at cycle {tick} (the session was killed or lost power before it was written out); the {} cycles before it are replayed",
+                    report.cycles
+                );
+            }
             let simulated = report.cycles as f64 / header.rate_hz;
             out!(
                 "replayed {} cycles ({simulated:.1} s simulated) in {wall:.2} s, {:.0}× real time: {} frames read, {} frames written and every cycle row identical to the recording",
@@ -89,7 +108,10 @@ fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
     }
     let (log_path, rig_only) =
         if source.is_dir() { (source.join("bus.log"), true) } else { (source.to_path_buf(), false) };
-    let rows = rig_only.then(|| record::read_recording(source)).transpose().map_err(anyhow::Error::msg)?;
+    let rows = rig_only
+        .then(|| record::read_recording(source).map(|r| (r.header, r.rows)))
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
     let text =
         std::fs::read_to_string(&log_path).with_context(|| format!("cannot read {}", log_path.display()))?;
     let rig_lines =

@@ -107,7 +107,7 @@ impl Compiler<'_> {
         let header = raw.profile.into_inner();
         let rate_hz = header.rate_hz.as_ref().map(|r| *r.get_ref());
         if let Some(rate) = &header.rate_hz {
-            self.check_positive(rate, "profile.rate_hz".into());
+            self.check_within(rate, "profile.rate_hz", super::RATE_RANGE_HZ, "cycles per second");
         }
         let buses = self.compile_buses(&raw.bus);
         let mut map = ChannelMap {

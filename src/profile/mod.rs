@@ -30,6 +30,9 @@ pub use raw::{Direction, DiscreteKind};
 /// The largest config file (channel map, vehicle profile, scenario) the bridge reads, bytes.
 pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
 
+/// The cycle rates a session can run at, Hz (a profile's `rate_hz`, `--rate-hz`, a recording's).
+pub const RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
+
 /// A config file's text, read to at most [`MAX_CONFIG_BYTES`]: a device such as `/dev/zero` or a
 /// huge file is refused, not read until memory runs out.
 pub fn read_config(path: &Path) -> Result<String, LoadError> {

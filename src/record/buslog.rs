@@ -23,12 +23,28 @@ pub fn write_frame(out: &mut impl Write, time_ns: u64, iface: &str, frame: &Fram
     writeln!(out, "({secs}.{micros:06}) {iface} {frame}")
 }
 
+/// A recording's `bus.log` as read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BusLog {
+    /// Every whole frame, in order.
+    pub frames: Vec<LoggedFrame>,
+    /// The number of a last line cut off before its newline (the session was killed while
+    /// writing it), which is left out.
+    pub torn_line: Option<usize>,
+}
+
 /// Reads every frame of the `bus.log` at `path`, each with its logical bus (its interface's
 /// index in `interfaces`, the names the session ran on). A line that does not parse, or names
-/// another interface, is an error naming the file and line: a replay would not be exact.
-pub fn read_bus_log(path: &Path, interfaces: &[String]) -> Result<Vec<LoggedFrame>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut frames = Vec::new();
+/// another interface, is an error naming the file and line: a replay would not be exact. The
+/// recorder ends every line with its newline, so what follows the last one was cut off by a
+/// kill and is left out, as torn.
+pub fn read_bus_log(path: &Path, interfaces: &[String]) -> Result<BusLog, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let whole = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |at| at + 1);
+    let (complete, rest) = bytes.split_at(whole);
+    let text = std::str::from_utf8(complete).map_err(|e| format!("{}: not text: {e}", path.display()))?;
+    let torn_line = (!rest.is_empty()).then(|| text.lines().count() + 1);
+    let mut log = BusLog { frames: Vec::new(), torn_line };
     for (index, line) in text.lines().enumerate() {
         let at = || format!("{}:{}", path.display(), index + 1);
         let Some(parsed) = candump::parse_line(line).map_err(|e| format!("{}: {e}", at()))? else { continue };
@@ -41,9 +57,9 @@ pub fn read_bus_log(path: &Path, interfaces: &[String]) -> Result<Vec<LoggedFram
                     interfaces.join(", ")
                 )
             })?;
-        frames.push(LoggedFrame { bus, frame: parsed.frame });
+        log.frames.push(LoggedFrame { bus, frame: parsed.frame });
     }
-    Ok(frames)
+    Ok(log)
 }
 
 /// Which lines of a recording's `bus.log` (of `lines` lines) hold frames the rig sent: each
@@ -75,7 +91,7 @@ mod tests {
         let path = dir.join("bus.log");
         std::fs::write(&path, &out).unwrap();
         let names = ["cab".to_owned(), "panel".to_owned()];
-        assert_eq!(read_bus_log(&path, &names).unwrap(), vec![LoggedFrame { bus: 1, frame }]);
+        assert_eq!(read_bus_log(&path, &names).unwrap().frames, vec![LoggedFrame { bus: 1, frame }]);
         let error = read_bus_log(&path, &names[..1]).unwrap_err();
         assert!(
             error.ends_with("bus.log:1: interface Some(\"panel\") is not one the session ran on (cab)"),

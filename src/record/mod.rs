@@ -13,7 +13,7 @@
 
 pub mod buslog;
 
-use std::io::{self, BufRead, Write};
+use std::io::{self, BufRead, Read, Write};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 
 use crate::profile::ChannelMap;
@@ -206,24 +206,65 @@ impl From<io::Error> for RecordError {
     }
 }
 
+/// What a header must hold before its rows can be read or replayed: the fixed columns first,
+/// one bus state column per interface, a cycle rate a session can run at.
+fn check_header(header: &SessionHeader) -> Result<(), String> {
+    let columns = &header.layout.columns;
+    if columns.len() < FIXED_COLUMNS.len() || columns[..FIXED_COLUMNS.len()] != FIXED_COLUMNS {
+        return Err(format!(
+            "header: the columns do not start with {} (hint: not a recording this version wrote, or a damaged one)",
+            FIXED_COLUMNS.join(", ")
+        ));
+    }
+    let buses = columns.iter().filter(|c| c.starts_with("bus_state.")).count();
+    if header.interfaces.is_empty() || buses != header.interfaces.len() {
+        return Err(format!(
+            "header: {} interfaces for {buses} bus state columns (hint: a damaged recording)",
+            header.interfaces.len()
+        ));
+    }
+    if !(header.rate_hz.is_finite() && crate::profile::RATE_RANGE_HZ.contains(&header.rate_hz)) {
+        return Err(format!(
+            "header: rate_hz {} is outside 1..=10000 (hint: a damaged recording)",
+            header.rate_hz
+        ));
+    }
+    Ok(())
+}
+
+/// A recording's `cycles.bin` as read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recorded {
+    /// What the session ran with.
+    pub header: SessionHeader,
+    /// Every whole row, in cycle order.
+    pub rows: Vec<Vec<f64>>,
+    /// Bytes of a last row cut off by a kill, left out (0 for a recording that ended cleanly).
+    pub torn_bytes: usize,
+}
+
 /// The header and rows of the `cycles.bin` in recording directory `dir`; an error names the file.
-pub fn read_recording(dir: &std::path::Path) -> Result<(SessionHeader, Vec<Vec<f64>>), String> {
+pub fn read_recording(dir: &std::path::Path) -> Result<Recorded, String> {
     let path = dir.join("cycles.bin");
     let file = std::fs::File::open(&path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
     read_cycles(&mut io::BufReader::new(file)).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Reads a whole `cycles.bin`: its header and rows (a torn last row is left out).
-pub fn read_cycles(input: &mut impl BufRead) -> Result<(SessionHeader, Vec<Vec<f64>>), RecordError> {
+/// Reads a whole `cycles.bin`: its header and rows (a torn last row is left out, and counted).
+pub fn read_cycles(input: &mut impl BufRead) -> Result<Recorded, RecordError> {
     let mut magic = String::new();
-    input.read_line(&mut magic)?;
+    Read::take(&mut *input, MAGIC.len() as u64 + 2).read_line(&mut magic)?;
     if magic.trim_end() != MAGIC {
         return Err(RecordError::Format(format!("first line is {:?}, not {MAGIC:?}", magic.trim_end())));
     }
     let mut json = String::new();
-    input.read_line(&mut json)?;
+    Read::take(&mut *input, crate::profile::MAX_CONFIG_BYTES).read_line(&mut json)?;
+    if !json.ends_with('\n') {
+        return Err(RecordError::Format("the header line is cut off or longer than 16 MiB".into()));
+    }
     let header: SessionHeader =
         serde_json::from_str(&json).map_err(|e| RecordError::Format(format!("header: {e}")))?;
+    check_header(&header).map_err(RecordError::Format)?;
     let mut bytes = Vec::new();
     input.read_to_end(&mut bytes)?;
     let width = header.layout.width();
@@ -231,5 +272,5 @@ pub fn read_cycles(input: &mut impl BufRead) -> Result<(SessionHeader, Vec<Vec<f
         .chunks_exact(width * 8)
         .map(|row| row.chunks_exact(8).map(|v| f64::from_le_bytes(v.try_into().expect("8 bytes"))).collect())
         .collect();
-    Ok((header, rows))
+    Ok(Recorded { header, rows, torn_bytes: bytes.len() % (width * 8) })
 }

@@ -19,8 +19,7 @@ use crate::vehicle::registry;
 /// The cycle rate when neither the command line nor the profile gives one, Hz.
 pub const DEFAULT_RATE_HZ: f64 = 100.0;
 
-/// The cycle rates a session can run at, Hz.
-pub const RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
+pub use crate::profile::RATE_RANGE_HZ;
 
 /// What a session is asked to run.
 #[derive(Clone, Debug, PartialEq)]

@@ -78,7 +78,18 @@ pub(super) fn start(dir: &Path, header: &SessionHeader) -> Result<(Recording, Re
     let mut cycles_out = cycles_out;
     record::write_header(&mut cycles_out, header).map_err(io("cannot write cycles.bin".into()))?;
     let spawn = |name: &'static str, work: Box<dyn FnOnce() -> std::io::Result<()> + Send>| {
-        std::thread::Builder::new().name(format!("hilbridge-{name}")).spawn(work).map(|t| (name, t))
+        let path = dir.join(name);
+        let said_at_once = move || {
+            let written = work();
+            if let Err(error) = &written {
+                tracing::error!(
+                    "{}: {error}: recording of this file stopped (the session runs on)",
+                    path.display()
+                );
+            }
+            written
+        };
+        std::thread::Builder::new().name(format!("hilbridge-{name}")).spawn(said_at_once).map(|t| (name, t))
     };
     let interfaces = header.interfaces.clone();
     let threads = vec![

@@ -112,11 +112,17 @@ pub struct ReplayReport {
     pub frames_read: u64,
     /// Frames written and matched.
     pub frames_written: u64,
+    /// The first cycle whose frames `bus.log` does not hold (the session was killed or lost
+    /// power before they were written): the replay ends before it.
+    pub ends_early_at: Option<u64>,
 }
 
 /// Replays `rows` (a recording's cycle rows, in order), `log` (its frames, in order) and
 /// `commands` (the commands applied, by cycle, in order) through `bridge`, whose transports are
-/// fresh [`ReplayBus`]es.
+/// fresh [`ReplayBus`]es. The frames after the last row are the final frames of a clean stop
+/// when there are as many as the bridge sends at its end (and must then equal them); otherwise
+/// the session was killed with its rows behind its frames, and the replay ends there. A row
+/// whose frames the log does not hold ends it too ([`ReplayReport::ends_early_at`]).
 pub fn replay(
     bridge: &mut Bridge<ReplayBus>,
     layout: &CycleLayout,
@@ -138,7 +144,7 @@ pub fn replay(
     let (recorder, sink) = cycle_pool(layout.width(), 2);
     bridge.set_cycle_recorder(recorder);
     let mut next = 0usize;
-    let mut report = ReplayReport { cycles: 0, frames_read: 0, frames_written: 0 };
+    let mut report = ReplayReport { cycles: 0, frames_read: 0, frames_written: 0, ends_early_at: None };
     for row in rows {
         let tick = row[c_tick] as u64;
         if row[c_dropped] != 0.0 {
@@ -147,12 +153,15 @@ pub fn replay(
                 why: format!("{} records were dropped while recording", row[c_dropped]),
             }));
         }
-        let (rx, tx) = (row[c_rx] as usize, row[c_tx] as usize);
-        let Some(cycle) = log.get(next..next + rx + tx) else {
+        let (Some(rx), Some(tx)) = (frame_count(row[c_rx]), frame_count(row[c_tx])) else {
             return Err(Box::new(Difference::Incomplete {
                 tick,
-                why: "bus.log ends before this cycle's frames".into(),
+                why: format!("the row's frame counts {} and {} are not counts", row[c_rx], row[c_tx]),
             }));
+        };
+        let Some(cycle) = log.get(next..next.saturating_add(rx).saturating_add(tx)) else {
+            report.ends_early_at = Some(tick);
+            return Ok(report);
         };
         next += rx + tx;
         let down_mask = row[c_down] as u64;
@@ -176,14 +185,24 @@ pub fn replay(
         report.frames_read += rx as u64;
         report.frames_written += tx as u64;
     }
-    let finals = &log[next.min(log.len())..];
-    if !finals.is_empty() {
-        bridge.send_final_frames();
+    let rest = &log[next.min(log.len())..];
+    if !rest.is_empty() {
         let last = rows.last().map_or(0, |row| row[c_tick] as u64);
-        compare_frames(bridge, last, finals)?;
-        report.frames_written += finals.len() as u64;
+        bridge.send_final_frames();
+        let finals: usize = bridge.transports_mut().iter().map(|t| t.sent.len()).sum();
+        if finals == rest.len() {
+            compare_frames(bridge, last, rest)?;
+            report.frames_written += rest.len() as u64;
+        } else {
+            report.ends_early_at = Some(last + 1);
+        }
     }
     Ok(report)
+}
+
+/// A row's frame count: a whole number of frames no log could exceed, or `None`.
+fn frame_count(value: f64) -> Option<usize> {
+    (value.is_finite() && value >= 0.0 && value.fract() == 0.0 && value < 1e15).then_some(value as usize)
 }
 
 fn compare_frames(
