@@ -783,3 +783,17 @@ fn a_session_killed_while_recording_replays_what_it_wrote() {
     assert!(stdout(&out).contains("every cycle row identical to the recording"), "{}", stdout(&out));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// One bad frame among the arguments is reported by its place and counted; the others are
+/// decoded; the exit code says something was unreadable.
+#[test]
+fn map_decode_with_a_bad_frame_among_its_arguments_decodes_the_others() {
+    let out =
+        hilbridge(&["map", "decode", UTNRS, "110#0000000000000000", "zz", "110#FFFF000000000000"], None);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stdout(&out);
+    assert_eq!(text.matches("daq_analog_a (cab, from rig)").count(), 2, "{text}");
+    let errors = stderr(&out);
+    assert!(errors.contains("frame 2: cannot read frame 'zz'"), "{errors}");
+    assert!(errors.contains("2 decoded, 0 unknown id, 0 not fitting the map, 1 unreadable"), "{errors}");
+}

@@ -167,18 +167,24 @@ fn decode(map: &ChannelMap, frames: &[String], bus: Option<&str>, style: Style) 
     let mut out = io::BufWriter::with_capacity(1 << 18, io::stdout().lock());
     let mut tally = DecodeTally::default();
     if !frames.is_empty() {
-        for text in frames {
-            let record = candump::parse_line(text)?.with_context(|| "an empty frame argument")?;
-            decode_record(
-                &mut out,
-                Some(map),
-                bus,
-                Input { record: &record, text: None, keys: None },
-                &mut tally,
-                style,
-            )?;
+        for (number, text) in frames.iter().enumerate() {
+            let record = match candump::parse_line(text) {
+                Ok(Some(record)) => record,
+                Ok(None) => continue,
+                Err(error) => {
+                    tally.unreadable += 1;
+                    eprintln!("frame {}: {error}", number + 1);
+                    continue;
+                }
+            };
+            let input = Input { record: &record, text: None, keys: None };
+            decode_record(&mut out, Some(map), bus, input, &mut tally, style)?;
         }
         out.flush()?;
+        if tally.unreadable > 0 {
+            eprintln!("{}", tally.summary());
+            return Ok(ExitCode::from(1));
+        }
         return Ok(ExitCode::SUCCESS);
     }
     let keys = (style == Style::Json).then(|| JsonKeys::of(map));
