@@ -264,3 +264,36 @@ fn a_signal_name_twice_in_a_message_and_nan_deadband_or_offset_are_refused() {
     let errors = hilbridge::profile::parse("cab.toml", &offset).unwrap_err().to_string();
     assert!(errors.contains("offset = inf: offset must be a finite number"), "{errors}");
 }
+
+/// A first-stage (type) error names its key, not only its table: `profile.rate_hz = "100"`.
+#[test]
+fn a_type_error_names_its_key_rate_hz_as_a_string() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml"))
+        .unwrap()
+        .replace("rate_hz = 100", "rate_hz = \"100\"");
+    let errors = hilbridge::profile::parse("cab.toml", &text).unwrap_err();
+    assert_eq!(
+        errors.0[0].to_string(),
+        "cab.toml:11:11: profile.rate_hz = \"100\": invalid type: string \"100\" (hint: expected f64)"
+    );
+}
+
+/// A vehicle profile or a scenario given as a channel map is said to be one.
+#[test]
+fn a_vehicle_profile_or_a_scenario_given_as_a_channel_map_is_named_as_such() {
+    for (file, expected) in [
+        (
+            "hw-profiles/vehicles/utnrs.toml",
+            "this is a vehicle profile (kind = \"utnrs\"), not a channel map (hint: give it as --vehicle",
+        ),
+        (
+            "hw-profiles/scenarios/acceleration.toml",
+            "this is a scenario, not a channel map (hint: run it with `hilbridge sim run`",
+        ),
+    ] {
+        let Err(LoadError::Invalid(errors)) = ChannelMap::load(&repo_path(file)) else {
+            panic!("{file} loaded")
+        };
+        assert!(errors.0[0].to_string().contains(expected), "{file}: {}", errors.0[0]);
+    }
+}

@@ -24,11 +24,35 @@ use crate::frame::{CLASSIC_MAX_LEN, CanId, FD_LENGTHS, MAX_EXTENDED_ID, MAX_STAN
 /// Parses and validates a profile's text; `file` is used in error messages.
 pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
     let source = Source { file, text };
-    let raw: RawProfile = parse_mirror(&source)?;
+    let raw: RawProfile =
+        parse_mirror(&source).map_err(|errors| another_kind_of_file(&source).unwrap_or(errors))?;
     let mut compiler = Compiler { check: Checker::new(&source) };
     let map = compiler.compile(raw);
     compiler.check.errors.sort_by_key(|e| (e.line, e.column));
     compiler.check.finish(map)
+}
+
+/// A vehicle profile or a scenario given where a channel map was expected: said as such, not as
+/// the first key a channel map does not have.
+fn another_kind_of_file(source: &Source<'_>) -> Option<ProfileErrors> {
+    let table: toml::Table = toml::from_str(source.text).ok()?;
+    if table.contains_key("bus") || table.contains_key("message") {
+        return None;
+    }
+    let (what, hint) = if let Some(kind) = table.get("kind").and_then(|k| k.as_str()) {
+        (
+            format!("this is a vehicle profile (kind = \"{kind}\"), not a channel map"),
+            "give it as --vehicle; a channel map has [[bus]] and [[message]] tables (hw-profiles/utnrs-cab.toml)",
+        )
+    } else if table.contains_key("scenario") {
+        (
+            "this is a scenario, not a channel map".to_owned(),
+            "run it with `hilbridge sim run`; a channel map has [[bus]] and [[message]] tables",
+        )
+    } else {
+        return None;
+    };
+    Some(ProfileErrors(vec![source.error(&(0..0), "(the file)".into(), what, Some(hint.to_owned()))]))
 }
 
 /// The shared stage-two checker, compiling a channel map.

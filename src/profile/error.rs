@@ -132,11 +132,26 @@ impl Source<'_> {
             .map(|line| line.trim_matches(|c| c == '[' || c == ']'))
     }
 
+    /// The key of the `key = value` line a byte offset of its value falls on.
+    pub fn key_at(&self, offset: usize) -> Option<&str> {
+        let start = self.text[..offset.min(self.text.len())].rfind('\n').map_or(0, |nl| nl + 1);
+        let before = &self.text[start..offset.min(self.text.len())];
+        let (key, _) = before.split_once('=')?;
+        let key = key.trim().trim_matches('"');
+        (!key.is_empty() && !key.starts_with('[')).then_some(key)
+    }
+
     /// A stage-one (TOML syntax, type or unknown key) error, located at its span, keyed by the
-    /// enclosing table header, with serde's "expected ..." list as the hint.
+    /// enclosing table header and the key whose value it is, with serde's "expected ..." list as
+    /// the hint.
     pub fn syntax_error(&self, error: &toml::de::Error) -> ProfileError {
         let span = error.span().unwrap_or(0..0);
-        let header = self.enclosing_header(span.start).unwrap_or("(top level)");
+        let key_path = match (self.enclosing_header(span.start), self.key_at(span.start)) {
+            (Some(header), Some(key)) => format!("{header}.{key}"),
+            (None, Some(key)) => key.to_owned(),
+            (Some(header), None) => format!("[{header}]"),
+            (None, None) => "(top level)".to_owned(),
+        };
         let first_line = error.message().lines().next().unwrap_or("").trim_end_matches('.');
         let (message, hint) = match first_line.split_once(", expected ") {
             Some((what, expected)) => (what.to_owned(), Some(format!("expected {expected}"))),
@@ -148,7 +163,7 @@ impl Source<'_> {
             file: self.file.to_owned(),
             line,
             column,
-            key_path: format!("[{header}]"),
+            key_path,
             value,
             message: lowercase_first(&message),
             hint,
