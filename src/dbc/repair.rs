@@ -12,6 +12,24 @@ use crate::frame::FD_LENGTHS;
 /// The longest CAN FD payload, bytes.
 const CAN_FD_MAX: usize = 64;
 
+/// A signal another signal's `SG_MUL_VAL_` names as its multiplexer, though not marked `M`, is
+/// read as a multiplexer (as cantools reads it), with a warning.
+fn mark_named_switches(message: &mut DbcMessage, line_of: &dyn Fn(&str) -> usize, warnings: &mut Vec<DbcWarning>) {
+    let named: Vec<String> =
+        message.signals.iter().filter_map(|s| s.multiplexed.as_ref().map(|m| m.switch.clone())).collect();
+    let name = message.name.clone();
+    for signal in message.signals.iter_mut().filter(|s| !s.is_multiplexer && named.contains(&s.name)) {
+        signal.is_multiplexer = true;
+        warnings.push(DbcWarning {
+            line: line_of(&signal.name),
+            message: format!(
+                "message {name}: signal {} selects other signals (SG_MUL_VAL_) but is not marked M; read as a multiplexer",
+                signal.name
+            ),
+        });
+    }
+}
+
 /// Repairs every message of a file, in place, warning by the lines of `lines`.
 pub(super) fn repair(
     messages: &mut Vec<DbcMessage>,
@@ -27,6 +45,7 @@ pub(super) fn repair(
         drop_unfitting(message, &line_of, warnings);
         drop_repeated_signal_names(message, &line_of, warnings);
         drop_inverted_multiplexer_ranges(message, &line_of, warnings);
+        mark_named_switches(message, &line_of, warnings);
         for signal in &mut message.signals {
             unset_inverted_range(&message.name, signal, line_of(&signal.name), warnings);
             let values_line = lines.value_line(raw_id, &signal.name);
