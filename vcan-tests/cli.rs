@@ -797,3 +797,32 @@ fn map_decode_with_a_bad_frame_among_its_arguments_decodes_the_others() {
     assert!(errors.contains("frame 2: cannot read frame 'zz'"), "{errors}");
     assert!(errors.contains("2 decoded, 0 unknown id, 0 not fitting the map, 1 unreadable"), "{errors}");
 }
+
+/// `plot LOG --channels message.signal` draws the signal's physical values with the signal's
+/// unit; by role, the engineering values with the role's unit.
+#[test]
+fn plot_by_message_signal_labels_the_signals_own_unit_not_the_roles() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-plot-units-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("bus.log");
+    std::fs::write(&log, "(1.000000) cab 110#0000000000000000\n(1.010000) cab 110#FFFF000000000000\n")
+        .unwrap();
+    for (channel, label) in [("daq_analog_a.rudder", "rudder [counts]"), ("helm.rudder", "rudder [deg]")] {
+        let chart = dir.join(format!("{channel}.svg"));
+        let args = [
+            "plot",
+            log.to_str().unwrap(),
+            "--profile",
+            UTNRS,
+            "--channels",
+            channel,
+            "-o",
+            chart.to_str().unwrap(),
+        ];
+        let out = hilbridge(&args, None);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let svg = std::fs::read_to_string(&chart).unwrap();
+        assert!(svg.contains(label), "{channel}: no '{label}' in the chart");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -159,13 +159,19 @@ struct LogChannel {
     unit: String,
 }
 
+/// A log channel by role or quantity (engineering values in the role's unit) or by
+/// `message.signal` (physical values in the signal's own unit).
 fn log_channel(map: &ChannelMap, name: &str) -> Result<LogChannel> {
     for (index, signal) in map.signals.iter().enumerate() {
         let full = format!("{}.{}", map.messages[signal.message].name, signal.name);
         let role = signal.channel.map(|c| map.role_of(c).spec());
         if full == name || role.is_some_and(|r| r.name == name) {
-            let unit = role.map_or(signal.unit.clone(), |r| r.unit.to_owned());
-            let channel = if full == name { None } else { signal.channel };
+            let by_signal = full == name;
+            let unit = match role {
+                Some(role) if !by_signal => role.unit.to_owned(),
+                _ => signal.unit.clone(),
+            };
+            let channel = if by_signal { None } else { signal.channel };
             return Ok(LogChannel { message: signal.message, signal: index, channel, unit });
         }
     }

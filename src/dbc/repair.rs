@@ -14,7 +14,11 @@ const CAN_FD_MAX: usize = 64;
 
 /// A signal another signal's `SG_MUL_VAL_` names as its multiplexer, though not marked `M`, is
 /// read as a multiplexer (as cantools reads it), with a warning.
-fn mark_named_switches(message: &mut DbcMessage, line_of: &dyn Fn(&str) -> usize, warnings: &mut Vec<DbcWarning>) {
+fn mark_named_switches(
+    message: &mut DbcMessage,
+    line_of: &dyn Fn(&str) -> usize,
+    warnings: &mut Vec<DbcWarning>,
+) {
     let named: Vec<String> =
         message.signals.iter().filter_map(|s| s.multiplexed.as_ref().map(|m| m.switch.clone())).collect();
     let name = message.name.clone();
