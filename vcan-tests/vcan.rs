@@ -622,6 +622,21 @@ mod end_to_end {
             self.wait_for(what, Duration::ZERO, ok);
         }
 
+        /// An interface went down (or was restarted): the bridge shows fault 14, holds it once
+        /// `bring_back` has the interface up again, and START re-arms it.
+        fn recovers_from_the_interface_fault_by_start(&self, bring_back: impl FnOnce()) {
+            self.wait_for("the interface-down fault", Duration::from_secs(10), |r| {
+                r.read("status.error_code") == Some(14.0)
+            });
+            bring_back();
+            thread::sleep(Duration::from_millis(500));
+            assert_eq!(self.read("lamp.fault"), Some(1.0), "still faulted once the interface is back");
+            self.press("console.start");
+            self.wait_for("re-armed after the interface came back", Duration::from_secs(10), |r| {
+                r.read("lamp.armed") == Some(1.0) && r.read("status.error_code") == Some(0.0)
+            });
+        }
+
         fn press(&self, role: &'static str) {
             self.set(role, 1.0);
             thread::sleep(Duration::from_millis(200));
@@ -697,16 +712,7 @@ mod end_to_end {
         });
 
         super::run("ip", &["link", "set", "vcan0", "down"]);
-        rig.wait_for("the interface-down fault", Duration::from_secs(10), |r| {
-            r.read("status.error_code") == Some(14.0)
-        });
-        super::run("ip", &["link", "set", "vcan0", "up"]);
-        thread::sleep(Duration::from_millis(500));
-        assert_eq!(rig.read("lamp.fault"), Some(1.0), "still faulted once the interface is back");
-        rig.press("console.start");
-        rig.wait_for("re-armed after the interface came back", Duration::from_secs(10), |r| {
-            r.read("lamp.armed") == Some(1.0) && r.read("status.error_code") == Some(0.0)
-        });
+        rig.recovers_from_the_interface_fault_by_start(|| super::run("ip", &["link", "set", "vcan0", "up"]));
 
         let (status, took, _) = rig.terminate();
         assert!(status.success(), "exit status {status}");
@@ -732,15 +738,7 @@ mod end_to_end {
             .output()
             .unwrap();
         assert!(restart.status.success(), "{}", String::from_utf8_lossy(&restart.stderr));
-        rig.wait_for("the interface-down fault", Duration::from_secs(10), |r| {
-            r.read("status.error_code") == Some(14.0)
-        });
-        thread::sleep(Duration::from_millis(500));
-        assert_eq!(rig.read("lamp.fault"), Some(1.0), "still faulted once the controller is back");
-        rig.press("console.start");
-        rig.wait_for("re-armed after the restart", Duration::from_secs(10), |r| {
-            r.read("lamp.armed") == Some(1.0) && r.read("status.error_code") == Some(0.0)
-        });
+        rig.recovers_from_the_interface_fault_by_start(|| {});
         let (status, took, _) = rig.terminate();
         assert!(status.success(), "exit status {status}");
         assert!(took < Duration::from_secs(2), "exited in {took:?}");
