@@ -123,7 +123,7 @@ fn without_realtime_the_status_frame_says_timeshared() {
 }
 
 #[test]
-fn a_user_without_the_memlock_limit_is_refused_by_name_and_leaves_no_recording() {
+fn a_user_with_a_64_kib_memlock_limit_is_refused_by_name_and_leaves_no_recording() {
     if !is_root() {
         eprintln!("skipped: needs root to become another user");
         return;
@@ -132,8 +132,8 @@ fn a_user_without_the_memlock_limit_is_refused_by_name_and_leaves_no_recording()
     let record = sandbox.join("session");
     let binary = sandbox.join("hilbridge");
     let started = Instant::now();
-    let out = Command::new("setpriv")
-        .args(["--reuid=nobody", "--regid=nogroup", "--clear-groups"])
+    let out = Command::new("prlimit")
+        .args(["--memlock=65536:65536", "setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"])
         .arg(&binary)
         .args(run_args(&["--realtime", "--record"]))
         .arg(&record)
@@ -144,7 +144,7 @@ fn a_user_without_the_memlock_limit_is_refused_by_name_and_leaves_no_recording()
     assert!(!out.status.success());
     let message = text(&out);
     assert!(message.contains("error: cannot lock the bridge's memory (mlockall)"), "{message}");
-    assert!(message.contains("CAP_IPC_LOCK not held"), "{message}");
+    assert!(message.contains("RLIMIT_MEMLOCK is 65536 bytes, CAP_IPC_LOCK not held"), "{message}");
     assert!(message.contains("hint: LimitMEMLOCK=infinity"), "{message}");
     assert!(!record.exists(), "a refused start made {}", record.display());
     std::fs::remove_dir_all(&sandbox).unwrap();
@@ -173,7 +173,7 @@ fn root_without_cap_sys_nice_is_refused_with_the_rtprio_limit_and_the_fix() {
         eprintln!("skipped: needs root to drop a capability");
         return;
     }
-    let without_nice = ["setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"];
+    let without_nice = ["prlimit", "--rtprio=0:0", "setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"];
     let out = hilbridge_as(&without_nice, &run_args(&["--realtime", "--duration-s", "1"]));
     assert!(!out.status.success());
     let message = text(&out);
@@ -181,7 +181,7 @@ fn root_without_cap_sys_nice_is_refused_with_the_rtprio_limit_and_the_fix() {
         message.contains("error: cannot run the cycle under SCHED_FIFO priority 50: operation not permitted"),
         "{message}"
     );
-    assert!(message.contains("CAP_SYS_NICE not held"), "{message}");
+    assert!(message.contains("RLIMIT_RTPRIO is 0, CAP_SYS_NICE not held"), "{message}");
     assert!(message.contains("AmbientCapabilities=CAP_SYS_NICE"), "{message}");
 }
 
