@@ -28,15 +28,22 @@ use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// The UTNRS cab profile with every output message due every cycle at `rate_hz`.
+/// The UTNRS cab profile with every output message due every cycle at `rate_hz`, and an arming
+/// ramp of 0.1 s (not the cab's 5 s), so that the dials follow the DAQ within the first second.
 fn profile(rate_hz: f64) -> ChannelMap {
     let text = std::fs::read_to_string(Path::new(ROOT).join("hw-profiles/utnrs-cab.toml")).unwrap();
     let period = (1000.0 / rate_hz).round().max(1.0);
     let text: String = text
         .lines()
-        .map(
-            |l| if l.starts_with("period_ms") { format!("period_ms = {period}\n") } else { format!("{l}\n") },
-        )
+        .map(|l| {
+            if l.starts_with("period_ms") {
+                format!("period_ms = {period}\n")
+            } else if l.starts_with("arm_time_s") {
+                "arm_time_s = 0.1\n".to_owned()
+            } else {
+                format!("{l}\n")
+            }
+        })
         .collect();
     hilbridge::profile::parse("bench profile", &text).unwrap()
 }
@@ -63,7 +70,9 @@ fn bare_loop(rate_hz: f64, cycles: u32, scheduling: Option<RealtimeRequest>) -> 
 
 struct Measured {
     stats: Arc<LiveStats>,
-    latency: Histogram,
+    /// Every input-to-output latency, sorted: exact quantiles (the histogram's 9 % buckets
+    /// cannot tell a p99 of 10.05 ms from one of 10.6 ms).
+    latency: Vec<Duration>,
 }
 
 /// The bridge at `rate_hz` for `seconds` with a DAQ flipping the rudder every 20 ms and a panel
@@ -140,7 +149,7 @@ fn measure<T: CanTransport + Send + 'static, D: CanTransport + Send + 'static>(
             }
         })
     };
-    let latency = Histogram::default();
+    let mut latency = Vec::new();
     let rudder_signal = map
         .signals
         .iter()
@@ -161,7 +170,7 @@ fn measure<T: CanTransport + Send + 'static, D: CanTransport + Send + 'static>(
             );
             let Some((sent, right)) = *flip_sent.lock().unwrap() else { continue };
             if timed != Some(right) && ((right && value > 29.0) || (!right && value < -29.0)) {
-                latency.record(now - sent);
+                latency.push(now - sent);
                 timed = Some(right);
             }
         }
@@ -170,6 +179,7 @@ fn measure<T: CanTransport + Send + 'static, D: CanTransport + Send + 'static>(
     stop.store(true, Ordering::Relaxed);
     cycle.join().unwrap();
     daq_thread.join().unwrap();
+    latency.sort_unstable();
     Measured { stats, latency }
 }
 
@@ -184,6 +194,18 @@ fn quantiles(h: &Histogram) -> String {
         us(h.quantile(0.99)),
         us(h.quantile(0.999)),
         us(h.max())
+    )
+}
+
+/// p50/p99/p99.9/max of sorted durations, by rank.
+fn exact_quantiles(sorted: &[Duration]) -> String {
+    let at = |q: f64| sorted.get(((q * sorted.len() as f64).ceil() as usize).saturating_sub(1)).copied().unwrap_or_default();
+    format!(
+        "p50 {:.0} p99 {:.0} p99.9 {:.0} max {:.0} µs",
+        us(at(0.5)),
+        us(at(0.99)),
+        us(at(0.999)),
+        us(sorted.last().copied().unwrap_or_default())
     )
 }
 
@@ -215,8 +237,8 @@ fn rows(name: &str, scheduling: Option<RealtimeRequest>, on: Buses) {
         );
         println!(
             "{rate} Hz {name}: input-to-output latency {} over {} rudder flips (period {:.0} µs, goal p99 ≤ {:.0} µs)",
-            quantiles(&run.latency),
-            run.latency.count(),
+            exact_quantiles(&run.latency),
+            run.latency.len(),
             1e6 / rate,
             1e6 / rate + 100.0
         );
