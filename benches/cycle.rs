@@ -199,7 +199,9 @@ fn quantiles(h: &Histogram) -> String {
 
 /// p50/p99/p99.9/max of sorted durations, by rank.
 fn exact_quantiles(sorted: &[Duration]) -> String {
-    let at = |q: f64| sorted.get(((q * sorted.len() as f64).ceil() as usize).saturating_sub(1)).copied().unwrap_or_default();
+    let at = |q: f64| {
+        sorted.get(((q * sorted.len() as f64).ceil() as usize).saturating_sub(1)).copied().unwrap_or_default()
+    };
     format!(
         "p50 {:.0} p99 {:.0} p99.9 {:.0} max {:.0} µs",
         us(at(0.5)),

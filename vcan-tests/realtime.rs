@@ -173,7 +173,8 @@ fn root_without_cap_sys_nice_is_refused_with_the_rtprio_limit_and_the_fix() {
         eprintln!("skipped: needs root to drop a capability");
         return;
     }
-    let without_nice = ["prlimit", "--rtprio=0:0", "setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"];
+    let without_nice =
+        ["prlimit", "--rtprio=0:0", "setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"];
     let out = hilbridge_as(&without_nice, &run_args(&["--realtime", "--duration-s", "1"]));
     assert!(!out.status.success());
     let message = text(&out);
