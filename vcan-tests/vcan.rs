@@ -944,20 +944,15 @@ mod sja1000 {
     /// cycle's frames in the transmit queue (an SJA1000 has one transmit buffer).
     pub(super) fn both_up() {
         for iface in ["can0", "can1"] {
-            ok(&[
-                "bus",
-                "up",
-                iface,
-                "--bitrate",
-                "500000",
-                "--sample-point",
-                "0.875",
-                "--restart-ms",
-                "100",
-                "--txqueuelen",
-                "1000",
-            ]);
+            up_at_500k(iface, "1000");
         }
+    }
+
+    /// `bus up IFACE` at 500 kbit/s, sample point 0.875, restart-ms 100, with `txqueuelen`;
+    /// what it printed.
+    fn up_at_500k(iface: &str, txqueuelen: &str) -> String {
+        let rate = ["--bitrate", "500000", "--sample-point", "0.875", "--restart-ms", "100"];
+        ok(&[&["bus", "up", iface][..], &rate, &["--txqueuelen", txqueuelen]].concat())
     }
 
     fn ip_json(iface: &str) -> Value {
@@ -978,19 +973,7 @@ mod sja1000 {
         if !controllers_present() {
             return;
         }
-        let shown = ok(&[
-            "bus",
-            "up",
-            "can0",
-            "--bitrate",
-            "500000",
-            "--sample-point",
-            "0.875",
-            "--restart-ms",
-            "100",
-            "--txqueuelen",
-            "64",
-        ]);
+        let shown = up_at_500k("can0", "64");
         assert!(shown.contains("can0: can UP mtu 16 qlen 64"), "{shown}");
         assert!(shown.contains("can state ERROR-ACTIVE (berr-counter tx 0 rx 0) restart-ms 100"), "{shown}");
         assert!(shown.contains("bitrate 500000 sample-point 0.875"), "{shown}");

@@ -553,13 +553,8 @@ impl<T: CanTransport> Bridge<T> {
     }
 
     fn record(&mut self, bus: usize, frame: &Frame, timestamp_ns: Option<u64>, direction: TapDirection) {
-        if let Some(tap) = &self.tap
-            && tap
-                .try_send(TapRecord { tick: self.tick, bus, frame: *frame, timestamp_ns, direction })
-                .is_err()
-        {
-            self.counters.records_dropped += 1;
-        }
+        let record = TapRecord { tick: self.tick, bus, frame: *frame, timestamp_ns, direction };
+        tap_record(self.tap.as_ref(), &mut self.counters, record);
     }
 
     fn detect_fault(&self, staleness: &Staleness, down: Option<usize>) -> Option<FaultCause> {
@@ -772,8 +767,16 @@ impl<T: CanTransport> Bridge<T> {
     }
 }
 
-/// Hands a frame the bridge wrote to the bus tap, if one is attached (a full tap counts a
-/// dropped record).
+/// Hands a record to the bus tap, if one is attached (a full tap counts a dropped record).
+fn tap_record(tap: Option<&SyncSender<TapRecord>>, counters: &mut BridgeCounters, record: TapRecord) {
+    if let Some(tap) = tap
+        && tap.try_send(record).is_err()
+    {
+        counters.records_dropped += 1;
+    }
+}
+
+/// Hands a frame the bridge wrote to the bus tap (see [`tap_record`]).
 fn tap_tx(
     tap: Option<&SyncSender<TapRecord>>,
     counters: &mut BridgeCounters,
@@ -781,11 +784,6 @@ fn tap_tx(
     bus: usize,
     frame: &Frame,
 ) {
-    if let Some(tap) = tap
-        && tap
-            .try_send(TapRecord { tick, bus, frame: *frame, timestamp_ns: None, direction: TapDirection::Tx })
-            .is_err()
-    {
-        counters.records_dropped += 1;
-    }
+    let record = TapRecord { tick, bus, frame: *frame, timestamp_ns: None, direction: TapDirection::Tx };
+    tap_record(tap, counters, record);
 }

@@ -127,7 +127,7 @@ fn drop_inverted_multiplexer_ranges(
     warnings: &mut Vec<DbcWarning>,
 ) {
     let name = message.name.clone();
-    let before: Vec<String> = message.signals.iter().map(|s| s.name.clone()).collect();
+    let names_before: Vec<String> = message.signals.iter().map(|s| s.name.clone()).collect();
     message.signals.retain_mut(|signal| {
         let Some(multiplexed) = signal.multiplexed.as_mut() else { return true };
         let before = multiplexed.ranges.len();
@@ -151,7 +151,7 @@ fn drop_inverted_multiplexer_ranges(
         kept
     });
     let mut never_present: Vec<String> =
-        before.into_iter().filter(|n| !message.signals.iter().any(|s| &s.name == n)).collect();
+        names_before.into_iter().filter(|n| !message.signals.iter().any(|s| &s.name == n)).collect();
     while let Some(switch) = never_present.pop() {
         message.signals.retain(|signal| {
             let selected = signal.multiplexed.as_ref().is_some_and(|m| m.switch == switch);
