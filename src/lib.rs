@@ -24,6 +24,7 @@
 //! - [`profile`]: channel-map profiles, loaded in two stages (serde mirror, then a validated,
 //!   index-based [`profile::ChannelMap`]), and the one list of roles and quantities.
 //! - [`chart`]: strip charts (SVG) like the seeds' eight-channel recorder.
+//! - [`shipped`]: the shipped profiles, embedded, and the names that resolve to them.
 //! - [`scenario`]: the offline scenario runner (timed inputs, autopilot holds, samples).
 //! - [`sim`]: the simulation core (the seeds' deep submersible), pure and deterministic.
 //! - [`vehicle`]: vehicle profiles, loaded like channel maps, into the sim's parameters.
@@ -48,6 +49,7 @@ pub mod rig;
 pub mod roles;
 pub mod rov;
 pub mod scenario;
+pub mod shipped;
 pub mod sim;
 pub mod standard;
 pub mod station;

@@ -678,8 +678,8 @@ fn copy_recording(from: &std::path::Path, to: &std::path::Path) {
     }
 }
 
-/// What a kill (SIGKILL, power loss) can leave: either file cut at any byte, the other whole
-/// or cut too. Every such prefix replays (exit 0, every row identical) with a warning that it
+/// What a kill (SIGKILL, power loss) can leave: either file cut at any byte (`cycles.bin` after
+/// its header, which is flushed before the first cycle), the other whole or cut too. Every such prefix replays (exit 0, every row identical) with a warning that it
 /// ends early; none is an error or a panic.
 #[test]
 fn a_recording_cut_at_any_byte_by_a_kill_replays_its_prefix_with_a_warning() {
@@ -688,12 +688,14 @@ fn a_recording_cut_at_any_byte_by_a_kill_replays_its_prefix_with_a_warning() {
         std::fs::metadata(clean.join("bus.log")).unwrap().len(),
         std::fs::metadata(clean.join("cycles.bin")).unwrap().len(),
     );
+    let cycles = std::fs::read(clean.join("cycles.bin")).unwrap();
+    let header_len = cycles.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(1).unwrap().0 as u64 + 1;
     let cut = clean.parent().unwrap().join("cut");
     for step in 1..=12u64 {
-        for (file, len) in [("bus.log", log_len), ("cycles.bin", rows_len)] {
+        for (file, from, len) in [("bus.log", 0, log_len), ("cycles.bin", header_len, rows_len)] {
             let _ = std::fs::remove_dir_all(&cut);
             copy_recording(&clean, &cut);
-            let at = len * step / 13 + step * 7 % 13;
+            let at = from + (len - from) * step / 13 + step * 7 % 13;
             std::fs::OpenOptions::new().write(true).open(cut.join(file)).unwrap().set_len(at).unwrap();
             let out = hilbridge(&["replay", cut.to_str().unwrap()], None);
             let said = format!("{}{}", stdout(&out), stderr(&out));
@@ -730,6 +732,9 @@ fn a_corrupted_cycles_bin_header_is_refused_by_name() {
     ] {
         let mut changed = header.clone();
         changed[key] = value;
+        if key == "profile" {
+            changed.as_object_mut().unwrap().remove("profile_text");
+        }
         let _ = std::fs::remove_dir_all(&bad);
         copy_recording(&clean, &bad);
         let mut text = bytes[..first].to_vec();

@@ -1,6 +1,8 @@
 //! The integration-test binary: one module per topic. Everything but `vcan` runs on any host;
 //! `vcan` needs the kernel's CAN stack and joins behind the `vcan-tests` feature.
 
+/// The binary away from its checkout: shipped profiles by name, self-contained recordings.
+mod anywhere;
 /// `hilbridge map ...` run as a user runs it, output asserted.
 mod cli;
 /// Codec against cantools' vectors and the bit-at-a-time reference, plus round-trip properties.

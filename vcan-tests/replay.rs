@@ -111,6 +111,8 @@ fn replay_from_files(
         layout: recording.layout.clone(),
         first_tick: 0,
         realtime: false,
+        profile_text: None,
+        vehicle_text: None,
     };
     std::fs::create_dir_all(dir).unwrap();
     let mut cycles = std::io::BufWriter::new(std::fs::File::create(dir.join("cycles.bin")).unwrap());

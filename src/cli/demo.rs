@@ -168,7 +168,7 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     let console = registry::kind(kind).console;
     let profile = profile.unwrap_or(Path::new(console));
     let request = PlanRequest { rate_hz, ..PlanRequest::new(profile, vehicle) };
-    let plan = Plan::with_vehicle(&request, model)?;
+    let plan = Plan::resolve(&request)?;
     let map = plan.map.clone();
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
     let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();

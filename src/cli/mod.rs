@@ -33,9 +33,13 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// The version `--version` prints: the crate's, and the commit built from (`-dirty` when the
+/// tree had uncommitted changes).
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("HILBRIDGE_COMMIT"), ")");
+
 /// Hardware-in-the-loop bridge for underwater-vehicle training rigs on SocketCAN.
 #[derive(Debug, Parser)]
-#[command(name = "hilbridge", version, about)]
+#[command(name = "hilbridge", version = VERSION, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -60,7 +64,7 @@ enum Command {
     Demo {
         /// The channel map (default: the shipped console of the vehicle's kind: utnrs-cab.toml
         /// for the UTNRS and the standard-equations vehicles, sub300-console.toml for the ROVs).
-        #[arg(long)]
+        #[arg(long, value_parser = run::channel_map_path)]
         profile: Option<PathBuf>,
         /// The vehicle profile: a path, or a shipped one by name (utnrs, sub300, bluerov2, npsauv).
         #[arg(long, default_value = "utnrs", value_parser = run::vehicle_path)]
@@ -94,7 +98,7 @@ enum Command {
     /// Watch live buses in the terminal: every channel decoded, periods, stale flags, errors.
     Monitor {
         /// The channel map.
-        #[arg(long)]
+        #[arg(long, value_parser = run::channel_map_path)]
         profile: PathBuf,
         /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
         #[arg(long = "bus", required = true)]
@@ -114,11 +118,13 @@ enum MotionCommand {
     /// Sweep each axis to the platform's limit, then check 100,000 random combined poses.
     Check {
         /// The channel map with [motion.platform].
+        #[arg(value_parser = run::channel_map_path)]
         profile: PathBuf,
     },
     /// The washout's response to a step or pulse of specific force or angular rate.
     Response {
         /// The channel map (its [motion] washout parameters, or the defaults).
+        #[arg(value_parser = run::channel_map_path)]
         profile: PathBuf,
         /// AXIS=VALUE: surge, sway, heave in m/s²; roll, pitch, yaw in deg/s.
         #[arg(long)]
@@ -143,6 +149,7 @@ enum SimCommand {
     /// Run a scenario as fast as possible; write CSV and an 8-channel strip chart.
     Run {
         /// The scenario (hw-profiles/scenarios/*.toml).
+        #[arg(value_parser = run::scenario_path)]
         scenario: PathBuf,
         /// Write every output row here as CSV.
         #[arg(short = 'o', long = "output")]
@@ -163,7 +170,7 @@ enum BusCommand {
         /// socketcan:IFACE, virtual:NAME, or an interface name.
         transport: String,
         /// Decode frames through this profile.
-        #[arg(long)]
+        #[arg(long, value_parser = run::channel_map_path)]
         profile: Option<PathBuf>,
         /// With --profile, only look ids up on this logical bus.
         #[arg(long)]
@@ -232,6 +239,7 @@ enum MapCommand {
     /// Show every bus, message, signal and channel, with a bit-layout drawing per message.
     Show {
         /// The profile (hw-profiles/*.toml).
+        #[arg(value_parser = run::channel_map_path)]
         profile: PathBuf,
         /// Print the compiled map as JSON instead.
         #[arg(long)]
@@ -242,13 +250,14 @@ enum MapCommand {
     /// Validate profiles; lists every error of each file and exits 1 if any is invalid.
     Check {
         /// The profiles.
-        #[arg(required = true)]
+        #[arg(required = true, value_parser = run::channel_map_path)]
         profiles: Vec<PathBuf>,
     },
     /// Decode frames (cansend syntax or candump lines); with no FRAME, reads candump output
     /// from stdin, e.g. `candump -L can0 | hilbridge map decode P`.
     Decode {
         /// The profile.
+        #[arg(value_parser = run::channel_map_path)]
         profile: PathBuf,
         /// Frames such as 123#DEADBEEF or a candump -L line.
         frames: Vec<String>,
@@ -267,6 +276,7 @@ enum MapCommand {
     /// printed in cansend syntax; other signals of those messages take their resting values.
     Encode {
         /// The profile.
+        #[arg(value_parser = run::channel_map_path)]
         profile: PathBuf,
         /// Assignments such as helm.rudder=15 or daq_buttons.zero_mode=1.
         #[arg(required = true)]
@@ -296,6 +306,7 @@ enum MapCommand {
     /// Write a profile's messages and signals as a DBC file (cantools and other tools load it).
     ExportDbc {
         /// The profile.
+        #[arg(value_parser = run::channel_map_path)]
         profile: PathBuf,
         /// Write the DBC here instead of stdout.
         #[arg(short, long)]

@@ -22,7 +22,7 @@ pub(super) struct PlotOptions {
     #[arg(long, value_delimiter = ',', required = true)]
     pub channels: Vec<String>,
     /// The profile that decodes a candump log.
-    #[arg(long)]
+    #[arg(long, value_parser = super::run::channel_map_path)]
     pub profile: Option<PathBuf>,
     /// The chart: SVG, or PNG by its extension.
     #[arg(short, long, default_value = "chart.svg")]

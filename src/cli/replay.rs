@@ -21,7 +21,7 @@ pub(super) struct ReplayOptions {
     /// The recording directory (`run --record DIR`), or with --onto any candump log.
     pub source: PathBuf,
     /// The channel map (default: the one recorded in the header).
-    #[arg(long)]
+    #[arg(long, value_parser = super::run::channel_map_path)]
     pub profile: Option<PathBuf>,
     /// The vehicle profile (default: the one recorded in the header): a path, or `utnrs` or
     /// `sub300`.

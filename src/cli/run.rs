@@ -22,7 +22,7 @@ use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 #[derive(Debug, clap::Args)]
 pub(super) struct RunOptions {
     /// The channel map.
-    #[arg(long)]
+    #[arg(long, value_parser = channel_map_path)]
     pub profile: PathBuf,
     /// The vehicle profile: a path, or a shipped one by name (utnrs, sub300, bluerov2, npsauv).
     #[arg(long, value_parser = vehicle_path)]
@@ -69,7 +69,32 @@ pub(super) struct RunOptions {
 
 /// A shipped vehicle's profile by its name (`utnrs`, `sub300`, `bluerov2`, `npsauv`), or the path given.
 pub(super) fn vehicle_path(text: &str) -> Result<PathBuf, String> {
-    Ok(hilbridge::vehicle::registry::profile_path(text))
+    shipped_or_path(text, hilbridge::vehicle::registry::profile_path(text), "vehicle", "vehicles")
+}
+
+/// A channel map: a path, or a shipped console by name (`utnrs-cab`, `sub300-console`, or the
+/// name of a vehicle that flies from it).
+pub(super) fn channel_map_path(text: &str) -> Result<PathBuf, String> {
+    shipped_or_path(text, hilbridge::shipped::channel_map_path(text), "channel map", "")
+}
+
+/// A scenario: a path, or a shipped one by name (`main-ballast-dive`).
+pub(super) fn scenario_path(text: &str) -> Result<PathBuf, String> {
+    shipped_or_path(text, hilbridge::shipped::scenario_path(text), "scenario", "scenarios")
+}
+
+/// `resolved` when `text` is a path, a file on disk or a shipped name; a bare name that is
+/// neither is an error listing the shipped names of `folder`.
+fn shipped_or_path(text: &str, resolved: PathBuf, what: &str, folder: &str) -> Result<PathBuf, String> {
+    let bare = hilbridge::shipped::is_bare_name(text);
+    if !bare || resolved.exists() || hilbridge::shipped::text(&resolved).is_some() {
+        return Ok(resolved);
+    }
+    let names = hilbridge::shipped::names_in(folder).join(", ");
+    let also = if folder.is_empty() { ", or a vehicle's name for the console it flies from" } else { "" };
+    Err(format!(
+        "no shipped {what} is named '{text}' (hint: the shipped ones are {names}{also}; a file is named by its path, e.g. ./{text}.toml)"
+    ))
 }
 
 pub(super) fn run(options: RunOptions) -> Result<ExitCode> {

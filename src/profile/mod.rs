@@ -34,17 +34,21 @@ pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
 pub const RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
 
 /// A config file's text, read to at most [`MAX_CONFIG_BYTES`]: a device such as `/dev/zero` or a
-/// huge file is refused, not read until memory runs out.
+/// huge file is refused, not read until memory runs out. A shipped profile's repository path
+/// (`hw-profiles/vehicles/utnrs.toml`) that is not on disk gives the copy built into the binary.
 pub fn read_config(path: &Path) -> Result<String, LoadError> {
     use std::io::Read;
     let file = path.display().to_string();
     let io = |error: std::io::Error| LoadError::Io { file: file.clone(), error };
+    let opened = match std::fs::File::open(path) {
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => match crate::shipped::text(path) {
+            Some(text) => return Ok(text.to_owned()),
+            None => return Err(io(error)),
+        },
+        opened => opened,
+    };
     let mut text = String::new();
-    std::fs::File::open(path)
-        .map_err(io)?
-        .take(MAX_CONFIG_BYTES + 1)
-        .read_to_string(&mut text)
-        .map_err(io)?;
+    opened.map_err(io)?.take(MAX_CONFIG_BYTES + 1).read_to_string(&mut text).map_err(io)?;
     if text.len() as u64 > MAX_CONFIG_BYTES {
         let why = format!("it is larger than {} MiB: not a config file", MAX_CONFIG_BYTES >> 20);
         return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidData, why)));

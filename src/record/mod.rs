@@ -116,6 +116,13 @@ pub struct SessionHeader {
     /// the same.
     #[serde(default)]
     pub realtime: bool,
+    /// The channel map's text the session ran with, so the recording replays wherever it is
+    /// (absent in recordings made before texts were kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile_text: Option<String>,
+    /// The vehicle profile's text the session ran with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle_text: Option<String>,
 }
 
 /// The real-time side of the cycle record: a pool of row buffers, taken and handed back
@@ -258,7 +265,7 @@ pub fn read_cycles(input: &mut impl BufRead) -> Result<Recorded, RecordError> {
         return Err(RecordError::Format(format!("first line is {:?}, not {MAGIC:?}", magic.trim_end())));
     }
     let mut json = String::new();
-    Read::take(&mut *input, crate::profile::MAX_CONFIG_BYTES).read_line(&mut json)?;
+    Read::take(&mut *input, 3 * crate::profile::MAX_CONFIG_BYTES).read_line(&mut json)?;
     if !json.ends_with('\n') {
         return Err(RecordError::Format("the header line is cut off or longer than 16 MiB".into()));
     }

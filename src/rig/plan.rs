@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use crate::cycle::realtime::RealtimeRequest;
 use crate::cycle::{Bridge, BridgeConfig, missing_quantities};
 use crate::dynamics::{Integrator, VehicleModel};
-use crate::profile::ChannelMap;
 use crate::profile::error::LoadError;
+use crate::profile::{ChannelMap, read_config};
 use crate::record::{CycleLayout, SessionHeader};
 use crate::transport::CanTransport;
 use crate::vehicle::VehicleError;
@@ -123,18 +123,43 @@ pub struct Plan {
     pub config: BridgeConfig,
     /// How the cycle thread is scheduled: real-time, or (`None`) under the default scheduler.
     pub realtime: Option<RealtimeRequest>,
+    /// The texts it was built from, which a recording of it keeps.
+    pub texts: PlanTexts,
+}
+
+/// The two texts a plan is built from: as read from their files, or as a recording kept them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PlanTexts {
+    /// The channel map's text.
+    pub profile: String,
+    /// The vehicle profile's text.
+    pub vehicle: String,
+}
+
+impl PlanTexts {
+    /// Reads both files a request names (a shipped profile's path gives the embedded copy when
+    /// the file is not on disk).
+    pub fn read(request: &PlanRequest) -> Result<PlanTexts, PlanError> {
+        Ok(PlanTexts {
+            profile: read_config(&request.profile).map_err(PlanError::Profile)?,
+            vehicle: read_config(&request.vehicle).map_err(PlanError::Vehicle)?,
+        })
+    }
 }
 
 impl Plan {
-    /// Resolves a request: loads and checks both profiles and the rate.
+    /// Resolves a request: reads and checks both profiles and the rate.
     pub fn resolve(request: &PlanRequest) -> Result<Plan, PlanError> {
-        let vehicle = registry::load(&request.vehicle, request.integrator).map_err(PlanError::Vehicle)?;
-        Plan::with_vehicle(request, vehicle)
+        Plan::from_texts(request, PlanTexts::read(request)?)
     }
 
-    /// Resolves a request whose vehicle (`request.vehicle`'s model) is loaded already.
-    pub fn with_vehicle(request: &PlanRequest, vehicle: Box<dyn VehicleModel>) -> Result<Plan, PlanError> {
-        let map = ChannelMap::load(&request.profile).map_err(PlanError::Profile)?;
+    /// Resolves a request from the texts of its files (errors name the request's paths).
+    pub fn from_texts(request: &PlanRequest, texts: PlanTexts) -> Result<Plan, PlanError> {
+        let vehicle_file = request.vehicle.display().to_string();
+        let vehicle =
+            registry::build(&vehicle_file, &texts.vehicle, request.integrator).map_err(PlanError::Vehicle)?;
+        let map = crate::profile::parse(&request.profile.display().to_string(), &texts.profile)
+            .map_err(|errors| PlanError::Profile(LoadError::Invalid(errors)))?;
         let rate_hz = request.rate_hz.or(map.rate_hz).unwrap_or(DEFAULT_RATE_HZ);
         if !(rate_hz.is_finite() && RATE_RANGE_HZ.contains(&rate_hz)) {
             return Err(PlanError::Rate(rate_hz));
@@ -158,11 +183,13 @@ impl Plan {
             integrator: request.integrator,
             config,
             realtime: request.realtime,
+            texts,
         })
     }
 
-    /// The plan a recording ran, from its header (`profile` and `vehicle` replace the files it
-    /// names); the channel map must give the recorded cycle layout.
+    /// The plan a recording ran, from its header: with the profile and vehicle texts it kept
+    /// (a recording made before they were kept: the files it names), or the files `profile` and
+    /// `vehicle` if given; the channel map must give the recorded cycle layout.
     pub fn from_header(
         header: &SessionHeader,
         profile: Option<&Path>,
@@ -184,7 +211,15 @@ impl Plan {
             overrun_fault_streak: header.overrun_fault_streak,
             realtime: None,
         };
-        let mut plan = Plan::resolve(&request)?;
+        let kept = |given: Option<&Path>, text: &Option<String>, path: &Path| match (given, text) {
+            (None, Some(text)) => Ok(text.clone()),
+            _ => read_config(path),
+        };
+        let texts = PlanTexts {
+            profile: kept(profile, &header.profile_text, &request.profile).map_err(PlanError::Profile)?,
+            vehicle: kept(vehicle, &header.vehicle_text, &request.vehicle).map_err(PlanError::Vehicle)?,
+        };
+        let mut plan = Plan::from_texts(&request, texts)?;
         plan.config.realtime = header.realtime;
         if CycleLayout::new(&plan.map) != header.layout {
             return Err(PlanError::Recording(format!(
@@ -210,6 +245,8 @@ impl Plan {
             layout: CycleLayout::new(&self.map),
             first_tick: 0,
             realtime: self.config.realtime,
+            profile_text: Some(self.texts.profile.clone()),
+            vehicle_text: Some(self.texts.vehicle.clone()),
         }
     }
 

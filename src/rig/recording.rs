@@ -76,7 +76,9 @@ pub(super) fn start(dir: &Path, header: &SessionHeader) -> Result<(Recording, Re
     let (command_tap, commands) = sync_channel(crate::cycle::commands::COMMAND_BOX_SIZE * 4);
     let (cycles, sink) = record::cycle_pool(header.layout.width(), CYCLE_ROWS_IN_FLIGHT);
     let mut cycles_out = cycles_out;
-    record::write_header(&mut cycles_out, header).map_err(io("cannot write cycles.bin".into()))?;
+    record::write_header(&mut cycles_out, header)
+        .and_then(|()| cycles_out.flush())
+        .map_err(io("cannot write cycles.bin".into()))?;
     let spawn = |name: &'static str, work: Box<dyn FnOnce() -> std::io::Result<()> + Send>| {
         let path = dir.join(name);
         let said_at_once = move || {

@@ -109,8 +109,13 @@ pub fn kind_of(file: &str, text: &str) -> Result<&'static VehicleKind, ProfileEr
 /// Reads a vehicle profile and builds its model, by the kind it names.
 pub fn load(path: &Path, integrator: Integrator) -> Result<Box<dyn VehicleModel>, VehicleError> {
     let (file, text) = super::read(path)?;
-    let kind = kind_of(&file, &text).map_err(LoadError::Invalid)?;
-    (kind.build)(&file, &text, integrator)
+    build(&file, &text, integrator)
+}
+
+/// Builds the model of a vehicle profile's text, by the kind it names; `file` names it in errors.
+pub fn build(file: &str, text: &str, integrator: Integrator) -> Result<Box<dyn VehicleModel>, VehicleError> {
+    let kind = kind_of(file, text).map_err(LoadError::Invalid)?;
+    (kind.build)(file, text, integrator)
 }
 
 /// The registered kind of that name (a model's [`VehicleModel::kind`]).
