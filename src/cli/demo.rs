@@ -14,15 +14,15 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
 use super::number;
 use super::run::Watch;
 use hilbridge::dynamics::Integrator;
 use hilbridge::profile::{Channel, ChannelMap, Direction};
 use hilbridge::rig::{Plan, PlanRequest};
-use hilbridge::transport::CanTransport;
-use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
+use hilbridge::transport::virtual_bus::VirtualBus;
+use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 use hilbridge::vehicle::registry;
 
 /// One demo: what the scripted console does, what the panel prints.
@@ -155,13 +155,15 @@ pub(super) struct Session {
     pub station: super::station::StationArgs,
     /// The DIS exercise.
     pub dis: super::dis::DisArgs,
+    /// `NAME=TRANSPORT` for each bus put on a real transport instead of an in-process one.
+    pub buses: Vec<String>,
 }
 
 /// Runs the demo of the vehicle profile at `vehicle` on its kind's shipped console (the SUB 300
 /// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS and the
 /// standard-equations vehicles), or on `profile`.
 pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) -> Result<ExitCode> {
-    let Session { duration_s, rate_hz, monitor, record, station, dis } = session;
+    let Session { duration_s, rate_hz, monitor, record, station, dis, buses } = session;
     let model = registry::load(vehicle, Integrator::Rk4)?;
     let kind = model.kind();
     let demo = [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(&SUB300);
@@ -170,11 +172,8 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     let request = PlanRequest { rate_hz, ..PlanRequest::new(profile, vehicle) };
     let plan = Plan::resolve(&request)?;
     let map = plan.map.clone();
-    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
-    let bridge_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
-    let rig_ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
-    let monitor_ports: Vec<Option<VirtualPort>> = buses.iter().map(|b| Some(b.attach())).collect();
-    let names: Vec<String> = map.buses.iter().map(|b| b.name.clone()).collect();
+    let Ports { bridge: bridge_ports, rig: rig_ports, monitor: monitor_ports, names } =
+        Ports::open(&map, &super::run::given_specs(&map, &buses)?, monitor)?;
     let rig = plan.start(bridge_ports, names, record.as_deref())?;
     let gateway = dis.start(rig.link(), &map, vehicle)?;
     let station = station.start(rig.link(), &map, gateway.as_ref())?;
@@ -216,8 +215,48 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     Ok(ExitCode::SUCCESS)
 }
 
+/// The demo's ends of each bus: the bridge's, the scripted console's and panel's, the
+/// monitor's (if shown), and the names a recording gives them. A bus given as
+/// `--bus NAME=TRANSPORT` is opened once per end on that transport (its name is the
+/// transport's); every other bus is an in-process one, named after the bus.
+struct Ports {
+    bridge: Vec<AnyTransport>,
+    rig: Vec<AnyTransport>,
+    monitor: Vec<Option<AnyTransport>>,
+    names: Vec<String>,
+}
+
+impl Ports {
+    fn open(map: &ChannelMap, given: &[Option<TransportSpec>], monitor: bool) -> Result<Ports> {
+        let mut ports = Ports { bridge: Vec::new(), rig: Vec::new(), monitor: Vec::new(), names: Vec::new() };
+        for (bus, spec) in map.buses.iter().zip(given) {
+            let (name, open): (String, Box<dyn Fn() -> Result<AnyTransport>>) = match spec {
+                Some(spec) => {
+                    let spec = spec.clone();
+                    let name = spec.name().to_owned();
+                    (
+                        name,
+                        Box::new(move || {
+                            AnyTransport::open(&spec).with_context(|| format!("opening {spec}"))
+                        }),
+                    )
+                }
+                None => {
+                    let virtual_bus = VirtualBus::new(8192);
+                    (bus.name.clone(), Box::new(move || Ok(AnyTransport::Virtual(virtual_bus.attach()))))
+                }
+            };
+            ports.bridge.push(open()?);
+            ports.rig.push(open()?);
+            ports.monitor.push(if monitor { Some(open()?) } else { None });
+            ports.names.push(name);
+        }
+        Ok(ports)
+    }
+}
+
 /// The console (DAQ frames every 20 ms, per the script) and the panel (decode and print).
-fn play_rig(demo: &Demo, map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, mut print: bool) {
+fn play_rig(demo: &Demo, map: &ChannelMap, mut ports: Vec<AnyTransport>, stop: &AtomicBool, mut print: bool) {
     let started = Instant::now();
     let mut panel: HashMap<&'static str, f64> = HashMap::new();
     let mut next_print = 1.0;

@@ -81,6 +81,11 @@ enum Command {
         /// Record the session into this directory, as `run --record` does.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Put a bus on a real transport instead of an in-process one, NAME=TRANSPORT
+        /// (repeatable): `--bus panel=udp` lets `hilbridge monitor`, `bus dump` or a python-can
+        /// script in another terminal watch it.
+        #[arg(long = "bus")]
+        buses: Vec<String>,
         /// The instructor's station.
         #[command(flatten)]
         station: station::StationArgs,
@@ -330,8 +335,8 @@ pub fn run() -> ExitCode {
         Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg, force }) => {
             motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref(), force)
         }
-        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, station, dis } => {
-            let session = demo::Session { duration_s, rate_hz, monitor, record, station, dis };
+        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, buses, station, dis } => {
+            let session = demo::Session { duration_s, rate_hz, monitor, record, station, dis, buses };
             demo::run((profile.as_deref(), &vehicle), session)
         }
         Command::Run(options) => run::run(options),

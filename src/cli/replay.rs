@@ -114,6 +114,16 @@ fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
         .map_err(anyhow::Error::msg)?;
     let text =
         std::fs::read_to_string(&log_path).with_context(|| format!("cannot read {}", log_path.display()))?;
+    let heard: std::collections::BTreeSet<&str> =
+        candump::readable_lines(&text, |_, _| {}).filter_map(|(_, parsed)| parsed.iface).collect();
+    if let Some((name, _)) = targets.iter().find(|(name, _)| !heard.contains(name.as_str())) {
+        let known: Vec<&str> = heard.iter().copied().collect();
+        bail!(
+            "--onto {name}=...: no frame of {} is on an interface named '{name}' (hint: its interfaces are {})",
+            log_path.display(),
+            if known.is_empty() { "none".to_owned() } else { known.join(", ") }
+        );
+    }
     let rig_lines =
         rows.as_ref().and_then(|(header, rows)| record::rig_lines(header, rows, text.lines().count()));
     let (mut first, started, mut sent, mut skipped) = (None::<f64>, Instant::now(), 0u64, 0u64);

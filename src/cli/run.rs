@@ -161,6 +161,13 @@ pub(super) fn given_specs(map: &ChannelMap, given: &[String]) -> Result<Vec<Opti
                 known.join(", ")
             )
         })?;
+        if specs[index].is_some() {
+            bail!(
+                "--bus {name} is given twice (hint: one transport per bus; the buses of {} are {})",
+                map.source,
+                map.buses.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+            );
+        }
         specs[index] = Some(TransportSpec::parse(transport)?);
     }
     Ok(specs)

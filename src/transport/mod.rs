@@ -5,8 +5,10 @@
 //!   Errors are a `Copy` [`BusError`] with a [`BusErrorKind`], so reporting one allocates nothing.
 //! - [`AsyncCanTransport`] is the same traffic awaited, for `bus dump` and other tools.
 //! - Backends: [`virtual_bus`] (in process, deterministic, with fault hooks) and, on Linux,
-//!   [`socketcan`] (the kernel's CAN stack). A transport is named on the command line as
-//!   `socketcan:vcan0` or `virtual:rig` ([`TransportSpec`]) and opened as an [`AnyTransport`].
+//!   [`socketcan`] (the kernel's CAN stack) and [`udp_multicast`] (python-can's cross-process
+//!   bus over UDP multicast, for machines without kernel CAN). A transport is named on the
+//!   command line as `socketcan:vcan0`, `virtual:rig` or `udp` ([`TransportSpec`]) and opened
+//!   as an [`AnyTransport`].
 //! - [`link`]: a CAN interface's link (bit rate, state, counters) through rtnetlink, for
 //!   `bus up|down|status`.
 
@@ -17,6 +19,8 @@ pub mod pending;
 pub mod reconnect;
 #[cfg(target_os = "linux")]
 pub mod socketcan;
+#[cfg(target_os = "linux")]
+pub mod udp_multicast;
 pub mod virtual_bus;
 
 use std::fmt;
@@ -183,7 +187,7 @@ pub trait AsyncCanTransport {
     fn send(&mut self, frame: &Frame) -> impl Future<Output = Result<(), BusError>> + Send;
 }
 
-/// A transport named on the command line: `socketcan:IFACE` or `virtual:NAME`.
+/// A transport named on the command line: `socketcan:IFACE`, `virtual:NAME` or `udp[...]`.
 /// A bare interface name (`vcan0`) means SocketCAN, as candump reads it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum TransportSpec {
@@ -191,33 +195,44 @@ pub enum TransportSpec {
     SocketCan(String),
     /// A named in-process virtual bus.
     Virtual(String),
+    /// A UDP multicast bus, python-can's `udp_multicast`.
+    #[cfg(target_os = "linux")]
+    Udp(udp_multicast::UdpSpec),
 }
 
-/// A transport name that does not parse.
+/// A transport name that does not parse, and why when more can be said.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct SpecError(pub String);
+pub struct SpecError(pub String, pub Option<String>);
 
 impl fmt::Display for SpecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "transport '{}' is not understood (hint: socketcan:vcan0, virtual:rig, or an interface name)",
-            self.0
-        )
+        write!(f, "transport '{}' is not understood", self.0)?;
+        if let Some(why) = &self.1 {
+            write!(f, ": {why}")?;
+        }
+        f.write_str(" (hint: socketcan:vcan0, virtual:rig, udp (python-can's udp_multicast), udp:239.74.163.2:43113@lo, or an interface name)")
     }
 }
 
 impl std::error::Error for SpecError {}
 
 impl TransportSpec {
-    /// Parses `socketcan:vcan0`, `virtual:rig` or `vcan0`.
+    /// Parses `socketcan:vcan0`, `virtual:rig`, `udp…` or `vcan0`.
     pub fn parse(text: &str) -> Result<TransportSpec, SpecError> {
         let valid = |name: &str| !name.is_empty() && name.len() < 16 && !name.contains(char::is_whitespace);
+        #[cfg(target_os = "linux")]
+        if let Some(rest) =
+            text.strip_prefix("udp").filter(|r| r.is_empty() || r.starts_with([':', '6', '@']))
+        {
+            return udp_multicast::UdpSpec::parse(rest)
+                .map(TransportSpec::Udp)
+                .map_err(|why| SpecError(text.to_owned(), Some(why)));
+        }
         match text.split_once(':') {
             Some(("socketcan", iface)) if valid(iface) => Ok(TransportSpec::SocketCan(iface.to_owned())),
             Some(("virtual", name)) if valid(name) => Ok(TransportSpec::Virtual(name.to_owned())),
             None if valid(text) => Ok(TransportSpec::SocketCan(text.to_owned())),
-            _ => Err(SpecError(text.to_owned())),
+            _ => Err(SpecError(text.to_owned(), None)),
         }
     }
 
@@ -225,6 +240,8 @@ impl TransportSpec {
     pub fn name(&self) -> &str {
         match self {
             TransportSpec::SocketCan(name) | TransportSpec::Virtual(name) => name,
+            #[cfg(target_os = "linux")]
+            TransportSpec::Udp(spec) => &spec.name,
         }
     }
 }
@@ -234,6 +251,8 @@ impl fmt::Display for TransportSpec {
         match self {
             TransportSpec::SocketCan(iface) => write!(f, "socketcan:{iface}"),
             TransportSpec::Virtual(name) => write!(f, "virtual:{name}"),
+            #[cfg(target_os = "linux")]
+            TransportSpec::Udp(spec) => spec.fmt(f),
         }
     }
 }
@@ -290,6 +309,9 @@ pub enum AnyTransport {
     SocketCan(socketcan::SocketCanTransport),
     /// A port on an in-process virtual bus.
     Virtual(virtual_bus::VirtualPort),
+    /// A UDP multicast bus.
+    #[cfg(target_os = "linux")]
+    Udp(Box<udp_multicast::UdpMulticastTransport>),
 }
 
 impl AnyTransport {
@@ -305,6 +327,10 @@ impl AnyTransport {
             TransportSpec::Virtual(name) => {
                 Ok(AnyTransport::Virtual(virtual_bus::VirtualBus::named(name).attach()))
             }
+            #[cfg(target_os = "linux")]
+            TransportSpec::Udp(spec) => {
+                Ok(AnyTransport::Udp(Box::new(udp_multicast::UdpMulticastTransport::open(spec)?)))
+            }
         }
     }
 }
@@ -315,6 +341,8 @@ impl CanTransport for AnyTransport {
             #[cfg(target_os = "linux")]
             AnyTransport::SocketCan(t) => t.try_recv(),
             AnyTransport::Virtual(t) => t.try_recv(),
+            #[cfg(target_os = "linux")]
+            AnyTransport::Udp(t) => t.try_recv(),
         }
     }
 
@@ -323,6 +351,8 @@ impl CanTransport for AnyTransport {
             #[cfg(target_os = "linux")]
             AnyTransport::SocketCan(t) => t.try_send(frame),
             AnyTransport::Virtual(t) => t.try_send(frame),
+            #[cfg(target_os = "linux")]
+            AnyTransport::Udp(t) => t.try_send(frame),
         }
     }
 
@@ -331,6 +361,8 @@ impl CanTransport for AnyTransport {
             #[cfg(target_os = "linux")]
             AnyTransport::SocketCan(t) => t.health(),
             AnyTransport::Virtual(t) => t.health(),
+            #[cfg(target_os = "linux")]
+            AnyTransport::Udp(t) => t.health(),
         }
     }
 }
@@ -341,6 +373,8 @@ impl AsyncCanTransport for AnyTransport {
             #[cfg(target_os = "linux")]
             AnyTransport::SocketCan(t) => t.recv().await,
             AnyTransport::Virtual(t) => t.recv().await,
+            #[cfg(target_os = "linux")]
+            AnyTransport::Udp(t) => t.recv().await,
         }
     }
 
@@ -349,6 +383,8 @@ impl AsyncCanTransport for AnyTransport {
             #[cfg(target_os = "linux")]
             AnyTransport::SocketCan(t) => t.send(frame).await,
             AnyTransport::Virtual(t) => t.send(frame).await,
+            #[cfg(target_os = "linux")]
+            AnyTransport::Udp(t) => t.send(frame).await,
         }
     }
 }
@@ -364,6 +400,12 @@ mod tests {
         assert_eq!(TransportSpec::parse("can1"), Ok(TransportSpec::SocketCan("can1".into())));
         assert!(TransportSpec::parse("serial:/dev/ttyS0").is_err());
         assert!(TransportSpec::parse("virtual:").is_err());
+        assert_eq!(TransportSpec::parse("udp").unwrap().name(), "udp43113");
+        assert_eq!(TransportSpec::parse("udp:239.1.1.1:4000").unwrap().to_string(), "udp:239.1.1.1:4000");
+        assert!(
+            TransportSpec::parse("udp:1.2.3.4").unwrap_err().to_string().contains("not a multicast group")
+        );
+        assert_eq!(TransportSpec::parse("udpx"), Ok(TransportSpec::SocketCan("udpx".into())));
         assert_eq!(TransportSpec::parse("virtual:rig").unwrap().to_string(), "virtual:rig");
     }
 
