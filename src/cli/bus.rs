@@ -6,6 +6,7 @@
 mod link;
 
 use std::io::{self, Write};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -15,6 +16,7 @@ use super::BusCommand;
 use super::decode::{DecodeTally, Input, Style, decode_record};
 use hilbridge::candump::{self, LogRecord, Timestamp};
 use hilbridge::profile::ChannelMap;
+use hilbridge::transport::filter::{Filtered, ReceiveFilter};
 use hilbridge::transport::{
     AnyTransport, AsyncCanTransport, BusErrorKind, CanTransport, Received, TransportSpec,
 };
@@ -23,11 +25,18 @@ pub(super) fn run(command: BusCommand) -> Result<ExitCode> {
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     runtime.block_on(async {
         match command {
-            BusCommand::Dump { transport, profile, bus, count, idle_timeout_ms, filters } => {
-                let map = profile.as_deref().map(super::map::load).transpose()?;
-                let bus = resolve_bus(map.as_ref(), bus.as_deref())?;
-                let options = DumpOptions { count, idle_timeout: idle_timeout_ms.map(Duration::from_millis) };
-                dump(&transport, &filters, map.as_ref(), bus, options).await
+            BusCommand::Dump(args) => {
+                let map = args.profile.as_deref().map(super::map::load).transpose()?;
+                let bus = resolve_bus(map.as_ref(), args.only_bus().as_deref())?;
+                let log = args.log.as_deref().map(|path| LogFile::create(path, args.force)).transpose()?;
+                let (spec, transport) = open(&args.transport, &args.filters, args.errors)?;
+                let options = DumpOptions {
+                    count: args.count,
+                    idle_timeout: args.idle_timeout_ms.map(Duration::from_millis),
+                    timestamps: args.timestamps,
+                    log,
+                };
+                dump(spec, transport, map.as_ref(), bus, options).await
             }
             BusCommand::Send { transport, frames } => send(&transport, &frames).await,
             #[cfg(target_os = "linux")]
@@ -46,48 +55,163 @@ fn resolve_bus(map: Option<&ChannelMap>, bus: Option<&str>) -> Result<Option<usi
     })
 }
 
-fn open(text: &str, filters: &[String]) -> Result<(TransportSpec, AnyTransport)> {
-    let spec = TransportSpec::parse(text)?;
-    let transport = match &spec {
-        #[cfg(target_os = "linux")]
-        TransportSpec::SocketCan(iface) => {
-            let options = hilbridge::transport::socketcan::SocketCanOptions {
-                filters: filters.iter().map(|f| parse_filter(f)).collect::<Result<_>>()?,
-                ..Default::default()
-            };
-            AnyTransport::SocketCan(hilbridge::transport::socketcan::SocketCanTransport::open(
-                iface, &options,
-            )?)
-        }
-        _ if !filters.is_empty() => bail!("--filter needs a socketcan transport, not {spec}"),
-        _ => AnyTransport::open(&spec)?,
-    };
-    Ok((spec, transport))
+/// Opens a transport named as candump names one, with its filters after a comma
+/// (`can0,123:7FF,#FFFFFFFF`); `--filter` items and `-e` add to them.
+fn open(text: &str, extra: &[String], all_errors: bool) -> Result<(TransportSpec, Filtered<AnyTransport>)> {
+    let (name, items) = text.split_once(',').unwrap_or((text, ""));
+    let spec = TransportSpec::parse(name)?;
+    let mut filter = ReceiveFilter::parse(items)?;
+    for item in extra {
+        filter.add(item)?;
+    }
+    if all_errors {
+        filter = filter.with_all_errors();
+    }
+    let transport = AnyTransport::open(&spec)?;
+    Ok((spec, Filtered::new(transport, filter)))
 }
 
-#[cfg(target_os = "linux")]
-fn parse_filter(text: &str) -> Result<(u32, u32)> {
-    let parse = |hex: &str| u32::from_str_radix(hex, 16).ok();
-    text.split_once(':')
-        .and_then(|(id, mask)| Some((parse(id)?, parse(mask)?)))
-        .with_context(|| format!("filter '{text}' is not ID:MASK in hex (hint: 123:7FF)"))
+/// Options of `bus dump`, as candump's.
+#[derive(Debug, clap::Args)]
+pub(super) struct DumpArgs {
+    /// The transport, with candump's filters after a comma: can0, socketcan:vcan0, virtual:rig,
+    /// udp; `can0,123:7FF`, `can0,123~7FF` (inverse), `can0,#FFFFFFFF` (error frames),
+    /// `can0,100:700,123~7FF,j` (all must match).
+    transport: String,
+    /// Decode frames through this profile.
+    #[arg(long, value_parser = super::run::channel_map_path)]
+    profile: Option<PathBuf>,
+    /// With --profile, only look ids up on this logical bus.
+    #[arg(long)]
+    only_bus: Option<String>,
+    /// The old name of --only-bus (deprecated: --bus means NAME=TRANSPORT everywhere else).
+    #[arg(long = "bus", hide = true)]
+    deprecated_bus: Option<String>,
+    /// Stop after this many frames.
+    #[arg(long, short = 'n')]
+    count: Option<u64>,
+    /// Stop when no frame arrived for this long, ms (candump's -T).
+    #[arg(short = 'T', long)]
+    idle_timeout_ms: Option<u64>,
+    /// A filter item, as after the comma (repeatable).
+    #[arg(long = "filter")]
+    filters: Vec<String>,
+    /// Show every error frame (candump's -e): with no error mask, none are shown.
+    #[arg(short = 'e', long = "errors")]
+    errors: bool,
+    /// Timestamps: a absolute (the default), d delta from the frame before, z from the first
+    /// frame, A absolute as a UTC date and time (candump's -t).
+    #[arg(short = 't', long = "timestamp", value_enum, default_value_t = Stamps::Absolute)]
+    timestamps: Stamps,
+    /// Also write every frame to FILE in candump's log format (-L, absolute timestamps), which
+    /// canplayer, `map decode`, `plot` and `replay --onto` read.
+    #[arg(short = 'l', long = "log", value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// Replace the log file if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+impl DumpArgs {
+    /// --only-bus, or the deprecated --bus with a warning.
+    fn only_bus(&self) -> Option<String> {
+        if let Some(name) = &self.deprecated_bus {
+            eprintln!(
+                "warning: bus dump --bus is now --only-bus (--bus means NAME=TRANSPORT in run, demo and monitor)"
+            );
+            return Some(name.clone());
+        }
+        self.only_bus.clone()
+    }
+}
+
+/// candump's `-t` styles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum Stamps {
+    /// `(1797344584.790070)`.
+    #[value(name = "a")]
+    Absolute,
+    /// `(000.000123)` since the frame before.
+    #[value(name = "d")]
+    Delta,
+    /// `(000.123456)` since the first frame.
+    #[value(name = "z")]
+    Zero,
+    /// `(2026-12-15 14:30:00.123456)`, UTC.
+    #[value(name = "A")]
+    Date,
 }
 
 struct DumpOptions {
     count: Option<u64>,
     idle_timeout: Option<Duration>,
+    timestamps: Stamps,
+    log: Option<LogFile>,
+}
+
+/// `-l FILE`: candump log lines, written as they arrive (a dump that is killed keeps what it
+/// logged); an existing file is replaced only with --force, never when it is an input.
+struct LogFile {
+    path: PathBuf,
+    out: io::BufWriter<std::fs::File>,
+}
+
+impl LogFile {
+    fn create(path: &std::path::Path, force: bool) -> Result<LogFile> {
+        super::output::check(&[], &[path], force)?;
+        let file =
+            std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(LogFile { path: path.to_path_buf(), out: io::BufWriter::new(file) })
+    }
+
+    fn write(&mut self, record: &LogRecord) -> Result<()> {
+        let stamp = record.timestamp.unwrap_or(Timestamp { secs: 0, nanos: 0 });
+        let iface = record.iface.unwrap_or("can");
+        writeln!(self.out, "({}.{:06}) {iface} {}", stamp.secs, stamp.nanos / 1000, record.frame)
+            .and_then(|()| self.out.flush())
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+}
+
+/// Turns receive times into candump's `-t` text, remembering the first and the last.
+struct Stamper {
+    style: Stamps,
+    first: Option<u64>,
+    last: Option<u64>,
+}
+
+impl Stamper {
+    fn text(&mut self, ns: u64) -> String {
+        let since = |from: Option<u64>| {
+            let d = ns.saturating_sub(from.unwrap_or(ns));
+            format!("({:03}.{:06})", d / 1_000_000_000, d % 1_000_000_000 / 1000)
+        };
+        let first = *self.first.get_or_insert(ns);
+        let text = match self.style {
+            Stamps::Absolute => format!("({}.{:06})", ns / 1_000_000_000, ns % 1_000_000_000 / 1000),
+            Stamps::Delta => since(self.last),
+            Stamps::Zero => since(Some(first)),
+            Stamps::Date => {
+                let at = UNIX_EPOCH + Duration::from_nanos(ns);
+                let text = humantime::format_rfc3339_micros(at).to_string();
+                format!("({})", text.trim_end_matches('Z').replace('T', " "))
+            }
+        };
+        self.last = Some(ns);
+        text
+    }
 }
 
 async fn dump(
-    text: &str,
-    filters: &[String],
+    spec: TransportSpec,
+    mut transport: Filtered<AnyTransport>,
     map: Option<&ChannelMap>,
     bus: Option<usize>,
-    options: DumpOptions,
+    mut options: DumpOptions,
 ) -> Result<ExitCode> {
-    let (spec, mut transport) = open(text, filters)?;
     let mut out = io::stdout().lock();
     let mut tally = DecodeTally::default();
+    let mut stamper = Stamper { style: options.timestamps, first: None, last: None };
     let mut seen = 0u64;
     let interrupted = tokio::signal::ctrl_c();
     tokio::pin!(interrupted);
@@ -102,7 +226,12 @@ async fn dump(
             Ok(received) => {
                 seen += 1;
                 let record = log_record(&spec, &received);
-                let input = Input { record: &record, text: None, keys: None };
+                if let Some(log) = options.log.as_mut() {
+                    log.write(&record)?;
+                }
+                let stamp = record.timestamp.map_or(0, |t| t.secs * 1_000_000_000 + u64::from(t.nanos));
+                let head = format!("{} {} {}", stamper.text(stamp), spec.name(), record.frame);
+                let input = Input { record: &record, text: Some(&head), keys: None };
                 decode_record(&mut out, map, bus, input, &mut tally, Style::Lines)?;
                 out.flush()?;
             }
@@ -132,7 +261,7 @@ fn log_record<'a>(spec: &'a TransportSpec, received: &Received) -> LogRecord<'a>
 
 async fn send(text: &str, frames: &[String]) -> Result<ExitCode> {
     let parsed: Vec<_> = frames.iter().map(|f| candump::parse_compact(f)).collect::<Result<_, _>>()?;
-    let (spec, mut transport) = open(text, &[])?;
+    let (spec, mut transport) = open(text, &[], false)?;
     for frame in &parsed {
         transport.send(frame).await.with_context(|| format!("{spec}: sending {frame}"))?;
     }

@@ -170,26 +170,9 @@ enum SimCommand {
 
 #[derive(Debug, Subcommand)]
 enum BusCommand {
-    /// Print every frame as a candump -L line, decoded with a profile when given.
-    Dump {
-        /// socketcan:IFACE, virtual:NAME, or an interface name.
-        transport: String,
-        /// Decode frames through this profile.
-        #[arg(long, value_parser = run::channel_map_path)]
-        profile: Option<PathBuf>,
-        /// With --profile, only look ids up on this logical bus.
-        #[arg(long)]
-        bus: Option<String>,
-        /// Stop after this many frames.
-        #[arg(long, short = 'n')]
-        count: Option<u64>,
-        /// Stop when no frame arrived for this long.
-        #[arg(long)]
-        idle_timeout_ms: Option<u64>,
-        /// Kernel filter ID:MASK in hex, as candump's (repeatable).
-        #[arg(long = "filter")]
-        filters: Vec<String>,
-    },
+    /// Print every frame as a candump -L line, decoded with a profile when given; candump's
+    /// filters, -t, -l, -T, -n and -e.
+    Dump(bus::DumpArgs),
     /// Send frames in cansend syntax (123#DEADBEEF, 1ABCDEF0#00FF, 123##1AABB, 123#R4).
     Send {
         /// socketcan:IFACE, virtual:NAME, or an interface name.

@@ -9,10 +9,12 @@
 //!   bus over UDP multicast, for machines without kernel CAN). A transport is named on the
 //!   command line as `socketcan:vcan0`, `virtual:rig` or `udp` ([`TransportSpec`]) and opened
 //!   as an [`AnyTransport`].
+//! - [`filter`]: candump's receive filters, in user space over any transport.
 //! - [`link`]: a CAN interface's link (bit rate, state, counters) through rtnetlink, for
 //!   `bus up|down|status`.
 
 pub mod error_frame;
+pub mod filter;
 #[cfg(target_os = "linux")]
 pub mod link;
 pub mod pending;
