@@ -81,3 +81,74 @@ fn a_recording_replays_with_the_texts_it_ran_with_after_its_profile_is_edited_or
     assert!(!given.status.success(), "a profile given replaces the kept one: {}", said(&given));
     std::fs::remove_dir_all(here).unwrap();
 }
+
+#[test]
+fn completions_and_the_manual_page_name_every_command() {
+    let here = empty_dir("completions");
+    for shell in ["bash", "zsh", "fish"] {
+        let out = hilbridge_in(&here, &["completions", shell]);
+        assert!(out.status.success(), "{shell}: {}", said(&out));
+        let script = String::from_utf8(out.stdout).unwrap();
+        for command in ["demo", "replay", "monitor", "import-dbc", "completions"] {
+            assert!(script.contains(command), "{shell} completes {command}");
+        }
+    }
+    let bash = hilbridge_in(&here, &["completions", "bash"]);
+    std::fs::write(here.join("hilbridge.bash"), &bash.stdout).unwrap();
+    let syntax = Command::new("bash").arg("-n").arg(here.join("hilbridge.bash")).status().unwrap();
+    assert!(syntax.success(), "the bash script parses");
+    let man = hilbridge_in(&here, &["man"]);
+    let page = String::from_utf8(man.stdout).unwrap();
+    assert!(page.contains(".TH hilbridge 1"), "{page}");
+    for command in ["map", "bus", "demo", "run", "replay", "plot", "monitor"] {
+        assert!(page.contains(&format!("hilbridge\\-{command}")), "the page names {command}");
+    }
+    std::fs::remove_dir_all(here).unwrap();
+}
+
+/// `bus dump` with candump's idioms on the cross-process bus (pinned to `lo`): a filter after
+/// the comma, `-t z`, `-l FILE` in candump's log format, `-n`.
+#[test]
+fn bus_dump_filters_stamps_from_zero_and_logs_as_candump_does() {
+    let here = empty_dir("dump");
+    let port = 45_000 + (std::process::id() % 1000) as u16;
+    let bus = format!("udp:239.74.163.2:{port}");
+    let mut dump = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(["bus", "dump", &format!("{bus},123:7FF,7FE:7FF"), "-t", "z", "-l", "dump.log", "-T", "1500"])
+        .current_dir(&here)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(dump.stdout.take().unwrap()));
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        while let Some(Ok(line)) = lines.next() {
+            let _ = tx.send(line);
+        }
+    });
+    let first = (0..100).find_map(|_| {
+        hilbridge_in(&here, &["bus", "send", &bus, "7FE#01"]);
+        rx.recv_timeout(std::time::Duration::from_millis(100)).ok()
+    });
+    let first = first.expect("bus dump heard the marker");
+    assert_eq!(first, format!("(000.000000) udp{port} 7FE#01"));
+    let send = hilbridge_in(&here, &["bus", "send", &bus, "124#02", "123#03", "00000123#04"]);
+    assert!(send.status.success(), "{}", said(&send));
+    assert!(dump.wait().unwrap().success(), "ends 1.5 s after the last frame");
+    let rest: Vec<String> = rx.try_iter().filter(|l| !l.ends_with("7FE#01")).collect();
+    let frames: Vec<&str> = rest.iter().map(|l| l.split_whitespace().nth(2).unwrap()).collect();
+    assert_eq!(frames, ["123#03", "00000123#04"], "124 filtered out");
+    assert!(rest.iter().all(|l| l.starts_with("(000.")), "{rest:?}");
+    let log = std::fs::read_to_string(here.join("dump.log")).unwrap();
+    let logged: Vec<String> = log
+        .lines()
+        .map(|line| hilbridge::candump::parse_line(line).unwrap().unwrap())
+        .inspect(|parsed| assert!(parsed.timestamp.unwrap().secs > 1_700_000_000, "absolute"))
+        .map(|parsed| parsed.frame.to_string())
+        .filter(|frame| frame != "7FE#01")
+        .collect();
+    assert_eq!(logged, ["123#03", "00000123#04"]);
+    let again = hilbridge_in(&here, &["bus", "dump", &bus, "-l", "dump.log", "-n", "1"]);
+    assert_eq!(again.status.code(), Some(2), "an existing log is kept: {}", said(&again));
+    std::fs::remove_dir_all(here).unwrap();
+}

@@ -1178,3 +1178,115 @@ mod sja1000 {
         both_up();
     }
 }
+
+/// candump's filter syntax: each filter string through `candump -L IFACE,FILTER` and through
+/// `hilbridge bus dump IFACE,FILTER`, the same frames sent, the same frames shown.
+mod candump_filters {
+    use super::*;
+
+    /// A line reader started on a command, with the marker sync of [`Candump`].
+    struct Reader {
+        child: Child,
+        lines: mpsc::Receiver<String>,
+    }
+
+    impl Reader {
+        fn start(program: &str, args: &[&str]) -> Reader {
+            let mut child = Command::new(program).args(args).stdout(Stdio::piped()).spawn().unwrap();
+            let stdout = child.stdout.take().unwrap();
+            let (tx, lines) = mpsc::channel();
+            thread::spawn(move || {
+                for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                    let _ = tx.send(line);
+                }
+            });
+            Reader { child, lines }
+        }
+
+        /// The frame of the next line (its third field, as both print it), within 200 ms.
+        fn next(&self) -> Option<String> {
+            let line = self.lines.recv_timeout(Duration::from_millis(200)).ok()?;
+            line.split_whitespace().nth(2).map(str::to_owned)
+        }
+
+        fn until_marker(&self) -> Vec<String> {
+            let deadline = Instant::now() + Duration::from_secs(20);
+            let mut frames = Vec::new();
+            while Instant::now() < deadline {
+                match self.next() {
+                    Some(frame) if frame == MARKER => return frames,
+                    Some(frame) => frames.push(frame),
+                    None => {}
+                }
+            }
+            panic!("no marker; so far {frames:?}");
+        }
+    }
+
+    impl Drop for Reader {
+        fn drop(&mut self) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+
+    /// Sends markers until both readers show one, then drains them.
+    fn sync(readers: &[&Reader]) {
+        let deadline = Instant::now() + Duration::from_secs(20);
+        let mut seen = vec![false; readers.len()];
+        while !seen.iter().all(|s| *s) {
+            assert!(Instant::now() < deadline, "the readers never both showed the marker");
+            run("cansend", &["vcan0", MARKER]);
+            for (reader, seen) in readers.iter().zip(&mut seen) {
+                while let Some(frame) = reader.next() {
+                    *seen |= frame == MARKER;
+                }
+            }
+        }
+    }
+
+    /// Every filter accepts the marker, a standard data frame 0x7FE, so both readers can be
+    /// synchronised on it.
+    const FILTERS: &[&str] = &[
+        "123:7FF,7FE:7FF",
+        "123~7FF",
+        "100:700,7FE:7FF",
+        "400:400,7F0~7FF,j",
+        "00000123:9FFFFFFF,7FE:7FF",
+        "123:C00007FF,7FE:7FF",
+        "#FFFFFFFF",
+        "#40",
+        "7FE:7FF,#4",
+    ];
+
+    const FRAMES: &[&str] = &[
+        "123#11",
+        "124#22",
+        "456#33",
+        "7F0#44",
+        "00000123#55",
+        "10000456#66",
+        "123#R",
+        "20000004#0002000000000000",
+        "20000040#0000000000000000",
+    ];
+
+    #[test]
+    fn every_filter_shows_what_candump_shows() {
+        let mut shown_somewhere = 0;
+        for filter in FILTERS.iter().chain(std::iter::once(&"")) {
+            let target = if filter.is_empty() { "vcan0".to_owned() } else { format!("vcan0,{filter}") };
+            let candump = Reader::start("candump", &["-L", &target]);
+            let ours = Reader::start(env!("CARGO_BIN_EXE_hilbridge"), &["bus", "dump", &target]);
+            sync(&[&candump, &ours]);
+            for frame in FRAMES {
+                run("cansend", &["vcan0", frame]);
+            }
+            run("cansend", &["vcan0", MARKER]);
+            let (theirs, mine) = (candump.until_marker(), ours.until_marker());
+            assert_eq!(mine, theirs, "filter '{filter}'");
+            shown_somewhere += theirs.len();
+        }
+        assert!(shown_somewhere > 20, "the filters let frames through: {shown_somewhere}");
+    }
+}

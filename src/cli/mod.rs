@@ -100,6 +100,15 @@ enum Command {
     Replay(replay::ReplayOptions),
     /// A strip chart of chosen channels from a recording, a sim CSV or a decoded candump log.
     Plot(plot::PlotOptions),
+    /// Print a shell completion script: `hilbridge completions bash >
+    /// ~/.local/share/bash-completion/completions/hilbridge` (zsh: into a directory of
+    /// $fpath as `_hilbridge`; fish: ~/.config/fish/completions/hilbridge.fish).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff): `hilbridge man > hilbridge.1; man ./hilbridge.1`.
+    Man,
     /// Watch live buses in the terminal: every channel decoded, periods, stale flags, errors.
     Monitor {
         /// The channel map.
@@ -325,6 +334,8 @@ pub fn run() -> ExitCode {
         Command::Run(options) => run::run(options),
         Command::Replay(options) => replay::run(options),
         Command::Plot(options) => plot::run(options),
+        Command::Completions { shell } => completions(shell),
+        Command::Man => manual(),
         Command::Monitor { profile, buses, duration_s, dis } => {
             monitor::run(&profile, &buses, duration_s, dis)
         }
@@ -337,6 +348,21 @@ pub fn run() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// Writes the completion script for `shell` to stdout.
+fn completions(shell: clap_complete::Shell) -> anyhow::Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
+    clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "hilbridge", &mut out);
+    std::io::Write::flush(&mut out)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the manual page (roff) to stdout: every subcommand with what it does.
+fn manual() -> anyhow::Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
+    clap_mangen::Man::new(<Cli as clap::CommandFactory>::command()).render(&mut out)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 /// True when the reader of our output went away (`hilbridge ... | head`): not an error.
