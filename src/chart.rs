@@ -34,6 +34,39 @@ pub fn chart_size(strips: usize) -> (u32, u32) {
     (WIDTH, 40 + STRIP_HEIGHT * strips as u32)
 }
 
+/// How a chart file is written, by its name's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// `.svg`, or a name without an extension.
+    Svg,
+    /// `.png`.
+    Png,
+}
+
+impl Format {
+    /// The format a chart file's name asks for; `None` for an extension that is neither.
+    pub fn of(path: &std::path::Path) -> Option<Format> {
+        match path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).as_deref() {
+            None | Some("svg") => Some(Format::Svg),
+            Some("png") => Some(Format::Png),
+            Some(_) => None,
+        }
+    }
+}
+
+/// The strip chart in `format`'s bytes.
+pub fn strip_chart(
+    format: Format,
+    title: &str,
+    time_s: &[f64],
+    channels: &[Channel<'_>],
+) -> Result<Vec<u8>, ChartError> {
+    match format {
+        Format::Svg => strip_chart_svg(title, time_s, channels).map(String::into_bytes),
+        Format::Png => strip_chart_png(title, time_s, channels),
+    }
+}
+
 /// An SVG strip chart of `channels` against `time_s`, titled `title`.
 pub fn strip_chart_svg(title: &str, time_s: &[f64], channels: &[Channel<'_>]) -> Result<String, ChartError> {
     check(time_s, channels)?;

@@ -181,10 +181,15 @@ fn typos_are_errors_with_hints() {
         stderr(&out),
         "error: no role or signal 'helm.rudr' in hw-profiles/utnrs-cab.toml (hint: closest: helm.rudder, helm.stern_angle, helm.bow_angle)\n"
     );
-    let out = hilbridge(&["map", "decode", "--bus", "cabb", UTNRS, "110#00"], None);
+    let out = hilbridge(&["map", "decode", "--only-bus", "cabb", UTNRS, "110#00"], None);
     assert_eq!(
         stderr(&out),
         "error: no bus 'cabb' in hw-profiles/utnrs-cab.toml (hint: known buses: cab, panel, motion)\n"
+    );
+    let old = hilbridge(&["map", "decode", "--bus", "cabb", UTNRS, "110#00"], None);
+    assert_eq!(
+        stderr(&old),
+        "warning: map decode --bus is deprecated, use --only-bus (--bus means NAME=TRANSPORT in run, demo and monitor)\nerror: no bus 'cabb' in hw-profiles/utnrs-cab.toml (hint: known buses: cab, panel, motion)\n"
     );
 }
 
@@ -206,10 +211,8 @@ fn motion_response_shows_the_onset_cue_and_the_sustained_tilt() {
     let dir = std::env::temp_dir().join(format!("hilbridge-motion-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let svg = dir.join("response.svg");
-    let out = hilbridge(
-        &["motion", "response", UTNRS, "--step", "surge=1.0", "--svg", svg.to_str().unwrap()],
-        None,
-    );
+    let out =
+        hilbridge(&["motion", "response", UTNRS, "--step", "surge=1.0", "-o", svg.to_str().unwrap()], None);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     assert!(text.starts_with("washout response to a step of surge = 1 m/s² (30 s at 100 Hz):"), "{text}");
@@ -251,7 +254,7 @@ fn import_dbc_writes_a_profile_that_checks_and_export_dbc_writes_the_dbc_back() 
             "map",
             "import-dbc",
             "vcan-tests/fixtures/dbc/quirks.dbc.in",
-            "--bus",
+            "--assign-bus",
             "daq",
             "-o",
             profile.to_str().unwrap(),
@@ -599,12 +602,28 @@ fn sim_run_s_toml_o_s_toml_and_o_a_csv_svg_a_csv_are_refused_and_nothing_is_writ
     )
     .unwrap();
     let s = scenario.to_str().unwrap();
-    refused_keeping(&["sim", "run", s, "-o", s], &scenario, "is this command's input");
+    refused_keeping(
+        &["sim", "run", s, "-o", s],
+        &scenario,
+        "sim run writes a .csv table and a .svg or .png chart",
+    );
+    let as_csv = dir.join("same.csv");
+    std::fs::copy(&scenario, &as_csv).unwrap();
+    let c = as_csv.to_str().unwrap();
+    refused_keeping(&["sim", "run", c, "-o", c], &as_csv, "is this command's input");
     let csv = dir.join("a.csv");
     let c = csv.to_str().unwrap();
     let out = hilbridge(&["sim", "run", s, "-o", c, "--svg", c], None);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("are one file given as two outputs"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("warning: sim run --svg and --chart are deprecated"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("are both the same kind of output"), "{}", stderr(&out));
+    assert!(!csv.exists());
+    let out = hilbridge(&["sim", "run", s, "-o", c, "-o", "a.txt"], None);
+    assert!(
+        stderr(&out).contains("writes a .csv table and a .svg or .png chart, by extension"),
+        "{}",
+        stderr(&out)
+    );
     assert!(!csv.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -830,4 +849,48 @@ fn plot_by_message_signal_labels_the_signals_own_unit_not_the_roles() {
         assert!(svg.contains(label), "{channel}: no '{label}' in the chart");
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `plot --list` and glob channel patterns, as `cantools plot` takes them.
+#[test]
+fn plot_lists_channels_and_takes_glob_patterns() {
+    let recording = "vcan-tests/fixtures/recordings/utnrs-demo-v1";
+    let list = hilbridge(&["plot", recording, "--list"], None);
+    let names = stdout(&list);
+    assert!(names.lines().any(|l| l == "analog.helm.rudder"), "{names}");
+    let dir = scratch_with("plot-glob", &[]);
+    let chart = dir.join("helm.svg");
+    let out = hilbridge(
+        &["plot", recording, "--channels", "analog.helm.*,tick", "-o", chart.to_str().unwrap()],
+        None,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).contains("4 channels"), "three helm analogs and the tick: {}", stdout(&out));
+    let log = dir.join("cab.log");
+    std::fs::write(&log, "(1.000000) cab 110#0000000000000000\n(1.010000) cab 110#FF0F000000000000\n")
+        .unwrap();
+    let listed =
+        stdout(&hilbridge(&["plot", log.to_str().unwrap(), "--profile", "utnrs-cab", "--list"], None));
+    assert!(listed.lines().any(|l| l == "daq_analog_a.rudder"), "{listed}");
+    let out = hilbridge(
+        &[
+            "plot",
+            log.to_str().unwrap(),
+            "--profile",
+            "utnrs-cab",
+            "--channels",
+            "daq_*.rudder",
+            "-o",
+            chart.to_str().unwrap(),
+            "--force",
+        ],
+        None,
+    );
+    assert!(stdout(&out).contains("1 channels, 2 samples"), "{}{}", stdout(&out), stderr(&out));
+    let none = hilbridge(
+        &["plot", recording, "--channels", "nosuch.*", "-o", chart.to_str().unwrap(), "--force"],
+        None,
+    );
+    assert!(stderr(&none).contains("matches no channel (hint: plot --list shows them)"), "{}", stderr(&none));
+    std::fs::remove_dir_all(dir).unwrap();
 }

@@ -103,14 +103,14 @@ fn a_steady_body_force_gives_the_analytic_terminal_heave_velocity() {
     assert!((w + terminal).abs() < 1e-9, "heave {w} m/s, analytic -{terminal}");
 }
 
-/// `hilbridge sim run hw-profiles/scenarios/NAME.toml -o CSV --svg SVG` as a user runs it:
+/// `hilbridge sim run hw-profiles/scenarios/NAME.toml -o CSV -o SVG` as a user runs it:
 /// its summary line, the CSV and the chart.
 pub(crate) fn sim_run(name: &str) -> (String, String, String) {
     let (summary, csv, chart) = sim_run_into(name, "svg");
     (summary, csv, String::from_utf8(chart).unwrap())
 }
 
-/// The same with `--chart run.png`: the summary, the CSV and the PNG's bytes.
+/// The same with `-o run.png`: the summary, the CSV and the PNG's bytes.
 pub(crate) fn sim_run_png(name: &str) -> (String, String, Vec<u8>) {
     sim_run_into(name, "png")
 }
@@ -123,7 +123,7 @@ fn sim_run_into(name: &str, chart_kind: &str) -> (String, String, Vec<u8>) {
     let out = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
         .args(["sim", "run", &format!("hw-profiles/scenarios/{name}.toml"), "-o"])
         .arg(&csv)
-        .arg(if chart_kind == "svg" { "--svg" } else { "--chart" })
+        .arg("-o")
         .arg(&chart)
         .current_dir(repo_path(""))
         .output()

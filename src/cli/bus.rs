@@ -115,13 +115,12 @@ pub(super) struct DumpArgs {
 impl DumpArgs {
     /// --only-bus, or the deprecated --bus with a warning.
     fn only_bus(&self) -> Option<String> {
-        if let Some(name) = &self.deprecated_bus {
-            eprintln!(
-                "warning: bus dump --bus is now --only-bus (--bus means NAME=TRANSPORT in run, demo and monitor)"
-            );
-            return Some(name.clone());
-        }
-        self.only_bus.clone()
+        super::renamed(
+            self.only_bus.clone(),
+            self.deprecated_bus.clone().map(Some),
+            "bus dump --bus",
+            "--only-bus",
+        )
     }
 }
 

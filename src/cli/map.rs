@@ -43,7 +43,8 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         MapCommand::Check { profiles } => check(&profiles),
-        MapCommand::Decode { profile, frames, bus, single_line, json } => {
+        MapCommand::Decode { profile, frames, only_bus, deprecated_bus, single_line, json } => {
+            let bus = super::renamed(only_bus, deprecated_bus.map(Some), "map decode --bus", "--only-bus");
             let style = match (single_line, json) {
                 (_, true) => Style::Json,
                 (true, _) => Style::SingleLine,
@@ -52,7 +53,8 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             decode(&load(&profile)?, &frames, bus.as_deref(), style)
         }
         MapCommand::Encode { profile, assignments } => encode(&load(&profile)?, &assignments),
-        MapCommand::ImportDbc { dbc, bus, messages, bridge_node, output, force } => {
+        MapCommand::ImportDbc { dbc, assign_bus, deprecated_bus, messages, bridge_node, output, force } => {
+            let bus = super::renamed(assign_bus, deprecated_bus, "map import-dbc --bus", "--assign-bus");
             let output = Output { path: output.as_deref(), force };
             import_dbc(&dbc, &bus, &messages, bridge_node.as_deref(), output)
         }

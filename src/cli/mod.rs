@@ -149,9 +149,12 @@ enum MotionCommand {
         /// How long to run, s.
         #[arg(long, default_value_t = 30.0, value_parser = seconds)]
         duration_s: f64,
-        /// Plot input and the six axes here as SVG.
-        #[arg(long)]
-        svg: Option<PathBuf>,
+        /// Plot input and the six axes here: .svg or .png by extension.
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
+        /// The old chart flag (deprecated: -o chart.svg).
+        #[arg(long = "svg", hide = true)]
+        deprecated_svg: Option<PathBuf>,
         /// Replace the chart file if it exists.
         #[arg(long)]
         force: bool,
@@ -165,12 +168,13 @@ enum SimCommand {
         /// The scenario (hw-profiles/scenarios/*.toml).
         #[arg(value_parser = run::scenario_path)]
         scenario: PathBuf,
-        /// Write every output row here as CSV.
+        /// Write here, by extension: every output row as .csv, the strip chart as .svg or .png
+        /// (repeat: -o dive.csv -o dive.svg).
         #[arg(short = 'o', long = "output")]
-        csv: Option<PathBuf>,
-        /// Draw the strip chart here: SVG, or PNG when the file ends in .png.
-        #[arg(long, visible_alias = "chart")]
-        svg: Option<PathBuf>,
+        outputs: Vec<PathBuf>,
+        /// The old chart flags (deprecated: -o chart.svg).
+        #[arg(long = "svg", alias = "chart", hide = true)]
+        deprecated_chart: Option<PathBuf>,
         /// Replace the output files if they exist.
         #[arg(long)]
         force: bool,
@@ -260,7 +264,10 @@ enum MapCommand {
         frames: Vec<String>,
         /// Only look ids up on this logical bus.
         #[arg(long)]
-        bus: Option<String>,
+        only_bus: Option<String>,
+        /// The old name of --only-bus (deprecated: --bus means NAME=TRANSPORT elsewhere).
+        #[arg(long = "bus", hide = true)]
+        deprecated_bus: Option<String>,
         /// One line per frame: `message(signal: value unit, ...)`, as cantools' --single-line.
         #[arg(long, conflicts_with = "json")]
         single_line: bool,
@@ -286,7 +293,10 @@ enum MapCommand {
         dbc: PathBuf,
         /// The logical bus the messages travel on.
         #[arg(long, default_value = "cab")]
-        bus: String,
+        assign_bus: String,
+        /// The old name of --assign-bus (deprecated: --bus means NAME=TRANSPORT elsewhere).
+        #[arg(long = "bus", hide = true)]
+        deprecated_bus: Option<String>,
         /// Only these messages (comma-separated names).
         #[arg(long, value_delimiter = ',')]
         messages: Vec<String>,
@@ -320,12 +330,23 @@ pub fn run() -> ExitCode {
     let outcome = match cli.command {
         Command::Map(command) => map::run(command),
         Command::Bus(command) => bus::run(command),
-        Command::Sim(SimCommand::Run { scenario, csv, svg, force }) => {
-            sim::run(&scenario, sim::Files { csv: csv.as_deref(), svg: svg.as_deref(), force })
+        Command::Sim(SimCommand::Run { scenario, outputs, deprecated_chart, force }) => {
+            sim::sort_outputs(&outputs, deprecated_chart.as_ref()).and_then(|(csv, svg)| {
+                sim::run(&scenario, sim::Files { csv: csv.as_deref(), svg: svg.as_deref(), force })
+            })
         }
         Command::Motion(MotionCommand::Check { profile }) => motion::check(&profile),
-        Command::Motion(MotionCommand::Response { profile, step, pulse_s, duration_s, svg, force }) => {
-            motion::response(&profile, &step, pulse_s, duration_s, svg.as_deref(), force)
+        Command::Motion(MotionCommand::Response {
+            profile,
+            step,
+            pulse_s,
+            duration_s,
+            output,
+            deprecated_svg,
+            force,
+        }) => {
+            let chart = renamed(output, deprecated_svg.map(Some), "motion response --svg", "-o");
+            motion::response(&profile, &step, pulse_s, duration_s, chart.as_deref(), force)
         }
         Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, buses, station, dis } => {
             let session = demo::Session { duration_s, rate_hz, monitor, record, station, dis, buses };
@@ -370,6 +391,19 @@ fn is_broken_pipe(error: &anyhow::Error) -> bool {
     error.chain().any(|cause| {
         cause.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
+}
+
+/// A flag's value under its new name, or under its deprecated old one with a warning.
+fn renamed<T>(new: T, old: Option<T>, old_flag: &str, new_flag: &str) -> T {
+    match old {
+        Some(value) => {
+            eprintln!(
+                "warning: {old_flag} is deprecated, use {new_flag} (--bus means NAME=TRANSPORT in run, demo and monitor)"
+            );
+            value
+        }
+        None => new,
+    }
 }
 
 /// The longest `--duration-s` taken, s (a year).

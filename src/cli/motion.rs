@@ -194,8 +194,13 @@ pub(super) fn response(
             samples: s,
         }));
         let title = format!("washout: {what} of {name} = {}", number(value));
-        let drawn = chart::strip_chart_svg(&title, &time, &channels)?;
-        super::output::write_file(svg, drawn.as_bytes())?;
+        let format = chart::Format::of(svg).with_context(|| {
+            format!(
+                "{}: charts are written as SVG or PNG (hint: -o response.svg or -o response.png)",
+                svg.display()
+            )
+        })?;
+        super::output::write_file(svg, &chart::strip_chart(format, &title, &time, &channels)?)?;
     }
     Ok(ExitCode::SUCCESS)
 }

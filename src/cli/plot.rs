@@ -18,9 +18,14 @@ pub(super) struct PlotOptions {
     /// A recording directory, a `sim run` CSV, or a candump log (with --profile).
     pub source: PathBuf,
     /// The channels, comma-separated: column names (directory, CSV) or roles, quantities and
-    /// message.signal names (log).
-    #[arg(long, value_delimiter = ',', required = true)]
+    /// message.signal names (log); `*`, `?` and `[...]` match several, as in
+    /// `'analog.helm.*'` or `'daq_*.rudder'`.
+    #[arg(long, value_delimiter = ',', required_unless_present = "list")]
     pub channels: Vec<String>,
+    /// List the channels the source has (and --profile gives a log), one per line, and draw
+    /// nothing.
+    #[arg(long)]
+    pub list: bool,
     /// The profile that decodes a candump log.
     #[arg(long, value_parser = super::run::channel_map_path)]
     pub profile: Option<PathBuf>,
@@ -40,45 +45,89 @@ struct Series {
 }
 
 pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
+    let map = options.profile.as_deref().map(super::map::load).transpose()?;
+    let available = available_channels(&options.source, map.as_ref())?;
+    if options.list {
+        for name in &available {
+            out!("{name}")?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let names = expand(&options.channels, &available)?;
     let recording = ["cycles.bin", "bus.log", "commands.log"].map(|f| options.source.join(f));
     let mut inputs: Vec<&Path> = vec![&options.source];
     inputs.extend(recording.iter().map(PathBuf::as_path));
     inputs.extend(options.profile.as_deref());
     super::output::check(&inputs, &[&options.output], options.force)?;
-    let png = match options.output.extension().and_then(|e| e.to_str()) {
-        Some("png") => true,
-        Some("svg") | None => false,
-        Some(other) => bail!(
-            "{}: charts are written as SVG or PNG, not '{other}' (hint: -o chart.svg or -o chart.png)",
+    let Some(format) = chart::Format::of(&options.output) else {
+        bail!(
+            "{}: charts are written as SVG or PNG (hint: -o chart.svg or -o chart.png)",
             options.output.display()
-        ),
+        )
     };
     let series = if options.source.join("cycles.bin").is_file() {
-        from_recording(&options.source, &options.channels)?
+        from_recording(&options.source, &names)?
     } else if options.source.extension().is_some_and(|e| e == "csv") {
-        from_csv(&options.source, &options.channels)?
+        from_csv(&options.source, &names)?
     } else {
-        let profile = options.profile.as_ref().with_context(|| {
-            format!("{} is a candump log: it needs --profile to decode it (hint: --profile hw-profiles/utnrs-cab.toml)", options.source.display())
-        })?;
-        from_log(&options.source, &super::map::load(profile)?, &options.channels)?
+        from_log(&options.source, map.as_ref().expect("a log's channels need the map"), &names)?
     };
-    let channels: Vec<Channel> = options
-        .channels
+    let channels: Vec<Channel> = names
         .iter()
         .zip(&series.values)
         .zip(&series.units)
         .map(|((name, samples), unit)| Channel { name, unit, samples })
         .collect();
     let title = options.source.display().to_string();
-    let bytes = if png {
-        chart::strip_chart_png(&title, &series.time_s, &channels)?
-    } else {
-        chart::strip_chart_svg(&title, &series.time_s, &channels)?.into_bytes()
-    };
+    let bytes = chart::strip_chart(format, &title, &series.time_s, &channels)?;
     super::output::write_file(&options.output, &bytes)?;
     out!("{}: {} channels, {} samples", options.output.display(), channels.len(), series.time_s.len())?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Every channel name a source offers, in its order: a recording's columns, a CSV's header,
+/// or for a candump log each signal's `message.signal` and the role it feeds.
+fn available_channels(source: &Path, map: Option<&ChannelMap>) -> Result<Vec<String>> {
+    if source.join("cycles.bin").is_file() {
+        let recorded = record::read_recording(source).map_err(anyhow::Error::msg)?;
+        return Ok(recorded.header.layout.columns);
+    }
+    if source.extension().is_some_and(|e| e == "csv") {
+        let text =
+            std::fs::read_to_string(source).with_context(|| format!("cannot read {}", source.display()))?;
+        return Ok(text.lines().next().unwrap_or_default().split(',').map(str::to_owned).collect());
+    }
+    let map = map.with_context(|| {
+        format!(
+            "{} is a candump log: it needs --profile to decode it (hint: --profile utnrs-cab)",
+            source.display()
+        )
+    })?;
+    let mut names = Vec::new();
+    for signal in &map.signals {
+        names.push(format!("{}.{}", map.messages[signal.message].name, signal.name));
+        names.extend(signal.channel.map(|c| map.role_of(c).spec().name.to_owned()));
+    }
+    Ok(names)
+}
+
+/// The channels asked for, each glob pattern replaced by every available name it matches.
+fn expand(patterns: &[String], available: &[String]) -> Result<Vec<String>> {
+    let mut names = Vec::new();
+    for pattern in patterns {
+        if !pattern.contains(['*', '?', '[']) {
+            names.push(pattern.clone());
+            continue;
+        }
+        let glob = glob::Pattern::new(pattern)
+            .with_context(|| format!("--channels '{pattern}' is not a pattern"))?;
+        let matched: Vec<&String> = available.iter().filter(|name| glob.matches(name)).collect();
+        if matched.is_empty() {
+            bail!("--channels '{pattern}' matches no channel (hint: plot --list shows them)");
+        }
+        names.extend(matched.into_iter().filter(|m| !names.contains(m)).cloned().collect::<Vec<_>>());
+    }
+    Ok(names)
 }
 
 fn unknown(name: &str, known: &[String]) -> anyhow::Error {

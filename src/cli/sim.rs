@@ -3,7 +3,7 @@
 //! `[scenario]` file runs the UTNRS submersible, an `[rov_scenario]` file the SUB 300.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -26,11 +26,46 @@ const DEFAULT_CHART: [&str; 8] = [
     "rudder_angle_deg",
 ];
 
-/// Where `sim run` writes: `-o` CSV, `--svg` chart, `--force`.
+/// Where `sim run` writes: a CSV and a chart, `--force`.
 pub(super) struct Files<'a> {
     pub csv: Option<&'a Path>,
     pub svg: Option<&'a Path>,
     pub force: bool,
+}
+
+/// Sorts `-o` files by extension: `.csv` is the table, `.svg` or `.png` the chart (`chart`,
+/// the deprecated `--svg`/`--chart`, adds one with a warning); one of each at most.
+pub(super) fn sort_outputs(
+    outputs: &[PathBuf],
+    chart: Option<&PathBuf>,
+) -> Result<(Option<PathBuf>, Option<PathBuf>)> {
+    let (mut csv, mut svg) = (None, None);
+    if let Some(chart) = chart {
+        eprintln!(
+            "warning: sim run --svg and --chart are deprecated, use -o {} (the chart's format by its extension)",
+            chart.display()
+        );
+    }
+    for path in outputs.iter().chain(chart) {
+        let slot = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
+            &mut csv
+        } else if path.extension().is_some() && chart::Format::of(path).is_some() {
+            &mut svg
+        } else {
+            anyhow::bail!(
+                "-o {}: sim run writes a .csv table and a .svg or .png chart, by extension (hint: -o dive.csv -o dive.svg)",
+                path.display()
+            );
+        };
+        if let Some(before) = slot.replace(path.clone()) {
+            anyhow::bail!(
+                "-o {} and -o {} are both the same kind of output (hint: one .csv and one .svg or .png)",
+                Path::new(&before).display(),
+                path.display()
+            );
+        }
+    }
+    Ok((csv, svg))
 }
 
 pub(super) fn run(path: &Path, files: Files) -> Result<ExitCode> {
@@ -176,12 +211,8 @@ impl Output<'_> {
             .zip(&series)
             .map(|(&c, samples)| Channel { name: self.columns[c].0, unit: self.columns[c].1, samples })
             .collect();
-        let bytes = if path.extension().is_some_and(|e| e == "png") {
-            chart::strip_chart_png(&self.title, &time, &channels)?
-        } else {
-            chart::strip_chart_svg(&self.title, &time, &channels)?.into_bytes()
-        };
-        super::output::write_file(path, &bytes)
+        let format = chart::Format::of(path).expect("sorted by extension on the command line");
+        super::output::write_file(path, &chart::strip_chart(format, &self.title, &time, &channels)?)
     }
 }
 
