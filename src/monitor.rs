@@ -45,17 +45,58 @@ pub struct Monitor {
     pub paused: bool,
     /// The DIS exercise's other entities, when the monitor listens to one.
     exercise: Option<Vec<ContactView>>,
+    /// The latest log lines of the program the monitor runs in, shown in a pane of their own
+    /// (so they are never written under the screen).
+    log: Vec<String>,
 }
 
 /// Entity rows the exercise panel shows at most.
 const EXERCISE_ROWS: usize = 8;
+
+/// The signal that carries `status.mode`, if the map sends it.
+fn mode_signal(map: &ChannelMap) -> Option<usize> {
+    map.signals.iter().position(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == "status.mode"))
+}
+
+/// A mode number's name: the status signal's value table's (the SUB 300 console calls the
+/// modes run, hold...), else the runtime's own (normal, sink/freeze, zero).
+pub fn mode_name(map: &ChannelMap, value: f64) -> &str {
+    let named = mode_signal(map).and_then(|s| map.signals[s].values.iter().find(|(v, _)| *v as f64 == value));
+    if let Some((_, name)) = named {
+        return name;
+    }
+    match value as u8 {
+        0 => "normal",
+        1 => "sink/freeze",
+        2 => "zero",
+        _ => "?",
+    }
+}
+
+/// Log lines the log pane shows at most.
+pub const LOG_ROWS: usize = 5;
 
 impl Monitor {
     /// A monitor of `map`'s messages, nothing seen yet.
     pub fn new(map: ChannelMap) -> Monitor {
         let watches = vec![Watch::default(); map.messages.len()];
         let health = vec![Health::default(); map.buses.len()];
-        Monitor { map, watches, health, unknown: 0, filter: String::new(), paused: false, exercise: None }
+        Monitor {
+            map,
+            watches,
+            health,
+            unknown: 0,
+            filter: String::new(),
+            paused: false,
+            exercise: None,
+            log: Vec::new(),
+        }
+    }
+
+    /// The log lines to show, oldest first (the last [`LOG_ROWS`] are shown).
+    pub fn set_log(&mut self, lines: Vec<String>) {
+        let skip = lines.len().saturating_sub(LOG_ROWS);
+        self.log = lines.into_iter().skip(skip).collect();
     }
 
     /// The DIS exercise's other entities as they stand (shown in a panel of their own).
@@ -111,34 +152,22 @@ impl Monitor {
     /// signal's value table (the SUB 300 console calls the modes run, hold...), else the
     /// runtime's own.
     fn mode(&self) -> Option<&str> {
-        let (message, signal) = self.map.signals.iter().enumerate().find_map(|(index, s)| {
-            s.channel
-                .filter(|&c| self.map.role_of(c).spec().name == "status.mode")
-                .map(|_| (s.message, index))
-        })?;
-        let frame = self.watches[message].last?;
-        let value = self.map.signals[signal].codec.decode(frame.padded());
-        let named = self.map.signals[signal].values.iter().find(|(v, _)| *v as f64 == value);
-        if let Some((_, name)) = named {
-            return Some(name);
-        }
-        Some(match value as u8 {
-            0 => "normal",
-            1 => "sink/freeze",
-            2 => "zero",
-            _ => "?",
-        })
+        let signal = mode_signal(&self.map)?;
+        let frame = self.watches[self.map.signals[signal].message].last?;
+        Some(mode_name(&self.map, self.map.signals[signal].codec.decode(frame.padded())))
     }
 
     /// Draws the whole screen as of `now_s`.
     pub fn draw(&self, screen: &mut Screen, now_s: f64) {
         let exercise_height =
             self.exercise.as_ref().map_or(0, |c| 2 + c.len().clamp(1, EXERCISE_ROWS) as u16);
-        let [top, table, exercise, bottom] = Layout::vertical([
+        let log_height = if self.log.is_empty() { 0 } else { 1 + self.log.len() as u16 };
+        let [top, table, exercise, bottom, log] = Layout::vertical([
             Constraint::Length(1),
             Constraint::Min(3),
             Constraint::Length(exercise_height),
             Constraint::Length(1 + self.health.len() as u16),
+            Constraint::Length(log_height),
         ])
         .areas(screen.area());
         screen.render_widget(Paragraph::new(self.title_line()), top);
@@ -159,6 +188,11 @@ impl Monitor {
             screen.render_widget(Paragraph::new(exercise_lines(contacts)), exercise);
         }
         screen.render_widget(Paragraph::new(self.error_lines()), bottom);
+        if !self.log.is_empty() {
+            let lines: Vec<Line> = self.log.iter().map(|l| Line::raw(l.clone())).collect();
+            let pane = Block::default().borders(Borders::TOP).title("log");
+            screen.render_widget(Paragraph::new(lines).block(pane), log);
+        }
     }
 
     fn title_line(&self) -> Line<'static> {

@@ -131,3 +131,104 @@ fn the_monitor_lists_the_dis_exercise_nearest_first() {
     monitor.set_exercise(Vec::new());
     assert!(line_with(&screen(&monitor, 1.0), "no other entity heard").trim_start().starts_with("no other"));
 }
+
+/// `hilbridge` run as a user runs it, stdin closed and stdout a pipe.
+fn piped(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(args)
+        .current_dir(repo_path(""))
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn without_a_terminal_the_timed_monitor_prints_its_screen_and_without_a_duration_says_why() {
+    let timed =
+        piped(&["monitor", "--profile", "utnrs-cab", "--bus", "cab=virtual:alone", "--duration-s", "0.5"]);
+    let text = String::from_utf8_lossy(&timed.stdout);
+    assert!(timed.status.success(), "{}", String::from_utf8_lossy(&timed.stderr));
+    assert!(text.starts_with("hilbridge monitor: the last screen, at "), "{text}");
+    assert!(text.contains("hilbridge monitor: utnrs-cab  mode: no status frame"), "not paused: {text}");
+    assert!(!text.contains("PAUSED"), "stdin at EOF does not pause it: {text}");
+    let untimed = piped(&["monitor", "--profile", "utnrs-cab", "--bus", "cab=virtual:alone"]);
+    assert_eq!(untimed.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&untimed.stderr)
+            .contains("without a terminal the monitor needs --duration-s"),
+        "{}",
+        String::from_utf8_lossy(&untimed.stderr)
+    );
+}
+
+/// A tmux server of the test's own (`tmux -L NAME`), killed when dropped.
+struct Tmux(String);
+
+impl Tmux {
+    fn run(&self, args: &[&str]) -> String {
+        let out = std::process::Command::new("tmux")
+            .args(["-L", &self.0])
+            .args(args)
+            .output()
+            .expect("tmux is installed (scripts/test installs it)");
+        assert!(out.status.success(), "tmux {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("tmux").args(["-L", &self.0, "kill-server"]).status();
+    }
+}
+
+/// `demo --monitor` in a 160×50 pseudo-terminal under tmux, read back as a person sees it:
+/// the log lines (starting, ready, armed) are in the log pane at the bottom, never written
+/// under the screen, and every signal row shows its own role.
+#[test]
+fn demo_monitor_in_a_terminal_keeps_its_screen_whole_and_its_log_in_a_pane() {
+    let tmux = Tmux(format!("hilbridge-test-{}", std::process::id()));
+    let command = format!(
+        "cd {} && {} demo --monitor --duration-s 60",
+        repo_path("").display(),
+        env!("CARGO_BIN_EXE_hilbridge")
+    );
+    tmux.run(&["new-session", "-d", "-x", "160", "-y", "50", "-s", "demo", &command]);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    let screen = loop {
+        let screen = tmux.run(&["capture-pane", "-p", "-t", "demo"]);
+        if screen.contains("INFO armed: outputs follow the simulation") {
+            break screen;
+        }
+        assert!(std::time::Instant::now() < deadline, "the log pane never showed the arming:\n{screen}");
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    };
+    let lines: Vec<&str> = screen.lines().collect();
+    assert!(lines[0].starts_with("hilbridge monitor: utnrs-cab  mode: normal"), "{screen}");
+    let pane = lines.iter().position(|l| l.starts_with("log─")).expect("a log pane");
+    for (row, line) in lines.iter().enumerate() {
+        if line.contains(" INFO ") {
+            assert!(row > pane, "a log line under the screen at row {row}:\n{screen}");
+        }
+    }
+    let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let role_of = |name: &str| {
+        let roles: Vec<&str> = map
+            .signals
+            .iter()
+            .filter(|s| s.name == name)
+            .filter_map(|s| s.channel.map(|c| map.role_of(c).spec().name))
+            .collect();
+        (roles.len() == 1).then(|| roles[0])
+    };
+    let mut checked = 0;
+    for line in &lines[..pane] {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let Some(equals) = words.iter().position(|w| *w == "=") else { continue };
+        if let Some(expected) = role_of(words[0]) {
+            assert_eq!(words[equals - 1], expected, "row of {}:\n{screen}", words[0]);
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "{checked} rows checked:\n{screen}");
+}

@@ -54,7 +54,7 @@ const CAB_PANEL: &[(&str, &str)] = &[
 /// The UTNRS cab: dive on main ballast, trim, drive, turn, zero mode to surface.
 const UTNRS: Demo = Demo {
     kinds: &["utnrs"],
-    intro: "demo: the UTNRS cab on an in-process bus; the console arms at 1 s, dives, trims, drives, turns, then zero mode surfaces it",
+    intro: "demo: the UTNRS cab on an in-process bus. The console arms at 1 s; floods main ballast at 3 s (it sinks slowly: about 11 ft by 40 s); drives ahead from 8 s; trims bow down 14-18 s; holds 30 deg of rudder 22-32 s (the heading swings to about 100 deg); zero mode at 40 s takes it back toward its start, up and round (mode zero). A line a second: the dials, the mode, the lamps lit",
     script: &[
         (1.0, &[("console.arm", 1.0)]),
         (3.0, &[("ballast.main_flood", 1.0), ("ballast.variable_pump", 1.0)]),
@@ -192,7 +192,13 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
         let board = gateway.as_ref().map(hilbridge::dis::Gateway::board);
         let contacts = || board.as_ref().map_or_else(Vec::new, |b| b.read().contacts);
         let feed = board.is_some().then_some(&contacts as super::monitor::ExerciseFeed);
-        super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)), feed)?;
+        let logging = Arc::new(AtomicBool::new(false));
+        let logger = super::run::log_lifecycle(rig.link(), logging.clone())?;
+        let watched =
+            super::monitor::watch(map, monitor_ports, Some(Duration::from_secs_f64(duration_s)), feed);
+        logging.store(true, Ordering::Relaxed);
+        logger.join().map_err(|_| anyhow::anyhow!("the lifecycle logger panicked"))?;
+        watched?;
         drop(station);
         let bridge = rig.stop()?;
         super::dis::stop(gateway);
@@ -276,7 +282,7 @@ fn play_rig(demo: &Demo, map: &ChannelMap, mut ports: Vec<AnyTransport>, stop: &
         }
         if print && t >= next_print {
             // A reader that went away (`demo | head`) ends the printing, never the console.
-            print = print_panel(demo, t, &panel).is_ok();
+            print = print_panel(demo, map, t, &panel).is_ok();
             next_print += 1.0;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -316,10 +322,19 @@ fn read_panel(
     }
 }
 
-fn print_panel(demo: &Demo, t: f64, panel: &HashMap<&'static str, f64>) -> std::io::Result<()> {
+fn print_panel(
+    demo: &Demo,
+    map: &ChannelMap,
+    t: f64,
+    panel: &HashMap<&'static str, f64>,
+) -> std::io::Result<()> {
     let mut line = format!("t={t:>4.0}s");
     for (quantity, label) in demo.panel {
-        let value = panel.get(quantity).map_or("-".to_owned(), |v| number((v * 10.0).round() / 10.0));
+        let value = match panel.get(quantity) {
+            None => "-".to_owned(),
+            Some(&mode) if *quantity == "status.mode" => hilbridge::monitor::mode_name(map, mode).to_owned(),
+            Some(value) => number((value * 10.0).round() / 10.0),
+        };
         line += &format!("  {label} {value}");
     }
     let lamps: Vec<&str> = demo

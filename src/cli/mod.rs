@@ -17,6 +17,7 @@ mod bus;
 mod decode;
 mod demo;
 mod dis;
+mod log_pane;
 mod map;
 mod monitor;
 mod motion;
@@ -322,6 +323,12 @@ enum MapCommand {
         #[arg(long)]
         force: bool,
     },
+}
+
+/// A writer for one log event (the `tracing` subscriber's `MakeWriter`): stderr, or the
+/// monitor's log pane while it is on screen.
+pub(crate) fn log_writer() -> log_pane::EventWriter {
+    log_pane::EventWriter::default()
 }
 
 /// Parses the command line, runs the command, and turns its outcome into an exit code.

@@ -67,12 +67,11 @@ pub(super) fn watch<T: CanTransport>(
     if transports.iter().all(Option::is_none) {
         bail!("the monitor needs at least one bus (hint: --bus cab=socketcan:vcan0)");
     }
-    if !std::io::stdout().is_terminal() {
-        bail!(
-            "the monitor draws on a terminal (hint: run it in one; `map decode` reads candump output in a pipe)"
-        );
-    }
     let mut monitor = Monitor::new(map);
+    if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
+        return watch_without_a_terminal(&mut monitor, &mut transports, until, exercise);
+    }
+    let capture = super::log_pane::Capture::start();
     let mut terminal = ratatui::try_init()?;
     let started = Instant::now();
     let mut filtering = false;
@@ -81,16 +80,18 @@ pub(super) fn watch<T: CanTransport>(
         if let Some(feed) = exercise {
             monitor.set_exercise(feed());
         }
+        monitor.set_log(capture.latest(hilbridge::monitor::LOG_ROWS));
         if let Err(error) = terminal.draw(|screen| monitor.draw(screen, now)) {
             break Err(error.into());
         }
         if until.is_some_and(|limit| started.elapsed() >= limit) {
             let size = terminal.size()?;
             ratatui::restore();
+            drop(capture);
             print_last_screen(&monitor, now, (size.width, size.height))?;
             return Ok(false);
         }
-        match read_until_redraw(&mut monitor, &mut transports, started, &mut filtering) {
+        match read_until_redraw(&mut monitor, &mut transports, started, Some(&mut filtering)) {
             Ok(true) => break Ok(true),
             Ok(false) => {}
             Err(error) => break Err(error),
@@ -98,6 +99,33 @@ pub(super) fn watch<T: CanTransport>(
     };
     ratatui::restore();
     outcome
+}
+
+/// The monitor in a pipe, a log or a script (stdout or stdin not a terminal): no screen and no
+/// keys; it reads the buses for `until` and prints the screen as it stands then, as text of
+/// `$COLUMNS` × `$LINES` (160 × 50 when unset).
+fn watch_without_a_terminal<T: CanTransport>(
+    monitor: &mut Monitor,
+    transports: &mut [Option<T>],
+    until: Option<Duration>,
+    exercise: Option<ExerciseFeed>,
+) -> Result<bool> {
+    let Some(until) = until else {
+        bail!(
+            "without a terminal the monitor needs --duration-s, and prints its screen as text when it ends (hint: --duration-s 10; on a terminal it runs until q)"
+        );
+    };
+    let started = Instant::now();
+    while started.elapsed() < until {
+        read_until_redraw(monitor, transports, started, None)?;
+    }
+    if let Some(feed) = exercise {
+        monitor.set_exercise(feed());
+    }
+    let size =
+        |name: &str, default: u16| std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default);
+    print_last_screen(monitor, started.elapsed().as_secs_f64(), (size("COLUMNS", 160), size("LINES", 50)))?;
+    Ok(false)
 }
 
 /// Prints the screen as it last stood, as plain text, once a timed session (`--duration-s`)
@@ -116,12 +144,12 @@ fn print_last_screen(monitor: &Monitor, now_s: f64, (width, height): (u16, u16))
 
 /// Reads the buses every [`POLL`] until the next redraw (frames timed on arrival, or by the
 /// kernel's receive timestamp when the transport has one) and handles the keys; true when the
-/// user quit.
+/// user quit (without `keys`, no key is read).
 fn read_until_redraw<T: CanTransport>(
     monitor: &mut Monitor,
     transports: &mut [Option<T>],
     started: Instant,
-    filtering: &mut bool,
+    mut keys: Option<&mut bool>,
 ) -> Result<bool> {
     let epoch_ns = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -145,8 +173,13 @@ fn read_until_redraw<T: CanTransport>(
             }
             monitor.set_health(bus, transport.health());
         }
-        if key(monitor, filtering)? {
-            return Ok(true);
+        match keys.as_deref_mut() {
+            Some(filtering) => {
+                if key(monitor, filtering)? {
+                    return Ok(true);
+                }
+            }
+            None => std::thread::sleep(POLL),
         }
     }
     Ok(false)

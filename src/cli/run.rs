@@ -238,6 +238,21 @@ impl Watch {
     }
 }
 
+/// Logs the rig's lifecycle changes from a thread of its own until `stop` is set (for a front
+/// end, such as the demo's monitor, that holds the main thread).
+pub(super) fn log_lifecycle(
+    link: hilbridge::rig::RigLink,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> std::io::Result<std::thread::JoinHandle<()>> {
+    std::thread::Builder::new().name("lifecycle-log".into()).spawn(move || {
+        let mut last = None;
+        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+            log_transition(&mut last, &link.snapshot());
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    })
+}
+
 /// Logs lifecycle changes (from the cold side: the cycle itself never formats or logs).
 fn log_transition(last: &mut Option<Lifecycle>, current: &Snapshot) {
     let now = current.report.lifecycle;
