@@ -894,3 +894,29 @@ fn plot_lists_channels_and_takes_glob_patterns() {
     assert!(stderr(&none).contains("matches no channel (hint: plot --list shows them)"), "{}", stderr(&none));
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// 64-bit integer signals print exactly, as cantools prints them, not through f64.
+#[test]
+fn sixty_four_bit_integers_print_exactly() {
+    let dir = scratch_with("u64", &[]);
+    let dbc = dir.join("big.dbc");
+    std::fs::write(
+        &dbc,
+        "VERSION \"\"\n\nBU_: A\n\nBO_ 256 Big: 8 A\n SG_ count : 0|64@1+ (1,0) [0|0] \"\" A\n\nBO_ 257 Signed: 8 A\n SG_ delta : 0|64@1- (1,0) [0|0] \"\" A\n",
+    )
+    .unwrap();
+    let profile = dir.join("big.toml");
+    let import =
+        hilbridge(&["map", "import-dbc", dbc.to_str().unwrap(), "-o", profile.to_str().unwrap()], None);
+    assert!(import.status.success(), "{}", stderr(&import));
+    let p = profile.to_str().unwrap();
+    let lines =
+        stdout(&hilbridge(&["map", "decode", p, "100#FFFFFFFFFFFFFFFF", "101#0000000000000080"], None));
+    assert!(lines.contains("value 18446744073709551615"), "{lines}");
+    assert!(lines.contains("value -9223372036854775808"), "{lines}");
+    let single = stdout(&hilbridge(&["map", "decode", "--single-line", p, "100#FEFFFFFFFFFFFFFF"], None));
+    assert!(single.ends_with(":: Big(count: 18446744073709551614)\n"), "{single}");
+    let json = stdout(&hilbridge(&["map", "decode", "--json", p, "100#FFFFFFFFFFFFFFFF"], None));
+    assert!(json.contains("\"raw\":18446744073709551615,\"value\":18446744073709551615"), "{json}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

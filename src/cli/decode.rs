@@ -171,7 +171,7 @@ fn write_lines(
             out.write_all(b" raw 0x")?;
             write_hex(out, value.raw, usize::from(value.codec_length).div_ceil(4))?;
             out.write_all(b"  value ")?;
-            write_number(out, value.physical)?;
+            write_physical(out, &value)?;
             if !signal.unit.is_empty() {
                 out.write_all(b" ")?;
                 out.write_all(signal.unit.as_bytes())?;
@@ -228,7 +228,7 @@ fn write_single_line(out: &mut impl Write, map: &ChannelMap, input: &Input, read
                 out.write_all(b"'")?;
             }
             None => {
-                write_number(out, value.physical)?;
+                write_physical(out, &value)?;
                 if !signal.unit.is_empty() {
                     out.write_all(b" ")?;
                     out.write_all(signal.unit.as_bytes())?;
@@ -302,7 +302,10 @@ fn write_json(
             None => out.write_all(itoa::Buffer::new().format(value.raw).as_bytes())?,
         }
         out.write_all(b",\"value\":")?;
-        json_number(out, value.physical)?;
+        match value.exact {
+            Some(exact) => out.write_all(itoa::Buffer::new().format(exact).as_bytes())?,
+            None => json_number(out, value.physical)?,
+        }
         out.write_all(&keys.unit[at])?;
         if let Some(label) = value.label {
             out.write_all(b",\"label\":")?;
@@ -377,8 +380,20 @@ struct Value<'a> {
     raw: u64,
     signed_raw: Option<i64>,
     physical: f64,
+    /// The physical value as an exact integer, for an integer signal with factor 1 and offset
+    /// 0: a 64-bit value that f64 would round (u64::MAX is 18446744073709551615, not ...616).
+    exact: Option<i128>,
     label: Option<&'a str>,
     codec_length: u16,
+}
+
+/// Writes the physical value: exact for an integer signal that is not scaled, else shortest
+/// round-trip.
+fn write_physical(out: &mut impl Write, value: &Value) -> Result<()> {
+    match value.exact {
+        Some(exact) => Ok(out.write_all(itoa::Buffer::new().format(exact).as_bytes())?),
+        None => write_number(out, value.physical),
+    }
 }
 
 /// Calls `write` for every signal of `message` present in `frame` (its multiplexer selecting
@@ -412,7 +427,11 @@ fn each_signal<'m>(
         });
         let label = signal.label(layout.number(raw));
         let at = map.messages[message].signals.start + index;
-        write(at, signal, Value { raw, signed_raw, physical: value, label, codec_length: layout.length() })?;
+        let unscaled = codec.scaling.factor == 1.0 && codec.scaling.offset == 0.0;
+        let exact = (unscaled && layout.value_type() != ValueType::Float)
+            .then(|| signed_raw.map_or(i128::from(raw), i128::from));
+        let codec_length = layout.length();
+        write(at, signal, Value { raw, signed_raw, physical: value, exact, label, codec_length })?;
     }
     Ok(())
 }
