@@ -79,7 +79,8 @@ pub(super) fn run(path: &Path, files: Files) -> Result<ExitCode> {
     };
     let chart = chart_columns(&scenario.chart, &DEFAULT_CHART, scenario::column);
     let title = format!("{}: {}", scenario.name, scenario.description);
-    let output = Output { columns: &COLUMNS, chart, title, csv, svg };
+    let duration_s = scenario.duration_s;
+    let output = Output { columns: &COLUMNS, chart, title, csv, svg, duration_s };
     let (last, elapsed) =
         output.write(|on_row, on_progress| scenario::run(&scenario, |s| on_row(s), on_progress))?;
     let at = |name: &str| number(last[scenario::column(name).expect("a known column")]);
@@ -100,7 +101,8 @@ pub(super) fn run(path: &Path, files: Files) -> Result<ExitCode> {
 fn run_rov(scenario: &rov::RovScenario, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
     let chart = chart_columns(&scenario.chart, &rov::DEFAULT_CHART, rov::column);
     let title = format!("{}: {}", scenario.name, scenario.description);
-    let output = Output { columns: &rov::COLUMNS, chart, title, csv, svg };
+    let duration_s = scenario.duration_s;
+    let output = Output { columns: &rov::COLUMNS, chart, title, csv, svg, duration_s };
     let (last, elapsed) =
         output.write(|on_row, on_progress| rov::run(scenario, |s| on_row(s), on_progress))?;
     let rounded = |name: &str| (last[rov::column(name).expect("a known column")] * 100.0).round() / 100.0;
@@ -123,7 +125,8 @@ fn run_rov(scenario: &rov::RovScenario, csv: Option<&Path>, svg: Option<&Path>) 
 fn run_auv(scenario: &auv::AuvScenario, csv: Option<&Path>, svg: Option<&Path>) -> Result<ExitCode> {
     let chart = chart_columns(&scenario.chart, &auv::DEFAULT_CHART, auv::column);
     let title = format!("{}: {}", scenario.name, scenario.description);
-    let output = Output { columns: &auv::COLUMNS, chart, title, csv, svg };
+    let duration_s = scenario.duration_s;
+    let output = Output { columns: &auv::COLUMNS, chart, title, csv, svg, duration_s };
     let (last, elapsed) =
         output.write(|on_row, on_progress| auv::run(scenario, |s| on_row(s), on_progress))?;
     let at = |name: &str| number((last[auv::column(name).expect("a known column")] * 100.0).round() / 100.0);
@@ -153,6 +156,45 @@ struct Output<'a> {
     title: String,
     csv: Option<&'a Path>,
     svg: Option<&'a Path>,
+    duration_s: f64,
+}
+
+/// Rows a chart keeps at most: a chart needs no more points than it has pixels across, so a
+/// long scenario's chart data stays bounded (every other row is dropped when it fills).
+const CHART_ROWS: usize = 4096;
+
+/// The rows a chart is drawn from, thinned as they come so memory stays bounded.
+#[derive(Default)]
+struct ChartRows {
+    rows: Vec<Vec<f64>>,
+    stride: usize,
+    seen: usize,
+}
+
+impl ChartRows {
+    fn push(&mut self, sample: &[f64]) {
+        let stride = self.stride.max(1);
+        if self.seen.is_multiple_of(stride) {
+            self.rows.push(sample.to_vec());
+            if self.rows.len() == CHART_ROWS {
+                self.rows = std::mem::take(&mut self.rows).into_iter().step_by(2).collect();
+                self.stride = stride * 2;
+            }
+        }
+        self.seen += 1;
+    }
+}
+
+/// A progress bar in simulated seconds with the rate and the time left, on a terminal only.
+fn progress_bar(duration_s: f64) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(duration_s.ceil().max(1.0) as u64);
+    let style = indicatif::ProgressStyle::with_template(
+        "simulating [{bar:40}] {pos}/{len} s simulated ({percent}%), {elapsed} so far, ETA {eta}",
+    )
+    .expect("a valid template")
+    .progress_chars("=> ");
+    bar.set_style(style);
+    bar
 }
 
 impl Output<'_> {
@@ -171,9 +213,9 @@ impl Output<'_> {
             let header: Vec<&str> = self.columns.iter().map(|(name, _)| *name).collect();
             writeln!(out, "{}", header.join(","))?;
         }
-        let mut rows: Vec<Vec<f64>> = Vec::new();
+        let mut rows = ChartRows::default();
         let mut write_error = None;
-        let progress = indicatif::ProgressBar::new(1000);
+        let progress = progress_bar(self.duration_s);
         let started = Instant::now();
         let result = simulate(
             &mut |sample| {
@@ -183,10 +225,10 @@ impl Output<'_> {
                     write_error.get_or_insert(e);
                 }
                 if self.svg.is_some() {
-                    rows.push(sample.to_vec());
+                    rows.push(sample);
                 }
             },
-            &mut |done| progress.set_position((done * 1000.0) as u64),
+            &mut |done| progress.set_position((done * progress.length().unwrap_or(1) as f64) as u64),
         )?;
         progress.finish_and_clear();
         let elapsed = started.elapsed().as_secs_f64();
@@ -197,7 +239,7 @@ impl Output<'_> {
             file.commit()?;
         }
         if let Some(svg_path) = self.svg {
-            self.write_chart(&rows, svg_path)?;
+            self.write_chart(&rows.rows, svg_path)?;
         }
         Ok((result, elapsed))
     }
