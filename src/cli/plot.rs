@@ -60,8 +60,9 @@ pub(super) fn run(options: PlotOptions) -> Result<ExitCode> {
     inputs.extend(options.profile.as_deref());
     super::output::check(&inputs, &[&options.output], options.force)?;
     let Some(format) = chart::Format::of(&options.output) else {
+        let extension = options.output.extension().unwrap_or_default().to_string_lossy();
         bail!(
-            "{}: charts are written as SVG or PNG (hint: -o chart.svg or -o chart.png)",
+            "{}: charts are written as SVG or PNG, not '{extension}' (hint: -o chart.svg or -o chart.png)",
             options.output.display()
         )
     };
