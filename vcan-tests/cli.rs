@@ -920,3 +920,27 @@ fn sixty_four_bit_integers_print_exactly() {
     assert!(json.contains("\"raw\":18446744073709551615,\"value\":18446744073709551615"), "{json}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_bus_given_twice_and_an_unknown_onto_name_are_errors_that_say_so() {
+    for command in ["run", "demo"] {
+        let mut args = vec![command, "--bus", "cab=virtual:a", "--bus", "cab=virtual:b"];
+        if command == "run" {
+            args.extend(["--profile", "utnrs-cab", "--vehicle", "utnrs"]);
+        }
+        let out = hilbridge(&args, None);
+        assert_eq!(out.status.code(), Some(2), "{command}");
+        assert!(stderr(&out).contains("--bus cab is given twice"), "{command}: {}", stderr(&out));
+    }
+    let out = hilbridge(
+        &["replay", "vcan-tests/fixtures/recordings/utnrs-demo-v1", "--onto", "nosuch=virtual:x"],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("no frame of")
+            && stderr(&out).contains("its interfaces are cab, motion, panel"),
+        "{}",
+        stderr(&out)
+    );
+}
