@@ -21,6 +21,7 @@
 //! - [`frame`]: the `Copy` CAN frame value shared by everything.
 //! - [`candump`]: the can-utils text formats (cansend frames, every candump style).
 //! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
+//! - [`promises`]: what each parser promises of any input, for the fuzz targets and their replay.
 //! - [`profile`]: channel-map profiles, loaded in two stages (serde mirror, then a validated,
 //!   index-based [`profile::ChannelMap`]), and the one list of roles and quantities.
 //! - [`chart`]: strip charts (SVG) like the seeds' eight-channel recorder.
@@ -44,6 +45,7 @@ pub mod dynamics;
 pub mod frame;
 pub mod monitor;
 pub mod profile;
+pub mod promises;
 pub mod record;
 pub mod rig;
 pub mod roles;

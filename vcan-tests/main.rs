@@ -17,6 +17,8 @@ mod monitor;
 mod motion;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
+/// Every fuzz target's promise over its seeds and regressions, on stable.
+mod promises;
 /// `run --realtime`: SCHED_FIFO on the cycle thread only, the status flag, the refusals.
 mod realtime;
 /// Record and replay: a 10-minute session replayed bit for bit.

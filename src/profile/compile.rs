@@ -159,6 +159,7 @@ impl Compiler<'_> {
         for message in &raw.message {
             self.compile_message(&mut map, &names, message);
         }
+        self.check_duplicate_names(&raw.message);
         self.check_duplicate_ids(&map, &raw.message);
         map.lookup = map.messages.iter().enumerate().map(|(i, m)| (m.bus, m.id, i)).collect();
         map.lookup.sort();
@@ -546,9 +547,6 @@ impl Compiler<'_> {
         let raw = spanned.get_ref();
         let name = raw.name.get_ref().clone();
         let path = format!("message[{name}]");
-        if map.messages.iter().any(|m| m.name == name) {
-            self.report(raw.name.span(), format!("{path}.name"), "message name used twice", None);
-        }
         let bus = self.resolve_bus(bus_names, &raw.bus, &path);
         let fd = bus.is_some_and(|b| map.buses[b].fd);
         let id = self.resolve_id(raw, &path);
@@ -903,9 +901,29 @@ impl Compiler<'_> {
         }
     }
 
+    /// A message name given to an earlier message too (a set of names: linear in the messages).
+    fn check_duplicate_names(&mut self, raw: &[Spanned<raw::RawMessage>]) {
+        let mut seen = HashSet::new();
+        for message in raw {
+            let name = &message.get_ref().name;
+            if !seen.insert(name.get_ref().as_str()) {
+                let path = format!("message[{}].name", name.get_ref());
+                self.report(name.span(), path, "message name used twice", None);
+            }
+        }
+    }
+
+    /// An id an earlier message on the same bus has (a map of ids: linear in the messages).
     fn check_duplicate_ids(&mut self, map: &ChannelMap, raw: &[Spanned<raw::RawMessage>]) {
+        let mut first_of: HashMap<(usize, CanId), usize> = HashMap::new();
         for (i, message) in map.messages.iter().enumerate() {
-            let earlier = map.messages[..i].iter().find(|m| m.bus == message.bus && m.id == message.id);
+            let earlier = match first_of.entry((message.bus, message.id)) {
+                std::collections::hash_map::Entry::Occupied(first) => Some(&map.messages[*first.get()]),
+                std::collections::hash_map::Entry::Vacant(slot) => {
+                    slot.insert(i);
+                    None
+                }
+            };
             if let Some(first) = earlier {
                 let bus = map.buses.get(message.bus).map_or("?", |b| b.name.as_str());
                 self.report(

@@ -131,14 +131,19 @@ pub enum AnyScenario {
 /// Reads a scenario file of any kind (an `[rov_scenario]` table makes it a SUB 300 one, an
 /// `[auv_scenario]` table a standard-equations one), and the vehicle profile it names.
 pub fn load_any(path: &Path) -> Result<AnyScenario, LoadError> {
-    let text = read(path)?;
+    parse_any(path, &read(path)?)
+}
+
+/// A scenario of any kind from its text, as if read from `path` (its vehicle is found beside
+/// it).
+pub fn parse_any(path: &Path, text: &str) -> Result<AnyScenario, LoadError> {
     let table = text.parse::<toml::Table>().unwrap_or_default();
     if table.contains_key("rov_scenario") {
-        rov::from_text(path, &text).map(|s| AnyScenario::Rov(Box::new(s)))
+        rov::from_text(path, text).map(|s| AnyScenario::Rov(Box::new(s)))
     } else if table.contains_key("auv_scenario") {
-        auv::from_text(path, &text).map(|s| AnyScenario::Auv(Box::new(s)))
+        auv::from_text(path, text).map(|s| AnyScenario::Auv(Box::new(s)))
     } else {
-        from_text(path, &text).map(|s| AnyScenario::Submersible(Box::new(s)))
+        from_text(path, text).map(|s| AnyScenario::Submersible(Box::new(s)))
     }
 }
 
