@@ -1,8 +1,10 @@
 //! The soak: the UTNRS cab's bridge at 1 kHz on the in-process virtual bus for HOURS, a DAQ
 //! sweeping every analog input across its whole raw range and toggling every ballast, trim and
 //! instructor switch, the session recorded; once a minute a line with the resident memory, the
-//! cycles run, the cycle time's p99 and max so far, the overruns and the faults. Memory must not
-//! grow after the first minute: the last line says by how much it did.
+//! cycles run, the cycle time's p99 and max so far, the overruns and the faults. A fault (an
+//! overrun streak when the host stalls the cycle, say) is met as an operator meets it: START is
+//! pressed once the rig has parked, and the re-arms are counted. Memory must not grow after the
+//! first minute: the last line says by how much it did.
 //!
 //! Run: `scripts/soak HOURS` (or `cargo run --release --example soak -- HOURS [RECORD_DIR]`).
 
@@ -10,9 +12,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use hilbridge::cycle::Lifecycle;
 use hilbridge::frame::Frame;
 use hilbridge::profile::{Channel, ChannelMap, Direction};
-use hilbridge::rig::{Plan, PlanRequest};
+use hilbridge::rig::{Plan, PlanRequest, RigLink};
 use hilbridge::transport::CanTransport;
 use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
 
@@ -37,15 +40,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rig = plan.start(buses.iter().map(VirtualBus::attach).collect(), names, record.as_deref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let daq = {
-        let (map, stop) = (map.clone(), stop.clone());
+        let (map, stop, link) = (map.clone(), stop.clone(), rig.link());
         let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
-        std::thread::spawn(move || sweep(&map, ports, &stop))
+        std::thread::spawn(move || sweep(&map, ports, &stop, &link))
     };
     let started = Instant::now();
     let end = started + Duration::from_secs_f64(hours * 3600.0);
     let mut first_minute_kib = None;
     let mut peak_kib = 0;
-    println!("minute  rss_kib  cycles  cycle_p99_us  cycle_max_us  overruns  faults");
+    println!("minute  rss_kib     cycles  cycle_p99_us  cycle_max_us  overruns  faults  armed");
     let mut minute = 0u64;
     while Instant::now() < end {
         minute += 1;
@@ -55,8 +58,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         first_minute_kib.get_or_insert(rss);
         peak_kib = peak_kib.max(rss);
         let (stats, counters) = (rig.stats(), rig.snapshot().counters);
+        let armed = rig.snapshot().report.lifecycle == Lifecycle::Armed;
         println!(
-            "{minute:>6}  {rss:>7}  {:>9}  {:>12}  {:>12}  {:>8}  {:>6}",
+            "{minute:>6}  {rss:>7}  {:>9}  {:>12}  {:>12}  {:>8}  {:>6}  {armed}",
             stats.cycles.load(Ordering::Relaxed),
             stats.cycle_time.quantile(0.99).as_micros(),
             stats.cycle_time.max().as_micros(),
@@ -77,16 +81,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
 /// Every 10 ms, every DAQ message: analog signals swept across their raw range (each at its
 /// own period), ballast, trim and instructor switches toggled every few seconds, the console's
-/// own buttons at rest (so the rig stays armed).
-fn sweep(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool) {
+/// own buttons at rest but START, pressed for 0.3 s when the rig has faulted.
+fn sweep(map: &ChannelMap, mut ports: Vec<VirtualPort>, stop: &AtomicBool, link: &RigLink) {
     let started = Instant::now();
+    let mut start_until = None;
     while !stop.load(Ordering::Relaxed) {
         let t = started.elapsed().as_secs_f64();
+        let lifecycle = link.snapshot().report.lifecycle;
+        if matches!(lifecycle, Lifecycle::Fault(_)) && start_until.is_none() {
+            start_until = Some(t + 0.3);
+        }
+        let pressing = start_until.is_some_and(|until| t < until);
+        if start_until.is_some_and(|until| t > until + 0.5) {
+            start_until = None;
+        }
         for (message, spec) in
             map.messages.iter().enumerate().filter(|(_, m)| m.direction == Direction::FromRig)
         {
             let mut frame = map.encode_message(message, |channel| match channel {
                 Channel::Discrete(_) if toggled(map, channel) => f64::from((t / 3.0) as u32 % 2),
+                _ if pressing && map.role_of(channel).spec().name == "console.start" => 1.0,
                 _ if map.role_of(channel).spec().name == "instructor.altitude" => 3000.0,
                 _ => map.resting_value(channel),
             });
