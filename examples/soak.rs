@@ -21,6 +21,11 @@ use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
 
 const RATE_HZ: f64 = 1000.0;
 
+/// Frames each virtual-bus port may queue, as `demo` gives them: a queue's ring is allocated
+/// whole at the start and its pages are touched as it turns, so a larger one (65,536) makes
+/// resident memory climb for its first quarter hour without any leak.
+const BUS_QUEUE: usize = 8192;
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let hours: f64 = args.next().ok_or("usage: soak HOURS [RECORD_DIR]")?.parse()?;
@@ -35,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let plan = Plan::resolve(&request)?;
     let map = plan.map.clone();
-    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
+    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(BUS_QUEUE)).collect();
     let names = map.buses.iter().map(|b| b.name.clone()).collect();
     let rig = plan.start(buses.iter().map(VirtualBus::attach).collect(), names, record.as_deref())?;
     let stop = Arc::new(AtomicBool::new(false));
