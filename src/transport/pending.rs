@@ -7,6 +7,7 @@
 //! chosen at start-up; a frame that finds it full is dropped and counted. No allocation after
 //! construction.
 
+use super::{Health, SendOutcome};
 use crate::frame::{CanId, Frame};
 
 /// Frames waiting for room in the transmit queue, at most one per id.
@@ -56,6 +57,61 @@ impl PendingFrames {
     /// True when nothing is parked.
     pub fn is_empty(&self) -> bool {
         self.slots.is_empty()
+    }
+
+    /// The send policy of a transport with a kernel queue: frames parked earlier go out first,
+    /// oldest first; a frame the queue refuses (`is_full`), or one behind parked frames, is
+    /// parked. `sent` counts every frame that went out.
+    pub fn send<E>(
+        &mut self,
+        frame: &Frame,
+        sent: &mut u64,
+        mut write: impl FnMut(&Frame) -> Result<(), E>,
+        is_full: impl Fn(&E) -> bool,
+    ) -> Result<SendOutcome, E> {
+        self.flush(sent, &mut write, &is_full)?;
+        if !self.is_empty() {
+            self.park(*frame);
+            return Ok(SendOutcome::Parked);
+        }
+        match write(frame) {
+            Ok(()) => {
+                *sent += 1;
+                Ok(SendOutcome::Sent)
+            }
+            Err(error) if is_full(&error) => {
+                self.park(*frame);
+                Ok(SendOutcome::Parked)
+            }
+            Err(error) => Err(error),
+        }
+    }
+
+    /// Writes parked frames, oldest first, until the queue refuses one again.
+    pub fn flush<E>(
+        &mut self,
+        sent: &mut u64,
+        mut write: impl FnMut(&Frame) -> Result<(), E>,
+        is_full: impl Fn(&E) -> bool,
+    ) -> Result<(), E> {
+        while let Some(frame) = self.oldest().copied() {
+            match write(&frame) {
+                Ok(()) => {
+                    self.pop_oldest();
+                    *sent += 1;
+                }
+                Err(error) if is_full(&error) => return Ok(()),
+                Err(error) => return Err(error),
+            }
+        }
+        Ok(())
+    }
+
+    /// `health` with this table's counts: the frames dropped and those parked now.
+    pub fn counted(&self, mut health: Health) -> Health {
+        health.tx_dropped = self.dropped;
+        health.tx_pending = self.len() as u64;
+        health
     }
 
     fn position(&self, id: CanId) -> Option<usize> {

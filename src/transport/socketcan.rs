@@ -105,43 +105,6 @@ impl SocketCanTransport {
         &self.iface
     }
 
-    fn write_now(&mut self, frame: &Frame) -> io::Result<()> {
-        let id = to_socketcan_id(frame.id());
-        let invalid = || io::Error::from_raw_os_error(libc::EINVAL);
-        match frame.kind() {
-            FrameKind::Classic => {
-                self.socket.write_frame(&CanDataFrame::new(id, frame.data()).ok_or_else(invalid)?)
-            }
-            FrameKind::Remote => {
-                self.socket.write_frame(&CanRemoteFrame::new_remote(id, frame.len()).ok_or_else(invalid)?)
-            }
-            FrameKind::Fd { brs, esi } => {
-                let mut fd = CanFdFrame::new(id, frame.data()).ok_or_else(invalid)?;
-                fd.set_brs(brs);
-                fd.set_esi(esi);
-                self.socket.write_frame(&fd)
-            }
-            FrameKind::Error => self.socket.write_frame(
-                &CanErrorFrame::new_error(frame.id().raw(), frame.data()).map_err(|_| invalid())?,
-            ),
-        }
-    }
-
-    /// Sends parked frames, oldest first, until the queue refuses one again.
-    fn flush_pending(&mut self) -> Result<(), BusError> {
-        while let Some(frame) = self.pending.oldest().copied() {
-            match self.write_now(&frame) {
-                Ok(()) => {
-                    self.pending.pop_oldest();
-                    self.health.tx_frames += 1;
-                }
-                Err(error) if is_queue_full(&error) => return Ok(()),
-                Err(error) => return Err(self.bus_error(&error)),
-            }
-        }
-        Ok(())
-    }
-
     fn bus_error(&mut self, error: &io::Error) -> BusError {
         let errno = error.raw_os_error();
         let kind = match errno {
@@ -246,6 +209,26 @@ fn receive(fd: RawFd) -> io::Result<RawReceive> {
     }
 }
 
+/// Writes one frame to the socket now.
+fn write_frame(socket: &CanFdSocket, frame: &Frame) -> io::Result<()> {
+    let id = to_socketcan_id(frame.id());
+    let invalid = || io::Error::from_raw_os_error(libc::EINVAL);
+    match frame.kind() {
+        FrameKind::Classic => socket.write_frame(&CanDataFrame::new(id, frame.data()).ok_or_else(invalid)?),
+        FrameKind::Remote => {
+            socket.write_frame(&CanRemoteFrame::new_remote(id, frame.len()).ok_or_else(invalid)?)
+        }
+        FrameKind::Fd { brs, esi } => {
+            let mut fd = CanFdFrame::new(id, frame.data()).ok_or_else(invalid)?;
+            fd.set_brs(brs);
+            fd.set_esi(esi);
+            socket.write_frame(&fd)
+        }
+        FrameKind::Error => socket
+            .write_frame(&CanErrorFrame::new_error(frame.id().raw(), frame.data()).map_err(|_| invalid())?),
+    }
+}
+
 fn open_error(iface: &str, error: io::Error) -> OpenError {
     if !kernel_has_can() {
         return OpenError::NoCanInKernel;
@@ -304,29 +287,14 @@ impl CanTransport for SocketCanTransport {
     }
 
     fn try_send(&mut self, frame: &Frame) -> Result<SendOutcome, BusError> {
-        self.flush_pending()?;
-        if !self.pending.is_empty() {
-            self.pending.park(*frame);
-            return Ok(SendOutcome::Parked);
-        }
-        match self.write_now(frame) {
-            Ok(()) => {
-                self.health.tx_frames += 1;
-                Ok(SendOutcome::Sent)
-            }
-            Err(error) if is_queue_full(&error) => {
-                self.pending.park(*frame);
-                Ok(SendOutcome::Parked)
-            }
-            Err(error) => Err(self.bus_error(&error)),
-        }
+        let socket = &self.socket;
+        let outcome =
+            self.pending.send(frame, &mut self.health.tx_frames, |f| write_frame(socket, f), is_queue_full);
+        outcome.map_err(|error| self.bus_error(&error))
     }
 
     fn health(&self) -> Health {
-        let mut health = self.health;
-        health.tx_dropped = self.pending.dropped;
-        health.tx_pending = self.pending.len() as u64;
-        health
+        self.pending.counted(self.health)
     }
 }
 
@@ -347,9 +315,12 @@ impl AsyncCanTransport for SocketCanTransport {
 
     async fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
         loop {
-            self.flush_pending()?;
+            let socket = &self.socket;
+            let flushed =
+                self.pending.flush(&mut self.health.tx_frames, |f| write_frame(socket, f), is_queue_full);
+            flushed.map_err(|error| self.bus_error(&error))?;
             if self.pending.is_empty() {
-                match self.write_now(frame) {
+                match write_frame(&self.socket, frame) {
                     Ok(()) => {
                         self.health.tx_frames += 1;
                         return Ok(());

@@ -160,27 +160,6 @@ impl UdpMulticastTransport {
         })
     }
 
-    fn write_now(&mut self, frame: &Frame) -> io::Result<()> {
-        let mut out = [0u8; wire::MAX_DATAGRAM];
-        let now = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
-        let len = wire::encode(frame, now, &mut out);
-        self.sender.send_to(&out[..len], self.destination).map(|_| ())
-    }
-
-    fn flush_pending(&mut self) -> Result<(), BusError> {
-        while let Some(frame) = self.pending.oldest().copied() {
-            match self.write_now(&frame) {
-                Ok(()) => {
-                    self.pending.pop_oldest();
-                    self.health.tx_frames += 1;
-                }
-                Err(error) if is_full(&error) => return Ok(()),
-                Err(error) => return Err(self.bus_error(&error)),
-            }
-        }
-        Ok(())
-    }
-
     fn bus_error(&mut self, error: &io::Error) -> BusError {
         let errno = error.raw_os_error();
         let kind = match errno {
@@ -193,6 +172,14 @@ impl UdpMulticastTransport {
         }
         BusError { kind, errno }
     }
+}
+
+/// Writes one frame now as a datagram to the group.
+fn write_datagram(sender: &UdpSocket, destination: SocketAddr, frame: &Frame) -> io::Result<()> {
+    let mut out = [0u8; wire::MAX_DATAGRAM];
+    let now = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
+    let len = wire::encode(frame, now, &mut out);
+    sender.send_to(&out[..len], destination).map(|_| ())
 }
 
 fn is_full(error: &io::Error) -> bool {
@@ -290,29 +277,14 @@ impl CanTransport for UdpMulticastTransport {
     }
 
     fn try_send(&mut self, frame: &Frame) -> Result<SendOutcome, BusError> {
-        self.flush_pending()?;
-        if !self.pending.is_empty() {
-            self.pending.park(*frame);
-            return Ok(SendOutcome::Parked);
-        }
-        match self.write_now(frame) {
-            Ok(()) => {
-                self.health.tx_frames += 1;
-                Ok(SendOutcome::Sent)
-            }
-            Err(error) if is_full(&error) => {
-                self.pending.park(*frame);
-                Ok(SendOutcome::Parked)
-            }
-            Err(error) => Err(self.bus_error(&error)),
-        }
+        let (sender, destination) = (&self.sender, self.destination);
+        let write = |f: &Frame| write_datagram(sender, destination, f);
+        let outcome = self.pending.send(frame, &mut self.health.tx_frames, write, is_full);
+        outcome.map_err(|error| self.bus_error(&error))
     }
 
     fn health(&self) -> Health {
-        let mut health = self.health;
-        health.tx_dropped = self.pending.dropped;
-        health.tx_pending = self.pending.len() as u64;
-        health
+        self.pending.counted(self.health)
     }
 }
 
