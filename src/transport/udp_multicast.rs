@@ -66,7 +66,7 @@ impl UdpSpec {
     }
 
     /// Parses what follows `udp` in a transport name: ``, `6`, `:GROUP`, `:GROUP:PORT`,
-    /// `:[GROUP]:PORT`, each optionally followed by `@IFACE`. `None` when it does not parse.
+    /// `:[GROUP]:PORT`, each optionally followed by `@IFACE`; an error says what is wrong.
     pub fn parse(rest: &str) -> Result<UdpSpec, String> {
         let (place, iface) = match rest.rsplit_once('@') {
             Some((place, iface)) if valid_iface(iface) => (place, iface),
