@@ -29,8 +29,8 @@ const BUS_QUEUE: usize = 8192;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let hours: f64 = args.next().ok_or("usage: soak HOURS [RECORD_DIR]")?.parse()?;
-    if !(hours.is_finite() && hours > 0.0) {
-        return Err("HOURS is a number above 0".into());
+    if !(hours.is_finite() && hours > 0.0 && hours <= 8760.0) {
+        return Err("HOURS is a number above 0, at most 8760 (a year)".into());
     }
     let record = args.next().map(std::path::PathBuf::from);
     let request = PlanRequest {

@@ -97,6 +97,13 @@ fn completions_and_the_manual_page_name_every_command() {
     std::fs::write(here.join("hilbridge.bash"), &bash.stdout).unwrap();
     let syntax = Command::new("bash").arg("-n").arg(here.join("hilbridge.bash")).status().unwrap();
     assert!(syntax.success(), "the bash script parses");
+    let full = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(["completions", "zsh"])
+        .stdout(std::fs::File::create("/dev/full").unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(full.status.code(), Some(2), "a full stdout is an error, not a panic: {}", said(&full));
+    assert!(said(&full).contains("No space left on device"), "{}", said(&full));
     let man = hilbridge_in(&here, &["man"]);
     let page = String::from_utf8(man.stdout).unwrap();
     assert!(page.contains(".TH hilbridge 1"), "{page}");

@@ -378,10 +378,13 @@ pub fn run() -> ExitCode {
     }
 }
 
-/// Writes the completion script for `shell` to stdout.
+/// Writes the completion script for `shell` to stdout (made in memory first: clap_complete
+/// panics on a write error, and a full or closed stdout must be an error or a quiet exit).
 fn completions(shell: clap_complete::Shell) -> anyhow::Result<ExitCode> {
+    let mut script = Vec::new();
+    clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "hilbridge", &mut script);
     let mut out = std::io::stdout().lock();
-    clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "hilbridge", &mut out);
+    std::io::Write::write_all(&mut out, &script)?;
     std::io::Write::flush(&mut out)?;
     Ok(ExitCode::SUCCESS)
 }
