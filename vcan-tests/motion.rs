@@ -69,9 +69,9 @@ fn roomy_platform() -> Platform {
 #[test]
 fn the_roomy_platform_reaches_every_pose_of_the_axis_box() {
     let (limits, platform) = (limits(), roomy_platform());
-    let speeds = limits.map(|l| l.velocity);
+    let (speeds, accelerations) = (limits.map(|l| l.velocity), limits.map(|l| l.acceleration));
     assert!(
-        platform.actuator_speed_bound(&[0.0; 6], &speeds) < 1.75,
+        platform.actuator_motion(&[0.0; 6], &speeds, &accelerations).speed < 1.75,
         "the axis velocities keep the legs below 1.75 m/s"
     );
     for pose in hilbridge::cueing::box_corners(&limits) {
@@ -116,7 +116,7 @@ fn ten_thousand_random_sequences_never_break_the_envelope() {
     let (speeds, accelerations) = (limits.map(|l| l.velocity), limits.map(|l| l.acceleration));
     let leg_acceleration_bound = hilbridge::cueing::box_corners(&limits)
         .chain(hilbridge::cueing::box_samples(&limits, 512, 3))
-        .map(|pose| platform.actuator_acceleration_bound(&pose, &speeds, &accelerations))
+        .map(|pose| platform.actuator_motion(&pose, &speeds, &accelerations).acceleration)
         .fold(0.0, f64::max);
     let mut worst_leg_acceleration = 0.0f64;
     for sequence in 0..10_000 {

@@ -176,9 +176,10 @@ fn a_running_rig_records_a_stretch_of_its_session_on_request() {
     rig.start_recording(&dir).unwrap();
     assert!(rig.is_recording());
     assert!(rig.start_recording(&dir).unwrap_err().to_string().contains("recording already"));
+    let begun = rig.snapshot().report.tick;
     rig.commands().send(Command::Arm).unwrap();
-    wait_for(&rig, "armed, 50 cycles on", |s| {
-        s.report.lifecycle == Lifecycle::Armed && s.report.tick > ready.report.tick + 50
+    wait_for(&rig, "armed, 55 cycles into the recording", |s| {
+        s.report.lifecycle == Lifecycle::Armed && s.report.tick > begun + 55
     });
     rig.stop_recording().unwrap();
     assert!(!rig.is_recording());

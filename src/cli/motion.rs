@@ -60,7 +60,7 @@ pub(super) fn check(path: &Path) -> Result<ExitCode> {
     }
     let speeds = limits.map(|l| l.velocity);
     let neutral = limits.map(|l| l.neutral);
-    let bound = platform.actuator_speed_bound(&neutral, &speeds);
+    let bound = platform.actuator_motion(&neutral, &speeds, &limits.map(|l| l.acceleration)).speed;
     let (what, unit) = match platform.actuator {
         Actuator::Linear => ("leg speed", "m/s"),
         Actuator::Rotary(_) => ("crank rate", "deg/s"),

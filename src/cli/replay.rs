@@ -47,7 +47,13 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
     }
     let record::Recorded { header, rows, torn_bytes } =
         record::read_recording(dir).map_err(anyhow::Error::msg)?;
-    let log = record::read_bus_log(&dir.join("bus.log"), &header.interfaces).map_err(anyhow::Error::msg)?;
+    let (log, plan) = std::thread::scope(|scope| {
+        let log = scope.spawn(|| record::read_bus_log(&dir.join("bus.log"), &header.interfaces));
+        let plan = Plan::from_header(&header, options.profile.as_deref(), options.vehicle.as_deref());
+        (log.join().map_err(|_| anyhow::anyhow!("reading bus.log panicked")), plan)
+    });
+    let log = log?.map_err(anyhow::Error::msg)?;
+    let plan = plan?;
     if let Some(line) = log.torn_line {
         eprintln!(
             "warning: {}:{line}: cut off before its end (the session was killed or lost power); left out",
@@ -61,7 +67,6 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
         );
     }
     let commands = read_commands(dir).map_err(anyhow::Error::msg)?;
-    let plan = Plan::from_header(&header, options.profile.as_deref(), options.vehicle.as_deref())?;
     let buses = plan.map.buses.len();
     let mut bridge = plan.bridge((0..buses).map(|_| ReplayBus::default()).collect());
     let started = Instant::now();

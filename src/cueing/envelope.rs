@@ -316,3 +316,79 @@ impl Envelope {
         self.legs = legs;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn axis(acceleration: f64, jerk: f64) -> AxisLimits {
+        AxisLimits { low: -1.0, high: 1.0, neutral: 0.0, velocity: 1.0, acceleration, jerk }
+    }
+
+    #[test]
+    fn the_jerk_window_is_one_cycle_without_a_jerk_limit_and_capped_with_a_tight_one() {
+        assert_eq!(axis(2.0, f64::INFINITY).jerk_window(0.001), 1, "no jerk limit: no smoothing");
+        assert_eq!(axis(0.0, 100.0).jerk_window(0.001), 1, "an axis that cannot accelerate");
+        assert_eq!(axis(f64::NAN, 100.0).jerk_window(0.001), 1);
+        assert_eq!(axis(2.0, 0.0).jerk_window(0.001), 1, "an infinite window is refused by the profile");
+        assert_eq!(axis(2.0, 400.0).jerk_window(0.001), 10, "2·A/(J·dt) = 10 cycles");
+        assert_eq!(axis(2.0, 390.0).jerk_window(0.001), 11, "10.26 rounds up");
+        assert_eq!(axis(2.0, 1e-3).jerk_window(0.001), MAX_JERK_WINDOW);
+    }
+
+    #[test]
+    fn an_axis_without_a_jerk_limit_follows_its_raw_path() {
+        let limits = axis(2.0, f64::INFINITY);
+        let mut trajectory = AxisTrajectory::new(&limits, 0.01);
+        trajectory.step(&limits, 1.0, 0.01);
+        let first = trajectory.motion();
+        assert!((first.position - 2.0e-4).abs() < 1e-15, "one step of A·dt²: {first:?}");
+        assert!((first.velocity - 0.02).abs() < 1e-12, "{first:?}");
+    }
+
+    #[test]
+    fn corner_c_has_axis_a_high_when_bit_a_of_c_is_set() {
+        let limits: [AxisLimits; 6] = std::array::from_fn(|a| AxisLimits {
+            low: -(a as f64) - 1.0,
+            high: a as f64 + 1.0,
+            ..AxisLimits::PINNED
+        });
+        let corners: Vec<Pose> = box_corners(&limits).collect();
+        assert_eq!(corners.len(), 64);
+        for (c, corner) in corners.iter().enumerate() {
+            for (a, value) in corner.iter().enumerate() {
+                let high = c >> a & 1 == 1;
+                assert_eq!(*value, if high { limits[a].high } else { limits[a].low }, "corner {c} axis {a}");
+            }
+        }
+    }
+
+    #[test]
+    fn box_samples_are_marsaglias_xorshift64_scaled_into_the_box() {
+        let unit: [AxisLimits; 6] = [AxisLimits { low: 0.0, high: 1.0, ..AxisLimits::PINNED }; 6];
+        let poses: Vec<Pose> = box_samples(&unit, 2, 0x9E37_79B9_7F4A_7C15).collect();
+        // The first twelve outputs of xorshift64 (13, 7, 17) from this seed, as (x >> 11) / 2⁵³,
+        // computed with Python's integers.
+        let expected = [
+            0.8597941207808165,
+            0.39430133835633674,
+            0.48058787404949177,
+            0.18894988582774552,
+            0.17546217903306627,
+            0.5900896671941921,
+            0.6047802727761427,
+            0.8502574670373677,
+            0.8658799244302275,
+            0.5607706204257373,
+            0.03498011821003166,
+            0.18233521453552404,
+        ];
+        assert_eq!(poses.concat(), expected);
+        let wide = [AxisLimits { low: -2.0, high: 6.0, ..AxisLimits::PINNED }; 6];
+        let scaled: Vec<Pose> = box_samples(&wide, 2, 0x9E37_79B9_7F4A_7C15).collect();
+        for (value, unit) in scaled.concat().iter().zip(expected) {
+            assert_eq!(*value, -2.0 + unit * 8.0);
+        }
+        assert_eq!(box_samples(&wide, 1000, 7).count(), 1000);
+    }
+}

@@ -4,9 +4,12 @@
 //! - [`washout`]: classical washout from the sim's cues to a platform pose.
 //! - [`envelope`]: the safety envelope (spikes, NaN, ranges, reachability, motion limits).
 //! - [`stewart`]: hexapod inverse and forward kinematics with stroke and joint-angle checks.
+//! - [`sensitivity`]: the actuators' first and second derivatives in the pose, in closed form,
+//!   and the speed and acceleration bounds they give.
 
 pub mod envelope;
 pub mod filter;
+pub mod sensitivity;
 pub mod stewart;
 pub mod washout;
 
@@ -14,5 +17,6 @@ pub use envelope::{
     AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples,
     reachable_box,
 };
+pub use sensitivity::Sensitivity;
 pub use stewart::{Actuator, Crank, Limit, Platform};
 pub use washout::{Pose, Washout, WashoutParams};

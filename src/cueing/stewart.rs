@@ -15,7 +15,7 @@
 //! sin βᵢ q_y): α = asin(L / √(M² + N²)) − atan2(N, M) (Eisele's closed form, derived again
 //! here); no solution when |L| > √(M² + N²).
 
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::{Vector3, Vector6};
 
 use super::washout::Pose;
 use crate::dynamics::rigid_body;
@@ -221,67 +221,8 @@ impl Platform {
         None
     }
 
-    /// ∂lᵢ/∂poseⱼ (m per m, m per degree) by central differences.
-    pub fn jacobian(&self, pose: &Pose) -> Matrix6<f64> {
-        self.jacobian_of(pose, |p| self.leg_lengths(p))
-    }
-
-    fn jacobian_of(&self, pose: &Pose, positions: impl Fn(&Pose) -> [f64; 6]) -> Matrix6<f64> {
-        let mut jacobian = Matrix6::zeros();
-        for j in 0..6 {
-            let step = if j < 3 { 1e-6 } else { 1e-4 };
-            let (mut plus, mut minus) = (*pose, *pose);
-            plus[j] += step;
-            minus[j] -= step;
-            let (lp, lm) = (positions(&plus), positions(&minus));
-            for i in 0..6 {
-                jacobian[(i, j)] = (lp[i] - lm[i]) / (2.0 * step);
-            }
-        }
-        jacobian
-    }
-
-    /// The fastest any actuator can move at `pose` (m/s, or deg/s for cranks) when each axis
-    /// moves at most `axis_speed` (m/s, deg/s): maxᵢ Σⱼ |∂aᵢ/∂poseⱼ|·vⱼ.
-    pub fn actuator_speed_bound(&self, pose: &Pose, axis_speed: &[f64; 6]) -> f64 {
-        let jacobian = self.jacobian_of(pose, |p| self.actuator_positions(p));
-        (0..6)
-            .map(|i| (0..6).map(|j| jacobian[(i, j)].abs() * axis_speed[j]).sum::<f64>())
-            .fold(0.0, f64::max)
-    }
-
-    /// The largest actuator acceleration at `pose` (m/s², or deg/s² for cranks) when each axis
-    /// moves at most `axis_speed` and accelerates at most `axis_acceleration`:
-    /// äᵢ = Σⱼ ∂aᵢ/∂poseⱼ·p̈ⱼ + Σⱼₖ ∂²aᵢ/∂poseⱼ∂poseₖ·ṗⱼṗₖ, bounded term by term.
-    pub fn actuator_acceleration_bound(
-        &self,
-        pose: &Pose,
-        axis_speed: &[f64; 6],
-        axis_acceleration: &[f64; 6],
-    ) -> f64 {
-        let positions = |p: &Pose| self.actuator_positions(p);
-        let jacobian = self.jacobian_of(pose, positions);
-        let hessian: [Matrix6<f64>; 6] = std::array::from_fn(|k| {
-            let step = if k < 3 { 1e-4 } else { 1e-2 };
-            let (mut plus, mut minus) = (*pose, *pose);
-            plus[k] += step;
-            minus[k] -= step;
-            (self.jacobian_of(&plus, positions) - self.jacobian_of(&minus, positions)) / (2.0 * step)
-        });
-        (0..6)
-            .map(|i| {
-                let linear: f64 = (0..6).map(|j| jacobian[(i, j)].abs() * axis_acceleration[j]).sum();
-                let quadratic: f64 = (0..6)
-                    .flat_map(|j| (0..6).map(move |k| (j, k)))
-                    .map(|(j, k)| hessian[k][(i, j)].abs() * axis_speed[j] * axis_speed[k])
-                    .sum();
-                linear + quadratic
-            })
-            .fold(0.0, f64::max)
-    }
-
     /// The pose with these leg lengths nearest `guess` (forward kinematics), by Newton's method
-    /// on a finite-difference Jacobian; `None` if it does not converge.
+    /// on the leg lengths' Jacobian; `None` if it does not converge.
     pub fn pose_for(&self, lengths: &[f64; 6], guess: &Pose) -> Option<Pose> {
         let mut pose = *guess;
         for _ in 0..50 {

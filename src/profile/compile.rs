@@ -388,21 +388,19 @@ impl Compiler<'_> {
                 )
             }
         };
-        let limits = map.pose_limits();
-        let speeds = limits.map(|l| l.velocity);
-        let accelerations = limits.map(|l| l.acceleration);
-        if let (Some(limit), key, unit) = acceleration {
-            self.check_positive(limit, format!("motion.platform.{key}"));
-            let bound = |pose: &crate::cueing::Pose| {
-                platform.actuator_acceleration_bound(pose, &speeds, &accelerations)
-            };
-            self.check_actuator_bound(&platform, map, limit, (key, unit, "accelerate"), bound);
+        let platform = match speed.0 {
+            Some(limit) => Platform { actuator_speed_max: Some(*limit.get_ref()), ..platform },
+            None => platform,
+        };
+        if acceleration.0.is_some() || speed.0.is_some() {
+            let worst = platform.worst_actuator_motion(&map.pose_limits());
+            if let (Some(limit), key, unit) = acceleration {
+                self.check_actuator_bound(limit, (key, unit, "accelerate"), worst.acceleration);
+            }
+            if let (Some(limit), key, unit) = speed {
+                self.check_actuator_bound(limit, (key, unit, "drive"), worst.speed);
+            }
         }
-        let Some(limit) = speed.0 else { return Some(platform) };
-        self.check_positive(limit, format!("motion.platform.{}", speed.1));
-        let platform = Platform { actuator_speed_max: Some(*limit.get_ref()), ..platform };
-        let bound = |pose: &crate::cueing::Pose| platform.actuator_speed_bound(pose, &speeds);
-        self.check_actuator_bound(&platform, map, limit, (speed.1, speed.2, "drive"), bound);
         Some(platform)
     }
 
@@ -486,26 +484,14 @@ impl Compiler<'_> {
     }
 
     /// The axes' limits must keep every actuator below its speed or acceleration limit anywhere
-    /// in the axis ranges: checked at those of the 64 corners, the neutral pose and 4,096 poses
-    /// inside the box that the platform can reach (the envelope never commands the others).
+    /// the envelope can take the platform ([`Platform::worst_actuator_motion`]).
     fn check_actuator_bound(
         &mut self,
-        platform: &Platform,
-        map: &ChannelMap,
         limit: &Spanned<f64>,
         (key, unit, verb): (&str, &str, &str),
-        bound: impl Fn(&crate::cueing::Pose) -> f64,
+        worst: f64,
     ) {
-        let limits = map.pose_limits();
-        let corners = crate::cueing::box_corners(&limits);
-        let inside = crate::cueing::box_samples(&limits, 4096, 0x2545_F491_4F6C_DD1D);
-        let neutral = limits.map(|l| l.neutral);
-        let worst = corners
-            .chain(inside)
-            .chain(std::iter::once(neutral))
-            .filter(|pose| platform.check(pose).is_none())
-            .map(|pose| bound(&pose))
-            .fold(0.0, f64::max);
+        self.check_positive(limit, format!("motion.platform.{key}"));
         if worst > *limit.get_ref() {
             self.report(
                 limit.span(),
