@@ -3,6 +3,9 @@
 
 /// The binary away from its checkout: shipped profiles by name, self-contained recordings.
 mod anywhere;
+/// The fault campaign on vcan: each fault done to a running, armed, recording rig.
+#[cfg(all(feature = "vcan-tests", target_os = "linux"))]
+mod campaign;
 /// `hilbridge map ...` run as a user runs it, output asserted.
 mod cli;
 /// Codec against cantools' vectors and the bit-at-a-time reference, plus round-trip properties.

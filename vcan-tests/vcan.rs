@@ -23,7 +23,7 @@ fn open(iface: &str) -> SocketCanTransport {
     SocketCanTransport::open(iface, &SocketCanOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn run(program: &str, args: &[&str]) {
+pub(crate) fn run(program: &str, args: &[&str]) {
     let status = Command::new(program).args(args).status().unwrap_or_else(|e| panic!("{program}: {e}"));
     assert!(status.success(), "{program} {args:?}: {status}");
 }
@@ -398,7 +398,7 @@ fn without_escapes_and_blanks(raw: &str) -> String {
 /// `hilbridge run` on vcan0 (cab), vcan1 (panel) and vcan2 (motion), with a fake DAQ in this
 /// process that encodes console values through the channel map and a panel that keeps the last
 /// frame of every id.
-mod end_to_end {
+pub(crate) mod end_to_end {
     use std::collections::HashMap;
     use std::process::{Child, Command};
     use std::sync::atomic::{AtomicBool, Ordering};
@@ -413,14 +413,14 @@ mod end_to_end {
 
     use crate::repo_path;
 
-    struct Rig {
-        bridge: Child,
-        map: ChannelMap,
+    pub(crate) struct Rig {
+        pub(crate) bridge: Child,
+        pub(crate) map: ChannelMap,
         console: Arc<Mutex<HashMap<&'static str, f64>>>,
-        silent: Arc<AtomicBool>,
+        pub(crate) silent: Arc<AtomicBool>,
         stop: Arc<AtomicBool>,
         seen: Arc<Mutex<HashMap<CanId, Frame>>>,
-        motion: Arc<Mutex<Vec<Frame>>>,
+        pub(crate) motion: Arc<Mutex<Vec<Frame>>>,
         threads: Vec<thread::JoinHandle<()>>,
         record: Option<std::path::PathBuf>,
     }
@@ -437,7 +437,7 @@ mod end_to_end {
     /// What a rig runs: the channel map, the vehicle, each bus's interface, and the console at
     /// the start; the interface the DAQ sends on, and the two the panel listens on (the second
     /// is the motion base's).
-    pub(super) struct Setup {
+    pub(crate) struct Setup {
         profile: &'static str,
         vehicle: &'static str,
         buses: &'static [&'static str],
@@ -448,7 +448,7 @@ mod end_to_end {
     }
 
     /// The UTNRS cab: DAQ on vcan0, panel on vcan1, motion base on vcan2, armed by `--arm`.
-    const UTNRS_CAB: Setup = Setup {
+    pub(crate) const UTNRS_CAB: Setup = Setup {
         profile: "hw-profiles/utnrs-cab.toml",
         vehicle: "hw-profiles/vehicles/utnrs.toml",
         buses: &["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"],
@@ -475,6 +475,19 @@ mod end_to_end {
         }
 
         fn launch(setup: &Setup, record: bool) -> Rig {
+            let record =
+                record.then(|| std::env::temp_dir().join(format!("hilbridge-e2e-{}", std::process::id())));
+            Rig::launch_with(setup, record, None)
+        }
+
+        /// As [`Rig::launch`], recording into `record` when given and writing the bridge's
+        /// stderr to `stderr` when given. The DAQ reopens its interface whenever a send fails
+        /// (an interface deleted and created again is a new socket).
+        pub(crate) fn launch_with(
+            setup: &Setup,
+            record: Option<std::path::PathBuf>,
+            stderr: Option<&std::path::Path>,
+        ) -> Rig {
             let map = ChannelMap::load(&repo_path(setup.profile)).unwrap();
             let console = Arc::new(Mutex::new(setup.console.iter().copied().collect::<HashMap<_, _>>()));
             let (silent, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
@@ -485,7 +498,8 @@ mod end_to_end {
                     (map.clone(), console.clone(), silent.clone(), stop.clone());
                 let iface = setup.daq;
                 thread::spawn(move || {
-                    let mut port = SocketCanTransport::open(iface, &SocketCanOptions::default()).unwrap();
+                    let options = SocketCanOptions::default();
+                    let mut port = SocketCanTransport::open(iface, &options).unwrap();
                     while !stop.load(Ordering::Relaxed) {
                         if !silent.load(Ordering::Relaxed) {
                             let values = console.lock().unwrap().clone();
@@ -501,7 +515,11 @@ mod end_to_end {
                                         .copied()
                                         .unwrap_or_else(|| map.resting_value(c))
                                 });
-                                let _ = port.try_send(&frame);
+                                if port.try_send(&frame).is_err()
+                                    && let Ok(reopened) = SocketCanTransport::open(iface, &options)
+                                {
+                                    port = reopened;
+                                }
                             }
                         }
                         thread::sleep(Duration::from_millis(20));
@@ -529,8 +547,6 @@ mod end_to_end {
                     }
                 })
             };
-            let record =
-                record.then(|| std::env::temp_dir().join(format!("hilbridge-e2e-{}", std::process::id())));
             let mut command = Command::new(env!("CARGO_BIN_EXE_hilbridge"));
             command
                 .args([
@@ -552,16 +568,19 @@ mod end_to_end {
             if let Some(path) = &record {
                 command.arg("--record").arg(path);
             }
+            if let Some(path) = stderr {
+                command.stderr(std::fs::File::create(path).unwrap());
+            }
             let bridge = command.spawn().unwrap();
             Rig { bridge, map, console, silent, stop, seen, motion, threads: vec![daq, panel], record }
         }
 
-        fn set(&self, role: &'static str, value: f64) {
+        pub(crate) fn set(&self, role: &'static str, value: f64) {
             self.console.lock().unwrap().insert(role, value);
         }
 
         /// The engineering value of a quantity in the last frame the panel saw.
-        fn read(&self, quantity: &str) -> Option<f64> {
+        pub(crate) fn read(&self, quantity: &str) -> Option<f64> {
             let map = &self.map;
             let signal = map
                 .signals
@@ -571,7 +590,7 @@ mod end_to_end {
             Some(map.engineering_value(signal.channel?, signal.codec.decode(frame.padded())))
         }
 
-        fn raw(&self, quantity: &str) -> u64 {
+        pub(crate) fn raw(&self, quantity: &str) -> u64 {
             let map = &self.map;
             let signal = map
                 .signals
@@ -582,7 +601,17 @@ mod end_to_end {
             signal.codec.layout.extract(frame.padded())
         }
 
-        fn wait_for(&self, what: &str, timeout: Duration, ok: impl Fn(&Rig) -> bool) {
+        /// The rudder dial's counts for a helm at `degrees`: the DAQ's counts for it,
+        /// calibrated back, on the dial's ±90° over 16 bits.
+        pub(crate) fn rudder_dial_counts(&self, degrees: f64) -> u64 {
+            let analog = self.map.analogs.iter().position(|a| a.role.spec().name == "helm.rudder").unwrap();
+            let channel = hilbridge::profile::Channel::Analog(analog);
+            let daq_counts = self.map.physical_value(channel, degrees).round();
+            let calibrated = self.map.engineering_value(channel, daq_counts);
+            ((calibrated + 90.0) / 180.0 * 65535.0).round() as u64
+        }
+
+        pub(crate) fn wait_for(&self, what: &str, timeout: Duration, ok: impl Fn(&Rig) -> bool) {
             let deadline = Instant::now() + timeout;
             while Instant::now() < deadline {
                 if ok(self) {
@@ -624,7 +653,7 @@ mod end_to_end {
 
         /// An interface went down (or was restarted): the bridge shows fault 14, holds it once
         /// `bring_back` has the interface up again, and START re-arms it.
-        fn recovers_from_the_interface_fault_by_start(&self, bring_back: impl FnOnce()) {
+        pub(crate) fn recovers_from_the_interface_fault_by_start(&self, bring_back: impl FnOnce()) {
             self.wait_for("the interface-down fault", Duration::from_secs(10), |r| {
                 r.read("status.error_code") == Some(14.0)
             });
@@ -637,14 +666,16 @@ mod end_to_end {
             });
         }
 
-        fn press(&self, role: &'static str) {
+        pub(crate) fn press(&self, role: &'static str) {
             self.set(role, 1.0);
             thread::sleep(Duration::from_millis(200));
             self.set(role, 0.0);
             thread::sleep(Duration::from_millis(200));
         }
 
-        fn terminate(mut self) -> (std::process::ExitStatus, Duration, Option<std::path::PathBuf>) {
+        pub(crate) fn terminate(
+            mut self,
+        ) -> (std::process::ExitStatus, Duration, Option<std::path::PathBuf>) {
             let started = Instant::now();
             // SAFETY: kill(2) with the pid of a child we spawned and still own.
             unsafe { libc::kill(self.bridge.id() as i32, libc::SIGTERM) };
@@ -670,11 +701,7 @@ mod end_to_end {
         rig.wait_for("the bridge to arm", Duration::from_secs(30), |r| {
             r.read("lamp.armed") == Some(1.0) && r.read("instrument.rudder_angle").is_some_and(|v| v > 19.0)
         });
-        let analog = rig.map.analogs.iter().position(|a| a.role.spec().name == "helm.rudder").unwrap();
-        let channel = hilbridge::profile::Channel::Analog(analog);
-        let daq_counts = rig.map.physical_value(channel, 20.0).round();
-        let calibrated = rig.map.engineering_value(channel, daq_counts);
-        let expected = ((calibrated + 90.0) / 180.0 * 65535.0).round() as u64;
+        let expected = rig.rudder_dial_counts(20.0);
         rig.wait_for("the rudder dial to settle", Duration::from_secs(10), |r| {
             r.raw("instrument.rudder_angle") == expected
         });
@@ -801,8 +828,12 @@ mod end_to_end {
     /// axis the motion base was sent moved within its velocity and acceleration limits (one
     /// frame per cycle, 10 ms, with the rounding of the counts) and ended at neutral.
     fn check_every_motion_frame_within_the_axis_limits(rig: &Rig, from: usize) {
-        let frames = rig.motion.lock().unwrap()[from..].to_vec();
-        let map = &rig.map;
+        check_motion_frames(&rig.map, &rig.motion.lock().unwrap()[from..], true);
+    }
+
+    /// Every motion frame from the `from`th on, axis by axis, within the position range and the
+    /// velocity and acceleration limits (and at neutral at the end when `parked`).
+    pub(crate) fn check_motion_frames(map: &ChannelMap, frames: &[Frame], parked: bool) {
         let dt = 0.01;
         for (index, spec) in map.axes.iter().enumerate().filter(|(_, a)| a.pose_axis().is_some()) {
             let signal = &map.signals[spec.signal];
@@ -818,6 +849,8 @@ mod end_to_end {
             let name = spec.quantity.spec().name;
             assert!(values.len() > 50, "{name}: {} frames from the reversal to neutral", values.len());
             for (i, w) in values.windows(3).enumerate() {
+                let inside = limits.low - resolution.abs()..=limits.high + resolution.abs();
+                assert!(inside.contains(&w[2]), "{name} frame {i}: {} outside {inside:?}", w[2]);
                 let (step, bend) = ((w[2] - w[1]).abs(), (w[2] - 2.0 * w[1] + w[0]).abs());
                 assert!(step <= limits.velocity * dt + resolution.abs(), "{name} frame {i}: {w:?}");
                 assert!(
@@ -825,7 +858,9 @@ mod end_to_end {
                     "{name} frame {i}: {w:?}"
                 );
             }
-            assert_eq!(values.last().copied(), Some(spec.neutral), "{name} parked at neutral");
+            if parked {
+                assert_eq!(values.last().copied(), Some(spec.neutral), "{name} parked at neutral");
+            }
         }
     }
 
