@@ -165,8 +165,8 @@ impl LogFile {
 
     fn write(&mut self, record: &LogRecord) -> Result<()> {
         let stamp = record.timestamp.unwrap_or(Timestamp { secs: 0, nanos: 0 });
-        let iface = record.iface.unwrap_or("can");
-        writeln!(self.out, "({}.{:06}) {iface} {}", stamp.secs, stamp.nanos / 1000, record.frame)
+        let ns = stamp.secs.saturating_mul(1_000_000_000).saturating_add(u64::from(stamp.nanos));
+        hilbridge::record::write_frame(&mut self.out, ns, record.iface.unwrap_or("can"), &record.frame)
             .and_then(|()| self.out.flush())
             .with_context(|| format!("cannot write {}", self.path.display()))
     }

@@ -364,6 +364,32 @@ mod tests {
     }
 
     #[test]
+    fn the_reachable_box_shrinks_every_axis_about_its_own_neutral_by_one_factor() {
+        let platform = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.3, 2.2), 60.0);
+        let mut limits = [AxisLimits::PINNED; 6];
+        limits[0] = AxisLimits { low: -0.6, high: 0.9, neutral: 0.2, ..AxisLimits::PINNED };
+        limits[4] = AxisLimits { low: -30.0, high: 40.0, neutral: 5.0, ..AxisLimits::PINNED };
+        let (shrunk, factor) = reachable_box(&limits, &platform, 256);
+        assert!(factor > 0.0 && factor < 1.0, "the configured box is out of reach: {factor}");
+        for (axis, (before, after)) in limits.iter().zip(&shrunk).enumerate() {
+            assert_eq!(after.neutral, before.neutral, "axis {axis}");
+            assert!((after.high - after.neutral - factor * (before.high - before.neutral)).abs() < 1e-12);
+            assert!((after.low - after.neutral - factor * (before.low - before.neutral)).abs() < 1e-12);
+        }
+        assert!(
+            box_corners(&shrunk).all(|pose| platform.check(&pose).is_none()),
+            "what it keeps is reachable"
+        );
+        let wider = limits.map(|l| AxisLimits {
+            low: l.neutral + (factor + 2.0 / 1024.0) * (l.low - l.neutral),
+            high: l.neutral + (factor + 2.0 / 1024.0) * (l.high - l.neutral),
+            ..l
+        });
+        let reach_all = box_corners(&wider).chain(box_samples(&wider, 256, 0x5851_F42D_4C95_7F2D));
+        assert!(!reach_all.into_iter().all(|pose| platform.check(&pose).is_none()), "and no more");
+    }
+
+    #[test]
     fn box_samples_are_marsaglias_xorshift64_scaled_into_the_box() {
         let unit: [AxisLimits; 6] = [AxisLimits { low: 0.0, high: 1.0, ..AxisLimits::PINNED }; 6];
         let poses: Vec<Pose> = box_samples(&unit, 2, 0x9E37_79B9_7F4A_7C15).collect();
