@@ -285,6 +285,54 @@ fn a_stale_critical_input_faults_holds_the_dials_and_needs_a_rearm() {
 }
 
 #[test]
+fn the_arm_switch_alone_and_the_disarm_command_alone_each_disarm() {
+    let mut rig = Rig::new(false);
+    rig.console.insert("console.arm", 0.0);
+    rig.run(1.0);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Ready);
+    rig.console.insert("console.arm", 1.0);
+    rig.run(0.2);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed, "the switch's rising edge arms");
+    rig.console.insert("console.arm", 0.0);
+    rig.run(0.2);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Ready, "its falling edge alone disarms");
+    rig.console.insert("console.arm", 1.0);
+    rig.run(0.2);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
+    rig.bridge.apply(hilbridge::cycle::Command::Disarm);
+    rig.run(0.2);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Ready, "the command alone disarms, the switch still on");
+}
+
+#[test]
+fn an_arm_during_a_fault_that_persists_keeps_the_fault_and_never_arms_by_itself_later() {
+    let mut rig = Rig::new(false);
+    rig.console.insert("console.arm", 0.0);
+    rig.run(1.0);
+    rig.console.insert("console.arm", 1.0);
+    rig.run(0.2);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
+    rig.daq_silent = true;
+    rig.run(0.3);
+    assert!(matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))));
+    rig.bridge.apply(hilbridge::cycle::Command::Arm);
+    rig.run(0.2);
+    assert!(
+        matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))),
+        "re-arming while the input is still stale is refused: {:?}",
+        rig.bridge.lifecycle()
+    );
+    assert_eq!(rig.bridge.error_code(), 10, "and the fault keeps its code");
+    rig.daq_silent = false;
+    rig.run(1.0);
+    assert!(
+        matches!(rig.bridge.lifecycle(), Lifecycle::Fault(_)),
+        "the refused arm is not remembered: the frames coming back do not arm it ({:?})",
+        rig.bridge.lifecycle()
+    );
+}
+
+#[test]
 fn a_bus_off_faults_the_bridge() {
     let mut rig = Rig::new(true);
     rig.run(1.0);
