@@ -102,9 +102,7 @@ fn linear_leg(q: &Vector3<f64>) -> LegSpace {
 fn crank_leg(crank: &Crank, leg: usize, q: &Vector3<f64>) -> Option<LegSpace> {
     let (sb, cb) = crank.planes_deg[leg].to_radians().sin_cos();
     let a = crank.arm_m;
-    let l = q.norm_squared() + a * a - crank.rod_m * crank.rod_m;
-    let m = -2.0 * a * q[2];
-    let n = 2.0 * a * (cb * q[0] + sb * q[1]);
+    let [l, m, n] = crank.terms(leg, q);
     let rho2 = m * m + n * n;
     let rho = rho2.sqrt();
     let r = l / rho;

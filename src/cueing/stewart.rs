@@ -73,13 +73,22 @@ impl Crank {
         })
     }
 
+    /// L, M and N of M sin α + N cos α = L for crank `leg` reaching `q`.
+    pub(super) fn terms(&self, leg: usize, q: &Vector3<f64>) -> [f64; 3] {
+        let (sin, cos) = self.planes_deg[leg].to_radians().sin_cos();
+        let a = self.arm_m;
+        [
+            q.norm_squared() + a * a - self.rod_m * self.rod_m,
+            -2.0 * a * q[2],
+            2.0 * a * (cos * q[0] + sin * q[1]),
+        ]
+    }
+
     /// The crank angle (radians) that puts the rod's end on `q`, and the rod vector; `None`
     /// when no angle does.
     fn solve(&self, leg: usize, q: &Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
         let beta = self.planes_deg[leg].to_radians();
-        let l = q.norm_squared() + self.arm_m * self.arm_m - self.rod_m * self.rod_m;
-        let m = -2.0 * self.arm_m * q[2];
-        let n = 2.0 * self.arm_m * (beta.cos() * q[0] + beta.sin() * q[1]);
+        let [l, m, n] = self.terms(leg, q);
         let reach = m.hypot(n);
         if l.abs() > reach || l.is_nan() {
             return None;
