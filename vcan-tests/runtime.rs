@@ -156,6 +156,19 @@ fn start_waits_for_every_expected_frame_and_names_the_missing_ones() {
 }
 
 #[test]
+fn start_waits_for_a_missing_input_that_is_not_critical_as_well() {
+    let mut rig = Rig::new(true);
+    rig.muted.push("instructor_analog");
+    rig.run(1.0);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Starting, "no fault, but an expected frame is missing");
+    assert_eq!(rig.bridge.error_code(), 13);
+    assert_eq!(rig.bridge.missing_inputs().collect::<Vec<_>>(), ["instructor_analog"]);
+    rig.muted.clear();
+    rig.run(0.1);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
+}
+
+#[test]
 fn outputs_stay_neutral_until_armed_then_ramp_without_jumping() {
     let mut rig = Rig::new(false);
     rig.console.insert("throttle.main", 1.0);
@@ -410,6 +423,25 @@ fn the_washout_cues_the_platform_and_a_stale_input_parks_it_along_the_ramp_frame
     }
     assert!(parked, "parked within 10 s: {previous:?}");
     assert!(matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))));
+}
+
+/// The washout runs on while armed: a throttle step's onset shows as surge and is washed back
+/// out, and a disarm and re-arm settles it again on the cues of the moment (no transient).
+#[test]
+fn an_armed_platform_shows_a_throttle_steps_onset_in_surge_and_washes_it_out() {
+    let mut rig = Rig::new(true);
+    rig.run(3.0);
+    assert_eq!(rig.panel("motion.surge"), 0.0, "at rest, armed and ramped in");
+    rig.console.insert("throttle.main", 1.0);
+    let mut peak = 0.0f64;
+    for _ in 0..300 {
+        rig.cycle();
+        peak = peak.max(rig.panel("motion.surge").abs());
+    }
+    rig.run(30.0);
+    let washed = rig.panel("motion.surge").abs();
+    assert!(peak > 0.005, "the onset of the acceleration is cued in surge: peak {peak} m");
+    assert!(washed < peak / 4.0, "and washed out: {washed} m of a {peak} m peak");
 }
 
 #[test]
