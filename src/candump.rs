@@ -76,6 +76,50 @@ fn text_error(text: &str, reason: impl Into<String>) -> TextError {
 /// (eight hex digits make an extended id), `123#R`, `123#R4`, `123#1122334455667788_B`
 /// (raw DLC), `123##1DEADBEEF` (CAN FD with its flags nibble), `20000004#...` (error frame).
 pub fn parse_compact(text: &str) -> Result<Frame, TextError> {
+    match classic_data_frame(text.as_bytes()) {
+        Some(frame) => Ok(frame),
+        None => parse_compact_any(text),
+    }
+}
+
+/// The common case of [`parse_compact`] in one pass over the bytes: a classic data frame with a
+/// 3- or 8-digit id (no error flag) and up to 8 undotted byte pairs, as candump writes it and
+/// bus.log holds it. Anything else, valid or not, gives `None` and goes to the general reader.
+fn classic_data_frame(text: &[u8]) -> Option<Frame> {
+    let hash = match text {
+        [_, _, _, b'#', ..] => 3,
+        [_, _, _, _, _, _, _, _, b'#', ..] => 8,
+        _ => return None,
+    };
+    let raw_id =
+        text[..hash].iter().try_fold(0u32, |id, &digit| Some(id << 4 | u32::from(nibble(digit)?)))?;
+    let data = &text[hash + 1..];
+    if !data.len().is_multiple_of(2) || data.len() > 16 {
+        return None;
+    }
+    let mut payload = [0u8; 8];
+    for (byte, pair) in payload.iter_mut().zip(data.chunks_exact(2)) {
+        *byte = nibble(pair[0])? << 4 | nibble(pair[1])?;
+    }
+    let id = match hash {
+        3 => CanId::standard(raw_id)?,
+        _ if raw_id & ERROR_FLAG != 0 => return None,
+        _ => CanId::extended(raw_id)?,
+    };
+    Frame::classic(id, &payload[..data.len() / 2]).ok()
+}
+
+fn nibble(digit: u8) -> Option<u8> {
+    match digit {
+        b'0'..=b'9' => Some(digit - b'0'),
+        b'a'..=b'f' => Some(digit - b'a' + 10),
+        b'A'..=b'F' => Some(digit - b'A' + 10),
+        _ => None,
+    }
+}
+
+/// Every form of cansend's syntax, with the reason when the text is none of them.
+fn parse_compact_any(text: &str) -> Result<Frame, TextError> {
     let (id_text, body) = text
         .split_once('#')
         .ok_or_else(|| text_error(text, "no '#' between id and data (hint: 123#DEADBEEF)"))?;
@@ -244,27 +288,44 @@ pub fn parse_line(line: &str) -> Result<Option<LogRecord<'_>>, TextError> {
 /// `candump -l` write it (a six- or nine-digit fraction, single spaces, nothing after the
 /// frame). Anything else is left to the general reader.
 fn log_line(line: &str) -> Option<LogRecord<'_>> {
-    let at = |text: &str, byte: u8| text.bytes().position(|b| b == byte);
-    let rest = line.strip_prefix('(')?;
-    let close = at(rest, b')')?;
-    let (stamp, rest) = (&rest[..close], rest[close + 1..].strip_prefix(' ')?);
-    let dot = at(stamp, b'.')?;
-    let (secs, fraction) = (&stamp[..dot], &stamp[dot + 1..]);
-    if !(fraction.len() == 6 || fraction.len() == 9) || secs.is_empty() || secs.len() > 19 {
-        return None;
-    }
-    let digits = |text: &str| {
-        text.bytes().try_fold(0u64, |n, b| b.is_ascii_digit().then(|| n * 10 + u64::from(b - b'0')))
+    let bytes = line.as_bytes();
+    let (secs, after_secs) = decimal(bytes, 1, 19)?;
+    let (fraction, after_fraction) = decimal(bytes, after_secs + 1, 9)?;
+    let nanos = match after_fraction - after_secs - 1 {
+        6 => fraction * 1000,
+        9 => fraction,
+        _ => return None,
     };
-    let secs = digits(secs)?;
-    let nanos = u32::try_from(digits(fraction)? * if fraction.len() == 6 { 1000 } else { 1 }).ok()?;
-    let space = at(rest, b' ')?;
-    let (iface, frame) = (&rest[..space], &rest[space + 1..]);
-    if iface.is_empty() || frame.is_empty() || frame.bytes().any(|b| b == b' ' || b == b'\t') {
+    let opened = bytes[0] == b'(' && bytes[after_secs] == b'.';
+    if !opened || bytes.get(after_fraction..after_fraction + 2) != Some(b") ") {
         return None;
     }
-    let frame = parse_compact(frame.strip_suffix('\r').unwrap_or(frame)).ok()?;
-    Some(LogRecord { timestamp: Some(Timestamp { secs, nanos }), iface: Some(iface), frame, direction: None })
+    let iface_at = after_fraction + 2;
+    let iface_len = bytes[iface_at..].iter().position(|&b| b == b' ').filter(|&len| len > 0)?;
+    let frame = &line[iface_at + iface_len + 1..];
+    let frame = frame.strip_suffix('\r').unwrap_or(frame);
+    let frame = match classic_data_frame(frame.as_bytes()) {
+        Some(frame) => frame,
+        None if frame.is_empty() || frame.bytes().any(|b| b == b' ' || b == b'\t') => return None,
+        None => parse_compact_any(frame).ok()?,
+    };
+    let timestamp = Timestamp { secs, nanos: u32::try_from(nanos).ok()? };
+    let iface = &line[iface_at..iface_at + iface_len];
+    Some(LogRecord { timestamp: Some(timestamp), iface: Some(iface), frame, direction: None })
+}
+
+/// The value of the 1 to `most` decimal digits of `bytes` from `from`, and where they end.
+fn decimal(bytes: &[u8], from: usize, most: usize) -> Option<(u64, usize)> {
+    let mut value = 0u64;
+    let mut end = from;
+    while let Some(digit) = bytes.get(end).map(|b| b.wrapping_sub(b'0')).filter(|d| *d < 10) {
+        if end - from == most {
+            return None;
+        }
+        value = value * 10 + u64::from(digit);
+        end += 1;
+    }
+    (end > from).then_some((value, end))
 }
 
 fn compact_record<'a>(
@@ -383,6 +444,27 @@ fn columns_frame(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn the_one_pass_reader_agrees_with_the_general_one(text in "[0-9A-Fa-fRr#._ g]{0,22}") {
+            if let Some(fast) = classic_data_frame(text.as_bytes()) {
+                prop_assert_eq!(Ok(fast), parse_compact_any(&text));
+            }
+        }
+
+        #[test]
+        fn the_one_pass_reader_takes_every_plain_classic_frame(
+            id in "[0-7][0-9A-Fa-f]{2}|[01][0-9A-Fa-f]{7}",
+            data in "([0-9A-Fa-f]{2}){0,8}",
+        ) {
+            let text = format!("{id}#{data}");
+            let fast = classic_data_frame(text.as_bytes());
+            prop_assert!(fast.is_some(), "{text}");
+            prop_assert_eq!(Ok(fast.unwrap()), parse_compact_any(&text));
+        }
+    }
 
     fn frame(line: &str) -> Frame {
         parse_line(line).unwrap().unwrap().frame

@@ -294,6 +294,24 @@ fn a_recorded_demo_replays_exactly_plots_its_channels_and_a_tampered_recording_i
     let replay = hilbridge(&["replay", record], None);
     assert!(replay.status.success(), "{}{}", stdout(&replay), stderr(&replay));
     assert!(stdout(&replay).contains("every cycle row identical to the recording"), "{}", stdout(&replay));
+    let text = std::fs::read_to_string(UTNRS).unwrap();
+    let slow_legs = text.replace("leg_velocity_max_m_s = 1.0", "leg_velocity_max_m_s = 0.5");
+    let bad_deadband = slow_legs.replacen("deadband = 0.05", "deadband = nan", 1);
+    for (name, text) in [("slow-legs.toml", &slow_legs), ("two-errors.toml", &bad_deadband)] {
+        let profile = dir.join(name);
+        std::fs::write(&profile, text).unwrap();
+        let refused = hilbridge(&["replay", record, "--profile", profile.to_str().unwrap()], None);
+        assert!(!refused.status.success(), "{name}: {}", stdout(&refused));
+        assert!(!stdout(&refused).contains("identical"), "{name}: no verdict on a refused profile");
+        assert!(
+            stderr(&refused).contains("motion.platform.leg_velocity_max_m_s = 0.5: the motion axes' limits can drive an actuator at 0.975 m/s"),
+            "{name}: the actuator bound, checked beside the replay: {}",
+            stderr(&refused)
+        );
+    }
+    let refused =
+        hilbridge(&["replay", record, "--profile", dir.join("two-errors.toml").to_str().unwrap()], None);
+    assert!(stderr(&refused).contains("deadband"), "every error of the profile: {}", stderr(&refused));
 
     let chart = dir.join("chart.svg");
     let plot = hilbridge(

@@ -160,17 +160,17 @@ fn a_profile_takes_its_messages_from_a_dbc_and_maps_roles_onto_its_signals() {
     );
     assert_eq!(message("daq_status_ext").id, CanId::Extended(0x2A0));
 
-    let mut image = InputImage::new(&map);
+    let mut image = InputImage::new(&map, 0.01);
     let stern = map.analogs.iter().position(|a| a.role.spec().name == "helm.stern_angle").unwrap();
     let page = |bytes: [u8; 8]| Frame::data_frame(CanId::Standard(0x120), &bytes).unwrap();
     image.ingest(&map, 0, &page([1, 0xB8, 0x0B, 0, 0, 0, 0, 0]), 1);
-    image.condition(&map, 1, 0.01);
+    image.condition(&map, 1);
     assert!((image.analog(stern) - 30.0).abs() < 1e-9, "trim page: 3000 × 0.01 deg");
     image.ingest(&map, 0, &page([0, 0x10, 0x00, 0, 0, 0, 0, 0]), 2);
-    image.condition(&map, 2, 0.01);
+    image.condition(&map, 2);
     assert!((image.analog(stern) - 30.0).abs() < 1e-9, "the ballast page does not carry trim_pitch: held");
     image.ingest(&map, 0, &page([1, 0xE8, 0x03, 0, 0, 0, 0, 0]), 3);
-    image.condition(&map, 3, 0.01);
+    image.condition(&map, 3);
     assert!((image.analog(stern) - 10.0).abs() < 1e-9, "trim page again: 1000 × 0.01 deg");
 }
 

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 
 use hilbridge::candump;
+use hilbridge::profile::Checks;
 use hilbridge::record;
 use hilbridge::rig::Plan;
 use hilbridge::rig::recording::read_commands;
@@ -45,16 +46,37 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
             dir.display()
         );
     }
-    let record::Recorded { header, rows, torn_bytes } =
-        record::read_recording(dir).map_err(anyhow::Error::msg)?;
-    let (log, plan) = std::thread::scope(|scope| {
+    // The profile compiles without its slowest check, the Stewart platform's actuator bounds,
+    // so the replay starts at once; the complete check runs on a second core beside it, and a
+    // profile that fails it is refused as before.
+    let (header, pending_rows) = record::open_recording(dir).map_err(anyhow::Error::msg)?;
+    let (profile, vehicle) = (options.profile.as_deref(), options.vehicle.as_deref());
+    let complete = || Plan::from_header(&header, profile, vehicle);
+    std::thread::scope(|scope| {
         let log = scope.spawn(|| record::read_bus_log(&dir.join("bus.log"), &header.interfaces));
-        let plan = Plan::from_header(&header, options.profile.as_deref(), options.vehicle.as_deref());
-        (log.join().map_err(|_| anyhow::anyhow!("reading bus.log panicked")), plan)
-    });
-    let log = log?.map_err(anyhow::Error::msg)?;
-    let plan = plan?;
-    if let Some(line) = log.torn_line {
+        let plan = match Plan::from_header_with(&header, profile, vehicle, Checks::WithoutActuatorBounds) {
+            Ok(plan) => plan,
+            Err(error) => return Err(complete().err().unwrap_or(error).into()),
+        };
+        let (rows, torn_bytes) = pending_rows.read(&header).map_err(anyhow::Error::msg)?;
+        let log = log.join().map_err(|_| anyhow::anyhow!("reading bus.log panicked"))?;
+        let log = log.map_err(anyhow::Error::msg)?;
+        let checked = scope.spawn(complete);
+        warn_of_torn_ends(dir, log.torn_line, torn_bytes);
+        let commands = read_commands(dir).map_err(anyhow::Error::msg)?;
+        let buses = plan.map.buses.len();
+        let mut bridge = plan.bridge((0..buses).map(|_| ReplayBus::default()).collect());
+        let started = Instant::now();
+        let outcome = replay::replay(&mut bridge, &header.layout, &rows, &log.frames, &commands);
+        let wall = started.elapsed().as_secs_f64();
+        checked.join().map_err(|_| anyhow::anyhow!("checking the profile panicked"))??;
+        report(outcome, header.rate_hz, wall)
+    })
+}
+
+/// Says which file of a recording was cut off by a kill, and where.
+fn warn_of_torn_ends(dir: &Path, torn_line: Option<usize>, torn_bytes: usize) {
+    if let Some(line) = torn_line {
         eprintln!(
             "warning: {}:{line}: cut off before its end (the session was killed or lost power); left out",
             dir.join("bus.log").display()
@@ -66,12 +88,14 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
             dir.join("cycles.bin").display()
         );
     }
-    let commands = read_commands(dir).map_err(anyhow::Error::msg)?;
-    let buses = plan.map.buses.len();
-    let mut bridge = plan.bridge((0..buses).map(|_| ReplayBus::default()).collect());
-    let started = Instant::now();
-    let outcome = replay::replay(&mut bridge, &header.layout, &rows, &log.frames, &commands);
-    let wall = started.elapsed().as_secs_f64();
+}
+
+/// Prints the replay's result: its speed and counts, or the first difference (exit 1).
+fn report(
+    outcome: Result<replay::ReplayReport, Box<replay::Difference>>,
+    rate_hz: f64,
+    wall: f64,
+) -> Result<ExitCode> {
     match outcome {
         Ok(report) => {
             if let Some(tick) = report.ends_early_at {
@@ -80,7 +104,7 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
                     report.cycles
                 );
             }
-            let simulated = report.cycles as f64 / header.rate_hz;
+            let simulated = report.cycles as f64 / rate_hz;
             out!(
                 "replayed {} cycles ({simulated:.1} s simulated) in {wall:.2} s, {:.0}× real time: {} frames read, {} frames written and every cycle row identical to the recording",
                 report.cycles,

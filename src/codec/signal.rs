@@ -262,10 +262,10 @@ impl SignalLayout {
 
     /// The smallest and largest integers the signal holds (for floats, the f64 range).
     pub fn integer_range(&self) -> (f64, f64) {
-        let bits = i32::from(self.length);
+        let top = 1u64 << (self.length - 1);
         match self.value_type {
-            ValueType::Unsigned => (0.0, 2f64.powi(bits) - 1.0),
-            ValueType::Signed => (-(2f64.powi(bits - 1)), 2f64.powi(bits - 1) - 1.0),
+            ValueType::Unsigned => (0.0, (top - 1 + top) as f64),
+            ValueType::Signed => (-(top as f64), (top - 1) as f64),
             ValueType::Float => (f64::MIN, f64::MAX),
         }
     }
@@ -349,6 +349,17 @@ mod tests {
 
     fn layout(start: u16, len: u16, order: ByteOrder, ty: ValueType, dlc: usize) -> SignalLayout {
         SignalLayout::new(start, len, order, ty, dlc).unwrap()
+    }
+
+    #[test]
+    fn the_integer_range_of_every_length_is_the_powers_of_two_rounded_as_floats() {
+        for len in 1..=64u16 {
+            let bits = i32::from(len);
+            let unsigned = layout(0, len, ByteOrder::Intel, ValueType::Unsigned, 8).integer_range();
+            assert_eq!(unsigned, (0.0, 2f64.powi(bits) - 1.0), "{len} bits");
+            let signed = layout(0, len, ByteOrder::Intel, ValueType::Signed, 8).integer_range();
+            assert_eq!(signed, (-(2f64.powi(bits - 1)), 2f64.powi(bits - 1) - 1.0), "{len} bits");
+        }
     }
 
     fn payload(bytes: &[u8]) -> [u8; 64] {

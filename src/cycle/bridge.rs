@@ -288,7 +288,7 @@ impl<T: CanTransport> Bridge<T> {
             cueing,
             ocean: Ocean::default(),
             nearest: None,
-            inputs: InputImage::new(&map),
+            inputs: InputImage::new(&map, dt_s),
             controls: InputImage::control_image(&map),
             readings: [0.0; roles::COUNT],
             sources: Sources::new(&map, sim.as_ref()),
@@ -469,7 +469,7 @@ impl<T: CanTransport> Bridge<T> {
 
     /// The messages START is still waiting for, by index (allocation-free, for the hot side).
     pub fn missing_messages(&self) -> impl Iterator<Item = usize> + '_ {
-        self.inputs.missing_messages(&self.map, self.tick, self.dt_s)
+        self.inputs.missing_messages(&self.map, self.tick)
     }
 
     /// Starts the shutdown: outputs ramp out and the motion base parks.
@@ -501,7 +501,7 @@ impl<T: CanTransport> Bridge<T> {
         self.this_cycle =
             CycleFacts { parking_requested: self.lifecycle == Lifecycle::Parking, ..CycleFacts::default() };
         let down = self.read();
-        let staleness = self.inputs.condition(&self.map, self.tick, self.dt_s);
+        let staleness = self.inputs.condition(&self.map, self.tick);
         let requests = self.inputs.controls(&self.map, &mut self.controls, self.sim.arm_switch());
         self.update_lifecycle(&staleness, down, requests);
         match self.lifecycle {

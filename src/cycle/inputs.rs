@@ -41,6 +41,8 @@ pub struct InputCounters {
 
 #[derive(Clone, Copy, Debug, Default)]
 struct AnalogSlot {
+    /// The first-order filter's gain for one cycle, from its `filter_tau_ms` (none: unfiltered).
+    filter_gain: Option<f64>,
     physical: Option<f64>,
     fresh: bool,
     value: f64,
@@ -60,6 +62,8 @@ struct DiscreteSlot {
 /// The conditioned inputs of one cycle.
 #[derive(Clone, Debug)]
 pub struct InputImage {
+    /// The cycle's length, s.
+    dt_s: f64,
     analogs: Vec<AnalogSlot>,
     discretes: Vec<DiscreteSlot>,
     last_seen: Vec<Option<u64>>,
@@ -88,10 +92,15 @@ pub struct Staleness {
 }
 
 impl InputImage {
-    /// An image for the map's inputs, nothing seen yet.
-    pub fn new(map: &ChannelMap) -> InputImage {
+    /// An image for the map's inputs at cycles of `dt_s` seconds, nothing seen yet.
+    pub fn new(map: &ChannelMap, dt_s: f64) -> InputImage {
+        let slot = |analog: &crate::profile::AnalogInput| AnalogSlot {
+            filter_gain: analog.filter_tau_ms.map(|tau_ms| 1.0 - (-dt_s * 1000.0 / tau_ms).exp()),
+            ..AnalogSlot::default()
+        };
         InputImage {
-            analogs: vec![AnalogSlot::default(); map.analogs.len()],
+            dt_s,
+            analogs: map.analogs.iter().map(slot).collect(),
             discretes: vec![DiscreteSlot::default(); map.discretes.len()],
             last_seen: vec![None; map.messages.len()],
             scratch: vec![0.0; 512],
@@ -144,8 +153,9 @@ impl InputImage {
         }
     }
 
-    /// Conditions every input for cycle `tick` of length `dt_s`; returns the staleness found.
-    pub fn condition(&mut self, map: &ChannelMap, tick: u64, dt_s: f64) -> Staleness {
+    /// Conditions every input for cycle `tick`; returns the staleness found.
+    pub fn condition(&mut self, map: &ChannelMap, tick: u64) -> Staleness {
+        let dt_s = self.dt_s;
         let mut staleness = Staleness::default();
         for (message, seen) in self.last_seen.iter().enumerate() {
             if map.messages[message].timeout_ms.is_some() && Self::is_stale(map, *seen, message, tick, dt_s) {
@@ -167,10 +177,8 @@ impl InputImage {
                     continue;
                 }
             };
-            slot.value = match analog.filter_tau_ms {
-                Some(tau_ms) if slot.filtered => {
-                    slot.value + (reading - slot.value) * (1.0 - (-dt_s * 1000.0 / tau_ms).exp())
-                }
+            slot.value = match slot.filter_gain {
+                Some(gain) if slot.filtered => slot.value + (reading - slot.value) * gain,
                 _ => reading,
             };
             slot.filtered = true;
@@ -208,10 +216,9 @@ impl InputImage {
         &'a self,
         map: &'a ChannelMap,
         tick: u64,
-        dt_s: f64,
     ) -> impl Iterator<Item = usize> + 'a {
         (0..self.last_seen.len()).filter(move |&m| {
-            map.messages[m].timeout_ms.is_some() && Self::is_stale(map, self.last_seen[m], m, tick, dt_s)
+            map.messages[m].timeout_ms.is_some() && Self::is_stale(map, self.last_seen[m], m, tick, self.dt_s)
         })
     }
 

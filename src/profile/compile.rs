@@ -23,10 +23,27 @@ use crate::frame::{CLASSIC_MAX_LEN, CanId, FD_LENGTHS, MAX_EXTENDED_ID, MAX_STAN
 
 /// Parses and validates a profile's text; `file` is used in error messages.
 pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
+    parse_with(file, text, Checks::Complete)
+}
+
+/// How much of the validation a parse does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Checks {
+    /// Every check (what `map check`, `run` and every other caller get).
+    Complete,
+    /// Every check but the Stewart platform's actuator bounds over the whole envelope
+    /// ([`Platform::worst_actuator_motion`], most of a parse's time), for a caller that does
+    /// the complete parse beside it and refuses on its errors: `replay` runs it on a second
+    /// core while the recording replays.
+    WithoutActuatorBounds,
+}
+
+/// [`parse`] with the given extent of validation.
+pub fn parse_with(file: &str, text: &str, checks: Checks) -> Result<ChannelMap, ProfileErrors> {
     let source = Source { file, text };
     let raw: RawProfile =
         parse_mirror(&source).map_err(|errors| another_kind_of_file(&source).unwrap_or(errors))?;
-    let mut compiler = Compiler { check: Checker::new(&source) };
+    let mut compiler = Compiler { check: Checker::new(&source), checks };
     let map = compiler.compile(raw);
     compiler.check.errors.sort_by_key(|e| (e.line, e.column));
     compiler.check.finish(map)
@@ -58,6 +75,7 @@ fn another_kind_of_file(source: &Source<'_>) -> Option<ProfileErrors> {
 /// The shared stage-two checker, compiling a channel map.
 pub(super) struct Compiler<'a> {
     check: Checker<'a>,
+    checks: Checks,
 }
 
 impl<'a> std::ops::Deref for Compiler<'a> {
@@ -392,7 +410,8 @@ impl Compiler<'_> {
             Some(limit) => Platform { actuator_speed_max: Some(*limit.get_ref()), ..platform },
             None => platform,
         };
-        if acceleration.0.is_some() || speed.0.is_some() {
+        let bounded = acceleration.0.is_some() || speed.0.is_some();
+        if bounded && self.checks == Checks::Complete {
             let worst = platform.worst_actuator_motion(&map.pose_limits());
             if let (Some(limit), key, unit) = acceleration {
                 self.check_actuator_bound(limit, (key, unit, "accelerate"), worst.acceleration);

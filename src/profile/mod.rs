@@ -23,7 +23,7 @@ use crate::codec::scale::Conditioning;
 use crate::frame::CanId;
 
 pub use crate::roles::{ROLES, RoleId, RoleKind, RoleSpec};
-pub use compile::parse;
+pub use compile::{Checks, parse, parse_with};
 pub use error::{LoadError, ProfileError, ProfileErrors};
 pub use raw::{Direction, DiscreteKind};
 

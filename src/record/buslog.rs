@@ -43,9 +43,13 @@ pub fn read_bus_log(path: &Path, interfaces: &[String]) -> Result<BusLog, String
     let whole = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |at| at + 1);
     let (complete, rest) = bytes.split_at(whole);
     let text = std::str::from_utf8(complete).map_err(|e| format!("{}: not text: {e}", path.display()))?;
-    let torn_line = (!rest.is_empty()).then(|| text.lines().count() + 1);
-    let mut log = BusLog { frames: Vec::new(), torn_line };
-    for (index, line) in text.lines().enumerate() {
+    let lines = memchr::memchr_iter(b'\n', complete).count();
+    let torn_line = (!rest.is_empty()).then_some(lines + 1);
+    let mut log = BusLog { frames: Vec::with_capacity(lines), torn_line };
+    let mut start = 0;
+    for (index, end) in memchr::memchr_iter(b'\n', complete).enumerate() {
+        let line = &text[start..end];
+        start = end + 1;
         let at = || format!("{}:{}", path.display(), index + 1);
         let Some(parsed) = candump::parse_line(line).map_err(|e| format!("{}: {e}", at()))? else { continue };
         let bus =

@@ -252,13 +252,43 @@ pub struct Recorded {
 
 /// The header and rows of the `cycles.bin` in recording directory `dir`; an error names the file.
 pub fn read_recording(dir: &std::path::Path) -> Result<Recorded, String> {
+    let (header, rows) = open_recording(dir)?;
+    let (rows, torn_bytes) = rows.read(&header)?;
+    Ok(Recorded { header, rows, torn_bytes })
+}
+
+/// The rows of an opened `cycles.bin`, still to be read (on another thread, say, while the
+/// header's profile compiles).
+#[derive(Debug)]
+pub struct PendingRows {
+    input: io::BufReader<std::fs::File>,
+    path: std::path::PathBuf,
+}
+
+impl PendingRows {
+    /// Every whole row, and the bytes of a torn last row left out.
+    pub fn read(mut self, header: &SessionHeader) -> Result<(Vec<Vec<f64>>, usize), String> {
+        read_rows(&mut self.input, header).map_err(|e| format!("{}: {e}", self.path.display()))
+    }
+}
+
+/// The header of the `cycles.bin` in recording directory `dir`, and its rows to read.
+pub fn open_recording(dir: &std::path::Path) -> Result<(SessionHeader, PendingRows), String> {
     let path = dir.join("cycles.bin");
     let file = std::fs::File::open(&path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
-    read_cycles(&mut io::BufReader::new(file)).map_err(|e| format!("{}: {e}", path.display()))
+    let mut input = io::BufReader::new(file);
+    let header = read_header(&mut input).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((header, PendingRows { input, path }))
 }
 
 /// Reads a whole `cycles.bin`: its header and rows (a torn last row is left out, and counted).
 pub fn read_cycles(input: &mut impl BufRead) -> Result<Recorded, RecordError> {
+    let header = read_header(input)?;
+    let (rows, torn_bytes) = read_rows(input, &header)?;
+    Ok(Recorded { header, rows, torn_bytes })
+}
+
+fn read_header(input: &mut impl BufRead) -> Result<SessionHeader, RecordError> {
     let mut magic = String::new();
     Read::take(&mut *input, MAGIC.len() as u64 + 2).read_line(&mut magic)?;
     if magic.trim_end() != MAGIC {
@@ -272,6 +302,13 @@ pub fn read_cycles(input: &mut impl BufRead) -> Result<Recorded, RecordError> {
     let header: SessionHeader =
         serde_json::from_str(&json).map_err(|e| RecordError::Format(format!("header: {e}")))?;
     check_header(&header).map_err(RecordError::Format)?;
+    Ok(header)
+}
+
+fn read_rows(
+    input: &mut impl BufRead,
+    header: &SessionHeader,
+) -> Result<(Vec<Vec<f64>>, usize), RecordError> {
     let mut bytes = Vec::new();
     input.read_to_end(&mut bytes)?;
     let width = header.layout.width();
@@ -279,5 +316,5 @@ pub fn read_cycles(input: &mut impl BufRead) -> Result<Recorded, RecordError> {
         .chunks_exact(width * 8)
         .map(|row| row.chunks_exact(8).map(|v| f64::from_le_bytes(v.try_into().expect("8 bytes"))).collect())
         .collect();
-    Ok(Recorded { header, rows, torn_bytes: bytes.len() % (width * 8) })
+    Ok((rows, bytes.len() % (width * 8)))
 }

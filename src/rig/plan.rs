@@ -10,7 +10,7 @@ use crate::cycle::realtime::RealtimeRequest;
 use crate::cycle::{Bridge, BridgeConfig, missing_quantities};
 use crate::dynamics::{Integrator, VehicleModel};
 use crate::profile::error::LoadError;
-use crate::profile::{ChannelMap, read_config};
+use crate::profile::{ChannelMap, Checks, read_config};
 use crate::record::{CycleLayout, SessionHeader};
 use crate::transport::CanTransport;
 use crate::vehicle::VehicleError;
@@ -155,10 +155,14 @@ impl Plan {
 
     /// Resolves a request from the texts of its files (errors name the request's paths).
     pub fn from_texts(request: &PlanRequest, texts: PlanTexts) -> Result<Plan, PlanError> {
+        Plan::from_texts_with(request, texts, Checks::Complete)
+    }
+
+    fn from_texts_with(request: &PlanRequest, texts: PlanTexts, checks: Checks) -> Result<Plan, PlanError> {
         let vehicle_file = request.vehicle.display().to_string();
         let vehicle =
             registry::build(&vehicle_file, &texts.vehicle, request.integrator).map_err(PlanError::Vehicle)?;
-        let map = crate::profile::parse(&request.profile.display().to_string(), &texts.profile)
+        let map = crate::profile::parse_with(&request.profile.display().to_string(), &texts.profile, checks)
             .map_err(|errors| PlanError::Profile(LoadError::Invalid(errors)))?;
         let rate_hz = request.rate_hz.or(map.rate_hz).unwrap_or(DEFAULT_RATE_HZ);
         if !(rate_hz.is_finite() && RATE_RANGE_HZ.contains(&rate_hz)) {
@@ -195,6 +199,16 @@ impl Plan {
         profile: Option<&Path>,
         vehicle: Option<&Path>,
     ) -> Result<Plan, PlanError> {
+        Plan::from_header_with(header, profile, vehicle, Checks::Complete)
+    }
+
+    /// [`Plan::from_header`] with the given extent of the profile's validation.
+    pub fn from_header_with(
+        header: &SessionHeader,
+        profile: Option<&Path>,
+        vehicle: Option<&Path>,
+        checks: Checks,
+    ) -> Result<Plan, PlanError> {
         if header.first_tick != 0 {
             return Err(PlanError::Recording(format!(
                 "the recording starts after cycle {} of its session, not at its start (hint: a recording started while the rig ran plots and plays onto a bus, but only one made from the start replays)",
@@ -219,7 +233,7 @@ impl Plan {
             profile: kept(profile, &header.profile_text, &request.profile).map_err(PlanError::Profile)?,
             vehicle: kept(vehicle, &header.vehicle_text, &request.vehicle).map_err(PlanError::Vehicle)?,
         };
-        let mut plan = Plan::from_texts(&request, texts)?;
+        let mut plan = Plan::from_texts_with(&request, texts, checks)?;
         plan.config.realtime = header.realtime;
         if CycleLayout::new(&plan.map) != header.layout {
             return Err(PlanError::Recording(format!(
