@@ -10,6 +10,8 @@
 //! One cycle is read → update → write. The modules follow that flow:
 //! - [`bluerov2`]: the BlueROV2 Heavy (von Benzon et al. 2022), a third vehicle; pure.
 //! - [`cueing`]: motion cueing (classical washout) and Stewart-platform kinematics; pure.
+//! - [`canopen`]: CANopen (CiA 301): the predefined connection set named and decoded, NMT,
+//!   heartbeat, EMCY, and a sans-I/O SDO client; pure.
 //! - [`cycle`]: the runtime: input and output images, the bridge's `step`, pacing.
 //! - [`rig`]: the rig as a library: a session's plan, started on its transports, and the handle
 //!   (snapshot, command box, stop) every front end attaches through; recording and replay.
@@ -35,6 +37,7 @@
 
 pub mod bluerov2;
 pub mod candump;
+pub mod canopen;
 pub mod chart;
 pub mod codec;
 pub mod cueing;

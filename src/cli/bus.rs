@@ -15,6 +15,7 @@ use anyhow::{Context, Result, bail};
 use super::BusCommand;
 use super::decode::{DecodeTally, Input, Style, decode_record};
 use hilbridge::candump::{self, LogRecord, Timestamp};
+use hilbridge::canopen;
 use hilbridge::profile::ChannelMap;
 use hilbridge::transport::filter::{Filtered, ReceiveFilter};
 use hilbridge::transport::{
@@ -31,6 +32,7 @@ pub(super) fn run(command: BusCommand) -> Result<ExitCode> {
                 let log = args.log.as_deref().map(|path| LogFile::create(path, args.force)).transpose()?;
                 let (spec, transport) = open(&args.transport, &args.filters, args.errors)?;
                 let options = DumpOptions {
+                    canopen: args.canopen,
                     count: args.count,
                     idle_timeout: args.idle_timeout_ms.map(Duration::from_millis),
                     timestamps: args.timestamps,
@@ -110,6 +112,10 @@ pub(super) struct DumpArgs {
     /// Replace the log file if it exists.
     #[arg(long)]
     force: bool,
+    /// Name each CANopen frame after it (NMT, SYNC, EMCY, heartbeat and boot-up, SDO requests
+    /// and responses with their objects and abort codes, PDOs by number and node).
+    #[arg(long)]
+    canopen: bool,
 }
 
 impl DumpArgs {
@@ -142,6 +148,7 @@ pub(super) enum Stamps {
 }
 
 struct DumpOptions {
+    canopen: bool,
     count: Option<u64>,
     idle_timeout: Option<Duration>,
     timestamps: Stamps,
@@ -229,7 +236,10 @@ async fn dump(
                     log.write(&record)?;
                 }
                 let stamp = record.timestamp.map_or(0, |t| t.secs * 1_000_000_000 + u64::from(t.nanos));
-                let head = format!("{} {} {}", stamper.text(stamp), spec.name(), record.frame);
+                let mut head = format!("{} {} {}", stamper.text(stamp), spec.name(), record.frame);
+                if let Some(meaning) = options.canopen.then(|| canopen::describe(&record.frame)).flatten() {
+                    head = format!("{head}  {meaning}");
+                }
                 let input = Input { record: &record, text: Some(&head), keys: None };
                 decode_record(&mut out, map, bus, input, &mut tally, Style::Lines)?;
                 out.flush()?;

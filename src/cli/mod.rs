@@ -14,6 +14,7 @@ macro_rules! out {
 }
 
 mod bus;
+mod canopen;
 mod decode;
 mod demo;
 mod dis;
@@ -54,6 +55,9 @@ enum Command {
     /// Watch and poke a bus: candump- and cansend-style tools on the project's transports.
     #[command(subcommand)]
     Bus(BusCommand),
+    /// CANopen devices: find the nodes, read and write their objects by SDO, NMT control.
+    #[command(subcommand)]
+    Canopen(canopen::CanopenCommand),
     /// Run the simulation core offline.
     #[command(subcommand)]
     Sim(SimCommand),
@@ -337,6 +341,7 @@ pub fn run() -> ExitCode {
     let outcome = match cli.command {
         Command::Map(command) => map::run(command),
         Command::Bus(command) => bus::run(command),
+        Command::Canopen(command) => canopen::run(command),
         Command::Sim(SimCommand::Run { scenario, outputs, deprecated_chart, force }) => {
             sim::sort_outputs(&outputs, deprecated_chart.as_ref()).and_then(|(csv, svg)| {
                 sim::run(&scenario, sim::Files { csv: csv.as_deref(), svg: svg.as_deref(), force })

@@ -1,0 +1,497 @@
+//! The SDO client (CiA 301 7.2.4), sans-I/O: expedited and segmented upload (read) and download
+//! (write) of one object, every response checked (its command, its object, the toggle bit, the
+//! size the server indicated), and the abort codes with their CiA 301 meanings. The caller
+//! sends each request on 0x600 + node, feeds back each response from 0x580 + node, and on its
+//! own timeout sends [`SdoClient::timed_out`]'s abort.
+
+use std::fmt;
+
+/// The largest object a segmented upload takes (a technician's tool, not a firmware download).
+pub const MAX_TRANSFER_BYTES: usize = 1 << 20;
+
+/// The SDO request identifier base: client to server on 0x600 + node.
+pub const REQUEST_BASE: u16 = 0x600;
+/// The SDO response identifier base: server to client on 0x580 + node.
+pub const RESPONSE_BASE: u16 = 0x580;
+
+/// An object of a dictionary: index and subindex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Address {
+    /// The index, 0x0000..=0xFFFF.
+    pub index: u16,
+    /// The subindex.
+    pub subindex: u8,
+}
+
+impl Address {
+    fn of(payload: &[u8; 8]) -> Address {
+        Address { index: u16::from_le_bytes([payload[1], payload[2]]), subindex: payload[3] }
+    }
+
+    fn multiplexer(self) -> [u8; 3] {
+        let [low, high] = self.index.to_le_bytes();
+        [low, high, self.subindex]
+    }
+}
+
+impl fmt::Display for Address {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:04X}:{:02X}", self.index, self.subindex)
+    }
+}
+
+/// CiA 301's SDO abort codes and their meanings (table 22).
+const ABORT_CODES: [(u32, &str); 31] = [
+    (0x0503_0000, "toggle bit not alternated"),
+    (0x0504_0000, "SDO protocol timed out"),
+    (0x0504_0001, "client/server command specifier not valid or unknown"),
+    (0x0504_0002, "invalid block size"),
+    (0x0504_0003, "invalid sequence number"),
+    (0x0504_0004, "CRC error"),
+    (0x0504_0005, "out of memory"),
+    (0x0601_0000, "unsupported access to an object"),
+    (0x0601_0001, "attempt to read a write only object"),
+    (0x0601_0002, "attempt to write a read only object"),
+    (0x0602_0000, "object does not exist in the object dictionary"),
+    (0x0604_0041, "object cannot be mapped to the PDO"),
+    (0x0604_0042, "the number and length of the objects to be mapped would exceed the PDO length"),
+    (0x0604_0043, "general parameter incompatibility"),
+    (0x0604_0047, "general internal incompatibility in the device"),
+    (0x0606_0000, "access failed due to a hardware error"),
+    (0x0607_0010, "data type does not match, length of service parameter does not match"),
+    (0x0607_0012, "data type does not match, length of service parameter too high"),
+    (0x0607_0013, "data type does not match, length of service parameter too low"),
+    (0x0609_0011, "sub-index does not exist"),
+    (0x0609_0030, "invalid value for parameter"),
+    (0x0609_0031, "value of parameter written too high"),
+    (0x0609_0032, "value of parameter written too low"),
+    (0x0609_0036, "maximum value is less than minimum value"),
+    (0x060A_0023, "resource not available: SDO connection"),
+    (0x0800_0000, "general error"),
+    (0x0800_0020, "data cannot be transferred or stored to the application"),
+    (0x0800_0021, "data cannot be transferred or stored to the application because of local control"),
+    (
+        0x0800_0022,
+        "data cannot be transferred or stored to the application because of the present device state",
+    ),
+    (0x0800_0023, "object dictionary dynamic generation failed or no object dictionary is present"),
+    (0x0800_0024, "no data available"),
+];
+
+/// An SDO abort code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AbortCode(pub u32);
+
+impl AbortCode {
+    /// The SDO protocol timed out.
+    pub const TIMED_OUT: AbortCode = AbortCode(0x0504_0000);
+    /// The command specifier is not valid or unknown.
+    pub const BAD_COMMAND: AbortCode = AbortCode(0x0504_0001);
+    /// The toggle bit did not alternate.
+    pub const TOGGLE: AbortCode = AbortCode(0x0503_0000);
+    /// Out of memory (an upload larger than [`MAX_TRANSFER_BYTES`]).
+    pub const OUT_OF_MEMORY: AbortCode = AbortCode(0x0504_0005);
+    /// The length does not match.
+    pub const LENGTH: AbortCode = AbortCode(0x0607_0010);
+    /// A general error.
+    pub const GENERAL: AbortCode = AbortCode(0x0800_0000);
+
+    /// CiA 301's meaning of the code, `None` for a code it does not define.
+    pub fn meaning(self) -> Option<&'static str> {
+        ABORT_CODES.iter().find(|(code, _)| *code == self.0).map(|(_, meaning)| *meaning)
+    }
+}
+
+impl fmt::Display for AbortCode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.meaning() {
+            Some(meaning) => write!(f, "{:08X} ({meaning})", self.0),
+            None => write!(f, "{:08X} (not a CiA 301 code; manufacturer specific?)", self.0),
+        }
+    }
+}
+
+/// Why a transfer failed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SdoError {
+    /// The server aborted it.
+    Aborted(AbortCode),
+    /// The server's answer broke the protocol; the client aborted with this code.
+    Protocol {
+        /// What was wrong.
+        reason: String,
+        /// The code the client's abort carried.
+        code: AbortCode,
+    },
+    /// No answer came in time; the client aborted.
+    TimedOut,
+}
+
+impl fmt::Display for SdoError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SdoError::Aborted(code) => write!(f, "aborted by the node: {code}"),
+            SdoError::Protocol { reason, code } => write!(f, "{reason}; aborted with {code}"),
+            SdoError::TimedOut => {
+                write!(f, "no answer (hint: is the node on the bus and in pre-operational or operational?)")
+            }
+        }
+    }
+}
+
+impl std::error::Error for SdoError {}
+
+/// What the client wants next.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SdoStep {
+    /// Send this request, then feed the response back.
+    Send([u8; 8]),
+    /// The upload finished with these bytes.
+    Uploaded(Vec<u8>),
+    /// The download finished.
+    Downloaded,
+    /// The transfer failed; send the abort frame when there is one (the client aborts a
+    /// server that broke the protocol; a server's own abort needs no answer).
+    Failed(SdoError, Option<[u8; 8]>),
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum State {
+    UploadInitiate,
+    UploadSegments { toggle: bool, size: Option<usize>, data: Vec<u8> },
+    DownloadInitiate { expedited: bool },
+    DownloadSegments { toggle: bool, sent: usize },
+    Done,
+}
+
+/// One transfer of one object with one node's SDO server.
+#[derive(Clone, Debug)]
+pub struct SdoClient {
+    address: Address,
+    state: State,
+    data: Vec<u8>,
+}
+
+impl SdoClient {
+    /// Starts reading `address`; returns the client and its first request.
+    pub fn upload(address: Address) -> (SdoClient, [u8; 8]) {
+        let request = request(0x40, address, [0; 4]);
+        (SdoClient { address, state: State::UploadInitiate, data: Vec::new() }, request)
+    }
+
+    /// Starts writing `data` to `address` (expedited up to 4 bytes, else segmented); returns
+    /// the client and its first request.
+    pub fn download(address: Address, data: Vec<u8>) -> (SdoClient, [u8; 8]) {
+        let (command, body) = match data.len() {
+            1..=4 => {
+                let mut body = [0; 4];
+                body[..data.len()].copy_from_slice(&data);
+                (0x23 | (((4 - data.len()) as u8) << 2), body)
+            }
+            n => (0x21, (n as u32).to_le_bytes()),
+        };
+        let expedited = (1..=4).contains(&data.len());
+        let client = SdoClient { address, state: State::DownloadInitiate { expedited }, data };
+        (client, request(command, address, body))
+    }
+
+    /// The object being transferred.
+    pub fn address(&self) -> Address {
+        self.address
+    }
+
+    /// The abort to send when the caller's timeout ends the transfer.
+    pub fn timed_out(&mut self) -> [u8; 8] {
+        self.state = State::Done;
+        abort(self.address, AbortCode::TIMED_OUT)
+    }
+
+    /// Feeds one response payload (from 0x580 + node) to the client.
+    pub fn on_response(&mut self, payload: &[u8]) -> SdoStep {
+        let Ok(payload) = <&[u8; 8]>::try_from(payload) else {
+            return self
+                .protocol(format!("a response of {} bytes, not 8", payload.len()), AbortCode::GENERAL);
+        };
+        if payload[0] >> 5 == 4 {
+            self.state = State::Done;
+            return SdoStep::Failed(SdoError::Aborted(AbortCode(abort_code(payload))), None);
+        }
+        match std::mem::replace(&mut self.state, State::Done) {
+            State::UploadInitiate => self.upload_initiated(payload),
+            State::UploadSegments { toggle, size, data } => self.upload_segment(payload, toggle, size, data),
+            State::DownloadInitiate { expedited } => self.download_initiated(payload, expedited),
+            State::DownloadSegments { toggle, sent } => {
+                self.download_segment_acknowledged(payload, toggle, sent)
+            }
+            State::Done => {
+                self.protocol("a response after the transfer ended".into(), AbortCode::BAD_COMMAND)
+            }
+        }
+    }
+
+    fn upload_initiated(&mut self, payload: &[u8; 8]) -> SdoStep {
+        if let Some(failed) = self.check_initiate(payload, 2, "upload") {
+            return failed;
+        }
+        let (expedited, sized) = (payload[0] & 0x02 != 0, payload[0] & 0x01 != 0);
+        if expedited {
+            let len = if sized { 4 - usize::from((payload[0] >> 2) & 0x03) } else { 4 };
+            return SdoStep::Uploaded(payload[4..4 + len].to_vec());
+        }
+        let size =
+            sized.then(|| u32::from_le_bytes([payload[4], payload[5], payload[6], payload[7]]) as usize);
+        if size.is_some_and(|size| size > MAX_TRANSFER_BYTES) {
+            let reason =
+                format!("the node offers {} bytes, more than {MAX_TRANSFER_BYTES}", size.unwrap_or(0));
+            return self.protocol(reason, AbortCode::OUT_OF_MEMORY);
+        }
+        let data = Vec::with_capacity(size.unwrap_or(64));
+        self.state = State::UploadSegments { toggle: false, size, data };
+        SdoStep::Send(segment_request(false))
+    }
+
+    fn upload_segment(
+        &mut self,
+        payload: &[u8; 8],
+        toggle: bool,
+        size: Option<usize>,
+        mut data: Vec<u8>,
+    ) -> SdoStep {
+        if payload[0] >> 5 != 0 {
+            return self.protocol(
+                format!("command {:02X} where an upload segment was due", payload[0]),
+                AbortCode::BAD_COMMAND,
+            );
+        }
+        if (payload[0] & 0x10 != 0) != toggle {
+            return self.protocol("the segment's toggle bit did not alternate".into(), AbortCode::TOGGLE);
+        }
+        let len = 7 - usize::from((payload[0] >> 1) & 0x07);
+        data.extend_from_slice(&payload[1..1 + len]);
+        let last = payload[0] & 0x01 != 0;
+        if data.len() > size.unwrap_or(MAX_TRANSFER_BYTES) {
+            return self.protocol(
+                format!("more than the {} bytes announced", size.unwrap_or(MAX_TRANSFER_BYTES)),
+                AbortCode::LENGTH,
+            );
+        }
+        match (last, size) {
+            (true, Some(size)) if data.len() != size => {
+                self.protocol(format!("{} bytes of the {size} announced", data.len()), AbortCode::LENGTH)
+            }
+            (true, _) => SdoStep::Uploaded(data),
+            (false, _) => {
+                self.state = State::UploadSegments { toggle: !toggle, size, data };
+                SdoStep::Send(segment_request(!toggle))
+            }
+        }
+    }
+
+    fn download_initiated(&mut self, payload: &[u8; 8], expedited: bool) -> SdoStep {
+        if let Some(failed) = self.check_initiate(payload, 3, "download") {
+            return failed;
+        }
+        if expedited {
+            return SdoStep::Downloaded;
+        }
+        self.send_segment(false, 0)
+    }
+
+    fn download_segment_acknowledged(&mut self, payload: &[u8; 8], toggle: bool, sent: usize) -> SdoStep {
+        if payload[0] >> 5 != 1 {
+            return self.protocol(
+                format!("command {:02X} where a segment's acknowledgement was due", payload[0]),
+                AbortCode::BAD_COMMAND,
+            );
+        }
+        if (payload[0] & 0x10 != 0) != toggle {
+            return self
+                .protocol("the acknowledgement's toggle bit did not alternate".into(), AbortCode::TOGGLE);
+        }
+        if sent == self.data.len() {
+            return SdoStep::Downloaded;
+        }
+        self.send_segment(!toggle, sent)
+    }
+
+    fn send_segment(&mut self, toggle: bool, from: usize) -> SdoStep {
+        let chunk = &self.data[from..self.data.len().min(from + 7)];
+        let last = from + chunk.len() == self.data.len();
+        let mut frame = [0u8; 8];
+        frame[0] = (u8::from(toggle) << 4) | (((7 - chunk.len()) as u8) << 1) | u8::from(last);
+        frame[1..1 + chunk.len()].copy_from_slice(chunk);
+        self.state = State::DownloadSegments { toggle, sent: from + chunk.len() };
+        SdoStep::Send(frame)
+    }
+
+    /// The initiate response's command (`specifier`: 2 for upload, 3 for download) and object.
+    fn check_initiate(&mut self, payload: &[u8; 8], specifier: u8, what: &str) -> Option<SdoStep> {
+        if payload[0] >> 5 != specifier {
+            let reason = format!("command {:02X} where the {what}'s initiate response was due", payload[0]);
+            return Some(self.protocol(reason, AbortCode::BAD_COMMAND));
+        }
+        let answered = Address::of(payload);
+        (answered != self.address).then(|| {
+            self.protocol(format!("an answer for {answered}, not {}", self.address), AbortCode::GENERAL)
+        })
+    }
+
+    fn protocol(&mut self, reason: String, code: AbortCode) -> SdoStep {
+        self.state = State::Done;
+        SdoStep::Failed(SdoError::Protocol { reason, code }, Some(abort(self.address, code)))
+    }
+}
+
+fn request(command: u8, address: Address, body: [u8; 4]) -> [u8; 8] {
+    let [a, b, c] = address.multiplexer();
+    [command, a, b, c, body[0], body[1], body[2], body[3]]
+}
+
+fn segment_request(toggle: bool) -> [u8; 8] {
+    [0x60 | (u8::from(toggle) << 4), 0, 0, 0, 0, 0, 0, 0]
+}
+
+/// The abort frame for `address` with `code`.
+pub fn abort(address: Address, code: AbortCode) -> [u8; 8] {
+    request(0x80, address, code.0.to_le_bytes())
+}
+
+fn abort_code(payload: &[u8; 8]) -> u32 {
+    u32::from_le_bytes([payload[4], payload[5], payload[6], payload[7]])
+}
+
+/// An SDO request named: its service and object.
+pub fn describe_request(data: &[u8]) -> String {
+    let Ok(payload) = <&[u8; 8]>::try_from(data) else { return "(malformed)".to_owned() };
+    let address = Address::of(payload);
+    match payload[0] >> 5 {
+        0 => format!("download segment{}", if payload[0] & 1 != 0 { " (last)" } else { "" }),
+        1 => format!("initiate download {address}"),
+        2 => format!("initiate upload {address}"),
+        3 => "upload segment".to_owned(),
+        4 => format!("abort {address}: {}", AbortCode(abort_code(payload))),
+        5 | 6 => format!("block transfer {address}"),
+        _ => "(unknown command)".to_owned(),
+    }
+}
+
+/// An SDO response named: its service and object.
+pub fn describe_response(data: &[u8]) -> String {
+    let Ok(payload) = <&[u8; 8]>::try_from(data) else { return "(malformed)".to_owned() };
+    let address = Address::of(payload);
+    match payload[0] >> 5 {
+        0 => format!("upload segment{}", if payload[0] & 1 != 0 { " (last)" } else { "" }),
+        1 => "download segment acknowledged".to_owned(),
+        2 => format!("upload {address}"),
+        3 => format!("download {address} acknowledged"),
+        4 => format!("abort {address}: {}", AbortCode(abort_code(payload))),
+        5 | 6 => format!("block transfer {address}"),
+        _ => "(unknown command)".to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const IDENTITY: Address = Address { index: 0x1018, subindex: 1 };
+
+    #[test]
+    fn an_expedited_upload_reads_the_bytes_the_size_bits_give() {
+        let (mut client, request) = SdoClient::upload(IDENTITY);
+        assert_eq!(request, [0x40, 0x18, 0x10, 0x01, 0, 0, 0, 0]);
+        assert_eq!(
+            client.on_response(&[0x43, 0x18, 0x10, 0x01, 0x78, 0x56, 0x34, 0x12]),
+            SdoStep::Uploaded(vec![0x78, 0x56, 0x34, 0x12])
+        );
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        assert_eq!(
+            client.on_response(&[0x4F, 0x18, 0x10, 0x01, 0x2A, 0, 0, 0]),
+            SdoStep::Uploaded(vec![0x2A])
+        );
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        assert_eq!(
+            client.on_response(&[0x42, 0x18, 0x10, 0x01, 1, 2, 3, 4]),
+            SdoStep::Uploaded(vec![1, 2, 3, 4]),
+            "size not indicated: 4"
+        );
+    }
+
+    #[test]
+    fn a_segmented_upload_alternates_its_toggle_and_checks_the_size() {
+        let name = Address { index: 0x1008, subindex: 0 };
+        let (mut client, _) = SdoClient::upload(name);
+        assert_eq!(
+            client.on_response(&[0x41, 0x08, 0x10, 0x00, 10, 0, 0, 0]),
+            SdoStep::Send([0x60, 0, 0, 0, 0, 0, 0, 0])
+        );
+        assert_eq!(client.on_response(b"\x00hilbrid"), SdoStep::Send([0x70, 0, 0, 0, 0, 0, 0, 0]));
+        assert_eq!(client.on_response(b"\x19ge!\0\0\0\0"), SdoStep::Uploaded(b"hilbridge!".to_vec()));
+        let (mut client, _) = SdoClient::upload(name);
+        client.on_response(&[0x41, 0x08, 0x10, 0x00, 10, 0, 0, 0]);
+        let step = client.on_response(b"\x01hilbrid");
+        assert!(
+            matches!(step, SdoStep::Failed(SdoError::Protocol { code: AbortCode::LENGTH, .. }, Some(_))),
+            "{step:?}"
+        );
+        let (mut client, _) = SdoClient::upload(name);
+        client.on_response(&[0x41, 0x08, 0x10, 0x00, 10, 0, 0, 0]);
+        let step = client.on_response(b"\x10hilbrid");
+        assert!(
+            matches!(step, SdoStep::Failed(SdoError::Protocol { code: AbortCode::TOGGLE, .. }, Some(_))),
+            "{step:?}"
+        );
+    }
+
+    #[test]
+    fn an_abort_is_decoded_and_a_wrong_answer_is_aborted_by_the_client() {
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        let step = client.on_response(&[0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x02, 0x06]);
+        let SdoStep::Failed(error, None) = step else { panic!("{step:?}") };
+        assert_eq!(
+            error.to_string(),
+            "aborted by the node: 06020000 (object does not exist in the object dictionary)"
+        );
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        let step = client.on_response(&[0x43, 0x18, 0x10, 0x02, 1, 2, 3, 4]);
+        assert_eq!(
+            step,
+            SdoStep::Failed(
+                SdoError::Protocol {
+                    reason: "an answer for 1018:02, not 1018:01".into(),
+                    code: AbortCode::GENERAL
+                },
+                Some([0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x00, 0x08])
+            )
+        );
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        assert!(matches!(
+            client.on_response(&[0x60, 0x18, 0x10, 0x01, 0, 0, 0, 0]),
+            SdoStep::Failed(SdoError::Protocol { .. }, Some(_))
+        ));
+        assert_eq!(
+            AbortCode(0x0123_4567).to_string(),
+            "01234567 (not a CiA 301 code; manufacturer specific?)"
+        );
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        assert_eq!(client.timed_out(), [0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x04, 0x05]);
+    }
+
+    #[test]
+    fn a_download_is_expedited_up_to_four_bytes_and_segmented_beyond() {
+        let heartbeat = Address { index: 0x1017, subindex: 0 };
+        let (mut client, request) = SdoClient::download(heartbeat, vec![0xE8, 0x03]);
+        assert_eq!(request, [0x2B, 0x17, 0x10, 0x00, 0xE8, 0x03, 0, 0]);
+        assert_eq!(client.on_response(&[0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0]), SdoStep::Downloaded);
+        let text = Address { index: 0x2000, subindex: 0 };
+        let (mut client, request) = SdoClient::download(text, b"underwater".to_vec());
+        assert_eq!(request, [0x21, 0x00, 0x20, 0x00, 10, 0, 0, 0]);
+        assert_eq!(client.on_response(&[0x60, 0x00, 0x20, 0x00, 0, 0, 0, 0]), SdoStep::Send(*b"\x00underwa"));
+        assert_eq!(client.on_response(&[0x20, 0, 0, 0, 0, 0, 0, 0]), SdoStep::Send(*b"\x19ter\0\0\0\0"));
+        let step = client.on_response(&[0x20, 0, 0, 0, 0, 0, 0, 0]);
+        assert!(
+            matches!(step, SdoStep::Failed(SdoError::Protocol { code: AbortCode::TOGGLE, .. }, Some(_))),
+            "{step:?}"
+        );
+    }
+}
