@@ -346,6 +346,98 @@ mod tests {
         assert!((first.velocity - 0.02).abs() < 1e-12, "{first:?}");
     }
 
+    /// Steps `move_towards` from `start` towards `goal` until it rests; every step within the
+    /// range, the velocity limit and the acceleration limit (second differences of position),
+    /// the velocity the displacement over dt. Returns the path.
+    fn path(limits: &AxisLimits, start: AxisMotion, goal: f64, dt: f64) -> Vec<AxisMotion> {
+        let mut motion = start;
+        let mut path = vec![motion];
+        for _ in 0..100_000 {
+            let before = motion;
+            move_towards(&mut motion, limits, goal, dt);
+            let tolerance = 1e-9 * (1.0 + motion.position.abs());
+            assert!((limits.low..=limits.high).contains(&motion.position), "{motion:?} left the range");
+            assert!(
+                motion.velocity.abs() <= limits.velocity * (1.0 + 1e-12) + tolerance / dt,
+                "{motion:?} too fast"
+            );
+            assert!(
+                (motion.velocity * dt - (motion.position - before.position)).abs() <= tolerance,
+                "{motion:?}"
+            );
+            let change = motion.velocity - before.velocity;
+            assert!(
+                change.abs() <= limits.acceleration * dt * (1.0 + 1e-9),
+                "{before:?} → {motion:?} accelerates too hard"
+            );
+            path.push(motion);
+            if motion == before && motion.velocity == 0.0 {
+                return path;
+            }
+        }
+        panic!("never came to rest: {motion:?}");
+    }
+
+    #[test]
+    fn move_towards_accelerates_cruises_brakes_and_rests_exactly_on_the_goal() {
+        let limits = AxisLimits {
+            low: -2.0,
+            high: 2.0,
+            neutral: 0.0,
+            velocity: 0.5,
+            acceleration: 1.0,
+            jerk: f64::INFINITY,
+        };
+        let dt = 0.01;
+        let path = path(&limits, AxisMotion::default(), 1.5, dt);
+        assert_eq!(path.last().unwrap().position, 1.5, "it stops on the goal");
+        assert!(
+            (path[1].position - 1e-4).abs() < 1e-15 && (path[1].velocity - 0.01).abs() < 1e-12,
+            "A·dt² first: {:?}",
+            path[1]
+        );
+        let top = path.iter().map(|m| m.velocity).fold(0.0, f64::max);
+        assert!((top - 0.5).abs() < 1e-12, "it cruises at the velocity limit: {top}");
+        assert!(path.iter().all(|m| m.position <= 1.5 + 1e-12), "never beyond the goal");
+        assert!(path.windows(2).all(|w| w[1].position >= w[0].position), "never backwards");
+        let seconds = path.len() as f64 * dt;
+        assert!((3.3..=3.7).contains(&seconds), "0.5 s up, 2.5 s at 0.5 m/s, 0.5 s down: {seconds} s");
+        let back = self::path(&limits, *path.last().unwrap(), -1.0, dt);
+        assert_eq!(back.last().unwrap().position, -1.0, "and back the other way");
+        assert!(back.iter().all(|m| m.position >= -1.0 - 1e-12 && m.velocity <= 1e-12), "{:?}", back.last());
+    }
+
+    #[test]
+    fn move_towards_brakes_a_moving_axis_without_overshoot_and_clamps_the_goal_to_the_range() {
+        let limits = AxisLimits {
+            low: -1.0,
+            high: 1.0,
+            neutral: 0.0,
+            velocity: 2.0,
+            acceleration: 4.0,
+            jerk: f64::INFINITY,
+        };
+        let dt = 0.005;
+        let rushing = AxisMotion { position: 0.0, velocity: 1.5 };
+        let path = path(&limits, rushing, 0.5, dt);
+        let furthest = path.iter().map(|m| m.position).fold(f64::MIN, f64::max);
+        assert!(furthest <= 0.5 + 1e-12, "braked in time: {furthest}");
+        assert_eq!(path.last().unwrap().position, 0.5);
+        let away = AxisMotion { position: 0.2, velocity: -1.0 };
+        let path = self::path(&limits, away, 0.6, dt);
+        assert!(
+            path[1].velocity > -1.0 && path[1].velocity <= -1.0 + 4.0 * dt + 1e-12,
+            "first it brakes: {:?}",
+            path[1]
+        );
+        assert_eq!(path.last().unwrap().position, 0.6, "then turns and arrives");
+        let beyond = self::path(&limits, AxisMotion::default(), 5.0, dt);
+        assert_eq!(beyond.last().unwrap().position, 1.0, "a goal beyond the range stops at its end");
+        let near = self::path(&limits, AxisMotion::default(), 5e-5, dt);
+        assert_eq!(near[1].position, 5e-5, "a goal within A·dt² is reached in one step");
+        assert_eq!(near[2], AxisMotion { position: 5e-5, velocity: 0.0 }, "and held the next");
+    }
+
     #[test]
     fn corner_c_has_axis_a_high_when_bit_a_of_c_is_set() {
         let limits: [AxisLimits; 6] = std::array::from_fn(|a| AxisLimits {
