@@ -26,6 +26,8 @@ import time
 
 import can
 
+import interop_checks
+
 GROUP = "239.74.163.2"
 TIMEOUT_S = 30.0
 
@@ -161,18 +163,9 @@ def a_demo_watched_from_another_process(hilbridge):
 
 
 def main():
-    hilbridge = sys.argv[1]
-    failed = 0
     checks = [python_can_to_bus_dump, bus_send_to_python_can, the_bridge_with_a_python_can_daq,
               a_demo_watched_from_another_process]
-    for check in checks:
-        try:
-            print(f"ok   {check(hilbridge)}", flush=True)
-        except Exception as error:
-            failed += 1
-            print(f"FAIL {check.__name__}: {error!r}", flush=True)
-    print(f"test result: {'ok' if failed == 0 else 'FAILED'}. {len(checks) - failed} passed; {failed} failed; 0 ignored")
-    sys.exit(1 if failed else 0)
+    sys.exit(interop_checks.run(checks, sys.argv[1]))
 
 
 if __name__ == "__main__":

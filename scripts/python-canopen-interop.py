@@ -23,10 +23,11 @@ import subprocess
 import sys
 import time
 
-import can
 import canopen
 from canopen.objectdictionary import ODRecord, ODVariable, ObjectDictionary
 from canopen.objectdictionary import datatypes as t
+
+import interop_checks
 
 GROUP = "239.74.163.2"
 PORT = 43120
@@ -202,18 +203,11 @@ def main():
     for node in nodes.values():
         node.nmt.state = "PRE-OPERATIONAL"
     checks = [check_scan, check_reads, check_writes, check_segmented, check_aborts, check_nmt, check_bus_dump]
-    failed = 0
     try:
-        for check in checks:
-            try:
-                print(f"ok      {check(binary, nodes)}", flush=True)
-            except AssertionError as error:
-                failed += 1
-                print(f"FAILED  {check.__name__}: {error}", flush=True)
+        status = interop_checks.run(checks, binary, nodes)
     finally:
         network.disconnect()
-    print(f"test result: {'ok' if failed == 0 else 'FAILED'}. {len(checks) - failed} passed; {failed} failed")
-    sys.exit(1 if failed else 0)
+    sys.exit(status)
 
 
 if __name__ == "__main__":

@@ -427,20 +427,15 @@ mod tests {
         );
         assert_eq!(client.on_response(b"\x00hilbrid"), SdoStep::Send([0x70, 0, 0, 0, 0, 0, 0, 0]));
         assert_eq!(client.on_response(b"\x19ge!\0\0\0\0"), SdoStep::Uploaded(b"hilbridge!".to_vec()));
-        let (mut client, _) = SdoClient::upload(name);
-        client.on_response(&[0x41, 0x08, 0x10, 0x00, 10, 0, 0, 0]);
-        let step = client.on_response(b"\x01hilbrid");
-        assert!(
-            matches!(step, SdoStep::Failed(SdoError::Protocol { code: AbortCode::LENGTH, .. }, Some(_))),
-            "{step:?}"
-        );
-        let (mut client, _) = SdoClient::upload(name);
-        client.on_response(&[0x41, 0x08, 0x10, 0x00, 10, 0, 0, 0]);
-        let step = client.on_response(b"\x10hilbrid");
-        assert!(
-            matches!(step, SdoStep::Failed(SdoError::Protocol { code: AbortCode::TOGGLE, .. }, Some(_))),
-            "{step:?}"
-        );
+        for (segment, code) in [(b"\x01hilbrid", AbortCode::LENGTH), (b"\x10hilbrid", AbortCode::TOGGLE)] {
+            let (mut client, _) = SdoClient::upload(name);
+            client.on_response(&[0x41, 0x08, 0x10, 0x00, 10, 0, 0, 0]);
+            let step = client.on_response(segment);
+            assert!(
+                matches!(step, SdoStep::Failed(SdoError::Protocol { code: c, .. }, Some(_)) if c == code),
+                "{step:?}"
+            );
+        }
     }
 
     #[test]
