@@ -2,7 +2,8 @@
 //! channel map with its measured period against the expected one and a stale flag, every signal
 //! decoded with its unit (and, when mapped, the engineering value of its role) and a bar over its
 //! range, the simulation mode from the bridge's status frame, and error frames counted by cause
-//! per bus. A text filter and a pause. Pure: frames and times come in, a ratatui frame is drawn;
+//! per bus; the CANopen nodes heard (NMT state from their heartbeats, their last emergency). A
+//! text filter and a pause. Pure: frames and times come in, a ratatui frame is drawn;
 //! the terminal loop lives in the CLI, so tests render known states on ratatui's TestBackend.
 
 use ratatui::Frame as Screen;
@@ -11,6 +12,7 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Paragraph, Row, Table};
 
+use crate::canopen::{Emergency, NmtState, NodeId, Service};
 use crate::dis::contacts::ContactView;
 use crate::frame::Frame;
 use crate::profile::{ChannelMap, Direction};
@@ -32,6 +34,20 @@ struct Watch {
     period_s: Option<f64>,
 }
 
+/// What the monitor heard of one CANopen node (frames outside the map).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct NodeHeard {
+    /// The state of its last heartbeat, and when.
+    heartbeat: Option<(NmtState, f64)>,
+    /// Its last emergency, and when.
+    emergency: Option<(Emergency, f64)>,
+    /// Its SDO responses.
+    sdo_responses: u64,
+}
+
+/// CANopen node rows the panel shows at most.
+const CANOPEN_ROWS: usize = 8;
+
 /// The monitor: the map, what each message last carried, and the counters.
 #[derive(Debug)]
 pub struct Monitor {
@@ -48,6 +64,8 @@ pub struct Monitor {
     /// The latest log lines of the program the monitor runs in, shown in a pane of their own
     /// (so they are never written under the screen).
     log: Vec<String>,
+    /// The CANopen nodes heard, by node id.
+    canopen: std::collections::BTreeMap<NodeId, NodeHeard>,
 }
 
 /// Entity rows the exercise panel shows at most.
@@ -90,6 +108,7 @@ impl Monitor {
             paused: false,
             exercise: None,
             log: Vec::new(),
+            canopen: std::collections::BTreeMap::new(),
         }
     }
 
@@ -108,6 +127,7 @@ impl Monitor {
     pub fn ingest(&mut self, bus: usize, frame: &Frame, now_s: f64) {
         let Some(message) = self.map.message_on(bus, frame.id()) else {
             self.unknown += 1;
+            self.hear_canopen(frame, now_s);
             return;
         };
         let watch = &mut self.watches[message];
@@ -120,6 +140,28 @@ impl Monitor {
         if !self.paused {
             watch.last = Some(*frame);
         }
+    }
+
+    /// A frame outside the map that is a CANopen node's heartbeat, emergency or SDO response.
+    fn hear_canopen(&mut self, frame: &Frame, now_s: f64) {
+        let (node, heard): (NodeId, fn(&mut NodeHeard, &Frame, f64)) = match Service::of(frame.id()) {
+            Some(Service::Heartbeat(node)) => (node, |heard, frame, now_s| {
+                if let [byte] = frame.data() {
+                    heard.heartbeat = NmtState::of_heartbeat(*byte).map(|state| (state, now_s));
+                }
+            }),
+            Some(Service::Emcy(node)) => (node, |heard, frame, now_s| {
+                heard.emergency = Emergency::decode(frame.data()).map(|e| (e, now_s)).or(heard.emergency);
+            }),
+            Some(Service::SdoResponse(node)) => (node, |heard, _, _| heard.sdo_responses += 1),
+            _ => return,
+        };
+        let entry = self.canopen.entry(node).or_insert(NodeHeard {
+            heartbeat: None,
+            emergency: None,
+            sdo_responses: 0,
+        });
+        heard(entry, frame, now_s);
     }
 
     /// The transport counters of bus `bus` (error frames by class).
@@ -162,10 +204,13 @@ impl Monitor {
         let exercise_height =
             self.exercise.as_ref().map_or(0, |c| 2 + c.len().clamp(1, EXERCISE_ROWS) as u16);
         let log_height = if self.log.is_empty() { 0 } else { 1 + self.log.len() as u16 };
-        let [top, table, exercise, bottom, log] = Layout::vertical([
+        let canopen_height =
+            if self.canopen.is_empty() { 0 } else { 1 + self.canopen.len().min(CANOPEN_ROWS) as u16 };
+        let [top, table, exercise, canopen, bottom, log] = Layout::vertical([
             Constraint::Length(1),
             Constraint::Min(3),
             Constraint::Length(exercise_height),
+            Constraint::Length(canopen_height),
             Constraint::Length(1 + self.health.len() as u16),
             Constraint::Length(log_height),
         ])
@@ -186,6 +231,9 @@ impl Monitor {
         );
         if let Some(contacts) = &self.exercise {
             screen.render_widget(Paragraph::new(exercise_lines(contacts)), exercise);
+        }
+        if !self.canopen.is_empty() {
+            screen.render_widget(Paragraph::new(self.canopen_lines(now_s)), canopen);
         }
         screen.render_widget(Paragraph::new(self.error_lines()), bottom);
         if !self.log.is_empty() {
@@ -273,6 +321,31 @@ impl Monitor {
             format!("{} = {} {}", spec.name, trim(self.map.engineering_value(c, physical)), spec.unit)
         });
         Row::new(vec![format!("  {}", signal.name), value, bar(signal, physical), role])
+    }
+
+    fn canopen_lines(&self, now_s: f64) -> Vec<Line<'static>> {
+        let title = format!("CANopen nodes heard: {}", self.canopen.len());
+        let mut lines = vec![Line::from(Span::styled(title, Style::default().add_modifier(Modifier::BOLD)))];
+        for (node, heard) in self.canopen.iter().take(CANOPEN_ROWS) {
+            let state = heard.heartbeat.map_or("no heartbeat".to_owned(), |(state, at)| {
+                format!("{state}, heartbeat {:.1} s ago", (now_s - at).max(0.0))
+            });
+            let emergency = heard.emergency.map_or(String::new(), |(e, at)| {
+                format!("; EMCY {:04X} ({}) {:.1} s ago", e.code, e.class(), (now_s - at).max(0.0))
+            });
+            let sdo = if heard.sdo_responses > 0 {
+                format!("; {} SDO responses", heard.sdo_responses)
+            } else {
+                String::new()
+            };
+            let style = if heard.emergency.is_some_and(|(e, _)| e.code != 0) {
+                Style::default().fg(Color::Red)
+            } else {
+                Style::default()
+            };
+            lines.push(Line::from(Span::styled(format!("  node {node}: {state}{emergency}{sdo}"), style)));
+        }
+        lines
     }
 
     fn error_lines(&self) -> Vec<Line<'static>> {

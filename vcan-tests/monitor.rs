@@ -232,3 +232,30 @@ fn demo_monitor_in_a_terminal_keeps_its_screen_whole_and_its_log_in_a_pane() {
     }
     assert!(checked > 20, "{checked} rows checked:\n{screen}");
 }
+
+#[test]
+fn the_monitor_lists_the_canopen_nodes_heard_with_their_state_and_last_emergency() {
+    let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let mut monitor = Monitor::new(map);
+    let frame = |text: &str| hilbridge::candump::parse_compact(text).unwrap();
+    monitor.ingest(0, &frame("705#00"), 1.0);
+    monitor.ingest(0, &frame("705#7F"), 1.5);
+    monitor.ingest(0, &frame("706#05"), 2.0);
+    monitor.ingest(0, &frame("085#1023110000000000"), 2.5);
+    monitor.ingest(0, &frame("586#4300100091010F00"), 2.6);
+    monitor.ingest(0, &frame("7F0#05"), 2.7);
+    let lines = screen(&monitor, 3.0);
+    assert!(line_with(&lines, "CANopen nodes heard: 2").contains("CANopen"));
+    assert!(
+        line_with(&lines, "node 5:")
+            .contains("node 5: pre-operational, heartbeat 1.5 s ago; EMCY 2310 (current) 0.5 s ago"),
+        "{}",
+        line_with(&lines, "node 5:")
+    );
+    assert!(
+        line_with(&lines, "node 6:").contains("node 6: operational, heartbeat 1.0 s ago; 1 SDO responses"),
+        "{}",
+        line_with(&lines, "node 6:")
+    );
+    assert!(line_with(&lines, "hilbridge monitor").contains("unknown ids: 6"));
+}
