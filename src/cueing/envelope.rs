@@ -408,7 +408,7 @@ mod tests {
     }
 
     #[test]
-    fn move_towards_brakes_a_moving_axis_without_overshoot_and_clamps_the_goal_to_the_range() {
+    fn move_towards_brakes_turns_and_clamps_within_its_limits_from_any_start() {
         let limits = AxisLimits {
             low: -1.0,
             high: 1.0,
@@ -433,6 +433,22 @@ mod tests {
         assert_eq!(path.last().unwrap().position, 0.6, "then turns and arrives");
         let beyond = self::path(&limits, AxisMotion::default(), 5.0, dt);
         assert_eq!(beyond.last().unwrap().position, 1.0, "a goal beyond the range stops at its end");
+        let timed = self::path(&limits, AxisMotion::default(), 0.5, dt);
+        let seconds = (timed.len() - 2) as f64 * dt;
+        assert!((0.70..=0.75).contains(&seconds), "bang-bang: 2·√(d/A) = 0.707 s, not {seconds} s");
+        let a_dt = limits.acceleration * dt;
+        let receding = AxisMotion { position: 0.5 + 0.9 * a_dt * dt, velocity: 0.9 * a_dt };
+        let turned = self::path(&limits, receding, 0.5, dt);
+        assert_eq!(
+            turned.last().unwrap().position,
+            0.5,
+            "an axis just past its goal, leaving it, turns back within A"
+        );
+        let fast = AxisMotion { position: -5e-5, velocity: 1.0 };
+        let overshot = self::path(&limits, fast, 0.0, dt);
+        let furthest = overshot.iter().map(|m| m.position).fold(f64::MIN, f64::max);
+        assert!(furthest > 0.1, "at 1 m/s a goal 50 µm ahead is overshot, braking within A: {furthest}");
+        assert_eq!(overshot.last().unwrap().position, 0.0);
         let near = self::path(&limits, AxisMotion::default(), 5e-5, dt);
         assert_eq!(near[1].position, 5e-5, "a goal within A·dt² is reached in one step");
         assert_eq!(near[2], AxisMotion { position: 5e-5, velocity: 0.0 }, "and held the next");
