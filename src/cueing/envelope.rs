@@ -455,6 +455,51 @@ mod tests {
     }
 
     #[test]
+    fn a_jerk_limited_trajectory_is_the_moving_average_of_its_raw_path_and_rests_only_when_all_of_it_does() {
+        let limits =
+            AxisLimits { low: -1.0, high: 1.0, neutral: 0.0, velocity: 0.5, acceleration: 2.0, jerk: 40.0 };
+        let dt = 0.01;
+        let window = limits.jerk_window(dt);
+        assert_eq!(window, 10, "2·A/(J·dt)");
+        let mut trajectory = AxisTrajectory::new(&limits, dt);
+        assert!(trajectory.rests_at(0.0) && !trajectory.rests_at(0.3), "at rest at neutral");
+        let (mut raw, mut raws) = (AxisMotion::default(), vec![0.0; window]);
+        let (mut previous, mut previous_acceleration) = (trajectory.motion(), 0.0);
+        let mut raw_arrived = None;
+        for step in 0..300 {
+            trajectory.step(&limits, 0.3, dt);
+            move_towards(&mut raw, &limits, 0.3, dt);
+            raws.push(raw.position);
+            let mean = raws[raws.len() - window..].iter().sum::<f64>() / window as f64;
+            let out = trajectory.motion();
+            assert!(
+                (out.position - mean).abs() < 1e-12,
+                "step {step}: {} is not the mean {mean}",
+                out.position
+            );
+            assert!(out.velocity.abs() <= limits.velocity + 1e-9, "step {step}: {out:?}");
+            let acceleration = (out.velocity - previous.velocity) / dt;
+            assert!(acceleration.abs() <= limits.acceleration + 1e-6, "step {step}: {acceleration}");
+            let jerk = (acceleration - previous_acceleration) / dt;
+            assert!(jerk.abs() <= limits.jerk * (1.0 + 1e-6), "step {step}: jerk {jerk}");
+            if raw == (AxisMotion { position: 0.3, velocity: 0.0 }) && raw_arrived.is_none() {
+                raw_arrived = Some(step);
+                assert!(!trajectory.rests_at(0.3), "the raw path rests, its average does not yet");
+            }
+            if out.position == 0.3 && previous.position != 0.3 {
+                assert!(out.velocity != 0.0 && !trajectory.rests_at(0.3), "arriving is not resting yet");
+            }
+            (previous, previous_acceleration) = (out, acceleration);
+        }
+        assert!(raw_arrived.is_some_and(|s| s < 200), "{raw_arrived:?}");
+        assert!(
+            trajectory.rests_at(0.3) && !trajectory.rests_at(0.0),
+            "and then all of it rests at the goal"
+        );
+        assert_eq!(trajectory.motion(), AxisMotion { position: 0.3, velocity: 0.0 });
+    }
+
+    #[test]
     fn corner_c_has_axis_a_high_when_bit_a_of_c_is_set() {
         let limits: [AxisLimits; 6] = std::array::from_fn(|a| AxisLimits {
             low: -(a as f64) - 1.0,
