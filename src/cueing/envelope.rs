@@ -500,6 +500,22 @@ mod tests {
     }
 
     #[test]
+    fn the_spike_filter_takes_the_middle_of_three_in_any_order() {
+        for v in [
+            [1.0, 2.0, 3.0],
+            [1.0, 3.0, 2.0],
+            [2.0, 1.0, 3.0],
+            [2.0, 3.0, 1.0],
+            [3.0, 1.0, 2.0],
+            [3.0, 2.0, 1.0],
+        ] {
+            assert_eq!(median3(v), 2.0, "{v:?}");
+        }
+        assert_eq!(median3([0.1, 50.0, 0.1]), 0.1, "a one-sample spike is removed");
+        assert_eq!(median3([-4.0, -4.0, 7.0]), -4.0);
+    }
+
+    #[test]
     fn corner_c_has_axis_a_high_when_bit_a_of_c_is_set() {
         let limits: [AxisLimits; 6] = std::array::from_fn(|a| AxisLimits {
             low: -(a as f64) - 1.0,
