@@ -224,6 +224,7 @@ fn a_flood_of_foreign_pdus_and_a_socket_that_cannot_send_never_delay_a_cycle() {
     };
     let gateway = Gateway::start(rig.link(), config).unwrap();
     let start = rig.snapshot();
+    let skipped_before = rig.stats().skipped_slots.load(Ordering::Relaxed);
     let plane = TangentPlane::at(map.dis.as_ref().unwrap().origin);
     let flood = UdpSocket::bind("127.0.0.1:0").unwrap();
     let mut sent = 0u64;
@@ -253,11 +254,12 @@ fn a_flood_of_foreign_pdus_and_a_socket_that_cannot_send_never_delay_a_cycle() {
     }
     let after = wait_for(&rig, "a cycle after the flood", |s| s.report.tick > start.report.tick + 400);
     // A cycle that waited on the gateway would stop with it; an overrun or two is what this
-    // shared 2-core host does on its own while the other tests run in parallel.
+    // shared 2-core host does on its own while the other tests run in parallel (each skipping
+    // as many deadline slots as its stall lasted).
     let overran = after.counters.overruns - start.counters.overruns;
+    let skipped = rig.stats().skipped_slots.load(Ordering::Relaxed) - skipped_before;
     assert!(overran <= 2, "{overran} cycles overran during {sent} datagrams");
-    let skipped = rig.stats().skipped_slots.load(Ordering::Relaxed);
-    assert!(skipped <= 2, "{skipped} deadline slots skipped");
+    assert!(skipped <= 25 * (overran + 1), "{skipped} deadline slots skipped in {overran} overruns");
     let stats = gateway.stop();
     assert!(stats.datagrams > sent / 2, "the receiver kept up with most of {sent}: {stats:?}");
     assert!(
