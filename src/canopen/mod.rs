@@ -114,6 +114,15 @@ pub enum NmtCommand {
 }
 
 impl NmtCommand {
+    /// Every command.
+    pub const ALL: [NmtCommand; 5] = [
+        NmtCommand::Start,
+        NmtCommand::Stop,
+        NmtCommand::PreOperational,
+        NmtCommand::ResetNode,
+        NmtCommand::ResetCommunication,
+    ];
+
     /// The command specifier byte.
     pub fn specifier(self) -> u8 {
         match self {
@@ -126,15 +135,7 @@ impl NmtCommand {
     }
 
     fn from_specifier(byte: u8) -> Option<NmtCommand> {
-        [
-            NmtCommand::Start,
-            NmtCommand::Stop,
-            NmtCommand::PreOperational,
-            NmtCommand::ResetNode,
-            NmtCommand::ResetCommunication,
-        ]
-        .into_iter()
-        .find(|c| c.specifier() == byte)
+        NmtCommand::ALL.into_iter().find(|c| c.specifier() == byte)
     }
 
     /// The frame that commands `node` (`None`: every node).

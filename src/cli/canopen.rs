@@ -104,14 +104,7 @@ fn data_type(text: &str) -> Result<DataType, String> {
 }
 
 fn nmt_command(text: &str) -> Result<NmtCommand, String> {
-    let commands = [
-        NmtCommand::Start,
-        NmtCommand::Stop,
-        NmtCommand::PreOperational,
-        NmtCommand::ResetNode,
-        NmtCommand::ResetCommunication,
-    ];
-    commands.into_iter().find(|c| c.name() == text).ok_or_else(|| {
+    NmtCommand::ALL.into_iter().find(|c| c.name() == text).ok_or_else(|| {
         format!("'{text}' is not an NMT command (hint: start, stop, preop, reset or reset-comm)")
     })
 }
