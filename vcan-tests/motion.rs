@@ -210,7 +210,7 @@ fn the_rotary_seat_sends_crank_angles_that_put_every_rod_on_its_joint() {
     }
     let frame = map.messages.iter().position(|m| m.name == "cranks_a").unwrap();
     let mut sent = Vec::new();
-    image.encode_all(&map, |_, f| sent.push(*f));
+    image.encode_all(&map, |_, _, f| sent.push(*f));
     let cranks_a = sent.iter().find(|f| f.id() == map.messages[frame].id).unwrap();
     let counts = i16::from_le_bytes([cranks_a.data()[0], cranks_a.data()[1]]);
     assert_eq!(f64::from(counts), (image.axis(cranks[0]).position * 100.0).round(), "crank 1 in 0.01 deg");

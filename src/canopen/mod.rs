@@ -9,6 +9,9 @@
 //! protocol errors as if the server had aborted, bounds segmented transfers to 32 bytes and
 //! names 11 of CiA 301's 31 abort codes.
 
+pub mod cia402;
+pub mod config;
+pub mod master;
 pub mod sdo;
 pub mod value;
 

@@ -351,6 +351,61 @@ fn segment_request(toggle: bool) -> [u8; 8] {
     [0x60 | (u8::from(toggle) << 4), 0, 0, 0, 0, 0, 0, 0]
 }
 
+/// The request of an expedited download of the first `len` (1..=4) bytes of `bytes` to
+/// `address`, built without allocating (the bridge's START configuration).
+pub fn expedited_download(address: Address, bytes: [u8; 4], len: usize) -> [u8; 8] {
+    let len = len.clamp(1, 4);
+    let mut body = [0; 4];
+    body[..len].copy_from_slice(&bytes[..len]);
+    request(0x23 | (((4 - len) as u8) << 2), address, body)
+}
+
+/// The request that starts an upload of `address`.
+pub fn upload_request(address: Address) -> [u8; 8] {
+    request(0x40, address, [0; 4])
+}
+
+/// What a server answered to an expedited request, read without allocating.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExpeditedAnswer {
+    /// The download was taken.
+    Downloaded,
+    /// The upload's value, its first `len` bytes (little-endian).
+    Uploaded {
+        /// The bytes as a little-endian number.
+        value: u32,
+        /// How many (4 when the server did not say).
+        len: usize,
+    },
+    /// The server aborted with this code.
+    Aborted(AbortCode),
+    /// An answer for another object, or one the bridge's expedited exchange does not take (a
+    /// segmented upload): the client aborts it with this code.
+    Unexpected(AbortCode),
+}
+
+/// Reads `payload`, the answer to an expedited request for `address`.
+pub fn expedited_answer(address: Address, payload: &[u8]) -> ExpeditedAnswer {
+    let Ok(payload) = <&[u8; 8]>::try_from(payload) else {
+        return ExpeditedAnswer::Unexpected(AbortCode::GENERAL);
+    };
+    if Address::of(payload) != address {
+        return ExpeditedAnswer::Unexpected(AbortCode::GENERAL);
+    }
+    let command = payload[0];
+    match command >> 5 {
+        4 => ExpeditedAnswer::Aborted(AbortCode(abort_code(payload))),
+        3 => ExpeditedAnswer::Downloaded,
+        2 if command & 0x02 != 0 => {
+            let len = if command & 0x01 != 0 { 4 - usize::from((command >> 2) & 0x03) } else { 4 };
+            let mut bytes = [0; 4];
+            bytes[..len].copy_from_slice(&payload[4..4 + len]);
+            ExpeditedAnswer::Uploaded { value: u32::from_le_bytes(bytes), len }
+        }
+        _ => ExpeditedAnswer::Unexpected(AbortCode::BAD_COMMAND),
+    }
+}
+
 /// The abort frame for `address` with `code`.
 pub fn abort(address: Address, code: AbortCode) -> [u8; 8] {
     request(0x80, address, code.0.to_le_bytes())

@@ -121,7 +121,7 @@ pub struct AxisMotion {
 /// goal. The velocity kept is always the last step's displacement over `dt`, so every second
 /// difference of the positions stays within `acceleration·dt²`: it lands on the goal once it
 /// can within that, and stops there the step after.
-fn move_towards(motion: &mut AxisMotion, limits: &AxisLimits, goal: f64, dt: f64) {
+pub fn move_towards(motion: &mut AxisMotion, limits: &AxisLimits, goal: f64, dt: f64) {
     let goal = goal.clamp(limits.low, limits.high);
     let error = goal - motion.position;
     let step = limits.acceleration * dt;

@@ -14,7 +14,7 @@ pub mod stewart;
 pub mod washout;
 
 pub use envelope::{
-    AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples,
+    AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples, move_towards,
     reachable_box,
 };
 pub use sensitivity::Sensitivity;

@@ -18,6 +18,7 @@
 use std::sync::mpsc::{Receiver, SyncSender};
 
 use super::commands::{Command, MAX_COMMANDS_PER_CYCLE};
+use super::devices::{DeviceFault, DeviceLayer, DeviceMask, DeviceStatus, RigState};
 
 use super::inputs::{InputCounters, InputImage, Staleness};
 use super::ocean::Ocean;
@@ -53,6 +54,10 @@ pub mod error_code {
     pub const MOTION_INPUT: u8 = 15;
     /// The vehicle's state or a reading became non-finite (the model diverged).
     pub const SIMULATION: u8 = 16;
+    /// A device on a bus (a CANopen node) failed.
+    pub const DEVICE: u8 = 17;
+    /// START: a device refused its configuration.
+    pub const DEVICE_REFUSED: u8 = 18;
 }
 
 /// Why the bridge faulted.
@@ -71,6 +76,9 @@ pub enum FaultCause {
     /// The vehicle's state or one of its readings is no longer finite: the model diverged, and
     /// nothing it gives may reach a dial or the motion base.
     Simulation,
+    /// A device on a bus failed (its heartbeat stopped, it left OPERATIONAL, a critical
+    /// emergency, a drive's fault).
+    Device(DeviceFault),
 }
 
 impl FaultCause {
@@ -83,6 +91,7 @@ impl FaultCause {
             FaultCause::Overruns => error_code::OVERRUNS,
             FaultCause::MotionInput => error_code::MOTION_INPUT,
             FaultCause::Simulation => error_code::SIMULATION,
+            FaultCause::Device(_) => error_code::DEVICE,
         }
     }
 }
@@ -241,6 +250,8 @@ pub struct Bridge<T: CanTransport> {
     nearest: Option<Nearest>,
     recorder: Option<CycleRecorder>,
     this_cycle: CycleFacts,
+    devices: Option<Box<dyn DeviceLayer>>,
+    device_status: DeviceStatus,
 }
 
 /// What a cycle record needs to replay the cycle: what came in and how.
@@ -313,7 +324,32 @@ impl<T: CanTransport> Bridge<T> {
             arm_request: None,
             recorder: None,
             this_cycle: CycleFacts::default(),
+            devices: None,
+            device_status: DeviceStatus::Ready,
         }
+    }
+
+    /// Attaches a device protocol (see [`super::devices`]): from the next step on it hears every
+    /// frame, START waits for its devices, their faults fault the bridge, and it sends its own
+    /// frames and completes the channel map's before they go out.
+    pub fn set_devices(&mut self, devices: Box<dyn DeviceLayer>) {
+        self.devices = Some(devices);
+        self.device_status = DeviceStatus::Starting;
+    }
+
+    /// The names of the attached devices, by index (none without a device layer).
+    pub fn device_names(&self) -> Vec<String> {
+        self.devices.as_ref().map_or_else(Vec::new, |d| d.device_names())
+    }
+
+    /// Where the attached devices stand.
+    pub fn device_status(&self) -> DeviceStatus {
+        self.device_status
+    }
+
+    /// The devices START still waits for, by index.
+    pub fn missing_devices(&self) -> DeviceMask {
+        self.devices.as_ref().map_or(0, |d| d.missing())
     }
 
     /// Records every cycle from now on (see [`crate::record`]); rows the cold side cannot
@@ -479,13 +515,21 @@ impl<T: CanTransport> Bridge<T> {
 
     /// True once a shutdown has ramped every output out and parked the motion base.
     pub fn shutdown_complete(&self) -> bool {
-        self.lifecycle == Lifecycle::Parking && self.level == 0.0 && self.outputs.parked(&self.map)
+        self.lifecycle == Lifecycle::Parking
+            && self.level == 0.0
+            && self.outputs.parked(&self.map)
+            && (self.devices.is_none() || self.device_status == DeviceStatus::Stopped)
     }
 
     /// Sends every to_rig message once more, now (the final neutral frames of a shutdown).
     pub fn send_final_frames(&mut self) {
-        let Bridge { outputs, map, transports, counters, tap, tick, .. } = self;
-        outputs.encode_all(map, |bus, frame| {
+        let Bridge { outputs, map, transports, counters, tap, tick, devices, .. } = self;
+        outputs.encode_all(map, |bus, message, frame| {
+            let mut frame = *frame;
+            if let Some(devices) = devices {
+                devices.complete(message, &mut frame);
+            }
+            let frame = &frame;
             if transports[bus].try_send(frame).is_ok() {
                 counters.tx_frames += 1;
             }
@@ -503,6 +547,7 @@ impl<T: CanTransport> Bridge<T> {
         let down = self.read();
         let staleness = self.inputs.condition(&self.map, self.tick);
         let requests = self.inputs.controls(&self.map, &mut self.controls, self.sim.arm_switch());
+        self.update_devices();
         self.update_lifecycle(&staleness, down, requests);
         match self.lifecycle {
             Lifecycle::Ready | Lifecycle::Armed => {
@@ -549,6 +594,9 @@ impl<T: CanTransport> Bridge<T> {
         self.counters.rx_frames += 1;
         self.this_cycle.rx_count += 1;
         self.inputs.ingest(&self.map, bus, &received.frame, self.tick);
+        if let Some(devices) = &mut self.devices {
+            devices.hear(bus, &received.frame, self.tick);
+        }
         self.record(bus, &received.frame, received.timestamp_ns, TapDirection::Rx);
     }
 
@@ -557,7 +605,18 @@ impl<T: CanTransport> Bridge<T> {
         tap_record(self.tap.as_ref(), &mut self.counters, record);
     }
 
+    /// Tells the device layer where the rig stands (as the last cycle left it) and takes its word.
+    fn update_devices(&mut self) {
+        let Some(devices) = &mut self.devices else { return };
+        let at_rest = self.level == 0.0 && self.outputs.parked(&self.map);
+        let rig = RigState { tick: self.tick, lifecycle: self.lifecycle, at_rest };
+        self.device_status = devices.update(rig);
+    }
+
     fn detect_fault(&self, staleness: &Staleness, down: Option<usize>) -> Option<FaultCause> {
+        if let DeviceStatus::Fault(fault) = self.device_status {
+            return Some(FaultCause::Device(fault));
+        }
         if let Some(bus) = down {
             return Some(FaultCause::BusDown(bus));
         }
@@ -618,7 +677,9 @@ impl<T: CanTransport> Bridge<T> {
                 self.counters.faults += 1;
                 Lifecycle::Fault(fault.expect("checked"))
             }
-            Lifecycle::Starting if staleness.stale_messages == 0 && fault.is_none() => {
+            Lifecycle::Starting
+                if staleness.stale_messages == 0 && fault.is_none() && self.device_status == DeviceStatus::Ready =>
+            {
                 let arm = rising || std::mem::take(&mut self.arm_when_ready);
                 if arm { Lifecycle::Armed } else { Lifecycle::Ready }
             }
@@ -636,6 +697,9 @@ impl<T: CanTransport> Bridge<T> {
         }
         self.error_code = match self.lifecycle {
             Lifecycle::Fault(cause) => cause.code(),
+            Lifecycle::Starting if matches!(self.device_status, DeviceStatus::Refused(_)) => {
+                error_code::DEVICE_REFUSED
+            }
             Lifecycle::Starting => error_code::IO_INCOMPLETE,
             _ => error_code::NONE,
         };
@@ -696,8 +760,8 @@ impl<T: CanTransport> Bridge<T> {
     fn write(&mut self) {
         let mut sent = [0usize; 2];
         let mut written = 0u32;
-        let Bridge { outputs, map, transports, tick, tap, counters, .. } = self;
-        outputs.encode_due(map, *tick, |bus, frame| {
+        let Bridge { outputs, map, transports, tick, tap, counters, devices, .. } = self;
+        let mut send = |bus: usize, frame: &Frame| {
             written += 1;
             match transports[bus].try_send(frame) {
                 Ok(SendOutcome::Sent) => sent[0] += 1,
@@ -705,7 +769,18 @@ impl<T: CanTransport> Bridge<T> {
                 Err(_) => counters.bus_errors += 1,
             }
             tap_tx(tap.as_ref(), counters, *tick, bus, frame);
-        });
+        };
+        match devices {
+            Some(devices) => {
+                devices.send(&mut send);
+                outputs.encode_due(map, *tick, |bus, message, frame| {
+                    let mut frame = *frame;
+                    devices.complete(message, &mut frame);
+                    send(bus, &frame);
+                });
+            }
+            None => outputs.encode_due(map, *tick, |bus, _, frame| send(bus, frame)),
+        }
         self.counters.tx_frames += sent[0] as u64;
         self.counters.tx_parked += sent[1] as u64;
         self.this_cycle.tx_count = written;

@@ -1,5 +1,6 @@
 //! The bridge runtime: the real-time cycle from DAQ frames to dial and motion frames.
 //!
+//! - [`devices`]: the seam a device protocol (CANopen) attaches to the cycle through.
 //! - [`commands`]: the bounded command box (arm, modes, current, failures) drained each step.
 //! - [`inputs`]: the input image (CIV): decode, calibrate, filter, debounce, stamp freshness.
 //! - [`outputs`]: the output image: arming blend, slew and motion limits, encoding (RTIO out).
@@ -13,6 +14,7 @@
 
 pub mod bridge;
 pub mod commands;
+pub mod devices;
 pub mod inputs;
 pub mod ocean;
 pub mod outputs;

@@ -172,23 +172,24 @@ impl OutputImage {
         self.actuators.follow(&self.axes, dt_s);
     }
 
-    /// Encodes the to_rig messages due at `tick` and hands each frame to `send` with its bus.
-    pub fn encode_due(&self, map: &ChannelMap, tick: u64, mut send: impl FnMut(usize, &Frame)) {
+    /// Encodes the to_rig messages due at `tick` and hands each frame to `send` with its bus
+    /// and its message's index.
+    pub fn encode_due(&self, map: &ChannelMap, tick: u64, mut send: impl FnMut(usize, usize, &Frame)) {
         for (message, &period) in self.period_ticks.iter().enumerate() {
             if period > 0
                 && tick.is_multiple_of(period)
                 && map.messages[message].direction == Direction::ToRig
             {
-                send(map.messages[message].bus, &self.encode(map, message));
+                send(map.messages[message].bus, message, &self.encode(map, message));
             }
         }
     }
 
     /// Encodes every to_rig message now (the final frames of a shutdown).
-    pub fn encode_all(&self, map: &ChannelMap, mut send: impl FnMut(usize, &Frame)) {
+    pub fn encode_all(&self, map: &ChannelMap, mut send: impl FnMut(usize, usize, &Frame)) {
         for (message, spec) in map.messages.iter().enumerate() {
             if spec.direction == Direction::ToRig {
-                send(spec.bus, &self.encode(map, message));
+                send(spec.bus, message, &self.encode(map, message));
             }
         }
     }

@@ -27,6 +27,8 @@ pub struct RigInfo {
     pub buses: Vec<String>,
     /// The messages' names, by index.
     pub messages: Vec<String>,
+    /// The devices' names (CANopen nodes), by index.
+    pub devices: Vec<String>,
     /// Cycles per second.
     pub rate_hz: f64,
     /// The vehicle's gravity, m/s².
@@ -49,6 +51,7 @@ impl RigInfo {
             lamps: map.lamps.iter().map(|l| l.quantity).collect(),
             buses: map.buses.iter().map(|b| b.name.clone()).collect(),
             messages: map.messages.iter().map(|m| m.name.clone()).collect(),
+            devices: bridge.device_names(),
             rate_hz: bridge.rate_hz(),
             gravity_m_s2: vehicle.gravity(),
             realtime: None,
@@ -67,6 +70,10 @@ pub struct Snapshot {
     pub error_code: u8,
     /// The messages START still waits for, by index.
     pub missing: Vec<usize>,
+    /// The devices START still waits for, by index (a bit each).
+    pub missing_devices: u64,
+    /// Where the devices stand.
+    pub devices: crate::cycle::devices::DeviceStatus,
     /// The vehicle's readings, in the order of [`RigInfo::quantities`].
     pub readings: Vec<f64>,
     /// What each `[[output]]` sends now, engineering units.
@@ -101,6 +108,8 @@ impl Snapshot {
             counters: BridgeCounters::default(),
             error_code: 0,
             missing: Vec::with_capacity(map.messages.len()),
+            missing_devices: 0,
+            devices: bridge.device_status(),
             readings: vec![0.0; bridge.vehicle().quantities().len()],
             outputs: vec![0.0; map.outputs.len()],
             axes: vec![0.0; map.axes.len()],
@@ -122,6 +131,8 @@ impl Snapshot {
         self.error_code = bridge.error_code();
         self.missing.clear();
         self.missing.extend(bridge.missing_messages().take(self.missing.capacity()));
+        self.missing_devices = bridge.missing_devices();
+        self.devices = bridge.device_status();
         self.readings.copy_from_slice(bridge.readings());
         let outputs = bridge.outputs();
         for (index, value) in self.outputs.iter_mut().enumerate() {

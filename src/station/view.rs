@@ -229,6 +229,7 @@ pub fn fault_reason(cause: FaultCause, info: &RigInfo) -> String {
         FaultCause::Overruns => "the cycle overran its deadline too often".to_owned(),
         FaultCause::MotionInput => "the motion cueing gave a non-finite pose".to_owned(),
         FaultCause::Simulation => "the vehicle model diverged (its state is no longer finite)".to_owned(),
+        FaultCause::Device(fault) => crate::canopen::master::explain(&fault, &info.devices),
     }
 }
 
