@@ -139,6 +139,7 @@ mod tests {
             (PowerState::SwitchedOn, command::ENABLE_OPERATION) => 0x0027,
             (PowerState::OperationEnabled, command::SWITCH_ON) => 0x0023,
             (PowerState::OperationEnabled, command::QUICK_STOP) => 0x0007,
+            (PowerState::QuickStopActive, command::DISABLE_VOLTAGE) => 0x0040,
             (PowerState::QuickStopActive, _) => 0x0407,
             (_, command::DISABLE_VOLTAGE) => 0x0040,
             _ => statusword,
