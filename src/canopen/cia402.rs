@@ -194,7 +194,11 @@ mod tests {
     #[test]
     fn a_quick_stop_brakes_then_the_drive_can_be_enabled_again_once_halted() {
         assert_eq!(next_controlword(0x0027, Goal::QuickStop, 0x0F, false), command::QUICK_STOP);
-        assert_eq!(next_controlword(0x0007, Goal::Enabled, 0x02, false), command::QUICK_STOP, "still braking");
+        assert_eq!(
+            next_controlword(0x0007, Goal::Enabled, 0x02, false),
+            command::QUICK_STOP,
+            "still braking"
+        );
         assert_eq!(next_controlword(0x0407, Goal::Enabled, 0x02, false), command::DISABLE_VOLTAGE);
         assert_eq!(walk(0x0407, Goal::Enabled, false), [0x00, 0x06, 0x07, 0x0F]);
         assert!(Goal::QuickStop.reached(PowerState::QuickStopActive));

@@ -92,14 +92,24 @@ pub struct ConfigWrite {
     pub value: u32,
     /// Its size, 1..=4 bytes.
     pub len: u8,
-    /// Read back and compared after writing (not for a COB-ID's disable step, say).
-    pub read_back: bool,
+    /// The bits read back and compared after writing (0: not read back). A COB-ID leaves out
+    /// bit 30, which a device may hold set ("no RTR") whatever is written.
+    pub compare_mask: u32,
 }
 
+/// The bits of a PDO's COB-ID entry a read-back compares: all but bit 30 ("no RTR").
+pub const COB_ID_COMPARE_MASK: u32 = !(1 << 30);
+
 impl ConfigWrite {
-    /// A write of `len` bytes of `value` to `index:subindex`, read back.
+    /// A write of `len` bytes of `value` to `index:subindex`, read back whole.
     pub fn new(index: u16, subindex: u8, value: u32, len: u8) -> ConfigWrite {
-        ConfigWrite { address: Address { index, subindex }, value, len, read_back: true }
+        let compare_mask = if len >= 4 { u32::MAX } else { (1u32 << (8 * u32::from(len))) - 1 };
+        ConfigWrite { address: Address { index, subindex }, value, len, compare_mask }
+    }
+
+    /// A PDO's COB-ID entry (`value` with bit 31 set: the PDO disabled).
+    pub fn cob_id(index: u16, value: u32) -> ConfigWrite {
+        ConfigWrite { compare_mask: COB_ID_COMPARE_MASK, ..ConfigWrite::new(index, 1, value, 4) }
     }
 
     /// The value's bytes.

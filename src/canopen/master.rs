@@ -127,16 +127,7 @@ impl Master {
         sync_buses.sort_unstable();
         sync_buses.dedup();
         let outbox = Vec::with_capacity(4 * config.nodes.len() + 4);
-        Master {
-            config,
-            nodes,
-            sync_buses,
-            outbox,
-            ticks,
-            tick: 0,
-            started: false,
-            stopped: false,
-        }
+        Master { config, nodes, sync_buses, outbox, ticks, tick: 0, started: false, stopped: false }
     }
 
     fn queue(&mut self, bus: usize, id: u16, data: &[u8]) {
@@ -178,7 +169,7 @@ impl Master {
     fn advance_configuration(&mut self, node: usize, step: usize) {
         let mut step = step;
         while let Some((write, reading)) = self.step_write(node, step) {
-            if reading && !write.read_back {
+            if reading && write.compare_mask == 0 {
                 step += 1;
                 continue;
             }
@@ -213,14 +204,15 @@ impl Master {
         let problem = match (sdo::expedited_answer(address, payload), reading) {
             (ExpeditedAnswer::Downloaded, false) => None,
             (ExpeditedAnswer::Uploaded { value, len }, true) => {
-                let mask = if write.len >= 4 { u32::MAX } else { (1u32 << (8 * write.len)) - 1 };
-                let read = if len >= usize::from(write.len) { value & mask } else { value };
-                (read != write.value).then_some(DeviceProblem::Mismatch {
-                    index: address.index,
-                    sub: address.subindex,
-                    wrote: write.value,
-                    read,
-                })
+                let read = if len == usize::from(write.len) { value } else { u32::MAX };
+                (read & write.compare_mask != write.value & write.compare_mask).then_some(
+                    DeviceProblem::Mismatch {
+                        index: address.index,
+                        sub: address.subindex,
+                        wrote: write.value,
+                        read,
+                    },
+                )
             }
             (ExpeditedAnswer::Aborted(code), _) => Some(refused(code)),
             (ExpeditedAnswer::Unexpected(code), _) => {
@@ -255,7 +247,9 @@ impl Master {
             }
             (Phase::Starting, Some(NmtState::Operational)) => self.enter(node, Phase::Operational),
             (Phase::Operational, Some(NmtState::Operational)) => {}
-            (Phase::Operational, _) => self.enter(node, Phase::Failed(DeviceProblem::LeftOperational { state: byte })),
+            (Phase::Operational, _) => {
+                self.enter(node, Phase::Failed(DeviceProblem::LeftOperational { state: byte }))
+            }
             (Phase::Configuring { .. } | Phase::Starting, Some(NmtState::BootUp)) => {
                 self.advance_configuration(node, 0)
             }
@@ -297,14 +291,18 @@ impl Master {
             };
             let age = self.tick.saturating_sub(since);
             match phase {
-                Phase::Resetting | Phase::Starting if age >= self.ticks.boot => self.enter(node, Phase::Resetting),
+                Phase::Resetting | Phase::Starting if age >= self.ticks.boot => {
+                    self.enter(node, Phase::Resetting)
+                }
                 Phase::Refused(_) if age >= self.ticks.boot => self.enter(node, Phase::Resetting),
                 Phase::Configuring { .. }
                     if pending.is_some_and(|sent| self.tick - sent >= self.ticks.sdo) =>
                 {
                     self.time_out_sdo(node)
                 }
-                Phase::Failed(_) if rig.lifecycle == Lifecycle::Starting => self.enter(node, Phase::Resetting),
+                Phase::Failed(_) if rig.lifecycle == Lifecycle::Starting => {
+                    self.enter(node, Phase::Resetting)
+                }
                 Phase::Operational => self.watch_running(node, rig),
                 _ => {}
             }
@@ -348,8 +346,9 @@ impl Master {
             return;
         }
         let enabled = self.nodes.iter().any(|n| {
-            n.drive.is_some_and(|d| d.statusword.is_some_and(|s| PowerState::of(s) == PowerState::OperationEnabled))
-                && n.phase == Phase::Operational
+            n.drive.is_some_and(|d| {
+                d.statusword.is_some_and(|s| PowerState::of(s) == PowerState::OperationEnabled)
+            }) && n.phase == Phase::Operational
         });
         if enabled {
             return;
@@ -404,7 +403,9 @@ impl DriveTrack {
     fn read_tpdo(&mut self, data: &[u8]) {
         let word = |at: usize| data.get(at..at + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
         let long = |at: usize| data.get(at..at + 4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-        if let (Some(statusword), Some(actual)) = (word(self.config.statusword_byte), long(self.config.actual_byte)) {
+        if let (Some(statusword), Some(actual)) =
+            (word(self.config.statusword_byte), long(self.config.actual_byte))
+        {
             let was_enabled = self.enabled();
             self.statusword = Some(statusword);
             self.actual = actual;

@@ -14,8 +14,8 @@ pub mod stewart;
 pub mod washout;
 
 pub use envelope::{
-    AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples, move_towards,
-    reachable_box,
+    AxisLimits, AxisMotion, AxisTrajectory, Envelope, MAX_JERK_WINDOW, box_corners, box_samples,
+    move_towards, reachable_box,
 };
 pub use sensitivity::Sensitivity;
 pub use stewart::{Actuator, Crank, Limit, Platform};

@@ -678,7 +678,9 @@ impl<T: CanTransport> Bridge<T> {
                 Lifecycle::Fault(fault.expect("checked"))
             }
             Lifecycle::Starting
-                if staleness.stale_messages == 0 && fault.is_none() && self.device_status == DeviceStatus::Ready =>
+                if staleness.stale_messages == 0
+                    && fault.is_none()
+                    && self.device_status == DeviceStatus::Ready =>
             {
                 let arm = rising || std::mem::take(&mut self.arm_when_ready);
                 if arm { Lifecycle::Armed } else { Lifecycle::Ready }

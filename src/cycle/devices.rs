@@ -139,7 +139,9 @@ impl fmt::Display for DeviceProblem {
             DeviceProblem::Silent => f.write_str("heartbeat stopped"),
             DeviceProblem::LeftOperational { state } => write!(f, "left OPERATIONAL (state {state:#04X})"),
             DeviceProblem::Emergency { code } => write!(f, "critical emergency {code:04X}"),
-            DeviceProblem::DriveFault { statusword } => write!(f, "drive fault (statusword {statusword:04X})"),
+            DeviceProblem::DriveFault { statusword } => {
+                write!(f, "drive fault (statusword {statusword:04X})")
+            }
             DeviceProblem::FollowingError { statusword } => {
                 write!(f, "following error (statusword {statusword:04X})")
             }

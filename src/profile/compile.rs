@@ -171,6 +171,7 @@ impl Compiler<'_> {
             keys: Vec::new(),
             motion: None,
             dis: None,
+            canopen: None,
             warnings,
         };
         let names: Vec<String> = raw.bus.iter().map(|b| b.get_ref().name.get_ref().clone()).collect();
@@ -207,6 +208,7 @@ impl Compiler<'_> {
             .map(|m| self.compile_motion(m, &map));
         self.check_actuator_axes(&raw.motion_axis, &map);
         map.dis = raw.dis.as_ref().map(|dis| self.compile_dis(dis));
+        map.canopen = self.compile_canopen(raw.canopen.as_ref(), &raw.canopen_node, &map);
         map
     }
 

@@ -6,6 +6,7 @@
 //! default decided, every error collected with its file, line, column and key path. Nothing
 //! downstream ever sees a name it has to look up in a string map.
 
+mod canopen;
 pub mod check;
 pub mod compile;
 pub mod dbc_export;
@@ -91,6 +92,9 @@ pub struct ChannelMap {
     /// The vehicle on a DIS exercise, when the profile has a `[dis]` section.
     #[serde(skip)]
     pub dis: Option<crate::dis::DisProfile>,
+    /// The CANopen nodes on the buses, when the profile has `[[canopen_node]]` tables.
+    #[serde(skip)]
+    pub canopen: Option<crate::canopen::config::CanopenConfig>,
     /// The signals' codecs, parallel to `signals`, so a message decodes from one slice.
     #[serde(skip)]
     pub codecs: Vec<SignalCodec>,

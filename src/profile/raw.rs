@@ -40,6 +40,11 @@ pub struct RawProfile {
     pub motion: Option<RawMotion>,
     /// `[dis]`: the vehicle on a DIS exercise.
     pub dis: Option<RawDis>,
+    /// `[canopen]`: how the CANopen nodes are run.
+    pub canopen: Option<Spanned<RawCanopen>>,
+    /// `[[canopen_node]]`: the CANopen devices on the buses.
+    #[serde(default)]
+    pub canopen_node: Vec<Spanned<RawCanopenNode>>,
 }
 
 /// `[dis]`: who the vehicle is on a DIS exercise and how it is published (every key optional).
@@ -405,4 +410,81 @@ pub struct RawLamp {
     /// The state sent while inactive (default off).
     #[serde(default)]
     pub neutral: bool,
+}
+
+/// `[canopen]`: how the bridge runs the CANopen nodes of the map (every key optional).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCanopen {
+    /// A SYNC every this many cycles; 0: none.
+    pub sync_every_cycles: Option<Spanned<i64>>,
+    /// START's wait for a boot-up before it resets the node again.
+    pub boot_timeout_ms: Option<Spanned<i64>>,
+    /// An SDO request's wait for its answer.
+    pub sdo_timeout_ms: Option<Spanned<i64>>,
+    /// A drive's time to reach a commanded state.
+    pub state_timeout_ms: Option<Spanned<i64>>,
+    /// The emergency error classes that fault the bridge.
+    pub critical_emcy: Option<Vec<Spanned<String>>>,
+}
+
+/// `[[canopen_node]]`: one CANopen device on a bus.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCanopenNode {
+    /// Unique name in the profile.
+    pub name: Spanned<String>,
+    /// What it is.
+    #[serde(default)]
+    pub description: String,
+    /// The `[[bus]]` it is on.
+    pub bus: Spanned<String>,
+    /// Its node id, 1..=127.
+    pub node_id: Spanned<i64>,
+    /// `io` (CiA 401) or `drive` (CiA 402).
+    pub kind: Spanned<String>,
+    /// The heartbeat producer time START gives it.
+    pub heartbeat_ms: Spanned<i64>,
+    /// Silence after which the bridge faults (default 3 × `heartbeat_ms`).
+    pub heartbeat_timeout_ms: Option<Spanned<i64>>,
+    /// A drive's rejoin speed after it is enabled.
+    pub rejoin_velocity_counts_per_s: Option<Spanned<f64>>,
+    /// A drive's rejoin acceleration.
+    pub rejoin_acceleration_counts_per_s2: Option<Spanned<f64>>,
+    /// Writes START makes (before the PDO parameters).
+    #[serde(default)]
+    pub sdo: Vec<Spanned<RawSdoWrite>>,
+    /// Transmit PDOs: the node's inputs.
+    #[serde(default)]
+    pub tpdo: Vec<Spanned<RawPdo>>,
+    /// Receive PDOs: the bridge's outputs to the node.
+    #[serde(default)]
+    pub rpdo: Vec<Spanned<RawPdo>>,
+}
+
+/// `[[canopen_node.sdo]]`: one object START writes and reads back.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSdoWrite {
+    /// `0xINDEX:SUB`.
+    pub object: Spanned<String>,
+    /// Its data type (`u8`, `i16`, `u32`, ...), at most 4 bytes.
+    #[serde(rename = "type")]
+    pub data_type: Spanned<String>,
+    /// The value.
+    pub value: Spanned<toml::Value>,
+}
+
+/// `[[canopen_node.tpdo]]` and `[[canopen_node.rpdo]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPdo {
+    /// The PDO's number, 1..=512.
+    pub number: Spanned<i64>,
+    /// The channel-map message it is (its id the PDO's COB-ID).
+    pub message: Spanned<String>,
+    /// The transmission type, 0..=255 (default 1: every SYNC).
+    pub transmission_type: Option<Spanned<i64>>,
+    /// The mapped objects in frame order, `0xINDEX:SUB/BITS`.
+    pub objects: Spanned<Vec<String>>,
 }

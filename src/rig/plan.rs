@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::canopen::master::Master;
 use crate::cycle::realtime::RealtimeRequest;
 use crate::cycle::{Bridge, BridgeConfig, missing_quantities};
 use crate::dynamics::{Integrator, VehicleModel};
@@ -265,7 +266,14 @@ impl Plan {
     }
 
     /// The bridge of this plan over `transports` (one per logical bus, in bus order).
+    /// A profile's CANopen nodes come with the bridge's CANopen master attached.
     pub fn bridge<T: CanTransport>(self, transports: Vec<T>) -> Bridge<T> {
-        Bridge::new(self.map, self.vehicle, transports, self.config)
+        let dt_s = 1.0 / self.config.rate_hz;
+        let master = self.map.canopen.clone().map(|config| Master::new(config, &self.map, dt_s));
+        let mut bridge = Bridge::new(self.map, self.vehicle, transports, self.config);
+        if let Some(master) = master {
+            bridge.set_devices(Box::new(master));
+        }
+        bridge
     }
 }
