@@ -6,6 +6,8 @@ mod anywhere;
 /// The fault campaign on vcan: each fault done to a running, armed, recording rig.
 #[cfg(all(feature = "vcan-tests", target_os = "linux"))]
 mod campaign;
+/// The CANopen master against simulated CiA 401 and CiA 402 nodes on the virtual bus.
+mod canopen;
 /// `hilbridge map ...` run as a user runs it, output asserted.
 mod cli;
 /// Codec against cantools' vectors and the bit-at-a-time reference, plus round-trip properties.

@@ -71,6 +71,11 @@ impl Rig {
         self.bridge.map()
     }
 
+    /// Another port on bus `bus` (a device of the rig's own).
+    pub(crate) fn attach(&self, bus: usize) -> VirtualPort {
+        self.buses[bus].attach()
+    }
+
     /// One cycle: the DAQ sends every from_rig message, the bridge steps, the panel reads.
     pub(crate) fn cycle(&mut self) -> hilbridge::cycle::CycleReport {
         if !self.daq_silent {

@@ -156,6 +156,11 @@ impl Master {
         match phase {
             Phase::Resetting => self.nmt(node, NmtCommand::ResetCommunication),
             Phase::Starting => self.nmt(node, NmtCommand::Start),
+            Phase::Operational => {
+                if let Some(drive) = &mut self.nodes[node].drive {
+                    drive.progress = self.tick;
+                }
+            }
             _ => {}
         }
     }
@@ -300,7 +305,7 @@ impl Master {
                 {
                     self.time_out_sdo(node)
                 }
-                Phase::Failed(_) if rig.lifecycle == Lifecycle::Starting => {
+                Phase::Failed(problem) if restarts(problem, rig.lifecycle) => {
                     self.enter(node, Phase::Resetting)
                 }
                 Phase::Operational => self.watch_running(node, rig),
@@ -329,9 +334,8 @@ impl Master {
             self.enter(node, Phase::Failed(DeviceProblem::Silent));
             return;
         }
-        let (tick, state_ticks) = (self.tick, self.ticks.state);
-        let Some(drive) = &mut self.nodes[node].drive else { return };
-        if let Some(problem) = drive.update(rig, tick, state_ticks) {
+        let Some(drive) = &self.nodes[node].drive else { return };
+        if let Some(problem) = drive.check(rig, self.tick, self.ticks.state) {
             self.enter(node, Phase::Failed(problem));
         }
     }
@@ -383,6 +387,20 @@ impl Master {
     }
 }
 
+/// Is a node failed with `problem` brought up again now? Whatever failed, when the rig starts
+/// again; a node that went silent or rebooted already once the rig has taken the fault (the
+/// console's own arm switch may be on it). A drive's own fault waits for the restart, which
+/// resets it.
+fn restarts(problem: DeviceProblem, lifecycle: Lifecycle) -> bool {
+    match lifecycle {
+        Lifecycle::Starting => true,
+        Lifecycle::Fault(_) => {
+            matches!(problem, DeviceProblem::Silent | DeviceProblem::LeftOperational { .. })
+        }
+        _ => false,
+    }
+}
+
 impl DriveTrack {
     fn new(config: DriveConfig, period_s: f64, tpdo_id: CanId) -> DriveTrack {
         DriveTrack {
@@ -415,6 +433,11 @@ impl DriveTrack {
         }
     }
 
+    /// Heard, and not in a fault.
+    fn ready(&self) -> bool {
+        self.statusword.is_some_and(|s| !PowerState::of(s).is_fault())
+    }
+
     fn enabled(&self) -> bool {
         self.statusword.is_some_and(|s| PowerState::of(s) == PowerState::OperationEnabled)
     }
@@ -434,17 +457,27 @@ impl DriveTrack {
         }
     }
 
-    /// One cycle of the power state machine; a problem of the drive's own, if it has one.
-    fn update(&mut self, rig: RigState, tick: u64, state_ticks: u64) -> Option<DeviceProblem> {
+    /// A problem of the drive's own, if it reports one: a fault (but while the rig starts
+    /// again, when it is reset), a following error, a state it does not reach in time.
+    fn check(&self, rig: RigState, tick: u64, state_ticks: u64) -> Option<DeviceProblem> {
         let statusword = self.statusword?;
         let state = PowerState::of(statusword);
-        let resetting = rig.lifecycle == Lifecycle::Starting;
-        if state.is_fault() && !resetting {
+        if state.is_fault() && rig.lifecycle != Lifecycle::Starting {
             return Some(DeviceProblem::DriveFault { statusword });
         }
         if state == PowerState::OperationEnabled && statusword & status::FOLLOWING_ERROR != 0 {
             return Some(DeviceProblem::FollowingError { statusword });
         }
+        let stuck = tick.saturating_sub(self.progress) > state_ticks
+            && !self.goal.reached(state)
+            && state != PowerState::QuickStopActive;
+        stuck.then_some(DeviceProblem::DriveStuck { statusword })
+    }
+
+    /// The controlword of this cycle, for the rig as this cycle leaves it.
+    fn command(&mut self, rig: RigState, tick: u64) {
+        let Some(statusword) = self.statusword else { return };
+        let state = PowerState::of(statusword);
         if !matches!(rig.lifecycle, Lifecycle::Fault(_)) {
             self.quick_stopped = false;
         }
@@ -456,9 +489,8 @@ impl DriveTrack {
             self.goal = goal;
             self.progress = tick;
         }
+        let resetting = rig.lifecycle == Lifecycle::Starting;
         self.controlword = next_controlword(statusword, goal, self.controlword, resetting);
-        let stuck = tick.saturating_sub(self.progress) > state_ticks && state != PowerState::QuickStopActive;
-        stuck.then_some(DeviceProblem::DriveStuck { statusword })
     }
 
     /// Writes the controlword and, while the drive follows, its target into its RPDO.
@@ -467,7 +499,11 @@ impl DriveTrack {
         let (cw, at) = (self.config.controlword_byte, self.config.target_byte);
         data[cw..cw + 2].copy_from_slice(&self.controlword.to_le_bytes());
         let wanted = i32::from_le_bytes([data[at], data[at + 1], data[at + 2], data[at + 3]]);
-        let target = if self.enabled() { self.rejoined(wanted) } else { self.actual };
+        let target = match self.statusword {
+            None => wanted,
+            Some(_) if self.enabled() => self.rejoined(wanted),
+            Some(_) => self.actual,
+        };
         self.last_target = Some(wanted);
         data[at..at + 4].copy_from_slice(&target.to_le_bytes());
     }
@@ -535,7 +571,14 @@ impl DeviceLayer for Master {
         self.status()
     }
 
-    fn send(&mut self, send: &mut dyn FnMut(usize, &Frame)) {
+    fn send(&mut self, rig: RigState, send: &mut dyn FnMut(usize, &Frame)) {
+        for track in &mut self.nodes {
+            if let Some(drive) = &mut track.drive
+                && track.phase == Phase::Operational
+            {
+                drive.command(rig, rig.tick);
+            }
+        }
         let every = u64::from(self.config.sync_every_cycles);
         if every > 0 && self.tick.is_multiple_of(every) && !self.stopped {
             let sync = Frame::classic(CanId::Standard(SYNC_ID), &[]).expect("an empty frame");
@@ -566,7 +609,7 @@ impl DeviceLayer for Master {
         self.nodes
             .iter()
             .enumerate()
-            .filter(|(_, n)| n.phase != Phase::Operational || n.drive.is_some_and(|d| d.statusword.is_none()))
+            .filter(|(_, n)| n.phase != Phase::Operational || n.drive.is_some_and(|d| !d.ready()))
             .fold(0, |mask, (i, _)| mask | 1u64.checked_shl(i as u32).unwrap_or(0))
     }
 }

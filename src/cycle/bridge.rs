@@ -453,6 +453,11 @@ impl<T: CanTransport> Bridge<T> {
         &self.readings[..self.sim.quantities().len()]
     }
 
+    /// The input image (each analog and discrete as conditioned this cycle).
+    pub fn inputs(&self) -> &InputImage {
+        &self.inputs
+    }
+
     /// The output image.
     pub fn outputs(&self) -> &OutputImage {
         &self.outputs
@@ -665,7 +670,7 @@ impl<T: CanTransport> Bridge<T> {
         let previous = self.lifecycle;
         self.lifecycle = match self.lifecycle {
             Lifecycle::Parking => Lifecycle::Parking,
-            Lifecycle::Fault(cause) if (rising || requests.start) && fault.is_some() => {
+            Lifecycle::Fault(cause) if (rising || requests.start) && fault.is_some_and(blocks_restart) => {
                 Lifecycle::Fault(cause)
             }
             Lifecycle::Fault(_) if rising || requests.start => {
@@ -762,7 +767,7 @@ impl<T: CanTransport> Bridge<T> {
     fn write(&mut self) {
         let mut sent = [0usize; 2];
         let mut written = 0u32;
-        let Bridge { outputs, map, transports, tick, tap, counters, devices, .. } = self;
+        let Bridge { outputs, map, transports, tick, tap, counters, devices, level, lifecycle, .. } = self;
         let mut send = |bus: usize, frame: &Frame| {
             written += 1;
             match transports[bus].try_send(frame) {
@@ -772,9 +777,11 @@ impl<T: CanTransport> Bridge<T> {
             }
             tap_tx(tap.as_ref(), counters, *tick, bus, frame);
         };
+        let at_rest = *level == 0.0 && outputs.parked(map);
+        let rig = RigState { tick: *tick, lifecycle: *lifecycle, at_rest };
         match devices {
             Some(devices) => {
-                devices.send(&mut send);
+                devices.send(rig, &mut send);
                 outputs.encode_due(map, *tick, |bus, message, frame| {
                     let mut frame = *frame;
                     devices.complete(message, &mut frame);
@@ -842,6 +849,12 @@ impl<T: CanTransport> Bridge<T> {
         });
         self.recorder = Some(recorder);
     }
+}
+
+/// A fault that keeps a re-arm from restarting the rig. A device's fault does not: START brings
+/// the device up again and waits for it.
+fn blocks_restart(fault: FaultCause) -> bool {
+    !matches!(fault, FaultCause::Device(_))
 }
 
 /// Hands a record to the bus tap, if one is attached (a full tap counts a dropped record).

@@ -21,8 +21,9 @@ pub trait DeviceLayer: Send + fmt::Debug {
     /// stand.
     fn update(&mut self, rig: RigState) -> DeviceStatus;
 
-    /// This cycle's own frames, sent before the channel map's.
-    fn send(&mut self, send: &mut dyn FnMut(usize, &Frame));
+    /// This cycle's own frames, sent before the channel map's, for the rig as this cycle
+    /// leaves it (its lifecycle decided, its outputs moved).
+    fn send(&mut self, rig: RigState, send: &mut dyn FnMut(usize, &Frame));
 
     /// Completes to_rig message `message` (its index in the channel map) before it is sent.
     fn complete(&mut self, message: usize, frame: &mut Frame);
@@ -42,7 +43,8 @@ pub type DeviceMask = u64;
 pub struct RigState {
     /// The cycle counter.
     pub tick: u64,
-    /// The lifecycle this cycle (before the devices' word is taken into account).
+    /// The lifecycle: in [`DeviceLayer::update`] as the last cycle left it, in
+    /// [`DeviceLayer::send`] as this cycle leaves it.
     pub lifecycle: Lifecycle,
     /// Every output is at neutral and the arming blend is out: nothing moves.
     pub at_rest: bool,

@@ -306,14 +306,14 @@ impl Compiler<'_> {
                     );
                     self.report(
                         write.data_type.span(),
-                        format!("{key}.type"),
+                        format!("{key}.data_type"),
                         format!("{} is larger than 4 bytes", t.name()),
                         hint,
                     );
                     continue;
                 }
                 Err(why) => {
-                    self.report(write.data_type.span(), format!("{key}.type"), why.0, None);
+                    self.report(write.data_type.span(), format!("{key}.data_type"), why.0, None);
                     continue;
                 }
             };

@@ -469,7 +469,6 @@ pub struct RawSdoWrite {
     /// `0xINDEX:SUB`.
     pub object: Spanned<String>,
     /// Its data type (`u8`, `i16`, `u32`, ...), at most 4 bytes.
-    #[serde(rename = "type")]
     pub data_type: Spanned<String>,
     /// The value.
     pub value: Spanned<toml::Value>,

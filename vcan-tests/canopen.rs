@@ -1,0 +1,676 @@
+//! The bridge's CANopen master against simulated nodes on the virtual bus, cycle by cycle
+//! (deterministic): a CiA 401 I/O module and six CiA 402 drives that keep an object dictionary,
+//! answer SDO, obey NMT, produce heartbeats, build their TPDOs from the mapping START wrote into
+//! them and apply their RPDOs by theirs, and walk the CiA 402 power state machine with a
+//! first-order lag in CSP. They interpret what the master sends; nothing is echoed.
+
+use std::collections::BTreeMap;
+
+use hilbridge::canopen::master::{Master, explain};
+use hilbridge::cycle::devices::{DeviceFault, DeviceProblem, DeviceStatus};
+use hilbridge::cycle::{FaultCause, Lifecycle};
+use hilbridge::frame::{CanId, Frame};
+use hilbridge::sim::{Integrator, Submersible};
+use hilbridge::transport::CanTransport;
+use hilbridge::transport::virtual_bus::VirtualPort;
+
+use crate::repo_path;
+use crate::runtime::Rig;
+
+const DT_MS: u32 = 10;
+const IO_NODE: u8 = 1;
+const DRIVES: [u8; 6] = [11, 12, 13, 14, 15, 16];
+/// The first-order lag of a simulated drive's position behind its target, s.
+const DRIVE_LAG_S: f64 = 0.02;
+/// Counts per metre of leg extension (the profile's raw range over its engineering range).
+const COUNTS_PER_M: f64 = 1_000_000.0;
+
+/// One simulated CANopen node.
+struct SimNode {
+    id: u8,
+    port: VirtualPort,
+    od: BTreeMap<(u16, u8), (u32, u8)>,
+    defaults: BTreeMap<(u16, u8), (u32, u8)>,
+    nmt: u8,
+    boot_in: Option<u32>,
+    boot_delay: u32,
+    since_heartbeat_ms: u32,
+    silent: bool,
+    refuse: Option<((u16, u8), u32)>,
+    alter: Option<((u16, u8), u32)>,
+    drive: Option<f64>,
+    fault: bool,
+    last_controlword: u16,
+    received: Vec<Frame>,
+}
+
+impl SimNode {
+    fn new(id: u8, port: VirtualPort, drive: bool, boot_delay: u32) -> SimNode {
+        let mut od = BTreeMap::new();
+        od.insert((0x1000, 0), (if drive { 0x0002_0192 } else { 0x000F_0191 }, 4));
+        od.insert((0x1017, 0), (0, 2));
+        for pdo in 0..4u16 {
+            od.insert((0x1800 + pdo, 1), (0x8000_0000 | (0x180 + 0x100 * u32::from(pdo) + u32::from(id)), 4));
+            od.insert((0x1400 + pdo, 1), (0x8000_0000 | (0x200 + 0x100 * u32::from(pdo) + u32::from(id)), 4));
+        }
+        if drive {
+            od.insert((0x6041, 0), (0x0040, 2));
+            od.insert((0x6064, 0), (873_998, 4));
+            od.insert((0x607A, 0), (873_998, 4));
+        } else {
+            od.insert((0x6000, 1), (0x00, 1));
+            od.insert((0x6000, 2), (0x1E, 1));
+            for sub in 1..=8 {
+                od.insert((0x6401, sub), (0, 2));
+            }
+        }
+        SimNode {
+            id,
+            port,
+            defaults: od.clone(),
+            od,
+            nmt: 0,
+            boot_in: None,
+            boot_delay,
+            since_heartbeat_ms: 0,
+            silent: false,
+            refuse: None,
+            alter: None,
+            drive: drive.then_some(0.873_998 * COUNTS_PER_M),
+            fault: false,
+            last_controlword: 0,
+            received: Vec::new(),
+        }
+    }
+
+    fn get(&self, index: u16, sub: u8) -> u32 {
+        self.od.get(&(index, sub)).map_or(0, |v| v.0)
+    }
+
+    fn set(&mut self, index: u16, sub: u8, value: u32) {
+        let len = self.od.get(&(index, sub)).map_or(4, |v| v.1);
+        self.od.insert((index, sub), (value, len));
+    }
+
+    fn send(&mut self, id: u16, data: &[u8]) {
+        let frame = Frame::classic(CanId::Standard(id), data).unwrap();
+        self.port.try_send(&frame).unwrap();
+    }
+
+    /// One cycle of the node: take what the bus brought, then produce.
+    fn poll(&mut self) {
+        while let Some(received) = self.port.try_recv().unwrap() {
+            self.received.push(received.frame);
+            self.take(&received.frame);
+        }
+        if let Some(left) = self.boot_in {
+            if left == 0 {
+                self.boot_in = None;
+                self.nmt = 0x7F;
+                self.since_heartbeat_ms = 0;
+                self.send(0x700 + u16::from(self.id), &[0x00]);
+            } else {
+                self.boot_in = Some(left - 1);
+            }
+        }
+        self.follow();
+        self.heartbeat();
+    }
+
+    fn take(&mut self, frame: &Frame) {
+        let id = frame.id().raw() as u16;
+        let data = frame.data().to_vec();
+        match id {
+            0x000 if data.len() == 2 && (data[1] == 0 || data[1] == self.id) => self.nmt_command(data[0]),
+            0x080 if self.nmt == 0x05 => self.on_sync(),
+            _ if id == 0x600 + u16::from(self.id) && self.nmt != 0 => self.sdo(&data),
+            _ if self.nmt == 0x05 => self.on_rpdo(id, &data),
+            _ => {}
+        }
+    }
+
+    fn nmt_command(&mut self, command: u8) {
+        match command {
+            0x01 => self.nmt = 0x05,
+            0x02 => self.nmt = 0x04,
+            0x80 => self.nmt = 0x7F,
+            0x81 | 0x82 => {
+                if command == 0x81 {
+                    self.od = self.defaults.clone();
+                }
+                self.nmt = 0;
+                self.boot_in = Some(self.boot_delay);
+            }
+            _ => {}
+        }
+    }
+
+    fn sdo(&mut self, data: &[u8]) {
+        let index = u16::from_le_bytes([data[1], data[2]]);
+        let sub = data[3];
+        let mut answer = [0u8; 8];
+        answer[1..4].copy_from_slice(&data[1..4]);
+        let abort = |answer: &mut [u8; 8], code: u32| {
+            answer[0] = 0x80;
+            answer[4..8].copy_from_slice(&code.to_le_bytes());
+        };
+        match data[0] {
+            0x80 => return,
+            command if command & 0xE3 == 0x23 => {
+                let len = 4 - usize::from((command >> 2) & 0x03);
+                let mut bytes = [0u8; 4];
+                bytes[..len].copy_from_slice(&data[4..4 + len]);
+                let value = u32::from_le_bytes(bytes);
+                match self.refuse {
+                    Some((object, code)) if object == (index, sub) => abort(&mut answer, code),
+                    _ => {
+                        let stored = match self.alter {
+                            Some((object, altered)) if object == (index, sub) => altered,
+                            _ => value,
+                        };
+                        self.od.insert((index, sub), (stored, len as u8));
+                        answer[0] = 0x60;
+                    }
+                }
+            }
+            0x40 => match self.od.get(&(index, sub)) {
+                Some(&(value, len)) => {
+                    answer[0] = 0x43 | ((4 - len) << 2);
+                    answer[4..8].copy_from_slice(&value.to_le_bytes());
+                }
+                None => abort(&mut answer, 0x0602_0000),
+            },
+            _ => abort(&mut answer, 0x0504_0001),
+        }
+        self.send(0x580 + u16::from(self.id), &answer);
+    }
+
+    /// The objects PDO `mapping` maps, in order, with their lengths in bits.
+    fn mapped(&self, mapping: u16) -> Vec<(u16, u8, u8)> {
+        (1..=self.get(mapping, 0) as u8)
+            .map(|sub| {
+                let entry = self.get(mapping, sub);
+                ((entry >> 16) as u16, (entry >> 8) as u8, entry as u8)
+            })
+            .collect()
+    }
+
+    fn on_sync(&mut self) {
+        for pdo in 0..4u16 {
+            let cob = self.get(0x1800 + pdo, 1);
+            if cob & 0x8000_0000 != 0 || self.get(0x1800 + pdo, 2) != 1 {
+                continue;
+            }
+            let mut packed = 0u64;
+            let mut at = 0u32;
+            for (index, sub, bits) in self.mapped(0x1A00 + pdo) {
+                let mask = if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 };
+                packed |= (u64::from(self.get(index, sub)) & mask) << at;
+                at += u32::from(bits);
+            }
+            let bytes = packed.to_le_bytes();
+            self.send(cob as u16, &bytes[..at.div_ceil(8) as usize]);
+        }
+    }
+
+    fn on_rpdo(&mut self, id: u16, data: &[u8]) {
+        for pdo in 0..4u16 {
+            let cob = self.get(0x1400 + pdo, 1);
+            if cob & 0x8000_0000 != 0 || cob as u16 != id {
+                continue;
+            }
+            let mut bytes = [0u8; 8];
+            bytes[..data.len()].copy_from_slice(data);
+            let packed = u64::from_le_bytes(bytes);
+            let mut at = 0u32;
+            for (index, sub, bits) in self.mapped(0x1600 + pdo) {
+                let mask = if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 };
+                self.set(index, sub, ((packed >> at) & mask) as u32);
+                at += u32::from(bits);
+            }
+        }
+    }
+
+    /// A drive: the power state machine on its controlword, CSP with a first-order lag.
+    fn follow(&mut self) {
+        let Some(position) = self.drive else { return };
+        let controlword = self.get(0x6040, 0) as u16;
+        let status = self.get(0x6041, 0) as u16;
+        let state = status & 0x6F;
+        let next = if self.fault {
+            if controlword & 0x80 != 0 && self.last_controlword & 0x80 == 0 {
+                self.fault = false;
+                0x0040
+            } else {
+                0x0008
+            }
+        } else {
+            match (state, controlword & 0x8F) {
+                (_, 0x00) | (_, 0x01) if status & 0x4F != 0x08 => 0x0040,
+                (0x40 | 0x60, 0x06) => 0x0021,
+                (0x21, 0x07) => 0x0023,
+                (0x23, 0x0F) => 0x0027,
+                (0x27, 0x07) => 0x0023,
+                (0x27 | 0x23, 0x06) => 0x0021,
+                (0x27, 0x02 | 0x03 | 0x0B) => 0x0007,
+                (0x07, _) => 0x0407,
+                (_, _) => status & !0x0400,
+            }
+        };
+        self.last_controlword = controlword;
+        let position = if next & 0x6F == 0x27 {
+            let target = self.get(0x607A, 0) as i32 as f64;
+            position + (target - position) * (f64::from(DT_MS) / 1000.0 / DRIVE_LAG_S).min(1.0)
+        } else {
+            position
+        };
+        self.drive = Some(position);
+        self.set(0x6041, 0, u32::from(next));
+        self.set(0x6064, 0, position.round() as i32 as u32);
+    }
+
+    fn heartbeat(&mut self) {
+        let period = self.get(0x1017, 0);
+        if self.nmt == 0 || self.silent || period == 0 {
+            return;
+        }
+        self.since_heartbeat_ms += DT_MS;
+        if self.since_heartbeat_ms >= period {
+            self.since_heartbeat_ms = 0;
+            let state = self.nmt;
+            self.send(0x700 + u16::from(self.id), &[state]);
+        }
+    }
+
+    fn statusword(&self) -> u16 {
+        self.get(0x6041, 0) as u16
+    }
+}
+
+/// The UTNRS cab on CANopen: the bridge with its master, the instructor's frames from the fake
+/// DAQ, and the I/O module and six drives simulated.
+struct CanopenRig {
+    rig: Rig,
+    nodes: Vec<SimNode>,
+}
+
+impl CanopenRig {
+    fn new(arm_on_start: bool) -> CanopenRig {
+        CanopenRig::with_boot_delays(arm_on_start, [0; 7])
+    }
+
+    /// With each node's boot-up `delays[i]` cycles after its reset (I/O module first).
+    fn with_boot_delays(arm_on_start: bool, delays: [u32; 7]) -> CanopenRig {
+        let vehicle = hilbridge::vehicle::load(&repo_path("hw-profiles/vehicles/utnrs.toml")).unwrap();
+        let submersible = Submersible::new(vehicle, Integrator::Rk4).unwrap();
+        let mut rig = Rig::on("hw-profiles/utnrs-canopen.toml", submersible, arm_on_start);
+        rig.console.insert("instructor.altitude", 3000.0);
+        let map = rig.bridge.map().clone();
+        let config = map.canopen.clone().expect("the profile has CANopen nodes");
+        rig.bridge.set_devices(Box::new(Master::new(config, &map, f64::from(DT_MS) / 1000.0)));
+        rig.muted = vec!["io_digital", "io_analog_a", "io_analog_b"];
+        for n in 1..=6 {
+            rig.muted.push(
+                ["drive_1_tx", "drive_2_tx", "drive_3_tx", "drive_4_tx", "drive_5_tx", "drive_6_tx"][n - 1],
+            );
+        }
+        let bus = |name: &str| map.buses.iter().position(|b| b.name == name).unwrap();
+        let mut nodes = vec![SimNode::new(IO_NODE, rig.attach(bus("cab")), false, delays[0])];
+        for (n, id) in DRIVES.iter().enumerate() {
+            nodes.push(SimNode::new(*id, rig.attach(bus("motion")), true, delays[n + 1]));
+        }
+        CanopenRig { rig, nodes }
+    }
+
+    fn cycle(&mut self) -> hilbridge::cycle::CycleReport {
+        for node in &mut self.nodes {
+            node.poll();
+        }
+        self.rig.cycle()
+    }
+
+    fn run(&mut self, seconds: f64) {
+        for _ in 0..(seconds * 100.0).round() as usize {
+            self.cycle();
+        }
+    }
+
+    /// Runs until `done` holds, at most `seconds`; panics naming `what` otherwise.
+    fn run_until(&mut self, seconds: f64, what: &str, done: impl Fn(&CanopenRig) -> bool) {
+        for _ in 0..(seconds * 100.0).round() as usize {
+            self.cycle();
+            if done(self) {
+                return;
+            }
+        }
+        panic!(
+            "{what} within {seconds} s: {:?}, {:?}",
+            self.rig.bridge.lifecycle(),
+            self.rig.bridge.device_status()
+        );
+    }
+
+    /// Lets every node take the frames of the bridge's last cycle.
+    fn settle(&mut self) {
+        for node in &mut self.nodes {
+            node.poll();
+        }
+    }
+
+    fn drive(&self, leg: usize) -> &SimNode {
+        &self.nodes[leg]
+    }
+
+    fn arm_switch(&mut self, on: bool) {
+        let io = &mut self.nodes[0];
+        io.set(0x6000, 2, if on { 0x0E } else { 0x1E });
+    }
+
+    fn enabled(&self) -> Vec<bool> {
+        self.nodes[1..].iter().map(|n| n.statusword() & 0x6F == 0x27).collect()
+    }
+
+    /// The target position the bridge sent leg `leg` (1..=6) last, from the frames the drive
+    /// received.
+    fn targets(&self, leg: usize) -> Vec<(u16, i32)> {
+        let id = 0x200 + u32::from(DRIVES[leg - 1]);
+        self.nodes[leg]
+            .received
+            .iter()
+            .filter(|f| f.id().raw() == id)
+            .map(|f| {
+                let d = f.data();
+                (u16::from_le_bytes([d[0], d[1]]), i32::from_le_bytes([d[2], d[3], d[4], d[5]]))
+            })
+            .collect()
+    }
+}
+
+fn ready(rig: &CanopenRig) -> bool {
+    rig.rig.bridge.lifecycle() == Lifecycle::Ready
+}
+
+#[test]
+fn start_configures_every_node_reads_it_back_and_starts_it_whatever_order_they_boot_in() {
+    let mut rig = CanopenRig::with_boot_delays(false, [30, 5, 60, 0, 12, 45, 3]);
+    rig.run(0.2);
+    assert_eq!(rig.rig.bridge.lifecycle(), Lifecycle::Starting);
+    assert_eq!(rig.rig.bridge.error_code(), 13);
+    assert_ne!(rig.rig.bridge.missing_devices(), 0, "START names the nodes still missing");
+    rig.run_until(3.0, "ready", ready);
+    let io = &rig.nodes[0];
+    assert_eq!(io.nmt, 0x05, "operational");
+    assert_eq!(io.get(0x1017, 0), 100);
+    assert_eq!(io.get(0x6423, 0), 0);
+    assert_eq!((io.get(0x1800, 1), io.get(0x1801, 1), io.get(0x1802, 1)), (0x181, 0x281, 0x381));
+    assert_eq!((io.get(0x1A00, 0), io.get(0x1A00, 1), io.get(0x1A00, 2)), (2, 0x6000_0108, 0x6000_0208));
+    assert_eq!((io.get(0x1A01, 0), io.get(0x1A01, 4), io.get(0x1A02, 1)), (4, 0x6401_0410, 0x6401_0510));
+    for leg in 1..=6 {
+        let drive = rig.drive(leg);
+        assert_eq!(drive.nmt, 0x05);
+        assert_eq!(
+            (drive.get(0x1017, 0), drive.get(0x6060, 0), drive.get(0x60C2, 1), drive.get(0x60C2, 2)),
+            (50, 8, 10, 0xFD)
+        );
+        assert_eq!(
+            (drive.get(0x1400, 1), drive.get(0x1600, 1), drive.get(0x1600, 2)),
+            (0x200 + u32::from(DRIVES[leg - 1]), 0x6040_0010, 0x607A_0020)
+        );
+        assert_eq!((drive.get(0x1A00, 1), drive.get(0x1A00, 2)), (0x6041_0010, 0x6064_0020));
+    }
+    assert_eq!(rig.rig.bridge.device_status(), DeviceStatus::Ready);
+    assert_eq!(rig.rig.bridge.missing_devices(), 0);
+    let sdo_requests =
+        |node: &SimNode| node.received.iter().filter(|f| f.id().raw() == 0x600 + u32::from(node.id)).count();
+    let io_writes = 1 + (5 + 2) + (5 + 4) + (5 + 4) + 1;
+    assert_eq!(sdo_requests(&rig.nodes[0]), 2 * io_writes, "each write and its read-back, once");
+}
+
+#[test]
+fn io_module_inputs_reach_the_bridge_calibrated() {
+    let mut rig = CanopenRig::new(false);
+    rig.run_until(3.0, "ready", ready);
+    rig.nodes[0].set(0x6401, 1, 16384);
+    rig.nodes[0].set(0x6401, 5, (-14_720i16) as u16 as u32);
+    rig.run(0.3);
+    let map = rig.rig.bridge.map();
+    let analog = |role: &str| map.analogs.iter().position(|a| a.role.spec().name == role).unwrap();
+    let throttle = rig.rig.bridge.inputs().analog(analog("throttle.main"));
+    let deadband = 0.05;
+    assert!(
+        (throttle - (16384.0 / 32767.0 - deadband) / (1.0 - deadband)).abs() < 0.01,
+        "throttle {throttle}"
+    );
+    let rudder = rig.rig.bridge.inputs().analog(analog("helm.rudder"));
+    let (table, deadband) = (45.0 * 14_720.0 / 15_168.0, 1.0);
+    let expected = -(table - deadband) * 90.0 / (90.0 - deadband);
+    assert!((rudder - expected).abs() < 0.1, "rudder {rudder} along its measured table, {expected}");
+}
+
+#[test]
+fn drives_enable_only_when_armed_and_follow_the_legs_within_their_limits() {
+    let mut rig = CanopenRig::new(false);
+    rig.run_until(3.0, "ready", ready);
+    rig.run(1.0);
+    assert!(rig.enabled().iter().all(|e| !e), "not armed: no drive enabled");
+    rig.arm_switch(false);
+    rig.run(0.1);
+    rig.arm_switch(true);
+    rig.run_until(1.0, "armed", |r| r.rig.bridge.lifecycle() == Lifecycle::Armed);
+    rig.run_until(0.5, "every drive enabled", |r| r.enabled().iter().all(|e| *e));
+    rig.nodes[0].set(0x6401, 1, 32767);
+    rig.run(8.0);
+    rig.settle();
+    for leg in 1..=6 {
+        let targets = rig.targets(leg);
+        let enabled_at = targets.iter().position(|(cw, _)| *cw == 0x0F).expect("enable operation sent");
+        assert_eq!(targets[..enabled_at].iter().map(|(cw, _)| *cw).filter(|cw| *cw == 0x0F).count(), 0);
+        let positions: Vec<f64> = targets.iter().map(|(_, t)| f64::from(*t)).collect();
+        for w in positions.windows(3) {
+            let (v, a) = ((w[2] - w[1]) / 0.01, (w[2] - 2.0 * w[1] + w[0]) / 1e-4);
+            assert!(v.abs() <= 1.0 * COUNTS_PER_M + 1.0, "leg {leg} at {v} counts/s");
+            assert!(a.abs() <= 15.0 * COUNTS_PER_M + 2e4, "leg {leg} at {a} counts/s²");
+        }
+        let axis = rig
+            .rig
+            .bridge
+            .map()
+            .axes
+            .iter()
+            .position(|a| a.quantity.spec().name == format!("motion.actuator_{leg}"))
+            .unwrap();
+        let expected = rig.rig.bridge.outputs().axis(axis).position * COUNTS_PER_M;
+        let sent = f64::from(targets.last().unwrap().1);
+        assert!((sent - expected).abs() <= 1.0, "leg {leg}: sent {sent}, the leg's output {expected}");
+    }
+    let moved = rig.targets(1).iter().map(|(_, t)| *t).max().unwrap()
+        - rig.targets(1).iter().map(|(_, t)| *t).min().unwrap();
+    assert!(moved > 1000, "the throttle's onset moves the legs ({moved} µm)");
+}
+
+fn armed_and_enabled() -> CanopenRig {
+    let mut rig = CanopenRig::new(true);
+    rig.run_until(3.0, "armed", |r| r.rig.bridge.lifecycle() == Lifecycle::Armed);
+    rig.run_until(0.5, "every drive enabled", |r| r.enabled().iter().all(|e| *e));
+    rig.nodes[0].set(0x6401, 1, 32767);
+    rig.run(3.0);
+    rig
+}
+
+/// The cycles from a fault on: every enabled drive is sent quick stop at once, then, halted,
+/// walked back to enabled and its target ramps to neutral within the rejoin's limits.
+fn assert_quick_stop_then_park(rig: &mut CanopenRig, legs: &[usize], from: usize) {
+    rig.run(6.0);
+    for &leg in legs {
+        let targets = &rig.targets(leg)[from..];
+        assert_eq!(targets[0].0, 0x0002, "leg {leg}: quick stop the first frame after the fault");
+        let walk: Vec<u16> = targets.iter().map(|(cw, _)| *cw).fold(Vec::new(), |mut v, cw| {
+            if v.last() != Some(&cw) {
+                v.push(cw);
+            }
+            v
+        });
+        assert_eq!(&walk[..5], [0x02, 0x00, 0x06, 0x07, 0x0F], "leg {leg}: quick stop, then enabled again");
+        let enabled = targets.iter().position(|(cw, _)| *cw == 0x0F).unwrap();
+        let positions: Vec<f64> = targets[enabled..].iter().map(|(_, t)| f64::from(*t)).collect();
+        for w in positions.windows(3) {
+            let (v, a) = ((w[2] - w[1]) / 0.01, (w[2] - 2.0 * w[1] + w[0]) / 1e-4);
+            assert!(v.abs() <= 50_000.0 + 1.0, "leg {leg} rejoins at {v} counts/s");
+            assert!(a.abs() <= 500_000.0 + 2e4, "leg {leg} rejoins at {a} counts/s²");
+        }
+        let last = positions.last().unwrap();
+        assert!((last - 873_998.0).abs() <= 1.0, "leg {leg} parked at neutral, {last}");
+    }
+}
+
+#[test]
+fn a_stopped_heartbeat_faults_the_bridge_and_quick_stops_the_drives() {
+    let mut rig = armed_and_enabled();
+    rig.nodes[3].silent = true;
+    rig.run_until(0.5, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
+    let from = rig.targets(2).len();
+    let Lifecycle::Fault(FaultCause::Device(fault)) = rig.rig.bridge.lifecycle() else { panic!() };
+    assert_eq!(fault, DeviceFault { device: 3, problem: DeviceProblem::Silent });
+    let names = rig.rig.bridge.device_names();
+    assert_eq!(explain(&fault, &names), "leg_3 (node 13) heartbeat stopped");
+    assert_eq!(rig.rig.bridge.error_code(), 17);
+    assert_quick_stop_then_park(&mut rig, &[1, 2, 4, 5, 6], from);
+}
+
+#[test]
+fn an_emergency_of_a_critical_class_faults_the_bridge_naming_its_class() {
+    let mut rig = armed_and_enabled();
+    rig.nodes[5].send(0x080 + 15, &[0x10, 0x23, 0x02, 0, 0, 0, 0, 0]);
+    rig.run_until(0.1, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
+    let Lifecycle::Fault(FaultCause::Device(fault)) = rig.rig.bridge.lifecycle() else { panic!() };
+    assert_eq!(fault, DeviceFault { device: 5, problem: DeviceProblem::Emergency { code: 0x2310 } });
+    assert_eq!(
+        explain(&fault, &rig.rig.bridge.device_names()),
+        "leg_5 (node 15) critical emergency 2310 (current)"
+    );
+}
+
+#[test]
+fn a_drive_fault_faults_the_bridge_and_a_rearm_resets_it() {
+    let mut rig = armed_and_enabled();
+    rig.nodes[1].fault = true;
+    rig.run_until(0.1, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
+    let Lifecycle::Fault(FaultCause::Device(fault)) = rig.rig.bridge.lifecycle() else { panic!() };
+    assert_eq!(fault.device, 1);
+    assert!(matches!(fault.problem, DeviceProblem::DriveFault { statusword } if statusword & 0x4F == 0x08));
+    rig.run(6.0);
+    assert_eq!(
+        rig.drive(1).statusword() & 0x4F,
+        0x08,
+        "a faulted drive is not reset while the bridge is faulted"
+    );
+    rig.arm_switch(false);
+    rig.run(0.1);
+    rig.arm_switch(true);
+    rig.run_until(3.0, "armed again", |r| r.rig.bridge.lifecycle() == Lifecycle::Armed);
+    rig.run_until(0.5, "every drive enabled", |r| r.enabled().iter().all(|e| *e));
+}
+
+#[test]
+fn a_write_the_node_refuses_keeps_start_waiting_and_names_node_object_and_abort() {
+    let mut rig = CanopenRig::new(false);
+    rig.nodes[0].refuse = Some(((0x6423, 0), 0x0609_0030));
+    rig.run(1.0);
+    assert_eq!(rig.rig.bridge.lifecycle(), Lifecycle::Starting);
+    assert_eq!(rig.rig.bridge.error_code(), 18);
+    let DeviceStatus::Refused(fault) = rig.rig.bridge.device_status() else {
+        panic!("{:?}", rig.rig.bridge.device_status())
+    };
+    assert_eq!(
+        fault,
+        DeviceFault {
+            device: 0,
+            problem: DeviceProblem::Refused { index: 0x6423, sub: 0, abort: 0x0609_0030 }
+        }
+    );
+    assert_eq!(
+        explain(&fault, &rig.rig.bridge.device_names()),
+        "cab_io (node 1) refused 6423:00 (abort 06090030): invalid value for parameter"
+    );
+    assert_eq!(rig.nodes[0].nmt, 0x7F, "a refused node is not started");
+    rig.nodes[0].refuse = None;
+    rig.run_until(3.0, "ready once the node takes it", ready);
+}
+
+#[test]
+fn a_value_that_reads_back_different_refuses_start() {
+    let mut rig = CanopenRig::new(false);
+    rig.nodes[2].alter = Some(((0x1017, 0), 60));
+    rig.run(1.0);
+    let DeviceStatus::Refused(fault) = rig.rig.bridge.device_status() else { panic!() };
+    assert_eq!(
+        fault,
+        DeviceFault {
+            device: 2,
+            problem: DeviceProblem::Mismatch { index: 0x1017, sub: 0, wrote: 50, read: 60 }
+        }
+    );
+    assert_eq!(
+        explain(&fault, &rig.rig.bridge.device_names()),
+        "leg_2 (node 12) 1017:00 reads back 0x3C after 0x32 was written"
+    );
+}
+
+#[test]
+fn a_node_that_reboots_mid_session_faults_and_is_configured_again_on_rearm() {
+    let mut rig = armed_and_enabled();
+    rig.nodes[0].nmt_command(0x81);
+    rig.run_until(0.5, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
+    let Lifecycle::Fault(cause) = rig.rig.bridge.lifecycle() else { panic!() };
+    assert!(
+        matches!(
+            cause,
+            FaultCause::Device(DeviceFault {
+                device: 0,
+                problem: DeviceProblem::LeftOperational { state: 0 }
+            })
+        ) || matches!(cause, FaultCause::StaleInput(_)),
+        "{cause:?}"
+    );
+    assert_eq!(rig.nodes[0].get(0x1A01, 0), 0, "its mapping is gone with the reboot");
+    rig.run(6.0);
+    rig.arm_switch(false);
+    rig.run(0.1);
+    rig.arm_switch(true);
+    rig.run_until(4.0, "armed again", |r| r.rig.bridge.lifecycle() == Lifecycle::Armed);
+    assert_eq!(rig.nodes[0].get(0x1A01, 0), 4, "configured again");
+}
+
+#[test]
+fn a_shutdown_parks_then_disables_operation_then_stops_every_node() {
+    let mut rig = armed_and_enabled();
+    rig.rig.bridge.begin_shutdown();
+    rig.run_until(10.0, "the shutdown complete", |r| r.rig.bridge.shutdown_complete());
+    for leg in 1..=6 {
+        let targets = rig.targets(leg);
+        let (cw, last) = *targets.last().unwrap();
+        assert_eq!(cw, 0x07, "leg {leg}: disable operation");
+        assert!((f64::from(last) - 873_998.0).abs() <= 1.0, "leg {leg} parked at {last}");
+        assert_eq!(rig.drive(leg).statusword() & 0x6F, 0x23, "switched on, not enabled");
+    }
+    rig.run(0.1);
+    for node in &rig.nodes {
+        assert_eq!(node.nmt, 0x04, "node {} stopped", node.id);
+        let stop = node.received.iter().rposition(|f| f.id().raw() == 0 && f.data() == [0x02, node.id]);
+        let last_enable = node
+            .received
+            .iter()
+            .rposition(|f| f.id().raw() == 0x200 + u32::from(node.id) && f.data()[0] == 0x0F);
+        assert!(stop.is_some() && stop > last_enable, "node {}: NMT stop after the last enable", node.id);
+    }
+}
+
+#[test]
+fn the_same_nodes_give_the_same_frames_bit_for_bit() {
+    let run = || {
+        let mut rig = armed_and_enabled();
+        rig.run(1.0);
+        rig.rig.sent_log.clone()
+    };
+    assert_eq!(run(), run());
+}
