@@ -4,8 +4,9 @@
 //! without the frame tap and the cycle recorder, with instructor commands (turbulence included)
 //! and the rig's snapshot, with a station's reader taking that snapshot as fast as it can,
 //! the SUB 300 and BlueROV2 models' steps and the bridge flying each from the SUB 300 console,
-//! the NPS AUV II's step (standard equations) and the bridge flying it from the UTNRS cab, and
-//! the virtual bus passing frames.
+//! the NPS AUV II's step (standard equations) and the bridge flying it from the UTNRS cab, the
+//! bridge as CANopen master of an I/O module and six armed drives (SYNC, PDOs, heartbeats, the
+//! CiA 402 state machine), and the virtual bus passing frames.
 
 use std::path::PathBuf;
 
@@ -17,6 +18,8 @@ use hilbridge::sim::{Controls, Integrator, Submersible};
 use hilbridge::transport::CanTransport;
 use hilbridge::transport::virtual_bus::VirtualBus;
 
+#[path = "support/canopen_nodes.rs"]
+mod canopen_nodes;
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;
 
@@ -90,6 +93,75 @@ fn console_bridge_allocations(console: &str, vehicle: &str, settings: &[(&str, f
     });
     assert_eq!(bridge.lifecycle(), hilbridge::cycle::Lifecycle::Armed, "{vehicle}: armed and flying");
     count
+}
+
+/// The UTNRS cab on CANopen (through the plan, which attaches the master), its I/O module and
+/// six drives simulated: allocations in the bridge's 2,000 steps once armed with every drive
+/// enabled and the legs moving (the nodes' own work is not counted).
+fn canopen_bridge_allocations() -> u64 {
+    let request = hilbridge::rig::PlanRequest {
+        arm_on_start: true,
+        ..hilbridge::rig::PlanRequest::new(
+            repo("hw-profiles/utnrs-canopen.toml"),
+            repo("hw-profiles/vehicles/utnrs.toml"),
+        )
+    };
+    let plan = hilbridge::rig::Plan::resolve(&request).unwrap();
+    let map = plan.map.clone();
+    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(1024)).collect();
+    let mut bridge = plan.bridge(buses.iter().map(VirtualBus::attach).collect());
+    let bus = |name: &str| map.buses.iter().position(|b| b.name == name).unwrap();
+    let mut nodes = vec![canopen_nodes::SimNode::new(1, buses[bus("cab")].attach(), false, 0)];
+    for id in 11..=16 {
+        nodes.push(canopen_nodes::SimNode::new(id, buses[bus("motion")].attach(), true, 0));
+    }
+    nodes[0].set(0x6401, 1, 32767);
+    let instructor: Vec<(usize, Frame)> = ["instructor_analog", "instructor_switches"]
+        .iter()
+        .map(|name| map.messages.iter().position(|m| m.name == *name).unwrap())
+        .map(|m| {
+            let altitude = |c| {
+                if map.role_of(c).spec().name == "instructor.altitude" {
+                    3000.0
+                } else {
+                    map.resting_value(c)
+                }
+            };
+            (map.messages[m].bus, map.encode_message(m, altitude))
+        })
+        .collect();
+    let mut station = buses[bus("cab")].attach();
+    let mut panel: Vec<_> = buses.iter().map(VirtualBus::attach).collect();
+    let mut steps = 0;
+    let mut cycle = |bridge: &mut hilbridge::cycle::Bridge<_>, counted: bool| {
+        for node in &mut nodes {
+            node.poll();
+            node.received.clear();
+        }
+        for (_, frame) in &instructor {
+            station.try_send(frame).unwrap();
+        }
+        for port in &mut panel {
+            while let Ok(Some(received)) = port.try_recv() {
+                std::hint::black_box(received);
+            }
+        }
+        if counted {
+            steps += allocations_during(|| drop(std::hint::black_box(bridge.step(false))));
+        } else {
+            bridge.step(false);
+        }
+    };
+    for _ in 0..400 {
+        cycle(&mut bridge, false);
+    }
+    assert_eq!(bridge.lifecycle(), hilbridge::cycle::Lifecycle::Armed, "armed on CANopen");
+    for _ in 0..2000 {
+        cycle(&mut bridge, true);
+    }
+    assert_eq!(bridge.lifecycle(), hilbridge::cycle::Lifecycle::Armed, "still armed");
+    assert!(nodes[1..].iter().all(|n| n.statusword() & 0x6F == 0x27), "every drive enabled");
+    steps
 }
 
 #[test]
@@ -309,6 +381,12 @@ fn hot_paths_allocate_nothing() {
     assert_eq!(count, 0, "NPS AUV II step: {count} allocations in 2,000 steps");
     let count = console_bridge_allocations("hw-profiles/utnrs-cab.toml", "npsauv", CAB_FLYING);
     assert_eq!(count, 0, "bridge cycle with the NPS AUV II on the UTNRS cab: {count} allocations");
+
+    let count = canopen_bridge_allocations();
+    assert_eq!(
+        count, 0,
+        "bridge cycle as CANopen master of an I/O module and six drives: {count} allocations"
+    );
 
     let bus = VirtualBus::new(64);
     let (mut a, mut b) = (bus.attach(), bus.attach());
