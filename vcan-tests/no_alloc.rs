@@ -147,7 +147,9 @@ fn canopen_bridge_allocations() -> u64 {
             }
         }
         if counted {
-            steps += allocations_during(|| drop(std::hint::black_box(bridge.step(false))));
+            steps += allocations_during(|| {
+                std::hint::black_box(bridge.step(false));
+            });
         } else {
             bridge.step(false);
         }
