@@ -399,6 +399,23 @@ fn a_shutdown_parks_then_disables_operation_then_stops_every_node() {
 }
 
 #[test]
+fn a_shutdown_cut_short_quick_stops_the_moving_drives_and_stops_every_node() {
+    let mut rig = armed_and_enabled();
+    rig.rig.bridge.begin_shutdown();
+    rig.run(0.2);
+    assert!(!rig.rig.bridge.shutdown_complete(), "still ramping out");
+    rig.rig.bridge.send_final_frames();
+    rig.settle();
+    for leg in 1..=6 {
+        assert_eq!(rig.targets(leg).last().unwrap().0, 0x0002, "leg {leg}: quick stop where it is");
+        assert_eq!(rig.drive(leg).statusword() & 0x6F, 0x07, "leg {leg}: quick stop active");
+    }
+    for node in &rig.nodes {
+        assert_eq!(node.nmt, 0x04, "node {} stopped", node.id);
+    }
+}
+
+#[test]
 fn the_same_nodes_give_the_same_frames_bit_for_bit() {
     let run = || {
         let mut rig = armed_and_enabled();

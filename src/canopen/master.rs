@@ -94,6 +94,7 @@ struct DriveTrack {
     quick_stopped: bool,
     rejoin: Option<AxisMotion>,
     last_target: Option<i32>,
+    last_rpdo: Option<Frame>,
     period_s: f64,
 }
 
@@ -387,6 +388,11 @@ impl Master {
     }
 }
 
+/// The SYNC object's frame (no counter).
+fn sync_frame() -> Frame {
+    Frame::classic(CanId::Standard(SYNC_ID), &[]).expect("an empty frame")
+}
+
 /// Is a node failed with `problem` brought up again now? Whatever failed, when the rig starts
 /// again; a node that went silent or rebooted already once the rig has taken the fault (the
 /// console's own arm switch may be on it). A drive's own fault waits for the restart, which
@@ -414,6 +420,7 @@ impl DriveTrack {
             quick_stopped: false,
             rejoin: None,
             last_target: None,
+            last_rpdo: None,
             period_s,
         }
     }
@@ -476,7 +483,7 @@ impl DriveTrack {
 
     /// The controlword of this cycle, for the rig as this cycle leaves it.
     fn command(&mut self, rig: RigState, tick: u64) {
-        let Some(statusword) = self.statusword else { return };
+        let Some(statusword) = self.statusword else { return self.hold() };
         let state = PowerState::of(statusword);
         if !matches!(rig.lifecycle, Lifecycle::Fault(_)) {
             self.quick_stopped = false;
@@ -493,6 +500,18 @@ impl DriveTrack {
         self.controlword = next_controlword(statusword, goal, self.controlword, resetting);
     }
 
+    /// A drive whose node is not running as it should (silent, rebooted, being brought up), or
+    /// whose statusword is not heard yet: quick-stopped if it may be moving (whatever it was
+    /// doing, it stops under its own deceleration), else kept from switching on.
+    fn hold(&mut self) {
+        use super::cia402::command::{DISABLE_VOLTAGE, QUICK_STOP};
+        let moving = self.statusword.is_none_or(|s| {
+            matches!(PowerState::of(s), PowerState::OperationEnabled | PowerState::QuickStopActive)
+        });
+        self.controlword = if moving { QUICK_STOP } else { DISABLE_VOLTAGE };
+        self.rejoin = Some(AxisMotion { position: f64::from(self.actual), velocity: 0.0 });
+    }
+
     /// Writes the controlword and, while the drive follows, its target into its RPDO.
     fn complete(&mut self, frame: &mut Frame) {
         let data = frame.padded_mut();
@@ -506,6 +525,17 @@ impl DriveTrack {
         };
         self.last_target = Some(wanted);
         data[at..at + 4].copy_from_slice(&target.to_le_bytes());
+    }
+
+    /// Its last RPDO once more with a quick stop, if it may still be moving.
+    fn stop_where_it_is(&mut self) -> Option<Frame> {
+        let moving = self.statusword.is_some_and(|s| {
+            matches!(PowerState::of(s), PowerState::OperationEnabled | PowerState::QuickStopActive)
+        });
+        let mut frame = self.last_rpdo.filter(|_| moving)?;
+        let cw = self.config.controlword_byte;
+        frame.padded_mut()[cw..cw + 2].copy_from_slice(&super::cia402::command::QUICK_STOP.to_le_bytes());
+        Some(frame)
     }
 
     /// The target to send while the bridge wants `wanted`: `wanted` itself once the drive has
@@ -573,17 +603,16 @@ impl DeviceLayer for Master {
 
     fn send(&mut self, rig: RigState, send: &mut dyn FnMut(usize, &Frame)) {
         for track in &mut self.nodes {
-            if let Some(drive) = &mut track.drive
-                && track.phase == Phase::Operational
-            {
-                drive.command(rig, rig.tick);
+            let Some(drive) = &mut track.drive else { continue };
+            match track.phase {
+                Phase::Operational => drive.command(rig, rig.tick),
+                _ => drive.hold(),
             }
         }
         let every = u64::from(self.config.sync_every_cycles);
         if every > 0 && self.tick.is_multiple_of(every) && !self.stopped {
-            let sync = Frame::classic(CanId::Standard(SYNC_ID), &[]).expect("an empty frame");
             for bus in &self.sync_buses {
-                send(*bus, &sync);
+                send(*bus, &sync_frame());
             }
         }
         for (bus, frame) in self.outbox.drain(..) {
@@ -597,8 +626,32 @@ impl DeviceLayer for Master {
                 && drive.config.rpdo_message == message
             {
                 drive.complete(frame);
+                drive.last_rpdo = Some(*frame);
             }
         }
+    }
+
+    fn finish(&mut self, send: &mut dyn FnMut(usize, &Frame)) {
+        if self.stopped {
+            return;
+        }
+        for (track, config) in self.nodes.iter_mut().zip(&self.config.nodes) {
+            if let Some(frame) = track.drive.as_mut().and_then(DriveTrack::stop_where_it_is) {
+                send(config.bus, &frame);
+            }
+        }
+        if self.config.sync_every_cycles > 0 {
+            for bus in &self.sync_buses {
+                send(*bus, &sync_frame());
+            }
+        }
+        for config in &self.config.nodes {
+            send(config.bus, &NmtCommand::Stop.frame(Some(config.id)));
+        }
+        for track in &mut self.nodes {
+            track.phase = Phase::Stopped;
+        }
+        self.stopped = true;
     }
 
     fn device_names(&self) -> Vec<String> {

@@ -9,12 +9,14 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 
+use hilbridge::cycle::devices::{DeviceFault, DeviceStatus};
 use hilbridge::cycle::pacing::LiveStats;
 use hilbridge::cycle::realtime::RealtimeRequest;
 use hilbridge::cycle::{Bridge, Lifecycle};
 use hilbridge::dynamics::Integrator;
 use hilbridge::profile::ChannelMap;
 use hilbridge::rig::{Plan, PlanRequest, RigHandle, RigInfo, Snapshot};
+use hilbridge::station::view::fault_reason;
 use hilbridge::transport::reconnect::Reconnecting;
 use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 
@@ -208,7 +210,7 @@ impl Watch {
             tokio::pin!(end);
             let mut tick = tokio::time::interval(Duration::from_millis(100));
             let terminal = std::io::stderr().is_terminal();
-            let mut last: Option<Lifecycle> = None;
+            let mut last: Logged = None;
             let mut ticks = 0u64;
             loop {
                 tokio::select! {
@@ -220,7 +222,7 @@ impl Watch {
                             break;
                         }
                         let current = rig.snapshot();
-                        log_transition(&mut last, &current);
+                        log_transition(&mut last, &current, rig.info());
                         ticks += 1;
                         if self.show_status && ticks.is_multiple_of(10) {
                             let line = status_line(rig.stats(), &current, rig.info());
@@ -247,28 +249,43 @@ pub(super) fn log_lifecycle(
     std::thread::Builder::new().name("lifecycle-log".into()).spawn(move || {
         let mut last = None;
         while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-            log_transition(&mut last, &link.snapshot());
+            log_transition(&mut last, &link.snapshot(), link.info());
             std::thread::sleep(Duration::from_millis(100));
         }
     })
 }
 
-/// Logs lifecycle changes (from the cold side: the cycle itself never formats or logs).
-fn log_transition(last: &mut Option<Lifecycle>, current: &Snapshot) {
+/// What the log last said: the lifecycle, and a device's refusal of START.
+type Logged = Option<(Lifecycle, Option<DeviceFault>)>;
+
+/// Logs lifecycle changes, and a device refusing START (from the cold side: the cycle itself
+/// never formats or logs).
+fn log_transition(last: &mut Logged, current: &Snapshot, info: &RigInfo) {
     let now = current.report.lifecycle;
-    if *last == Some(now) {
+    let refusal = match current.devices {
+        DeviceStatus::Refused(fault) if now == Lifecycle::Starting => Some(fault),
+        _ => None,
+    };
+    if *last == Some((now, refusal)) {
         return;
     }
-    match now {
-        Lifecycle::Fault(cause) => {
-            tracing::warn!(?cause, "fault: simulation frozen, dials held, motion parking; re-arm to recover")
-        }
-        Lifecycle::Armed => tracing::info!("armed: outputs follow the simulation"),
-        Lifecycle::Ready => tracing::info!("ready: simulating, outputs neutral until armed"),
-        Lifecycle::Starting => tracing::info!("starting: waiting for every expected frame"),
-        Lifecycle::Parking => tracing::info!("parking"),
+    if let Some(fault) = refusal {
+        let reason = hilbridge::canopen::master::explain(&fault, &info.devices);
+        tracing::warn!("start refused: {reason}; the node is tried again");
     }
-    *last = Some(now);
+    if last.is_none_or(|(then, _)| then != now) {
+        match now {
+            Lifecycle::Fault(cause) => tracing::warn!(
+                "fault: {}: simulation frozen, dials held, motion parking; re-arm to recover",
+                fault_reason(cause, info)
+            ),
+            Lifecycle::Armed => tracing::info!("armed: outputs follow the simulation"),
+            Lifecycle::Ready => tracing::info!("ready: simulating, outputs neutral until armed"),
+            Lifecycle::Starting => tracing::info!("starting: waiting for every expected frame and device"),
+            Lifecycle::Parking => tracing::info!("parking"),
+        }
+    }
+    *last = Some((now, refusal));
 }
 
 /// How the cycle thread is scheduled, in the status line's words.
@@ -287,12 +304,14 @@ fn status_line(stats: &LiveStats, s: &Snapshot, info: &RigInfo) -> String {
     );
     let lifecycle = match s.report.lifecycle {
         Lifecycle::Starting => {
-            let missing: Vec<&str> = s.missing.iter().take(8).map(|&m| info.messages[m].as_str()).collect();
+            let messages = s.missing.iter().take(8).map(|&m| info.messages[m].as_str());
+            let devices = info.devices.iter().enumerate().filter(|(i, _)| s.missing_devices >> i & 1 == 1);
+            let missing: Vec<&str> = messages.chain(devices.map(|(_, name)| name.as_str()).take(8)).collect();
             format!("starting: waiting for {}", missing.join(", "))
         }
         Lifecycle::Ready => "ready (not armed)".to_owned(),
         Lifecycle::Armed => "armed".to_owned(),
-        Lifecycle::Fault(cause) => format!("FAULT {cause:?} (code {})", s.error_code),
+        Lifecycle::Fault(cause) => format!("FAULT {} (code {})", fault_reason(cause, info), s.error_code),
         Lifecycle::Parking => "parking".to_owned(),
     };
     let c = s.counters;

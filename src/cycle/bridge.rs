@@ -526,20 +526,26 @@ impl<T: CanTransport> Bridge<T> {
             && (self.devices.is_none() || self.device_status == DeviceStatus::Stopped)
     }
 
-    /// Sends every to_rig message once more, now (the final neutral frames of a shutdown).
+    /// Sends every to_rig message once more, now (the final neutral frames of a shutdown), then
+    /// the device layer's last frames.
     pub fn send_final_frames(&mut self) {
         let Bridge { outputs, map, transports, counters, tap, tick, devices, .. } = self;
-        outputs.encode_all(map, |bus, message, frame| {
-            let mut frame = *frame;
-            if let Some(devices) = devices {
-                devices.complete(message, &mut frame);
-            }
-            let frame = &frame;
+        let mut send = |bus: usize, frame: &Frame| {
             if transports[bus].try_send(frame).is_ok() {
                 counters.tx_frames += 1;
             }
             tap_tx(tap.as_ref(), counters, *tick, bus, frame);
+        };
+        outputs.encode_all(map, |bus, message, frame| {
+            let mut frame = *frame;
+            if let Some(devices) = devices.as_mut() {
+                devices.complete(message, &mut frame);
+            }
+            send(bus, &frame);
         });
+        if let Some(devices) = devices {
+            devices.finish(&mut send);
+        }
     }
 
     /// One cycle: read → update → write. `overran` says the previous cycle missed its deadline.

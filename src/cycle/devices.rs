@@ -28,6 +28,11 @@ pub trait DeviceLayer: Send + fmt::Debug {
     /// Completes to_rig message `message` (its index in the channel map) before it is sent.
     fn complete(&mut self, message: usize, frame: &mut Frame);
 
+    /// The last frames of a shutdown, after the channel map's final ones: whatever the shutdown
+    /// did not get to do in time (a device still moving is stopped where it is: CANopen sends a
+    /// drive's RPDO with quick stop, a SYNC so a synchronous RPDO takes effect, then NMT stop).
+    fn finish(&mut self, send: &mut dyn FnMut(usize, &Frame));
+
     /// The devices the layer knows, by index (what a [`DeviceFault`] names).
     fn device_names(&self) -> Vec<String>;
 

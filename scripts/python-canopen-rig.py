@@ -1,0 +1,356 @@
+#!/usr/bin/env python3
+"""`hilbridge run` as the CANopen master of python-canopen's nodes, on python-can's udp_multicast
+buses, end to end: the UTNRS cab on CANopen (hw-profiles/utnrs-canopen.toml).
+
+Run inside a network namespace of its own with only `lo` up and a multicast route on it
+(scripts/test-python-can makes one), so no datagram can leave the machine:
+
+    python3 scripts/python-canopen-rig.py target/debug/hilbridge
+
+Seven python-canopen 2.4 `LocalNode`s serve their object dictionaries (SDO server, NMT slave,
+heartbeat producer): node 1 a CiA 401 I/O module on the `cab` bus, nodes 11 to 16 CiA 402 drives
+on the `motion` bus. Small fixtures of ours add what `LocalNode` leaves to the application: the
+boot-up after a reset (CiA 301: then pre-operational), TPDOs built on each SYNC from the mapping
+the master wrote into the node's own dictionary, RPDOs applied by theirs, and a drive's power
+state machine with its position following the target with a first-order lag. Checks:
+1. START configures every node: what python-canopen's dictionaries hold is what the profile says;
+2. no drive is enabled before the arm switch (an input of the I/O module) is pressed (the bridge
+   sends quick stop until it has heard a drive's statusword, then disable voltage);
+3. with the arm switch, every drive walks to operation enabled;
+4. the targets follow the cueing of a throttle step, within the legs' speed, frame by frame;
+5. a drive whose heartbeat stops faults the bridge, and every other drive is quick-stopped;
+6. SIGTERM: the bridge exits, every drive disabled, every node stopped by NMT;
+7. the recording of the session replays bit for bit.
+
+The profile is the shipped one with its timeouts made four times longer: python's threads on a
+loaded two-core machine cannot promise a TPDO every 100 ms. Prints one line per check and a
+cargo-style "test result:" line.
+"""
+
+import os
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import can
+import canopen
+from canopen.objectdictionary import ODArray, ODRecord, ODVariable, ObjectDictionary
+from canopen.objectdictionary import datatypes as t
+
+import interop_checks
+
+GROUP = "239.74.163.3"
+PORTS = {"cab": 43131, "panel": 43132, "motion": 43133}
+IO_NODE = 1
+DRIVES = [11, 12, 13, 14, 15, 16]
+HOME_COUNTS = 873998
+LAG_S = 0.02
+ARMED_BUTTONS = 0x0E  # digital inputs 9..16: start, freeze, zero released, arm pressed (active low)
+RESTING_BUTTONS = 0x1E
+
+
+def variable(name, index, data_type, value, subindex=0, access="rw"):
+    var = ODVariable(name, index, subindex)
+    var.data_type = data_type
+    var.default = value
+    var.access_type = access
+    return var
+
+
+def record(od, name, index, members):
+    rec = ODRecord(name, index)
+    for subindex, (data_type, value) in members.items():
+        rec.add_member(variable(f"{name} {subindex}", index, data_type, value, subindex=subindex))
+    od.add_object(rec)
+
+
+def dictionary(node_id, drive):
+    od = ObjectDictionary()
+    od.add_object(variable("Device type", 0x1000, t.UNSIGNED32, 0x00020192 if drive else 0x000F0191, access="ro"))
+    od.add_object(variable("Producer heartbeat time", 0x1017, t.UNSIGNED16, 0))
+    for n in range(4):
+        record(od, f"RPDO{n + 1} communication", 0x1400 + n,
+               {1: (t.UNSIGNED32, 0x80000000 | (0x200 + 0x100 * n + node_id)), 2: (t.UNSIGNED8, 255)})
+        record(od, f"TPDO{n + 1} communication", 0x1800 + n,
+               {1: (t.UNSIGNED32, 0x80000000 | (0x180 + 0x100 * n + node_id)), 2: (t.UNSIGNED8, 255)})
+        for base in (0x1600, 0x1A00):
+            record(od, f"PDO mapping {base + n:04X}", base + n,
+                   {0: (t.UNSIGNED8, 0), **{sub: (t.UNSIGNED32, 0) for sub in range(1, 9)}})
+    if drive:
+        od.add_object(variable("Controlword", 0x6040, t.UNSIGNED16, 0))
+        od.add_object(variable("Statusword", 0x6041, t.UNSIGNED16, 0x0040))
+        od.add_object(variable("Modes of operation", 0x6060, t.INTEGER8, 0))
+        od.add_object(variable("Position actual value", 0x6064, t.INTEGER32, HOME_COUNTS))
+        od.add_object(variable("Target position", 0x607A, t.INTEGER32, HOME_COUNTS))
+        record(od, "Interpolation time period", 0x60C2, {1: (t.UNSIGNED8, 1), 2: (t.INTEGER8, -3)})
+    else:
+        record(od, "Digital inputs", 0x6000, {1: (t.UNSIGNED8, 0), 2: (t.UNSIGNED8, RESTING_BUTTONS)})
+        record(od, "Analog inputs", 0x6401, {sub: (t.INTEGER16, 0) for sub in range(1, 9)})
+        od.add_object(variable("Analog input global interrupt enable", 0x6423, t.BOOLEAN, True))
+    return od
+
+
+class Fixture:
+    """A LocalNode and what a device's firmware adds to it."""
+
+    def __init__(self, network, node_id, drive):
+        self.id = node_id
+        self.network = network
+        self.node = network.create_node(node_id, dictionary(node_id, drive))
+        self.drive = drive
+        self.lock = threading.Lock()
+        self.position = float(HOME_COUNTS)
+        self.fault = False
+        self.last_controlword = 0
+        self.received = []  # (time, controlword, target) of each RPDO of a drive
+        self.nmt_seen = []
+        network.subscribe(0x000, self.on_nmt)
+        network.subscribe(0x080, self.on_sync)
+        for n in range(4):
+            network.subscribe(0x200 + 0x100 * n + node_id, self.on_rpdo)
+
+    def get(self, index, subindex, fmt):
+        return struct.unpack(fmt, self.node.get_data(index, subindex, check_readable=False))[0]
+
+    def put(self, index, subindex, fmt, value):
+        self.node.set_data(index, subindex, struct.pack(fmt, value), check_writable=False)
+
+    def on_nmt(self, can_id, data, timestamp):
+        command, node = data[0], data[1]
+        if node not in (0, self.id):
+            return
+        self.nmt_seen.append(command)
+        if command in (0x81, 0x82):
+            # CiA 301: a node initialises after a reset, announces it by boot-up and enters
+            # pre-operational (python-canopen's NMT slave stays in INITIALISING).
+            self.node.nmt.send_command(0x82)
+            self.node.nmt.send_command(0x80)
+
+    def mapped(self, mapping):
+        entries = [self.get(mapping, sub, "<I") for sub in range(1, self.get(mapping, 0, "<B") + 1)]
+        return [(e >> 16, (e >> 8) & 0xFF, e & 0xFF) for e in entries]
+
+    def on_sync(self, can_id, data, timestamp):
+        if self.node.nmt.state != "OPERATIONAL":
+            return
+        with self.lock:
+            if self.drive:
+                self.follow()
+            for n in range(4):
+                cob = self.get(0x1800 + n, 1, "<I")
+                if cob & 0x80000000 or self.get(0x1800 + n, 2, "<B") != 1:
+                    continue
+                packed, at = 0, 0
+                for index, sub, bits in self.mapped(0x1A00 + n):
+                    raw = int.from_bytes(self.node.get_data(index, sub, check_readable=False), "little")
+                    packed |= (raw & ((1 << bits) - 1)) << at
+                    at += bits
+                self.network.send_message(cob & 0x7FF, packed.to_bytes((at + 7) // 8, "little"))
+
+    def on_rpdo(self, can_id, data, timestamp):
+        if self.node.nmt.state != "OPERATIONAL":
+            return
+        with self.lock:
+            for n in range(4):
+                cob = self.get(0x1400 + n, 1, "<I")
+                if cob & 0x80000000 or cob & 0x7FF != can_id:
+                    continue
+                packed, at = int.from_bytes(bytes(data), "little"), 0
+                for index, sub, bits in self.mapped(0x1600 + n):
+                    value = (packed >> at) & ((1 << bits) - 1)
+                    self.node.set_data(index, sub, value.to_bytes(bits // 8, "little"), check_writable=False)
+                    at += bits
+            if self.drive:
+                self.received.append((time.monotonic(), self.get(0x6040, 0, "<H"), self.get(0x607A, 0, "<i")))
+
+    def follow(self):
+        controlword = self.get(0x6040, 0, "<H")
+        status = self.get(0x6041, 0, "<H")
+        state = status & 0x6F
+        if self.fault:
+            rising = controlword & 0x80 and not self.last_controlword & 0x80
+            new = 0x0040 if rising else 0x0008
+            self.fault = not rising
+        elif controlword & 0x8F in (0x00, 0x01):
+            new = 0x0040
+        else:
+            new = {
+                (0x40, 0x06): 0x21, (0x60, 0x06): 0x21, (0x21, 0x07): 0x23, (0x23, 0x0F): 0x27,
+                (0x27, 0x07): 0x23, (0x27, 0x06): 0x21, (0x23, 0x06): 0x21,
+                (0x27, 0x02): 0x07, (0x27, 0x03): 0x07, (0x27, 0x0B): 0x07,
+            }.get((state, controlword & 0x8F), 0x0407 if state == 0x07 else status & ~0x0400)
+        self.last_controlword = controlword
+        if new & 0x6F == 0x27:
+            target = self.get(0x607A, 0, "<i")
+            self.position += (target - self.position) * min(1.0, 0.01 / LAG_S)
+        self.put(0x6041, 0, "<H", new)
+        self.put(0x6064, 0, "<i", round(self.position))
+
+    def enabled(self):
+        return self.get(0x6041, 0, "<H") & 0x6F == 0x27
+
+
+def relaxed_profile(folder):
+    """The shipped profile with its timeouts four times longer (see the module's note)."""
+    text = open("hw-profiles/utnrs-canopen.toml").read()
+    text = text.replace("timeout_ms = 100\n", "timeout_ms = 400\n")
+    text = text.replace("heartbeat_timeout_ms = 150", "heartbeat_timeout_ms = 400")
+    text = text.replace("heartbeat_timeout_ms = 300", "heartbeat_timeout_ms = 1200")
+    path = os.path.join(folder, "utnrs-canopen.toml")
+    open(path, "w").write(text)
+    return path
+
+
+def wait_for(what, condition, seconds):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"{what} within {seconds} s")
+
+
+class Session:
+    def __init__(self, binary, folder):
+        self.binary = binary
+        self.folder = folder
+        self.networks = {}
+        for bus in ("cab", "motion"):
+            network = canopen.Network()
+            network.connect(interface="udp_multicast", channel=GROUP, port=PORTS[bus])
+            self.networks[bus] = network
+        self.io = Fixture(self.networks["cab"], IO_NODE, False)
+        self.drives = [Fixture(self.networks["motion"], node, True) for node in DRIVES]
+        self.station = can.Bus(interface="udp_multicast", channel=GROUP, port=PORTS["cab"])
+        profile = relaxed_profile(folder)
+        frames = subprocess.run([binary, "map", "encode", profile, "instructor.altitude=3000",
+                                 "instructor_switches.fail_main_thruster=0"],
+                                capture_output=True, text=True, check=True).stdout.split()
+        self.instructor = []
+        for frame in frames:
+            id_, data = frame.split("#")
+            message = can.Message(arbitration_id=int(id_, 16), data=bytes.fromhex(data), is_extended_id=False)
+            self.instructor.append(self.station.send_periodic(message, 0.05))
+        self.record = os.path.join(folder, "session")
+        buses = [f"--bus={bus}=udp:{GROUP}:{port}" for bus, port in PORTS.items()]
+        self.rig = subprocess.Popen([binary, "run", "--profile", profile, "--vehicle", "utnrs", *buses,
+                                     "--record", self.record, "--duration-s", "60"],
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.started = time.monotonic()
+
+    def close(self):
+        for fixture in [self.io, *self.drives]:
+            fixture.node.nmt.stop_heartbeat()
+        for task in self.instructor:
+            task.stop()
+        self.station.shutdown()
+        if self.rig.poll() is None:
+            self.rig.kill()
+        for network in self.networks.values():
+            network.disconnect()
+
+
+def check_start(session):
+    nodes = [session.io, *session.drives]
+    wait_for("every node operational", lambda: all(n.node.nmt.state == "OPERATIONAL" for n in nodes), 8)
+    io = session.io
+    assert io.get(0x1017, 0, "<H") == 100
+    assert io.get(0x6423, 0, "<B") == 0
+    assert [io.get(0x1800 + n, 1, "<I") for n in range(3)] == [0x181, 0x281, 0x381]
+    assert io.mapped(0x1A00) == [(0x6000, 1, 8), (0x6000, 2, 8)], io.mapped(0x1A00)
+    assert io.mapped(0x1A01) == [(0x6401, s, 16) for s in range(1, 5)], io.mapped(0x1A01)
+    assert io.mapped(0x1A02) == [(0x6401, s, 16) for s in range(5, 9)], io.mapped(0x1A02)
+    for drive in session.drives:
+        assert drive.get(0x1017, 0, "<H") == 50
+        assert drive.get(0x6060, 0, "<b") == 8
+        assert (drive.get(0x60C2, 1, "<B"), drive.get(0x60C2, 2, "<b")) == (10, -3)
+        assert drive.get(0x1400, 1, "<I") == 0x200 + drive.id
+        assert drive.mapped(0x1600) == [(0x6040, 0, 16), (0x607A, 0, 32)], drive.mapped(0x1600)
+        assert drive.mapped(0x1A00) == [(0x6041, 0, 16), (0x6064, 0, 32)], drive.mapped(0x1A00)
+    return f"START: 7 nodes operational {time.monotonic() - session.started:.1f} s after start, each dictionary as the profile says"
+
+
+def check_not_enabled_before_arm(session):
+    time.sleep(1.0)
+    assert not any(d.enabled() for d in session.drives)
+    words = {cw for d in session.drives for (_, cw, _) in d.received}
+    assert words and words <= {0x00, 0x02, 0x06, 0x07}, words
+    return f"not armed: no drive enabled, controlwords {sorted(words)}"
+
+
+def check_enable_on_arm(session):
+    session.io.put(0x6000, 2, "<B", RESTING_BUTTONS)
+    time.sleep(0.3)
+    session.io.put(0x6000, 2, "<B", ARMED_BUTTONS)
+    armed = time.monotonic()
+    wait_for("every drive enabled", lambda: all(d.enabled() for d in session.drives), 3)
+    return f"armed: every drive operation enabled {time.monotonic() - armed:.2f} s after the switch"
+
+
+def check_follow(session):
+    start = [len(d.received) for d in session.drives]
+    session.io.put(0x6401, 1, "<h", 32767)
+    time.sleep(4.0)
+    moved = []
+    for drive, first in zip(session.drives, start):
+        with drive.lock:
+            targets = [target for (_, cw, target) in drive.received[first:] if cw == 0x0F]
+            position = drive.position
+        steps = [abs(b - a) for a, b in zip(targets, targets[1:])]
+        assert max(steps) <= 10000, (drive.id, max(steps))
+        moved.append(max(targets) - min(targets))
+        assert abs(position - targets[-1]) < 2000, (drive.id, position, targets[-1])
+    assert min(moved) > 1000, moved
+    return f"following: legs moved {min(moved)}..{max(moved)} µm, at most 1 m/s per frame, positions tracking"
+
+
+def check_heartbeat_fault(session):
+    silent = session.drives[2]
+    marks = [len(d.received) for d in session.drives]
+    silent.node.nmt.stop_heartbeat()
+    stopped = time.monotonic()
+
+    def quick_stopped():
+        return all(any(cw == 0x02 for (_, cw, _) in d.received[m:])
+                   for d, m in zip(session.drives, marks) if d is not silent)
+
+    wait_for("every other drive quick-stopped", quick_stopped, 2)
+    return f"node 13 silent: the others quick-stopped {time.monotonic() - stopped:.2f} s after its last heartbeat"
+
+
+def check_sigterm(session):
+    time.sleep(1.0)
+    session.rig.send_signal(signal.SIGTERM)
+    output, _ = session.rig.communicate(timeout=20)
+    nodes = [session.io, *session.drives]
+    wait_for("every node stopped", lambda: all(n.node.nmt.state == "STOPPED" for n in nodes), 2)
+    assert not any(d.enabled() for d in session.drives), [hex(d.get(0x6041, 0, "<H")) for d in session.drives]
+    assert all(0x02 in n.nmt_seen for n in nodes), [n.nmt_seen for n in nodes]
+    assert "leg_3 (node 13) heartbeat stopped" in output, output[-3000:]
+    return f"SIGTERM: exit {session.rig.returncode}, every drive disabled, every node stopped by NMT"
+
+
+def check_replay(session):
+    replay = subprocess.run([session.binary, "replay", session.record], capture_output=True, text=True, timeout=120)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    return f"replay: {replay.stdout.strip().splitlines()[-1]}"
+
+
+def main():
+    binary = os.path.realpath(sys.argv[1])
+    with tempfile.TemporaryDirectory() as folder:
+        session = Session(binary, folder)
+        try:
+            checks = [check_start, check_not_enabled_before_arm, check_enable_on_arm, check_follow,
+                      check_heartbeat_fault, check_sigterm, check_replay]
+            return interop_checks.run(checks, session)
+        finally:
+            session.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
