@@ -14,7 +14,10 @@ node 5 a CiA 401 I/O module, node 6 a CiA 402 drive. Checks:
 4. segmented transfers: the 29-byte device name read, a 40-byte string written and read back;
 5. aborts decoded: an object that does not exist, a read-only object written, a wrong length;
 6. `canopen nmt` start, stop and preop of one node and of all change python-canopen's states;
-7. `bus dump --canopen` names the SDO requests, python-canopen's answers and aborts, and NMT.
+7. `bus dump --canopen` names the SDO requests, python-canopen's answers and aborts, and NMT;
+8. `map import-eds` of the EDS files python-canopen writes (`export_od`) for a CiA 401 module and
+   a CiA 402 drive with default PDO mappings: profiles that `map check` passes, with the PDOs,
+   signals, kinds and the drive's rejoin limits from its profile velocity and acceleration.
 
 Prints one line per check and a cargo-style "test result:" line.
 """
@@ -192,6 +195,64 @@ def check_bus_dump(binary, nodes):
     return "bus dump --canopen: python-canopen's SDO answers and aborts, and NMT, named"
 
 
+def pdo_dictionary(device_type, pdos, extra):
+    """A dictionary with default PDO mappings: pdos is [(communication index, COB-ID, [(index,
+    subindex, bits, data type, name)])]; extra is [(index, data type, value, name)]."""
+    od = ObjectDictionary()
+    od.add_object(variable("Device type", 0x1000, t.UNSIGNED32, device_type, access="ro"))
+    od.add_object(variable("Producer heartbeat time", 0x1017, t.UNSIGNED16, 50))
+    described = set()
+    for comm, cob, mapped in pdos:
+        record = ODRecord(f"PDO communication {comm:04X}", comm)
+        record.add_member(variable("COB-ID", comm, t.UNSIGNED32, cob, subindex=1))
+        record.add_member(variable("Transmission type", comm, t.UNSIGNED8, 1, subindex=2))
+        od.add_object(record)
+        mapping = ODRecord(f"PDO mapping {comm + 0x200:04X}", comm + 0x200)
+        mapping.add_member(variable("Number of mapped objects", comm + 0x200, t.UNSIGNED8, len(mapped)))
+        for sub, (index, subindex, bits, data_type, name) in enumerate(mapped, start=1):
+            entry = (index << 16) | (subindex << 8) | bits
+            mapping.add_member(variable(f"Mapped object {sub}", comm + 0x200, t.UNSIGNED32, entry, subindex=sub))
+            if (index, subindex) not in described:
+                described.add((index, subindex))
+                od.add_object(variable(name, index, data_type, 0, subindex=subindex))
+        od.add_object(mapping)
+    for index, data_type, value, name in extra:
+        od.add_object(variable(name, index, data_type, value))
+    return od
+
+
+def check_import_eds(binary, nodes):
+    import tempfile, os
+    module = pdo_dictionary(0x000F0191, [(0x1800, 0x185, [(0x6401, 0, 16, t.INTEGER16, "Analog input 1")])], [])
+    drive = pdo_dictionary(0x00020192, [
+        (0x1400, 0x206, [(0x6040, 0, 16, t.UNSIGNED16, "Controlword"), (0x607A, 0, 32, t.INTEGER32, "Target position")]),
+        (0x1800, 0x186, [(0x6041, 0, 16, t.UNSIGNED16, "Statusword"), (0x6064, 0, 32, t.INTEGER32, "Position actual value")]),
+    ], [(0x6081, t.UNSIGNED32, 250000, "Profile velocity"), (0x6083, t.UNSIGNED32, 2000000, "Profile acceleration")])
+    results = []
+    with tempfile.TemporaryDirectory() as folder:
+        for name, node_id, od, expected in [
+            ("io", 5, module, ["id = 0x185", "name = \"analog_input_1\"", "value_type = \"signed\"", "kind = \"io\"",
+                               "heartbeat_ms = 50", "objects = [\"0x6401:00/16\"]"]),
+            ("drive", 6, drive, ["id = 0x206", "id = 0x186", "name = \"target_position\"", "kind = \"drive\"",
+                                  "rejoin_velocity_counts_per_s = 250000.0", "rejoin_acceleration_counts_per_s2 = 2000000.0",
+                                  "objects = [\"0x6040:00/16\", \"0x607A:00/32\"]"]),
+        ]:
+            eds = os.path.join(folder, f"{name}.eds")
+            with open(eds, "w") as out:
+                canopen.export_od(od, out, doc_type="eds")
+            profile = os.path.join(folder, f"{name}.toml")
+            imported = subprocess.run([binary, "map", "import-eds", eds, "--node-id", str(node_id), "--name", name,
+                                       "-o", profile], capture_output=True, text=True, timeout=30)
+            assert imported.returncode == 0, imported.stderr
+            text = open(profile).read()
+            for line in expected:
+                assert line in text, (line, text)
+            check = subprocess.run([binary, "map", "check", profile], capture_output=True, text=True, timeout=30)
+            assert check.returncode == 0, check.stdout + check.stderr
+            results.append(check.stdout.strip().split("(")[1].rstrip(")"))
+    return f"map import-eds: python-canopen's EDS of a CiA 401 module and a CiA 402 drive, each profile checked ({'; '.join(results)})"
+
+
 def main():
     binary = sys.argv[1]
     network = canopen.Network()
@@ -202,7 +263,8 @@ def main():
     }
     for node in nodes.values():
         node.nmt.state = "PRE-OPERATIONAL"
-    checks = [check_scan, check_reads, check_writes, check_segmented, check_aborts, check_nmt, check_bus_dump]
+    checks = [check_scan, check_reads, check_writes, check_segmented, check_aborts, check_nmt, check_bus_dump,
+              check_import_eds]
     try:
         status = interop_checks.run(checks, binary, nodes)
     finally:

@@ -286,6 +286,44 @@ fn import_dbc_writes_a_profile_that_checks_and_export_dbc_writes_the_dbc_back() 
 }
 
 #[test]
+fn import_eds_writes_a_drives_profile_that_checks_and_names_what_it_did_not_read() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-eds-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = dir.join("leg.toml");
+    let eds = "vcan-tests/fixtures/canopen/leg-drive.eds";
+    let args = ["map", "import-eds", eds, "--node-id", "11", "--assign-bus", "motion", "--name", "leg_1"];
+    let out = hilbridge(&[&args[..], &["-o", profile.to_str().unwrap()]].concat(), None);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let warnings = stderr(&out);
+    assert!(
+        warnings.contains("leg-drive.eds:158: 2000: compact sub-objects (CompactSubObj) are not read"),
+        "{warnings}"
+    );
+    assert!(
+        warnings.contains("leg-drive.eds:161: section [M1Tuning] is not one the bridge reads"),
+        "{warnings}"
+    );
+    let text = std::fs::read_to_string(&profile).unwrap();
+    for line in [
+        "id = 0x18B",
+        "id = 0x20B",
+        "kind = \"drive\"",
+        "rejoin_velocity_counts_per_s = 250000.0",
+        "heartbeat_ms = 50",
+    ] {
+        assert!(text.contains(line), "{line} in\n{text}");
+    }
+    let check = hilbridge(&["map", "check", profile.to_str().unwrap()], None);
+    assert!(stdout(&check).contains("(1 buses, 2 messages, 4 signals, 0 channels)"), "{}", stdout(&check));
+    let again = hilbridge(&[&args[..], &["-o", profile.to_str().unwrap()]].concat(), None);
+    assert!(!again.status.success(), "an existing output is kept without --force");
+    let onto_input = hilbridge(&[&args[..], &["-o", eds]].concat(), None);
+    assert!(!onto_input.status.success(), "the EDS is never overwritten");
+    assert!(std::fs::read_to_string(eds).unwrap().starts_with("; A CiA 402 servo drive's EDS"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_recorded_demo_replays_exactly_plots_its_channels_and_a_tampered_recording_is_refused() {
     let dir = std::env::temp_dir().join(format!("hilbridge-cli-record-{}", std::process::id()));
     let record = dir.to_str().unwrap();

@@ -11,6 +11,7 @@
 
 pub mod cia402;
 pub mod config;
+pub mod eds;
 pub mod master;
 pub mod sdo;
 pub mod value;

@@ -58,6 +58,11 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             let output = Output { path: output.as_deref(), force };
             import_dbc(&dbc, &bus, &messages, bridge_node.as_deref(), output)
         }
+        MapCommand::ImportEds { eds, node_id, assign_bus, name, output, force } => {
+            let output = Output { path: output.as_deref(), force };
+            let name = name.unwrap_or_else(|| format!("node_{node_id}"));
+            import_eds(&eds, node_id, &assign_bus, &name, output)
+        }
         MapCommand::ExportDbc { profile, output, force } => {
             let output = Output { path: output.as_deref(), force };
             output.check(&profile)?;
@@ -86,6 +91,20 @@ fn import_dbc(
         let known: Vec<&str> = dbc.messages.iter().map(|m| m.name.as_str()).collect();
         anyhow::anyhow!("{source}: no message {} (hint: it has {})", missing.join(", "), known.join(", "))
     })?;
+    output.write(&profile)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn import_eds(path: &Path, node_id: u8, bus: &str, name: &str, output: Output) -> Result<ExitCode> {
+    output.check(path)?;
+    let source = path.display().to_string();
+    let text = hilbridge::profile::read_config(path).with_context(|| format!("cannot read {source}"))?;
+    let eds = hilbridge::canopen::eds::read(&text);
+    let options = hilbridge::canopen::eds::ImportOptions { node_id, bus, name, source: &source };
+    let (profile, warnings) = hilbridge::canopen::eds::to_profile(&eds, &options);
+    for warning in &warnings {
+        eprintln!("warning: {source}:{}: {}", warning.line, warning.message);
+    }
     output.write(&profile)?;
     Ok(ExitCode::SUCCESS)
 }

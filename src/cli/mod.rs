@@ -315,6 +315,28 @@ enum MapCommand {
         #[arg(long)]
         force: bool,
     },
+    /// Write a CANopen node's profile from its EDS (CiA 306): a message per PDO it maps by
+    /// default, with a signal per mapped object, and its [[canopen_node]] table; what is not read
+    /// is a warning naming its line (on stderr and as comments in the TOML).
+    ImportEds {
+        /// The EDS (or DCF) file.
+        eds: PathBuf,
+        /// The node's id, 1..=127.
+        #[arg(long, value_parser = clap::value_parser!(u8).range(1..=127))]
+        node_id: u8,
+        /// The logical bus the node is on.
+        #[arg(long, default_value = "cab")]
+        assign_bus: String,
+        /// The node's name in the profile (default: node_N).
+        #[arg(long)]
+        name: Option<String>,
+        /// Write the profile here instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Replace the output file if it exists.
+        #[arg(long)]
+        force: bool,
+    },
     /// Write a profile's messages and signals as a DBC file (cantools and other tools load it).
     ExportDbc {
         /// The profile.

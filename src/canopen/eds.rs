@@ -1,0 +1,559 @@
+//! Electronic data sheets (CiA 306): an EDS or DCF read into the objects a profile needs (name,
+//! data type, default value, each with its line), and a node's profile written from it
+//! (`hilbridge map import-eds`): every PDO the device maps by default as a channel-map message
+//! with a signal per mapped object, and its `[[canopen_node]]` table with those PDOs, its kind
+//! from the device type, its heartbeat from 0x1017. What the reader does not take (an unknown
+//! section or key, compact sub-objects, a value it cannot evaluate, a mapped object the file does
+//! not describe) is a warning naming its line.
+//!
+//! Read by hand rather than with an INI crate (`rust-ini`, `configparser`): none keeps the line
+//! of a key, which every warning here names, and EDS files in the wild have duplicate keys and
+//! sections that those crates merge silently.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// One object or sub-object of the file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EdsEntry {
+    /// `ParameterName`.
+    pub name: String,
+    /// `DataType` (CiA 301's data type index: 0x0007 UNSIGNED32, ...).
+    pub data_type: Option<u16>,
+    /// `DefaultValue` (or a DCF's `ParameterValue`), as written.
+    pub default: Option<String>,
+    /// The line of its section.
+    pub line: usize,
+}
+
+/// Something of the file the reader did not take.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EdsWarning {
+    /// Its line, from 1.
+    pub line: usize,
+    /// What it is.
+    pub message: String,
+}
+
+/// An EDS as the bridge reads it.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Eds {
+    /// Every object and sub-object, by index and subindex (a variable is subindex 0).
+    pub objects: BTreeMap<(u16, u8), EdsEntry>,
+    /// `[DeviceInfo] ProductName`.
+    pub product: Option<String>,
+    /// What was not taken.
+    pub warnings: Vec<EdsWarning>,
+}
+
+/// Sections that describe the file rather than objects.
+const INFO_SECTIONS: [&str; 10] = [
+    "fileinfo",
+    "deviceinfo",
+    "comments",
+    "dummyusage",
+    "mandatoryobjects",
+    "optionalobjects",
+    "manufacturerobjects",
+    "devicecomissioning",
+    "devicecommissioning",
+    "tools",
+];
+
+/// The keys of an object's section the reader knows (those it takes and those it has no use for).
+const OBJECT_KEYS: [&str; 14] = [
+    "parametername",
+    "objecttype",
+    "datatype",
+    "accesstype",
+    "defaultvalue",
+    "parametervalue",
+    "pdomapping",
+    "subnumber",
+    "lowlimit",
+    "highlimit",
+    "objflags",
+    "denotation",
+    "uploadfile",
+    "downloadfile",
+];
+
+/// Where the reader is.
+enum Section {
+    Info(bool),
+    Object(u16, u8),
+    Skipped,
+}
+
+/// Reads an EDS or DCF's text.
+pub fn read(text: &str) -> Eds {
+    let mut eds = Eds::default();
+    let mut headers = std::collections::BTreeSet::new();
+    let mut section = Section::Skipped;
+    for (number, raw) in text.lines().enumerate() {
+        let line = number + 1;
+        let content = raw.trim().trim_start_matches('\u{feff}');
+        if content.is_empty() || content.starts_with(';') || content.starts_with('#') {
+            continue;
+        }
+        if let Some(name) = content.strip_prefix('[').and_then(|c| c.strip_suffix(']')) {
+            section = eds.open_section(name.trim(), line, &mut headers);
+            continue;
+        }
+        let Some((key, value)) = content.split_once('=') else {
+            eds.warn(line, format!("'{content}' is not KEY=VALUE"));
+            continue;
+        };
+        eds.take_key(&section, key.trim(), value.trim(), line);
+    }
+    eds
+}
+
+impl Eds {
+    fn warn(&mut self, line: usize, message: String) {
+        self.warnings.push(EdsWarning { line, message });
+    }
+
+    /// Opens `[name]`; `headers` holds the objects whose `[INDEX]` section was read, which a
+    /// record's or array's `[INDEXsub0]` then takes the place of.
+    fn open_section(
+        &mut self,
+        name: &str,
+        line: usize,
+        headers: &mut std::collections::BTreeSet<u16>,
+    ) -> Section {
+        let lower = name.to_ascii_lowercase();
+        if INFO_SECTIONS.contains(&lower.as_str()) {
+            return Section::Info(lower == "deviceinfo");
+        }
+        let Some((index, sub)) = object_section(&lower) else {
+            self.warn(line, format!("section [{name}] is not one the bridge reads; skipped"));
+            return Section::Skipped;
+        };
+        let is_sub = lower.contains("sub");
+        let header_of_record = is_sub && sub == 0 && headers.remove(&index);
+        if !is_sub && !headers.insert(index) || self.objects.contains_key(&(index, sub)) && !header_of_record
+        {
+            self.warn(
+                line,
+                format!("section [{name}] is a second one for {index:04X}:{sub:02X}; the first is kept"),
+            );
+            return Section::Skipped;
+        }
+        let entry = EdsEntry { name: String::new(), data_type: None, default: None, line };
+        self.objects.insert((index, sub), entry);
+        Section::Object(index, sub)
+    }
+
+    fn take_key(&mut self, section: &Section, key: &str, value: &str, line: usize) {
+        let lower = key.to_ascii_lowercase();
+        match section {
+            Section::Info(true) if lower == "productname" => self.product = Some(value.to_owned()),
+            Section::Info(_) | Section::Skipped => {}
+            Section::Object(index, sub) => {
+                if lower == "compactsubobj" {
+                    let message = format!(
+                        "{index:04X}: compact sub-objects (CompactSubObj) are not read; describe each sub-object"
+                    );
+                    self.warn(line, message);
+                    return;
+                }
+                if !OBJECT_KEYS.contains(&lower.as_str()) {
+                    self.warn(
+                        line,
+                        format!("key {key} of {index:04X}:{sub:02X} is not one the bridge reads"),
+                    );
+                    return;
+                }
+                let entry = self.objects.get_mut(&(*index, *sub)).expect("opened with its section");
+                match lower.as_str() {
+                    "parametername" => entry.name = value.to_owned(),
+                    "datatype" => entry.data_type = evaluate(value, 0).and_then(|v| u16::try_from(v).ok()),
+                    "defaultvalue" if entry.default.is_none() => entry.default = Some(value.to_owned()),
+                    "parametervalue" => entry.default = Some(value.to_owned()),
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    /// The default value of `index:sub` for node `node_id`, if the file gives one it can evaluate.
+    pub fn default_of(&self, index: u16, sub: u8, node_id: u8) -> Option<u64> {
+        self.objects.get(&(index, sub))?.default.as_deref().and_then(|v| evaluate(v, node_id))
+    }
+}
+
+/// `1000`, `1000sub0`, `1A00sub1F` (hexadecimal), `None` for anything else.
+fn object_section(name: &str) -> Option<(u16, u8)> {
+    let (index, sub) = match name.split_once("sub") {
+        Some((index, sub)) => (index, u8::from_str_radix(sub, 16).ok()?),
+        None => (name, 0),
+    };
+    (index.len() == 4).then(|| u16::from_str_radix(index, 16).ok()).flatten().map(|i| (i, sub))
+}
+
+/// An EDS number: decimal, `0x` hexadecimal or `0`-led octal, optionally with `$NODEID+` in
+/// front of it or `+$NODEID` after it (CiA 306).
+pub fn evaluate(text: &str, node_id: u8) -> Option<u64> {
+    let compact: String = text.chars().filter(|c| !c.is_whitespace()).collect();
+    let upper = compact.to_ascii_uppercase();
+    let (number, offset) = if let Some(rest) = upper.strip_prefix("$NODEID+") {
+        (rest.to_owned(), u64::from(node_id))
+    } else if let Some(rest) = upper.strip_suffix("+$NODEID") {
+        (rest.to_owned(), u64::from(node_id))
+    } else if upper == "$NODEID" {
+        ("0".to_owned(), u64::from(node_id))
+    } else {
+        (upper, 0)
+    };
+    let value = if let Some(hex) = number.strip_prefix("0X") {
+        u64::from_str_radix(hex, 16).ok()?
+    } else if number.len() > 1 && number.starts_with('0') {
+        u64::from_str_radix(&number[1..], 8).ok()?
+    } else if let Some(negative) = number.strip_prefix('-') {
+        (negative.parse::<i64>().ok()?).wrapping_neg() as u64
+    } else {
+        number.parse().ok()?
+    };
+    value.checked_add(offset)
+}
+
+/// What `map import-eds` is told.
+#[derive(Clone, Copy, Debug)]
+pub struct ImportOptions<'a> {
+    /// The node's id on its bus.
+    pub node_id: u8,
+    /// The logical bus it is on.
+    pub bus: &'a str,
+    /// The node's name in the profile.
+    pub name: &'a str,
+    /// The file, for the header and the warnings.
+    pub source: &'a str,
+}
+
+/// A PDO the device maps by default.
+struct DefaultPdo {
+    number: u16,
+    receive: bool,
+    cob_id: u32,
+    transmission: u64,
+    mapped: Vec<(u16, u8, u8)>,
+    line: usize,
+}
+
+/// The node's profile from `eds`: `[profile]`, its `[[bus]]`, a message per default PDO, its
+/// `[[canopen_node]]`; every warning (the reader's and the import's) as a comment at the top,
+/// also returned for stderr.
+pub fn to_profile(eds: &Eds, options: &ImportOptions) -> (String, Vec<EdsWarning>) {
+    let mut warnings = eds.warnings.clone();
+    let pdos = default_pdos(eds, options.node_id, &mut warnings);
+    let device_type = eds.default_of(0x1000, 0, options.node_id).unwrap_or(0) & 0xFFFF;
+    let kind = match device_type {
+        402 => "drive",
+        401 => "io",
+        other => {
+            let line = eds.objects.get(&(0x1000, 0)).map_or(0, |e| e.line);
+            let message =
+                format!("device profile {other} is neither CiA 401 nor CiA 402: imported as kind = \"io\"");
+            warnings.push(EdsWarning { line, message });
+            "io"
+        }
+    };
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "# Imported from {} by hilbridge map import-eds (node {}); add [[analog]], [[discrete]], [[output]] and [[motion_axis]] entries for the roles.",
+        options.source, options.node_id
+    );
+    for warning in &warnings {
+        let _ = writeln!(out, "# warning: {}:{}: {}", options.source, warning.line, warning.message);
+    }
+    let _ = write!(
+        out,
+        "[profile]\nname = {}\n\n[[bus]]\nname = {}\n",
+        quoted(options.name),
+        quoted(options.bus)
+    );
+    for pdo in &pdos {
+        write_message(&mut out, eds, pdo, options);
+    }
+    write_node(&mut out, eds, &pdos, kind, options, &mut warnings);
+    (out, warnings)
+}
+
+fn default_pdos(eds: &Eds, node_id: u8, warnings: &mut Vec<EdsWarning>) -> Vec<DefaultPdo> {
+    let mut pdos = Vec::new();
+    for (receive, comm_base, map_base) in [(false, 0x1800u16, 0x1A00u16), (true, 0x1400, 0x1600)] {
+        for n in 0..512u16 {
+            let Some(count) = eds.default_of(map_base + n, 0, node_id).filter(|c| *c > 0) else { continue };
+            let line = eds.objects[&(map_base + n, 0)].line;
+            let mut mapped = Vec::new();
+            for sub in 1..=count.min(64) as u8 {
+                match eds.default_of(map_base + n, sub, node_id) {
+                    Some(entry) => mapped.push(((entry >> 16) as u16, (entry >> 8) as u8, entry as u8)),
+                    None => warnings.push(EdsWarning {
+                        line,
+                        message: format!(
+                            "{:04X}:{sub:02X}: no default mapping entry; the PDO is left out",
+                            map_base + n
+                        ),
+                    }),
+                }
+            }
+            if mapped.len() != count.min(64) as usize {
+                continue;
+            }
+            let base = if receive { 0x200 } else { 0x180 };
+            let predefined = u64::from(base + 0x100 * n.min(3) + u16::from(node_id));
+            let cob_id = eds.default_of(comm_base + n, 1, node_id).unwrap_or(predefined) as u32;
+            let transmission = eds.default_of(comm_base + n, 2, node_id).unwrap_or(1);
+            pdos.push(DefaultPdo { number: n + 1, receive, cob_id, transmission, mapped, line });
+        }
+    }
+    pdos
+}
+
+fn write_message(out: &mut String, eds: &Eds, pdo: &DefaultPdo, options: &ImportOptions) {
+    let kind = if pdo.receive { "rpdo" } else { "tpdo" };
+    let bits: usize = pdo.mapped.iter().map(|m| usize::from(m.2)).sum();
+    let timing = if pdo.receive { "period_ms = 10" } else { "timeout_ms = 100" };
+    let direction = if pdo.receive { "to_rig" } else { "from_rig" };
+    let _ = write!(
+        out,
+        "\n[[message]]\nname = \"{}_{kind}{}\"\nbus = {}\nid = {:#05X}\ndlc = {}\ndirection = \"{direction}\"\n{timing}\ndescription = \"{} {} of node {} (the EDS's default mapping)\"\n",
+        options.name,
+        pdo.number,
+        quoted(options.bus),
+        pdo.cob_id & 0x7FF,
+        bits.div_ceil(8).max(1),
+        kind.to_uppercase(),
+        pdo.number,
+        options.node_id
+    );
+    let mut names: Vec<String> = Vec::new();
+    let mut at = 0usize;
+    for &(index, sub, length) in &pdo.mapped {
+        let entry = eds.objects.get(&(index, sub));
+        let mut name = snake_case(entry.map_or("", |e| e.name.as_str()));
+        if name.is_empty() {
+            name = format!("object_{index:04x}_{sub:02x}");
+        }
+        if names.contains(&name) {
+            name = format!("{name}_{index:04x}_{sub:02x}");
+        }
+        let value_type = match entry.and_then(|e| e.data_type) {
+            Some(0x02..=0x04 | 0x10 | 0x12..=0x15) => "\n  value_type = \"signed\"",
+            Some(0x08) if length == 32 => "\n  value_type = \"float\"",
+            _ => "",
+        };
+        let described = entry.map_or_else(String::new, |e| format!(" {}", e.name.replace('"', "'")));
+        let _ = write!(
+            out,
+            "\n  [[message.signal]]\n  name = \"{name}\"\n  start_bit = {at}\n  length = {length}{value_type}\n  description = \"{index:04X}:{sub:02X}{described}\"\n"
+        );
+        names.push(name);
+        at += usize::from(length);
+    }
+}
+
+fn write_node(
+    out: &mut String,
+    eds: &Eds,
+    pdos: &[DefaultPdo],
+    kind: &str,
+    options: &ImportOptions,
+    warnings: &mut Vec<EdsWarning>,
+) {
+    let heartbeat =
+        eds.default_of(0x1017, 0, options.node_id).filter(|h| (1..=65535).contains(h)).unwrap_or(100);
+    let description = eds.product.as_deref().unwrap_or("").replace('"', "'");
+    let _ = write!(
+        out,
+        "\n[[canopen_node]]\nname = {}\ndescription = \"{description}\"\nbus = {}\nnode_id = {}\nkind = \"{kind}\"\nheartbeat_ms = {heartbeat}\n",
+        quoted(options.name),
+        quoted(options.bus),
+        options.node_id
+    );
+    if kind == "drive" {
+        write_rejoin(out, eds, options, warnings);
+    }
+    for pdo in pdos {
+        let key = if pdo.receive { "rpdo" } else { "tpdo" };
+        let objects: Vec<String> =
+            pdo.mapped.iter().map(|(i, s, b)| format!("\"0x{i:04X}:{s:02X}/{b}\"")).collect();
+        let transmission = if pdo.transmission == 1 {
+            String::new()
+        } else {
+            format!(
+                "  # the EDS's transmission type {} (1: every SYNC, what the bridge expects)\n",
+                pdo.transmission
+            )
+        };
+        if pdo.cob_id & 0x8000_0000 != 0 {
+            let message = format!(
+                "{} {}: disabled by default (COB-ID bit 31); START enables it",
+                key.to_uppercase(),
+                pdo.number
+            );
+            warnings.push(EdsWarning { line: pdo.line, message });
+        }
+        let _ = write!(
+            out,
+            "\n  [[canopen_node.{key}]]\n{transmission}  number = {}\n  message = \"{}_{key}{}\"\n  objects = [{}]\n",
+            pdo.number,
+            options.name,
+            pdo.number,
+            objects.join(", ")
+        );
+    }
+}
+
+/// A drive's rejoin limits from its profile velocity and acceleration (0x6081, 0x6083).
+fn write_rejoin(out: &mut String, eds: &Eds, options: &ImportOptions, warnings: &mut Vec<EdsWarning>) {
+    for (index, key, unit) in [
+        (0x6081u16, "rejoin_velocity_counts_per_s", "profile velocity"),
+        (0x6083, "rejoin_acceleration_counts_per_s2", "profile acceleration"),
+    ] {
+        match eds.default_of(index, 0, options.node_id).filter(|v| *v > 0) {
+            Some(value) => {
+                let _ = writeln!(out, "{key} = {value}.0  # the drive's {unit} ({index:04X}), in its units");
+            }
+            None => {
+                let line = eds.objects.get(&(0x1000, 0)).map_or(0, |e| e.line);
+                let message = format!("no default {unit} ({index:04X}): set {key}, which a drive needs");
+                warnings.push(EdsWarning { line, message });
+                let _ = writeln!(out, "# {key} = ?  (the drive's {unit} is not in the EDS)");
+            }
+        }
+    }
+}
+
+fn quoted(text: &str) -> String {
+    format!("\"{}\"", text.replace('\\', "\\\\").replace('"', "\\\""))
+}
+
+/// `Analog input 1` → `analog_input_1`.
+fn snake_case(name: &str) -> String {
+    let mut out = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.ends_with('_') && !out.is_empty() {
+            out.push('_');
+        }
+    }
+    out.trim_end_matches('_').to_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MODULE: &str = "\
+[FileInfo]
+FileName=io.eds
+[DeviceInfo]
+ProductName=Cab I/O 8AI 16DI
+; a comment
+[1000]
+ParameterName=Device type
+DataType=0x0007
+DefaultValue=0x000F0191
+[1017]
+ParameterName=Producer heartbeat time
+DataType=0x0006
+DefaultValue=100
+[1800]
+ParameterName=TPDO1 communication
+SubNumber=3
+[1800sub1]
+ParameterName=COB-ID used by TPDO1
+DataType=0x0007
+DefaultValue=$NODEID+0x180
+[1800sub2]
+ParameterName=Transmission type
+DataType=0x0005
+DefaultValue=1
+[1A00]
+SubNumber=3
+[1A00sub0]
+DefaultValue=2
+[1A00sub1]
+DefaultValue=0x64010110
+[1A00sub2]
+DefaultValue=0x64010210
+[6401]
+ParameterName=Read analog input 16-bit
+CompactSubObj=8
+[6401sub1]
+ParameterName=Analog input 1
+DataType=0x0003
+[6401sub2]
+ParameterName=Analog input 1
+DataType=0x0003
+[Vendor]
+Key=1
+this line is junk
+[1000]
+DefaultValue=0
+";
+
+    proptest::proptest! {
+        /// Any text, and any text made of EDS-like lines, is read and imported without a panic.
+        #[test]
+        fn any_text_is_read_and_imported(
+            lines in proptest::collection::vec("(\\[[0-9A-Fa-f]{4}(sub[0-9A-Fa-f]{1,2})?\\]|[A-Za-z]{1,12}=(\\$NODEID\\+)?(0x)?[0-9A-Fa-f]{0,9}|[ -~]{0,20})", 0..60),
+            node_id in 1u8..=127,
+        ) {
+            let eds = read(&lines.join("\n"));
+            let options = ImportOptions { node_id, bus: "cab", name: "n", source: "f.eds" };
+            let (profile, _) = to_profile(&eds, &options);
+            proptest::prop_assert!(profile.starts_with("# Imported from f.eds"));
+        }
+    }
+
+    #[test]
+    fn numbers_in_every_eds_form_are_evaluated() {
+        assert_eq!(evaluate("0x1F", 5), Some(31));
+        assert_eq!(evaluate("017", 5), Some(15));
+        assert_eq!(evaluate("42", 5), Some(42));
+        assert_eq!(evaluate("$NODEID+0x180", 5), Some(0x185));
+        assert_eq!(evaluate("0x200 + $NODEID", 5), Some(0x205));
+        assert_eq!(evaluate("$nodeid", 7), Some(7));
+        assert_eq!(evaluate("-3", 0), Some((-3i64) as u64));
+        assert_eq!(evaluate("0xZZ", 0), None);
+        assert_eq!(evaluate("", 0), None);
+    }
+
+    #[test]
+    fn a_module_eds_is_read_and_what_is_not_taken_is_named_by_line() {
+        let eds = read(MODULE);
+        assert_eq!(eds.product.as_deref(), Some("Cab I/O 8AI 16DI"));
+        assert_eq!(eds.default_of(0x1800, 1, 5), Some(0x185));
+        assert_eq!(eds.objects[&(0x6401, 1)].data_type, Some(3));
+        let lines: Vec<(usize, &str)> = eds.warnings.iter().map(|w| (w.line, w.message.as_str())).collect();
+        assert_eq!(lines.len(), 4, "{lines:?}");
+        assert_eq!(lines[0].0, 35);
+        assert!(lines[0].1.contains("compact sub-objects"), "{lines:?}");
+        assert_eq!(lines[1], (42, "section [Vendor] is not one the bridge reads; skipped"));
+        assert_eq!(lines[2], (44, "'this line is junk' is not KEY=VALUE"));
+        assert_eq!(lines[3], (45, "section [1000] is a second one for 1000:00; the first is kept"));
+    }
+
+    #[test]
+    fn the_imported_profile_maps_the_default_pdos_and_passes_map_check() {
+        let eds = read(MODULE);
+        let options = ImportOptions { node_id: 5, bus: "cab", name: "cab_io", source: "io.eds" };
+        let (profile, warnings) = to_profile(&eds, &options);
+        assert_eq!(warnings.len(), 4, "the reader's own: {warnings:?}");
+        let map = crate::profile::parse("imported", &profile).unwrap_or_else(|e| panic!("{e}\n{profile}"));
+        let canopen = map.canopen.expect("a CANopen node");
+        assert_eq!((canopen.nodes[0].id.get(), canopen.nodes[0].heartbeat_ms), (5, 100));
+        let message = &map.messages[0];
+        assert_eq!((message.name.as_str(), message.id.raw(), message.dlc), ("cab_io_tpdo1", 0x185, 4));
+        let names: Vec<&str> = map.signals.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["analog_input_1", "analog_input_1_6401_02"]);
+        assert!(profile.contains("value_type = \"signed\""), "{profile}");
+        assert!(profile.contains("objects = [\"0x6401:01/16\", \"0x6401:02/16\"]"), "{profile}");
+    }
+}
