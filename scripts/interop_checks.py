@@ -1,7 +1,19 @@
-"""The runner the interop scripts share: each check returns what it verified or raises; one
-line per check, then a cargo-style "test result:" line that scripts/test sums."""
+"""What the interop scripts share: the runner (each check returns what it verified or raises;
+one line per check, then a cargo-style "test result:" line that scripts/test sums), and the
+python-canopen object-dictionary entry their nodes are built of."""
 
 import sys
+
+
+def od_variable(name, index, data_type, value, subindex=0, access="rw"):
+    """A python-canopen dictionary variable with its default value and access."""
+    from canopen.objectdictionary import ODVariable
+
+    var = ODVariable(name, index, subindex)
+    var.data_type = data_type
+    var.default = value
+    var.access_type = access
+    return var
 
 
 def run(checks, *args):

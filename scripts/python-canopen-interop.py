@@ -27,7 +27,7 @@ import sys
 import time
 
 import canopen
-from canopen.objectdictionary import ODRecord, ODVariable, ObjectDictionary
+from canopen.objectdictionary import ODRecord, ObjectDictionary
 from canopen.objectdictionary import datatypes as t
 
 import interop_checks
@@ -53,12 +53,7 @@ TYPED = [
 DEVICE_NAME = "hilbridge test I/O module 401"
 
 
-def variable(name, index, data_type, value, subindex=0, access="rw"):
-    var = ODVariable(name, index, subindex)
-    var.data_type = data_type
-    var.default = value
-    var.access_type = access
-    return var
+variable = interop_checks.od_variable
 
 
 def dictionary(device_type, product):

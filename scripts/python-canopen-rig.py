@@ -6,6 +6,12 @@ Run inside a network namespace of its own with only `lo` up and a multicast rout
 (scripts/test-python-can makes one), so no datagram can leave the machine:
 
     python3 scripts/python-canopen-rig.py target/debug/hilbridge
+    python3 scripts/python-canopen-rig.py target/debug/hilbridge --socketcan vcan0,vcan1,vcan2 --rate-hz 50
+
+With `--socketcan CAB,PANEL,MOTION` the buses are kernel CAN interfaces instead (the vcan tier
+runs it so in the VM, python-can's socketcan interface beside hilbridge's), and `--rate-hz`
+runs the cycle slower and `--patience N` waits N times longer (the VM's emulated CPUs run python
+ten times slower).
 
 Seven python-canopen 2.4 `LocalNode`s serve their object dictionaries (SDO server, NMT slave,
 heartbeat producer): node 1 a CiA 401 I/O module on the `cab` bus, nodes 11 to 16 CiA 402 drives
@@ -22,11 +28,13 @@ state machine with its position following the target with a first-order lag. Che
 6. SIGTERM: the bridge exits, every drive disabled, every node stopped by NMT;
 7. the recording of the session replays bit for bit.
 
-The profile is the shipped one with its timeouts made four times longer: python's threads on a
-loaded two-core machine cannot promise a TPDO every 100 ms. Prints one line per check and a
+The profile is the shipped one with its timeouts (inputs, heartbeats, SDO answers, boot-ups) made
+four times longer (and `--patience` times more): python's threads on a loaded two-core machine
+cannot promise a TPDO every 100 ms. Prints one line per check and a
 cargo-style "test result:" line.
 """
 
+import argparse
 import os
 import signal
 import struct
@@ -38,7 +46,7 @@ import time
 
 import can
 import canopen
-from canopen.objectdictionary import ODArray, ODRecord, ODVariable, ObjectDictionary
+from canopen.objectdictionary import ODRecord, ObjectDictionary
 from canopen.objectdictionary import datatypes as t
 
 import interop_checks
@@ -53,12 +61,7 @@ ARMED_BUTTONS = 0x0E  # digital inputs 9..16: start, freeze, zero released, arm 
 RESTING_BUTTONS = 0x1E
 
 
-def variable(name, index, data_type, value, subindex=0, access="rw"):
-    var = ODVariable(name, index, subindex)
-    var.data_type = data_type
-    var.default = value
-    var.access_type = access
-    return var
+variable = interop_checks.od_variable
 
 
 def record(od, name, index, members):
@@ -97,8 +100,9 @@ def dictionary(node_id, drive):
 class Fixture:
     """A LocalNode and what a device's firmware adds to it."""
 
-    def __init__(self, network, node_id, drive):
+    def __init__(self, network, node_id, drive, period_s):
         self.id = node_id
+        self.period_s = period_s
         self.network = network
         self.node = network.create_node(node_id, dictionary(node_id, drive))
         self.drive = drive
@@ -186,7 +190,7 @@ class Fixture:
         self.last_controlword = controlword
         if new & 0x6F == 0x27:
             target = self.get(0x607A, 0, "<i")
-            self.position += (target - self.position) * min(1.0, 0.01 / LAG_S)
+            self.position += (target - self.position) * min(1.0, self.period_s / LAG_S)
         self.put(0x6041, 0, "<H", new)
         self.put(0x6064, 0, "<i", round(self.position))
 
@@ -194,39 +198,60 @@ class Fixture:
         return self.get(0x6041, 0, "<H") & 0x6F == 0x27
 
 
-def relaxed_profile(folder):
-    """The shipped profile with its timeouts four times longer (see the module's note)."""
+def relaxed_profile(folder, patience):
+    """The shipped profile with its timeouts made longer, four times and `patience` times more
+    (see the module's note)."""
     text = open("hw-profiles/utnrs-canopen.toml").read()
-    text = text.replace("timeout_ms = 100\n", "timeout_ms = 400\n")
-    text = text.replace("heartbeat_timeout_ms = 150", "heartbeat_timeout_ms = 400")
-    text = text.replace("heartbeat_timeout_ms = 300", "heartbeat_timeout_ms = 1200")
+    slower = 4 * patience
+    for key, value in [("timeout_ms", 100), ("heartbeat_timeout_ms", 150), ("heartbeat_timeout_ms", 300),
+                       ("sdo_timeout_ms", 100), ("boot_timeout_ms", 2000)]:
+        text = text.replace(f"\n{key} = {value}\n", f"\n{key} = {value * slower}\n")
     path = os.path.join(folder, "utnrs-canopen.toml")
     open(path, "w").write(text)
     return path
 
 
-def wait_for(what, condition, seconds):
+PATIENCE = 1
+
+
+def wait_for(what, condition, seconds, state=lambda: ""):
+    seconds *= PATIENCE
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         if condition():
             return
         time.sleep(0.01)
-    raise AssertionError(f"{what} within {seconds} s")
+    raise AssertionError(f"{what} within {seconds} s {state()}")
+
+
+def udp_buses():
+    """Each bus's python-can arguments and hilbridge transport: python-can's udp_multicast."""
+    return {bus: ({"interface": "udp_multicast", "channel": GROUP, "port": port}, f"udp:{GROUP}:{port}")
+            for bus, port in PORTS.items()}
+
+
+def socketcan_buses(interfaces):
+    """The same on kernel CAN interfaces, CAB,PANEL,MOTION."""
+    names = interfaces.split(",")
+    assert len(names) == 3, "--socketcan takes three interfaces: CAB,PANEL,MOTION"
+    return {bus: ({"interface": "socketcan", "channel": name}, f"socketcan:{name}")
+            for bus, name in zip(("cab", "panel", "motion"), names)}
 
 
 class Session:
-    def __init__(self, binary, folder):
+    def __init__(self, binary, folder, buses, rate_hz):
         self.binary = binary
         self.folder = folder
         self.networks = {}
         for bus in ("cab", "motion"):
             network = canopen.Network()
-            network.connect(interface="udp_multicast", channel=GROUP, port=PORTS[bus])
+            network.connect(**buses[bus][0])
             self.networks[bus] = network
-        self.io = Fixture(self.networks["cab"], IO_NODE, False)
-        self.drives = [Fixture(self.networks["motion"], node, True) for node in DRIVES]
-        self.station = can.Bus(interface="udp_multicast", channel=GROUP, port=PORTS["cab"])
-        profile = relaxed_profile(folder)
+        self.period_s = 1.0 / rate_hz
+        self.io = Fixture(self.networks["cab"], IO_NODE, False, self.period_s)
+        self.drives = [Fixture(self.networks["motion"], node, True, self.period_s) for node in DRIVES]
+        self.station = can.Bus(**buses["cab"][0])
+        profile = relaxed_profile(folder, PATIENCE)
         frames = subprocess.run([binary, "map", "encode", profile, "instructor.altitude=3000",
                                  "instructor_switches.fail_main_thruster=0"],
                                 capture_output=True, text=True, check=True).stdout.split()
@@ -236,9 +261,9 @@ class Session:
             message = can.Message(arbitration_id=int(id_, 16), data=bytes.fromhex(data), is_extended_id=False)
             self.instructor.append(self.station.send_periodic(message, 0.05))
         self.record = os.path.join(folder, "session")
-        buses = [f"--bus={bus}=udp:{GROUP}:{port}" for bus, port in PORTS.items()]
-        self.rig = subprocess.Popen([binary, "run", "--profile", profile, "--vehicle", "utnrs", *buses,
-                                     "--record", self.record, "--duration-s", "60"],
+        transports = [f"--bus={bus}={transport}" for bus, (_, transport) in buses.items()]
+        self.rig = subprocess.Popen([binary, "run", "--profile", profile, "--vehicle", "utnrs", *transports,
+                                     "--record", self.record, "--duration-s", "60", "--rate-hz", str(rate_hz)],
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.started = time.monotonic()
 
@@ -256,7 +281,8 @@ class Session:
 
 def check_start(session):
     nodes = [session.io, *session.drives]
-    wait_for("every node operational", lambda: all(n.node.nmt.state == "OPERATIONAL" for n in nodes), 8)
+    states = lambda: [(n.id, n.node.nmt.state, n.nmt_seen[-3:]) for n in nodes]
+    wait_for("every node operational", lambda: all(n.node.nmt.state == "OPERATIONAL" for n in nodes), 8, states)
     io = session.io
     assert io.get(0x1017, 0, "<H") == 100
     assert io.get(0x6423, 0, "<B") == 0
@@ -275,7 +301,7 @@ def check_start(session):
 
 
 def check_not_enabled_before_arm(session):
-    time.sleep(1.0)
+    time.sleep(1.0 * PATIENCE)
     assert not any(d.enabled() for d in session.drives)
     words = {cw for d in session.drives for (_, cw, _) in d.received}
     assert words and words <= {0x00, 0x02, 0x06, 0x07}, words
@@ -284,7 +310,7 @@ def check_not_enabled_before_arm(session):
 
 def check_enable_on_arm(session):
     session.io.put(0x6000, 2, "<B", RESTING_BUTTONS)
-    time.sleep(0.3)
+    time.sleep(0.3 * PATIENCE)
     session.io.put(0x6000, 2, "<B", ARMED_BUTTONS)
     armed = time.monotonic()
     wait_for("every drive enabled", lambda: all(d.enabled() for d in session.drives), 3)
@@ -294,14 +320,14 @@ def check_enable_on_arm(session):
 def check_follow(session):
     start = [len(d.received) for d in session.drives]
     session.io.put(0x6401, 1, "<h", 32767)
-    time.sleep(4.0)
+    time.sleep(4.0 * PATIENCE)
     moved = []
     for drive, first in zip(session.drives, start):
         with drive.lock:
             targets = [target for (_, cw, target) in drive.received[first:] if cw == 0x0F]
             position = drive.position
         steps = [abs(b - a) for a, b in zip(targets, targets[1:])]
-        assert max(steps) <= 10000, (drive.id, max(steps))
+        assert max(steps) <= 1_000_000 * session.period_s, (drive.id, max(steps))
         moved.append(max(targets) - min(targets))
         assert abs(position - targets[-1]) < 2000, (drive.id, position, targets[-1])
     assert min(moved) > 1000, moved
@@ -323,7 +349,7 @@ def check_heartbeat_fault(session):
 
 
 def check_sigterm(session):
-    time.sleep(1.0)
+    time.sleep(1.0 * PATIENCE)
     session.rig.send_signal(signal.SIGTERM)
     output, _ = session.rig.communicate(timeout=20)
     nodes = [session.io, *session.drives]
@@ -341,9 +367,18 @@ def check_replay(session):
 
 
 def main():
-    binary = os.path.realpath(sys.argv[1])
+    parser = argparse.ArgumentParser()
+    parser.add_argument("binary")
+    parser.add_argument("--socketcan", help="CAB,PANEL,MOTION kernel CAN interfaces instead of udp_multicast")
+    parser.add_argument("--rate-hz", type=int, default=100)
+    parser.add_argument("--patience", type=int, default=1, help="waits and the profile's timeouts this many times longer")
+    args = parser.parse_args()
+    global PATIENCE
+    PATIENCE = args.patience
+    binary = os.path.realpath(args.binary)
+    buses = socketcan_buses(args.socketcan) if args.socketcan else udp_buses()
     with tempfile.TemporaryDirectory() as folder:
-        session = Session(binary, folder)
+        session = Session(binary, folder, buses, args.rate_hz)
         try:
             checks = [check_start, check_not_enabled_before_arm, check_enable_on_arm, check_follow,
                       check_heartbeat_fault, check_sigterm, check_replay]

@@ -16,6 +16,8 @@
 //!   are as wide as its layout.
 //! - [`udp_datagram`]: any datagram is a frame or refused; a frame encodes back to one that
 //!   decodes to itself.
+//! - [`eds_import`]: any text is read as an EDS and imported into a profile that is valid TOML;
+//!   the profile then compiles or gives located errors.
 
 use std::path::Path;
 
@@ -145,4 +147,19 @@ pub fn udp_datagram(bytes: &[u8]) -> Result<(), String> {
         Ok(again) if again == frame => Ok(()),
         other => Err(format!("{frame} encodes to a datagram that decodes as {other:?}")),
     }
+}
+
+/// Any text as an EDS, imported for the node id its first byte gives.
+pub fn eds_import(bytes: &[u8]) -> Result<(), String> {
+    use crate::canopen::eds;
+    let text = String::from_utf8_lossy(bytes);
+    let node_id = 1 + bytes.first().map_or(0, |b| b % 127);
+    let eds = eds::read(&text);
+    let options = eds::ImportOptions { node_id, bus: "cab", name: "node", source: "fuzz.eds" };
+    let (profile, _) = eds::to_profile(&eds, &options);
+    if let Err(error) = toml::from_str::<toml::Table>(&profile) {
+        return Err(format!("the imported profile is not TOML: {error}\n{profile}"));
+    }
+    let _ = crate::profile::parse("imported.toml", &profile);
+    Ok(())
 }

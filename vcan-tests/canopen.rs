@@ -119,6 +119,25 @@ impl CanopenRig {
     }
 }
 
+/// Runs until the bridge faults, at most `seconds`; the device fault it names.
+fn device_fault(rig: &mut CanopenRig, seconds: f64) -> DeviceFault {
+    rig.run_until(seconds, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
+    match rig.rig.bridge.lifecycle() {
+        Lifecycle::Fault(FaultCause::Device(fault)) => fault,
+        other => panic!("not a device's fault: {other:?}"),
+    }
+}
+
+/// Every frame's step within `velocity` and every second difference within `acceleration`
+/// (per second and per second squared, at 100 Hz; the tolerance is the counts' rounding).
+fn assert_within_limits(positions: &[f64], velocity: f64, acceleration: f64, what: &str) {
+    for w in positions.windows(3) {
+        let (v, a) = ((w[2] - w[1]) / 0.01, (w[2] - 2.0 * w[1] + w[0]) / 1e-4);
+        assert!(v.abs() <= velocity + 1.0, "{what} at {v} counts/s");
+        assert!(a.abs() <= acceleration + 2e4, "{what} at {a} counts/s²");
+    }
+}
+
 fn ready(rig: &CanopenRig) -> bool {
     rig.rig.bridge.lifecycle() == Lifecycle::Ready
 }
@@ -199,11 +218,7 @@ fn drives_enable_only_when_armed_and_follow_the_legs_within_their_limits() {
         let enabled_at = targets.iter().position(|(cw, _)| *cw == 0x0F).expect("enable operation sent");
         assert_eq!(targets[..enabled_at].iter().map(|(cw, _)| *cw).filter(|cw| *cw == 0x0F).count(), 0);
         let positions: Vec<f64> = targets.iter().map(|(_, t)| f64::from(*t)).collect();
-        for w in positions.windows(3) {
-            let (v, a) = ((w[2] - w[1]) / 0.01, (w[2] - 2.0 * w[1] + w[0]) / 1e-4);
-            assert!(v.abs() <= 1.0 * COUNTS_PER_M + 1.0, "leg {leg} at {v} counts/s");
-            assert!(a.abs() <= 15.0 * COUNTS_PER_M + 2e4, "leg {leg} at {a} counts/s²");
-        }
+        assert_within_limits(&positions, COUNTS_PER_M, 15.0 * COUNTS_PER_M, &format!("leg {leg}"));
         let axis = rig
             .rig
             .bridge
@@ -246,11 +261,7 @@ fn assert_quick_stop_then_park(rig: &mut CanopenRig, legs: &[usize], from: usize
         assert_eq!(&walk[..5], [0x02, 0x00, 0x06, 0x07, 0x0F], "leg {leg}: quick stop, then enabled again");
         let enabled = targets.iter().position(|(cw, _)| *cw == 0x0F).unwrap();
         let positions: Vec<f64> = targets[enabled..].iter().map(|(_, t)| f64::from(*t)).collect();
-        for w in positions.windows(3) {
-            let (v, a) = ((w[2] - w[1]) / 0.01, (w[2] - 2.0 * w[1] + w[0]) / 1e-4);
-            assert!(v.abs() <= 50_000.0 + 1.0, "leg {leg} rejoins at {v} counts/s");
-            assert!(a.abs() <= 500_000.0 + 2e4, "leg {leg} rejoins at {a} counts/s²");
-        }
+        assert_within_limits(&positions, 50_000.0, 500_000.0, &format!("leg {leg} rejoining"));
         let last = positions.last().unwrap();
         assert!((last - 873_998.0).abs() <= 1.0, "leg {leg} parked at neutral, {last}");
     }
@@ -260,9 +271,8 @@ fn assert_quick_stop_then_park(rig: &mut CanopenRig, legs: &[usize], from: usize
 fn a_stopped_heartbeat_faults_the_bridge_and_quick_stops_the_drives() {
     let mut rig = armed_and_enabled();
     rig.nodes[3].silent = true;
-    rig.run_until(0.5, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
+    let fault = device_fault(&mut rig, 0.5);
     let from = rig.targets(2).len();
-    let Lifecycle::Fault(FaultCause::Device(fault)) = rig.rig.bridge.lifecycle() else { panic!() };
     assert_eq!(fault, DeviceFault { device: 3, problem: DeviceProblem::Silent });
     let names = rig.rig.bridge.device_names();
     assert_eq!(explain(&fault, &names), "leg_3 (node 13) heartbeat stopped");
@@ -274,8 +284,7 @@ fn a_stopped_heartbeat_faults_the_bridge_and_quick_stops_the_drives() {
 fn an_emergency_of_a_critical_class_faults_the_bridge_naming_its_class() {
     let mut rig = armed_and_enabled();
     rig.nodes[5].send(0x080 + 15, &[0x10, 0x23, 0x02, 0, 0, 0, 0, 0]);
-    rig.run_until(0.1, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
-    let Lifecycle::Fault(FaultCause::Device(fault)) = rig.rig.bridge.lifecycle() else { panic!() };
+    let fault = device_fault(&mut rig, 0.1);
     assert_eq!(fault, DeviceFault { device: 5, problem: DeviceProblem::Emergency { code: 0x2310 } });
     assert_eq!(
         explain(&fault, &rig.rig.bridge.device_names()),
@@ -287,8 +296,7 @@ fn an_emergency_of_a_critical_class_faults_the_bridge_naming_its_class() {
 fn a_drive_fault_faults_the_bridge_and_a_rearm_resets_it() {
     let mut rig = armed_and_enabled();
     rig.nodes[1].fault = true;
-    rig.run_until(0.1, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
-    let Lifecycle::Fault(FaultCause::Device(fault)) = rig.rig.bridge.lifecycle() else { panic!() };
+    let fault = device_fault(&mut rig, 0.1);
     assert_eq!(fault.device, 1);
     assert!(matches!(fault.problem, DeviceProblem::DriveFault { statusword } if statusword & 0x4F == 0x08));
     rig.run(6.0);

@@ -13,6 +13,7 @@ const TARGETS: &[(&str, Promise)] = &[
     ("decode_frame", hilbridge::promises::decode_frame),
     ("recording", hilbridge::promises::recording),
     ("udp_datagram", hilbridge::promises::udp_datagram),
+    ("eds_import", hilbridge::promises::eds_import),
 ];
 
 #[test]

@@ -1325,3 +1325,41 @@ mod candump_filters {
         assert!(shown_somewhere > 20, "the filters let frames through: {shown_somewhere}");
     }
 }
+
+/// `hilbridge run` as the CANopen master of python-canopen's nodes on vcan0..vcan2, python-can's
+/// socketcan interface beside hilbridge's (`scripts/python-canopen-rig.py --socketcan`, at 50 Hz
+/// for the VM's emulated CPUs): START read back from python's dictionaries, drives enabled only
+/// on the arm switch, targets within the legs' speed, quick stop on a silent node, every node
+/// stopped on SIGTERM, the recording replayed bit for bit. python-canopen comes from the
+/// python-can tier's pip install (the VM runs on the host's root); without it this says so and
+/// fails under CI.
+#[test]
+fn the_canopen_rig_runs_against_python_canopen_nodes_on_vcan() {
+    let present =
+        Command::new("python3").args(["-c", "import canopen, can"]).status().is_ok_and(|s| s.success());
+    if !present {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "python-canopen is not installed (scripts/test-python-can installs it)"
+        );
+        eprintln!("skipped: python-canopen is not installed (scripts/test-python-can installs it)");
+        return;
+    }
+    let out = Command::new("python3")
+        .args([
+            "scripts/python-canopen-rig.py",
+            env!("CARGO_BIN_EXE_hilbridge"),
+            "--socketcan",
+            "vcan0,vcan1,vcan2",
+        ])
+        .args(["--rate-hz", "50", "--patience", "4"])
+        .current_dir(repo_path(""))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("test result: ok. 7 passed"),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

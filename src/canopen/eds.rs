@@ -263,10 +263,17 @@ pub fn to_profile(eds: &Eds, options: &ImportOptions) -> (String, Vec<EdsWarning
     let _ = writeln!(
         out,
         "# Imported from {} by hilbridge map import-eds (node {}); add [[analog]], [[discrete]], [[output]] and [[motion_axis]] entries for the roles.",
-        options.source, options.node_id
+        commented(options.source),
+        options.node_id
     );
     for warning in &warnings {
-        let _ = writeln!(out, "# warning: {}:{}: {}", options.source, warning.line, warning.message);
+        let _ = writeln!(
+            out,
+            "# warning: {}:{}: {}",
+            commented(options.source),
+            warning.line,
+            commented(&warning.message)
+        );
     }
     let _ = write!(
         out,
@@ -320,9 +327,8 @@ fn write_message(out: &mut String, eds: &Eds, pdo: &DefaultPdo, options: &Import
     let direction = if pdo.receive { "to_rig" } else { "from_rig" };
     let _ = write!(
         out,
-        "\n[[message]]\nname = \"{}_{kind}{}\"\nbus = {}\nid = {:#05X}\ndlc = {}\ndirection = \"{direction}\"\n{timing}\ndescription = \"{} {} of node {} (the EDS's default mapping)\"\n",
-        options.name,
-        pdo.number,
+        "\n[[message]]\nname = {}\nbus = {}\nid = {:#05X}\ndlc = {}\ndirection = \"{direction}\"\n{timing}\ndescription = \"{} {} of node {} (the EDS's default mapping)\"\n",
+        quoted(&format!("{}_{kind}{}", options.name, pdo.number)),
         quoted(options.bus),
         pdo.cob_id & 0x7FF,
         bits.div_ceil(8).max(1),
@@ -346,10 +352,11 @@ fn write_message(out: &mut String, eds: &Eds, pdo: &DefaultPdo, options: &Import
             Some(0x08) if length == 32 => "\n  value_type = \"float\"",
             _ => "",
         };
-        let described = entry.map_or_else(String::new, |e| format!(" {}", e.name.replace('"', "'")));
+        let described = entry.map_or_else(String::new, |e| format!(" {}", e.name));
+        let description = quoted(&format!("{index:04X}:{sub:02X}{described}"));
         let _ = write!(
             out,
-            "\n  [[message.signal]]\n  name = \"{name}\"\n  start_bit = {at}\n  length = {length}{value_type}\n  description = \"{index:04X}:{sub:02X}{described}\"\n"
+            "\n  [[message.signal]]\n  name = \"{name}\"\n  start_bit = {at}\n  length = {length}{value_type}\n  description = {description}\n"
         );
         names.push(name);
         at += usize::from(length);
@@ -366,10 +373,10 @@ fn write_node(
 ) {
     let heartbeat =
         eds.default_of(0x1017, 0, options.node_id).filter(|h| (1..=65535).contains(h)).unwrap_or(100);
-    let description = eds.product.as_deref().unwrap_or("").replace('"', "'");
+    let description = quoted(eds.product.as_deref().unwrap_or(""));
     let _ = write!(
         out,
-        "\n[[canopen_node]]\nname = {}\ndescription = \"{description}\"\nbus = {}\nnode_id = {}\nkind = \"{kind}\"\nheartbeat_ms = {heartbeat}\n",
+        "\n[[canopen_node]]\nname = {}\ndescription = {description}\nbus = {}\nnode_id = {}\nkind = \"{kind}\"\nheartbeat_ms = {heartbeat}\n",
         quoted(options.name),
         quoted(options.bus),
         options.node_id
@@ -399,10 +406,9 @@ fn write_node(
         }
         let _ = write!(
             out,
-            "\n  [[canopen_node.{key}]]\n{transmission}  number = {}\n  message = \"{}_{key}{}\"\n  objects = [{}]\n",
+            "\n  [[canopen_node.{key}]]\n{transmission}  number = {}\n  message = {}\n  objects = [{}]\n",
             pdo.number,
-            options.name,
-            pdo.number,
+            quoted(&format!("{}_{key}{}", options.name, pdo.number)),
             objects.join(", ")
         );
     }
@@ -428,8 +434,14 @@ fn write_rejoin(out: &mut String, eds: &Eds, options: &ImportOptions, warnings: 
     }
 }
 
+/// `text` as a TOML string, escaped whatever it holds.
 fn quoted(text: &str) -> String {
-    format!("\"{}\"", text.replace('\\', "\\\\").replace('"', "\\\""))
+    toml::Value::String(text.to_owned()).to_string()
+}
+
+/// `text` fit for a TOML comment: control characters, which a comment may not hold, shown as `?`.
+fn commented(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() && c != '\t' { '?' } else { c }).collect()
 }
 
 /// `Analog input 1` → `analog_input_1`.
