@@ -28,7 +28,8 @@ state machine with its position following the target with a first-order lag. Che
 6. SIGTERM: the bridge exits, every drive disabled, every node stopped by NMT;
 7. the recording of the session replays bit for bit.
 
-The profile is the shipped one with its timeouts (inputs, heartbeats, SDO answers, boot-ups) made
+The profile is the shipped one with its timeouts (inputs, heartbeats, SDO answers, a drive's
+state changes) made
 four times longer (and `--patience` times more): python's threads on a loaded two-core machine
 cannot promise a TPDO every 100 ms. Prints one line per check and a
 cargo-style "test result:" line.
@@ -111,6 +112,7 @@ class Fixture:
         self.fault = False
         self.last_controlword = 0
         self.received = []  # (time, controlword, target) of each RPDO of a drive
+        self.history = []  # (time, controlword, statusword) at each change, for a failure's message
         self.nmt_seen = []
         network.subscribe(0x000, self.on_nmt)
         network.subscribe(0x080, self.on_sync)
@@ -193,6 +195,8 @@ class Fixture:
             self.position += (target - self.position) * min(1.0, self.period_s / LAG_S)
         self.put(0x6041, 0, "<H", new)
         self.put(0x6064, 0, "<i", round(self.position))
+        if not self.history or self.history[-1][1:] != (controlword, new):
+            self.history.append((round(time.monotonic() - STARTED, 2), controlword, new))
 
     def enabled(self):
         return self.get(0x6041, 0, "<H") & 0x6F == 0x27
@@ -200,11 +204,12 @@ class Fixture:
 
 def relaxed_profile(folder, patience):
     """The shipped profile with its timeouts made longer, four times and `patience` times more
-    (see the module's note)."""
+    (see the module's note); not the boot timeout, after which a node whose boot-up was lost is
+    reset again."""
     text = open("hw-profiles/utnrs-canopen.toml").read()
     slower = 4 * patience
     for key, value in [("timeout_ms", 100), ("heartbeat_timeout_ms", 150), ("heartbeat_timeout_ms", 300),
-                       ("sdo_timeout_ms", 100), ("boot_timeout_ms", 2000)]:
+                       ("sdo_timeout_ms", 100), ("state_timeout_ms", 500)]:
         text = text.replace(f"\n{key} = {value}\n", f"\n{key} = {value * slower}\n")
     path = os.path.join(folder, "utnrs-canopen.toml")
     open(path, "w").write(text)
@@ -212,6 +217,7 @@ def relaxed_profile(folder, patience):
 
 
 PATIENCE = 1
+STARTED = time.monotonic()
 
 
 def wait_for(what, condition, seconds, state=lambda: ""):
@@ -266,6 +272,12 @@ class Session:
                                      "--record", self.record, "--duration-s", "60", "--rate-hz", str(rate_hz)],
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.started = time.monotonic()
+        self.output = []
+        self.reader = threading.Thread(target=lambda: self.output.extend(self.rig.stdout), daemon=True)
+        self.reader.start()
+
+    def log_tail(self):
+        return "".join(self.output[-6:])
 
     def close(self):
         for fixture in [self.io, *self.drives]:
@@ -313,7 +325,8 @@ def check_enable_on_arm(session):
     time.sleep(0.3 * PATIENCE)
     session.io.put(0x6000, 2, "<B", ARMED_BUTTONS)
     armed = time.monotonic()
-    wait_for("every drive enabled", lambda: all(d.enabled() for d in session.drives), 3)
+    state = lambda: f"{session.log_tail()} {[(d.id, d.history[-6:]) for d in session.drives]}"
+    wait_for("every drive enabled", lambda: all(d.enabled() for d in session.drives), 3, state)
     return f"armed: every drive operation enabled {time.monotonic() - armed:.2f} s after the switch"
 
 
@@ -344,14 +357,16 @@ def check_heartbeat_fault(session):
         return all(any(cw == 0x02 for (_, cw, _) in d.received[m:])
                    for d, m in zip(session.drives, marks) if d is not silent)
 
-    wait_for("every other drive quick-stopped", quick_stopped, 2)
+    wait_for("every other drive quick-stopped", quick_stopped, 2, session.log_tail)
     return f"node 13 silent: the others quick-stopped {time.monotonic() - stopped:.2f} s after its last heartbeat"
 
 
 def check_sigterm(session):
     time.sleep(1.0 * PATIENCE)
     session.rig.send_signal(signal.SIGTERM)
-    output, _ = session.rig.communicate(timeout=20)
+    session.rig.wait(timeout=20 * PATIENCE)
+    session.reader.join(timeout=5)
+    output = "".join(session.output)
     nodes = [session.io, *session.drives]
     wait_for("every node stopped", lambda: all(n.node.nmt.state == "STOPPED" for n in nodes), 2)
     assert not any(d.enabled() for d in session.drives), [hex(d.get(0x6041, 0, "<H")) for d in session.drives]

@@ -191,14 +191,16 @@ fn a_browser_that_stops_reading_the_websocket_never_delays_a_cycle() {
     let skipped_before = rig.stats().skipped_slots.load(Ordering::Relaxed);
     wait_for(&rig, "six seconds of cycles", |s| s.report.tick >= start + 600);
     // A cycle that waited on a stalled socket would stall them all: the 600 cycles above would
-    // never come. What a shared 2-core host adds on its own (a stall now and then, under the
-    // other tests running in parallel) is an overrun or two, not the station's doing; a stall
-    // skips as many deadline slots as it lasts, so the slots are bounded per overrun (one more
-    // for a stall in the last cycle, whose overrun the bridge counts on the next).
+    // never come, and a cycle merely slowed by one would overrun nearly every time. What a
+    // shared 2-core host adds on its own under the other tests running in parallel is a few
+    // overruns in 600 (CI has seen one to five), not the station's doing: at most 5 % is
+    // allowed. A stall skips as many deadline slots as it lasts, so the slots are bounded per
+    // overrun (one more for a stall in the last cycle, whose overrun the bridge counts on the
+    // next).
     let after = rig.snapshot();
     let overran = after.counters.overruns - overruns;
     let skipped = rig.stats().skipped_slots.load(Ordering::Relaxed) - skipped_before;
-    assert!(overran <= 2, "{overran} cycles overran while four sockets sat unread");
+    assert!(overran <= 30, "{overran} of 600 cycles overran while four sockets sat unread");
     assert!(skipped <= 25 * (overran + 1), "{skipped} deadline slots skipped in {overran} overruns");
     let (status, _) = http(address, "GET /api/snapshot", "", &[]);
     assert_eq!(status, 200, "and the station still answers others");

@@ -95,6 +95,7 @@ struct DriveTrack {
     rejoin: Option<AxisMotion>,
     last_target: Option<i32>,
     last_rpdo: Option<Frame>,
+    last_state: Option<PowerState>,
     period_s: f64,
 }
 
@@ -421,6 +422,7 @@ impl DriveTrack {
             rejoin: None,
             last_target: None,
             last_rpdo: None,
+            last_state: None,
             period_s,
         }
     }
@@ -465,7 +467,8 @@ impl DriveTrack {
     }
 
     /// A problem of the drive's own, if it reports one: a fault (but while the rig starts
-    /// again, when it is reset), a following error, a state it does not reach in time.
+    /// again, when it is reset), a following error, no step towards its commanded state in
+    /// `state_ticks`.
     fn check(&self, rig: RigState, tick: u64, state_ticks: u64) -> Option<DeviceProblem> {
         let statusword = self.statusword?;
         let state = PowerState::of(statusword);
@@ -492,10 +495,11 @@ impl DriveTrack {
         if goal == Goal::QuickStop && state != PowerState::OperationEnabled {
             self.quick_stopped = true;
         }
-        if goal != self.goal || goal.reached(state) {
+        if goal != self.goal || goal.reached(state) || self.last_state != Some(state) {
             self.goal = goal;
             self.progress = tick;
         }
+        self.last_state = Some(state);
         let resetting = rig.lifecycle == Lifecycle::Starting;
         self.controlword = next_controlword(statusword, goal, self.controlword, resetting);
     }
