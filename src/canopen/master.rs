@@ -77,6 +77,8 @@ struct NodeTrack {
     phase: Phase,
     since: u64,
     heard: u64,
+    /// Its heartbeat timeout, in cycles.
+    silent_ticks: u64,
     pending: Option<u64>,
     drive: Option<DriveTrack>,
 }
@@ -102,11 +104,10 @@ struct DriveTrack {
 impl Master {
     /// The master of `config` for `map`'s bridge at cycles of `dt_s`.
     pub fn new(config: CanopenConfig, map: &ChannelMap, dt_s: f64) -> Master {
-        let ticks_of = |ms: u32| ((f64::from(ms) / 1000.0 / dt_s).ceil() as u64).max(1);
         let ticks = Ticks {
-            boot: ticks_of(config.boot_timeout_ms),
-            sdo: ticks_of(config.sdo_timeout_ms),
-            state: ticks_of(config.state_timeout_ms),
+            boot: ticks_of(config.boot_timeout_ms, dt_s),
+            sdo: ticks_of(config.sdo_timeout_ms, dt_s),
+            state: ticks_of(config.state_timeout_ms, dt_s),
         };
         let period_s = |message: usize| {
             map.messages[message].period_ms.map_or(dt_s, |ms| (f64::from(ms) / 1000.0).max(dt_s))
@@ -118,6 +119,7 @@ impl Master {
                 phase: Phase::Resetting,
                 since: 0,
                 heard: 0,
+                silent_ticks: ticks_of(node.heartbeat_timeout_ms, dt_s),
                 pending: None,
                 drive: node.drive.map(|config| {
                     let tpdo_id = map.messages[config.tpdo_message].id;
@@ -132,22 +134,24 @@ impl Master {
         Master { config, nodes, sync_buses, outbox, ticks, tick: 0, started: false, stopped: false }
     }
 
-    fn queue(&mut self, bus: usize, id: u16, data: &[u8]) {
-        let Some(id) = CanId::standard(u32::from(id)) else { return };
-        if let Ok(frame) = Frame::classic(id, data)
-            && self.outbox.len() < self.outbox.capacity()
-        {
+    /// Queues `frame` for this cycle's send, within the outbox sized at start.
+    fn push(&mut self, bus: usize, frame: Frame) {
+        if self.outbox.len() < self.outbox.capacity() {
             self.outbox.push((bus, frame));
         }
     }
 
+    /// Queues an SDO request to `node` (on 0x600 + its id).
+    fn sdo_request(&mut self, node: usize, request: &[u8; 8]) {
+        let config = &self.config.nodes[node];
+        let id = CanId::Standard(sdo::REQUEST_BASE + u16::from(config.id.get()));
+        let frame = Frame::classic(id, request).expect("an 8-byte classic frame");
+        self.push(config.bus, frame);
+    }
+
     fn nmt(&mut self, node: usize, command: NmtCommand) {
         let config = &self.config.nodes[node];
-        let frame = command.frame(Some(config.id));
-        let bus = config.bus;
-        if self.outbox.len() < self.outbox.capacity() {
-            self.outbox.push((bus, frame));
-        }
+        self.push(config.bus, command.frame(Some(config.id)));
     }
 
     fn enter(&mut self, node: usize, phase: Phase) {
@@ -182,15 +186,13 @@ impl Master {
             }
             self.nodes[node].phase = Phase::Configuring { step };
             self.nodes[node].pending = Some(self.tick);
-            let config = &self.config.nodes[node];
-            let (bus, id) = (config.bus, sdo::REQUEST_BASE + u16::from(config.id.get()));
             let request = if reading {
                 sdo::upload_request(write.address)
             } else {
                 let (bytes, len) = write.bytes();
                 sdo::expedited_download(write.address, bytes, len)
             };
-            self.queue(bus, id, &request);
+            self.sdo_request(node, &request);
             return;
         }
         self.enter(node, Phase::Starting);
@@ -238,9 +240,7 @@ impl Master {
     }
 
     fn abort_transfer(&mut self, node: usize, write: ConfigWrite, code: AbortCode) {
-        let config = &self.config.nodes[node];
-        let (bus, id) = (config.bus, sdo::REQUEST_BASE + u16::from(config.id.get()));
-        self.queue(bus, id, &sdo::abort(write.address, code));
+        self.sdo_request(node, &sdo::abort(write.address, code));
     }
 
     fn on_heartbeat(&mut self, node: usize, byte: u8) {
@@ -330,9 +330,8 @@ impl Master {
     }
 
     fn watch_running(&mut self, node: usize, rig: RigState) {
-        let timeout = u64::from(self.config.nodes[node].heartbeat_timeout_ms);
-        let silent_ticks = self.ticks_of_ms(timeout);
-        if self.tick.saturating_sub(self.nodes[node].heard) > silent_ticks {
+        let track = &self.nodes[node];
+        if self.tick.saturating_sub(track.heard) > track.silent_ticks {
             self.enter(node, Phase::Failed(DeviceProblem::Silent));
             return;
         }
@@ -340,11 +339,6 @@ impl Master {
         if let Some(problem) = drive.check(rig, self.tick, self.ticks.state) {
             self.enter(node, Phase::Failed(problem));
         }
-    }
-
-    fn ticks_of_ms(&self, ms: u64) -> u64 {
-        let per_ms = self.ticks.boot as f64 / f64::from(self.config.boot_timeout_ms.max(1));
-        ((ms as f64 * per_ms).ceil() as u64).max(1)
     }
 
     fn shut_down(&mut self, rig: RigState) {
@@ -387,6 +381,11 @@ impl Master {
         }
         if self.missing() == 0 { DeviceStatus::Ready } else { DeviceStatus::Starting }
     }
+}
+
+/// `ms` in cycles of `dt_s`, rounded up, at least one.
+fn ticks_of(ms: u32, dt_s: f64) -> u64 {
+    ((f64::from(ms) / 1000.0 / dt_s).ceil() as u64).max(1)
 }
 
 /// The SYNC object's frame (no counter).

@@ -521,8 +521,7 @@ impl<T: CanTransport> Bridge<T> {
     /// True once a shutdown has ramped every output out and parked the motion base.
     pub fn shutdown_complete(&self) -> bool {
         self.lifecycle == Lifecycle::Parking
-            && self.level == 0.0
-            && self.outputs.parked(&self.map)
+            && at_rest(self.level, &self.outputs, &self.map)
             && (self.devices.is_none() || self.device_status == DeviceStatus::Stopped)
     }
 
@@ -619,7 +618,7 @@ impl<T: CanTransport> Bridge<T> {
     /// Tells the device layer where the rig stands (as the last cycle left it) and takes its word.
     fn update_devices(&mut self) {
         let Some(devices) = &mut self.devices else { return };
-        let at_rest = self.level == 0.0 && self.outputs.parked(&self.map);
+        let at_rest = at_rest(self.level, &self.outputs, &self.map);
         let rig = RigState { tick: self.tick, lifecycle: self.lifecycle, at_rest };
         self.device_status = devices.update(rig);
     }
@@ -783,10 +782,10 @@ impl<T: CanTransport> Bridge<T> {
             }
             tap_tx(tap.as_ref(), counters, *tick, bus, frame);
         };
-        let at_rest = *level == 0.0 && outputs.parked(map);
-        let rig = RigState { tick: *tick, lifecycle: *lifecycle, at_rest };
         match devices {
             Some(devices) => {
+                let rig =
+                    RigState { tick: *tick, lifecycle: *lifecycle, at_rest: at_rest(*level, outputs, map) };
                 devices.send(rig, &mut send);
                 outputs.encode_due(map, *tick, |bus, message, frame| {
                     let mut frame = *frame;
@@ -855,6 +854,11 @@ impl<T: CanTransport> Bridge<T> {
         });
         self.recorder = Some(recorder);
     }
+}
+
+/// Every output at neutral with the arming blend out: nothing moves.
+fn at_rest(level: f64, outputs: &OutputImage, map: &ChannelMap) -> bool {
+    level == 0.0 && outputs.parked(map)
 }
 
 /// A fault that keeps a re-arm from restarting the rig. A device's fault does not: START brings
