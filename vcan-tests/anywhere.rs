@@ -103,7 +103,7 @@ fn completions_and_the_manual_page_name_every_command() {
         .output()
         .unwrap();
     assert_eq!(full.status.code(), Some(2), "a full stdout is an error, not a panic: {}", said(&full));
-    assert!(said(&full).contains("No space left on device"), "{}", said(&full));
+    assert!(said(&full).contains("error: no space left on device"), "{}", said(&full));
     let man = hilbridge_in(&here, &["man"]);
     let page = String::from_utf8(man.stdout).unwrap();
     assert!(page.contains(".TH hilbridge 1"), "{page}");

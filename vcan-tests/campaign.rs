@@ -213,9 +213,9 @@ fn a_full_recording_disk_is_named_at_once_and_the_session_runs_on() {
     let rig = armed(mount.join("session"), Some(&stderr));
     let said = || std::fs::read_to_string(&stderr).unwrap_or_default();
     rig.wait_for("the recorder to say the disk is full", Duration::from_secs(60), |_| {
-        said().contains("No space left on device")
+        said().contains("no space left on device")
     });
-    let line = said().lines().find(|l| l.contains("No space left")).unwrap().to_owned();
+    let line = said().lines().find(|l| l.contains("no space left")).unwrap().to_owned();
     assert!(line.contains("bus.log") || line.contains("cycles.bin"), "names its file: {line}");
     assert!(line.contains("the session runs on"), "{line}");
     rig.set("helm.rudder", -10.0);

@@ -324,6 +324,26 @@ fn import_eds_writes_a_drives_profile_that_checks_and_names_what_it_did_not_read
 }
 
 #[test]
+fn import_of_a_missing_file_or_of_dev_zero_names_the_file_once_and_reads_no_more_than_a_config() {
+    let import = |file: &str, command: &str| match command {
+        "import-eds" => hilbridge(&["map", command, file, "--node-id", "3"], None),
+        _ => hilbridge(&["map", command, file], None),
+    };
+    for command in ["import-eds", "import-dbc"] {
+        assert_eq!(
+            stderr(&import("no-such.file", command)).trim(),
+            "error: cannot read no-such.file: no such file or directory (os error 2)",
+            "{command}"
+        );
+        let zero = stderr(&import("/dev/zero", command));
+        assert!(
+            zero.contains("cannot read /dev/zero: it is larger than 16 MiB: not a config file"),
+            "{command}: {zero}"
+        );
+    }
+}
+
+#[test]
 fn a_recorded_demo_replays_exactly_plots_its_channels_and_a_tampered_recording_is_refused() {
     let dir = std::env::temp_dir().join(format!("hilbridge-cli-record-{}", std::process::id()));
     let record = dir.to_str().unwrap();
@@ -562,7 +582,7 @@ fn a_full_stdout_is_a_clear_error() {
         .unwrap();
     let log = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{log}");
-    assert!(log.contains("No space left on device") && !log.contains("panicked"), "{log}");
+    assert!(log.contains("error: no space left on device") && !log.contains("panicked"), "{log}");
 }
 
 /// `--duration-s -1`, `nan`, `inf`, `1e300` and `0` are refused with the reason (they panicked

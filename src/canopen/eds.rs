@@ -85,6 +85,22 @@ enum Section {
     Skipped,
 }
 
+/// Reads an EDS or DCF file's bytes: UTF-8 (plain ASCII, as CiA 306 asks) or, as vendor tools
+/// often write, Latin-1, read as such with a warning on the first line that is not UTF-8.
+pub fn read_bytes(bytes: &[u8]) -> Eds {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => read(text),
+        Err(error) => {
+            let line = 1 + bytes[..error.valid_up_to()].iter().filter(|&&byte| byte == b'\n').count();
+            let text: String = bytes.iter().map(|&byte| char::from(byte)).collect();
+            let mut eds = read(&text);
+            let message = "the file is not UTF-8: read as Latin-1 (ISO 8859-1)".to_owned();
+            eds.warnings.insert(0, EdsWarning { line, message });
+            eds
+        }
+    }
+}
+
 /// Reads an EDS or DCF's text.
 pub fn read(text: &str) -> Eds {
     let mut eds = Eds::default();
@@ -550,6 +566,18 @@ DefaultValue=0
         assert_eq!(lines[1], (42, "section [Vendor] is not one the bridge reads; skipped"));
         assert_eq!(lines[2], (44, "'this line is junk' is not KEY=VALUE"));
         assert_eq!(lines[3], (45, "section [1000] is a second one for 1000:00; the first is kept"));
+    }
+
+    #[test]
+    fn a_latin_1_eds_is_read_as_latin_1_with_a_warning_on_its_first_such_line() {
+        let bytes =
+            b"[DeviceInfo]\nProductName=Servo 24V\n[6064]\nParameterName=Position \xB5m\nDataType=0x0004\n";
+        let eds = read_bytes(bytes);
+        assert_eq!(eds.objects[&(0x6064, 0)].name, "Position \u{b5}m");
+        assert_eq!(eds.warnings.len(), 1, "{:?}", eds.warnings);
+        assert_eq!(eds.warnings[0].line, 4);
+        assert!(eds.warnings[0].message.contains("Latin-1"), "{:?}", eds.warnings);
+        assert_eq!(read_bytes(MODULE.as_bytes()), read(MODULE), "UTF-8 is read as it is");
     }
 
     #[test]

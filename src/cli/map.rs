@@ -81,7 +81,7 @@ fn import_dbc(
 ) -> Result<ExitCode> {
     output.check(path)?;
     let source = path.display().to_string();
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {source}"))?;
+    let bytes = hilbridge::profile::read_bounded(path).with_context(|| format!("cannot read {source}"))?;
     let dbc = hilbridge::dbc::read_bytes(&source, &bytes)?;
     for warning in &dbc.warnings {
         eprintln!("warning: {source}:{}: {}", warning.line, warning.message);
@@ -98,8 +98,8 @@ fn import_dbc(
 fn import_eds(path: &Path, node_id: u8, bus: &str, name: &str, output: Output) -> Result<ExitCode> {
     output.check(path)?;
     let source = path.display().to_string();
-    let text = hilbridge::profile::read_config(path).with_context(|| format!("cannot read {source}"))?;
-    let eds = hilbridge::canopen::eds::read(&text);
+    let bytes = hilbridge::profile::read_bounded(path).with_context(|| format!("cannot read {source}"))?;
+    let eds = hilbridge::canopen::eds::read_bytes(&bytes);
     let options = hilbridge::canopen::eds::ImportOptions { node_id, bus, name, source: &source };
     let (profile, warnings) = hilbridge::canopen::eds::to_profile(&eds, &options);
     for warning in &warnings {

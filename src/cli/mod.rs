@@ -399,7 +399,7 @@ pub fn run() -> ExitCode {
         Ok(code) => code,
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", hilbridge::text::error_chain(error.as_ref()));
             ExitCode::from(2)
         }
     }

@@ -38,23 +38,29 @@ pub const RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
 /// huge file is refused, not read until memory runs out. A shipped profile's repository path
 /// (`hw-profiles/vehicles/utnrs.toml`) that is not on disk gives the copy built into the binary.
 pub fn read_config(path: &Path) -> Result<String, LoadError> {
-    use std::io::Read;
     let file = path.display().to_string();
     let io = |error: std::io::Error| LoadError::Io { file: file.clone(), error };
-    let opened = match std::fs::File::open(path) {
+    let bytes = match read_bounded(path) {
         Err(error) if error.kind() == std::io::ErrorKind::NotFound => match crate::shipped::text(path) {
             Some(text) => return Ok(text.to_owned()),
             None => return Err(io(error)),
         },
-        opened => opened,
+        read => read.map_err(io)?,
     };
-    let mut text = String::new();
-    opened.map_err(io)?.take(MAX_CONFIG_BYTES + 1).read_to_string(&mut text).map_err(io)?;
-    if text.len() as u64 > MAX_CONFIG_BYTES {
+    String::from_utf8(bytes).map_err(|error| io(std::io::Error::new(std::io::ErrorKind::InvalidData, error)))
+}
+
+/// A file's bytes, read to at most [`MAX_CONFIG_BYTES`] (a DBC, an EDS, a config file): more is
+/// an `InvalidData` error saying it is no config file, never a read until memory runs out.
+pub fn read_bounded(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
         let why = format!("it is larger than {} MiB: not a config file", MAX_CONFIG_BYTES >> 20);
-        return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidData, why)));
+        return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, why));
     }
-    Ok(text)
+    Ok(bytes)
 }
 
 /// A validated channel map, index-based and ready for the real-time path.

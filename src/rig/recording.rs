@@ -85,8 +85,9 @@ pub(super) fn start(dir: &Path, header: &SessionHeader) -> Result<(Recording, Re
             let written = work();
             if let Err(error) = &written {
                 tracing::error!(
-                    "{}: {error}: recording of this file stopped (the session runs on)",
-                    path.display()
+                    "{}: {}: recording of this file stopped (the session runs on)",
+                    path.display(),
+                    crate::text::lowercase_first(&error.to_string())
                 );
             }
             written
