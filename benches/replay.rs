@@ -83,7 +83,7 @@ fn replay_speed(cycles: u64) -> f64 {
     }
     let mut fresh = bridge_on((0..map.buses.len()).map(|_| ReplayBus::default()).collect());
     let started = Instant::now();
-    let report = replay::replay(&mut fresh, &layout, &rows, &log, &[]).unwrap_or_else(|d| panic!("{d}"));
+    let report = replay::replay(&mut fresh, &layout, &rows, &log[..], &[]).unwrap_or_else(|d| panic!("{d}"));
     let wall = started.elapsed().as_secs_f64();
     assert_eq!(report.cycles, cycles);
     cycles as f64 / RATE_HZ / wall

@@ -149,12 +149,11 @@ pub fn udp_datagram(bytes: &[u8]) -> Result<(), String> {
     }
 }
 
-/// Any text as an EDS, imported for the node id its first byte gives.
+/// Any bytes as an EDS (UTF-8 or Latin-1), imported for the node id its first byte gives.
 pub fn eds_import(bytes: &[u8]) -> Result<(), String> {
     use crate::canopen::eds;
-    let text = String::from_utf8_lossy(bytes);
     let node_id = 1 + bytes.first().map_or(0, |b| b % 127);
-    let eds = eds::read(&text);
+    let eds = eds::read_bytes(bytes);
     let options = eds::ImportOptions { node_id, bus: "cab", name: "node", source: "fuzz.eds" };
     let (profile, _) = eds::to_profile(&eds, &options);
     if let Err(error) = toml::from_str::<toml::Table>(&profile) {

@@ -140,7 +140,7 @@ fn replay_from_files(
         })
         .collect();
     let mut bridge = bridge_on((0..map.buses.len()).map(|_| ReplayBus::default()).collect());
-    replay::replay(&mut bridge, &header.layout, &rows, &frames, &[])
+    replay::replay(&mut bridge, &header.layout, &rows, &frames[..], &[])
 }
 
 #[test]

@@ -140,7 +140,7 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
     let replay_with = |commands: &[(u64, Command)]| {
         let plan = Plan::from_header(&header, None, None).unwrap();
         let mut bridge = plan.bridge((0..header.interfaces.len()).map(|_| ReplayBus::default()).collect());
-        replay::replay(&mut bridge, &header.layout, &rows, &log, commands)
+        replay::replay(&mut bridge, &header.layout, &rows, &log[..], commands)
     };
     let report = replay_with(&applied).unwrap_or_else(|d| panic!("{d}"));
     assert_eq!(report.cycles, rows.len() as u64);

@@ -351,9 +351,10 @@ impl BlueRov2 {
         nu: &Vector6<f64>,
         tau: &Vector6<f64>,
     ) -> (Vector6<f64>, Vector6<f64>) {
-        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
+        let trig = rigid_body::EulerTrig::of_pose(eta);
+        let rot = trig.rotation();
         let nu_r = rigid_body::relative_velocity(&rot, nu, &self.current_ned);
-        self.body.derivative((eta, nu), &rot, &nu_r, tau)
+        self.body.derivative((&trig, nu), &rot, &nu_r, tau)
     }
 
     /// The motion cues at the CG.

@@ -13,7 +13,7 @@ use hilbridge::profile::Checks;
 use hilbridge::record;
 use hilbridge::rig::Plan;
 use hilbridge::rig::recording::read_commands;
-use hilbridge::rig::replay::{self, ReplayBus};
+use hilbridge::rig::replay::{self, ReplayBus, StreamedFrames};
 use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 
 /// Options of `hilbridge replay`.
@@ -47,32 +47,48 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
         );
     }
     // The profile compiles without its slowest check, the Stewart platform's actuator bounds,
-    // so the replay starts at once; the complete check runs on a second core beside it, and a
-    // profile that fails it is refused as before.
+    // so the replay starts at once. One helper thread reads `bus.log` while the replay takes its
+    // frames, then runs the complete check (a profile that fails it is refused as before): one
+    // thread, not two, so that the replay keeps a core to itself on a two-core machine. The
+    // rows of `cycles.bin` are read as the replay takes them.
     let (header, pending_rows) = record::open_recording(dir).map_err(anyhow::Error::msg)?;
     let (profile, vehicle) = (options.profile.as_deref(), options.vehicle.as_deref());
     let complete = || Plan::from_header(&header, profile, vehicle);
+    let bus_log = dir.join("bus.log");
     std::thread::scope(|scope| {
-        let log = scope.spawn(|| record::read_bus_log(&dir.join("bus.log"), &header.interfaces));
+        let (chunks, frames) = std::sync::mpsc::channel();
+        let (bus_log, interfaces) = (&bus_log, &header.interfaces);
+        let helper = scope.spawn(move || {
+            let torn_line = record::read_bus_log_in_chunks(bus_log, interfaces, LOG_CHUNK_FRAMES, |chunk| {
+                chunks.send(chunk).is_ok()
+            });
+            drop(chunks);
+            (torn_line, complete())
+        });
         let plan = match Plan::from_header_with(&header, profile, vehicle, Checks::WithoutActuatorBounds) {
             Ok(plan) => plan,
             Err(error) => return Err(complete().err().unwrap_or(error).into()),
         };
-        let (rows, torn_bytes) = pending_rows.read(&header).map_err(anyhow::Error::msg)?;
-        let log = log.join().map_err(|_| anyhow::anyhow!("reading bus.log panicked"))?;
-        let log = log.map_err(anyhow::Error::msg)?;
-        let checked = scope.spawn(complete);
-        warn_of_torn_ends(dir, log.torn_line, torn_bytes);
         let commands = read_commands(dir).map_err(anyhow::Error::msg)?;
         let buses = plan.map.buses.len();
         let mut bridge = plan.bridge((0..buses).map(|_| ReplayBus::default()).collect());
         let started = Instant::now();
-        let outcome = replay::replay(&mut bridge, &header.layout, &rows, &log.frames, &commands);
+        let mut rows = pending_rows.rows(&header);
+        let outcome =
+            replay::replay(&mut bridge, &header.layout, &mut rows, StreamedFrames::new(frames), &commands);
         let wall = started.elapsed().as_secs_f64();
-        checked.join().map_err(|_| anyhow::anyhow!("checking the profile panicked"))??;
+        let torn_bytes = rows.finish().map_err(anyhow::Error::msg)?;
+        let (torn_line, checked) =
+            helper.join().map_err(|_| anyhow::anyhow!("reading bus.log or checking the profile panicked"))?;
+        warn_of_torn_ends(dir, torn_line.map_err(anyhow::Error::msg)?, torn_bytes);
+        checked?;
         report(outcome, header.rate_hz, wall)
     })
 }
+
+/// Frames of `bus.log` handed to the replay at a time: a few cycles' worth, so that it starts
+/// on the first lines read.
+const LOG_CHUNK_FRAMES: usize = 256;
 
 /// Says which file of a recording was cut off by a kill, and where.
 fn warn_of_torn_ends(dir: &Path, torn_line: Option<usize>, torn_bytes: usize) {

@@ -164,15 +164,17 @@ impl Washout {
 
     fn inputs(&self, cues: &Cues) -> Inputs {
         let [phi, theta, psi] = cues.euler;
-        let rot = rigid_body::rotation(phi, theta, psi);
+        let trig = rigid_body::EulerTrig::of(phi, theta, psi);
+        let rot = trig.rotation();
         let force = Vector3::from(cues.specific_force);
         let inertial = rot * force + Vector3::new(0.0, 0.0, self.params.gravity);
-        let heading: Matrix3<f64> = rigid_body::rotation(0.0, 0.0, psi);
+        let level = (0.0, 1.0);
+        let heading: Matrix3<f64> =
+            rigid_body::EulerTrig { roll: level, pitch: level, yaw: trig.yaw }.rotation();
         let acceleration = heading.transpose() * inertial;
-        let eta = Vector6::new(0.0, 0.0, 0.0, phi, theta, psi);
         let [p, q, r] = cues.angular_velocity;
         let nu = Vector6::new(0.0, 0.0, 0.0, p, q, r);
-        let rates = rigid_body::kinematics(&eta, &nu, &rot);
+        let rates = rigid_body::kinematics(&nu, &rot, &trig);
         Inputs {
             acceleration: [acceleration[0], acceleration[1], acceleration[2]],
             tilt_force: [force[1], force[0]],

@@ -12,31 +12,58 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 /// Cosine of pitch never goes below this in the Euler rates (the ±90° singularity).
 const MIN_COS_PITCH: f64 = 1e-6;
 
-/// The rotation from body to NED for roll φ, pitch θ, yaw ψ.
-pub fn rotation(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = psi.sin_cos();
-    Matrix3::new(
-        cp * ct,
-        -sp * cf + cp * st * sf,
-        sp * sf + cp * cf * st,
-        sp * ct,
-        cp * cf + sf * st * sp,
-        -cp * sf + st * sp * cf,
-        -st,
-        ct * sf,
-        ct * cf,
-    )
+/// The sines and cosines of roll φ, pitch θ and yaw ψ, each `(sin, cos)`, taken once for both
+/// R(Θ) and J(η): a vehicle's derivative needs both, four times a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EulerTrig {
+    /// (sin φ, cos φ).
+    pub roll: (f64, f64),
+    /// (sin θ, cos θ).
+    pub pitch: (f64, f64),
+    /// (sin ψ, cos ψ).
+    pub yaw: (f64, f64),
 }
 
-/// η̇ = J(η)ν: NED position rates and Euler-angle rates.
-pub fn kinematics(eta: &Vector6<f64>, nu: &Vector6<f64>, rot: &Matrix3<f64>) -> Vector6<f64> {
+impl EulerTrig {
+    /// The sines and cosines of roll `phi`, pitch `theta` and yaw `psi`, rad.
+    pub fn of(phi: f64, theta: f64, psi: f64) -> EulerTrig {
+        EulerTrig { roll: phi.sin_cos(), pitch: theta.sin_cos(), yaw: psi.sin_cos() }
+    }
+
+    /// The sines and cosines of `eta`'s Euler angles (its last three).
+    pub fn of_pose(eta: &Vector6<f64>) -> EulerTrig {
+        EulerTrig::of(eta[3], eta[4], eta[5])
+    }
+
+    /// The rotation from body to NED, R(Θ).
+    pub fn rotation(&self) -> Matrix3<f64> {
+        let ((sf, cf), (st, ct), (sp, cp)) = (self.roll, self.pitch, self.yaw);
+        Matrix3::new(
+            cp * ct,
+            -sp * cf + cp * st * sf,
+            sp * sf + cp * cf * st,
+            sp * ct,
+            cp * cf + sf * st * sp,
+            -cp * sf + st * sp * cf,
+            -st,
+            ct * sf,
+            ct * cf,
+        )
+    }
+}
+
+/// The rotation from body to NED for roll φ, pitch θ, yaw ψ.
+pub fn rotation(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
+    EulerTrig::of(phi, theta, psi).rotation()
+}
+
+/// η̇ = J(η)ν: NED position rates and Euler-angle rates, for the attitude whose sines and
+/// cosines are `trig` and whose rotation is `rot` (`trig.rotation()`).
+pub fn kinematics(nu: &Vector6<f64>, rot: &Matrix3<f64>, trig: &EulerTrig) -> Vector6<f64> {
     let position_rate = rot * nu.fixed_rows::<3>(0);
-    let (sf, cf) = eta[3].sin_cos();
-    let ct = eta[4].cos();
+    let ((sf, cf), (st, ct)) = (trig.roll, trig.pitch);
     let ct = if ct.abs() < MIN_COS_PITCH { MIN_COS_PITCH.copysign(ct) } else { ct };
-    let tt = eta[4].sin() / ct;
+    let tt = st / ct;
     let (p, q, r) = (nu[3], nu[4], nu[5]);
     let yaw_part = q * sf + r * cf;
     Vector6::new(
@@ -119,11 +146,11 @@ impl Body {
         Some(Body { params, rigid_body_mass, mass_inverse })
     }
 
-    /// (η̇, ν̇) at attitude `rot` (the rotation of `eta`), `nu_r` the velocity through the water,
-    /// under the body wrench `tau`.
+    /// (η̇, ν̇) at the attitude of sines and cosines `trig` and rotation `rot`, `nu_r` the
+    /// velocity through the water, under the body wrench `tau`.
     pub fn derivative(
         &self,
-        (eta, nu): (&Vector6<f64>, &Vector6<f64>),
+        (trig, nu): (&EulerTrig, &Vector6<f64>),
         rot: &Matrix3<f64>,
         nu_r: &Vector6<f64>,
         tau: &Vector6<f64>,
@@ -137,7 +164,7 @@ impl Body {
                 - coriolis(&p.added_mass, nu_r)
                 - damping(&p.linear_damping, &p.quadratic_damping, nu_r)
                 - restoring);
-        (kinematics(eta, nu, rot), acceleration)
+        (kinematics(nu, rot, trig), acceleration)
     }
 }
 
@@ -213,13 +240,24 @@ mod tests {
     }
 
     #[test]
+    fn the_shared_sines_and_cosines_give_the_rotation_bit_for_bit() {
+        for (phi, theta, psi) in [(0.3, -0.2, 1.1), (-3.0, 1.5, 6.2), (0.0, 0.0, 0.0)] {
+            let trig = EulerTrig::of(phi, theta, psi);
+            assert_eq!((trig.roll, trig.pitch), ((phi.sin(), phi.cos()), (theta.sin(), theta.cos())));
+            let own = rotation(phi, theta, psi);
+            assert_eq!(trig.rotation().map(f64::to_bits), own.map(f64::to_bits));
+        }
+    }
+
+    #[test]
     fn euler_rates_use_the_yaw_rate_not_the_sway_velocity() {
         let eta = Vector6::new(0.0, 0.0, 0.0, 0.2, 0.1, 0.0);
         let sway_only = Vector6::new(0.0, 1.0, 0.0, 0.0, 0.0, 0.0);
-        let rates = kinematics(&eta, &sway_only, &rotation(0.2, 0.1, 0.0));
+        let trig = EulerTrig::of_pose(&eta);
+        let rates = kinematics(&sway_only, &trig.rotation(), &trig);
         assert_eq!((rates[4], rates[5]), (0.0, 0.0));
         let yaw_only = Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
-        let rates = kinematics(&eta, &yaw_only, &rotation(0.2, 0.1, 0.0));
+        let rates = kinematics(&yaw_only, &trig.rotation(), &trig);
         assert!((rates[4] + 0.2f64.sin()).abs() < 1e-12);
         assert!((rates[5] - 0.2f64.cos() / 0.1f64.cos()).abs() < 1e-12);
     }

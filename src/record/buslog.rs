@@ -39,13 +39,30 @@ pub struct BusLog {
 /// recorder ends every line with its newline, so what follows the last one was cut off by a
 /// kill and is left out, as torn.
 pub fn read_bus_log(path: &Path, interfaces: &[String]) -> Result<BusLog, String> {
+    let mut frames = Vec::new();
+    let torn_line = read_bus_log_in_chunks(path, interfaces, usize::MAX, |chunk| {
+        frames.extend(chunk);
+        true
+    })?;
+    Ok(BusLog { frames, torn_line })
+}
+
+/// Reads `bus.log` as [`read_bus_log`] does, handing its frames to `deliver` as they are read,
+/// `chunk_frames` at a time (the last chunk may be shorter), so that a replay can start on the
+/// first; `deliver` returns false when it wants no more (the reading stops). Returns the torn
+/// last line's number, if any; an error ends the delivery where it is.
+pub fn read_bus_log_in_chunks(
+    path: &Path,
+    interfaces: &[String],
+    chunk_frames: usize,
+    mut deliver: impl FnMut(Vec<LoggedFrame>) -> bool,
+) -> Result<Option<usize>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let whole = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |at| at + 1);
     let (complete, rest) = bytes.split_at(whole);
     let text = std::str::from_utf8(complete).map_err(|e| format!("{}: not text: {e}", path.display()))?;
     let lines = memchr::memchr_iter(b'\n', complete).count();
-    let torn_line = (!rest.is_empty()).then_some(lines + 1);
-    let mut log = BusLog { frames: Vec::with_capacity(lines), torn_line };
+    let mut chunk = Vec::with_capacity(lines.min(chunk_frames));
     let mut start = 0;
     for (index, end) in memchr::memchr_iter(b'\n', complete).enumerate() {
         let line = &text[start..end];
@@ -61,9 +78,17 @@ pub fn read_bus_log(path: &Path, interfaces: &[String]) -> Result<BusLog, String
                     interfaces.join(", ")
                 )
             })?;
-        log.frames.push(LoggedFrame { bus, frame: parsed.frame });
+        chunk.push(LoggedFrame { bus, frame: parsed.frame });
+        if chunk.len() == chunk_frames
+            && !deliver(std::mem::replace(&mut chunk, Vec::with_capacity(chunk_frames)))
+        {
+            break;
+        }
     }
-    Ok(log)
+    if !chunk.is_empty() {
+        deliver(chunk);
+    }
+    Ok((!rest.is_empty()).then_some(lines + 1))
 }
 
 /// Which lines of a recording's `bus.log` (of `lines` lines) hold frames the rig sent: each

@@ -17,7 +17,7 @@ use std::io::{self, BufRead, Read, Write};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 
 use crate::profile::ChannelMap;
-pub use buslog::{LoggedFrame, read_bus_log, rig_lines, write_frame};
+pub use buslog::{LoggedFrame, read_bus_log, read_bus_log_in_chunks, rig_lines, write_frame};
 
 /// The first line of `cycles.bin`.
 pub const MAGIC: &str = "hilbridge cycles 1";
@@ -257,8 +257,8 @@ pub fn read_recording(dir: &std::path::Path) -> Result<Recorded, String> {
     Ok(Recorded { header, rows, torn_bytes })
 }
 
-/// The rows of an opened `cycles.bin`, still to be read (on another thread, say, while the
-/// header's profile compiles).
+/// The rows of an opened `cycles.bin`, still to be read: all at once, or one at a time as a
+/// replay takes them.
 #[derive(Debug)]
 pub struct PendingRows {
     input: io::BufReader<std::fs::File>,
@@ -267,8 +267,83 @@ pub struct PendingRows {
 
 impl PendingRows {
     /// Every whole row, and the bytes of a torn last row left out.
-    pub fn read(mut self, header: &SessionHeader) -> Result<(Vec<Vec<f64>>, usize), String> {
-        read_rows(&mut self.input, header).map_err(|e| format!("{}: {e}", self.path.display()))
+    pub fn read(self, header: &SessionHeader) -> Result<(Vec<Vec<f64>>, usize), String> {
+        let mut rows = self.rows(header);
+        let read = rows.by_ref().collect();
+        Ok((read, rows.finish()?))
+    }
+
+    /// The rows one at a time; [`RowReader::finish`] then says how they ended.
+    pub fn rows(self, header: &SessionHeader) -> RowReader<io::BufReader<std::fs::File>> {
+        RowReader::new(self.input, header.layout.width(), self.path.display().to_string())
+    }
+}
+
+/// Reads a `cycles.bin`'s rows one at a time, after its header: an iterator of whole rows that
+/// ends at the end of the file, at a torn last row (its bytes kept for
+/// [`RowReader::finish`]) or at a read error (kept likewise).
+#[derive(Debug)]
+pub struct RowReader<R> {
+    input: R,
+    file: String,
+    bytes: Vec<u8>,
+    torn_bytes: usize,
+    error: Option<io::Error>,
+}
+
+impl<R: Read> RowReader<R> {
+    /// Rows of `width` values from `input` (positioned after the header), of `file`.
+    pub fn new(input: R, width: usize, file: String) -> Self {
+        RowReader { input, file, bytes: vec![0; width * 8], torn_bytes: 0, error: None }
+    }
+
+    /// The bytes of a torn last row left out (0 when the file ended cleanly), or the read error
+    /// that ended the rows, naming the file.
+    pub fn finish(self) -> Result<usize, String> {
+        match self.error {
+            Some(error) => Err(format!("{}: {}", self.file, RecordError::Io(error))),
+            None => Ok(self.torn_bytes),
+        }
+    }
+
+    /// Fills the row buffer; the bytes read (fewer than a row only at the end of the file).
+    fn fill(&mut self) -> io::Result<usize> {
+        let mut filled = 0;
+        while filled < self.bytes.len() {
+            match self.input.read(&mut self.bytes[filled..]) {
+                Ok(0) => break,
+                Ok(read) => filled += read,
+                Err(error) if error.kind() == io::ErrorKind::Interrupted => {}
+                Err(error) => return Err(error),
+            }
+        }
+        Ok(filled)
+    }
+}
+
+impl<R: Read> Iterator for RowReader<R> {
+    type Item = Vec<f64>;
+
+    fn next(&mut self) -> Option<Vec<f64>> {
+        if self.torn_bytes > 0 || self.error.is_some() || self.bytes.is_empty() {
+            return None;
+        }
+        match self.fill() {
+            Ok(filled) if filled == self.bytes.len() => Some(
+                self.bytes
+                    .chunks_exact(8)
+                    .map(|v| f64::from_le_bytes(v.try_into().expect("8 bytes")))
+                    .collect(),
+            ),
+            Ok(filled) => {
+                self.torn_bytes = filled;
+                None
+            }
+            Err(error) => {
+                self.error = Some(error);
+                None
+            }
+        }
     }
 }
 
@@ -284,8 +359,12 @@ pub fn open_recording(dir: &std::path::Path) -> Result<(SessionHeader, PendingRo
 /// Reads a whole `cycles.bin`: its header and rows (a torn last row is left out, and counted).
 pub fn read_cycles(input: &mut impl BufRead) -> Result<Recorded, RecordError> {
     let header = read_header(input)?;
-    let (rows, torn_bytes) = read_rows(input, &header)?;
-    Ok(Recorded { header, rows, torn_bytes })
+    let mut reader = RowReader::new(input, header.layout.width(), String::new());
+    let rows = reader.by_ref().collect();
+    match reader.error {
+        Some(error) => Err(RecordError::Io(error)),
+        None => Ok(Recorded { header, rows, torn_bytes: reader.torn_bytes }),
+    }
 }
 
 fn read_header(input: &mut impl BufRead) -> Result<SessionHeader, RecordError> {
@@ -305,16 +384,40 @@ fn read_header(input: &mut impl BufRead) -> Result<SessionHeader, RecordError> {
     Ok(header)
 }
 
-fn read_rows(
-    input: &mut impl BufRead,
-    header: &SessionHeader,
-) -> Result<(Vec<Vec<f64>>, usize), RecordError> {
-    let mut bytes = Vec::new();
-    input.read_to_end(&mut bytes)?;
-    let width = header.layout.width();
-    let rows = bytes
-        .chunks_exact(width * 8)
-        .map(|row| row.chunks_exact(8).map(|v| f64::from_le_bytes(v.try_into().expect("8 bytes"))).collect())
-        .collect();
-    Ok((rows, bytes.len() % (width * 8)))
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bytes_of(values: &[f64]) -> Vec<u8> {
+        values.iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+
+    #[test]
+    fn rows_are_read_one_at_a_time_and_a_torn_last_row_is_counted_not_read() {
+        let mut bytes = bytes_of(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        bytes.extend_from_slice(&7.0f64.to_le_bytes()[..5]);
+        let mut rows = RowReader::new(&bytes[..], 3, "cycles.bin".into());
+        assert_eq!(rows.next(), Some(vec![1.0, 2.0, 3.0]));
+        assert_eq!(rows.next(), Some(vec![4.0, 5.0, 6.0]));
+        assert_eq!(rows.next(), None);
+        assert_eq!(rows.next(), None, "and stays ended");
+        assert_eq!(rows.finish(), Ok(5));
+        let clean = bytes_of(&[1.0, 2.0]);
+        let mut rows = RowReader::new(&clean[..], 2, "cycles.bin".into());
+        assert_eq!(rows.by_ref().count(), 1);
+        assert_eq!(rows.finish(), Ok(0));
+    }
+
+    #[test]
+    fn a_read_error_ends_the_rows_and_is_named_with_the_file() {
+        struct Failing;
+        impl Read for Failing {
+            fn read(&mut self, _: &mut [u8]) -> io::Result<usize> {
+                Err(io::Error::other("device gone"))
+            }
+        }
+        let mut rows = RowReader::new(Failing, 4, "rec/cycles.bin".into());
+        assert_eq!(rows.next(), None);
+        assert_eq!(rows.finish(), Err("rec/cycles.bin: cannot read the cycle record: device gone".into()));
+    }
 }

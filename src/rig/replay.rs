@@ -6,6 +6,7 @@
 //! (`commands.log`) are applied again at the same cycles.
 
 use std::collections::VecDeque;
+use std::sync::mpsc::Receiver;
 
 use crate::cycle::{Bridge, Command};
 use crate::frame::Frame;
@@ -38,6 +39,70 @@ impl CanTransport for ReplayBus {
 
     fn health(&self) -> Health {
         self.health
+    }
+}
+
+/// A recording's frames as a replay takes them: each cycle's in turn, then what is left.
+pub trait FrameSource {
+    /// The next `count` frames, or `None` when the log holds fewer.
+    fn take(&mut self, count: usize) -> Option<&[LoggedFrame]>;
+    /// Every frame left.
+    fn rest(&mut self) -> &[LoggedFrame];
+}
+
+impl FrameSource for &[LoggedFrame] {
+    fn take(&mut self, count: usize) -> Option<&[LoggedFrame]> {
+        let (taken, rest) = self.split_at_checked(count)?;
+        *self = rest;
+        Some(taken)
+    }
+
+    fn rest(&mut self) -> &[LoggedFrame] {
+        std::mem::take(self)
+    }
+}
+
+/// Frames that arrive in chunks while `bus.log` is still being read on another thread, so that
+/// the replay starts before the log is read. The log ends when the sender goes away.
+#[derive(Debug)]
+pub struct StreamedFrames {
+    chunks: Receiver<Vec<LoggedFrame>>,
+    buffer: Vec<LoggedFrame>,
+    next: usize,
+}
+
+impl StreamedFrames {
+    /// Frames as `chunks` delivers them, in order.
+    pub fn new(chunks: Receiver<Vec<LoggedFrame>>) -> Self {
+        StreamedFrames { chunks, buffer: Vec::new(), next: 0 }
+    }
+
+    /// Waits for the next chunk; false once the log has ended.
+    fn receive(&mut self) -> bool {
+        let Ok(chunk) = self.chunks.recv() else { return false };
+        self.buffer.drain(..self.next);
+        self.next = 0;
+        self.buffer.extend(chunk);
+        true
+    }
+}
+
+impl FrameSource for StreamedFrames {
+    fn take(&mut self, count: usize) -> Option<&[LoggedFrame]> {
+        while self.buffer.len() - self.next < count {
+            if !self.receive() {
+                return None;
+            }
+        }
+        self.next += count;
+        Some(&self.buffer[self.next - count..self.next])
+    }
+
+    fn rest(&mut self) -> &[LoggedFrame] {
+        while self.receive() {}
+        let rest = &self.buffer[self.next..];
+        self.next = self.buffer.len();
+        rest
     }
 }
 
@@ -117,7 +182,8 @@ pub struct ReplayReport {
     pub ends_early_at: Option<u64>,
 }
 
-/// Replays `rows` (a recording's cycle rows, in order), `log` (its frames, in order) and
+/// Replays `rows` (a recording's cycle rows, in order), `log` (its frames, in order, from a
+/// slice or [`StreamedFrames`]) and
 /// `commands` (the commands applied, by cycle, in order) through `bridge`, whose transports are
 /// fresh [`ReplayBus`]es. The frames after the last row are the final frames of a clean stop
 /// when there are as many as the bridge sends at its end (and must then equal them); otherwise
@@ -126,8 +192,8 @@ pub struct ReplayReport {
 pub fn replay(
     bridge: &mut Bridge<ReplayBus>,
     layout: &CycleLayout,
-    rows: &[Vec<f64>],
-    log: &[LoggedFrame],
+    rows: impl IntoIterator<Item = impl AsRef<[f64]>>,
+    mut log: impl FrameSource,
     commands: &[(u64, Command)],
 ) -> Result<ReplayReport, Box<Difference>> {
     let mut commands = commands.iter().peekable();
@@ -143,10 +209,12 @@ pub fn replay(
     );
     let (recorder, sink) = cycle_pool(layout.width(), 2);
     bridge.set_cycle_recorder(recorder);
-    let mut next = 0usize;
     let mut report = ReplayReport { cycles: 0, frames_read: 0, frames_written: 0, ends_early_at: None };
+    let mut last = 0;
     for row in rows {
+        let row = row.as_ref();
         let tick = row[c_tick] as u64;
+        last = tick;
         if row[c_dropped] != 0.0 {
             return Err(Box::new(Difference::Incomplete {
                 tick,
@@ -159,11 +227,10 @@ pub fn replay(
                 why: format!("the row's frame counts {} and {} are not counts", row[c_rx], row[c_tx]),
             }));
         };
-        let Some(cycle) = log.get(next..next.saturating_add(rx).saturating_add(tx)) else {
+        let Some(cycle) = log.take(rx.saturating_add(tx)) else {
             report.ends_early_at = Some(tick);
             return Ok(report);
         };
-        next += rx + tx;
         let down_mask = row[c_down] as u64;
         for (bus, transport) in bridge.transports_mut().iter_mut().enumerate() {
             transport.frames.extend(cycle[..rx].iter().filter(|f| f.bus == bus).map(|f| f.frame));
@@ -185,9 +252,8 @@ pub fn replay(
         report.frames_read += rx as u64;
         report.frames_written += tx as u64;
     }
-    let rest = &log[next.min(log.len())..];
+    let rest = log.rest();
     if !rest.is_empty() {
-        let last = rows.last().map_or(0, |row| row[c_tick] as u64);
         bridge.send_final_frames();
         let finals: usize = bridge.transports_mut().iter().map(|t| t.sent.len()).sum();
         if finals == rest.len() {
@@ -269,4 +335,41 @@ fn compare_row(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frames(ids: std::ops::Range<u16>) -> Vec<LoggedFrame> {
+        let frame = |id| {
+            Frame::data_frame(crate::frame::CanId::standard(u32::from(id)).unwrap(), &[id as u8]).unwrap()
+        };
+        ids.map(|id| LoggedFrame { bus: usize::from(id % 2), frame: frame(id) }).collect()
+    }
+
+    #[test]
+    fn streamed_frames_are_taken_across_chunks_in_order_and_end_with_the_sender() {
+        let (chunks, receiver) = std::sync::mpsc::channel();
+        chunks.send(frames(0..3)).unwrap();
+        chunks.send(frames(3..5)).unwrap();
+        chunks.send(frames(5..9)).unwrap();
+        drop(chunks);
+        let mut streamed = StreamedFrames::new(receiver);
+        assert_eq!(streamed.take(2).unwrap(), &frames(0..2)[..]);
+        assert_eq!(streamed.take(4).unwrap(), &frames(2..6)[..], "a cycle that spans two chunks");
+        assert_eq!(streamed.take(0).unwrap(), &[][..]);
+        assert_eq!(streamed.take(4), None, "three frames are left, not four");
+        assert_eq!(streamed.rest(), &frames(6..9)[..]);
+        assert_eq!(streamed.rest(), &[][..]);
+    }
+
+    #[test]
+    fn a_slice_is_taken_the_same_way() {
+        let all = frames(0..9);
+        let mut slice = &all[..];
+        assert_eq!(slice.take(6).unwrap(), &all[..6]);
+        assert_eq!(slice.take(4), None);
+        assert_eq!(slice.rest(), &all[6..]);
+    }
 }

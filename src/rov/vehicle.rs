@@ -385,8 +385,9 @@ impl Rov {
         propulsion: &Propulsion,
     ) -> (Vector6<f64>, Vector6<f64>) {
         let p = &self.params;
-        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
-        let nu_r = self.relative_velocity(eta, nu);
+        let trig = rigid_body::EulerTrig::of_pose(eta);
+        let rot = trig.rotation();
+        let nu_r = rigid_body::relative_velocity(&rot, nu, &self.current_ned);
         let mut tau = match propulsion {
             Propulsion::Thrusters(rps) => self.thrust_wrench(&nu_r, rps),
             Propulsion::Wrench(wrench) => *wrench,
@@ -398,7 +399,7 @@ impl Rov {
                 * tether.force_on_rov(garage, &position, &(self.current_ned - tether_velocity));
             tau += Vector6::new(force[0], force[1], force[2], 0.0, 0.0, 0.0);
         }
-        self.body.derivative((eta, nu), &rot, &nu_r, &tau)
+        self.body.derivative((&trig, nu), &rot, &nu_r, &tau)
     }
 
     /// The thrusters' wrench at `rps` in the relative flow `nu_r`, with the vertical

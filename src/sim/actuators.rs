@@ -33,14 +33,51 @@ pub fn commanded_thrust(thrusters: &Thrusters, controls: &Controls) -> ThrustSta
     ]
 }
 
-/// The lagged thrust `s` seconds into a step that started at `start` with `command` held.
-pub fn lagged(thrusters: &Thrusters, start: &ThrustState, command: &ThrustState, s: f64) -> ThrustState {
+/// The lagged thrust of a step that started at `start` with `command` held, where each lag has
+/// decayed to `decay` (its [`decay`] at that time into the step).
+pub fn lagged(start: &ThrustState, command: &ThrustState, decay: &ThrustState) -> ThrustState {
+    std::array::from_fn(|i| command[i] + (start[i] - command[i]) * decay[i])
+}
+
+/// The decay of every lag at the start of a step: none.
+pub const UNDECAYED: ThrustState = [1.0; 4];
+
+/// How far each thruster's first-order lag has decayed `s` seconds into a step, e^(−s/τ).
+pub fn decay(thrusters: &Thrusters, s: f64) -> ThrustState {
     let lags = [&thrusters.main, &thrusters.athwartship, &thrusters.aux_left, &thrusters.aux_right];
-    let mut out = [0.0; 4];
-    for i in 0..4 {
-        out[i] = command[i] + (start[i] - command[i]) * (-s / lags[i].lag_s).exp();
+    std::array::from_fn(|i| (-s / lags[i].lag_s).exp())
+}
+
+/// The lags' decay at the times into a step of `h` that its integrators evaluate, 0, h/2 and h,
+/// each taken once a step rather than at each of RK4's four stages; any other time is computed.
+#[derive(Clone, Copy, Debug)]
+pub struct StepDecay {
+    half_step_s: f64,
+    half: ThrustState,
+    step_s: f64,
+    whole: ThrustState,
+}
+
+impl StepDecay {
+    /// The decay of `thrusters`' lags over a step of `h` seconds.
+    pub fn new(thrusters: &Thrusters, h: f64) -> StepDecay {
+        StepDecay {
+            half_step_s: h / 2.0,
+            half: decay(thrusters, h / 2.0),
+            step_s: h,
+            whole: decay(thrusters, h),
+        }
     }
-    out
+
+    /// The decay `s` seconds into the step, exactly as [`decay`] gives it.
+    pub fn at(&self, thrusters: &Thrusters, s: f64) -> ThrustState {
+        match s {
+            0.0 => UNDECAYED,
+            _ if s == self.half_step_s => self.half,
+            _ if s == self.step_s => self.whole,
+            _ => decay(thrusters, s),
+        }
+    }
 }
 
 /// Thruster directions for the current helm, unit vectors in body axes.
@@ -82,4 +119,42 @@ pub fn wrench(thrusters: &Thrusters, directions: &Directions, thrust: &ThrustSta
 /// What a thruster-speed dial reads, kn: full-scale speed × √(|T| / T_max).
 pub fn indicated_speed_kn(params: &ThrusterParams, thrust: f64) -> f64 {
     params.indicated_full_speed_kn * (thrust.abs() / params.max_thrust_n).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::params::ThrusterParams;
+
+    fn thruster(lag_s: f64) -> ThrusterParams {
+        let position = nalgebra::Vector3::zeros();
+        ThrusterParams {
+            position,
+            max_thrust_n: 1.0,
+            reverse_fraction: 1.0,
+            lag_s,
+            indicated_full_speed_kn: 1.0,
+        }
+    }
+
+    #[test]
+    fn a_steps_decay_is_bit_for_bit_the_decay_at_every_time_into_it() {
+        let thrusters = Thrusters {
+            main: thruster(2.0),
+            athwartship: thruster(1.5),
+            aux_left: thruster(0.7),
+            aux_right: thruster(0.3),
+        };
+        let h = 0.01;
+        let step = StepDecay::new(&thrusters, h);
+        for s in [0.0, h / 2.0, h, 0.003, 2.0 * h] {
+            let (cached, computed) = (step.at(&thrusters, s), decay(&thrusters, s));
+            assert_eq!(cached.map(f64::to_bits), computed.map(f64::to_bits), "{s} s into the step");
+        }
+        let lagged_thrust =
+            lagged(&[100.0, 0.0, -50.0, 10.0], &[0.0, 80.0, -50.0, 20.0], &step.at(&thrusters, h));
+        assert!((lagged_thrust[0] - 100.0 * (-h / 2.0f64).exp()).abs() < 1e-12);
+        assert!((lagged_thrust[1] - 80.0 * (1.0 - (-h / 1.5f64).exp())).abs() < 1e-12);
+        assert_eq!(lagged_thrust[2], -50.0, "a thruster at its command stays there");
+    }
 }

@@ -176,11 +176,12 @@ impl Submersible {
         let plan = self.plan_for(controls);
         let extra = extra.copied().unwrap_or_else(Vector6::zeros);
         let x = pack(&self.state);
-        let next = self.integrate(&x, &plan, &extra, h, controls);
+        let decay = actuators::StepDecay::new(&self.params.thrusters, h);
+        let next = self.integrate(&x, (&plan, &decay), &extra, h, controls);
         self.state.eta = next.fixed_rows::<6>(0).into();
         self.state.nu = next.fixed_rows::<6>(6).into();
         self.state.thrust =
-            actuators::lagged(&self.params.thrusters, &plan.thrust_start, &plan.thrust_command, h);
+            actuators::lagged(&plan.thrust_start, &plan.thrust_command, &decay.at(&self.params.thrusters, h));
         self.state.ballast = ballast::advanced(
             &self.params.ballast,
             &self.params.trim,
@@ -209,12 +210,13 @@ impl Submersible {
     fn integrate(
         &mut self,
         x: &StateVector,
-        plan: &StepPlan,
+        (plan, decay): (&StepPlan, &actuators::StepDecay),
         extra: &Vector6<f64>,
         h: f64,
         controls: &Controls,
     ) -> StateVector {
-        let f = |s: f64, y: &StateVector| self.derivative(plan, extra, s, y);
+        let thrusters = &self.params.thrusters;
+        let f = |s: f64, y: &StateVector| self.derivative(plan, extra, (s, &decay.at(thrusters, s)), y);
         match self.integrator {
             Integrator::Rk4 => integrate::rk4(x, h, f),
             Integrator::AdamsBashforth2 => {
@@ -229,7 +231,8 @@ impl Submersible {
                             ballast_start: history.plan.ballast_start,
                             ..*plan
                         };
-                        let previous = self.derivative(&replanned, extra, 0.0, &history.x);
+                        let previous =
+                            self.derivative(&replanned, extra, (0.0, &actuators::UNDECAYED), &history.x);
                         integrate::adams_bashforth2(x, h, &current, &previous)
                     }
                     None => integrate::heun(x, h, &current, f),
@@ -262,14 +265,22 @@ impl Submersible {
         }
     }
 
-    /// ẋ at `s` seconds into the step described by `plan`.
-    fn derivative(&self, plan: &StepPlan, extra: &Vector6<f64>, s: f64, x: &StateVector) -> StateVector {
+    /// ẋ at `s` seconds into the step of `plan`, when its thrusters' lags have decayed by
+    /// `decay` (their [`actuators::decay`] at `s`).
+    fn derivative(
+        &self,
+        plan: &StepPlan,
+        extra: &Vector6<f64>,
+        (s, decay): (f64, &actuators::ThrustState),
+        x: &StateVector,
+    ) -> StateVector {
         let p = &self.params;
         let eta: Vector6<f64> = x.fixed_rows::<6>(0).into();
         let nu: Vector6<f64> = x.fixed_rows::<6>(6).into();
-        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
+        let trig = rigid_body::EulerTrig::of_pose(&eta);
+        let rot = trig.rotation();
         let down: Vector3<f64> = rot.row(2).transpose();
-        let thrust = actuators::lagged(&p.thrusters, &plan.thrust_start, &plan.thrust_command, s);
+        let thrust = actuators::lagged(&plan.thrust_start, &plan.thrust_command, decay);
         let ballast = ballast::advanced(&p.ballast, &p.trim, &plan.ballast_start, &plan.ballast_rates, s);
         let (added, moment) = ballast::weight_and_moment(&p.ballast, &p.trim, &ballast);
         let weight = p.hull_weight_n + added;
@@ -288,7 +299,7 @@ impl Submersible {
             - rigid_body::restoring(weight, &moment, buoyancy, &p.r_b, &down)
             + p.added_mass * current_rate;
         let nu_dot = self.mass_inverse * forces;
-        let eta_dot = rigid_body::kinematics(&eta, &nu, &rot);
+        let eta_dot = rigid_body::kinematics(&nu, &rot, &trig);
         let mut out = StateVector::zeros();
         out.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
         out.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
@@ -378,7 +389,7 @@ impl Submersible {
     /// Specific force and angular velocity at the cab reference point (the motion cues).
     pub fn cues(&self) -> Cues {
         let x = pack(&self.state);
-        let accel = self.derivative(&self.plan, &Vector6::zeros(), 0.0, &x);
+        let accel = self.derivative(&self.plan, &Vector6::zeros(), (0.0, &actuators::UNDECAYED), &x);
         let nu_dot: Vector6<f64> = accel.fixed_rows::<6>(6).into();
         let s = &self.state;
         Cues::at_point(&s.eta, &s.nu, &nu_dot, &self.params.cab_reference, self.params.gravity)

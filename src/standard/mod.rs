@@ -302,7 +302,8 @@ impl StandardVehicle {
     /// ẋ at `s` seconds into the step described by `plan`.
     fn derivative(&self, plan: &StepPlan, s: f64, x: &integrate::StateVector) -> integrate::StateVector {
         let (eta, nu) = unpack(x);
-        let rot = rigid_body::rotation(eta[3], eta[4], eta[5]);
+        let trig = rigid_body::EulerTrig::of_pose(&eta);
+        let rot = trig.rotation();
         let nu_r = rigid_body::relative_velocity(&rot, &nu, &plan.current_ned);
         let current_body: Vector3<f64> = rot.transpose() * plan.current_ned;
         let omega: Vector3<f64> = nu.fixed_rows::<3>(3).into();
@@ -313,7 +314,7 @@ impl StandardVehicle {
             - rigid_body::coriolis(&self.rigid_body_mass, &nu)
             - self.restoring(&rot)
             + self.params.added_mass * current_rate;
-        pack(&rigid_body::kinematics(&eta, &nu, &rot), &(self.mass_inverse * forces))
+        pack(&rigid_body::kinematics(&nu, &rot, &trig), &(self.mass_inverse * forces))
     }
 
     /// Every hydrodynamic force and moment at velocities through the water `nu_r`, deflections
