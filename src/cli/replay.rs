@@ -58,13 +58,15 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
     std::thread::scope(|scope| {
         let (chunks, frames) = std::sync::mpsc::channel();
         let (bus_log, interfaces) = (&bus_log, &header.interfaces);
-        let helper = scope.spawn(move || {
-            let torn_line = record::read_bus_log_in_chunks(bus_log, interfaces, LOG_CHUNK_FRAMES, |chunk| {
-                chunks.send(chunk).is_ok()
-            });
-            drop(chunks);
-            (torn_line, complete())
-        });
+        let helper =
+            std::thread::Builder::new().name("hilbridge-reader".into()).spawn_scoped(scope, move || {
+                let torn_line =
+                    record::read_bus_log_in_chunks(bus_log, interfaces, LOG_CHUNK_FRAMES, |chunk| {
+                        chunks.send(chunk).is_ok()
+                    });
+                drop(chunks);
+                (torn_line, complete())
+            })?;
         let plan = match Plan::from_header_with(&header, profile, vehicle, Checks::WithoutActuatorBounds) {
             Ok(plan) => plan,
             Err(error) => return Err(complete().err().unwrap_or(error).into()),

@@ -63,46 +63,59 @@ impl FrameSource for &[LoggedFrame] {
 }
 
 /// Frames that arrive in chunks while `bus.log` is still being read on another thread, so that
-/// the replay starts before the log is read. The log ends when the sender goes away.
+/// the replay starts before the log is read. The log ends when the sender goes away. A cycle's
+/// frames are taken from the chunk in hand; only a cycle that spans chunks is copied.
 #[derive(Debug)]
 pub struct StreamedFrames {
     chunks: Receiver<Vec<LoggedFrame>>,
-    buffer: Vec<LoggedFrame>,
+    chunk: Vec<LoggedFrame>,
     next: usize,
+    spanning: Vec<LoggedFrame>,
 }
 
 impl StreamedFrames {
     /// Frames as `chunks` delivers them, in order.
     pub fn new(chunks: Receiver<Vec<LoggedFrame>>) -> Self {
-        StreamedFrames { chunks, buffer: Vec::new(), next: 0 }
+        StreamedFrames { chunks, chunk: Vec::new(), next: 0, spanning: Vec::new() }
     }
 
-    /// Waits for the next chunk; false once the log has ended.
-    fn receive(&mut self) -> bool {
-        let Ok(chunk) = self.chunks.recv() else { return false };
-        self.buffer.drain(..self.next);
-        self.next = 0;
-        self.buffer.extend(chunk);
-        true
+    /// The next `count` frames gathered across chunks; at the end of the log, `None`, with every
+    /// frame gathered left to take.
+    fn gather(&mut self, count: usize) -> Option<&[LoggedFrame]> {
+        let mut gathered = std::mem::take(&mut self.spanning);
+        gathered.clear();
+        gathered.extend_from_slice(&self.chunk[self.next..]);
+        loop {
+            let Ok(chunk) = self.chunks.recv() else {
+                (self.chunk, self.next) = (gathered, 0);
+                return None;
+            };
+            let wanted = count - gathered.len();
+            if chunk.len() >= wanted {
+                gathered.extend_from_slice(&chunk[..wanted]);
+                (self.chunk, self.next, self.spanning) = (chunk, wanted, gathered);
+                return Some(&self.spanning);
+            }
+            gathered.extend_from_slice(&chunk);
+        }
     }
 }
 
 impl FrameSource for StreamedFrames {
     fn take(&mut self, count: usize) -> Option<&[LoggedFrame]> {
-        while self.buffer.len() - self.next < count {
-            if !self.receive() {
-                return None;
-            }
+        if self.chunk.len() - self.next < count {
+            return self.gather(count);
         }
         self.next += count;
-        Some(&self.buffer[self.next - count..self.next])
+        Some(&self.chunk[self.next - count..self.next])
     }
 
     fn rest(&mut self) -> &[LoggedFrame] {
-        while self.receive() {}
-        let rest = &self.buffer[self.next..];
-        self.next = self.buffer.len();
-        rest
+        let mut rest = self.chunk.split_off(self.next);
+        rest.extend(self.chunks.iter().flatten());
+        (self.chunk, self.next) = (rest, 0);
+        self.next = self.chunk.len();
+        &self.chunk
     }
 }
 
@@ -276,23 +289,22 @@ fn compare_frames(
     tick: u64,
     recorded: &[LoggedFrame],
 ) -> Result<(), Box<Difference>> {
-    let mut replayed: Vec<LoggedFrame> = Vec::new();
-    for (bus, transport) in bridge.transports_mut().iter_mut().enumerate() {
-        replayed.extend(transport.sent.drain(..).map(|frame| LoggedFrame { bus, frame }));
-    }
-    let map = bridge.map();
     for want in recorded {
-        let at = replayed.iter().position(|got| got.bus == want.bus && got.frame.id() == want.frame.id());
-        let got = at.map(|i| replayed.remove(i));
-        if got.is_some_and(|got| got.frame == want.frame) {
+        let sent = bridge.transports_mut().get_mut(want.bus).map(|transport| &mut transport.sent);
+        let got = sent.and_then(|sent| {
+            let at = sent.iter().position(|got| got.id() == want.frame.id())?;
+            Some(sent.remove(at))
+        });
+        if got == Some(want.frame) {
             continue;
         }
+        let map = bridge.map();
         let message = map.message_on(want.bus, want.frame.id());
         let name =
             message.map_or_else(|| format!("id {}", want.frame.id()), |m| map.messages[m].name.clone());
         let signal = message.zip(got).and_then(|(m, got)| {
             map.signals[map.messages[m].signals.clone()].iter().find_map(|s| {
-                let (a, b) = (s.codec.decode(want.frame.padded()), s.codec.decode(got.frame.padded()));
+                let (a, b) = (s.codec.decode(want.frame.padded()), s.codec.decode(got.padded()));
                 (a.to_bits() != b.to_bits()).then(|| (s.name.clone(), a, b))
             })
         });
@@ -301,10 +313,14 @@ fn compare_frames(
             message: name,
             signal,
             recorded: Some(want.frame),
-            replayed: got.map(|g| g.frame),
+            replayed: got,
         }));
     }
-    match replayed.first() {
+    let transports = bridge.transports_mut();
+    let extra =
+        transports.iter().enumerate().find_map(|(bus, t)| Some(LoggedFrame { bus, frame: *t.sent.first()? }));
+    let map = bridge.map();
+    match extra {
         Some(extra) => Err(Box::new(Difference::Frame {
             tick,
             message: map
