@@ -120,12 +120,13 @@ pub struct AxisMotion {
 /// most `acceleration·dt`, never faster than `velocity`, braking early enough to stop at the
 /// goal. The velocity kept is always the last step's displacement over `dt`, so every second
 /// difference of the positions stays within `acceleration·dt²`: it lands on the goal once it
-/// can within that, and stops there the step after.
+/// can within that and within `velocity·dt`, and stops there the step after.
 pub fn move_towards(motion: &mut AxisMotion, limits: &AxisLimits, goal: f64, dt: f64) {
     let goal = goal.clamp(limits.low, limits.high);
     let error = goal - motion.position;
     let step = limits.acceleration * dt;
-    if error.abs() <= step * dt && (error - motion.velocity * dt).abs() <= step * dt {
+    let landing = step.min(limits.velocity) * dt;
+    if error.abs() <= landing && (error - motion.velocity * dt).abs() <= step * dt {
         *motion = AxisMotion { position: goal, velocity: error / dt };
         return;
     }
@@ -585,5 +586,205 @@ mod tests {
             assert_eq!(*value, -2.0 + unit * 8.0);
         }
         assert_eq!(box_samples(&wide, 1000, 7).count(), 1000);
+    }
+
+    /// An axis whose acceleration limit reaches its top speed within a cycle once landed on its
+    /// goal in one jump of up to `acceleration·dt²` (0.1 m at 1000 m/s² and 100 Hz: 10 m/s
+    /// against a limit of 0.1): its landing step is within the velocity limit too.
+    #[test]
+    fn an_axis_that_reaches_top_speed_within_a_cycle_still_lands_within_its_velocity_limit() {
+        let dt = 0.01;
+        for (velocity, acceleration, goal) in [(0.1, 1000.0, 0.25), (0.5, 80.0, -0.3), (2.0, 400.0, 0.77)] {
+            let limits = AxisLimits {
+                low: -1.0,
+                high: 1.0,
+                neutral: 0.0,
+                velocity,
+                acceleration,
+                jerk: f64::INFINITY,
+            };
+            let steps = path(&limits, AxisMotion::default(), goal, dt);
+            let mut previous = AxisMotion::default();
+            for motion in &steps {
+                assert!(
+                    (motion.position - previous.position).abs() <= velocity * dt * (1.0 + 1e-12),
+                    "{velocity} m/s, {acceleration} m/s²: a step of {} m",
+                    motion.position - previous.position
+                );
+                previous = *motion;
+            }
+            assert_eq!(steps.last().copied(), Some(AxisMotion { position: goal, velocity: 0.0 }));
+        }
+    }
+
+    /// Limits with every neutral off zero, so that a pose of zeros is never a right answer.
+    fn offset_limits(velocity: f64) -> [AxisLimits; 6] {
+        let axis = |low: f64, high: f64, neutral: f64| AxisLimits {
+            low,
+            high,
+            neutral,
+            velocity,
+            acceleration: 1000.0,
+            jerk: f64::INFINITY,
+        };
+        [
+            axis(-1.0, 1.0, 0.2),
+            axis(-0.5, 0.5, -0.1),
+            axis(-0.3, 0.3, 0.05),
+            axis(-30.0, 30.0, 2.0),
+            axis(-30.0, 30.0, -3.0),
+            axis(-30.0, 30.0, 4.0),
+        ]
+    }
+
+    fn hexapod() -> Platform {
+        Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.3, 2.2), 60.0)
+    }
+
+    fn neutral_of(limits: &[AxisLimits; 6]) -> Pose {
+        limits.map(|l| l.neutral)
+    }
+
+    #[test]
+    fn a_non_finite_wanted_pose_latches_the_fault_holds_the_last_good_pose_and_clears_on_request() {
+        let limits = offset_limits(1.0);
+        let mut envelope = Envelope::new(limits, None, 0.01);
+        assert!(!envelope.fault());
+        let good = [0.5, -0.2, 0.1, 10.0, -5.0, 8.0];
+        assert_eq!(envelope.target(&good), neutral_of(&limits), "one new pose is a spike to the filter");
+        assert_eq!(envelope.target(&good), good, "two are not");
+        assert_eq!(envelope.target(&[0.5, f64::NAN, 0.1, 10.0, -5.0, 8.0]), good, "the last good pose held");
+        assert!(envelope.fault(), "and latched");
+        assert_eq!(envelope.target(&good), good);
+        assert!(envelope.fault(), "until cleared");
+        envelope.clear_fault();
+        assert!(!envelope.fault());
+        envelope.target(&[9.0; 6]);
+        assert_eq!(envelope.target(&[9.0; 6])[0], 1.0, "a target beyond the range is clamped to it");
+    }
+
+    #[test]
+    fn an_unreachable_target_is_scaled_back_toward_neutral_worst_share_first_until_it_is_reachable() {
+        let limits = offset_limits(1.0);
+        let platform = hexapod();
+        let envelope = Envelope::new(limits, Some(platform), 0.01);
+        let wanted = [0.95, -0.45, 0.28, 25.0, -25.0, 20.0];
+        assert!(platform.check(&wanted).is_some(), "the test needs a pose out of reach");
+        let got = envelope.reachable(wanted);
+        assert!(platform.check(&got).is_none(), "what it gives is reachable: {got:?}");
+        let share = |pose: &Pose, axis: usize| {
+            (pose[axis] - limits[axis].neutral).abs() / (limits[axis].high - limits[axis].low)
+        };
+        let most = (0..6).map(|axis| share(&got, axis)).fold(0.0, f64::max);
+        let mut scaled = 0;
+        for axis in 0..6 {
+            let (n, w, g) = (limits[axis].neutral, wanted[axis], got[axis]);
+            assert!(
+                (g - n) * (w - n) >= 0.0 && (g - n).abs() <= (w - n).abs(),
+                "axis {axis} only toward neutral"
+            );
+            if g != w {
+                scaled += 1;
+                let ratio = (g - n) / (w - n);
+                let steps = ratio.ln() / 0.9f64.ln();
+                assert!((steps - steps.round()).abs() < 1e-6, "axis {axis}: by whole steps of 0.9, {steps}");
+                assert!(
+                    share(&got, axis) >= 0.9 * most - 1e-12,
+                    "axis {axis} was the worst share when scaled"
+                );
+            }
+        }
+        assert!(scaled >= 2, "the pose needs more than one axis scaled here: {got:?}");
+        let one_step_less: Vec<Pose> = (0..6)
+            .filter(|&axis| got[axis] != wanted[axis])
+            .map(|axis| {
+                let mut pose = got;
+                pose[axis] = limits[axis].neutral + (got[axis] - limits[axis].neutral) / 0.9;
+                pose
+            })
+            .collect();
+        assert!(
+            one_step_less.iter().any(|pose| platform.check(pose).is_some()),
+            "and no further than needed"
+        );
+    }
+
+    #[test]
+    fn a_platform_that_cannot_reach_even_its_neutral_gets_the_neutral_pose() {
+        let mut limits = offset_limits(1.0);
+        limits[2] = AxisLimits { low: 1.0, high: 2.0, neutral: 1.5, ..limits[2] };
+        let platform = hexapod();
+        assert!(platform.check(&neutral_of(&limits)).is_some());
+        let envelope = Envelope::new(limits, Some(platform), 0.01);
+        assert_eq!(envelope.reachable([0.9, 0.4, 1.9, 20.0, 20.0, 20.0]), neutral_of(&limits));
+    }
+
+    #[test]
+    fn a_step_of_no_finite_positive_length_moves_nothing_and_one_of_a_cycle_moves_every_axis() {
+        let limits = offset_limits(1.0);
+        let wanted = [0.9, 0.4, 0.25, 20.0, 20.0, 20.0];
+        for dt in [f64::INFINITY, f64::NAN, -0.01, 0.0] {
+            let mut envelope = Envelope::new(limits, None, 0.01);
+            for _ in 0..5 {
+                assert_eq!(envelope.step(&wanted, dt, false), neutral_of(&limits), "dt {dt}");
+            }
+            assert!(envelope.motion().iter().all(|m| m.velocity == 0.0), "dt {dt}");
+        }
+        let mut envelope = Envelope::new(limits, None, 0.01);
+        let pose = (0..5).map(|_| envelope.step(&wanted, 0.01, false)).last().unwrap();
+        let motion = envelope.motion();
+        for axis in 0..6 {
+            assert_eq!(motion[axis].position, pose[axis]);
+            assert!(
+                motion[axis].velocity > 0.0 && pose[axis] > limits[axis].neutral,
+                "axis {axis}: {pose:?}"
+            );
+        }
+        let parked = (0..2000).map(|_| envelope.step(&wanted, 0.01, true)).last().unwrap();
+        assert_eq!(parked, neutral_of(&limits), "parking goes to neutral whatever is wanted");
+    }
+
+    /// An envelope on the hexapod moved in heave from neutral to `heave_m` at `velocity` m/s,
+    /// with the leg-speed monitor at `leg_limit`: its count, and the fastest leg step seen.
+    fn leg_monitor_after_heave(velocity: f64, leg_limit: Option<f64>) -> (u64, f64) {
+        let limits = offset_limits(velocity);
+        let platform = Platform { actuator_speed_max: leg_limit, ..hexapod() };
+        let mut envelope = Envelope::new(limits, Some(platform), 0.01);
+        let mut wanted = neutral_of(&limits);
+        wanted[2] = 0.25;
+        let mut legs = platform.actuator_positions(&neutral_of(&limits));
+        let mut fastest: f64 = 0.0;
+        for _ in 0..300 {
+            let now = platform.actuator_positions(&envelope.step(&wanted, 0.01, false));
+            fastest = now.iter().zip(&legs).map(|(a, b)| (a - b).abs()).fold(fastest, f64::max);
+            legs = now;
+        }
+        (envelope.leg_speed_exceeded(), fastest)
+    }
+
+    #[test]
+    fn the_leg_monitor_counts_every_cycle_a_leg_outruns_its_speed_limit_and_no_other() {
+        let (fast, fastest) = leg_monitor_after_heave(2.0, Some(0.5));
+        assert!(fastest > 0.5 * 0.01, "legs faster than 0.5 m/s: {fastest} m a cycle");
+        assert!((5..=20).contains(&fast), "a count of each fast cycle, not a flag: {fast}");
+        let (slow, slowest) = leg_monitor_after_heave(0.1, Some(0.5));
+        assert!(slowest > 0.0 && slowest < 0.5 * 0.01, "{slowest}");
+        assert_eq!(slow, 0, "legs within their limit are not counted, however long they move");
+        assert_eq!(leg_monitor_after_heave(2.0, None).0, 0, "no limit, no monitor");
+    }
+
+    #[test]
+    fn a_leg_moving_at_exactly_its_speed_limit_is_within_it() {
+        let (_, fastest) = leg_monitor_after_heave(0.1, None);
+        let limit = fastest / 0.01;
+        assert_eq!(
+            leg_monitor_after_heave(0.1, Some(limit)).0,
+            0,
+            "the rounding slack is on the side of the limit"
+        );
+        assert!(
+            leg_monitor_after_heave(0.1, Some(limit * (1.0 - 1e-6))).0 > 0,
+            "a hair slower limit counts it"
+        );
     }
 }
