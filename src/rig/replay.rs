@@ -113,8 +113,8 @@ impl FrameSource for StreamedFrames {
     fn rest(&mut self) -> &[LoggedFrame] {
         let mut rest = self.chunk.split_off(self.next);
         rest.extend(self.chunks.iter().flatten());
-        (self.chunk, self.next) = (rest, 0);
-        self.next = self.chunk.len();
+        self.next = rest.len();
+        self.chunk = rest;
         &self.chunk
     }
 }
