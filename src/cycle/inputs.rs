@@ -67,6 +67,9 @@ pub struct InputImage {
     analogs: Vec<AnalogSlot>,
     discretes: Vec<DiscreteSlot>,
     last_seen: Vec<Option<u64>>,
+    /// Each message's staleness as `condition` last found it, so that every input of a
+    /// message reads the one verdict.
+    stale: Vec<bool>,
     scratch: Vec<f64>,
     /// Frame counters.
     pub counters: InputCounters,
@@ -103,6 +106,7 @@ impl InputImage {
             analogs: map.analogs.iter().map(slot).collect(),
             discretes: vec![DiscreteSlot::default(); map.discretes.len()],
             last_seen: vec![None; map.messages.len()],
+            stale: vec![true; map.messages.len()],
             scratch: vec![0.0; 512],
             counters: InputCounters::default(),
         }
@@ -157,14 +161,15 @@ impl InputImage {
     pub fn condition(&mut self, map: &ChannelMap, tick: u64) -> Staleness {
         let dt_s = self.dt_s;
         let mut staleness = Staleness::default();
-        for (message, seen) in self.last_seen.iter().enumerate() {
-            if map.messages[message].timeout_ms.is_some() && Self::is_stale(map, *seen, message, tick, dt_s) {
+        for (message, (seen, stale)) in self.last_seen.iter().zip(&mut self.stale).enumerate() {
+            *stale = Self::is_stale(map, *seen, message, tick, dt_s);
+            if *stale && map.messages[message].timeout_ms.is_some() {
                 staleness.stale_messages += 1;
             }
         }
         for (slot, analog) in self.analogs.iter_mut().zip(&map.analogs) {
             let message = map.signals[analog.signal].message;
-            let stale = Self::is_stale(map, self.last_seen[message], message, tick, dt_s);
+            let stale = self.stale[message];
             slot.fresh = !stale;
             if stale && analog.critical && staleness.critical_message.is_none() {
                 staleness.critical_message = Some(message);
@@ -185,7 +190,7 @@ impl InputImage {
         }
         for (slot, discrete) in self.discretes.iter_mut().zip(&map.discretes) {
             let message = map.signals[discrete.signal].message;
-            slot.fresh = !Self::is_stale(map, self.last_seen[message], message, tick, dt_s);
+            slot.fresh = !self.stale[message];
             if slot.fresh {
                 debounce(slot, slot.level, discrete.debounce_ms, discrete.kind, tick, dt_s);
             } else {

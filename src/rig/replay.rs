@@ -340,6 +340,11 @@ fn compare_row(
     recorded: &[f64],
     replayed: &[f64],
 ) -> Result<(), Box<Difference>> {
+    let differing_bits =
+        recorded.iter().zip(replayed).fold(0, |bits, (a, b)| bits | (a.to_bits() ^ b.to_bits()));
+    if recorded.len() == replayed.len() && differing_bits == 0 {
+        return Ok(());
+    }
     for ((name, a), b) in layout.columns.iter().zip(recorded).zip(replayed) {
         if a.to_bits() != b.to_bits() && name != "records_dropped" {
             return Err(Box::new(Difference::Column {
