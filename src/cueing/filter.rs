@@ -129,6 +129,40 @@ mod tests {
         }
     }
 
+    /// A step long against the filter's time constants (ω h = 1 here) is discretised by
+    /// scaling and squaring, and is as exact as a short one.
+    #[test]
+    fn a_stiff_low_pass_at_a_long_step_is_still_the_analytic_one() {
+        let (w, z, h) = (100.0, 0.5, 0.01);
+        let mut lp = low_pass(w, z, h);
+        let wd = w * (1.0f64 - z * z).sqrt();
+        for k in 1..=20 {
+            let y = lp.step(1.0, h);
+            let t = k as f64 * h;
+            let exact = 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
+            assert!((y - exact).abs() < 1e-12, "t = {t}: {y} vs {exact}");
+        }
+    }
+
+    /// x/a = s / ((s + ω_b)(s² + 2ζωs + ω²)): a sustained acceleration moves the platform out
+    /// and back, and the area under that excursion is X(0)·a = a / (ω_b ω²).
+    #[test]
+    fn the_translational_washout_of_a_sustained_acceleration_has_the_area_of_its_transfer_function() {
+        let (w, z, wb, h) = (1.25, 0.7, 0.125, 0.01);
+        let mut washout = translational(w, z, wb, h);
+        let (mut area, mut peak) = (0.0, 0.0f64);
+        let a = 2.0;
+        for _ in 0..40_000 {
+            let x = washout.step(a, h);
+            area += x * h;
+            peak = peak.max(x);
+        }
+        let expected = a / (wb * w * w);
+        assert!((area - expected).abs() < 1e-3 * expected, "area {area} m·s against {expected}");
+        assert!(washout.output().abs() < 1e-6, "returned to neutral: {}", washout.output());
+        assert!(peak > 0.1, "moved out first: {peak} m");
+    }
+
     #[test]
     fn a_stalled_step_is_taken_as_at_most_four_nominal_steps() {
         let mut a = low_pass(2.0, 0.7, 0.01);
