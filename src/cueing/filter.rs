@@ -163,6 +163,39 @@ mod tests {
         assert!(peak > 0.1, "moved out first: {peak} m");
     }
 
+    /// A held input is stepped exactly, so the translational washout's response to a step of
+    /// acceleration is its partial fractions to rounding: X(s) = a / ((s + ω_b)(s² + 2ζωs + ω²))
+    /// = a (P/(s + ω_b) + (Qs + R)/(s² + 2ζωs + ω²)).
+    #[test]
+    fn the_translational_step_response_is_the_analytic_one() {
+        let (w, z, wb, h, a) = (1.6, 0.6, 0.3, 0.01, 2.0);
+        let mut washout = translational(w, z, wb, h);
+        let p = 1.0 / (wb * wb - 2.0 * z * w * wb + w * w);
+        let (q, r) = (-p, (1.0 - p * w * w) / wb);
+        let wd = w * (1.0f64 - z * z).sqrt();
+        for k in 1..=1000 {
+            let x = washout.step(a, h);
+            let t = k as f64 * h;
+            let oscillation = q * (wd * t).cos() + (r - q * z * w) / wd * (wd * t).sin();
+            let exact = a * (p * (-wb * t).exp() + (-z * w * t).exp() * oscillation);
+            assert!((x - exact).abs() < 1e-12, "t = {t}: {x} vs {exact}");
+        }
+    }
+
+    /// θ/ω = s / (s² + 2ζωs + ω²): a step of rate gives θ = (rate/ω_d) e^{−ζωt} sin ω_d t.
+    #[test]
+    fn the_rotational_step_response_is_the_analytic_one() {
+        let (w, z, h, rate) = (2.5, 0.4, 0.01, 3.0);
+        let mut washout = rotational(w, z, h);
+        let wd = w * (1.0f64 - z * z).sqrt();
+        for k in 1..=500 {
+            let angle = washout.step(rate, h);
+            let t = k as f64 * h;
+            let exact = rate / wd * (-z * w * t).exp() * (wd * t).sin();
+            assert!((angle - exact).abs() < 1e-12, "t = {t}: {angle} vs {exact}");
+        }
+    }
+
     #[test]
     fn a_stalled_step_is_taken_as_at_most_four_nominal_steps() {
         let mut a = low_pass(2.0, 0.7, 0.01);
