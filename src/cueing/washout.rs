@@ -238,21 +238,23 @@ impl Washout {
         self.pose
     }
 
-    /// Moves a tilt angle towards its target within the rate and acceleration limits,
-    /// braking in time (no overshoot beyond what one step allows).
+    /// Moves a tilt angle towards its target within the rate and acceleration limits and the
+    /// largest tilt, braking in time: an axis's motion ([`super::envelope::move_towards`]),
+    /// so it neither overshoots its target nor lands on it with a jump against its motion.
     fn limit_tilt(&mut self, i: usize, target: f64, h: f64) {
         let tilt = &self.params.tilt;
-        let (v_max, a_max) = (tilt.rate_limit_deg_s, tilt.acceleration_limit_deg_s2);
-        let error = target - self.tilt_deg[i];
-        let braking = error.signum() * (2.0 * a_max * error.abs()).sqrt();
-        let wanted = braking.clamp(-v_max, v_max);
-        self.tilt_rate[i] += (wanted - self.tilt_rate[i]).clamp(-a_max * h, a_max * h);
-        let moved = self.tilt_rate[i] * h;
-        self.tilt_deg[i] = if moved.abs() >= error.abs() && self.tilt_rate[i].abs() <= a_max * h {
-            target
-        } else {
-            self.tilt_deg[i] + moved
+        let limits = super::envelope::AxisLimits {
+            low: -tilt.max_deg,
+            high: tilt.max_deg,
+            neutral: 0.0,
+            velocity: tilt.rate_limit_deg_s,
+            acceleration: tilt.acceleration_limit_deg_s2,
+            jerk: f64::INFINITY,
         };
+        let mut motion =
+            super::envelope::AxisMotion { position: self.tilt_deg[i], velocity: self.tilt_rate[i] };
+        super::envelope::move_towards(&mut motion, &limits, target, h);
+        (self.tilt_deg[i], self.tilt_rate[i]) = (motion.position, motion.velocity);
     }
 
     fn compose(&self) -> Pose {
@@ -343,5 +345,99 @@ mod tests {
         let held = washout.pose();
         let jolt = Cues { specific_force: [5.0, -5.0, -G], angular_velocity: [1.0, 1.0, 1.0], ..pitched };
         assert_eq!(washout.step(&jolt, H, true), held);
+    }
+
+    #[test]
+    fn a_static_roll_is_felt_as_tilt_in_roll_with_its_own_sign() {
+        let mut washout = Washout::new(WashoutParams::default(), H);
+        let roll = 0.1f64;
+        let rolled = Cues {
+            specific_force: [0.0, -G * roll.sin(), -G * roll.cos()],
+            euler: [roll, 0.0, 0.0],
+            ..at_rest()
+        };
+        washout.reset(&rolled);
+        let pose = washout.pose();
+        assert!((pose[3] - roll.to_degrees()).abs() < 1e-9, "rolled right, felt right: {pose:?}");
+        assert!(pose[4].abs() < 1e-9 && pose[5].abs() < 1e-9, "and nothing else: {pose:?}");
+    }
+
+    #[test]
+    fn the_tilt_accelerates_within_its_limit_and_stops_at_its_largest_angle() {
+        let params = WashoutParams::default();
+        let mut washout = Washout::new(params, H);
+        washout.reset(&at_rest());
+        let braking = Cues { specific_force: [-9.0, 0.0, -G], ..at_rest() };
+        let mut pitch = [0.0; 3];
+        for k in 0..3000 {
+            let pose = washout.step(&braking, H, false);
+            pitch = [pitch[1], pitch[2], pose[4]];
+            let acceleration = (pitch[2] - 2.0 * pitch[1] + pitch[0]) / (H * H);
+            if k >= 2 {
+                let limit = params.tilt.acceleration_limit_deg_s2;
+                assert!(acceleration.abs() <= limit * (1.0 + 1e-9), "{acceleration}°/s² at step {k}");
+            }
+        }
+        let tilt = washout.pose()[4];
+        assert!((tilt + params.tilt.max_deg).abs() < 1e-6, "held at the largest tilt: {tilt}°");
+    }
+
+    #[test]
+    fn a_step_of_no_time_or_of_a_nan_or_negative_time_changes_nothing() {
+        let accelerating = Cues { specific_force: [1.0, 1.0, -G], ..at_rest() };
+        let mut reference = Washout::new(WashoutParams::default(), H);
+        reference.reset(&at_rest());
+        let mut washout = reference.clone();
+        for dt in [0.0, -H, f64::NAN] {
+            assert_eq!(washout.step(&accelerating, dt, false), [0.0; 6], "dt {dt}");
+        }
+        assert_eq!(washout.step(&accelerating, H, false), reference.step(&accelerating, H, false));
+    }
+
+    #[test]
+    fn a_huge_cue_is_scaled_smoothly_to_its_limit_and_a_non_finite_one_reads_as_none() {
+        let mut params = WashoutParams::default();
+        params.tilt.max_deg = 0.0;
+        let mut huge = Washout::new(params, H);
+        let mut limited = Washout::new(params, H);
+        let mut blind = Washout::new(params, H);
+        for washout in [&mut huge, &mut limited, &mut blind] {
+            washout.reset(&at_rest());
+        }
+        let limit = params.translational[1].limit_m_s2;
+        let shove = |sway: f64| Cues { specific_force: [0.0, sway, -G], ..at_rest() };
+        let nan =
+            Cues { specific_force: [f64::NAN, f64::NAN, -G], angular_velocity: [f64::NAN; 3], ..at_rest() };
+        for _ in 0..200 {
+            let a = huge.step(&shove(1e6), H, false);
+            let b = limited.step(&shove(1e3 * limit), H, false);
+            assert!((a[1] - b[1]).abs() < 1e-12, "both at the limit: {} vs {}", a[1], b[1]);
+            assert_eq!(blind.step(&nan, H, false), [0.0; 6]);
+        }
+        let mut exact = filter::translational(
+            params.translational[1].omega_rad_s,
+            params.translational[1].zeta,
+            params.translational[1].return_rad_s,
+            H,
+        );
+        let expected = (0..200).map(|_| exact.step(limit, H)).last().unwrap();
+        assert!((huge.pose()[1] - expected).abs() < 1e-12, "{} vs {expected}", huge.pose()[1]);
+    }
+
+    #[test]
+    fn a_forward_acceleration_heading_east_is_surge_in_the_heading_frame() {
+        let mut washout = Washout::new(WashoutParams::default(), H);
+        let east = Cues { euler: [0.0, 0.0, std::f64::consts::FRAC_PI_2], ..at_rest() };
+        washout.reset(&east);
+        let accelerating = Cues { specific_force: [0.5, 0.0, -G], ..east };
+        let mut peak = [0.0f64; 3];
+        for _ in 0..300 {
+            let pose = washout.step(&accelerating, H, false);
+            for axis in 0..3 {
+                peak[axis] = peak[axis].max(pose[axis].abs());
+            }
+        }
+        assert!(peak[0] > 0.02, "surge: {peak:?}");
+        assert!(peak[1] < 1e-12 && peak[2] < 1e-12, "no sway or heave: {peak:?}");
     }
 }
