@@ -440,4 +440,21 @@ mod tests {
         assert!(peak[0] > 0.02, "surge: {peak:?}");
         assert!(peak[1] < 1e-12 && peak[2] < 1e-12, "no sway or heave: {peak:?}");
     }
+
+    #[test]
+    fn an_upward_acceleration_gives_an_upward_heave_cue_with_gravity_taken_out() {
+        let mut washout = Washout::new(WashoutParams::default(), H);
+        washout.reset(&at_rest());
+        let climbing = Cues { specific_force: [0.0, 0.0, -G - 1.0], ..at_rest() };
+        let highest = (0..300).map(|_| washout.step(&climbing, H, false)[2]).fold(0.0, f64::min);
+        assert!(highest < -0.01, "heave up (negative down): {highest} m");
+    }
+
+    #[test]
+    fn the_washout_keeps_the_parameters_it_was_given() {
+        let mut params = WashoutParams::default();
+        params.tilt.max_deg = 7.5;
+        params.translational[2].gain = 0.25;
+        assert_eq!(Washout::new(params, H).params(), &params);
+    }
 }
