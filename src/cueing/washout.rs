@@ -457,4 +457,17 @@ mod tests {
         params.translational[2].gain = 0.25;
         assert_eq!(Washout::new(params, H).params(), &params);
     }
+
+    /// A stalled host's long step is taken as four nominal steps at most, the tilt's too: from
+    /// rest it accelerates for 4 h, not for the whole stall, and moves a·(4h)².
+    #[test]
+    fn a_stalled_step_tilts_the_cab_no_further_than_four_nominal_steps_allow() {
+        let params = WashoutParams::default();
+        let mut washout = Washout::new(params, H);
+        washout.reset(&at_rest());
+        let braking = Cues { specific_force: [-9.0, 0.0, -G], ..at_rest() };
+        let pitch = washout.step(&braking, 1.0, false)[4];
+        let expected = -params.tilt.acceleration_limit_deg_s2 * (4.0 * H).powi(2);
+        assert!((pitch - expected).abs() < 1e-12, "{pitch}° vs {expected}°");
+    }
 }
