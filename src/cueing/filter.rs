@@ -116,32 +116,29 @@ pub fn low_pass(omega: f64, zeta: f64, step_s: f64) -> Filter<2> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_low_pass_step_response_is_the_analytic_one() {
-        let (w, z, h) = (2.0, 0.5, 0.01);
+    /// The low-pass's step response over `steps` steps of `h` against 1 − e^{−ζωt}(cos ω_d t +
+    /// ζω/ω_d sin ω_d t).
+    fn assert_low_pass_step_response_is_analytic(w: f64, z: f64, h: f64, steps: usize) {
         let mut lp = low_pass(w, z, h);
         let wd = w * (1.0f64 - z * z).sqrt();
-        for k in 1..=500 {
+        for k in 1..=steps {
             let y = lp.step(1.0, h);
             let t = k as f64 * h;
             let exact = 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
-            assert!((y - exact).abs() < 1e-12, "t = {t}: {y} vs {exact}");
+            assert!((y - exact).abs() < 1e-12, "ω {w}, t = {t}: {y} vs {exact}");
         }
+    }
+
+    #[test]
+    fn the_low_pass_step_response_is_the_analytic_one() {
+        assert_low_pass_step_response_is_analytic(2.0, 0.5, 0.01, 500);
     }
 
     /// A step long against the filter's time constants (ω h = 1 here) is discretised by
     /// scaling and squaring, and is as exact as a short one.
     #[test]
     fn a_stiff_low_pass_at_a_long_step_is_still_the_analytic_one() {
-        let (w, z, h) = (100.0, 0.5, 0.01);
-        let mut lp = low_pass(w, z, h);
-        let wd = w * (1.0f64 - z * z).sqrt();
-        for k in 1..=20 {
-            let y = lp.step(1.0, h);
-            let t = k as f64 * h;
-            let exact = 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
-            assert!((y - exact).abs() < 1e-12, "t = {t}: {y} vs {exact}");
-        }
+        assert_low_pass_step_response_is_analytic(100.0, 0.5, 0.01, 20);
     }
 
     /// x/a = s / ((s + ω_b)(s² + 2ζωs + ω²)): a sustained acceleration moves the platform out
