@@ -333,4 +333,50 @@ mod tests {
         assert!(matches!(p.check(&[0.0, 0.0, 0.9, 0.0, 0.0, 0.0]), Some(Limit::TooShort { .. })));
         assert_eq!(p.check(&[f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]), Some(Limit::NotFinite));
     }
+
+    fn angle_deg(v: &Vector3<f64>) -> f64 {
+        v[1].atan2(v[0]).to_degrees().rem_euclid(360.0)
+    }
+
+    /// Base pairs centred at 0°, 120°, 240°, platform pairs at 60°, 180°, 300°, each base joint's
+    /// leg to the nearest joint of the neighbouring platform pair: with 20° within a pair, base
+    /// joints at −10°, 10°, 110°, 130°, 230°, 250° and their platform joints at 310°, 50°, 70°,
+    /// 170°, 190°, 290°.
+    #[test]
+    fn the_symmetric_joints_sit_in_pairs_at_their_documented_angles() {
+        let p = platform();
+        let base = [350.0, 10.0, 110.0, 130.0, 230.0, 250.0];
+        let top = [310.0, 50.0, 70.0, 170.0, 190.0, 290.0];
+        for leg in 0..6 {
+            let (b, t) = (&p.base[leg], &p.platform[leg]);
+            assert!((angle_deg(b) - base[leg]).abs() < 1e-9, "base {leg}: {b:?}");
+            assert!((angle_deg(t) - top[leg]).abs() < 1e-9, "platform {leg}: {t:?}");
+            assert!((b.norm() - 1.5).abs() < 1e-12 && b[2] == 0.0, "base {leg} on its circle: {b:?}");
+            assert!((t.norm() - 1.0).abs() < 1e-12 && t[2] == 0.0, "platform {leg} on its circle: {t:?}");
+        }
+    }
+
+    #[test]
+    fn a_leg_exactly_at_its_stroke_ends_is_within_them_and_its_position_is_its_extension() {
+        let legs = platform().leg_lengths(&[0.0; 6]);
+        let shortest = legs.iter().copied().fold(f64::INFINITY, f64::min);
+        let longest = legs.iter().copied().fold(0.0, f64::max);
+        let exact = Platform { leg_min_m: shortest, leg_max_m: longest, ..platform() };
+        assert_eq!(exact.check(&[0.0; 6]), None);
+        let positions = platform().actuator_positions(&[0.0; 6]);
+        assert!(positions.iter().zip(legs).all(|(x, l)| *x == l - 1.3), "{positions:?}");
+    }
+
+    /// At neutral every leg leans from the base normal by the same angle; a joint that allows a
+    /// hundredth of a degree less refuses neutral, one that allows a hundredth more accepts it.
+    #[test]
+    fn a_leg_leaning_past_its_joint_angle_is_refused() {
+        let q = platform().leg_vectors(&[0.0; 6])[0];
+        let lean = (q[2].abs() / q.norm()).acos().to_degrees();
+        assert!((20.0..60.0).contains(&lean), "a leaning leg: {lean}°");
+        let tight = Platform { joint_angle_max_deg: lean - 0.01, ..platform() };
+        let loose = Platform { joint_angle_max_deg: lean + 0.01, ..platform() };
+        assert!(matches!(tight.check(&[0.0; 6]), Some(Limit::JointAngle { leg: 0 })));
+        assert_eq!(loose.check(&[0.0; 6]), None);
+    }
 }
