@@ -379,4 +379,23 @@ mod tests {
         assert!(matches!(tight.check(&[0.0; 6]), Some(Limit::JointAngle { leg: 0 })));
         assert_eq!(loose.check(&[0.0; 6]), None);
     }
+
+    /// The rod a crank solution gives runs from the crank's tip to the platform joint: the tip
+    /// it leaves is an arm's length from the base joint, in the crank's plane, at the crank's
+    /// angle, and the rod is a rod's length. The joint-angle check of cranks is made on it.
+    #[test]
+    fn a_crank_solution_gives_the_rod_from_the_crank_tip_to_the_joint() {
+        let (platform, crank) = rotary();
+        let pose = [0.03, -0.02, 0.02, 4.0, -3.0, 6.0];
+        for (leg, q) in platform.leg_vectors(&pose).iter().enumerate() {
+            let (alpha, rod) = crank.solve(leg, q).expect("reachable");
+            let tip = q - rod;
+            let beta = crank.planes_deg[leg].to_radians();
+            let plane_normal = Vector3::new(-beta.sin(), beta.cos(), 0.0);
+            assert!((tip.norm() - crank.arm_m).abs() < 1e-12, "leg {leg}: arm {}", tip.norm());
+            assert!(tip.dot(&plane_normal).abs() < 1e-12, "leg {leg}: tip {tip:?} off its plane");
+            assert!((-tip[2] / crank.arm_m - alpha.sin()).abs() < 1e-12, "leg {leg}: tip {tip:?} at {alpha}");
+            assert!((rod.norm() - crank.rod_m).abs() < 1e-12, "leg {leg}: rod {}", rod.norm());
+        }
+    }
 }
