@@ -398,4 +398,20 @@ mod tests {
             assert!((rod.norm() - crank.rod_m).abs() < 1e-12, "leg {leg}: rod {}", rod.norm());
         }
     }
+
+    /// A crank that cannot reach its joint reads the nearest angle it has: horizontal (0°, its
+    /// farthest reach) when the joint is beyond it, its lowest angle when the joint is too near.
+    #[test]
+    fn a_crank_out_of_reach_reads_its_nearest_angle() {
+        let (platform, crank) = rotary();
+        let far = [0.0, 0.0, -0.3, 0.0, 0.0, 0.0];
+        let near = [0.0, 0.0, 0.45, 0.0, 0.0, 0.0];
+        let out_of_reach = |pose: &Pose| {
+            platform.leg_vectors(pose).iter().enumerate().all(|(leg, q)| crank.solve(leg, q).is_none())
+        };
+        assert!(out_of_reach(&far) && platform.leg_lengths(&far).iter().all(|l| *l > crank.rod_m));
+        assert!(out_of_reach(&near) && platform.leg_lengths(&near).iter().all(|l| *l < crank.rod_m));
+        assert_eq!(platform.actuator_positions(&far), [0.0; 6]);
+        assert_eq!(platform.actuator_positions(&near), [-crank.angle_max_deg; 6]);
+    }
 }
