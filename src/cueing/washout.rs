@@ -280,10 +280,21 @@ mod tests {
         Cues { specific_force: [0.0, 0.0, -G], angular_velocity: [0.0; 3], euler: [0.0; 3] }
     }
 
+    /// A washout with these parameters, pre-settled on a cab at rest.
+    fn settled_at_rest(params: WashoutParams) -> Washout {
+        let mut washout = Washout::new(params, H);
+        washout.reset(&at_rest());
+        washout
+    }
+
+    /// A hard braking, 9 m/s² aft: its tilt target is past the largest tilt.
+    fn braking() -> Cues {
+        Cues { specific_force: [-9.0, 0.0, -G], ..at_rest() }
+    }
+
     #[test]
     fn at_rest_the_platform_stays_at_neutral() {
-        let mut washout = Washout::new(WashoutParams::default(), H);
-        washout.reset(&at_rest());
+        let mut washout = settled_at_rest(WashoutParams::default());
         for _ in 0..1000 {
             let pose = washout.step(&at_rest(), H, false);
             assert!(pose.iter().all(|v| v.abs() < 1e-12), "{pose:?}");
@@ -292,8 +303,7 @@ mod tests {
 
     #[test]
     fn a_sustained_surge_acceleration_gives_an_onset_cue_then_returns_and_tilts_within_3_deg_per_s() {
-        let mut washout = Washout::new(WashoutParams::default(), H);
-        washout.reset(&at_rest());
+        let mut washout = settled_at_rest(WashoutParams::default());
         let accelerating = Cues { specific_force: [0.5, 0.0, -G], ..at_rest() };
         let (mut peak, mut previous_pitch) = (0.0f64, 0.0);
         for k in 0..6000 {
@@ -315,8 +325,7 @@ mod tests {
         let mut params = WashoutParams::default();
         params.rotational[2].limit_deg_s = 1e9;
         let (w, z) = (params.rotational[2].omega_rad_s, params.rotational[2].zeta);
-        let mut washout = Washout::new(params, H);
-        washout.reset(&at_rest());
+        let mut washout = settled_at_rest(params);
         let turning = Cues { angular_velocity: [0.0, 0.0, 2f64.to_radians()], ..at_rest() };
         let wd = w * (1.0 - z * z).sqrt();
         for k in 1..=800 {
@@ -365,12 +374,10 @@ mod tests {
     #[test]
     fn the_tilt_accelerates_within_its_limit_and_stops_at_its_largest_angle() {
         let params = WashoutParams::default();
-        let mut washout = Washout::new(params, H);
-        washout.reset(&at_rest());
-        let braking = Cues { specific_force: [-9.0, 0.0, -G], ..at_rest() };
+        let mut washout = settled_at_rest(params);
         let mut pitch = [0.0; 3];
         for k in 0..3000 {
-            let pose = washout.step(&braking, H, false);
+            let pose = washout.step(&braking(), H, false);
             pitch = [pitch[1], pitch[2], pose[4]];
             let acceleration = (pitch[2] - 2.0 * pitch[1] + pitch[0]) / (H * H);
             if k >= 2 {
@@ -385,8 +392,7 @@ mod tests {
     #[test]
     fn a_step_of_no_time_or_of_a_nan_or_negative_time_changes_nothing() {
         let accelerating = Cues { specific_force: [1.0, 1.0, -G], ..at_rest() };
-        let mut reference = Washout::new(WashoutParams::default(), H);
-        reference.reset(&at_rest());
+        let mut reference = settled_at_rest(WashoutParams::default());
         let mut washout = reference.clone();
         for dt in [0.0, -H, f64::NAN] {
             assert_eq!(washout.step(&accelerating, dt, false), [0.0; 6], "dt {dt}");
@@ -443,8 +449,7 @@ mod tests {
 
     #[test]
     fn an_upward_acceleration_gives_an_upward_heave_cue_with_gravity_taken_out() {
-        let mut washout = Washout::new(WashoutParams::default(), H);
-        washout.reset(&at_rest());
+        let mut washout = settled_at_rest(WashoutParams::default());
         let climbing = Cues { specific_force: [0.0, 0.0, -G - 1.0], ..at_rest() };
         let highest = (0..300).map(|_| washout.step(&climbing, H, false)[2]).fold(0.0, f64::min);
         assert!(highest < -0.01, "heave up (negative down): {highest} m");
@@ -463,10 +468,8 @@ mod tests {
     #[test]
     fn a_stalled_step_tilts_the_cab_no_further_than_four_nominal_steps_allow() {
         let params = WashoutParams::default();
-        let mut washout = Washout::new(params, H);
-        washout.reset(&at_rest());
-        let braking = Cues { specific_force: [-9.0, 0.0, -G], ..at_rest() };
-        let pitch = washout.step(&braking, 1.0, false)[4];
+        let mut washout = settled_at_rest(params);
+        let pitch = washout.step(&braking(), 1.0, false)[4];
         let expected = -params.tilt.acceleration_limit_deg_s2 * (4.0 * H).powi(2);
         assert!((pitch - expected).abs() < 1e-12, "{pitch}° vs {expected}°");
     }
