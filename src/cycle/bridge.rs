@@ -887,3 +887,68 @@ fn tap_tx(
     let record = TapRecord { tick, bus, frame: *frame, timestamp_ns: None, direction: TapDirection::Tx };
     tap_record(tap, counters, record);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::devices::DeviceProblem;
+    use super::*;
+
+    #[test]
+    fn the_arming_blend_is_the_smootherstep_clamped_to_its_ends() {
+        for t in [0.1_f64, 0.25, 0.5, 0.75, 0.9] {
+            let by_hand = 6.0 * t.powi(5) - 15.0 * t.powi(4) + 10.0 * t.powi(3);
+            assert!(
+                (smootherstep(t) - by_hand).abs() < 1e-14,
+                "at {t}: {} against {by_hand}",
+                smootherstep(t)
+            );
+        }
+        assert_eq!(smootherstep(0.5), 0.5);
+        assert_eq!([smootherstep(-0.5), smootherstep(0.0)], [0.0, 0.0]);
+        assert_eq!([smootherstep(1.0), smootherstep(1.5)], [1.0, 1.0]);
+    }
+
+    #[test]
+    fn the_arming_blend_starts_and_ends_with_no_rate_and_no_acceleration() {
+        let h = 1e-3;
+        let rate = |t: f64| (smootherstep(t + h) - smootherstep(t - h)) / (2.0 * h);
+        let acceleration =
+            |t: f64| (smootherstep(t + h) - 2.0 * smootherstep(t) + smootherstep(t - h)) / (h * h);
+        for end in [0.0, 1.0] {
+            assert!(rate(end).abs() < 1e-5 && acceleration(end).abs() < 0.05, "at {end}");
+        }
+        assert!((rate(0.5) - 1.875).abs() < 1e-5, "the steepest rate is 15/8: {}", rate(0.5));
+    }
+
+    fn every_cause() -> [FaultCause; 7] {
+        let device = DeviceFault { device: 1, problem: DeviceProblem::NoBootUp };
+        [
+            FaultCause::StaleInput(2),
+            FaultCause::BusOff(1),
+            FaultCause::BusDown(0),
+            FaultCause::Overruns,
+            FaultCause::MotionInput,
+            FaultCause::Simulation,
+            FaultCause::Device(device),
+        ]
+    }
+
+    #[test]
+    fn each_fault_sends_its_documented_error_code() {
+        let codes = every_cause().map(FaultCause::code);
+        assert_eq!(codes, [10, 11, 14, 12, 15, 16, 17]);
+    }
+
+    #[test]
+    fn only_a_device_fault_lets_a_re_arm_restart_the_rig() {
+        let blocking = every_cause().map(blocks_restart);
+        assert_eq!(blocking, [true, true, true, true, true, true, false]);
+    }
+
+    #[test]
+    fn each_lifecycle_records_its_documented_number() {
+        let fault = Lifecycle::Fault(FaultCause::Overruns);
+        let lifecycles = [Lifecycle::Starting, Lifecycle::Ready, Lifecycle::Armed, fault, Lifecycle::Parking];
+        assert_eq!(lifecycles.map(Lifecycle::code), [0, 1, 2, 3, 4]);
+    }
+}

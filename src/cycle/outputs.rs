@@ -221,6 +221,159 @@ mod tests {
             .unwrap()
     }
 
+    fn output_named(map: &ChannelMap, name: &str) -> usize {
+        map.outputs.iter().position(|o| o.quantity.spec().name == name).unwrap()
+    }
+
+    fn lamp_named(map: &ChannelMap, name: &str) -> usize {
+        map.lamps.iter().position(|l| l.quantity.spec().name == name).unwrap()
+    }
+
+    /// Every output and lamp fed by the vehicle reading of its own index.
+    fn vehicle_sources(map: &ChannelMap) -> Sources {
+        Sources {
+            outputs: (0..map.outputs.len()).map(Source::Vehicle).collect(),
+            lamps: (0..map.lamps.len()).map(Source::Vehicle).collect(),
+            ..Sources::pose_only(map)
+        }
+    }
+
+    const DRIVEN: Drive = Drive { level: 1.0, hold: false, park: false };
+
+    #[test]
+    fn a_dial_follows_the_arming_blend_about_its_neutral_at_most_its_slew_a_cycle() {
+        let mut map = utnrs();
+        let (depth, heading) =
+            (output_named(&map, "instrument.depth"), output_named(&map, "instrument.heading"));
+        map.outputs[depth].neutral = 10.0;
+        map.outputs[heading].neutral = 10.0;
+        let dt = 0.01;
+        let mut image = OutputImage::new(&map, dt);
+        assert_eq!((image.output(depth), image.output(heading)), (10.0, 10.0), "neutral before any cycle");
+        let sources = vehicle_sources(&map);
+        let wanted = std::cell::Cell::new(110.0);
+        let target = |_: Source| Some(wanted.get());
+        let half = Drive { level: 0.5, ..DRIVEN };
+        image.update(&map, dt, half, &sources, target, |_| None);
+        assert_eq!(image.output(heading), 60.0, "no slew limit: neutral + level·(wanted − neutral)");
+        assert_eq!(image.output(depth), 16.0, "600 ft/s for 10 ms from 10 ft");
+        for _ in 0..8 {
+            image.update(&map, dt, half, &sources, target, |_| None);
+        }
+        assert_eq!(image.output(depth), 60.0, "lands on its goal without passing it");
+        wanted.set(-1000.0);
+        image.update(&map, dt, DRIVEN, &sources, target, |_| None);
+        assert_eq!(
+            (image.output(depth), image.output(heading)),
+            (54.0, -1000.0),
+            "down by 6 ft, and at once"
+        );
+    }
+
+    #[test]
+    fn on_a_fault_the_dials_hold_while_the_bridge_own_fields_tell_the_truth() {
+        let map = utnrs();
+        let (depth, heading) =
+            (output_named(&map, "instrument.depth"), output_named(&map, "instrument.heading"));
+        let fault_count = output_named(&map, "status.fault_count");
+        let dt = 0.01;
+        let mut image = OutputImage::new(&map, dt);
+        let sources = vehicle_sources(&map);
+        let wanted = std::cell::Cell::new(30.0);
+        let target = |_: Source| Some(wanted.get());
+        image.update(&map, dt, DRIVEN, &sources, target, |_| None);
+        assert_eq!((image.output(depth), image.output(heading)), (6.0, 30.0));
+        wanted.set(200.0);
+        let fault = Drive { level: 0.0, hold: true, park: true };
+        for _ in 0..3 {
+            image.update(&map, dt, fault, &sources, target, |_| None);
+        }
+        assert_eq!(
+            (image.output(depth), image.output(heading)),
+            (6.0, 30.0),
+            "held where the fault found them"
+        );
+        assert_eq!(image.output(fault_count), 200.0, "a status field is never blended, held or slewed");
+        let not_a_number = |_: Source| Some(f64::NAN);
+        image.update(&map, dt, DRIVEN, &sources, not_a_number, |_| None);
+        assert_eq!(image.output(heading), 0.0, "a non-finite value sends neutral");
+        assert_eq!(image.output(fault_count), 0.0);
+    }
+
+    #[test]
+    fn panel_lamps_light_from_half_armed_and_the_bridge_lamps_always() {
+        let map = utnrs();
+        let indicator = lamp_named(&map, "indicator.main_ballast");
+        let (armed, fault) = (lamp_named(&map, "lamp.armed"), lamp_named(&map, "lamp.fault"));
+        let dt = 0.01;
+        let mut image = OutputImage::new(&map, dt);
+        assert!(
+            !image.lamp(indicator) && !image.lamp(armed) && image.lamp(fault),
+            "neutral: the fault lamp lit"
+        );
+        let sources = vehicle_sources(&map);
+        let lamp = |source: Source| Some(source != Source::Vehicle(fault));
+        let at = |level: f64| Drive { level, ..DRIVEN };
+        image.update(&map, dt, at(0.0), &sources, |_| None, lamp);
+        assert!(!image.lamp(indicator) && image.lamp(armed) && !image.lamp(fault), "own lamps at level 0");
+        image.update(&map, dt, at(0.499), &sources, |_| None, lamp);
+        assert!(!image.lamp(indicator), "below half the blend a panel lamp stays at neutral");
+        image.update(&map, dt, at(0.5), &sources, |_| None, lamp);
+        assert!(image.lamp(indicator));
+        image.update(&map, dt, at(1.0), &sources, |_| None, |_| None);
+        assert!(!image.lamp(indicator) && image.lamp(fault), "no source: neutral");
+    }
+
+    #[test]
+    fn an_axis_blends_about_its_own_neutral_and_parks_back_to_it() {
+        let mut map = utnrs();
+        let pitch = map.axes.iter().position(|a| a.quantity.spec().name == "motion.pitch").unwrap();
+        map.axes[pitch].neutral = 2.0;
+        let dt = 0.01;
+        let mut image = OutputImage::new(&map, dt);
+        assert_eq!(image.axis(pitch), AxisMotion { position: 2.0, velocity: 0.0 });
+        let sources = Sources::pose_only(&map);
+        let target = |source: Source| (source == Source::Pose(4)).then_some(12.0);
+        for _ in 0..500 {
+            image.update(&map, dt, Drive { level: 0.5, ..DRIVEN }, &sources, target, |_| None);
+        }
+        assert_eq!(image.axis(pitch), AxisMotion { position: 7.0, velocity: 0.0 });
+        assert!(!image.parked(&map));
+        for _ in 0..500 {
+            image.update(&map, dt, Drive { level: 0.5, hold: false, park: true }, &sources, target, |_| None);
+        }
+        assert_eq!(image.axis(pitch), AxisMotion { position: 2.0, velocity: 0.0 });
+        assert!(image.parked(&map));
+    }
+
+    #[test]
+    fn each_to_rig_message_is_encoded_on_the_ticks_of_its_period_and_a_from_rig_one_never() {
+        let map = utnrs();
+        let image = OutputImage::new(&map, 0.01);
+        let mut sent = vec![Vec::new(); map.messages.len()];
+        for tick in 0..20 {
+            image.encode_due(&map, tick, |bus, message, frame| {
+                assert_eq!((bus, frame.id()), (map.messages[message].bus, map.messages[message].id));
+                sent[message].push(tick);
+            });
+        }
+        for (message, ticks) in map.messages.iter().zip(&sent) {
+            let expected: Vec<u64> = match (message.direction, message.period_ms) {
+                (Direction::ToRig, Some(10)) => (0..20).collect(),
+                (Direction::ToRig, Some(50)) => vec![0, 5, 10, 15],
+                (Direction::ToRig, Some(100)) => vec![0, 10],
+                (Direction::FromRig, _) => vec![],
+                other => panic!("{}: no case for {other:?}", message.name),
+            };
+            assert_eq!(ticks, &expected, "{}", message.name);
+        }
+        let mut all = Vec::new();
+        image.encode_all(&map, |_, message, _| all.push(message));
+        let to_rig: Vec<usize> =
+            (0..map.messages.len()).filter(|&m| map.messages[m].direction == Direction::ToRig).collect();
+        assert_eq!(all, to_rig);
+    }
+
     #[test]
     fn axes_move_and_park_within_their_velocity_acceleration_and_jerk_limits() {
         let map = utnrs();
@@ -273,6 +426,7 @@ mod tests {
             Source::Pose(5) => Some(-5.0),
             _ => None,
         };
+        let mut previous = platform.actuator_positions(&[0.0; 6]);
         for _ in 0..150 {
             image
                 .update(&map, dt, Drive { level: 1.0, hold: false, park: false }, &sources, target, |_| None);
@@ -280,7 +434,10 @@ mod tests {
             let expected = platform.actuator_positions(&pose);
             for (leg, &axis) in legs.iter().enumerate() {
                 assert_eq!(image.axis(axis).position, expected[leg], "leg {} at {pose:?}", leg + 1);
+                let velocity = (expected[leg] - previous[leg]) / dt;
+                assert_eq!(image.axis(axis).velocity, velocity, "leg {} speed at {pose:?}", leg + 1);
             }
+            previous = expected;
         }
         let message = map.messages.iter().position(|m| m.name == "motion_legs_a").unwrap();
         let frame = image.encode(&map, message);
