@@ -297,10 +297,17 @@ mod tests {
         ]
     }
 
-    fn platforms() -> [Platform; 2] {
+    /// A linear hexapod, a crank-driven one, and a linear one whose joints sit off their
+    /// plates' planes (joints under the platform's top plate, on brackets above the base).
+    fn platforms() -> [Platform; 3] {
         let linear = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.3, 2.2), 60.0);
         let rotary = Platform::symmetric(0.4, 0.35, 20.0, 0.55, (0.0, 1.0), 70.0).with_cranks(0.1, 0.6, 80.0);
-        [linear, rotary]
+        let mut off_plane = linear;
+        for (i, (platform, base)) in off_plane.platform.iter_mut().zip(&mut off_plane.base).enumerate() {
+            platform.z = -0.12 + 0.01 * i as f64;
+            base.z = 0.05 - 0.02 * i as f64;
+        }
+        [linear, rotary, off_plane]
     }
 
     fn close(analytic: f64, numeric: f64, scale: f64) -> bool {
@@ -359,7 +366,7 @@ mod tests {
 
     #[test]
     fn the_bounds_sum_each_actuator_terms_and_take_the_worst() {
-        let [linear, _] = platforms();
+        let [linear, ..] = platforms();
         let pose = poses()[1];
         let speed = [0.1, 0.2, 0.3, 4.0, 5.0, 6.0];
         let acceleration = [1.0, 2.0, 3.0, 40.0, 50.0, 60.0];
@@ -383,7 +390,7 @@ mod tests {
 
     #[test]
     fn the_worst_over_the_box_is_no_less_than_at_any_reachable_corner_or_neutral() {
-        let [linear, _] = platforms();
+        let [linear, ..] = platforms();
         let limits: [AxisLimits; 6] = std::array::from_fn(|axis| {
             let range = if axis < 3 { 0.05 } else { 4.0 };
             AxisLimits {
@@ -406,7 +413,7 @@ mod tests {
 
     #[test]
     fn a_crank_out_of_reach_has_no_sensitivity() {
-        let [_, rotary] = platforms();
+        let [_, rotary, _] = platforms();
         let far = [0.0, 0.0, -0.3, 0.0, 0.0, 0.0];
         assert!(rotary.sensitivities(&far).iter().all(Option::is_none));
         assert_eq!(rotary.actuator_motion(&far, &[1.0; 6], &[1.0; 6]), ActuatorMotion::default());
