@@ -272,10 +272,11 @@ mod tests {
 
     #[test]
     fn on_a_fault_the_dials_hold_while_the_bridge_own_fields_tell_the_truth() {
-        let map = utnrs();
+        let mut map = utnrs();
         let (depth, heading) =
             (output_named(&map, "instrument.depth"), output_named(&map, "instrument.heading"));
         let fault_count = output_named(&map, "status.fault_count");
+        map.outputs[fault_count].slew_per_s = Some(1.0);
         let dt = 0.01;
         let mut image = OutputImage::new(&map, dt);
         let sources = vehicle_sources(&map);
@@ -293,7 +294,11 @@ mod tests {
             (6.0, 30.0),
             "held where the fault found them"
         );
-        assert_eq!(image.output(fault_count), 200.0, "a status field is never blended, held or slewed");
+        assert_eq!(
+            image.output(fault_count),
+            200.0,
+            "a status field is never blended, held or slewed, even given a slew"
+        );
         let not_a_number = |_: Source| Some(f64::NAN);
         image.update(&map, dt, DRIVEN, &sources, not_a_number, |_| None);
         assert_eq!(image.output(heading), 0.0, "a non-finite value sends neutral");
