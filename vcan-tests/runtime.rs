@@ -4,7 +4,7 @@
 
 use std::collections::HashMap;
 
-use hilbridge::cycle::{Bridge, BridgeConfig, FaultCause, Lifecycle};
+use hilbridge::cycle::{Bridge, BridgeConfig, FaultCause, Lifecycle, TapDirection};
 use hilbridge::frame::{CanId, Frame};
 use hilbridge::profile::{ChannelMap, Direction};
 use hilbridge::sim::{Integrator, Mode, Submersible};
@@ -95,13 +95,18 @@ impl Rig {
             }
         }
         let report = self.bridge.step(false);
+        self.collect();
+        report
+    }
+
+    /// The panel's side: takes in every frame the bridge has sent on any bus.
+    pub(crate) fn collect(&mut self) {
         for port in &mut self.ports {
             while let Some(r) = port.try_recv().unwrap() {
                 self.received.insert(r.frame.id(), r.frame);
                 self.sent_log.push(r.frame);
             }
         }
-        report
     }
 
     pub(crate) fn run(&mut self, seconds: f64) {
@@ -428,6 +433,52 @@ fn the_washout_cues_the_platform_and_a_stale_input_parks_it_along_the_ramp_frame
     }
     assert!(parked, "parked within 10 s: {previous:?}");
     assert!(matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))));
+}
+
+/// A shutdown (what SIGTERM starts) while armed and cueing: the blend ramps out over the
+/// arming time and the motion base parks; the shutdown is complete only then, and its last act
+/// is one more frame of every to_rig message, each counted and handed to the recorder.
+#[test]
+fn a_shutdown_ramps_out_parks_and_ends_with_one_recorded_frame_of_every_to_rig_message() {
+    let mut rig = Rig::new(true);
+    rig.run(2.5);
+    rig.console.insert("throttle.main", 1.0);
+    rig.console.insert("helm.rudder", 40.0);
+    rig.run(6.0);
+    let axes = ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
+    assert!(axes.iter().any(|a| rig.panel(a).abs() > 0.01), "cueing before the shutdown");
+    assert!(!rig.bridge.shutdown_complete(), "an armed rig is not shut down");
+    rig.bridge.begin_shutdown();
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Parking);
+    assert!(!rig.bridge.shutdown_complete(), "nothing has ramped out yet");
+    let ramp_cycles = (rig.map().motion.as_ref().unwrap().arm_time_s * RATE_HZ).round() as usize;
+    let mut cycles = 0;
+    while !rig.bridge.shutdown_complete() {
+        assert_eq!(rig.cycle().lifecycle, Lifecycle::Parking, "a shutdown is never undone");
+        cycles += 1;
+        assert!(cycles < 2000, "not parked in 20 s: {:?}", axes.map(|a| rig.panel(a)));
+    }
+    assert!(cycles >= ramp_cycles, "complete after {cycles} cycles, within the {ramp_cycles}-cycle ramp");
+    assert_eq!(axes.map(|a| rig.panel(a)), [0.0; 6], "parked at neutral");
+    assert_eq!(rig.panel("lamp.armed"), 0.0);
+    let (tap, taps) = std::sync::mpsc::sync_channel(1024);
+    rig.bridge.set_tap(tap);
+    let (sent_before, tx_before) = (rig.sent_log.len(), rig.bridge.counters().tx_frames);
+    rig.bridge.send_final_frames();
+    rig.collect();
+    let map = rig.map().clone();
+    let to_rig: Vec<CanId> =
+        map.messages.iter().filter(|m| m.direction == Direction::ToRig).map(|m| m.id).collect();
+    let recorded: Vec<_> = taps.try_iter().collect();
+    assert!(recorded.iter().all(|r| r.direction == TapDirection::Tx));
+    assert_eq!(recorded.iter().map(|r| r.frame.id()).collect::<Vec<_>>(), to_rig, "in the map's order");
+    let mut on_the_bus: Vec<Frame> = rig.sent_log[sent_before..].to_vec();
+    let mut in_the_recording: Vec<Frame> = recorded.iter().map(|r| r.frame).collect();
+    on_the_bus.sort_by_key(|f| (f.id(), f.data().to_vec()));
+    in_the_recording.sort_by_key(|f| (f.id(), f.data().to_vec()));
+    assert_eq!(on_the_bus, in_the_recording, "each frame sent is the frame recorded");
+    assert_eq!(rig.bridge.counters().tx_frames - tx_before, to_rig.len() as u64, "and each is counted");
 }
 
 /// The washout runs on while armed: a throttle step's onset shows as surge and is washed back
