@@ -890,8 +890,67 @@ fn tap_tx(
 
 #[cfg(test)]
 mod tests {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
     use super::super::devices::DeviceProblem;
     use super::*;
+    use crate::record::CycleLayout;
+    use crate::sim::{Integrator, Submersible};
+    use crate::transport::BusError;
+
+    /// A bus end that hears nothing, takes every frame sent, and reports its interface down
+    /// while its flag is set (what a SocketCAN socket reports for `ip link set down`).
+    struct Interface {
+        down: Arc<AtomicBool>,
+    }
+
+    impl CanTransport for Interface {
+        fn try_recv(&mut self) -> Result<Option<Received>, BusError> {
+            if self.down.load(Ordering::Relaxed) {
+                Err(BusError { kind: BusErrorKind::Down, errno: Some(libc::ENETDOWN) })
+            } else {
+                Ok(None)
+            }
+        }
+
+        fn try_send(&mut self, _: &Frame) -> Result<SendOutcome, BusError> {
+            Ok(SendOutcome::Sent)
+        }
+
+        fn health(&self) -> crate::transport::Health {
+            crate::transport::Health::default()
+        }
+    }
+
+    #[test]
+    fn a_bus_that_is_down_is_counted_each_cycle_and_marked_in_the_cycle_row() {
+        let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let map = ChannelMap::load(&repo.join("hw-profiles/utnrs-cab.toml")).unwrap();
+        let vehicle = crate::vehicle::load(&repo.join("hw-profiles/vehicles/utnrs.toml")).unwrap();
+        let flags: Vec<Arc<AtomicBool>> = map.buses.iter().map(|_| Arc::default()).collect();
+        let transports = flags.iter().map(|down| Interface { down: Arc::clone(down) }).collect();
+        let layout = CycleLayout::new(&map);
+        let down_mask = layout.column("down_mask").unwrap();
+        let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
+        let mut bridge = Bridge::new(map, sim, transports, BridgeConfig::default());
+        let (recorder, sink) = crate::record::cycle_pool(layout.width(), 4);
+        bridge.set_cycle_recorder(recorder);
+        let mut step = |down: &[usize]| {
+            for (bus, flag) in flags.iter().enumerate() {
+                flag.store(down.contains(&bus), Ordering::Relaxed);
+            }
+            bridge.step(false);
+            let row = sink.rows.try_recv().unwrap();
+            let mask = row[down_mask];
+            sink.free.send(row).unwrap();
+            (mask, bridge.counters().bus_errors)
+        };
+        assert_eq!(step(&[]), (0.0, 0));
+        assert_eq!(step(&[0, 2]), (5.0, 2), "buses 0 and 2 down: bits 0 and 2, one error each");
+        assert_eq!(step(&[2]), (4.0, 3));
+        assert_eq!(step(&[]), (0.0, 3), "back up: nothing marked, nothing more counted");
+    }
 
     #[test]
     fn the_arming_blend_is_the_smootherstep_clamped_to_its_ends() {
