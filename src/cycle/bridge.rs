@@ -899,19 +899,24 @@ mod tests {
     use crate::sim::{Integrator, Submersible};
     use crate::transport::BusError;
 
-    /// A bus end that hears nothing, takes every frame sent, and reports its interface down
-    /// while its flag is set (what a SocketCAN socket reports for `ip link set down`).
+    /// A bus end that hears one unknown frame a cycle on bus 1, takes every frame sent, and
+    /// reports its interface down while its flag is set (what a SocketCAN socket reports for
+    /// `ip link set down`).
     struct Interface {
+        bus: usize,
         down: Arc<AtomicBool>,
+        heard_this_cycle: bool,
     }
 
     impl CanTransport for Interface {
         fn try_recv(&mut self) -> Result<Option<Received>, BusError> {
             if self.down.load(Ordering::Relaxed) {
-                Err(BusError { kind: BusErrorKind::Down, errno: Some(libc::ENETDOWN) })
-            } else {
-                Ok(None)
+                return Err(BusError { kind: BusErrorKind::Down, errno: Some(libc::ENETDOWN) });
             }
+            self.heard_this_cycle = !self.heard_this_cycle;
+            let frame = Frame::data_frame(crate::frame::CanId::Standard(0x7AB), &[1, 2, 3]).unwrap();
+            let heard = self.bus == 1 && self.heard_this_cycle;
+            Ok(heard.then_some(Received { frame, timestamp_ns: None }))
         }
 
         fn try_send(&mut self, _: &Frame) -> Result<SendOutcome, BusError> {
@@ -924,14 +929,16 @@ mod tests {
     }
 
     #[test]
-    fn a_bus_that_is_down_is_counted_each_cycle_and_marked_in_the_cycle_row() {
+    fn each_frame_heard_and_each_bus_down_is_counted_and_marked_in_the_cycle_row() {
         let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let map = ChannelMap::load(&repo.join("hw-profiles/utnrs-cab.toml")).unwrap();
         let vehicle = crate::vehicle::load(&repo.join("hw-profiles/vehicles/utnrs.toml")).unwrap();
         let flags: Vec<Arc<AtomicBool>> = map.buses.iter().map(|_| Arc::default()).collect();
-        let transports = flags.iter().map(|down| Interface { down: Arc::clone(down) }).collect();
+        let transports = (flags.iter().enumerate())
+            .map(|(bus, down)| Interface { bus, down: Arc::clone(down), heard_this_cycle: false })
+            .collect();
         let layout = CycleLayout::new(&map);
-        let down_mask = layout.column("down_mask").unwrap();
+        let (down_mask, rx_count) = (layout.column("down_mask").unwrap(), layout.column("rx_count").unwrap());
         let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
         let mut bridge = Bridge::new(map, sim, transports, BridgeConfig::default());
         let (recorder, sink) = crate::record::cycle_pool(layout.width(), 4);
@@ -942,14 +949,15 @@ mod tests {
             }
             bridge.step(false);
             let row = sink.rows.try_recv().unwrap();
-            let mask = row[down_mask];
+            let marks = (row[down_mask], row[rx_count]);
             sink.free.send(row).unwrap();
-            (mask, bridge.counters().bus_errors)
+            let counters = bridge.counters();
+            (marks, counters.bus_errors, counters.rx_frames)
         };
-        assert_eq!(step(&[]), (0.0, 0));
-        assert_eq!(step(&[0, 2]), (5.0, 2), "buses 0 and 2 down: bits 0 and 2, one error each");
-        assert_eq!(step(&[2]), (4.0, 3));
-        assert_eq!(step(&[]), (0.0, 3), "back up: nothing marked, nothing more counted");
+        assert_eq!(step(&[]), ((0.0, 1.0), 0, 1), "one frame heard on bus 1");
+        assert_eq!(step(&[0, 2]), ((5.0, 1.0), 2, 2), "buses 0 and 2 down: bits 0 and 2, one error each");
+        assert_eq!(step(&[1, 2]), ((6.0, 0.0), 4, 2), "bus 1 down: nothing heard");
+        assert_eq!(step(&[]), ((0.0, 1.0), 4, 3), "back up: nothing marked, nothing more counted");
     }
 
     #[test]
