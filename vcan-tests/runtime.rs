@@ -449,19 +449,25 @@ fn a_shutdown_ramps_out_parks_and_ends_with_one_recorded_frame_of_every_to_rig_m
     assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
     assert!(axes.iter().any(|a| rig.panel(a).abs() > 0.01), "cueing before the shutdown");
     assert!(!rig.bridge.shutdown_complete(), "an armed rig is not shut down");
+    assert_eq!(rig.panel("lamp.ready_simulate"), 1.0, "armed and on time");
     rig.bridge.begin_shutdown();
     assert_eq!(rig.bridge.lifecycle(), Lifecycle::Parking);
     assert!(!rig.bridge.shutdown_complete(), "nothing has ramped out yet");
-    let ramp_cycles = (rig.map().motion.as_ref().unwrap().arm_time_s * RATE_HZ).round() as usize;
-    let mut cycles = 0;
+    let arm_time_s = rig.map().motion.as_ref().unwrap().arm_time_s;
+    let ramp_cycles = (arm_time_s * RATE_HZ).round() as usize;
+    let (mut cycles, mut level) = (0, 1.0);
     while !rig.bridge.shutdown_complete() {
-        assert_eq!(rig.cycle().lifecycle, Lifecycle::Parking, "a shutdown is never undone");
+        let report = rig.cycle();
+        assert_eq!(report.lifecycle, Lifecycle::Parking, "a shutdown is never undone");
+        let expected = (level - 1.0 / (arm_time_s * RATE_HZ)).max(0.0);
+        assert!((report.level - expected).abs() < 1e-12, "the blend ramps out: {level} → {}", report.level);
+        level = report.level;
         cycles += 1;
         assert!(cycles < 2000, "not parked in 20 s: {:?}", axes.map(|a| rig.panel(a)));
     }
     assert!(cycles >= ramp_cycles, "complete after {cycles} cycles, within the {ramp_cycles}-cycle ramp");
     assert_eq!(axes.map(|a| rig.panel(a)), [0.0; 6], "parked at neutral");
-    assert_eq!(rig.panel("lamp.armed"), 0.0);
+    assert_eq!((rig.panel("lamp.armed"), rig.panel("lamp.ready_simulate")), (0.0, 0.0));
     let (tap, taps) = std::sync::mpsc::sync_channel(1024);
     rig.bridge.set_tap(tap);
     let (sent_before, tx_before) = (rig.sent_log.len(), rig.bridge.counters().tx_frames);
