@@ -49,7 +49,15 @@ impl Rig {
         vehicle: impl Into<Box<dyn hilbridge::dynamics::VehicleModel>>,
         arm_on_start: bool,
     ) -> Rig {
-        let map = ChannelMap::load(&repo_path(profile)).unwrap();
+        Rig::with_map(ChannelMap::load(&repo_path(profile)).unwrap(), vehicle, arm_on_start)
+    }
+
+    /// `map` driving `vehicle`, at 100 Hz.
+    pub(crate) fn with_map(
+        map: ChannelMap,
+        vehicle: impl Into<Box<dyn hilbridge::dynamics::VehicleModel>>,
+        arm_on_start: bool,
+    ) -> Rig {
         let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(8192)).collect();
         let bridge_ports = buses.iter().map(VirtualBus::attach).collect();
         let ports = buses.iter().map(VirtualBus::attach).collect();
@@ -485,6 +493,32 @@ fn a_shutdown_ramps_out_parks_and_ends_with_one_recorded_frame_of_every_to_rig_m
     in_the_recording.sort_by_key(|f| (f.id(), f.data().to_vec()));
     assert_eq!(on_the_bus, in_the_recording, "each frame sent is the frame recorded");
     assert_eq!(rig.bridge.counters().tx_frames - tx_before, to_rig.len() as u64, "and each is counted");
+}
+
+/// A profile whose motion base is not cued (`washout = false`) keeps every axis, pose and
+/// actuator, at neutral while armed and manoeuvring.
+#[test]
+fn without_the_washout_the_motion_base_stays_at_neutral_while_armed() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let uncued = text.replace("washout = true\n", "washout = false\n");
+    assert_ne!(uncued, text);
+    let map = hilbridge::profile::parse("uncued.toml", &uncued).unwrap();
+    let vehicle = hilbridge::vehicle::load(&repo_path("hw-profiles/vehicles/utnrs.toml")).unwrap();
+    let mut rig = Rig::with_map(map, Submersible::new(vehicle, Integrator::Rk4).unwrap(), true);
+    rig.console.insert("instructor.altitude", 3000.0);
+    rig.run(2.5);
+    rig.console.insert("throttle.main", 1.0);
+    rig.console.insert("helm.rudder", 40.0);
+    let axes: Vec<(String, f64)> =
+        (rig.map().axes.iter()).map(|a| (a.quantity.spec().name.to_owned(), a.neutral)).collect();
+    for _ in 0..600 {
+        rig.cycle();
+        for (axis, neutral) in &axes {
+            assert!((rig.panel(axis) - neutral).abs() < 1e-4, "{axis} at {} of {neutral}", rig.panel(axis));
+        }
+    }
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
+    assert!(rig.panel("instrument.speed_through_water") > 0.1, "under way");
 }
 
 /// The washout runs on while armed: a throttle step's onset shows as surge and is washed back
