@@ -895,16 +895,18 @@ mod tests {
 
     use super::super::devices::DeviceProblem;
     use super::*;
-    use crate::record::CycleLayout;
+    use crate::profile::Direction;
+    use crate::record::{CycleLayout, CycleSink};
     use crate::sim::{Integrator, Submersible};
     use crate::transport::BusError;
 
-    /// A bus end that hears one unknown frame a cycle on bus 1, takes every frame sent, and
-    /// reports its interface down while its flag is set (what a SocketCAN socket reports for
-    /// `ip link set down`).
+    /// A bus end that hears one unknown frame a cycle on bus 1, takes every frame sent (or
+    /// parks it, as a full queue does, if it `parks`), and reports its interface down, reading
+    /// or sending, while its flag is set (what a SocketCAN socket reports for `ip link set down`).
     struct Interface {
         bus: usize,
         down: Arc<AtomicBool>,
+        parks: bool,
         heard_this_cycle: bool,
     }
 
@@ -920,7 +922,11 @@ mod tests {
         }
 
         fn try_send(&mut self, _: &Frame) -> Result<SendOutcome, BusError> {
-            Ok(SendOutcome::Sent)
+            match (self.down.load(Ordering::Relaxed), self.parks) {
+                (true, _) => Err(BusError { kind: BusErrorKind::Down, errno: Some(libc::ENETDOWN) }),
+                (false, true) => Ok(SendOutcome::Parked),
+                (false, false) => Ok(SendOutcome::Sent),
+            }
         }
 
         fn health(&self) -> crate::transport::Health {
@@ -928,21 +934,42 @@ mod tests {
         }
     }
 
-    #[test]
-    fn each_frame_heard_and_each_bus_down_is_counted_and_marked_in_the_cycle_row() {
+    /// The UTNRS cab's bridge on [`Interface`]s (the motion bus's parking if `motion_parks`),
+    /// the flags that take each bus down, and its cycle recorder's rows (a pool of `slots`).
+    fn utnrs_bridge(
+        motion_parks: bool,
+        slots: usize,
+    ) -> (Bridge<Interface>, Vec<Arc<AtomicBool>>, CycleSink) {
         let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let map = ChannelMap::load(&repo.join("hw-profiles/utnrs-cab.toml")).unwrap();
         let vehicle = crate::vehicle::load(&repo.join("hw-profiles/vehicles/utnrs.toml")).unwrap();
         let flags: Vec<Arc<AtomicBool>> = map.buses.iter().map(|_| Arc::default()).collect();
         let transports = (flags.iter().enumerate())
-            .map(|(bus, down)| Interface { bus, down: Arc::clone(down), heard_this_cycle: false })
+            .map(|(bus, down)| Interface {
+                bus,
+                down: Arc::clone(down),
+                parks: motion_parks && map.buses[bus].name == "motion",
+                heard_this_cycle: false,
+            })
             .collect();
-        let layout = CycleLayout::new(&map);
-        let (down_mask, rx_count) = (layout.column("down_mask").unwrap(), layout.column("rx_count").unwrap());
+        let width = CycleLayout::new(&map).width();
         let sim = Submersible::new(vehicle, Integrator::Rk4).unwrap();
         let mut bridge = Bridge::new(map, sim, transports, BridgeConfig::default());
-        let (recorder, sink) = crate::record::cycle_pool(layout.width(), 4);
+        let (recorder, sink) = crate::record::cycle_pool(width, slots);
         bridge.set_cycle_recorder(recorder);
+        (bridge, flags, sink)
+    }
+
+    fn column(bridge: &Bridge<Interface>, name: &str) -> usize {
+        CycleLayout::new(bridge.map()).column(name).unwrap()
+    }
+
+    /// The UTNRS cab's buses: cab (0) from the rig; panel (1) six messages every 5 or 10
+    /// cycles; motion (2) four every cycle.
+    #[test]
+    fn each_frame_heard_and_each_bus_down_is_counted_and_marked_in_the_cycle_row() {
+        let (mut bridge, flags, sink) = utnrs_bridge(false, 4);
+        let (down_mask, rx_count) = (column(&bridge, "down_mask"), column(&bridge, "rx_count"));
         let mut step = |down: &[usize]| {
             for (bus, flag) in flags.iter().enumerate() {
                 flag.store(down.contains(&bus), Ordering::Relaxed);
@@ -955,9 +982,58 @@ mod tests {
             (marks, counters.bus_errors, counters.rx_frames)
         };
         assert_eq!(step(&[]), ((0.0, 1.0), 0, 1), "one frame heard on bus 1");
-        assert_eq!(step(&[0, 2]), ((5.0, 1.0), 2, 2), "buses 0 and 2 down: bits 0 and 2, one error each");
-        assert_eq!(step(&[1, 2]), ((6.0, 0.0), 4, 2), "bus 1 down: nothing heard");
-        assert_eq!(step(&[]), ((0.0, 1.0), 4, 3), "back up: nothing marked, nothing more counted");
+        assert_eq!(
+            step(&[0, 2]),
+            ((5.0, 1.0), 6, 2),
+            "bits 0 and 2; a read error each, 4 motion frames refused"
+        );
+        assert_eq!(step(&[1, 2]), ((6.0, 0.0), 12, 2), "bus 1 down: nothing heard (no panel frame due)");
+        assert_eq!(step(&[]), ((0.0, 1.0), 12, 3), "back up: nothing marked, nothing more counted");
+    }
+
+    #[test]
+    fn each_frame_written_is_counted_by_what_became_of_it_and_marked_in_the_cycle_row() {
+        let (mut bridge, flags, sink) = utnrs_bridge(true, 4);
+        let tx_count = column(&bridge, "tx_count");
+        let map = bridge.map().clone();
+        let (mut sent, mut parked, mut refused) = (0, 0, 0);
+        for tick in 1..=20_u64 {
+            let panel_down = tick > 10;
+            flags[1].store(panel_down, Ordering::Relaxed);
+            bridge.step(false);
+            let due = |bus: usize| {
+                (map.messages.iter())
+                    .filter(|m| m.bus == bus && m.direction == Direction::ToRig)
+                    .filter(|m| tick.is_multiple_of(u64::from(m.period_ms.unwrap() / 10)))
+                    .count() as u64
+            };
+            match panel_down {
+                true => refused += due(1) + 1,
+                false => sent += due(1),
+            }
+            parked += due(2);
+            let row = sink.rows.try_recv().unwrap();
+            assert_eq!(row[tx_count], (due(1) + due(2)) as f64, "every frame written, at tick {tick}");
+            sink.free.send(row).unwrap();
+            let counters = bridge.counters();
+            let outcomes = (counters.tx_frames, counters.tx_parked, counters.bus_errors);
+            assert_eq!(outcomes, (sent, parked, refused), "sent, parked and refused, at tick {tick}");
+        }
+        assert_eq!((sent, parked, refused), (10, 80, 20), "each outcome seen");
+    }
+
+    #[test]
+    fn a_cycle_row_the_recorder_had_no_room_for_is_counted_in_the_next_row() {
+        let (mut bridge, _, sink) = utnrs_bridge(false, 1);
+        let dropped = column(&bridge, "records_dropped");
+        bridge.step(false);
+        let first = sink.rows.try_recv().unwrap();
+        bridge.step(false);
+        bridge.step(false);
+        assert!(sink.rows.try_recv().is_err(), "no room: both rows dropped");
+        sink.free.send(first).unwrap();
+        bridge.step(false);
+        assert_eq!(sink.rows.try_recv().unwrap()[dropped], 2.0);
     }
 
     #[test]
