@@ -1037,6 +1037,19 @@ mod tests {
     }
 
     #[test]
+    fn a_frame_the_bus_tap_has_no_room_for_is_counted_as_a_dropped_record() {
+        let (mut bridge, _, sink) = utnrs_bridge(false, 4);
+        let (tap, taps) = std::sync::mpsc::sync_channel(1);
+        bridge.set_tap(tap);
+        bridge.step(false);
+        let kept = taps.try_recv().unwrap();
+        assert_eq!((kept.direction, kept.bus), (TapDirection::Rx, 1), "the frame heard comes first");
+        assert_eq!(bridge.counters().records_dropped, 4, "the 4 motion frames written found no room");
+        let row = sink.rows.try_recv().unwrap();
+        assert_eq!(row[column(&bridge, "records_dropped")], 4.0);
+    }
+
+    #[test]
     fn the_arming_blend_is_the_smootherstep_clamped_to_its_ends() {
         for t in [0.1_f64, 0.25, 0.5, 0.75, 0.9] {
             let by_hand = 6.0 * t.powi(5) - 15.0 * t.powi(4) + 10.0 * t.powi(3);
