@@ -33,12 +33,13 @@ pub(crate) struct Rig {
 impl Rig {
     /// The UTNRS cab and vehicle at 100 Hz.
     fn new(arm_on_start: bool) -> Rig {
+        Rig::utnrs(ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap(), arm_on_start)
+    }
+
+    /// `map` (a variant of the UTNRS cab's) driving the UTNRS vehicle at 100 Hz.
+    fn utnrs(map: ChannelMap, arm_on_start: bool) -> Rig {
         let vehicle = hilbridge::vehicle::load(&repo_path("hw-profiles/vehicles/utnrs.toml")).unwrap();
-        let mut rig = Rig::on(
-            "hw-profiles/utnrs-cab.toml",
-            Submersible::new(vehicle, Integrator::Rk4).unwrap(),
-            arm_on_start,
-        );
+        let mut rig = Rig::with_map(map, Submersible::new(vehicle, Integrator::Rk4).unwrap(), arm_on_start);
         rig.console.insert("instructor.altitude", 3000.0);
         rig
     }
@@ -453,7 +454,7 @@ fn a_shutdown_ramps_out_parks_and_ends_with_one_recorded_frame_of_every_to_rig_m
     rig.console.insert("throttle.main", 1.0);
     rig.console.insert("helm.rudder", 40.0);
     rig.run(6.0);
-    let axes = ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
+    let axes = hilbridge::profile::POSE_AXES;
     assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed);
     assert!(axes.iter().any(|a| rig.panel(a).abs() > 0.01), "cueing before the shutdown");
     assert!(!rig.bridge.shutdown_complete(), "an armed rig is not shut down");
@@ -502,10 +503,7 @@ fn without_the_washout_the_motion_base_stays_at_neutral_while_armed() {
     let text = std::fs::read_to_string(repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
     let uncued = text.replace("washout = true\n", "washout = false\n");
     assert_ne!(uncued, text);
-    let map = hilbridge::profile::parse("uncued.toml", &uncued).unwrap();
-    let vehicle = hilbridge::vehicle::load(&repo_path("hw-profiles/vehicles/utnrs.toml")).unwrap();
-    let mut rig = Rig::with_map(map, Submersible::new(vehicle, Integrator::Rk4).unwrap(), true);
-    rig.console.insert("instructor.altitude", 3000.0);
+    let mut rig = Rig::utnrs(hilbridge::profile::parse("uncued.toml", &uncued).unwrap(), true);
     rig.run(2.5);
     rig.console.insert("throttle.main", 1.0);
     rig.console.insert("helm.rudder", 40.0);

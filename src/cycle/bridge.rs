@@ -910,10 +910,15 @@ mod tests {
         heard_this_cycle: bool,
     }
 
+    /// What a SocketCAN socket reports, reading or sending, after `ip link set down`.
+    fn interface_down() -> BusError {
+        BusError { kind: BusErrorKind::Down, errno: Some(libc::ENETDOWN) }
+    }
+
     impl CanTransport for Interface {
         fn try_recv(&mut self) -> Result<Option<Received>, BusError> {
             if self.down.load(Ordering::Relaxed) {
-                return Err(BusError { kind: BusErrorKind::Down, errno: Some(libc::ENETDOWN) });
+                return Err(interface_down());
             }
             self.heard_this_cycle = !self.heard_this_cycle;
             let frame = Frame::data_frame(crate::frame::CanId::Standard(0x7AB), &[1, 2, 3]).unwrap();
@@ -923,7 +928,7 @@ mod tests {
 
         fn try_send(&mut self, _: &Frame) -> Result<SendOutcome, BusError> {
             match (self.down.load(Ordering::Relaxed), self.parks) {
-                (true, _) => Err(BusError { kind: BusErrorKind::Down, errno: Some(libc::ENETDOWN) }),
+                (true, _) => Err(interface_down()),
                 (false, true) => Ok(SendOutcome::Parked),
                 (false, false) => Ok(SendOutcome::Sent),
             }

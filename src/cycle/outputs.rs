@@ -225,6 +225,10 @@ mod tests {
         map.outputs.iter().position(|o| o.quantity.spec().name == name).unwrap()
     }
 
+    fn axis_named(map: &ChannelMap, name: &str) -> usize {
+        map.axes.iter().position(|a| a.quantity.spec().name == name).unwrap()
+    }
+
     fn lamp_named(map: &ChannelMap, name: &str) -> usize {
         map.lamps.iter().position(|l| l.quantity.spec().name == name).unwrap()
     }
@@ -332,7 +336,7 @@ mod tests {
     #[test]
     fn an_axis_blends_about_its_own_neutral_and_parks_back_to_it() {
         let mut map = utnrs();
-        let pitch = map.axes.iter().position(|a| a.quantity.spec().name == "motion.pitch").unwrap();
+        let pitch = axis_named(&map, "motion.pitch");
         map.axes[pitch].neutral = 2.0;
         let dt = 0.01;
         let mut image = OutputImage::new(&map, dt);
@@ -384,7 +388,7 @@ mod tests {
         let map = utnrs();
         let dt = 0.01;
         let mut image = OutputImage::new(&map, dt);
-        let pitch = map.axes.iter().position(|a| a.quantity.spec().name == "motion.pitch").unwrap();
+        let pitch = axis_named(&map, "motion.pitch");
         let limits = map.axes[pitch].axis_limits();
         let sources = Sources::pose_only(&map);
         let target = |source: Source| (source == Source::Pose(4)).then_some(15.0);
@@ -421,9 +425,9 @@ mod tests {
         let dt = 0.01;
         let mut image = OutputImage::new(&map, dt);
         let platform = map.motion.as_ref().and_then(|m| m.platform).unwrap();
-        let axis_of = |name: &str| map.axes.iter().position(|a| a.quantity.spec().name == name).unwrap();
-        let legs: Vec<usize> = (1..=6).map(|i| axis_of(&format!("motion.actuator_{i}"))).collect();
-        let pose_axes: Vec<usize> = crate::profile::POSE_AXES.iter().map(|name| axis_of(name)).collect();
+        let legs: Vec<usize> = (1..=6).map(|i| axis_named(&map, &format!("motion.actuator_{i}"))).collect();
+        let pose_axes: Vec<usize> =
+            crate::profile::POSE_AXES.iter().map(|name| axis_named(&map, name)).collect();
         let sources = Sources::pose_only(&map);
         let target = |source: Source| match source {
             Source::Pose(4) => Some(12.0),
