@@ -895,6 +895,8 @@ mod tests {
 
     use super::super::devices::DeviceProblem;
     use super::*;
+    use crate::dynamics::turbulence::TurbulenceSettings;
+    use crate::dynamics::{Current, Instructor};
     use crate::profile::Direction;
     use crate::record::{CycleLayout, CycleSink};
     use crate::sim::{Integrator, Submersible};
@@ -1052,6 +1054,140 @@ mod tests {
         assert_eq!(bridge.counters().records_dropped, 4, "the 4 motion frames written found no room");
         let row = sink.rows.try_recv().unwrap();
         assert_eq!(row[column(&bridge, "records_dropped")], 4.0);
+    }
+
+    fn a_contact() -> Nearest {
+        Nearest {
+            contacts: 3,
+            range_m: 1200.0,
+            bearing_deg: 45.0,
+            relative_bearing_deg: -30.0,
+            depth_m: 150.0,
+        }
+    }
+
+    #[test]
+    fn each_command_applied_sets_what_the_instructor_asked_and_is_tapped_for_the_next_cycle() {
+        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
+        let (tap, taps) = std::sync::mpsc::sync_channel(16);
+        bridge.set_command_tap(tap);
+        bridge.step(false);
+        bridge.step(false);
+        let turbulence = TurbulenceSettings { intensity_m_s: 0.2, time_scale_s: 30.0, seed: 7 };
+        let commands = [
+            Command::SetFailure { index: 3 },
+            Command::SetFailure { index: 1 },
+            Command::ClearFailure { index: 3 },
+            Command::SetCurrent { speed_m_s: 0.5, towards_deg: 90.0 },
+            Command::SetTurbulence { intensity_m_s: 0.2, time_scale_s: 30.0, seed: 7 },
+            Command::Freeze,
+            Command::SetNearestContact(a_contact()),
+        ];
+        commands.into_iter().for_each(|command| bridge.apply(command));
+        let instructor = bridge.instructor();
+        assert_eq!(instructor.failures, 0b10, "failure 1 set; 3 set, then cleared");
+        assert_eq!(instructor.current, Some(Current::towards(0.5, 90.0)));
+        assert_eq!((instructor.turbulence, instructor.mode), (Some(turbulence), Some(Mode::Freeze)));
+        assert_eq!(bridge.nearest_contact(), Some(a_contact()));
+        assert_eq!(bridge.counters().commands, 7);
+        let tapped: Vec<(u64, Command)> = taps.try_iter().collect();
+        assert_eq!(tapped, commands.map(|command| (3, command)), "each with the cycle it takes effect in");
+        let clearing = [
+            Command::ClearCurrent,
+            Command::ClearTurbulence,
+            Command::ConsoleMode,
+            Command::ClearContacts,
+            Command::ClearFailure { index: 1 },
+        ];
+        clearing.into_iter().for_each(|command| bridge.apply(command));
+        assert_eq!(bridge.instructor(), Instructor::default(), "everything given back");
+        assert_eq!((bridge.nearest_contact(), bridge.counters().commands), (None, 12));
+    }
+
+    #[test]
+    fn a_command_the_vehicle_cannot_take_is_refused_counted_and_not_tapped() {
+        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
+        let (tap, taps) = std::sync::mpsc::sync_channel(16);
+        bridge.set_command_tap(tap);
+        bridge.apply(Command::SetFailure { index: 4 });
+        bridge.apply(Command::SetCurrent { speed_m_s: 11.0, towards_deg: 0.0 });
+        let counters = bridge.counters();
+        assert_eq!((counters.commands, counters.commands_refused), (0, 2), "the UTNRS has 4 failures");
+        assert_eq!(bridge.instructor(), Instructor::default());
+        assert!(taps.try_recv().is_err(), "nothing tapped");
+    }
+
+    #[test]
+    fn a_command_the_tap_has_no_room_for_is_applied_and_counted_as_a_dropped_record() {
+        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
+        let (tap, taps) = std::sync::mpsc::sync_channel(1);
+        bridge.set_command_tap(tap);
+        [Command::Freeze, Command::Normal, Command::Zero].into_iter().for_each(|c| bridge.apply(c));
+        let counters = bridge.counters();
+        assert_eq!((counters.commands, counters.records_dropped), (3, 2));
+        assert_eq!(bridge.instructor().mode, Some(Mode::Zero), "the last one applied");
+        assert_eq!(taps.try_recv(), Ok((1, Command::Freeze)), "the first one kept");
+    }
+
+    #[test]
+    fn the_command_box_is_drained_in_order_at_most_a_cycle_s_share_per_step_until_closed() {
+        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
+        let (commands, box_) = std::sync::mpsc::sync_channel(64);
+        bridge.set_command_box(box_);
+        let total = MAX_COMMANDS_PER_CYCLE + 4;
+        for index in 0..total {
+            let mode = if index + 1 == total { Command::Zero } else { Command::Freeze };
+            commands.send(mode).unwrap();
+        }
+        bridge.step(false);
+        assert_eq!(bridge.counters().commands, MAX_COMMANDS_PER_CYCLE as u64);
+        assert_eq!(bridge.instructor().mode, Some(Mode::Freeze), "the last one not yet applied");
+        bridge.step(false);
+        assert_eq!(bridge.counters().commands, total as u64);
+        assert_eq!(bridge.instructor().mode, Some(Mode::Zero));
+        bridge.close_command_box();
+        assert!(commands.send(Command::Normal).is_err(), "a closed box tells its senders");
+    }
+
+    #[test]
+    fn closing_the_taps_and_the_recorder_ends_their_receivers() {
+        let (mut bridge, _, sink) = utnrs_bridge(false, 4);
+        let (tap, taps) = std::sync::mpsc::sync_channel(16);
+        let (command_tap, command_taps) = std::sync::mpsc::sync_channel(16);
+        bridge.set_tap(tap);
+        bridge.set_command_tap(command_tap);
+        bridge.close_tap();
+        bridge.close_cycle_recorder();
+        let ended = std::sync::mpsc::TryRecvError::Disconnected;
+        assert_eq!(taps.try_recv().unwrap_err(), ended);
+        assert_eq!(command_taps.try_recv().unwrap_err(), ended);
+        assert_eq!(sink.rows.try_recv().unwrap_err(), ended);
+    }
+
+    #[test]
+    fn the_readings_are_the_vehicle_s_quantities_of_the_last_cycle() {
+        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
+        bridge.step(false);
+        let mut read = vec![f64::NAN; bridge.vehicle().quantities().len()];
+        bridge.vehicle().read(&mut read);
+        assert!(read.len() > 1 && read.iter().any(|v| *v != 0.0), "a vehicle with readings");
+        assert_eq!(bridge.readings(), read.as_slice());
+        assert_eq!((bridge.tick(), bridge.rate_hz()), (1, 100.0));
+    }
+
+    #[test]
+    fn start_waits_for_every_message_from_the_cab_by_name_and_index() {
+        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
+        bridge.step(false);
+        let map = bridge.map();
+        let from_cab: Vec<usize> =
+            (0..map.messages.len()).filter(|&m| map.messages[m].direction == Direction::FromRig).collect();
+        assert!(from_cab.len() > 1, "the cab sends {from_cab:?}");
+        assert_eq!(bridge.missing_messages().collect::<Vec<_>>(), from_cab);
+        let names: Vec<&str> = from_cab.iter().map(|&m| map.messages[m].name.as_str()).collect();
+        assert_eq!(bridge.missing_inputs().collect::<Vec<_>>(), names);
+        assert_eq!(bridge.error_code(), error_code::IO_INCOMPLETE);
+        assert_eq!(bridge.counters().inputs.unknown, 1, "the frame bus 1 heard, unknown to the map");
     }
 
     #[test]
