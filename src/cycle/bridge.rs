@@ -1167,12 +1167,22 @@ mod tests {
     #[test]
     fn the_readings_are_the_vehicle_s_quantities_of_the_last_cycle() {
         let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
-        bridge.step(false);
+        for _ in 0..3 {
+            bridge.step(false);
+        }
         let mut read = vec![f64::NAN; bridge.vehicle().quantities().len()];
         bridge.vehicle().read(&mut read);
         assert!(read.len() > 1 && read.iter().any(|v| *v != 0.0), "a vehicle with readings");
         assert_eq!(bridge.readings(), read.as_slice());
-        assert_eq!((bridge.tick(), bridge.rate_hz()), (1, 100.0));
+        assert_eq!((bridge.tick(), bridge.rate_hz()), (3, 100.0));
+    }
+
+    #[test]
+    fn the_transports_are_the_map_s_buses_in_its_order() {
+        let (bridge, _, _sink) = utnrs_bridge(false, 4);
+        let buses: Vec<usize> = bridge.transports().iter().map(|transport| transport.bus).collect();
+        assert_eq!(buses, (0..bridge.map().buses.len()).collect::<Vec<_>>());
+        assert_eq!(buses.len(), 3, "cab, panel and motion");
     }
 
     #[test]
