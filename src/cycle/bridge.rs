@@ -1056,6 +1056,15 @@ mod tests {
         assert_eq!(row[column(&bridge, "records_dropped")], 4.0);
     }
 
+    /// The UTNRS cab's bridge with a command tap of `capacity`, the tap's receiving end, and
+    /// the cycle rows (kept, so the recorder stays attached).
+    fn bridge_with_command_tap(capacity: usize) -> (Bridge<Interface>, Receiver<(u64, Command)>, CycleSink) {
+        let (mut bridge, _, sink) = utnrs_bridge(false, 4);
+        let (tap, taps) = std::sync::mpsc::sync_channel(capacity);
+        bridge.set_command_tap(tap);
+        (bridge, taps, sink)
+    }
+
     fn a_contact() -> Nearest {
         Nearest {
             contacts: 3,
@@ -1068,9 +1077,7 @@ mod tests {
 
     #[test]
     fn each_command_applied_sets_what_the_instructor_asked_and_is_tapped_for_the_next_cycle() {
-        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
-        let (tap, taps) = std::sync::mpsc::sync_channel(16);
-        bridge.set_command_tap(tap);
+        let (mut bridge, taps, _sink) = bridge_with_command_tap(16);
         bridge.step(false);
         bridge.step(false);
         let turbulence = TurbulenceSettings { intensity_m_s: 0.2, time_scale_s: 30.0, seed: 7 };
@@ -1106,9 +1113,7 @@ mod tests {
 
     #[test]
     fn a_command_the_vehicle_cannot_take_is_refused_counted_and_not_tapped() {
-        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
-        let (tap, taps) = std::sync::mpsc::sync_channel(16);
-        bridge.set_command_tap(tap);
+        let (mut bridge, taps, _sink) = bridge_with_command_tap(16);
         bridge.apply(Command::SetFailure { index: 4 });
         bridge.apply(Command::SetCurrent { speed_m_s: 11.0, towards_deg: 0.0 });
         let counters = bridge.counters();
@@ -1119,9 +1124,7 @@ mod tests {
 
     #[test]
     fn a_command_the_tap_has_no_room_for_is_applied_and_counted_as_a_dropped_record() {
-        let (mut bridge, _, _sink) = utnrs_bridge(false, 4);
-        let (tap, taps) = std::sync::mpsc::sync_channel(1);
-        bridge.set_command_tap(tap);
+        let (mut bridge, taps, _sink) = bridge_with_command_tap(1);
         [Command::Freeze, Command::Normal, Command::Zero].into_iter().for_each(|c| bridge.apply(c));
         let counters = bridge.counters();
         assert_eq!((counters.commands, counters.records_dropped), (3, 2));
