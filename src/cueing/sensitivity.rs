@@ -15,15 +15,19 @@
 //!   the chain rule through (L, M, N).
 //!
 //! Angles are in degrees, as in a pose, so derivatives are per metre and per degree. No
-//! allocation; one sine and cosine per pose axis and one asin and atan2 per crank.
+//! allocation; one sine and cosine per pose axis and one asin and atan2 per crank. The bounds
+//! over the envelope take each pose's sines, cosines and leg vectors once, for the reachability
+//! test and the derivatives both, and bound the motion block by block (translations,
+//! rotations) without assembling the 6×6 Hessian.
 
 use std::f64::consts::PI;
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use super::envelope::{AxisLimits, box_corners, box_samples};
-use super::stewart::{Actuator, Crank, Platform};
+use super::stewart::{Actuator, Crank, Platform, pose_trig};
 use super::washout::Pose;
+use crate::dynamics::rigid_body::EulerTrig;
 
 /// One actuator's rate of change at a pose: ∂a/∂poseⱼ and ∂²a/∂poseⱼ∂poseₖ.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,9 +53,9 @@ struct RotationDerivatives {
     second: [[Matrix3<f64>; 3]; 3],
 }
 
-/// R_axis(a), ∂R/∂a and ∂²R/∂a² for a rotation by `angle` radians about body axis `axis`.
-fn elementary(axis: usize, angle: f64) -> [Matrix3<f64>; 3] {
-    let (s, c) = angle.sin_cos();
+/// R_axis(a), ∂R/∂a and ∂²R/∂a² for a rotation about body axis `axis` by the angle whose sine
+/// and cosine are `(s, c)`.
+fn elementary(axis: usize, (s, c): (f64, f64)) -> [Matrix3<f64>; 3] {
     [about(axis, 1.0, c, s), about(axis, 0.0, -s, c), about(axis, 0.0, -c, -s)]
 }
 
@@ -64,26 +68,26 @@ fn about(axis: usize, fixed: f64, c: f64, s: f64) -> Matrix3<f64> {
     }
 }
 
-fn rotation_derivatives(pose: &Pose) -> RotationDerivatives {
-    let [x, y, z]: [[Matrix3<f64>; 3]; 3] =
-        std::array::from_fn(|axis| elementary(axis, pose[3 + axis].to_radians()));
-    let zy: [[Matrix3<f64>; 3]; 3] = std::array::from_fn(|oz| {
-        std::array::from_fn(|oy| if oz + oy <= 2 { z[oz] * y[oy] } else { Matrix3::zeros() })
-    });
-    let product = |orders: [usize; 3]| zy[orders[2]][orders[1]] * x[orders[0]];
-    let once = |axis: usize| std::array::from_fn(|k| usize::from(k == axis));
+/// R's derivatives at the attitude whose sines and cosines are `trig`: each a product of the
+/// three elementary rotations with the axes differentiated once or twice.
+fn rotation_derivatives(trig: &EulerTrig) -> RotationDerivatives {
+    let [x, dx, ddx] = elementary(0, trig.roll);
+    let [y, dy, ddy] = elementary(1, trig.pitch);
+    let [z, dz, ddz] = elementary(2, trig.yaw);
+    let (zy, z_dy, dz_y) = (z * y, z * dy, dz * y);
     let per_degree = PI / 180.0;
-    let twice = |a: usize, b: usize| {
-        let mut orders = once(a.min(b));
-        orders[a.max(b)] += 1;
-        orders
-    };
-    let mut second = [[Matrix3::zeros(); 3]; 3];
-    for (a, b) in [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)] {
-        second[a][b] = product(twice(a, b)) * (per_degree * per_degree);
-        second[b][a] = second[a][b];
+    let squared = per_degree * per_degree;
+    let roll_pitch = z_dy * dx * squared;
+    let roll_yaw = dz_y * dx * squared;
+    let pitch_yaw = dz * dy * x * squared;
+    RotationDerivatives {
+        first: [zy * dx * per_degree, z_dy * x * per_degree, dz_y * x * per_degree],
+        second: [
+            [zy * ddx * squared, roll_pitch, roll_yaw],
+            [roll_pitch, z * ddy * x * squared, pitch_yaw],
+            [roll_yaw, pitch_yaw, ddz * y * x * squared],
+        ],
     }
-    RotationDerivatives { first: std::array::from_fn(|a| product(once(a)) * per_degree), second }
 }
 
 /// A position's gradient and Hessian with respect to its leg vector q.
@@ -93,9 +97,9 @@ struct LegSpace {
 }
 
 fn linear_leg(q: &Vector3<f64>) -> LegSpace {
-    let length = q.norm();
-    let unit = q / length;
-    LegSpace { gradient: unit, hessian: (Matrix3::identity() - unit * unit.transpose()) / length }
+    let inverse_length = q.norm().recip();
+    let unit = q * inverse_length;
+    LegSpace { gradient: unit, hessian: (Matrix3::identity() - unit * unit.transpose()) * inverse_length }
 }
 
 /// The crank angle's derivatives (degrees) in q; `None` where no angle reaches q.
@@ -150,32 +154,79 @@ fn crank_leg(crank: &Crank, leg: usize, q: &Vector3<f64>) -> Option<LegSpace> {
     })
 }
 
+/// One leg's derivatives in pose space by blocks, translations (t) and rotations (r): with
+/// Q = [I | Qr], the gradient (g, Qrᵀg) and the Hessian [[H, H Qr], [Qrᵀ H, Qrᵀ H Qr + g·Qⱼₖ]].
+struct LegBlocks {
+    gradient_t: Vector3<f64>,
+    gradient_r: Vector3<f64>,
+    hessian_tt: Matrix3<f64>,
+    hessian_tr: Matrix3<f64>,
+    hessian_rr: Matrix3<f64>,
+}
+
+impl LegBlocks {
+    fn sensitivity(&self) -> Sensitivity {
+        let mut hessian = Matrix6::zeros();
+        hessian.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.hessian_tt);
+        hessian.fixed_view_mut::<3, 3>(0, 3).copy_from(&self.hessian_tr);
+        hessian.fixed_view_mut::<3, 3>(3, 0).copy_from(&self.hessian_tr.transpose());
+        hessian.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.hessian_rr);
+        let mut gradient = Vector6::zeros();
+        gradient.fixed_rows_mut::<3>(0).copy_from(&self.gradient_t);
+        gradient.fixed_rows_mut::<3>(3).copy_from(&self.gradient_r);
+        Sensitivity { gradient, hessian }
+    }
+
+    /// ȧ ≤ Σⱼ |∂a/∂poseⱼ|·ṗⱼ and ä ≤ Σⱼ |∂a/∂poseⱼ|·p̈ⱼ + Σⱼₖ |∂²a/∂poseⱼ∂poseₖ|·ṗⱼṗₖ, block by block.
+    fn motion(&self, speed: &[Vector3<f64>; 2], acceleration: &[Vector3<f64>; 2]) -> ActuatorMotion {
+        let [vt, vr] = speed;
+        let (gt, gr) = (self.gradient_t.abs(), self.gradient_r.abs());
+        let quadratic = vt.dot(&(self.hessian_tt.abs() * vt))
+            + 2.0 * vt.dot(&(self.hessian_tr.abs() * vr))
+            + vr.dot(&(self.hessian_rr.abs() * vr));
+        ActuatorMotion {
+            speed: gt.dot(vt) + gr.dot(vr),
+            acceleration: gt.dot(&acceleration[0]) + gr.dot(&acceleration[1]) + quadratic,
+        }
+    }
+}
+
+/// A pose's six axis rates split into translations and rotations.
+fn split(axes: &[f64; 6]) -> [Vector3<f64>; 2] {
+    [Vector3::new(axes[0], axes[1], axes[2]), Vector3::new(axes[3], axes[4], axes[5])]
+}
+
 impl Platform {
     /// Each actuator's derivatives at `pose`; `None` for a crank that cannot reach its joint.
     pub fn sensitivities(&self, pose: &Pose) -> [Option<Sensitivity>; 6] {
+        let trig = pose_trig(pose);
         let mut all = [None; 6];
-        self.each_sensitivity(pose, |leg, s| all[leg] = Some(*s));
+        self.each_leg(&trig, &self.legs_at(pose, &trig.rotation()), |leg, blocks| {
+            all[leg] = Some(blocks.sensitivity())
+        });
         all
     }
 
-    /// Hands each reachable actuator's derivatives at `pose` to `visit`, in leg order.
-    fn each_sensitivity(&self, pose: &Pose, mut visit: impl FnMut(usize, &Sensitivity)) {
-        let rotation = rotation_derivatives(pose);
-        for (leg, q) in self.leg_vectors(pose).iter().enumerate() {
+    /// Hands each reachable actuator's derivatives, at the attitude `trig` with leg vectors
+    /// `legs`, to `visit`, in leg order.
+    fn each_leg(&self, trig: &EulerTrig, legs: &[Vector3<f64>; 6], mut visit: impl FnMut(usize, &LegBlocks)) {
+        let rotation = rotation_derivatives(trig);
+        for (leg, q) in legs.iter().enumerate() {
             let local = match &self.actuator {
                 Actuator::Linear => Some(linear_leg(q)),
                 Actuator::Rotary(crank) => crank_leg(crank, leg, q),
             };
             if let Some(local) = local {
-                visit(leg, &self.in_pose_space(&rotation, leg, &local));
+                visit(leg, &self.leg_blocks(&rotation, leg, &local));
             }
         }
     }
 
     /// ∂lᵢ/∂poseⱼ, the leg lengths' Jacobian (m per m, m per degree), whatever drives the legs.
     pub fn jacobian(&self, pose: &Pose) -> Matrix6<f64> {
-        let rotation = rotation_derivatives(pose);
-        let legs = self.leg_vectors(pose);
+        let trig = pose_trig(pose);
+        let rotation = rotation_derivatives(&trig);
+        let legs = self.legs_at(pose, &trig.rotation());
         let mut jacobian = Matrix6::zeros();
         for (leg, q) in legs.iter().enumerate() {
             let unit = q.normalize();
@@ -197,23 +248,21 @@ impl Platform {
         axis_speed: &[f64; 6],
         axis_acceleration: &[f64; 6],
     ) -> ActuatorMotion {
+        let trig = pose_trig(pose);
+        let legs = self.legs_at(pose, &trig.rotation());
+        self.motion_at(&trig, &legs, &split(axis_speed), &split(axis_acceleration))
+    }
+
+    /// [`Platform::actuator_motion`] at the attitude `trig` with leg vectors `legs`.
+    fn motion_at(
+        &self,
+        trig: &EulerTrig,
+        legs: &[Vector3<f64>; 6],
+        speed: &[Vector3<f64>; 2],
+        acceleration: &[Vector3<f64>; 2],
+    ) -> ActuatorMotion {
         let mut worst = ActuatorMotion::default();
-        self.each_sensitivity(pose, |_, s| {
-            let mut speed = 0.0;
-            let mut acceleration = 0.0;
-            for j in 0..6 {
-                let rate = s.gradient[j].abs();
-                speed += rate * axis_speed[j];
-                acceleration += rate * axis_acceleration[j];
-                let diagonal = s.hessian[(j, j)].abs() * axis_speed[j];
-                let off_diagonal: f64 = (j + 1..6).map(|k| s.hessian[(j, k)].abs() * axis_speed[k]).sum();
-                acceleration += axis_speed[j] * (diagonal + 2.0 * off_diagonal);
-            }
-            worst = ActuatorMotion {
-                speed: worst.speed.max(speed),
-                acceleration: worst.acceleration.max(acceleration),
-            };
-        });
+        self.each_leg(trig, legs, |_, blocks| worst = worst.or(blocks.motion(speed, acceleration)));
         worst
     }
 
@@ -221,16 +270,18 @@ impl Platform {
     /// over those of the box's 64 corners, its neutral pose and 4,096 poses spread inside it
     /// that the platform can reach (the envelope never commands the others).
     pub fn worst_actuator_motion(&self, limits: &[AxisLimits; 6]) -> ActuatorMotion {
-        let (speed, acceleration) = (limits.map(|l| l.velocity), limits.map(|l| l.acceleration));
+        let (speed, acceleration) =
+            (split(&limits.map(|l| l.velocity)), split(&limits.map(|l| l.acceleration)));
         box_corners(limits)
             .chain(box_samples(limits, 4096, 0x2545_F491_4F6C_DD1D))
             .chain(std::iter::once(limits.map(|l| l.neutral)))
-            .filter(|pose| self.check(pose).is_none())
-            .map(|pose| self.actuator_motion(&pose, &speed, &acceleration))
-            .fold(ActuatorMotion::default(), |worst, at| ActuatorMotion {
-                speed: worst.speed.max(at.speed),
-                acceleration: worst.acceleration.max(at.acceleration),
+            .filter(|pose| pose.iter().all(|v| v.is_finite()))
+            .filter_map(|pose| {
+                let trig = pose_trig(&pose);
+                let legs = self.legs_at(&pose, &trig.rotation());
+                self.check_legs(&legs).is_none().then(|| self.motion_at(&trig, &legs, &speed, &acceleration))
             })
+            .fold(ActuatorMotion::default(), ActuatorMotion::or)
     }
 
     /// ∂qᵢ/∂poseⱼ for the three rotations, as the columns of a 3×3 matrix (the translations'
@@ -240,31 +291,38 @@ impl Platform {
         Matrix3::from_columns(&rotation.first.map(|derivative| derivative * p))
     }
 
-    /// The pose-space derivatives, block by block: with Q = [I | Qr], the gradient is
-    /// (g, Qrᵀg) and the Hessian [[H, H Qr], [Qrᵀ H, Qrᵀ H Qr + g·Qⱼₖ]].
-    fn in_pose_space(&self, rotation: &RotationDerivatives, leg: usize, local: &LegSpace) -> Sensitivity {
+    /// The pose-space derivatives of leg `leg`, from its derivatives in its leg vector.
+    fn leg_blocks(&self, rotation: &RotationDerivatives, leg: usize, local: &LegSpace) -> LegBlocks {
         let rotational = self.rotational_columns(rotation, leg);
-        let mixed = local.hessian * rotational;
-        let mut hessian = Matrix6::zeros();
-        hessian.fixed_view_mut::<3, 3>(0, 0).copy_from(&local.hessian);
-        hessian.fixed_view_mut::<3, 3>(0, 3).copy_from(&mixed);
-        hessian.fixed_view_mut::<3, 3>(3, 0).copy_from(&mixed.transpose());
-        let mut turning = rotational.transpose() * mixed;
+        let hessian_tr = local.hessian * rotational;
+        let mut hessian_rr = rotational.transpose() * hessian_tr;
         let p = self.platform[leg];
         for a in 0..3 {
             for b in a..3 {
                 let curvature = local.gradient.dot(&(rotation.second[a][b] * p));
-                turning[(a, b)] += curvature;
+                hessian_rr[(a, b)] += curvature;
                 if a != b {
-                    turning[(b, a)] += curvature;
+                    hessian_rr[(b, a)] += curvature;
                 }
             }
         }
-        hessian.fixed_view_mut::<3, 3>(3, 3).copy_from(&turning);
-        let mut gradient = Vector6::zeros();
-        gradient.fixed_rows_mut::<3>(0).copy_from(&local.gradient);
-        gradient.fixed_rows_mut::<3>(3).copy_from(&(rotational.transpose() * local.gradient));
-        Sensitivity { gradient, hessian }
+        LegBlocks {
+            gradient_t: local.gradient,
+            gradient_r: rotational.transpose() * local.gradient,
+            hessian_tt: local.hessian,
+            hessian_tr,
+            hessian_rr,
+        }
+    }
+}
+
+impl ActuatorMotion {
+    /// The larger speed and the larger acceleration of the two.
+    fn or(self, other: ActuatorMotion) -> ActuatorMotion {
+        ActuatorMotion {
+            speed: self.speed.max(other.speed),
+            acceleration: self.acceleration.max(other.acceleration),
+        }
     }
 }
 

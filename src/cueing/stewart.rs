@@ -15,10 +15,15 @@
 //! sin βᵢ q_y): α = asin(L / √(M² + N²)) − atan2(N, M) (Eisele's closed form, derived again
 //! here); no solution when |L| > √(M² + N²).
 
-use nalgebra::{Vector3, Vector6};
+use nalgebra::{Matrix3, Vector3, Vector6};
 
 use super::washout::Pose;
-use crate::dynamics::rigid_body;
+use crate::dynamics::rigid_body::EulerTrig;
+
+/// The sines and cosines of a pose's roll, pitch and yaw (degrees).
+pub(super) fn pose_trig(pose: &Pose) -> EulerTrig {
+    EulerTrig::of(pose[3].to_radians(), pose[4].to_radians(), pose[5].to_radians())
+}
 
 /// A hexapod's geometry and limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -174,9 +179,13 @@ impl Platform {
 
     /// The leg vectors qᵢ = T + R pᵢ − bᵢ, base frame, m.
     pub fn leg_vectors(&self, pose: &Pose) -> [Vector3<f64>; 6] {
-        let rot = rigid_body::rotation(pose[3].to_radians(), pose[4].to_radians(), pose[5].to_radians());
+        self.legs_at(pose, &pose_trig(pose).rotation())
+    }
+
+    /// The leg vectors for `pose`, whose rotation R is `rotation`.
+    pub(super) fn legs_at(&self, pose: &Pose, rotation: &Matrix3<f64>) -> [Vector3<f64>; 6] {
         let t = Vector3::new(pose[0], pose[1], pose[2] - self.home_height_m);
-        std::array::from_fn(|i| t + rot * self.platform[i] - self.base[i])
+        std::array::from_fn(|i| t + rotation * self.platform[i] - self.base[i])
     }
 
     /// Leg lengths for a pose (inverse kinematics).
@@ -202,8 +211,13 @@ impl Platform {
         if pose.iter().any(|v| !v.is_finite()) {
             return Some(Limit::NotFinite);
         }
+        self.check_legs(&self.leg_vectors(pose))
+    }
+
+    /// The first limit these leg vectors (of a finite pose) break, if any.
+    pub(super) fn check_legs(&self, legs: &[Vector3<f64>; 6]) -> Option<Limit> {
         let cos_max = self.joint_angle_max_deg.to_radians().cos();
-        for (leg, q) in self.leg_vectors(pose).iter().enumerate() {
+        for (leg, q) in legs.iter().enumerate() {
             let length = q.norm();
             if length < self.leg_min_m {
                 return Some(Limit::TooShort { leg });

@@ -347,11 +347,15 @@ impl<R: Read> Iterator for RowReader<R> {
     }
 }
 
+/// How much of `cycles.bin` one read takes: a few hundred rows, so that a replay makes a few
+/// system calls a second of recording rather than one per ten rows.
+const ROW_READ_BYTES: usize = 256 * 1024;
+
 /// The header of the `cycles.bin` in recording directory `dir`, and its rows to read.
 pub fn open_recording(dir: &std::path::Path) -> Result<(SessionHeader, PendingRows), String> {
     let path = dir.join("cycles.bin");
     let file = std::fs::File::open(&path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
-    let mut input = io::BufReader::new(file);
+    let mut input = io::BufReader::with_capacity(ROW_READ_BYTES, file);
     let header = read_header(&mut input).map_err(|e| format!("{}: {e}", path.display()))?;
     Ok((header, PendingRows { input, path }))
 }
