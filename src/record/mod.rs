@@ -347,8 +347,8 @@ impl<R: Read> Iterator for RowReader<R> {
     }
 }
 
-/// How much of `cycles.bin` one read takes: a few hundred rows, so that a replay makes a few
-/// system calls a second of recording rather than one per ten rows.
+/// How much of `cycles.bin` one read takes: a few hundred rows (seconds of a 100 Hz session)
+/// rather than the default buffer's ten or so, so that a replay makes few system calls.
 const ROW_READ_BYTES: usize = 256 * 1024;
 
 /// The header of the `cycles.bin` in recording directory `dir`, and its rows to read.
