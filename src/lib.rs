@@ -40,6 +40,7 @@ pub mod candump;
 pub mod canopen;
 pub mod chart;
 pub mod codec;
+pub mod commission;
 pub mod cueing;
 pub mod cycle;
 pub mod dbc;

@@ -1,0 +1,1 @@
+//! The panel test's sequence (pure).
