@@ -12,6 +12,8 @@ mod canopen;
 mod cli;
 /// Codec against cantools' vectors and the bit-at-a-time reference, plus round-trip properties.
 mod codec;
+/// Commissioning a rig: calibrate and the panel test against a DAQ and a panel played here.
+mod commissioning;
 /// DBC import and export against cantools' decoding, quirks and malformed files.
 mod dbc;
 /// The DIS gateway on a running rig, on loopback.

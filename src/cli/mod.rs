@@ -14,6 +14,7 @@ macro_rules! out {
 }
 
 mod bus;
+mod calibrate;
 mod canopen;
 mod decode;
 mod demo;
@@ -22,9 +23,11 @@ mod log_pane;
 mod map;
 mod monitor;
 mod motion;
+mod operator;
 mod output;
 mod plot;
 mod replay;
+mod rig_buses;
 mod run;
 mod show;
 mod sim;
@@ -100,6 +103,9 @@ enum Command {
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
+    /// Calibrate the rig's inputs on the live buses, step by step, and write the result into
+    /// the profile in place (shown as a diff first; the old file kept as PROFILE.bak).
+    Calibrate(calibrate::CalibrateOptions),
     /// Re-run a recorded session (`run --record DIR`) offline and check it bit for bit, or
     /// play its rig frames onto buses in real time (--onto).
     Replay(replay::ReplayOptions),
@@ -387,6 +393,7 @@ pub fn run() -> ExitCode {
             demo::run((profile.as_deref(), &vehicle), session)
         }
         Command::Run(options) => run::run(options),
+        Command::Calibrate(options) => calibrate::run(options),
         Command::Replay(options) => replay::run(options),
         Command::Plot(options) => plot::run(options),
         Command::Completions { shell } => completions(shell),

@@ -248,7 +248,8 @@ impl Noise {
 
     /// How far `signal` must move from its reference to count as moved.
     pub fn needed_travel(&self, signal: usize) -> f64 {
-        (MIN_TRAVEL_PER_NOISE * self.peak_to_peak[signal]).max(MIN_TRAVEL_STEPS * self.resolution[signal].step)
+        (MIN_TRAVEL_PER_NOISE * self.peak_to_peak[signal])
+            .max(MIN_TRAVEL_STEPS * self.resolution[signal].step)
     }
 
     /// How far `signal` may spread while it is held still.
@@ -264,11 +265,16 @@ impl Noise {
     /// The analog signal other than `asked` that moved most over a step (`during[signal]`),
     /// relative to what it needs to count as moved, if any moved that far.
     pub fn moved_instead(&self, asked: usize, during: &[Stats]) -> Option<Moved> {
-        let candidates = during.iter().enumerate().filter(|&(s, stats)| {
-            s != asked && self.watched[s] == Watched::Analog && stats.count() > 0
-        });
+        let candidates = during
+            .iter()
+            .enumerate()
+            .filter(|&(s, stats)| s != asked && self.watched[s] == Watched::Analog && stats.count() > 0);
         candidates
-            .map(|(signal, stats)| Moved { signal, by: stats.peak_to_peak(), needed: self.needed_travel(signal) })
+            .map(|(signal, stats)| Moved {
+                signal,
+                by: stats.peak_to_peak(),
+                needed: self.needed_travel(signal),
+            })
             .filter(|m| m.by >= m.needed)
             .max_by(|a, b| (a.by / a.needed).total_cmp(&(b.by / b.needed)))
     }
@@ -539,7 +545,9 @@ impl AnalogCalibration {
             End::High => End::Low,
         };
         match self.reading(AnalogStep::End(other)) {
-            Some(o) if self.target.shape() == Shape::Centred && (o.value > reference.value) == (moved > 0.0) => {
+            Some(o)
+                if self.target.shape() == Shape::Centred && (o.value > reference.value) == (moved > 0.0) =>
+            {
                 Err(StepProblem::SameSide { end, reading: value, centre: reference.value })
             }
             _ => Ok(()),
@@ -556,7 +564,8 @@ impl AnalogCalibration {
             Shape::OneSided => None,
         };
         let invert = high.value < low.value;
-        let mut marked: Vec<(f64, f64)> = self.readings.iter().map(|(s, r)| (target.value_of(*s), r.value)).collect();
+        let mut marked: Vec<(f64, f64)> =
+            self.readings.iter().map(|(s, r)| (target.value_of(*s), r.value)).collect();
         marked.sort_by(|a, b| a.1.total_cmp(&b.1));
         marked.dedup_by(|a, b| a.0 == b.0 && a.1 == b.1);
         check_order(&marked, invert)?;
@@ -751,7 +760,10 @@ mod tests {
         let noise = quiet(&map);
         let mut rudder = rudder(&map, &[]);
         let signal = rudder.target().signal;
-        assert_eq!(rudder.target().steps(), [AnalogStep::Rest, AnalogStep::End(End::High), AnalogStep::End(End::Low)]);
+        assert_eq!(
+            rudder.target().steps(),
+            [AnalogStep::Rest, AnalogStep::End(End::High), AnalogStep::End(End::Low)]
+        );
         let none = during(&map, &[]);
         rudder.take(AnalogStep::Rest, &held(2101.2, 1.0, 60), &none, &noise).unwrap();
         let up = during(&map, &[(signal, 2101.0, 3990.0)]);
@@ -759,7 +771,10 @@ mod tests {
         let down = during(&map, &[(signal, 3990.0, 150.0)]);
         rudder.take(AnalogStep::End(End::Low), &held(152.4, 1.0, 30), &down, &noise).unwrap();
         let result = rudder.finish(&noise).unwrap();
-        assert_eq!(result.calibration, Calibration::Table(vec![[152.0, -90.0], [2101.0, 0.0], [3988.0, 90.0]]));
+        assert_eq!(
+            result.calibration,
+            Calibration::Table(vec![[152.0, -90.0], [2101.0, 0.0], [3988.0, 90.0]])
+        );
         assert!(!result.invert);
         assert_eq!(result.centre, Some(2101.0), "the measured centre, not the ends' mean 2070");
         assert_eq!(result.ends, [152.0, 3988.0]);
@@ -805,7 +820,8 @@ mod tests {
         let stern = map.analogs.iter().find(|a| a.role.spec().name == "helm.stern_angle").unwrap().signal;
         rudder.take(AnalogStep::Rest, &held(2048.0, 1.0, 60), &during(&map, &[]), &noise).unwrap();
         let wrong = during(&map, &[(stern, 2048.0, 4000.0)]);
-        let problem = rudder.take(AnalogStep::End(End::High), &held(2060.0, 1.0, 30), &wrong, &noise).unwrap_err();
+        let problem =
+            rudder.take(AnalogStep::End(End::High), &held(2060.0, 1.0, 30), &wrong, &noise).unwrap_err();
         assert_eq!(
             problem,
             StepProblem::TooLittle {
@@ -832,7 +848,10 @@ mod tests {
             rudder.take(AnalogStep::Rest, &shaky, &none, &noise),
             Err(StepProblem::NotStill { spread: 20.0, allowed: 10.0 })
         );
-        assert_eq!(rudder.take(AnalogStep::Rest, &Stats::default(), &none, &noise), Err(StepProblem::NoSamples));
+        assert_eq!(
+            rudder.take(AnalogStep::Rest, &Stats::default(), &none, &noise),
+            Err(StepProblem::NoSamples)
+        );
         rudder.take(AnalogStep::Rest, &held(2048.0, 1.0, 60), &none, &noise).unwrap();
         rudder.take(AnalogStep::End(End::High), &held(4000.0, 1.0, 30), &none, &noise).unwrap();
         assert_eq!(
@@ -855,7 +874,8 @@ mod tests {
             rudder.finish(&noise),
             Err(CalibrationError::Unordered { first: (0.0, 2048.0), second: (-45.0, 2500.0) })
         );
-        let index = map.analogs.iter().position(|a| a.role.spec().name == "instructor.current_speed").unwrap();
+        let index =
+            map.analogs.iter().position(|a| a.role.spec().name == "instructor.current_speed").unwrap();
         let target = AnalogTarget::from_map(&map, index, &[]).unwrap();
         assert_eq!(target.shape(), Shape::OneSided);
         let mut current = AnalogCalibration::new(target);
@@ -890,7 +910,10 @@ mod tests {
         );
         assert_eq!(evaluate_press(&target, false, &[at(0.5, true)], &[]), Err(StepProblem::NotReleased));
         let twice = [at(0.5, true), at(0.9, false), at(1.5, true), at(1.9, false)];
-        assert_eq!(evaluate_press(&target, false, &twice, &[]), Err(StepProblem::SeveralPresses { groups: 4 }));
+        assert_eq!(
+            evaluate_press(&target, false, &twice, &[]),
+            Err(StepProblem::SeveralPresses { groups: 4 })
+        );
     }
 
     #[test]

@@ -60,7 +60,10 @@ impl fmt::Display for EditError {
         match self {
             EditError::Parse(why) => write!(f, "the profile is not TOML: {why}"),
             EditError::NoEntry { table, role } => {
-                write!(f, "no [[{table}]] entry has role = \"{role}\" (hint: map the role first, then calibrate it)")
+                write!(
+                    f,
+                    "no [[{table}]] entry has role = \"{role}\" (hint: map the role first, then calibrate it)"
+                )
             }
             EditError::Inline { table } => write!(
                 f,
@@ -74,9 +77,9 @@ impl std::error::Error for EditError {}
 
 /// `text` with every edit applied; everything else of it as it was.
 pub fn apply(text: &str, edits: &[Edit]) -> Result<String, EditError> {
-    let mut document: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
-        EditError::Parse(e.message().trim_end().to_owned())
-    })?;
+    let mut document: DocumentMut = text
+        .parse()
+        .map_err(|e: toml_edit::TomlError| EditError::Parse(e.message().trim_end().to_owned()))?;
     for edit in edits {
         match edit {
             Edit::Analog { role, calibration, invert } => {
@@ -91,7 +94,11 @@ pub fn apply(text: &str, edits: &[Edit]) -> Result<String, EditError> {
 }
 
 /// The `[[table]]` entry whose `role` is `role`.
-fn entry<'a>(document: &'a mut DocumentMut, table: &'static str, role: &str) -> Result<&'a mut Table, EditError> {
+fn entry<'a>(
+    document: &'a mut DocumentMut,
+    table: &'static str,
+    role: &str,
+) -> Result<&'a mut Table, EditError> {
     let missing = || EditError::NoEntry { table, role: role.to_owned() };
     let item = document.get_mut(table).ok_or_else(missing)?;
     if item.is_array() {
@@ -145,7 +152,8 @@ struct Comments {
 
 impl Comments {
     fn of(table: &Table, key: &str) -> Comments {
-        let above = table.key(key).and_then(|k| k.leaf_decor().prefix()).and_then(|r| r.as_str()).map(str::to_owned);
+        let above =
+            table.key(key).and_then(|k| k.leaf_decor().prefix()).and_then(|r| r.as_str()).map(str::to_owned);
         let after = table.get(key).and_then(Item::as_value).and_then(|v| v.decor().suffix());
         Comments { above, after: after.and_then(|r| r.as_str()).map(str::to_owned) }
     }
@@ -174,7 +182,11 @@ fn edit_analog(table: &mut Table, calibration: &Calibration, invert: bool) {
         .unwrap_or(places.order.len());
     let first = owned.iter().find(|k| table.contains_key(k)).copied();
     let comments = |table: &Table, key: &str| {
-        if table.contains_key(key) { Comments::of(table, key) } else { first.map_or_else(Comments::default, |k| Comments::of(table, k)) }
+        if table.contains_key(key) {
+            Comments::of(table, key)
+        } else {
+            first.map_or_else(Comments::default, |k| Comments::of(table, k))
+        }
     };
     let (raw_comments, eng_comments) = match calibration {
         Calibration::Linear { .. } => (comments(table, "raw"), Comments::of(table, "eng")),
@@ -259,7 +271,11 @@ pub fn diff(old: &str, new: &str, old_name: &str, new_name: &str) -> String {
     if old == new {
         return String::new();
     }
-    similar::TextDiff::from_lines(old, new).unified_diff().context_radius(3).header(old_name, new_name).to_string()
+    similar::TextDiff::from_lines(old, new)
+        .unified_diff()
+        .context_radius(3)
+        .header(old_name, new_name)
+        .to_string()
 }
 
 #[cfg(test)]
@@ -331,12 +347,16 @@ debounce_ms = 20
 
     #[test]
     fn a_button_gets_its_polarity_and_a_longer_debounce() {
-        let edit = Edit::Discrete { role: "ballast.main_flood".into(), active_low: true, debounce_ms: Some(55) };
+        let edit =
+            Edit::Discrete { role: "ballast.main_flood".into(), active_low: true, debounce_ms: Some(55) };
         let out = apply(PROFILE, &[edit]).unwrap();
-        let expected =
-            PROFILE.replace("kind = \"level\"\ndebounce_ms = 20\n", "kind = \"level\"\nactive_low = true\ndebounce_ms = 55\n");
+        let expected = PROFILE.replace(
+            "kind = \"level\"\ndebounce_ms = 20\n",
+            "kind = \"level\"\nactive_low = true\ndebounce_ms = 55\n",
+        );
         assert_eq!(out, expected);
-        let unchanged = Edit::Discrete { role: "ballast.main_flood".into(), active_low: false, debounce_ms: None };
+        let unchanged =
+            Edit::Discrete { role: "ballast.main_flood".into(), active_low: false, debounce_ms: None };
         assert_eq!(apply(PROFILE, &[unchanged]).unwrap(), PROFILE);
     }
 
@@ -348,7 +368,10 @@ debounce_ms = 20
             Err(EditError::NoEntry { table: "discrete", role: "console.arm".into() })
         );
         assert!(matches!(apply("[[analog]\n", &[edit.clone()]), Err(EditError::Parse(_))));
-        assert_eq!(apply("discrete = [{ role = \"console.arm\" }]\n", &[edit]), Err(EditError::Inline { table: "discrete" }));
+        assert_eq!(
+            apply("discrete = [{ role = \"console.arm\" }]\n", &[edit]),
+            Err(EditError::Inline { table: "discrete" })
+        );
     }
 
     #[test]

@@ -1,0 +1,363 @@
+//! Commissioning a rig, end to end across processes: `hilbridge calibrate` and `hilbridge panel
+//! test` run as a technician runs them (`--json`, answers on stdin), against a cab DAQ and a
+//! panel played by this test on a real transport (udp on loopback here; vcan in the VM tier,
+//! `vcan.rs`). The test answers each prompt by moving the played control, and waits on the
+//! events and on the frames the DAQ has sent, never on time.
+
+#[path = "support/cab_daq.rs"]
+mod cab_daq;
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::Duration;
+
+use cab_daq::CabDaq;
+use hilbridge::profile::ChannelMap;
+use hilbridge::transport::{AnyTransport, TransportSpec};
+use serde_json::Value;
+
+/// A directory of its own for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbridge-commission-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A udp bus on loopback of its own for one test.
+pub fn udp_bus(offset: u16) -> String {
+    format!("udp:239.74.163.2:{}", 46_000 + offset + (std::process::id() % 500) as u16 * 4)
+}
+
+fn open(spec: &str) -> AnyTransport {
+    AnyTransport::open(&TransportSpec::parse(spec).unwrap()).unwrap()
+}
+
+/// A commissioning command run with `--json`: its events as they come, its stdin for answers.
+pub struct Scripted {
+    child: Child,
+    stdin: ChildStdin,
+    events: Receiver<Value>,
+    pub seen: Vec<Value>,
+}
+
+impl Scripted {
+    pub fn start(args: &[&str]) -> Scripted {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stdin = child.stdin.take().unwrap();
+        let stdout = BufReader::new(child.stdout.take().unwrap());
+        let (send, events) = channel();
+        std::thread::spawn(move || {
+            for line in stdout.lines() {
+                let line = line.unwrap();
+                let event = serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line}"));
+                if send.send(event).is_err() {
+                    break;
+                }
+            }
+        });
+        Scripted { child, stdin, events, seen: Vec::new() }
+    }
+
+    /// The next event of `kind`, the others on the way kept in `seen`.
+    pub fn expect(&mut self, kind: &str) -> Value {
+        loop {
+            let event = self.events.recv_timeout(Duration::from_secs(30)).unwrap_or_else(|_| {
+                let _ = self.child.kill();
+                let out = self.child.wait_with_output_now();
+                panic!("no {kind} event; seen {:#?}\nstderr: {out}", self.seen)
+            });
+            self.seen.push(event.clone());
+            if event["event"] == kind {
+                return event;
+            }
+            assert_ne!(event["event"], "stopped", "{:#?}", self.seen);
+        }
+    }
+
+    /// The next prompt, which must be for `step` (of `role`, when given).
+    pub fn prompt(&mut self, role: Option<&str>, step: &str) -> Value {
+        let prompt = self.expect("prompt");
+        assert_eq!(prompt["step"], step, "{prompt}");
+        if let Some(role) = role {
+            assert_eq!(prompt["role"], role, "{prompt}");
+        }
+        prompt
+    }
+
+    pub fn answer(&mut self, word: &str) {
+        writeln!(self.stdin, "{word}").unwrap();
+    }
+
+    /// Waits for the command to end; its exit code and stderr.
+    pub fn finish(mut self) -> (Option<i32>, String) {
+        let status = self.child.wait().unwrap();
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut self.child.stderr.take().unwrap(), &mut stderr).unwrap();
+        (status.code(), stderr)
+    }
+}
+
+trait WaitNow {
+    fn wait_with_output_now(&mut self) -> String;
+}
+
+impl WaitNow for Child {
+    fn wait_with_output_now(&mut self) -> String {
+        let _ = self.wait();
+        let mut stderr = String::new();
+        if let Some(mut pipe) = self.stderr.take() {
+            let _ = std::io::Read::read_to_string(&mut pipe, &mut stderr);
+        }
+        stderr
+    }
+}
+
+/// The cab DAQ of `utnrs-cab.toml` on `bus`, every control at rest: the levers at mid-scale,
+/// the rudder's centre at 2101 counts, the buttons released (high where they pull to ground).
+fn cab_daq(profile: &Path, bus: &str) -> CabDaq {
+    let map = ChannelMap::load(profile).unwrap();
+    let daq = CabDaq::start(map.clone(), open(bus), Duration::from_millis(10));
+    for analog in &map.analogs {
+        let signal = &map.signals[analog.signal];
+        daq.set(&format!("{}.{}", map.messages[signal.message].name, signal.name), 2048.0);
+    }
+    daq.set("daq_analog_a.rudder", 2101.0);
+    for discrete in map.discretes.iter().filter(|d| d.active_low) {
+        let signal = &map.signals[discrete.signal];
+        daq.set(&format!("{}.{}", map.messages[signal.message].name, signal.name), 1.0);
+    }
+    daq
+}
+
+/// Sets a control, waits for the DAQ to send it a few times, and goes on.
+fn move_to(daq: &CabDaq, session: &mut Scripted, signal: &str, value: f64) {
+    daq.set(signal, value);
+    daq.settle(4);
+    session.answer("next");
+}
+
+/// The rudder calibrated with two marks, a reversed bow-angle lever, a bouncing flood button:
+/// a control moved instead is named and the step repeated, a silent bus stops a step, the diff
+/// shows only the calibration lines, the file is written in place with the old one kept, and a
+/// second run on the same hardware finds nothing to change.
+pub fn calibrate_session(bus: &str) {
+    let dir = scratch(&format!("calibrate-{}", bus.replace([':', '.'], "-")));
+    let profile = dir.join("cab.toml");
+    let original = std::fs::read_to_string(crate::repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    std::fs::write(&profile, &original).unwrap();
+    let daq = cab_daq(&profile, bus);
+    let path = profile.to_str().unwrap();
+    let args = [
+        "calibrate",
+        path,
+        "--bus",
+        &format!("cab={bus}"),
+        "--json",
+        "--capture-s",
+        "0.2",
+        "--quiet-s",
+        "0.3",
+        "helm.rudder",
+        "helm.bow_angle",
+        "ballast.main_flood",
+        "--points",
+        "helm.rudder=-45,45",
+    ];
+    let mut session = Scripted::start(&args);
+    session.prompt(None, "quiet");
+    daq.settle(3);
+    session.answer("next");
+    let noise = session.expect("noise");
+    assert_eq!((noise["role"].as_str(), noise["peak_to_peak"].as_f64()), (Some("helm.rudder"), Some(2.0)));
+
+    session.prompt(Some("helm.rudder"), "rest");
+    move_to(&daq, &mut session, "daq_analog_a.rudder", 2101.0);
+    assert_eq!(session.expect("captured")["reading"]["value"], 2101.0);
+    session.prompt(Some("helm.rudder"), "high");
+    move_to(&daq, &mut session, "daq_analog_b.stern_angle", 3900.0);
+    let wrong = session.expect("problem");
+    assert_eq!(wrong["instead"], "daq_analog_b.stern_angle", "{wrong}");
+    assert!(
+        wrong["text"].as_str().unwrap().contains("you moved daq_analog_b.stern_angle (helm.stern_angle)"),
+        "{wrong}"
+    );
+    daq.set("daq_analog_b.stern_angle", 2048.0);
+    session.prompt(Some("helm.rudder"), "high");
+    daq.silence(true);
+    let silent = session.expect("silent");
+    assert!(
+        silent["text"].as_str().unwrap().starts_with("bus cab went silent: no daq_analog_a (0x110)"),
+        "{silent}"
+    );
+    daq.silence(false);
+    session.expect("resumed");
+    session.prompt(Some("helm.rudder"), "high");
+    move_to(&daq, &mut session, "daq_analog_a.rudder", 3990.0);
+    session.expect("captured");
+    session.prompt(Some("helm.rudder"), "low");
+    move_to(&daq, &mut session, "daq_analog_a.rudder", 150.0);
+    session.expect("captured");
+    session.prompt(Some("helm.rudder"), "point");
+    move_to(&daq, &mut session, "daq_analog_a.rudder", 1100.0);
+    session.prompt(Some("helm.rudder"), "point");
+    move_to(&daq, &mut session, "daq_analog_a.rudder", 3000.0);
+    let rudder = session.expect("result");
+    assert_eq!(
+        rudder["result"]["calibration"]["table"],
+        serde_json::json!([[150.0, -90.0], [1100.0, -45.0], [2101.0, 0.0], [3000.0, 45.0], [3990.0, 90.0]])
+    );
+    daq.set("daq_analog_a.rudder", 2101.0);
+
+    session.prompt(Some("helm.bow_angle"), "rest");
+    move_to(&daq, &mut session, "daq_analog_b.bow_angle", 2000.0);
+    session.prompt(Some("helm.bow_angle"), "high");
+    move_to(&daq, &mut session, "daq_analog_b.bow_angle", 60.0);
+    session.prompt(Some("helm.bow_angle"), "low");
+    move_to(&daq, &mut session, "daq_analog_b.bow_angle", 4030.0);
+    let bow = session.expect("result");
+    assert_eq!(bow["result"]["invert"], true, "{bow}");
+    assert_eq!(
+        bow["result"]["calibration"]["table"],
+        serde_json::json!([[60.0, -90.0], [2000.0, 0.0], [4030.0, 90.0]])
+    );
+    daq.set("daq_analog_b.bow_angle", 2000.0);
+
+    session.prompt(Some("ballast.main_flood"), "press");
+    let bounce = [(1.0, 1), (0.0, 1), (1.0, 1), (0.0, 1), (1.0, 30), (0.0, 1)];
+    daq.sequence("daq_buttons.main_ballast_flood", &bounce);
+    daq.settle(3);
+    session.answer("next");
+    let flood = session.expect("result");
+    assert_eq!(
+        (flood["result"]["active_low"].as_bool(), flood["result"]["bounces"].as_u64()),
+        (Some(false), Some(4))
+    );
+    assert_eq!(flood["result"]["longest_bounce_ms"].as_f64().map(|ms| ms > 20.0), Some(true), "{flood}");
+
+    let diff = session.expect("diff")["text"].as_str().unwrap().to_owned();
+    let changed: Vec<&str> = diff
+        .lines()
+        .filter(|l| l.starts_with(['+', '-']) && !l.starts_with("+++") && !l.starts_with("---"))
+        .collect();
+    assert_eq!(changed.len(), 7, "{diff}");
+    assert!(diff.contains("-table = [[205, -90.0], [1100, -45.0], [2048, 0.0], [2990, 45.0], [3890, 90.0]]\n+table = [[150, -90.0], [1100, -45.0], [2101, 0.0], [3000, 45.0], [3990, 90.0]]\n"), "{diff}");
+    assert!(
+        diff.contains(
+            "-raw = [0, 4095]\n-eng = [-90.0, 90.0]\n+table = [[60, -90.0], [2000, 0.0], [4030, 90.0]]\n"
+        ),
+        "{diff}"
+    );
+    assert!(diff.contains("+debounce_ms = "), "{diff}");
+    session.expect("confirm");
+    session.answer("yes");
+    let written = session.expect("written");
+    assert_eq!(written["backup"], format!("{path}.bak"));
+    let (code, stderr) = session.finish();
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("cab.toml.bak")).unwrap(),
+        original,
+        "the old file kept whole"
+    );
+    let calibrated = std::fs::read_to_string(&profile).unwrap();
+    assert!(calibrated.contains(
+        "# The rudder potentiometer does not reach the rails and is not linear: a measured table."
+    ));
+    let map = ChannelMap::load(&profile).expect("the written profile passes map check");
+    let bow = map.analogs.iter().find(|a| a.role.spec().name == "helm.bow_angle").unwrap();
+    assert_eq!(bow.conditioning.apply(60.0), 90.0, "the reversed lever's high end reads +90°");
+    assert!(bow.conditioning.invert && bow.conditioning.deadband == 1.0, "invert set, the deadband kept");
+
+    let again = calibrate_rudder_again(&daq, path, bus);
+    assert_eq!(again["event"], "unchanged", "two runs on the same hardware give the same profile: {again}");
+    assert!(!dir.join("cab.toml.bak.1").exists());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The rudder calibrated once more on the same DAQ: its last event.
+fn calibrate_rudder_again(daq: &CabDaq, path: &str, bus: &str) -> Value {
+    let args = [
+        "calibrate",
+        path,
+        "--bus",
+        &format!("cab={bus}"),
+        "--json",
+        "--capture-s",
+        "0.2",
+        "--quiet-s",
+        "0.3",
+        "--write",
+        "helm.rudder",
+        "--points",
+        "helm.rudder=-45,45",
+    ];
+    let mut session = Scripted::start(&args);
+    session.prompt(None, "quiet");
+    session.answer("next");
+    for (step, value) in
+        [("rest", 2101.0), ("high", 3990.0), ("low", 150.0), ("point", 1100.0), ("point", 3000.0)]
+    {
+        session.prompt(Some("helm.rudder"), step);
+        move_to(daq, &mut session, "daq_analog_a.rudder", value);
+    }
+    let last = session.expect("unchanged");
+    let (code, stderr) = session.finish();
+    assert_eq!(code, Some(0), "{stderr}");
+    last
+}
+
+#[test]
+fn calibrate_over_the_udp_bus() {
+    calibrate_session(&udp_bus(0));
+}
+
+#[test]
+fn calibrate_refuses_bad_input_before_it_starts() {
+    let dir = scratch("refusals");
+    let run = |args: &[&str]| {
+        let out =
+            Command::new(env!("CARGO_BIN_EXE_hilbridge")).args(args).current_dir(&dir).output().unwrap();
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let bus = udp_bus(1);
+    let cab = format!("cab={bus}");
+    let (code, said) = run(&["calibrate", "utnrs-cab", "--bus", &cab]);
+    assert_eq!(code, Some(2));
+    assert!(
+        said.contains(
+            "is a shipped profile built into the binary, not a file to write (hint: -o my-rig.toml"
+        ),
+        "{said}"
+    );
+    std::fs::write(
+        dir.join("cab.toml"),
+        std::fs::read(crate::repo_path("hw-profiles/utnrs-cab.toml")).unwrap(),
+    )
+    .unwrap();
+    let (code, said) = run(&["calibrate", "cab.toml", "--bus", &cab, "helm.ruder"]);
+    assert_eq!(code, Some(2));
+    assert!(said.contains("helm.ruder is not an input"), "{said}");
+    assert!(said.contains("did you mean helm.rudder?"), "{said}");
+    assert!(said.contains("the mapped inputs are throttle.main, "), "{said}");
+    let (_, said) = run(&["calibrate", "cab.toml", "--bus", "panel=virtual:p", "helm.rudder"]);
+    assert!(
+        said.contains("helm.rudder is on bus cab (message daq_analog_a), which has no transport"),
+        "{said}"
+    );
+    let (_, said) = run(&["calibrate", "cab.toml", "--bus", &cab, "--points", "helm.rudder=-95"]);
+    assert!(said.contains("the marked value -95 is outside its range -90..90"), "{said}");
+    std::fs::write(dir.join("broken.toml"), "[profile]\nname = 1\n").unwrap();
+    let (code, said) = run(&["calibrate", "broken.toml", "--bus", &cab]);
+    assert_eq!(code, Some(2));
+    assert!(said.contains("broken.toml:2:8"), "a profile that does not parse is refused first: {said}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
