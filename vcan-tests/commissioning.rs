@@ -361,3 +361,268 @@ fn calibrate_refuses_bad_input_before_it_starts() {
     assert!(said.contains("broken.toml:2:8"), "a profile that does not parse is refused first: {said}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// Every frame heard on a transport, with when it arrived, until dropped.
+pub struct Listener {
+    frames: std::sync::Arc<std::sync::Mutex<Vec<(std::time::Instant, hilbridge::frame::Frame)>>>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Listener {
+    pub fn start(spec: &str) -> Listener {
+        use hilbridge::transport::CanTransport;
+        let mut transport = open(spec);
+        let frames = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (heard, stopping) = (std::sync::Arc::clone(&frames), std::sync::Arc::clone(&stop));
+        std::thread::spawn(move || {
+            while !stopping.load(std::sync::atomic::Ordering::Relaxed) {
+                match transport.try_recv() {
+                    Ok(Some(received)) => {
+                        heard.lock().unwrap().push((std::time::Instant::now(), received.frame))
+                    }
+                    _ => std::thread::sleep(Duration::from_micros(200)),
+                }
+            }
+        });
+        Listener { frames, stop }
+    }
+
+    pub fn frames(&self) -> Vec<(std::time::Instant, hilbridge::frame::Frame)> {
+        self.frames.lock().unwrap().clone()
+    }
+}
+
+impl Drop for Listener {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// The engineering values of one quantity in every frame of its message, in order.
+fn values_of(
+    map: &ChannelMap,
+    frames: &[(std::time::Instant, hilbridge::frame::Frame)],
+    quantity: &str,
+) -> Vec<f64> {
+    let channel = (0..map.signals.len())
+        .find_map(|s| {
+            map.signals[s].channel.filter(|c| map.role_of(*c).spec().name == quantity).map(|c| (s, c))
+        })
+        .unwrap_or_else(|| panic!("{quantity} is not mapped"));
+    let (signal, channel) = channel;
+    let spec = &map.signals[signal];
+    let id = map.messages[spec.message].id;
+    frames
+        .iter()
+        .filter(|(_, f)| f.id() == id)
+        .map(|(_, f)| map.engineering_value(channel, spec.codec.decode(f.padded())))
+        .collect()
+}
+
+/// Consecutive duplicates removed, each value rounded to `resolution` (a signal's step).
+fn distinct(values: &[f64], resolution: f64) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    for &v in values {
+        let v = (v / resolution).round() * resolution;
+        if out.last().is_none_or(|l| (l - v).abs() > resolution / 2.0) {
+            out.push(v + 0.0);
+        }
+    }
+    out
+}
+
+/// The panel test of a dial, a status field and two lamps, judged one by one: each setting on
+/// the bus in order, nothing on the motion bus, neutral last, and the report with each verdict.
+pub fn panel_test_session(panel: &str, motion: &str) {
+    let dir = scratch(&format!("panel-{}", panel.replace([':', '.'], "-")));
+    let profile = crate::repo_path("hw-profiles/utnrs-cab.toml");
+    let map = ChannelMap::load(&profile).unwrap();
+    let (panel_bus, motion_bus) = (Listener::start(panel), Listener::start(motion));
+    let args = [
+        "panel",
+        "test",
+        profile.to_str().unwrap(),
+        "--bus",
+        &format!("panel={panel}"),
+        "--bus",
+        &format!("motion={motion}"),
+        "--json",
+        "--hold-ms",
+        "60",
+        "--report-dir",
+        dir.to_str().unwrap(),
+        "--operator",
+        "J. Tech",
+        "instrument.heading",
+        "status.mode",
+        "lamp.armed",
+        "lamp.fault",
+    ];
+    let mut session = Scripted::start(&args);
+    for (item, verdict) in [
+        ("instrument.heading", "pass"),
+        ("status.mode", "fail the display shows 2 as 5"),
+        ("lamp.armed", "pass"),
+        ("lamp.fault", "pass"),
+        ("all lamps", "pass bright"),
+    ] {
+        let shown = session.expect("item");
+        assert_eq!(shown["item"], item, "{shown}");
+        session.expect("verdict");
+        session.answer(verdict);
+    }
+    let report = session.expect("report");
+    let (code, stderr) = session.finish();
+    assert_eq!(code, Some(1), "one item failed: {stderr}");
+    let frames = panel_bus.frames();
+    let heading = values_of(&map, &frames, "instrument.heading");
+    assert_eq!(distinct(&heading, 0.01), [0.0, 90.0, 180.0, 270.0, 360.0, 0.0], "to a count of its 16 bits");
+    assert_eq!(distinct(&values_of(&map, &frames, "status.mode"), 1.0), [0.0, 1.0, 2.0, 0.0]);
+    assert_eq!(distinct(&values_of(&map, &frames, "lamp.armed"), 1.0), [0.0, 1.0, 0.0, 1.0, 0.0]);
+    let fault = distinct(&values_of(&map, &frames, "lamp.fault"), 1.0);
+    assert_eq!(fault, [1.0, 0.0, 1.0, 0.0, 1.0], "on at neutral, off in its own step and with every lamp");
+    assert_eq!(heading.last(), Some(&0.0));
+    assert!(motion_bus.frames().is_empty(), "the motion bus is never driven without --motion");
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(report["json"].as_str().unwrap()).unwrap()).unwrap();
+    assert_eq!(json["operator"], "J. Tech");
+    assert_eq!(json["ended"], "complete");
+    assert_eq!(json["profile_sha256"].as_str().unwrap().len(), 64);
+    assert_eq!(json["items"][1]["verdict"], "fail");
+    assert_eq!(json["items"][1]["note"], "the display shows 2 as 5");
+    assert_eq!(json["items"][4]["note"], "bright");
+    let markdown = std::fs::read_to_string(report["markdown"].as_str().unwrap()).unwrap();
+    assert!(markdown.contains("- result: 4 passed, 1 failed, 0 not judged"), "{markdown}");
+    assert!(
+        markdown.contains("| status.mode | normal (0), sink/freeze (1), zero (2), neutral (0) | FAIL |"),
+        "{markdown}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// SIGTERM in the middle of a slewed dial: it ramps back within its slew and the last frame
+/// is neutral; the report says how the test ended.
+pub fn panel_test_stopped_by_sigterm(panel: &str) {
+    let dir = scratch(&format!("panel-term-{}", panel.replace([':', '.'], "-")));
+    let profile = crate::repo_path("hw-profiles/utnrs-cab.toml");
+    let map = ChannelMap::load(&profile).unwrap();
+    let listener = Listener::start(panel);
+    let args = [
+        "panel",
+        "test",
+        profile.to_str().unwrap(),
+        "--bus",
+        &format!("panel={panel}"),
+        "--json",
+        "--hold-ms",
+        "200",
+        "--round-robin",
+        "--report-dir",
+        dir.to_str().unwrap(),
+        "instrument.pitch",
+    ];
+    let mut session = Scripted::start(&args);
+    loop {
+        let step = session.expect("step");
+        if step["step"] == "maximum" {
+            break;
+        }
+    }
+    let pitch = || values_of(&map, &listener.frames(), "instrument.pitch");
+    while pitch().last().is_none_or(|v| *v < 20.0) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    unsafe { libc::kill(session.child.id() as i32, libc::SIGTERM) };
+    let report = session.expect("report");
+    assert_eq!(report["ended"], "stopped by SIGTERM");
+    let (code, _) = session.finish();
+    assert_eq!(code, Some(1));
+    let values = pitch();
+    assert!(values.last().unwrap().abs() < 60.0 / 65535.0, "the last frame is neutral: {values:?}");
+    let peak = values.iter().copied().fold(f64::MIN, f64::max);
+    assert!((20.0..30.0).contains(&peak), "stopped on the way up: {peak}");
+    let pitch_output = map.outputs.iter().find(|o| o.quantity.spec().name == "instrument.pitch").unwrap();
+    let period_s =
+        f64::from(map.messages[map.signals[pitch_output.signal].message].period_ms.unwrap()) / 1000.0;
+    for pair in values.windows(2) {
+        assert!((pair[1] - pair[0]).abs() <= 20.0 * period_s + 1e-3, "within 20°/s: {pair:?}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The motion base, confirmed: heave to ±25 % of its travel and back at a quarter of its speed,
+/// the actuators following, neutral last; refused, nothing moves.
+pub fn panel_test_motion(motion: &str) {
+    let dir = scratch(&format!("panel-motion-{}", motion.replace([':', '.'], "-")));
+    let profile = crate::repo_path("hw-profiles/utnrs-cab.toml");
+    let map = ChannelMap::load(&profile).unwrap();
+    let heave = map.pose_limits()[2];
+    let listener = Listener::start(motion);
+    let args = [
+        "panel",
+        "test",
+        profile.to_str().unwrap(),
+        "--bus",
+        &format!("motion={motion}"),
+        "--json",
+        "--hold-ms",
+        "50",
+        "--round-robin",
+        "--motion",
+        "--report-dir",
+        dir.to_str().unwrap(),
+        "motion.heave",
+    ];
+    let mut refused = Scripted::start(&args);
+    refused.expect("confirm");
+    refused.answer("no");
+    assert_eq!(refused.finish().0, Some(1));
+    assert!(listener.frames().is_empty(), "nothing moves without the confirmation");
+    let mut session = Scripted::start(&args);
+    session.expect("confirm");
+    session.answer("yes");
+    session.expect("verdicts");
+    session.answer("next");
+    let report = session.expect("report");
+    assert_eq!((report["passed"].as_u64(), report["ended"].as_str()), (Some(1), Some("complete")));
+    assert_eq!(session.finish().0, Some(0));
+    let frames = listener.frames();
+    let values = values_of(&map, &frames, "motion.heave");
+    let (up, down) = (
+        heave.neutral + 0.25 * (heave.high - heave.neutral),
+        heave.neutral - 0.25 * (heave.neutral - heave.low),
+    );
+    let top = values.iter().copied().fold(f64::MIN, f64::max);
+    let bottom = values.iter().copied().fold(f64::MAX, f64::min);
+    assert!((top - up).abs() < 1e-3 && (bottom - down).abs() < 1e-3, "{bottom}..{top} against {down}..{up}");
+    assert!((values.last().unwrap() - heave.neutral).abs() < 1e-4, "parked at neutral");
+    let heave_axis = map.axes.iter().find(|a| a.pose_axis() == Some(2)).unwrap();
+    let period_s =
+        f64::from(map.messages[map.signals[heave_axis.signal].message].period_ms.unwrap()) / 1000.0;
+    let fastest = values.windows(2).map(|p| (p[1] - p[0]).abs() / period_s).fold(0.0, f64::max);
+    let count = 0.17 / 1700.0;
+    assert!(
+        fastest <= 0.25 * heave.velocity + count / period_s,
+        "{fastest} m/s against a quarter of {}",
+        heave.velocity
+    );
+    let leg = distinct(&values_of(&map, &frames, "motion.actuator_1"), 1e-4);
+    assert!(leg.len() > 10, "the legs follow the pose: {leg:?}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn panel_test_over_the_udp_bus() {
+    panel_test_session(&udp_bus(2), &udp_bus(3));
+}
+
+#[test]
+fn panel_test_restores_neutral_on_sigterm() {
+    panel_test_stopped_by_sigterm(&udp_bus(100));
+}
+
+#[test]
+fn panel_test_drives_the_motion_base_only_when_confirmed() {
+    panel_test_motion(&udp_bus(101));
+}

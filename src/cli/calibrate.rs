@@ -555,7 +555,7 @@ impl Session<'_> {
                 continue;
             };
             let live = |s: &StepSamples, b: &RigBuses| {
-                let now = b.latest(target.signal).map_or("-".into(), |v| super::number(v));
+                let now = b.latest(target.signal).map_or("-".into(), super::number);
                 format!("  {} = {now}  changes {}", target.signal_name, s.changes[target.signal].len())
             };
             match self.until_answer(&mut samples, Some(message), &live) {
@@ -651,7 +651,7 @@ fn prompt(target: &AnalogTarget, step: AnalogStep) -> String {
 }
 
 fn live_analog(target: &AnalogTarget, samples: &StepSamples, buses: &RigBuses) -> String {
-    let now = buses.latest(target.signal).map_or("-".into(), |v| super::number(v));
+    let now = buses.latest(target.signal).map_or("-".into(), super::number);
     let during = &samples.during[target.signal];
     let range = if during.count() > 0 {
         format!("  (this step {} .. {})", super::number(during.min()), super::number(during.max()))

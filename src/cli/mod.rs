@@ -25,6 +25,7 @@ mod monitor;
 mod motion;
 mod operator;
 mod output;
+mod panel;
 mod plot;
 mod replay;
 mod rig_buses;
@@ -106,6 +107,9 @@ enum Command {
     /// Calibrate the rig's inputs on the live buses, step by step, and write the result into
     /// the profile in place (shown as a diff first; the old file kept as PROFILE.bak).
     Calibrate(calibrate::CalibrateOptions),
+    /// The panel's dials, lamps and status fields (and the motion base) tested in turn.
+    #[command(subcommand)]
+    Panel(panel::PanelCommand),
     /// Re-run a recorded session (`run --record DIR`) offline and check it bit for bit, or
     /// play its rig frames onto buses in real time (--onto).
     Replay(replay::ReplayOptions),
@@ -394,6 +398,7 @@ pub fn run() -> ExitCode {
         }
         Command::Run(options) => run::run(options),
         Command::Calibrate(options) => calibrate::run(options),
+        Command::Panel(command) => panel::run(command),
         Command::Replay(options) => replay::run(options),
         Command::Plot(options) => plot::run(options),
         Command::Completions { shell } => completions(shell),

@@ -51,11 +51,6 @@ impl RigBuses {
         Ok(())
     }
 
-    /// Whether bus `bus` has a transport.
-    pub(super) fn has(&self, bus: usize) -> bool {
-        self.transports.get(bus).is_some_and(Option::is_some)
-    }
-
     /// Reads every frame waiting on every bus; each from_rig signal's value goes to `each` (by
     /// signal index) with the time it arrived.
     pub(super) fn pump(&mut self, map: &ChannelMap, mut each: impl FnMut(usize, f64, Instant)) {

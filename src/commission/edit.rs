@@ -364,10 +364,10 @@ debounce_ms = 20
     fn a_role_without_an_entry_and_text_that_is_not_toml_are_refused() {
         let edit = Edit::Discrete { role: "console.arm".into(), active_low: true, debounce_ms: None };
         assert_eq!(
-            apply(PROFILE, &[edit.clone()]),
+            apply(PROFILE, std::slice::from_ref(&edit)),
             Err(EditError::NoEntry { table: "discrete", role: "console.arm".into() })
         );
-        assert!(matches!(apply("[[analog]\n", &[edit.clone()]), Err(EditError::Parse(_))));
+        assert!(matches!(apply("[[analog]\n", std::slice::from_ref(&edit)), Err(EditError::Parse(_))));
         assert_eq!(
             apply("discrete = [{ role = \"console.arm\" }]\n", &[edit]),
             Err(EditError::Inline { table: "discrete" })

@@ -4,7 +4,8 @@
 //! - a dial: neutral, its minimum, its quarter points, its maximum, and neutral again;
 //! - a status field: each value its signal's value table names (a mode display through `normal`,
 //!   `sink/freeze`, `zero`), or its ends, then neutral;
-//! - each lamp on alone, then every lamp on, then every lamp off;
+//! - each lamp on alone and off, then every lamp on, then every lamp off (then each back at
+//!   its neutral state, which may be lit);
 //! - with the motion base asked for: each pose axis to a reduced share of its range each way and
 //!   back to neutral, at a reduced share of its speed ([`MotionTest`]); the actuators follow
 //!   through the platform's kinematics, as in `run`.
@@ -120,7 +121,7 @@ pub fn plan(map: &ChannelMap, options: &PlanOptions) -> Result<Vec<Item>, Unknow
     let lamps: Vec<usize> =
         (0..map.lamps.len()).filter(|&i| wanted(map.lamps[i].quantity.spec().name)).collect();
     for &index in &lamps {
-        let lit = vec![step("on", 1.0), step("off", neutral_lamp(map, index))];
+        let lit = vec![step("on", 1.0), step("off", 0.0)];
         items.push(Item {
             name: map.lamps[index].quantity.spec().name.to_owned(),
             target: Target::Lamp(index),
@@ -155,10 +156,6 @@ fn known_names(map: &ChannelMap, motion: bool) -> Vec<String> {
 
 fn step(label: &str, value: f64) -> Step {
     Step { label: label.to_owned(), value }
-}
-
-fn neutral_lamp(map: &ChannelMap, index: usize) -> f64 {
-    f64::from(u8::from(map.lamps[index].neutral))
 }
 
 /// Neutral, the minimum, the quarter points, the maximum, neutral.
