@@ -198,6 +198,38 @@ pub const ROLES: &[RoleSpec] = &[
         "m or deg",
         "platform actuator 6: linear leg extension (m) or crank angle (deg), by inverse kinematics",
     ),
+    // The motion base's own word (a motion controller that is not CANopen): its state and
+    // where it actually is, read back as inputs.
+    role(
+        "motion.ready",
+        D,
+        "bool",
+        "motion controller ready: engaged and following setpoints (START waits for it)",
+    ),
+    role(
+        "motion.fault",
+        D,
+        "bool",
+        "motion controller reports a fault of its own: the bridge faults and parks",
+    ),
+    role(
+        "motion.estop",
+        D,
+        "bool",
+        "motion controller's emergency stop is pressed: the bridge faults and parks",
+    ),
+    role("motion.actual_surge", A, "m", "motion base surge as the controller measures it"),
+    role("motion.actual_sway", A, "m", "motion base sway as the controller measures it"),
+    role("motion.actual_heave", A, "m", "motion base heave as the controller measures it"),
+    role("motion.actual_roll", A, "deg", "motion base roll as the controller measures it"),
+    role("motion.actual_pitch", A, "deg", "motion base pitch as the controller measures it"),
+    role("motion.actual_yaw", A, "deg", "motion base yaw as the controller measures it"),
+    role("motion.actual_actuator_1", A, "m or deg", "platform actuator 1 as the controller measures it"),
+    role("motion.actual_actuator_2", A, "m or deg", "platform actuator 2 as the controller measures it"),
+    role("motion.actual_actuator_3", A, "m or deg", "platform actuator 3 as the controller measures it"),
+    role("motion.actual_actuator_4", A, "m or deg", "platform actuator 4 as the controller measures it"),
+    role("motion.actual_actuator_5", A, "m or deg", "platform actuator 5 as the controller measures it"),
+    role("motion.actual_actuator_6", A, "m or deg", "platform actuator 6 as the controller measures it"),
     // SUB 300 ROV console (seed 002).
     role("joystick.x", A, "fraction", "3-axis joystick fore/aft, -1 .. +1 (forward)"),
     role("joystick.y", A, "fraction", "3-axis joystick left/right, -1 .. +1 (starboard)"),
@@ -310,6 +342,12 @@ pub fn is_bridge_own(role: RoleId) -> bool {
     name.starts_with("status.") || name.starts_with("lamp.")
 }
 
+/// The feedback role (`motion.actual_X`) that reads back motion axis `motion.X`, if any.
+pub fn actual_of(axis: RoleId) -> Option<RoleId> {
+    let name = axis.spec().name.strip_prefix("motion.")?;
+    find(&format!("motion.actual_{name}")).filter(|r| r.spec().kind == RoleKind::AnalogInput)
+}
+
 /// Looks a role up by name.
 pub fn find(name: &str) -> Option<RoleId> {
     ROLES.iter().position(|r| r.name == name).map(|i| RoleId(i as u16))
@@ -346,6 +384,16 @@ mod tests {
         const RUDDER: RoleId = id("helm.rudder");
         assert_eq!(RUDDER.spec().name, "helm.rudder");
         assert_eq!(Some(id("rov.depth_rate")), find("rov.depth_rate"));
+    }
+
+    #[test]
+    fn each_motion_axis_has_the_feedback_role_that_reads_it_back() {
+        for axis in ROLES.iter().filter(|r| r.kind == RoleKind::MotionAxis) {
+            let axis = find(axis.name).unwrap();
+            let actual = actual_of(axis).unwrap_or_else(|| panic!("{axis} has no feedback role"));
+            assert_eq!(actual.spec().unit, axis.spec().unit, "{axis}");
+        }
+        assert_eq!(actual_of(id("helm.rudder")), None);
     }
 
     #[test]

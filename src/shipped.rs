@@ -29,6 +29,7 @@ pub const FILES: &[ShippedFile] = shipped![
     "hw-profiles/utnrs-cab.toml",
     "hw-profiles/sub300-console.toml",
     "hw-profiles/utnrs-canopen.toml",
+    "hw-profiles/utnrs-motion-base.toml",
     "hw-profiles/vehicles/utnrs.toml",
     "hw-profiles/vehicles/sub300.toml",
     "hw-profiles/vehicles/bluerov2.toml",
@@ -160,7 +161,7 @@ mod tests {
         assert_eq!(channel_map_path("my.toml"), Path::new("my.toml"));
         assert_eq!(scenario_path("meander"), Path::new("hw-profiles/scenarios/meander.toml"));
         assert_eq!(names_in("vehicles"), ["utnrs", "sub300", "bluerov2", "npsauv"]);
-        assert_eq!(names_in(""), ["utnrs-cab", "sub300-console", "utnrs-canopen"]);
+        assert_eq!(names_in(""), ["utnrs-cab", "sub300-console", "utnrs-canopen", "utnrs-motion-base"]);
         assert_eq!(channel_map_path("utnrs-canopen"), Path::new("hw-profiles/utnrs-canopen.toml"));
     }
 }

@@ -22,6 +22,8 @@ mod dis;
 mod monitor;
 /// The motion safety envelope under random abuse.
 mod motion;
+/// The motion base's own word: its state and actual pose read back, START and its faults.
+mod motion_base;
 /// The shipped profiles load; every broken profile gives its documented errors.
 mod profiles;
 /// Every fuzz target's promise over its seeds and regressions, on stable.

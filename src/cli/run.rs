@@ -306,7 +306,9 @@ fn status_line(stats: &LiveStats, s: &Snapshot, info: &RigInfo) -> String {
         Lifecycle::Starting => {
             let messages = s.missing.iter().take(8).map(|&m| info.messages[m].as_str());
             let devices = info.devices.iter().enumerate().filter(|(i, _)| s.missing_devices >> i & 1 == 1);
-            let missing: Vec<&str> = messages.chain(devices.map(|(_, name)| name.as_str()).take(8)).collect();
+            let motion = s.motion_base_waiting.then_some("the motion base (motion.ready)");
+            let missing: Vec<&str> =
+                messages.chain(devices.map(|(_, name)| name.as_str()).take(8)).chain(motion).collect();
             format!("starting: waiting for {}", missing.join(", "))
         }
         Lifecycle::Ready => "ready (not armed)".to_owned(),

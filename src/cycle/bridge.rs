@@ -19,6 +19,7 @@ use std::sync::mpsc::{Receiver, SyncSender};
 
 use super::commands::{Command, MAX_COMMANDS_PER_CYCLE};
 use super::devices::{DeviceFault, DeviceLayer, DeviceMask, DeviceStatus, RigState};
+use super::feedback::{MotionFeedback, MotionProblem};
 
 use super::inputs::{InputCounters, InputImage, Staleness};
 use super::ocean::Ocean;
@@ -58,6 +59,8 @@ pub mod error_code {
     pub const DEVICE: u8 = 17;
     /// START: a device refused its configuration.
     pub const DEVICE_REFUSED: u8 = 18;
+    /// The motion base reported a fault, an emergency stop, lost ready, or did not follow.
+    pub const MOTION_BASE: u8 = 19;
 }
 
 /// Why the bridge faulted.
@@ -79,6 +82,8 @@ pub enum FaultCause {
     /// A device on a bus failed (its heartbeat stopped, it left OPERATIONAL, a critical
     /// emergency, a drive's fault).
     Device(DeviceFault),
+    /// The motion base's controller reported a problem through its feedback inputs.
+    MotionBase(MotionProblem),
 }
 
 impl FaultCause {
@@ -92,6 +97,7 @@ impl FaultCause {
             FaultCause::MotionInput => error_code::MOTION_INPUT,
             FaultCause::Simulation => error_code::SIMULATION,
             FaultCause::Device(_) => error_code::DEVICE,
+            FaultCause::MotionBase(_) => error_code::MOTION_BASE,
         }
     }
 }
@@ -252,6 +258,8 @@ pub struct Bridge<T: CanTransport> {
     this_cycle: CycleFacts,
     devices: Option<Box<dyn DeviceLayer>>,
     device_status: DeviceStatus,
+    feedback: Option<MotionFeedback>,
+    motion_problem: Option<MotionProblem>,
 }
 
 /// What a cycle record needs to replay the cycle: what came in and how.
@@ -304,6 +312,7 @@ impl<T: CanTransport> Bridge<T> {
             readings: [0.0; roles::COUNT],
             sources: Sources::new(&map, sim.as_ref()),
             outputs: OutputImage::new(&map, dt_s),
+            feedback: MotionFeedback::new(&map, dt_s),
             map,
             sim,
             transports,
@@ -326,6 +335,7 @@ impl<T: CanTransport> Bridge<T> {
             this_cycle: CycleFacts::default(),
             devices: None,
             device_status: DeviceStatus::Ready,
+            motion_problem: None,
         }
     }
 
@@ -558,6 +568,7 @@ impl<T: CanTransport> Bridge<T> {
         let staleness = self.inputs.condition(&self.map, self.tick);
         let requests = self.inputs.controls(&self.map, &mut self.controls, self.sim.arm_switch());
         self.update_devices();
+        self.update_feedback();
         self.update_lifecycle(&staleness, down, requests);
         match self.lifecycle {
             Lifecycle::Ready | Lifecycle::Armed => {
@@ -623,7 +634,24 @@ impl<T: CanTransport> Bridge<T> {
         self.device_status = devices.update(rig);
     }
 
+    /// Hears the motion base's feedback (against what the outputs sent last cycle).
+    fn update_feedback(&mut self) {
+        let Some(feedback) = &mut self.feedback else { return };
+        let running = matches!(self.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+        self.motion_problem = feedback.check(&self.inputs, &self.outputs, self.tick, running);
+    }
+
+    /// START's wait for the motion base: true while starting and its feedback says it is not
+    /// ready.
+    pub fn motion_base_waiting(&self) -> bool {
+        self.lifecycle == Lifecycle::Starting
+            && self.feedback.as_ref().is_some_and(|f| !f.ready(&self.inputs))
+    }
+
     fn detect_fault(&self, staleness: &Staleness, down: Option<usize>) -> Option<FaultCause> {
+        if let Some(problem) = self.motion_problem {
+            return Some(FaultCause::MotionBase(problem));
+        }
         if let DeviceStatus::Fault(fault) = self.device_status {
             return Some(FaultCause::Device(fault));
         }
@@ -690,7 +718,8 @@ impl<T: CanTransport> Bridge<T> {
             Lifecycle::Starting
                 if staleness.stale_messages == 0
                     && fault.is_none()
-                    && self.device_status == DeviceStatus::Ready =>
+                    && self.device_status == DeviceStatus::Ready
+                    && !self.motion_base_waiting() =>
             {
                 let arm = rising || std::mem::take(&mut self.arm_when_ready);
                 if arm { Lifecycle::Armed } else { Lifecycle::Ready }
@@ -862,7 +891,8 @@ fn at_rest(level: f64, outputs: &OutputImage, map: &ChannelMap) -> bool {
 }
 
 /// A fault that keeps a re-arm from restarting the rig. A device's fault does not: START brings
-/// the device up again and waits for it.
+/// the device up again and waits for it. The motion base's does while its controller still
+/// asserts it (a fault or an emergency stop not yet cleared at the platform).
 fn blocks_restart(fault: FaultCause) -> bool {
     !matches!(fault, FaultCause::Device(_))
 }

@@ -205,6 +205,18 @@ impl InputImage {
         self.analogs[index].value
     }
 
+    /// The conditioned value of analog input `index` while its frame is fresh.
+    pub fn analog_fresh(&self, index: usize) -> Option<f64> {
+        let slot = &self.analogs[index];
+        slot.fresh.then_some(slot.value)
+    }
+
+    /// The debounced level of discrete input `index` while its frame is fresh.
+    pub fn level_fresh(&self, index: usize) -> Option<bool> {
+        let slot = &self.discretes[index];
+        slot.fresh.then_some(slot.debounced)
+    }
+
     /// The state of discrete input `index`: the switch position (level), the latch (toggle), or
     /// the one-cycle press (momentary).
     pub fn discrete(&self, index: usize, kind: DiscreteKind) -> bool {

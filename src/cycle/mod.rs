@@ -15,6 +15,7 @@
 pub mod bridge;
 pub mod commands;
 pub mod devices;
+pub mod feedback;
 pub mod inputs;
 pub mod ocean;
 pub mod outputs;

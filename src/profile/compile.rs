@@ -26,6 +26,14 @@ pub fn parse(file: &str, text: &str) -> Result<ChannelMap, ProfileErrors> {
     parse_with(file, text, Checks::Complete)
 }
 
+/// The mirror's tables the motion base's feedback is checked against.
+#[derive(Clone, Copy)]
+struct Feedback<'a> {
+    motion_axis: &'a [Spanned<raw::RawOutput>],
+    analog: &'a [Spanned<raw::RawAnalog>],
+    discrete: &'a [Spanned<raw::RawDiscrete>],
+}
+
 /// How much of the validation a parse does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Checks {
@@ -207,6 +215,9 @@ impl Compiler<'_> {
             .filter(|m| m.washout || m.platform.is_some())
             .map(|m| self.compile_motion(m, &map));
         self.check_actuator_axes(&raw.motion_axis, &map);
+        let feedback =
+            Feedback { motion_axis: &raw.motion_axis, analog: &raw.analog, discrete: &raw.discrete };
+        self.check_motion_feedback(feedback, &map);
         map.dis = raw.dis.as_ref().map(|dis| self.compile_dis(dis));
         map.canopen = self.compile_canopen(raw.canopen.as_ref(), &raw.canopen_node, &map);
         map
@@ -1214,6 +1225,13 @@ impl Compiler<'_> {
             velocity_limit_per_s: raw.velocity_limit_per_s.as_ref().map(|v| *v.get_ref()),
             acceleration_limit_per_s2: raw.acceleration_limit_per_s2.as_ref().map(|a| *a.get_ref()),
             jerk_limit_per_s3: raw.jerk_limit_per_s3.as_ref().map(|j| *j.get_ref()),
+            following_error: raw.following_error_limit.as_ref().map(|limit| super::FollowingError {
+                limit: *limit.get_ref(),
+                for_ms: raw
+                    .following_error_ms
+                    .as_ref()
+                    .map_or(super::DEFAULT_FOLLOWING_ERROR_MS, |m| *m.get_ref()),
+            }),
         };
         if kind == RoleKind::MotionAxis {
             self.check_jerk_window(&output, raw, &path);
@@ -1231,6 +1249,7 @@ impl Compiler<'_> {
         if let Some(slew) = &raw.slew_per_s {
             self.check_positive(slew, format!("{path}.slew_per_s"));
         }
+        self.check_following_error(raw, kind, path);
         for (limit, key) in [
             (&raw.velocity_limit_per_s, "velocity_limit_per_s"),
             (&raw.acceleration_limit_per_s2, "acceleration_limit_per_s2"),
@@ -1245,6 +1264,95 @@ impl Compiler<'_> {
                     format!("{path}.{key}"),
                     format!("{key} is for [[motion_axis]] entries"),
                     Some("use slew_per_s to limit a dial".into()),
+                );
+            }
+        }
+    }
+
+    /// `following_error_limit` (positive) and `following_error_ms` (with the limit, at least 1)
+    /// belong to motion axes.
+    fn check_following_error(&mut self, raw: &raw::RawOutput, kind: RoleKind, path: &str) {
+        if kind != RoleKind::MotionAxis {
+            let spans = [
+                raw.following_error_limit.as_ref().map(|l| l.span()),
+                raw.following_error_ms.as_ref().map(|m| m.span()),
+            ];
+            if let Some(span) = spans.into_iter().flatten().next() {
+                self.report(
+                    span,
+                    format!("{path}.following_error_limit"),
+                    "a following error is for [[motion_axis]] entries with a motion.actual_* input",
+                    None,
+                );
+            }
+            return;
+        }
+        if let Some(limit) = &raw.following_error_limit {
+            self.check_positive(limit, format!("{path}.following_error_limit"));
+        }
+        match (&raw.following_error_limit, &raw.following_error_ms) {
+            (None, Some(ms)) => self.report(
+                ms.span(),
+                format!("{path}.following_error_ms"),
+                "a time without a following_error_limit",
+                Some("set following_error_limit too, in engineering units".into()),
+            ),
+            (_, Some(ms)) => self.check_nonzero(ms, format!("{path}.following_error_ms")),
+            _ => {}
+        }
+    }
+
+    /// The motion base's feedback inputs: an axis's following error needs the input reading it
+    /// back; an input reading back an axis needs the axis; the controller's state is a level.
+    fn check_motion_feedback(&mut self, raw: Feedback<'_>, map: &ChannelMap) {
+        let named = |role: &Spanned<String>, name: &str| role.get_ref() == name;
+        for axis in &map.axes {
+            let entry =
+                raw.motion_axis.iter().find(|e| named(&e.get_ref().quantity, axis.quantity.spec().name));
+            let limit = entry.and_then(|e| e.get_ref().following_error_limit.as_ref());
+            let (Some(limit), Some(actual)) = (limit, roles::actual_of(axis.quantity)) else { continue };
+            if !map.analogs.iter().any(|a| a.role == actual) {
+                self.report(
+                    limit.span(),
+                    format!("motion_axis[{}].following_error_limit", axis.quantity),
+                    format!(
+                        "the motion base's actual position is not read: no [[analog]] role = \"{actual}\""
+                    ),
+                    Some(format!(
+                        "map the controller's feedback to {actual}, or leave following_error_limit out"
+                    )),
+                );
+            }
+        }
+        for analog in &map.analogs {
+            let Some(axis) = analog.role.spec().name.strip_prefix("motion.actual_") else { continue };
+            let axis = format!("motion.{axis}");
+            let Some(entry) = raw.analog.iter().find(|e| named(&e.get_ref().role, analog.role.spec().name))
+            else {
+                continue;
+            };
+            if !map.axes.iter().any(|a| a.quantity.spec().name == axis) {
+                self.report(
+                    entry.get_ref().role.span(),
+                    format!("analog[{}].role", analog.role),
+                    format!("reads back {axis}, which no [[motion_axis]] sends"),
+                    Some(format!("add the [[motion_axis]] quantity = \"{axis}\", or map another role")),
+                );
+            }
+        }
+        for discrete in &map.discretes {
+            let name = discrete.role.spec().name;
+            if !matches!(name, "motion.ready" | "motion.fault" | "motion.estop")
+                || discrete.kind == raw::DiscreteKind::Level
+            {
+                continue;
+            }
+            if let Some(entry) = raw.discrete.iter().find(|e| named(&e.get_ref().role, name)) {
+                self.report(
+                    entry.get_ref().kind.span(),
+                    format!("discrete[{name}].kind"),
+                    "the motion controller's state is a level, held while it lasts",
+                    Some("kind = \"level\"".into()),
                 );
             }
         }

@@ -282,7 +282,21 @@ pub struct ScaledOutput {
     pub acceleration_limit_per_s2: Option<f64>,
     /// Motion axes: jerk limit, units per second cubed.
     pub jerk_limit_per_s3: Option<f64>,
+    /// Motion axes: the following error the motion base's actual position may show.
+    pub following_error: Option<FollowingError>,
 }
+
+/// How far, and for how long, a motion axis's actual position may stray from the commanded one.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct FollowingError {
+    /// The largest difference, engineering units.
+    pub limit: f64,
+    /// How long it may be exceeded before the bridge faults, ms.
+    pub for_ms: u32,
+}
+
+/// The default `following_error_ms`.
+pub const DEFAULT_FOLLOWING_ERROR_MS: u32 = 200;
 
 /// Default motion limits of an axis the profile gives none, per second, as a fraction of its range.
 const DEFAULT_AXIS_VELOCITY: f64 = 0.1;

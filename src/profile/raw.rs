@@ -394,6 +394,11 @@ pub struct RawOutput {
     pub acceleration_limit_per_s2: Option<Spanned<f64>>,
     /// Motion axes: jerk limit, engineering units per second cubed.
     pub jerk_limit_per_s3: Option<Spanned<f64>>,
+    /// Motion axes: how far the controller's actual position (`motion.actual_*`) may stray
+    /// from the commanded one, engineering units.
+    pub following_error_limit: Option<Spanned<f64>>,
+    /// Motion axes: how long it may stray beyond that before the bridge faults, ms.
+    pub following_error_ms: Option<Spanned<u32>>,
 }
 
 /// `[[lamp]]`.

@@ -72,6 +72,8 @@ pub struct Snapshot {
     pub missing: Vec<usize>,
     /// The devices START still waits for, by index (a bit each).
     pub missing_devices: u64,
+    /// START waits for the motion base to report ready (`motion.ready`).
+    pub motion_base_waiting: bool,
     /// Where the devices stand.
     pub devices: crate::cycle::devices::DeviceStatus,
     /// The vehicle's readings, in the order of [`RigInfo::quantities`].
@@ -109,6 +111,7 @@ impl Snapshot {
             error_code: 0,
             missing: Vec::with_capacity(map.messages.len()),
             missing_devices: 0,
+            motion_base_waiting: false,
             devices: bridge.device_status(),
             readings: vec![0.0; bridge.vehicle().quantities().len()],
             outputs: vec![0.0; map.outputs.len()],
@@ -132,6 +135,7 @@ impl Snapshot {
         self.missing.clear();
         self.missing.extend(bridge.missing_messages().take(self.missing.capacity()));
         self.missing_devices = bridge.missing_devices();
+        self.motion_base_waiting = bridge.motion_base_waiting();
         self.devices = bridge.device_status();
         self.readings.copy_from_slice(bridge.readings());
         let outputs = bridge.outputs();

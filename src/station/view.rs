@@ -230,6 +230,27 @@ pub fn fault_reason(cause: FaultCause, info: &RigInfo) -> String {
         FaultCause::MotionInput => "the motion cueing gave a non-finite pose".to_owned(),
         FaultCause::Simulation => "the vehicle model diverged (its state is no longer finite)".to_owned(),
         FaultCause::Device(fault) => crate::canopen::master::explain(&fault, &info.devices),
+        FaultCause::MotionBase(problem) => motion_base_reason(problem, info),
+    }
+}
+
+/// The motion base's problem in the instructor's words.
+fn motion_base_reason(problem: crate::cycle::feedback::MotionProblem, info: &RigInfo) -> String {
+    use crate::cycle::feedback::MotionProblem;
+    match problem {
+        MotionProblem::Fault => "the motion base reports a fault (motion.fault)".to_owned(),
+        MotionProblem::EmergencyStop => {
+            "the motion base's emergency stop is pressed (motion.estop)".to_owned()
+        }
+        MotionProblem::NotReady => {
+            "the motion base is no longer ready (motion.ready dropped or went silent)".to_owned()
+        }
+        MotionProblem::FollowingError { axis } => {
+            let name = info.axes.get(usize::from(axis)).map_or("?", |q| q.spec().name);
+            format!(
+                "{name}: following error (the motion base's actual position strayed from the commanded one too long)"
+            )
+        }
     }
 }
 
@@ -274,7 +295,9 @@ impl LiveView {
             error_code: snapshot.error_code,
             fault,
             ready_simulate: live,
-            missing: snapshot.missing.iter().filter_map(|m| info.messages.get(*m).cloned()).collect(),
+            missing: (snapshot.missing.iter().filter_map(|m| info.messages.get(*m).cloned()))
+                .chain(snapshot.motion_base_waiting.then(|| "the motion base (motion.ready)".to_owned()))
+                .collect(),
             outputs: snapshot.outputs.clone(),
             axes: snapshot.axes.clone(),
             lamps: snapshot.lamps.clone(),
