@@ -149,13 +149,14 @@ pub fn udp_datagram(bytes: &[u8]) -> Result<(), String> {
     }
 }
 
-/// Any bytes as an EDS (UTF-8 or Latin-1), imported for the node id its first byte gives.
+/// Any bytes as an EDS (UTF-8 or Latin-1), imported for the node id its first byte gives: refused
+/// (a drive that cannot do CSP) or written as TOML.
 pub fn eds_import(bytes: &[u8]) -> Result<(), String> {
     use crate::canopen::eds;
     let node_id = 1 + bytes.first().map_or(0, |b| b % 127);
     let eds = eds::read_bytes(bytes);
     let options = eds::ImportOptions { node_id, bus: "cab", name: "node", source: "fuzz.eds" };
-    let (profile, _) = eds::to_profile(&eds, &options);
+    let Ok((profile, _)) = eds::to_profile(&eds, &options) else { return Ok(()) };
     if let Err(error) = toml::from_str::<toml::Table>(&profile) {
         return Err(format!("the imported profile is not TOML: {error}\n{profile}"));
     }

@@ -295,10 +295,7 @@ fn import_eds_writes_a_drives_profile_that_checks_and_names_what_it_did_not_read
     let out = hilbridge(&[&args[..], &["-o", profile.to_str().unwrap()]].concat(), None);
     assert!(out.status.success(), "{}", stderr(&out));
     let warnings = stderr(&out);
-    assert!(
-        warnings.contains("leg-drive.eds:158: 2000: compact sub-objects (CompactSubObj) are not read"),
-        "{warnings}"
-    );
+    assert!(!warnings.contains("2000"), "its compact tuning table is read: {warnings}");
     assert!(
         warnings.contains("leg-drive.eds:161: section [M1Tuning] is not one the bridge reads"),
         "{warnings}"
@@ -1019,4 +1016,91 @@ fn a_bus_given_twice_and_an_unknown_onto_name_are_errors_that_say_so() {
         "{}",
         stderr(&out)
     );
+}
+
+/// `map import-eds` of a vendor drive (`fixtures/canopen/vendor/`), for node 21 on `motion`:
+/// the profile it writes and its stderr; the profile is loaded as `map check` loads it.
+fn import_vendor_drive(file: &str) -> (Option<hilbridge::profile::ChannelMap>, String, String) {
+    let eds = format!("vcan-tests/fixtures/canopen/vendor/{file}");
+    let out = hilbridge(
+        &["map", "import-eds", &eds, "--node-id", "21", "--assign-bus", "motion", "--name", "axis"],
+        None,
+    );
+    let (text, said) = (stdout(&out), stderr(&out));
+    let map = out
+        .status
+        .success()
+        .then(|| hilbridge::profile::parse("imported.toml", &text).unwrap_or_else(|e| panic!("{e}\n{text}")));
+    (map, text, said)
+}
+
+/// The RPDO and TPDO objects the bridge drives a drive through, as the profile maps them.
+fn drive_pdos(text: &str) -> Vec<String> {
+    text.lines().filter(|l| l.trim_start().starts_with("objects = ")).map(|l| l.trim().to_owned()).collect()
+}
+
+#[test]
+fn a_vendor_drive_with_profile_position_and_velocity_defaults_is_driven_through_its_position_pdos() {
+    let (map, text, said) = import_vendor_drive("servo-pp-pv.eds");
+    let map = map.unwrap_or_else(|| panic!("{said}"));
+    assert!(said.contains("servo-pp-pv.eds:12: the file is not UTF-8: read as Latin-1"), "{said}");
+    assert!(
+        said.contains("RPDO 1 (6040:00/16 (Controlword), 60FF:00/32 (Target velocity)) is left out"),
+        "{said}"
+    );
+    assert!(text.contains("description = \"Servoregler SR-48 für Linearachsen\""), "{text}");
+    let pdos = drive_pdos(&text);
+    assert!(pdos.contains(&"objects = [\"0x6040:00/16\", \"0x607A:00/32\"]".to_owned()), "{pdos:?}");
+    assert!(pdos.contains(&"objects = [\"0x6041:00/16\", \"0x6064:00/32\"]".to_owned()), "{pdos:?}");
+    let rpdos: Vec<&str> = text.lines().filter(|l| l.contains("[[canopen_node.rpdo]]")).collect();
+    assert_eq!(rpdos.len(), 1, "the velocity RPDO and the mode RPDO are left out");
+    let node = &map.canopen.as_ref().unwrap().nodes[0];
+    let drive = node.drive.as_ref().expect("a drive");
+    assert_eq!(map.messages[drive.rpdo_message].id.raw(), 0x315, "RPDO 2: $NODEID+0x300");
+    assert_eq!(
+        (drive.rejoin_velocity_counts_per_s, drive.rejoin_acceleration_counts_per_s2),
+        (200_000.0, 2_000_000.0)
+    );
+    assert!(text.contains("object = \"0x60C2:01\""), "the interpolation period is set: {text}");
+    let bus_voltage = map.signals.iter().find(|s| s.name == "bus_voltage").expect("the REAL64 vendor object");
+    assert_eq!(bus_voltage.codec.layout.value_type(), hilbridge::codec::ValueType::Float);
+    let decoded = hilbridge(&["map", "decode", "/dev/stdin", "495#0000000000004840"], Some(&text));
+    assert!(
+        stdout(&decoded).contains("bus_voltage          raw 0x4048000000000000  value 48\n"),
+        "{}",
+        stdout(&decoded)
+    );
+}
+
+#[test]
+fn a_vendor_drive_with_velocity_defaults_is_remapped_for_cyclic_synchronous_position() {
+    let (map, text, said) = import_vendor_drive("servo-velocity.eds");
+    assert!(map.is_some(), "{said}");
+    assert!(said.contains("RPDO 1 (its default mapping 6040:00/16 (Controlword), 60FF:00/32 (Target velocity)) is remapped to 6040:00/16 (Controlword), 607A:00/32 (Target position)"), "{said}");
+    assert!(said.contains("TPDO 1 (its default mapping 6041:00/16 (Statusword), 606C:00/32 (Velocity actual value)) is remapped"), "{said}");
+    assert!(
+        text.contains("description = \"RPDO 1 of node 21 (remapped for cyclic synchronous position)\""),
+        "{text}"
+    );
+    assert!(
+        text.contains("rejoin_velocity_counts_per_s = 400000.0  # the drive's max profile velocity (607F)"),
+        "{text}"
+    );
+    let pdos = drive_pdos(&text);
+    assert_eq!(pdos[0], "objects = [\"0x6041:00/16\", \"0x6064:00/32\"]", "{pdos:?}");
+    assert_eq!(pdos.last().unwrap(), "objects = [\"0x6040:00/16\", \"0x607A:00/32\"]", "{pdos:?}");
+}
+
+#[test]
+fn a_vendor_drive_that_cannot_do_cyclic_synchronous_position_is_refused_naming_why() {
+    for (file, why) in [
+        ("servo-no-csp.eds", "its supported drive modes (6502:00) are 0x00000025, without bit 7 (CSP)"),
+        ("servo-unmappable.eds", "607A:00 is not PDO-mappable in its EDS (PDOMapping=0)"),
+        ("servo-fixed-pdos.eds", "no RPDO can carry cyclic synchronous position's objects"),
+    ] {
+        let (map, text, said) = import_vendor_drive(file);
+        assert!(map.is_none() && text.is_empty(), "{file}: nothing is written");
+        assert!(said.contains("node 21 cannot be imported as a drive the bridge drives"), "{file}: {said}");
+        assert!(said.contains(why), "{file}: {said}");
+    }
 }

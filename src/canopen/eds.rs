@@ -1,10 +1,17 @@
 //! Electronic data sheets (CiA 306): an EDS or DCF read into the objects a profile needs (name,
-//! data type, default value, each with its line), and a node's profile written from it
-//! (`hilbridge map import-eds`): every PDO the device maps by default as a channel-map message
+//! data type, access, PDO mapping, default value, each with its line; compact sub-objects with
+//! their `[INDEXName]` and `[INDEXValue]` sections expanded), and a node's profile written from
+//! it (`hilbridge map import-eds`): every PDO the device maps by default as a channel-map message
 //! with a signal per mapped object, and its `[[canopen_node]]` table with those PDOs, its kind
-//! from the device type, its heartbeat from 0x1017. What the reader does not take (an unknown
-//! section or key, compact sub-objects, a value it cannot evaluate, a mapped object the file does
-//! not describe) is a warning naming its line.
+//! from the device type, its heartbeat from 0x1017.
+//!
+//! A servo drive whose default PDOs do not carry cyclic synchronous position's objects (most
+//! ship mapping profile position or profile velocity) is given the PDOs the bridge drives it
+//! through, from objects its EDS marks PDO-mappable: an RPDO with the controlword and target
+//! position, a TPDO with the statusword and position actual value, which START writes by SDO;
+//! or the import is refused naming why (not mappable, no PDO to use, no CSP in 0x6502). What the
+//! reader does not take (an unknown section or key, a value it cannot evaluate, a mapped object
+//! the file does not describe) is a warning naming its line.
 //!
 //! Read by hand rather than with an INI crate (`rust-ini`, `configparser`): none keeps the line
 //! of a key, which every warning here names, and EDS files in the wild have duplicate keys and
@@ -12,6 +19,8 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
+
+use super::remap::{self, Pdo, Refusal};
 
 /// One object or sub-object of the file.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -22,8 +31,30 @@ pub struct EdsEntry {
     pub data_type: Option<u16>,
     /// `DefaultValue` (or a DCF's `ParameterValue`), as written.
     pub default: Option<String>,
+    /// `AccessType`, lowercase (`ro`, `rw`, `const`...).
+    pub access: Option<String>,
+    /// `PDOMapping=1`: the object may be mapped into a PDO.
+    pub pdo_mapping: bool,
     /// The line of its section.
     pub line: usize,
+}
+
+impl EdsEntry {
+    fn new(line: usize) -> EdsEntry {
+        EdsEntry {
+            name: String::new(),
+            data_type: None,
+            default: None,
+            access: None,
+            pdo_mapping: false,
+            line,
+        }
+    }
+
+    /// The object can be written (its access type is not `ro` or `const`).
+    pub fn writable(&self) -> bool {
+        !matches!(self.access.as_deref(), Some("ro" | "const"))
+    }
 }
 
 /// Something of the file the reader did not take.
@@ -82,7 +113,26 @@ const OBJECT_KEYS: [&str; 14] = [
 enum Section {
     Info(bool),
     Object(u16, u8),
+    /// `[INDEXName]` or `[INDEXValue]`: the names or default values of a compact object's
+    /// sub-objects, by subindex.
+    Compact(u16, CompactPart),
     Skipped,
+}
+
+/// Which part of a compact object a section gives.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum CompactPart {
+    Names,
+    Values,
+}
+
+/// A compact object (`CompactSubObj=N`): its count, and the names and values given for its
+/// sub-objects.
+#[derive(Default)]
+struct Compact {
+    count: Option<(u8, usize)>,
+    names: BTreeMap<u8, String>,
+    values: BTreeMap<u8, String>,
 }
 
 /// Reads an EDS or DCF file's bytes: UTF-8 (plain ASCII, as CiA 306 asks) or, as vendor tools
@@ -105,6 +155,7 @@ pub fn read_bytes(bytes: &[u8]) -> Eds {
 pub fn read(text: &str) -> Eds {
     let mut eds = Eds::default();
     let mut headers = std::collections::BTreeSet::new();
+    let mut compact: BTreeMap<u16, Compact> = BTreeMap::new();
     let mut section = Section::Skipped;
     for (number, raw) in text.lines().enumerate() {
         let line = number + 1;
@@ -120,7 +171,23 @@ pub fn read(text: &str) -> Eds {
             eds.warn(line, format!("'{content}' is not KEY=VALUE"));
             continue;
         };
-        eds.take_key(&section, key.trim(), value.trim(), line);
+        let (key, value) = (key.trim(), value.trim());
+        match section {
+            Section::Compact(index, part) => {
+                eds.take_compact(compact.entry(index).or_default(), part, key, value, line)
+            }
+            Section::Object(index, 0) if key.eq_ignore_ascii_case("compactsubobj") => {
+                match evaluate(value, 0).and_then(|n| u8::try_from(n).ok()).filter(|n| *n > 0) {
+                    Some(count) => compact.entry(index).or_default().count = Some((count, line)),
+                    None => eds
+                        .warn(line, format!("{index:04X}: CompactSubObj={value} is not a count of 1..=255")),
+                }
+            }
+            _ => eds.take_key(&section, key, value, line),
+        }
+    }
+    for (index, compact) in compact {
+        eds.expand_compact(index, compact);
     }
     eds
 }
@@ -142,6 +209,9 @@ impl Eds {
         if INFO_SECTIONS.contains(&lower.as_str()) {
             return Section::Info(lower == "deviceinfo");
         }
+        if let Some(section) = compact_section(&lower) {
+            return section;
+        }
         let Some((index, sub)) = object_section(&lower) else {
             self.warn(line, format!("section [{name}] is not one the bridge reads; skipped"));
             return Section::Skipped;
@@ -156,22 +226,72 @@ impl Eds {
             );
             return Section::Skipped;
         }
-        let entry = EdsEntry { name: String::new(), data_type: None, default: None, line };
-        self.objects.insert((index, sub), entry);
+        self.objects.insert((index, sub), EdsEntry::new(line));
         Section::Object(index, sub)
+    }
+
+    /// A line of `[INDEXName]` or `[INDEXValue]`: `NrOfEntries=N`, then `SUB=text` (decimal).
+    fn take_compact(
+        &mut self,
+        compact: &mut Compact,
+        part: CompactPart,
+        key: &str,
+        value: &str,
+        line: usize,
+    ) {
+        if key.eq_ignore_ascii_case("nrofentries") {
+            return;
+        }
+        let Some(sub) = key.parse::<u8>().ok().filter(|s| *s > 0) else {
+            self.warn(line, format!("'{key}' is not a sub-index of 1..=255"));
+            return;
+        };
+        let into = if part == CompactPart::Names { &mut compact.names } else { &mut compact.values };
+        into.insert(sub, value.to_owned());
+    }
+
+    /// A compact object's sub-objects, as CiA 306 describes them: subindex 0 the count
+    /// (UNSIGNED8, of the object's access: a PDO mapping's count is written), 1..=N each of the object's type, access and mapping, named by its
+    /// `[INDEXName]` line (else the object's name and the subindex), its default from
+    /// `[INDEXValue]` (else the object's). A sub-object its own section describes is kept.
+    fn expand_compact(&mut self, index: u16, compact: Compact) {
+        let Some(template) = self.objects.get(&(index, 0)).cloned() else { return };
+        let Some((count, line)) = compact.count else {
+            self.warn(
+                template.line,
+                format!("[{index:04X}Name] or [{index:04X}Value] for an object without CompactSubObj"),
+            );
+            return;
+        };
+        let mapping = matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF);
+        let entries = if mapping { compact.values.len() } else { usize::from(count) };
+        let header = EdsEntry {
+            name: "Number of entries".into(),
+            data_type: Some(0x0005),
+            default: Some(entries.to_string()),
+            access: template.access.clone(),
+            pdo_mapping: false,
+            line,
+        };
+        for sub in 1..=count {
+            let name = compact.names.get(&sub).cloned().unwrap_or_else(|| format!("{} {sub}", template.name));
+            let default = compact.values.get(&sub).cloned().or_else(|| template.default.clone());
+            self.objects.entry((index, sub)).or_insert(EdsEntry { name, default, ..template.clone() });
+        }
+        self.objects.insert((index, 0), EdsEntry { name: template.name, ..header });
     }
 
     fn take_key(&mut self, section: &Section, key: &str, value: &str, line: usize) {
         let lower = key.to_ascii_lowercase();
         match section {
             Section::Info(true) if lower == "productname" => self.product = Some(value.to_owned()),
-            Section::Info(_) | Section::Skipped => {}
+            Section::Info(_) | Section::Skipped | Section::Compact(..) => {}
             Section::Object(index, sub) => {
                 if lower == "compactsubobj" {
-                    let message = format!(
-                        "{index:04X}: compact sub-objects (CompactSubObj) are not read; describe each sub-object"
+                    self.warn(
+                        line,
+                        format!("{index:04X}:{sub:02X}: CompactSubObj is only for an object's own section"),
                     );
-                    self.warn(line, message);
                     return;
                 }
                 if !OBJECT_KEYS.contains(&lower.as_str()) {
@@ -187,6 +307,8 @@ impl Eds {
                     "datatype" => entry.data_type = evaluate(value, 0).and_then(|v| u16::try_from(v).ok()),
                     "defaultvalue" if entry.default.is_none() => entry.default = Some(value.to_owned()),
                     "parametervalue" => entry.default = Some(value.to_owned()),
+                    "accesstype" => entry.access = Some(value.to_ascii_lowercase()),
+                    "pdomapping" => entry.pdo_mapping = evaluate(value, 0) == Some(1),
                     _ => {}
                 }
             }
@@ -197,6 +319,16 @@ impl Eds {
     pub fn default_of(&self, index: u16, sub: u8, node_id: u8) -> Option<u64> {
         self.objects.get(&(index, sub))?.default.as_deref().and_then(|v| evaluate(v, node_id))
     }
+}
+
+/// `[6401Name]` or `[6401Value]` (lowercased): the sub-objects' names or values of a compact object.
+fn compact_section(lower: &str) -> Option<Section> {
+    let (index, part) = match lower.len() {
+        8 if lower.ends_with("name") => (&lower[..4], CompactPart::Names),
+        9 if lower.ends_with("value") => (&lower[..4], CompactPart::Values),
+        _ => return None,
+    };
+    u16::from_str_radix(index, 16).ok().map(|index| Section::Compact(index, part))
 }
 
 /// `1000`, `1000sub0`, `1A00sub1F` (hexadecimal), `None` for anything else.
@@ -247,22 +379,13 @@ pub struct ImportOptions<'a> {
     pub source: &'a str,
 }
 
-/// A PDO the device maps by default.
-struct DefaultPdo {
-    number: u16,
-    receive: bool,
-    cob_id: u32,
-    transmission: u64,
-    mapped: Vec<(u16, u8, u8)>,
-    line: usize,
-}
-
-/// The node's profile from `eds`: `[profile]`, its `[[bus]]`, a message per default PDO, its
+/// The node's profile from `eds`: `[profile]`, its `[[bus]]`, a message per PDO, its
 /// `[[canopen_node]]`; every warning (the reader's and the import's) as a comment at the top,
-/// also returned for stderr.
-pub fn to_profile(eds: &Eds, options: &ImportOptions) -> (String, Vec<EdsWarning>) {
+/// also returned for stderr. A drive gets the PDOs cyclic synchronous position needs (its
+/// defaults where they carry them, else remapped, [`remap::for_csp`]), or is refused.
+pub fn to_profile(eds: &Eds, options: &ImportOptions) -> Result<(String, Vec<EdsWarning>), Refusal> {
     let mut warnings = eds.warnings.clone();
-    let pdos = default_pdos(eds, options.node_id, &mut warnings);
+    let mut pdos = default_pdos(eds, options.node_id, &mut warnings);
     let device_type = eds.default_of(0x1000, 0, options.node_id).unwrap_or(0) & 0xFFFF;
     let kind = match device_type {
         402 => "drive",
@@ -275,6 +398,17 @@ pub fn to_profile(eds: &Eds, options: &ImportOptions) -> (String, Vec<EdsWarning
             "io"
         }
     };
+    let rejoin = if kind == "drive" {
+        pdos = remap::for_csp(eds, options.node_id, pdos, &mut warnings)?;
+        Some(rejoin_limits(eds, options.node_id)?)
+    } else {
+        None
+    };
+    let mut body = String::new();
+    for pdo in &pdos {
+        write_message(&mut body, eds, pdo, options, &mut warnings);
+    }
+    write_node(&mut body, eds, &pdos, kind, rejoin, options, &mut warnings);
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -297,14 +431,11 @@ pub fn to_profile(eds: &Eds, options: &ImportOptions) -> (String, Vec<EdsWarning
         quoted(options.name),
         quoted(options.bus)
     );
-    for pdo in &pdos {
-        write_message(&mut out, eds, pdo, options);
-    }
-    write_node(&mut out, eds, &pdos, kind, options, &mut warnings);
-    (out, warnings)
+    out.push_str(&body);
+    Ok((out, warnings))
 }
 
-fn default_pdos(eds: &Eds, node_id: u8, warnings: &mut Vec<EdsWarning>) -> Vec<DefaultPdo> {
+fn default_pdos(eds: &Eds, node_id: u8, warnings: &mut Vec<EdsWarning>) -> Vec<Pdo> {
     let mut pdos = Vec::new();
     for (receive, comm_base, map_base) in [(false, 0x1800u16, 0x1A00u16), (true, 0x1400, 0x1600)] {
         for n in 0..512u16 {
@@ -326,24 +457,49 @@ fn default_pdos(eds: &Eds, node_id: u8, warnings: &mut Vec<EdsWarning>) -> Vec<D
             if mapped.len() != count.min(64) as usize {
                 continue;
             }
+            let bits: usize = mapped.iter().map(|m| usize::from(m.2)).sum();
+            if bits > 64 {
+                let message = format!(
+                    "{:04X}: its default mapping holds {bits} bits, more than a CAN frame's 64; the PDO is left out",
+                    map_base + n
+                );
+                warnings.push(EdsWarning { line, message });
+                continue;
+            }
             let base = if receive { 0x200 } else { 0x180 };
             let predefined = u64::from(base + 0x100 * n.min(3) + u16::from(node_id));
-            let cob_id = eds.default_of(comm_base + n, 1, node_id).unwrap_or(predefined) as u32;
+            let cob_id = eds.default_of(comm_base + n, 1, node_id).unwrap_or(predefined);
             let transmission = eds.default_of(comm_base + n, 2, node_id).unwrap_or(1);
-            pdos.push(DefaultPdo { number: n + 1, receive, cob_id, transmission, mapped, line });
+            pdos.push(Pdo {
+                number: n + 1,
+                receive,
+                cob_id: cob_id as u32,
+                transmission,
+                mapped,
+                line,
+                remapped: false,
+            });
         }
     }
     pdos
 }
 
-fn write_message(out: &mut String, eds: &Eds, pdo: &DefaultPdo, options: &ImportOptions) {
+fn write_message(
+    out: &mut String,
+    eds: &Eds,
+    pdo: &Pdo,
+    options: &ImportOptions,
+    warnings: &mut Vec<EdsWarning>,
+) {
     let kind = if pdo.receive { "rpdo" } else { "tpdo" };
     let bits: usize = pdo.mapped.iter().map(|m| usize::from(m.2)).sum();
     let timing = if pdo.receive { "period_ms = 10" } else { "timeout_ms = 100" };
     let direction = if pdo.receive { "to_rig" } else { "from_rig" };
+    let origin =
+        if pdo.remapped { "remapped for cyclic synchronous position" } else { "the EDS's default mapping" };
     let _ = write!(
         out,
-        "\n[[message]]\nname = {}\nbus = {}\nid = {:#05X}\ndlc = {}\ndirection = \"{direction}\"\n{timing}\ndescription = \"{} {} of node {} (the EDS's default mapping)\"\n",
+        "\n[[message]]\nname = {}\nbus = {}\nid = {:#05X}\ndlc = {}\ndirection = \"{direction}\"\n{timing}\ndescription = \"{} {} of node {} ({origin})\"\n",
         quoted(&format!("{}_{kind}{}", options.name, pdo.number)),
         quoted(options.bus),
         pdo.cob_id & 0x7FF,
@@ -363,10 +519,15 @@ fn write_message(out: &mut String, eds: &Eds, pdo: &DefaultPdo, options: &Import
         if names.contains(&name) {
             name = format!("{name}_{index:04x}_{sub:02x}");
         }
-        let value_type = match entry.and_then(|e| e.data_type) {
-            Some(0x02..=0x04 | 0x10 | 0x12..=0x15) => "\n  value_type = \"signed\"",
-            Some(0x08) if length == 32 => "\n  value_type = \"float\"",
-            _ => "",
+        let value_type = match signal_type(entry.and_then(|e| e.data_type), length) {
+            Ok(value_type) => value_type,
+            Err(why) => {
+                warnings.push(EdsWarning {
+                    line: entry.map_or(pdo.line, |e| e.line),
+                    message: format!("{index:04X}:{sub:02X}: {why}"),
+                });
+                ""
+            }
         };
         let described = entry.map_or_else(String::new, |e| format!(" {}", e.name));
         let description = quoted(&format!("{index:04X}:{sub:02X}{described}"));
@@ -382,8 +543,9 @@ fn write_message(out: &mut String, eds: &Eds, pdo: &DefaultPdo, options: &Import
 fn write_node(
     out: &mut String,
     eds: &Eds,
-    pdos: &[DefaultPdo],
+    pdos: &[Pdo],
     kind: &str,
+    rejoin: Option<[Rejoin; 2]>,
     options: &ImportOptions,
     warnings: &mut Vec<EdsWarning>,
 ) {
@@ -397,8 +559,15 @@ fn write_node(
         quoted(options.bus),
         options.node_id
     );
+    for limit in rejoin.iter().flatten() {
+        let _ = writeln!(
+            out,
+            "{} = {}.0  # the drive's {} ({:04X}), in its units",
+            limit.key, limit.value, limit.what, limit.index
+        );
+    }
     if kind == "drive" {
-        write_rejoin(out, eds, options, warnings);
+        write_interpolation_period(out, eds, warnings);
     }
     for pdo in pdos {
         let key = if pdo.receive { "rpdo" } else { "tpdo" };
@@ -430,22 +599,75 @@ fn write_node(
     }
 }
 
-/// A drive's rejoin limits from its profile velocity and acceleration (0x6081, 0x6083).
-fn write_rejoin(out: &mut String, eds: &Eds, options: &ImportOptions, warnings: &mut Vec<EdsWarning>) {
-    for (index, key, unit) in [
-        (0x6081u16, "rejoin_velocity_counts_per_s", "profile velocity"),
-        (0x6083, "rejoin_acceleration_counts_per_s2", "profile acceleration"),
-    ] {
-        match eds.default_of(index, 0, options.node_id).filter(|v| *v > 0) {
-            Some(value) => {
-                let _ = writeln!(out, "{key} = {value}.0  # the drive's {unit} ({index:04X}), in its units");
-            }
-            None => {
-                let line = eds.objects.get(&(0x1000, 0)).map_or(0, |e| e.line);
-                let message = format!("no default {unit} ({index:04X}): set {key}, which a drive needs");
-                warnings.push(EdsWarning { line, message });
-                let _ = writeln!(out, "# {key} = ?  (the drive's {unit} is not in the EDS)");
-            }
+/// A drive's interpolation time period (0x60C2) set to the cycle's 10 ms, when its EDS lets it
+/// be written: in CSP it interpolates between SYNCs over this time.
+fn write_interpolation_period(out: &mut String, eds: &Eds, warnings: &mut Vec<EdsWarning>) {
+    let (value, index) = (eds.objects.get(&(0x60C2, 1)), eds.objects.get(&(0x60C2, 2)));
+    match (value, index) {
+        (Some(v), Some(i)) if v.writable() && i.writable() => {
+            let _ = write!(
+                out,
+                "\n  # Interpolation time period: 10 × 10⁻³ s, the cycle's at 100 Hz (change it with the profile's rate_hz).\n  [[canopen_node.sdo]]\n  object = \"0x60C2:01\"\n  data_type = \"u8\"\n  value = 10\n\n  [[canopen_node.sdo]]\n  object = \"0x60C2:02\"\n  data_type = \"i8\"\n  value = -3\n"
+            );
+        }
+        (Some(v), _) => {
+            let message = "60C2 (interpolation time period) cannot be written: set the drive's own to the cycle's period".into();
+            warnings.push(EdsWarning { line: v.line, message });
+        }
+        _ => {}
+    }
+}
+
+/// One of a drive's rejoin limits, and where it came from.
+#[derive(Clone, Copy, Debug)]
+struct Rejoin {
+    key: &'static str,
+    value: u64,
+    what: &'static str,
+    index: u16,
+}
+
+/// A drive's rejoin limits: its profile velocity and acceleration (0x6081, 0x6083), else its
+/// maximum profile velocity and maximum acceleration (0x607F, 0x60C5).
+fn rejoin_limits(eds: &Eds, node_id: u8) -> Result<[Rejoin; 2], Refusal> {
+    let first = |key, what: &'static str, candidates: [(u16, &'static str); 2]| {
+        candidates
+            .into_iter()
+            .find_map(|(index, name)| {
+                let value =
+                    eds.default_of(index, 0, node_id).filter(|v| *v > 0 && *v <= 1_000_000_000_000)?;
+                Some(Rejoin { key, value, what: name, index })
+            })
+            .ok_or(Refusal::NoRejoin { what })
+    };
+    Ok([
+        first(
+            "rejoin_velocity_counts_per_s",
+            "velocity",
+            [(0x6081, "profile velocity"), (0x607F, "max profile velocity")],
+        )?,
+        first(
+            "rejoin_acceleration_counts_per_s2",
+            "acceleration",
+            [(0x6083, "profile acceleration"), (0x60C5, "max acceleration")],
+        )?,
+    ])
+}
+
+/// The signal's `value_type` line for a mapped object of CiA 301 basic type `data_type` and
+/// `length` bits: the signed integers signed, REAL32 and REAL64 as floats of their width, the
+/// unsigned and BOOLEAN as the default; anything else (a string, a domain) is an error.
+fn signal_type(data_type: Option<u16>, length: u8) -> Result<&'static str, String> {
+    match (data_type, length) {
+        (Some(0x02..=0x04 | 0x10 | 0x12..=0x15), _) => Ok("\n  value_type = \"signed\""),
+        (Some(0x08), 32) | (Some(0x11), 64) => Ok("\n  value_type = \"float\""),
+        (Some(real @ (0x08 | 0x11)), bits) => Err(format!(
+            "a REAL{} mapped in {bits} bits is read as raw unsigned bits",
+            if real == 0x08 { 32 } else { 64 }
+        )),
+        (None | Some(0x01 | 0x05..=0x07 | 0x16 | 0x18..=0x1B), _) => Ok(""),
+        (Some(other), _) => {
+            Err(format!("data type {other:#06X} is not a number: its bits are read as an unsigned number"))
         }
     }
 }
@@ -535,8 +757,9 @@ DefaultValue=0
         ) {
             let eds = read(&lines.join("\n"));
             let options = ImportOptions { node_id, bus: "cab", name: "n", source: "f.eds" };
-            let (profile, _) = to_profile(&eds, &options);
-            proptest::prop_assert!(profile.starts_with("# Imported from f.eds"));
+            if let Ok((profile, _)) = to_profile(&eds, &options) {
+                proptest::prop_assert!(profile.starts_with("# Imported from f.eds"));
+            }
         }
     }
 
@@ -559,13 +782,17 @@ DefaultValue=0
         assert_eq!(eds.product.as_deref(), Some("Cab I/O 8AI 16DI"));
         assert_eq!(eds.default_of(0x1800, 1, 5), Some(0x185));
         assert_eq!(eds.objects[&(0x6401, 1)].data_type, Some(3));
+        assert_eq!(
+            eds.objects[&(0x6401, 8)].name,
+            "Read analog input 16-bit 8",
+            "compact sub-objects expanded"
+        );
+        assert_eq!(eds.default_of(0x6401, 0, 5), Some(8));
         let lines: Vec<(usize, &str)> = eds.warnings.iter().map(|w| (w.line, w.message.as_str())).collect();
-        assert_eq!(lines.len(), 4, "{lines:?}");
-        assert_eq!(lines[0].0, 35);
-        assert!(lines[0].1.contains("compact sub-objects"), "{lines:?}");
-        assert_eq!(lines[1], (42, "section [Vendor] is not one the bridge reads; skipped"));
-        assert_eq!(lines[2], (44, "'this line is junk' is not KEY=VALUE"));
-        assert_eq!(lines[3], (45, "section [1000] is a second one for 1000:00; the first is kept"));
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        assert_eq!(lines[0], (42, "section [Vendor] is not one the bridge reads; skipped"));
+        assert_eq!(lines[1], (44, "'this line is junk' is not KEY=VALUE"));
+        assert_eq!(lines[2], (45, "section [1000] is a second one for 1000:00; the first is kept"));
     }
 
     #[test]
@@ -584,8 +811,8 @@ DefaultValue=0
     fn the_imported_profile_maps_the_default_pdos_and_passes_map_check() {
         let eds = read(MODULE);
         let options = ImportOptions { node_id: 5, bus: "cab", name: "cab_io", source: "io.eds" };
-        let (profile, warnings) = to_profile(&eds, &options);
-        assert_eq!(warnings.len(), 4, "the reader's own: {warnings:?}");
+        let (profile, warnings) = to_profile(&eds, &options).unwrap();
+        assert_eq!(warnings.len(), 3, "the reader's own: {warnings:?}");
         let map = crate::profile::parse("imported", &profile).unwrap_or_else(|e| panic!("{e}\n{profile}"));
         let canopen = map.canopen.expect("a CANopen node");
         assert_eq!((canopen.nodes[0].id.get(), canopen.nodes[0].heartbeat_ms), (5, 100));

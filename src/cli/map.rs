@@ -101,9 +101,17 @@ fn import_eds(path: &Path, node_id: u8, bus: &str, name: &str, output: Output) -
     let bytes = hilbridge::profile::read_bounded(path).with_context(|| format!("cannot read {source}"))?;
     let eds = hilbridge::canopen::eds::read_bytes(&bytes);
     let options = hilbridge::canopen::eds::ImportOptions { node_id, bus, name, source: &source };
-    let (profile, warnings) = hilbridge::canopen::eds::to_profile(&eds, &options);
+    let (profile, warnings) = hilbridge::canopen::eds::to_profile(&eds, &options).with_context(|| {
+        format!("{source}: node {node_id} cannot be imported as a drive the bridge drives")
+    })?;
     for warning in &warnings {
         eprintln!("warning: {source}:{}: {}", warning.line, warning.message);
+    }
+    let written = output.path.map_or_else(|| "imported.toml".to_owned(), |p| p.display().to_string());
+    if let Err(errors) = hilbridge::profile::parse(&written, &profile) {
+        bail!(
+            "{source}: the profile imported from it would not pass map check, so nothing was written:\n{errors}"
+        );
     }
     output.write(&profile)?;
     Ok(ExitCode::SUCCESS)

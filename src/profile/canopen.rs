@@ -484,15 +484,19 @@ impl Compiler<'_> {
         path: &str,
     ) -> Option<DriveConfig> {
         let raw = spanned.get_ref();
-        let find = |pdos: &[CompiledPdo], index: u16, bits: u8| {
-            pdos.iter().find_map(|p| p.byte_of(index, bits).map(|at| (p.message, at)))
+        let find = |pdos: &[CompiledPdo], index: u16, bits: u8, partner: (u16, u8)| {
+            let in_pdo = |p: &CompiledPdo| p.byte_of(index, bits).map(|at| (p.message, at));
+            let together = pdos.iter().find(|p| p.byte_of(partner.0, partner.1).is_some()).and_then(in_pdo);
+            together.or_else(|| pdos.iter().find_map(in_pdo))
         };
+        let (cw, target) = ((objects::CONTROLWORD, 16), (objects::TARGET_POSITION, 32));
+        let (status, actual) = ((objects::STATUSWORD, 16), (objects::POSITION_ACTUAL, 32));
         let needed = [
-            (find(rpdos, objects::CONTROLWORD, 16), "an RPDO mapping the controlword 0x6040:00/16"),
-            (find(rpdos, objects::TARGET_POSITION, 32), "an RPDO mapping the target position 0x607A:00/32"),
-            (find(tpdos, objects::STATUSWORD, 16), "a TPDO mapping the statusword 0x6041:00/16"),
+            (find(rpdos, cw.0, cw.1, target), "an RPDO mapping the controlword 0x6040:00/16"),
+            (find(rpdos, target.0, target.1, cw), "an RPDO mapping the target position 0x607A:00/32"),
+            (find(tpdos, status.0, status.1, actual), "a TPDO mapping the statusword 0x6041:00/16"),
             (
-                find(tpdos, objects::POSITION_ACTUAL, 32),
+                find(tpdos, actual.0, actual.1, status),
                 "a TPDO mapping the position actual value 0x6064:00/32",
             ),
         ];
