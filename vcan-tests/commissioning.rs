@@ -148,11 +148,14 @@ fn move_to(daq: &CabDaq, session: &mut Scripted, signal: &str, value: f64) {
 /// The rudder calibrated with two marks, a reversed bow-angle lever, a bouncing flood button:
 /// a control moved instead is named and the step repeated, a silent bus stops a step, the diff
 /// shows only the calibration lines, the file is written in place with the old one kept, and a
-/// second run on the same hardware finds nothing to change.
-pub fn calibrate_session(bus: &str) {
+/// second run on the same hardware finds nothing to change. The cab's message timeouts (how long
+/// a silence stops a step) are `timeout_scale` times the shipped ones: the VM's emulated CPUs
+/// starve the played DAQ now and then.
+pub fn calibrate_session(bus: &str, timeout_scale: u32) {
     let dir = scratch(&format!("calibrate-{}", bus.replace([':', '.'], "-")));
     let profile = dir.join("cab.toml");
-    let original = std::fs::read_to_string(crate::repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let shipped = std::fs::read_to_string(crate::repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let original = shipped.replace("timeout_ms = 100\n", &format!("timeout_ms = {}\n", 100 * timeout_scale));
     std::fs::write(&profile, &original).unwrap();
     let daq = cab_daq(&profile, bus);
     let path = profile.to_str().unwrap();
@@ -317,7 +320,7 @@ fn calibrate_rudder_again(daq: &CabDaq, path: &str, bus: &str) -> Value {
 
 #[test]
 fn calibrate_over_the_udp_bus() {
-    calibrate_session(&udp_bus(0));
+    calibrate_session(&udp_bus(0), 1);
 }
 
 #[test]

@@ -438,13 +438,13 @@ pub(crate) mod end_to_end {
     /// the start; the interface the DAQ sends on, and the two the panel listens on (the second
     /// is the motion base's).
     pub(crate) struct Setup {
-        profile: &'static str,
-        vehicle: &'static str,
-        buses: &'static [&'static str],
-        arm: bool,
-        console: &'static [(&'static str, f64)],
-        daq: &'static str,
-        listen: [&'static str; 2],
+        pub(crate) profile: &'static str,
+        pub(crate) vehicle: &'static str,
+        pub(crate) buses: &'static [&'static str],
+        pub(crate) arm: bool,
+        pub(crate) console: &'static [(&'static str, f64)],
+        pub(crate) daq: &'static str,
+        pub(crate) listen: [&'static str; 2],
     }
 
     /// The UTNRS cab: DAQ on vcan0, panel on vcan1, motion base on vcan2, armed by `--arm`.
@@ -1323,5 +1323,96 @@ mod candump_filters {
             shown_somewhere += theirs.len();
         }
         assert!(shown_somewhere > 20, "the filters let frames through: {shown_somewhere}");
+    }
+}
+
+/// Commissioning on real kernel CAN: calibrate against a DAQ and the panel test against a panel
+/// played on vcan (the same sessions as the host tier's over udp), the motion base's feedback
+/// through a running bridge, and a vendor's drive imported from its EDS and brought up against
+/// python-canopen's node.
+mod commissioning_on_vcan {
+    use std::time::Duration;
+
+    use super::end_to_end::{Rig, Setup};
+    use crate::commissioning;
+
+    #[test]
+    fn calibrate_against_a_daq_played_on_vcan() {
+        commissioning::calibrate_session("socketcan:vcan0", 10);
+    }
+
+    #[test]
+    fn the_panel_test_against_a_panel_on_vcan() {
+        commissioning::panel_test_session("socketcan:vcan1", "socketcan:vcan2");
+        commissioning::panel_test_stopped_by_sigterm("socketcan:vcan1");
+        commissioning::panel_test_motion("socketcan:vcan2");
+    }
+
+    /// `utnrs-motion-base.toml` with its timeouts ten times longer (the VM starves the test's
+    /// own DAQ thread now and then), written where a Setup can name it.
+    fn relaxed_motion_base() -> &'static str {
+        let text = std::fs::read_to_string(crate::repo_path("hw-profiles/utnrs-motion-base.toml")).unwrap();
+        let text = text
+            .replace("timeout_ms = 100\n", "timeout_ms = 1000\n")
+            .replace("timeout_ms = 50\n", "timeout_ms = 500\n");
+        let path = std::env::temp_dir().join(format!("hilbridge-motion-base-{}.toml", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        Box::leak(path.display().to_string().into_boxed_str())
+    }
+
+    #[test]
+    fn the_bridge_waits_for_the_motion_base_and_faults_on_its_fault_and_its_following_error() {
+        let setup = Setup {
+            profile: relaxed_motion_base(),
+            vehicle: "hw-profiles/vehicles/utnrs.toml",
+            buses: &["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"],
+            arm: true,
+            console: &[("motion.ready", 0.0)],
+            daq: "vcan0",
+            listen: ["vcan1", "vcan2"],
+        };
+        let rig = Rig::launch_with(&setup, None, None);
+        let long = Duration::from_secs(20);
+        rig.wait_for("START waiting (error code 13)", long, |r| r.read("status.error_code") == Some(13.0));
+        std::thread::sleep(Duration::from_secs(1));
+        assert_eq!(rig.read("lamp.armed"), Some(0.0), "not armed while the motion base is not ready");
+        rig.set("motion.ready", 1.0);
+        rig.wait_for("armed once ready", long, |r| r.read("lamp.armed") == Some(1.0));
+        rig.set("motion.fault", 1.0);
+        rig.wait_for("the motion base's fault (code 19)", long, |r| {
+            r.read("status.error_code") == Some(19.0)
+        });
+        rig.set("motion.fault", 0.0);
+        rig.press("console.start");
+        rig.wait_for("re-armed by START", long, |r| r.read("lamp.armed") == Some(1.0));
+        rig.set("motion.actual_heave", 0.1);
+        rig.wait_for("the following error (code 19)", long, |r| r.read("status.error_code") == Some(19.0));
+        let (status, _, _) = rig.terminate();
+        assert!(status.success(), "{status:?}");
+    }
+
+    #[test]
+    fn a_vendor_drive_imported_from_its_eds_is_brought_up_against_python_canopen() {
+        let import =
+            std::process::Command::new("python3").args(["-c", "import canopen, can"]).status().unwrap();
+        assert!(
+            import.success(),
+            "python-canopen and python-can are installed (scripts/test-python-can installs them)"
+        );
+        let out = std::process::Command::new("python3")
+            .args([
+                "scripts/python-canopen-vendor-drive.py",
+                env!("CARGO_BIN_EXE_hilbridge"),
+                "--socketcan",
+                "vcan3",
+                "--patience",
+                "5",
+            ])
+            .current_dir(crate::repo_path(""))
+            .output()
+            .unwrap();
+        let said = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{said}{}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(said.matches("test result: ok.").count(), 2, "{said}");
     }
 }

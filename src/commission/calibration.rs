@@ -229,6 +229,7 @@ pub fn watched(map: &ChannelMap) -> Vec<Watched> {
 /// Every signal's noise with hands off the controls, and so how far it must move to count as moved.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Noise {
+    rest: Vec<f64>,
     peak_to_peak: Vec<f64>,
     std_dev: Vec<f64>,
     resolution: Vec<Resolution>,
@@ -239,6 +240,7 @@ impl Noise {
     /// From each signal's samples with hands off (`quiet[signal]`).
     pub fn from_quiet(map: &ChannelMap, quiet: &[Stats]) -> Noise {
         Noise {
+            rest: quiet.iter().map(Stats::mean).collect(),
             peak_to_peak: quiet.iter().map(Stats::peak_to_peak).collect(),
             std_dev: quiet.iter().map(Stats::std_dev).collect(),
             resolution: (0..map.signals.len()).map(|s| Resolution::of(map, s)).collect(),
@@ -262,17 +264,22 @@ impl Noise {
         (self.std_dev[signal], self.peak_to_peak[signal])
     }
 
-    /// The analog signal other than `asked` that moved most over a step (`during[signal]`),
-    /// relative to what it needs to count as moved, if any moved that far.
+    /// The analog signal other than `asked` that strayed most from where it rests (its mean
+    /// with hands off) over a step (`during[signal]`), relative to what it needs to count as
+    /// moved, if any strayed that far. Measured from rest, not over the step alone: a control
+    /// moved before the step's first frame still counts.
     pub fn moved_instead(&self, asked: usize, during: &[Stats]) -> Option<Moved> {
         let candidates = during
             .iter()
             .enumerate()
             .filter(|&(s, stats)| s != asked && self.watched[s] == Watched::Analog && stats.count() > 0);
+        let strayed = |signal: usize, stats: &Stats| {
+            (stats.max() - self.rest[signal]).abs().max((stats.min() - self.rest[signal]).abs())
+        };
         candidates
             .map(|(signal, stats)| Moved {
                 signal,
-                by: stats.peak_to_peak(),
+                by: strayed(signal, stats),
                 needed: self.needed_travel(signal),
             })
             .filter(|m| m.by >= m.needed)
@@ -827,12 +834,12 @@ mod tests {
             StepProblem::TooLittle {
                 moved: 12.0,
                 needed: 20.0,
-                instead: Some(Moved { signal: stern, by: 1952.0, needed: 20.0 })
+                instead: Some(Moved { signal: stern, by: 3000.0, needed: 20.0 })
             }
         );
         assert_eq!(
             problem.describe(&map, "helm.rudder"),
-            "helm.rudder moved 12 from its reference, less than the 20 it must (10 × its noise); you moved daq_analog_b.stern_angle (helm.stern_angle) instead (by 1952)"
+            "helm.rudder moved 12 from its reference, less than the 20 it must (10 × its noise); you moved daq_analog_b.stern_angle (helm.stern_angle) instead (by 3000)"
         );
         assert_eq!(rudder.reading(AnalogStep::End(End::High)), None, "nothing taken");
     }
