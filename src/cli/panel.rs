@@ -147,8 +147,8 @@ pub(super) fn run(command: PanelCommand) -> Result<ExitCode> {
         None => map.clone(),
     };
     let mut rig = PanelRig::new(&driven, buses, rate_hz, motion.is_some());
-    let mut test =
-        Test { rig: &mut rig, operator: &mut operator, hold: Duration::from_millis(options.hold_ms) };
+    let hold = Duration::from_millis(options.hold_ms);
+    let mut test = Test { rig: &mut rig, operator: &mut operator, hold, early: Default::default() };
     let (verdicts, ended) = test.run_all(&items, options.round_robin)?;
     rig.park();
     let report = Report {
@@ -392,6 +392,9 @@ struct Test<'r, 'a> {
     rig: &'r mut PanelRig<'a>,
     operator: &'r mut Operator,
     hold: Duration,
+    /// Answers typed while an item ran (a verdict given early, a round robin's `fail ITEM`),
+    /// kept for when they are asked for.
+    early: std::collections::VecDeque<Answer>,
 }
 
 impl Test<'_, '_> {
@@ -456,14 +459,15 @@ impl Test<'_, '_> {
         stop_signal().map_or_else(|| "stopped by the operator".to_owned(), |s| format!("stopped by {s}"))
     }
 
-    /// Waits for an answer while the outputs hold neutral; a stop signal is a quit.
+    /// Waits for an answer (one typed early first) while the outputs hold neutral; a stop
+    /// signal is a quit.
     fn answer(&mut self) -> Result<Answer> {
         let neutral = Wanted::neutral(self.rig.map);
         loop {
             if stop_signal().is_some() {
                 return Ok(Answer::Quit);
             }
-            if let Some(answer) = self.operator.poll() {
+            if let Some(answer) = self.early.pop_front().or_else(|| self.operator.poll()) {
                 return Ok(answer);
             }
             self.rig.cycle(&neutral, false);
@@ -508,7 +512,11 @@ impl Test<'_, '_> {
         match self.operator.poll() {
             Some(Answer::Skip) => Some(Interrupt::Skip),
             Some(Answer::Quit) => Some(Interrupt::Quit),
-            _ => None,
+            Some(Answer::Next) | None => None,
+            Some(other) => {
+                self.early.push_back(other);
+                None
+            }
         }
     }
 
