@@ -44,7 +44,7 @@ pub struct Scripted {
 }
 
 impl Scripted {
-    pub fn start(args: &[&str]) -> Scripted {
+    pub fn start<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Scripted {
         let mut child = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
             .args(args)
             .stdin(Stdio::piped())
@@ -159,22 +159,7 @@ pub fn calibrate_session(bus: &str, timeout_scale: u32) {
     std::fs::write(&profile, &original).unwrap();
     let daq = cab_daq(&profile, bus);
     let path = profile.to_str().unwrap();
-    let args = [
-        "calibrate",
-        path,
-        "--bus",
-        &format!("cab={bus}"),
-        "--json",
-        "--capture-s",
-        "0.2",
-        "--quiet-s",
-        "0.3",
-        "helm.rudder",
-        "helm.bow_angle",
-        "ballast.main_flood",
-        "--points",
-        "helm.rudder=-45,45",
-    ];
+    let args = calibrate_args(path, bus, &["helm.rudder", "helm.bow_angle", "ballast.main_flood"]);
     let mut session = Scripted::start(&args);
     session.prompt(None, "quiet");
     daq.settle(3);
@@ -286,9 +271,10 @@ pub fn calibrate_session(bus: &str, timeout_scale: u32) {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// The rudder calibrated once more on the same DAQ: its last event.
-fn calibrate_rudder_again(daq: &CabDaq, path: &str, bus: &str) -> Value {
-    let args = [
+/// `hilbridge calibrate PROFILE` on the cab bus `bus` for a script, with short captures and the
+/// rudder's two marks, and `extra` arguments (the roles).
+fn calibrate_args(path: &str, bus: &str, extra: &[&str]) -> Vec<String> {
+    let fixed = [
         "calibrate",
         path,
         "--bus",
@@ -298,11 +284,14 @@ fn calibrate_rudder_again(daq: &CabDaq, path: &str, bus: &str) -> Value {
         "0.2",
         "--quiet-s",
         "0.3",
-        "--write",
-        "helm.rudder",
-        "--points",
-        "helm.rudder=-45,45",
     ];
+    let marks = ["--points", "helm.rudder=-45,45"];
+    fixed.iter().chain(extra).chain(&marks).map(|a| (*a).to_owned()).collect()
+}
+
+/// The rudder calibrated once more on the same DAQ: its last event.
+fn calibrate_rudder_again(daq: &CabDaq, path: &str, bus: &str) -> Value {
+    let args = calibrate_args(path, bus, &["--write", "helm.rudder"]);
     let mut session = Scripted::start(&args);
     session.prompt(None, "quiet");
     session.answer("next");

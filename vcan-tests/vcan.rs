@@ -1365,11 +1365,13 @@ mod commissioning_on_vcan {
         let setup = Setup {
             profile: relaxed_motion_base(),
             vehicle: "hw-profiles/vehicles/utnrs.toml",
-            buses: &["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"],
+            // The played DAQ sends every from_rig message on one interface: the motion
+            // computer's state and pose too, so the motion bus shares the cab's.
+            buses: &["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan0"],
             arm: true,
             console: &[("motion.ready", 0.0)],
             daq: "vcan0",
-            listen: ["vcan1", "vcan2"],
+            listen: ["vcan1", "vcan0"],
         };
         let rig = Rig::launch_with(&setup, None, None);
         let long = Duration::from_secs(20);
