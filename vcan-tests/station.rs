@@ -46,6 +46,7 @@ fn loopback(token: Option<&str>, recordings: std::path::PathBuf) -> StationConfi
     StationConfig {
         bind: "127.0.0.1:0".parse().unwrap(),
         token: token.map(str::to_owned),
+        hosts: Vec::new(),
         recordings,
         exercise: None,
     }
@@ -145,6 +146,7 @@ fn off_loopback_a_token_is_required_and_a_wrong_one_refused() {
     let open = StationConfig {
         bind: "0.0.0.0:0".parse().unwrap(),
         token: None,
+        hosts: Vec::new(),
         recordings: "r".into(),
         exercise: None,
     };
@@ -209,4 +211,194 @@ fn a_browser_that_stops_reading_the_websocket_never_delays_a_cycle() {
     rig.stop().unwrap();
     stop.store(true, Ordering::Relaxed);
     console.join().unwrap();
+}
+
+/// The station's doors against the hostile trial (issue 41, items 1 to 4): a page on a rebound
+/// name is refused; idle and half-sent connections are closed and never lock the instructor out;
+/// a live WebSocket that sends a huge message is closed, and live views are capped; the DIS
+/// gateway's internal commands are refused; a client's flood never keeps a stop from the rig.
+#[test]
+fn the_stations_doors_hold_against_rebinding_idle_floods_huge_frames_and_internal_commands() {
+    let (_, plan, buses, stop, console) = cab_with_console();
+    let map = plan.map.clone();
+    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
+    let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
+    let station = Station::start(rig.link(), &map, loopback(None, "r".into())).unwrap();
+    let address = station.address();
+    wait_for(&rig, "ready", |s| s.report.lifecycle == Lifecycle::Ready);
+
+    let port = address.port();
+    let evil_host = format!("evil.example:{port}");
+    let evil_origin = format!("http://evil.example:{port}");
+    let rebound = raw_request(
+        address,
+        "POST /api/command",
+        &evil_host,
+        &[("Origin", &evil_origin)],
+        r#"{"command": "freeze"}"#,
+    );
+    assert_eq!(rebound.0, 403, "a rebound name: {}", rebound.1);
+    assert!(rebound.1.contains("a host this station does not answer to"), "{}", rebound.1);
+    let live = raw_request(
+        address,
+        "GET /api/live",
+        &evil_host,
+        &[
+            ("Origin", &evil_origin),
+            ("Upgrade", "websocket"),
+            ("Connection", "Upgrade"),
+            ("Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="),
+            ("Sec-WebSocket-Version", "13"),
+        ],
+        "",
+    );
+    assert_eq!(live.0, 403, "no live view for a rebound name");
+
+    for internal in [
+        r#"{"command": "set_nearest_contact", "contacts": 4294967295, "range_m": 10, "bearing_deg": 0, "relative_bearing_deg": 0, "depth_m": 0}"#,
+        r#"{"command": "clear_contacts"}"#,
+    ] {
+        let (status, body) = command(address, internal, &[]);
+        assert_eq!(status, 400, "{internal}: {body}");
+        assert!(body.contains("not a station command"), "{body}");
+    }
+    assert_eq!(rig.snapshot().counters.commands, 0, "nothing reached the rig");
+
+    let idle: Vec<TcpStream> = (0..300).map(|_| TcpStream::connect(address).unwrap()).collect();
+    let mut half = TcpStream::connect(address).unwrap();
+    half.write_all(b"GET /api/snapshot HTTP/1.1\r\nHost: ").unwrap();
+    let started = std::time::Instant::now();
+    let (status, body) = command(address, r#"{"command": "console_mode"}"#, &[]);
+    assert_eq!(status, 200, "the instructor is served while 300 idle connections wait: {body}");
+    half.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    let mut rest = Vec::new();
+    let _ = half.read_to_end(&mut rest);
+    let closed_after = started.elapsed();
+    assert!(
+        closed_after < Duration::from_secs(12),
+        "a half-sent head is closed after its deadline: {closed_after:?}"
+    );
+    let open = idle.iter().filter(|s| still_open(s)).count();
+    assert_eq!(open, 0, "every idle connection is closed by now");
+
+    let mut sockets: Vec<TcpStream> =
+        (0..hilbridge::station::api::MAX_LIVE_SOCKETS).map(|_| upgraded(address)).collect();
+    let refused = raw_request(
+        address,
+        "GET /api/live",
+        &address.to_string(),
+        &[
+            ("Upgrade", "websocket"),
+            ("Connection", "Upgrade"),
+            ("Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="),
+            ("Sec-WebSocket-Version", "13"),
+        ],
+        "",
+    );
+    assert_eq!(refused.0, 503, "live views are capped: {}", refused.1);
+    let huge = &mut sockets[0];
+    let mut frame = vec![0x82u8, 0xFF];
+    frame.extend_from_slice(&(60u64 << 20).to_be_bytes());
+    frame.extend_from_slice(&[0; 4]);
+    frame.extend_from_slice(&[0; 8192]);
+    let _ = huge.write_all(&frame);
+    huge.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    assert!(closes(huge), "a 60 MiB message is refused, not buffered");
+    drop(sockets);
+
+    let floods: Vec<u16> =
+        (0..60).map(|_| command(address, r#"{"command": "console_mode"}"#, &[]).0).collect();
+    assert!(floods.contains(&429), "the flood is rate-limited: {floods:?}");
+    let (status, body) = command(address, r#"{"command": "freeze"}"#, &[]);
+    assert_eq!(status, 200, "a hold still reaches the rig through its own bucket: {body}");
+    wait_for(&rig, "frozen", |s| s.report.mode == Mode::Freeze);
+
+    station.stop();
+    rig.stop().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    console.join().unwrap();
+}
+
+/// A request with its own `Host` and headers: the status and the body.
+fn raw_request(
+    address: SocketAddr,
+    request: &str,
+    host: &str,
+    headers: &[(&str, &str)],
+    body: &str,
+) -> (u16, String) {
+    let mut stream = TcpStream::connect(address).unwrap();
+    let extra: String = headers.iter().map(|(k, v)| format!("{k}: {v}\r\n")).collect();
+    let connection =
+        if headers.iter().any(|(k, _)| *k == "Connection") { "" } else { "Connection: close\r\n" };
+    let head = format!(
+        "{request} HTTP/1.1\r\nHost: {host}\r\n{connection}Content-Length: {}\r\n{extra}\r\n",
+        body.len()
+    );
+    stream.write_all(head.as_bytes()).unwrap();
+    stream.write_all(body.as_bytes()).unwrap();
+    stream.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    let mut response = Vec::new();
+    let mut chunk = [0u8; 4096];
+    while let Ok(n) = stream.read(&mut chunk) {
+        if n == 0 {
+            break;
+        }
+        response.extend_from_slice(&chunk[..n]);
+        if response.windows(4).any(|w| w == b"\r\n\r\n") && !body_expected(&response) {
+            break;
+        }
+    }
+    let text = String::from_utf8_lossy(&response).into_owned();
+    let status = text.get(9..12).and_then(|s| s.parse().ok()).unwrap_or(0);
+    (status, text.split_once("\r\n\r\n").map_or("", |(_, b)| b).to_owned())
+}
+
+/// The response so far announces a body not yet all here.
+fn body_expected(response: &[u8]) -> bool {
+    let text = String::from_utf8_lossy(response);
+    let Some((head, body)) = text.split_once("\r\n\r\n") else { return true };
+    let length = head
+        .lines()
+        .find_map(|l| l.strip_prefix("content-length: ").or_else(|| l.strip_prefix("Content-Length: ")));
+    length.and_then(|l| l.trim().parse::<usize>().ok()).is_some_and(|l| body.len() < l)
+}
+
+/// The server has not closed this connection (a read would block).
+fn still_open(stream: &TcpStream) -> bool {
+    stream.set_nonblocking(true).unwrap();
+    let mut byte = [0u8; 1];
+    let open = matches!((&*stream).read(&mut byte), Err(ref e) if e.kind() == std::io::ErrorKind::WouldBlock);
+    stream.set_nonblocking(false).unwrap();
+    open
+}
+
+/// The server closes the connection (an end or an error) before the read timeout.
+fn closes(stream: &mut TcpStream) -> bool {
+    let mut chunk = [0u8; 65536];
+    loop {
+        match stream.read(&mut chunk) {
+            Ok(0) => return true,
+            Ok(_) => continue,
+            Err(e)
+                if e.kind() == std::io::ErrorKind::WouldBlock || e.kind() == std::io::ErrorKind::TimedOut =>
+            {
+                return false;
+            }
+            Err(_) => return true,
+        }
+    }
+}
+
+/// A live WebSocket upgraded.
+fn upgraded(address: SocketAddr) -> TcpStream {
+    let mut socket = TcpStream::connect(address).unwrap();
+    let upgrade = format!(
+        "GET /api/live HTTP/1.1\r\nHost: {address}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n"
+    );
+    socket.write_all(upgrade.as_bytes()).unwrap();
+    let mut head = [0u8; 12];
+    socket.read_exact(&mut head).unwrap();
+    assert_eq!(&head, b"HTTP/1.1 101", "upgraded");
+    socket
 }

@@ -24,6 +24,10 @@ pub(super) struct StationArgs {
     /// Where the station's recordings go, a folder each.
     #[arg(long, value_name = "DIR", default_value = "recordings", requires = "station")]
     pub station_recordings: PathBuf,
+    /// A host name the station answers to besides its addresses (repeatable): requests naming
+    /// any other are refused, which keeps a DNS-rebinding page out.
+    #[arg(long = "station-host", value_name = "NAME", requires = "station")]
+    pub station_hosts: Vec<String>,
 }
 
 /// `ADDR:PORT`, or a bare `PORT` on the loopback address.
@@ -56,6 +60,7 @@ impl StationArgs {
         let config = StationConfig {
             bind,
             token: token.clone(),
+            hosts: self.station_hosts.clone(),
             recordings: self.station_recordings.clone(),
             exercise: gateway.map(hilbridge::dis::Gateway::board),
         };

@@ -126,6 +126,12 @@ impl std::fmt::Display for CommandError {
 impl std::error::Error for CommandError {}
 
 impl Command {
+    /// True for the commands only the rig's own front ends give (the DIS gateway's contact
+    /// updates): never taken from the instructor's station.
+    pub fn is_internal(&self) -> bool {
+        matches!(self, Command::SetNearestContact(_) | Command::ClearContacts)
+    }
+
     /// Checks the command's numbers, and a failure's index against the vehicle's `failures`.
     pub fn check(&self, failures: &'static [&'static str]) -> Result<(), CommandError> {
         match *self {
@@ -191,8 +197,13 @@ impl Command {
     }
 }
 
-/// The ranges an exercise contact's numbers must lie in.
+/// The ranges an exercise contact's numbers must lie in: at least the one contact it is, and no
+/// more than the gateway's table holds.
 fn check_nearest(nearest: &Nearest) -> Result<(), CommandError> {
+    let contacts = f64::from(nearest.contacts);
+    if !(1.0..=crate::dis::contacts::MAX_CONTACTS as f64).contains(&contacts) {
+        return Err(CommandError::OutOfRange { what: "contacts", value: contacts, range: "1..=512" });
+    }
     let checks: [(&'static str, f64, &'static str, std::ops::RangeInclusive<f64>); 4] = [
         ("contact range m", nearest.range_m, "0..=1e8", 0.0..=1e8),
         ("contact bearing deg", nearest.bearing_deg, "0..=360", 0.0..=360.0),

@@ -1,6 +1,8 @@
-//! Who may use the station: the token (compared in constant time), the request's `Origin`
-//! (a page served from elsewhere must not drive the rig through a trainee's browser), and the
-//! rate of commands (a stuck button or a script in a loop must not flood the command box).
+//! Who may use the station: the request's `Host` (a name that is not the station's own is a
+//! DNS-rebinding page on the trainee's browser: refused), the token (compared in constant time),
+//! the request's `Origin` (a page served from elsewhere must not drive the rig through a
+//! trainee's browser), and the rate of commands (a stuck button or a script in a loop must not
+//! flood the command box).
 
 use std::time::Instant;
 
@@ -16,6 +18,8 @@ pub const COMMAND_BURST: f64 = 40.0;
 /// Why a request is refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Refusal {
+    /// A `Host` the station does not answer to (missing, another port, a foreign name).
+    Host,
     /// No token, or the wrong one.
     Token,
     /// An `Origin` that is not the station's own.
@@ -27,11 +31,14 @@ pub enum Refusal {
 impl std::fmt::Display for Refusal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
+            Refusal::Host => {
+                "the request names a host this station does not answer to (hint: use its address, e.g. http://127.0.0.1:8080/, or let a name through with --station-host NAME)"
+            }
             Refusal::Token => {
                 "a station token is required (hint: Authorization: Bearer TOKEN, or ?token=TOKEN)"
             }
             Refusal::Origin => "the request comes from a page the station did not serve",
-            Refusal::Rate => "too many commands (hint: at most 20 a second)",
+            Refusal::Rate => "too many commands from this client (hint: at most 20 a second)",
         })
     }
 }
@@ -77,6 +84,41 @@ pub fn check_token(
     }
 }
 
+/// The request's `Host` names the station: its port, and an address it is bound to (any IP
+/// literal when bound to every interface; `localhost` when bound to loopback or every
+/// interface), or one of the names it was given (`--station-host`). An IP literal cannot be
+/// rebound by DNS, so a page from a foreign name never passes.
+pub fn check_host(headers: &HeaderMap, bound: std::net::SocketAddr, names: &[String]) -> Result<(), Refusal> {
+    let host = headers.get(HOST).and_then(|h| h.to_str().ok()).ok_or(Refusal::Host)?;
+    let (name, port) = split_host(host).ok_or(Refusal::Host)?;
+    if port.unwrap_or(80) != bound.port() {
+        return Err(Refusal::Host);
+    }
+    let every = bound.ip().is_unspecified();
+    let allowed = match name.parse::<std::net::IpAddr>() {
+        Ok(ip) => every || ip == bound.ip(),
+        Err(_) if name.eq_ignore_ascii_case("localhost") => every || bound.ip().is_loopback(),
+        Err(_) => names.iter().any(|n| n.eq_ignore_ascii_case(name)),
+    };
+    if allowed { Ok(()) } else { Err(Refusal::Host) }
+}
+
+/// `name[:port]` or `[v6][:port]` into the name (brackets off) and the port.
+fn split_host(host: &str) -> Option<(&str, Option<u16>)> {
+    let (name, port) = match host.strip_prefix('[') {
+        Some(rest) => {
+            let (name, after) = rest.split_once(']')?;
+            (name, after.strip_prefix(':'))
+        }
+        None => match host.rsplit_once(':') {
+            Some((name, port)) => (name, Some(port)),
+            None => (host, None),
+        },
+    };
+    let port = port.map(str::parse).transpose().ok()?;
+    (!name.is_empty()).then_some((name, port))
+}
+
 /// A request without an `Origin` (a script) or with the station's own (`http://HOST`) passes.
 pub fn check_origin(headers: &HeaderMap) -> Result<(), Refusal> {
     let Some(origin) = headers.get(ORIGIN) else { return Ok(()) };
@@ -101,6 +143,11 @@ impl Default for RateLimit {
 }
 
 impl RateLimit {
+    /// When it last took or refused a command.
+    pub fn last_used(&self) -> Instant {
+        self.last
+    }
+
     /// Takes one command's token at `now`, or refuses.
     pub fn take(&mut self, now: Instant) -> Result<(), Refusal> {
         let elapsed = now.saturating_duration_since(self.last).as_secs_f64();
@@ -132,6 +179,34 @@ mod tests {
         headers.insert(AUTHORIZATION, HeaderValue::from_static("Bearer abc"));
         assert_eq!(check_token(Some("abc"), &headers, None), Ok(()));
         assert_eq!(check_token(Some("abcd"), &headers, None), Err(Refusal::Token));
+    }
+
+    #[test]
+    fn only_a_host_the_station_answers_to_passes() {
+        let host = |value: &'static str| {
+            let mut headers = HeaderMap::new();
+            headers.insert(HOST, HeaderValue::from_static(value));
+            headers
+        };
+        let loopback: std::net::SocketAddr = "127.0.0.1:8080".parse().unwrap();
+        let every: std::net::SocketAddr = "0.0.0.0:8080".parse().unwrap();
+        let names = ["bridge.local".to_owned()];
+        assert_eq!(check_host(&host("127.0.0.1:8080"), loopback, &[]), Ok(()));
+        assert_eq!(check_host(&host("localhost:8080"), loopback, &[]), Ok(()));
+        assert_eq!(
+            check_host(&host("evil.example:8080"), loopback, &[]),
+            Err(Refusal::Host),
+            "a rebound name"
+        );
+        assert_eq!(check_host(&host("127.0.0.1:9090"), loopback, &[]), Err(Refusal::Host), "another port");
+        assert_eq!(check_host(&host("10.1.2.3:8080"), loopback, &[]), Err(Refusal::Host));
+        assert_eq!(check_host(&host("10.1.2.3:8080"), every, &[]), Ok(()), "any address of an open station");
+        assert_eq!(check_host(&host("[::1]:8080"), every, &[]), Ok(()));
+        assert_eq!(check_host(&host("Bridge.Local:8080"), every, &names), Ok(()), "a name it was given");
+        assert_eq!(check_host(&host("evil.example:8080"), every, &names), Err(Refusal::Host));
+        assert_eq!(check_host(&HeaderMap::new(), loopback, &[]), Err(Refusal::Host), "HTTP/1.1 sends a Host");
+        let port_80: std::net::SocketAddr = "127.0.0.1:80".parse().unwrap();
+        assert_eq!(check_host(&host("127.0.0.1"), port_80, &[]), Ok(()));
     }
 
     #[test]

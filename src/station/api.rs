@@ -1,8 +1,10 @@
 //! The station's routes: the embedded page, the JSON API and the live WebSocket, every request
 //! through the access checks of [`super::access`].
 
+use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -18,6 +20,7 @@ use serde::Deserialize;
 use tokio::sync::oneshot;
 
 use super::access::{self, RateLimit, Refusal};
+use super::server::{self, Connections, Peer};
 use super::view::{self, Channels, LiveView};
 use super::{LIVE_HZ, StationConfig};
 use crate::cycle::Command;
@@ -28,14 +31,28 @@ const PAGE: &str = include_str!("assets/index.html");
 const SCRIPT: &str = include_str!("assets/station.js");
 const STYLE: &str = include_str!("assets/station.css");
 
+/// Live WebSockets at once.
+pub const MAX_LIVE_SOCKETS: usize = 16;
+
+/// The largest message or frame a live WebSocket takes from the browser, bytes: it sends
+/// nothing that matters, so anything longer ends the socket instead of filling memory.
+pub const MAX_SOCKET_INPUT: usize = 4096;
+
+/// Clients whose command rate is remembered; beyond it the longest idle is forgotten.
+const RATES_REMEMBERED: usize = 1024;
+
 /// What every handler shares.
 #[derive(Clone, Debug)]
 pub struct State {
     link: RigLink,
     channels: Arc<Channels>,
     token: Option<Arc<str>>,
+    bound: SocketAddr,
+    hosts: Arc<[String]>,
     recordings: Arc<PathBuf>,
-    rate: Arc<Mutex<RateLimit>>,
+    rates: Arc<Mutex<HashMap<(std::net::IpAddr, bool), RateLimit>>>,
+    sockets: Arc<AtomicUsize>,
+    connections: Arc<Mutex<Connections>>,
     page: Arc<str>,
     exercise: Option<crate::dis::ExerciseBoard>,
 }
@@ -49,8 +66,12 @@ impl State {
             link,
             channels,
             token: config.token.as_deref().map(Arc::from),
+            bound: address,
+            hosts: config.hosts.clone().into(),
             recordings: Arc::new(config.recordings.clone()),
-            rate: Arc::new(Mutex::new(RateLimit::default())),
+            rates: Arc::default(),
+            sockets: Arc::default(),
+            connections: Arc::default(),
             page: Arc::from(page()),
             exercise: config.exercise.clone(),
         }
@@ -76,18 +97,14 @@ pub fn router(state: State) -> Router {
         .with_state(state)
 }
 
-/// Serves `listener` until `stopped` fires.
+/// Serves `listener` until `stopped` fires, through [`server::serve`]'s connection caps.
 pub async fn serve(listener: std::net::TcpListener, state: State, stopped: oneshot::Receiver<()>) {
     let listener = match tokio::net::TcpListener::from_std(listener) {
         Ok(listener) => listener,
         Err(error) => return tracing::error!(%error, "the station cannot listen"),
     };
-    let served = axum::serve(listener, router(state)).with_graceful_shutdown(async {
-        let _ = stopped.await;
-    });
-    if let Err(error) = served.await {
-        tracing::error!(%error, "the station stopped serving");
-    }
+    let connections = Arc::clone(&state.connections);
+    server::serve(listener, router(state), connections, stopped).await;
 }
 
 /// The page with its script and style inlined: one request, which carries the token.
@@ -111,7 +128,7 @@ struct TokenQuery {
     token: Option<String>,
 }
 
-/// Every request: the token, and the origin of anything but a plain page load.
+/// Every request: the host it names, the token, and the origin.
 async fn guard(
     Shared(state): Shared<State>,
     Query(query): Query<TokenQuery>,
@@ -119,7 +136,8 @@ async fn guard(
     next: Next,
 ) -> Response {
     let headers = request.headers();
-    let checked = access::check_token(state.token.as_deref(), headers, query.token.as_deref())
+    let checked = access::check_host(headers, state.bound, &state.hosts)
+        .and_then(|()| access::check_token(state.token.as_deref(), headers, query.token.as_deref()))
         .and_then(|()| access::check_origin(headers));
     match checked {
         Ok(()) => next.run(request).await,
@@ -137,12 +155,36 @@ async fn snapshot(Shared(state): Shared<State>) -> Json<LiveView> {
 }
 
 async fn live(Shared(state): Shared<State>, upgrade: WebSocketUpgrade) -> Response {
-    upgrade.on_upgrade(move |socket| push_live(socket, state))
+    let Some(seat) = LiveSeat::take(&state.sockets) else {
+        let why = format!("{MAX_LIVE_SOCKETS} live views are open already (hint: close a station tab)");
+        return refuse(StatusCode::SERVICE_UNAVAILABLE, why);
+    };
+    upgrade
+        .max_message_size(MAX_SOCKET_INPUT)
+        .max_frame_size(MAX_SOCKET_INPUT)
+        .on_upgrade(move |socket| push_live(socket, state, seat))
+}
+
+/// One of the [`MAX_LIVE_SOCKETS`] places, given back when the socket ends.
+struct LiveSeat(Arc<AtomicUsize>);
+
+impl LiveSeat {
+    fn take(count: &Arc<AtomicUsize>) -> Option<LiveSeat> {
+        let taken = count
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| (n < MAX_LIVE_SOCKETS).then_some(n + 1));
+        taken.is_ok().then(|| LiveSeat(Arc::clone(count)))
+    }
+}
+
+impl Drop for LiveSeat {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::AcqRel);
+    }
 }
 
 /// Pushes the live view at [`LIVE_HZ`] until the browser goes; it sends nothing that matters
 /// (commands go through `POST /api/command`), so a closed or stalled socket ends only this task.
-async fn push_live(mut socket: WebSocket, state: State) {
+async fn push_live(mut socket: WebSocket, state: State, _seat: LiveSeat) {
     let mut every = tokio::time::interval(Duration::from_secs_f64(1.0 / LIVE_HZ));
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
@@ -163,7 +205,11 @@ async fn push_live(mut socket: WebSocket, state: State) {
     }
 }
 
-async fn command(Shared(state): Shared<State>, body: axum::body::Bytes) -> Response {
+async fn command(
+    Shared(state): Shared<State>,
+    peer: Option<axum::Extension<Peer>>,
+    body: axum::body::Bytes,
+) -> Response {
     let command: Command = match serde_json::from_slice(&body) {
         Ok(command) => command,
         Err(error) => {
@@ -171,11 +217,16 @@ async fn command(Shared(state): Shared<State>, body: axum::body::Bytes) -> Respo
             return refuse(StatusCode::BAD_REQUEST, format!("not a command: {error} (hint: {hint})"));
         }
     };
+    if command.is_internal() {
+        let why = "not a station command: the exercise's contacts come from the DIS gateway (hint: arm, disarm, normal, freeze, zero, console_mode, set_current, clear_current, set_turbulence, clear_turbulence, set_failure, clear_failure)";
+        return refuse(StatusCode::BAD_REQUEST, why);
+    }
     if view::arms(&command) && !state.channels.station_may_arm {
         let why = "this rig's profile does not let the station arm (hint: [profile] station_may_arm = true)";
         return refuse(StatusCode::FORBIDDEN, why);
     }
-    let limited = state.rate.lock().map_or(Ok(()), |mut rate| rate.take(Instant::now()));
+    let client = peer.map_or(std::net::IpAddr::from([0, 0, 0, 0]), |p| p.address.ip());
+    let limited = take_rate(&state.rates, (client, view::stops(&command)), Instant::now());
     if let Err(refusal) = limited {
         return refuse(StatusCode::TOO_MANY_REQUESTS, refusal);
     }
@@ -186,6 +237,26 @@ async fn command(Shared(state): Shared<State>, body: axum::body::Bytes) -> Respo
         }
         Err(error) => refuse(StatusCode::BAD_REQUEST, error),
     }
+}
+
+/// Takes one command's token from its client's bucket (`key`: the client's address, and whether
+/// the command stops something): each client has its own, so a flooding client exhausts only
+/// its own, and the commands that stop or hold (disarm, freeze, zero) have a bucket of
+/// their own, which no flood of other commands empties. The longest idle buckets are forgotten
+/// beyond [`RATES_REMEMBERED`].
+fn take_rate(
+    rates: &Mutex<HashMap<(std::net::IpAddr, bool), RateLimit>>,
+    key: (std::net::IpAddr, bool),
+    now: Instant,
+) -> Result<(), Refusal> {
+    let Ok(mut rates) = rates.lock() else { return Ok(()) };
+    if rates.len() >= RATES_REMEMBERED && !rates.contains_key(&key) {
+        let oldest = rates.iter().min_by_key(|(_, r)| r.last_used()).map(|(id, _)| *id);
+        if let Some(id) = oldest {
+            rates.remove(&id);
+        }
+    }
+    rates.entry(key).or_default().take(now)
 }
 
 /// `POST /api/recording`'s body.

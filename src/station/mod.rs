@@ -16,14 +16,18 @@
 //! - `POST /api/recording` `{"action": "start"}` or `{"action": "stop"}`: a recording of the
 //!   session into the station's recordings folder.
 //!
-//! Access ([`access`]): bound to a loopback address the station is open to this machine; bound
-//! to any other it needs a token (`Authorization: Bearer TOKEN`, or `?token=TOKEN` where a
-//! browser cannot set a header, as on the WebSocket), given on the command line or made at
-//! start and printed. A request whose `Origin` is not the station's own is refused, and commands
-//! are rate-limited.
+//! Access ([`access`]): a request whose `Host` is not the station's own address (or a name it was
+//! given) is refused, which stops DNS rebinding; bound to a loopback address the station is open
+//! to this machine; bound to any other it needs a token (`Authorization: Bearer TOKEN`, or
+//! `?token=TOKEN` where a browser cannot set a header, as on the WebSocket), given on the command
+//! line or made at start and printed. A request whose `Origin` is not the station's own is
+//! refused, and commands are rate-limited per client (those that stop or hold the rig apart). Connections ([`server`]): each request
+//! head within a deadline, a cap in all and per client; live WebSockets capped, their input
+//! bounded to a few KiB (the station reads none).
 
 pub mod access;
 pub mod api;
+pub mod server;
 pub mod view;
 
 use std::net::SocketAddr;
@@ -45,6 +49,9 @@ pub struct StationConfig {
     pub bind: SocketAddr,
     /// The token every request must carry (required when `bind` is not loopback).
     pub token: Option<String>,
+    /// Host names the station answers to besides its addresses (`--station-host`): a request
+    /// naming any other host is refused (DNS rebinding).
+    pub hosts: Vec<String>,
     /// Where the station's recordings go, one folder each.
     pub recordings: PathBuf,
     /// The DIS exercise's board, when the rig has joined one.

@@ -325,3 +325,9 @@ impl LiveView {
 pub fn arms(command: &Command) -> bool {
     matches!(command, Command::Arm | Command::Disarm)
 }
+
+/// True for the commands that stop or hold the rig: they are rate-limited apart from the rest,
+/// so a flood of others from the same client never keeps one from the rig.
+pub fn stops(command: &Command) -> bool {
+    matches!(command, Command::Disarm | Command::Freeze | Command::Zero)
+}
