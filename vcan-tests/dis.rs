@@ -154,7 +154,9 @@ fn a_ship_heard_on_the_exercise_reaches_the_sonar_dial_and_leaves_it() {
     let panel_bus = map.bus_index("panel").unwrap();
     let mut panel = buses[panel_bus].attach();
     let rig_ports = buses.iter().map(VirtualBus::attach).collect();
-    let rig = plan.start(rig_ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
+    let record = dir.join("session");
+    let rig =
+        plan.start(rig_ports, map.buses.iter().map(|b| b.name.clone()).collect(), Some(&record)).unwrap();
     let feeder = {
         let map = map.clone();
         let stop = stop.clone();
@@ -205,6 +207,20 @@ fn a_ship_heard_on_the_exercise_reaches_the_sonar_dial_and_leaves_it() {
     rig.stop().unwrap();
     stop.store(true, Ordering::Relaxed);
     feeder.join().unwrap();
+    let commands = std::fs::read_to_string(record.join("commands.log")).unwrap();
+    assert!(commands.contains("set_nearest_contact"), "the gateway's contacts are recorded: {commands}");
+    let replay = std::process::Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .arg("replay")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&replay.stdout);
+    assert!(
+        replay.status.success(),
+        "a DIS session replays bit for bit: {said}{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    assert!(said.contains("every cycle row identical to the recording"), "{said}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -182,3 +182,57 @@ fn a_ten_minute_session_replays_bit_for_bit_and_a_changed_frame_is_caught() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `hilbridge demo --record` killed with SIGKILL after two station commands: both are in
+/// `commands.log` (each line flushed as written), and the recording replays up to where the kill
+/// cut it, with a warning (issue 41, item 6).
+#[test]
+fn a_session_killed_after_two_commands_keeps_them_and_replays() {
+    use std::io::{BufRead, Read, Write};
+    let dir = std::env::temp_dir().join(format!("hilbridge-killed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut demo = std::process::Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(["demo", "--duration-s", "120", "--station", "127.0.0.1:0", "--record"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufReader::new(demo.stderr.take().unwrap());
+    let address = loop {
+        let mut line = String::new();
+        assert!(stderr.read_line(&mut line).unwrap() > 0, "the demo printed its station");
+        if let Some(rest) = line.trim().strip_prefix("instructor station: http://") {
+            break rest.trim_end_matches('/').to_owned();
+        }
+    };
+    std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
+    let post = |body: &str| {
+        let mut stream = std::net::TcpStream::connect(&address).unwrap();
+        let head = format!(
+            "POST /api/command HTTP/1.1\r\nHost: {address}\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        );
+        stream.write_all(head.as_bytes()).unwrap();
+        let mut response = String::new();
+        stream.read_to_string(&mut response).unwrap();
+        assert!(response.starts_with("HTTP/1.1 200"), "{response}");
+    };
+    post(r#"{"command": "freeze"}"#);
+    post(r#"{"command": "normal"}"#);
+    let log = dir.join("commands.log");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while std::fs::read_to_string(&log).map_or(0, |t| t.lines().count()) < 2 {
+        assert!(std::time::Instant::now() < deadline, "both commands on disk before any end of the session");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    demo.kill().unwrap();
+    demo.wait().unwrap();
+    let replay =
+        std::process::Command::new(env!("CARGO_BIN_EXE_hilbridge")).arg("replay").arg(&dir).output().unwrap();
+    let said =
+        format!("{}{}", String::from_utf8_lossy(&replay.stdout), String::from_utf8_lossy(&replay.stderr));
+    assert!(replay.status.success(), "the killed session replays: {said}");
+    assert!(said.contains("every cycle row identical to the recording"), "{said}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -133,7 +133,10 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
 
     let record::Recorded { header, rows, .. } = record::read_recording(&dir).unwrap();
     let log = record::read_bus_log(&dir.join("bus.log"), &header.interfaces).unwrap().frames;
-    let applied = read_commands(&dir).unwrap();
+    let applied =
+        read_commands(&dir, &["main_thruster", "athwartship_thruster", "aux_thrusters", "trim_pump"])
+            .unwrap()
+            .commands;
     let kinds: Vec<Command> = applied.iter().map(|(_, c)| *c).collect();
     assert_eq!(kinds[0], Command::Arm);
     assert_eq!(kinds.len(), 7, "{kinds:?}");
@@ -159,6 +162,33 @@ fn a_running_rig_is_commanded_through_its_box_and_its_recording_replays_the_comm
     let refused = Plan::resolve(&request).unwrap().start(ports, vec!["a".into(); 3], Some(&dir)).unwrap_err();
     assert!(refused.to_string().contains("holds a recording already"), "{refused}");
     std::fs::remove_dir_all(&dir).unwrap();
+    for planted in ["bus.log", "cycles.bin", "commands.log"] {
+        let prepared =
+            std::env::temp_dir().join(format!("hilbridge-prepared-{planted}-{}", std::process::id()));
+        std::fs::create_dir_all(&prepared).unwrap();
+        let precious = prepared.join("precious.txt");
+        std::fs::write(&precious, "keep me").unwrap();
+        std::os::unix::fs::symlink(&precious, prepared.join(planted)).unwrap();
+        let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+        let refused =
+            Plan::resolve(&request).unwrap().start(ports, vec!["a".into(); 3], Some(&prepared)).unwrap_err();
+        assert!(refused.to_string().contains("holds a recording already"), "{planted}: {refused}");
+        assert_eq!(
+            std::fs::read_to_string(&precious).unwrap(),
+            "keep me",
+            "{planted}'s link target untouched"
+        );
+        std::fs::remove_file(prepared.join(planted)).unwrap();
+        std::fs::write(prepared.join(planted), "an earlier session").unwrap();
+        let ports: Vec<VirtualPort> = buses.iter().map(VirtualBus::attach).collect();
+        assert!(Plan::resolve(&request).unwrap().start(ports, vec!["a".into(); 3], Some(&prepared)).is_err());
+        assert_eq!(
+            std::fs::read_to_string(prepared.join(planted)).unwrap(),
+            "an earlier session",
+            "never wiped"
+        );
+        std::fs::remove_dir_all(&prepared).unwrap();
+    }
 }
 
 /// A rig started without a recording records a stretch of its session on request, and the
@@ -195,7 +225,7 @@ fn a_running_rig_records_a_stretch_of_its_session_on_request() {
     assert!(ticks.len() > 50, "{} rows", ticks.len());
     assert!(ticks.windows(2).all(|w| w[1] == w[0] + 1.0), "every cycle of the stretch, in order");
     assert!(ticks[0] >= header.first_tick as f64 && *ticks.last().unwrap() <= ended as f64 + 2.0);
-    let commands = read_commands(&dir).unwrap();
+    let commands = read_commands(&dir, &[]).unwrap().commands;
     assert_eq!(commands.iter().map(|(_, c)| *c).collect::<Vec<_>>(), [Command::Arm], "the arm is in it");
     let log = record::read_bus_log(&dir.join("bus.log"), &header.interfaces).unwrap();
     assert!(!log.frames.is_empty());

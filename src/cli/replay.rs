@@ -71,7 +71,14 @@ pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
             Ok(plan) => plan,
             Err(error) => return Err(complete().err().unwrap_or(error).into()),
         };
-        let commands = read_commands(dir).map_err(anyhow::Error::msg)?;
+        let log = read_commands(dir, plan.vehicle.failures()).map_err(anyhow::Error::msg)?;
+        if let Some(line) = log.torn_line {
+            eprintln!(
+                "warning: {}:{line}: cut off before its end (the session was killed or lost power); left out",
+                dir.join(hilbridge::rig::recording::COMMANDS_FILE).display()
+            );
+        }
+        let commands = log.commands;
         let buses = plan.map.buses.len();
         let mut bridge = plan.bridge((0..buses).map(|_| ReplayBus::default()).collect());
         let started = Instant::now();

@@ -1,8 +1,11 @@
 //! Recording a session on the cold side: `bus.log` (every frame read and written, through the
 //! bridge's bounded tap), `cycles.bin` (a row per cycle from the pool of preallocated rows) and
 //! `commands.log` (every command applied, with its cycle: JSON lines), each written by a thread
-//! of its own so the cycle never waits for a disk. A directory that holds a recording already is
-//! refused: a recording is never overwritten.
+//! of its own so the cycle never waits for a disk. A directory that holds any of the three files
+//! already is refused, and each is created new without following a link (a symlink planted
+//! where a file goes is refused, never written through): a recording is never overwritten and
+//! never writes elsewhere. Each command line is flushed as it is written, so a kill loses none;
+//! a line cut off by one is read as bus.log's is.
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -23,6 +26,16 @@ pub const FRAMES_IN_FLIGHT: usize = 65_536;
 
 /// The file of a recording's applied commands.
 pub const COMMANDS_FILE: &str = "commands.log";
+
+/// The files of a recording.
+pub const RECORDING_FILES: [&str; 3] = ["bus.log", "cycles.bin", COMMANDS_FILE];
+
+/// Creates `path` only if nothing is there, not even a link (`O_EXCL` never follows one, and
+/// `O_NOFOLLOW` says so twice).
+fn create_new(path: &Path) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    std::fs::OpenOptions::new().write(true).create_new(true).custom_flags(libc::O_NOFOLLOW).open(path)
+}
 
 /// One line of `commands.log`.
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -60,15 +73,16 @@ impl RecorderEnds {
 /// them and the ends the bridge must be given.
 pub(super) fn start(dir: &Path, header: &SessionHeader) -> Result<(Recording, RecorderEnds), RigError> {
     let io = |what: String| move |error: std::io::Error| RigError::Io { what, error };
-    if dir.join("cycles.bin").exists() || dir.join("bus.log").exists() {
+    if RECORDING_FILES.iter().any(|name| std::fs::symlink_metadata(dir.join(name)).is_ok()) {
         return Err(RigError::RecordingExists(dir.to_path_buf()));
     }
     std::fs::create_dir_all(dir).map_err(io(format!("cannot create {}", dir.display())))?;
     let create = |name: &str| {
         let path = dir.join(name);
-        std::fs::File::create(&path)
-            .map(BufWriter::new)
-            .map_err(io(format!("cannot create {}", path.display())))
+        create_new(&path).map(BufWriter::new).map_err(|error| match error.kind() {
+            std::io::ErrorKind::AlreadyExists => RigError::RecordingExists(dir.to_path_buf()),
+            _ => RigError::Io { what: format!("cannot create {}", path.display()), error },
+        })
     };
     let (frames_out, cycles_out, commands_out) =
         (create("bus.log")?, create("cycles.bin")?, create(COMMANDS_FILE)?);
@@ -148,30 +162,153 @@ fn write_cycles(mut out: impl Write, sink: record::CycleSink) -> std::io::Result
     out.flush()
 }
 
+/// Writes each command as one JSON line, flushed at once: the file holds every command applied
+/// up to a kill (commands are few; a flush each costs nothing the cycle waits for).
 fn write_commands(mut out: impl Write, commands: Receiver<(u64, Command)>) -> std::io::Result<()> {
     for (tick, command) in commands {
         serde_json::to_writer(&mut out, &CommandLine { tick, command })?;
         writeln!(out)?;
+        out.flush()?;
     }
     out.flush()
 }
 
-/// The commands a recording applied, by cycle, in order; a recording without `commands.log`
-/// (made before commands existed) applied none. A line that does not parse names its number.
-pub fn read_commands(dir: &Path) -> Result<Vec<(u64, Command)>, String> {
+/// A recording's applied commands, by cycle, in order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommandLog {
+    /// Each command with the cycle it applied at.
+    pub commands: Vec<(u64, Command)>,
+    /// The line cut off by a kill or a power loss (the file's last, without its end), left out.
+    pub torn_line: Option<usize>,
+}
+
+/// The commands a recording applied; a recording without `commands.log` (made before commands
+/// existed) applied none. The last line cut off before its end (a kill) is left out and named;
+/// any other line that does not parse, a cycle that goes back, or a command outside what the
+/// vehicle (`failures`) and the ranges take is an error naming its line.
+pub fn read_commands(dir: &Path, failures: &'static [&'static str]) -> Result<CommandLog, String> {
     let path = dir.join(COMMANDS_FILE);
     let text = match std::fs::read_to_string(&path) {
         Ok(text) => text,
-        Err(error) if error.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(CommandLog { commands: Vec::new(), torn_line: None });
+        }
         Err(error) => return Err(format!("cannot read {}: {error}", path.display())),
     };
-    text.lines()
-        .enumerate()
-        .filter(|(_, line)| !line.trim().is_empty())
-        .map(|(index, line)| {
-            let parsed: CommandLine =
-                serde_json::from_str(line).map_err(|e| format!("{}:{}: {e}", path.display(), index + 1))?;
-            Ok((parsed.tick, parsed.command))
-        })
-        .collect()
+    let lines: Vec<&str> = text.lines().collect();
+    let cut_off = !text.is_empty() && !text.ends_with('\n');
+    let mut log = CommandLog { commands: Vec::new(), torn_line: None };
+    for (index, line) in lines.iter().enumerate().filter(|(_, line)| !line.trim().is_empty()) {
+        let at = |why: String| format!("{}:{}: {why}", path.display(), index + 1);
+        let parsed: CommandLine = match serde_json::from_str(line) {
+            Ok(parsed) => parsed,
+            Err(_) if cut_off && index + 1 == lines.len() => {
+                log.torn_line = Some(index + 1);
+                break;
+            }
+            Err(error) => {
+                return Err(at(format!(
+                    "{error} (hint: a damaged recording; its other files may still replay without it)"
+                )));
+            }
+        };
+        if let Some(&(previous, _)) = log.commands.last()
+            && parsed.tick < previous
+        {
+            return Err(at(format!(
+                "cycle {} goes back from cycle {previous}: the file is damaged",
+                parsed.tick
+            )));
+        }
+        parsed.command.check(failures).map_err(|error| at(format!("{error}: the file is damaged")))?;
+        log.commands.push((parsed.tick, parsed.command));
+    }
+    Ok(log)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("hilbridge-recording-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn commands_read_back_bit_for_bit_every_line_flushed_as_written() {
+        let dir = scratch("roundtrip");
+        let (send, receive) = sync_channel(8);
+        let file = create_new(&dir.join(COMMANDS_FILE)).unwrap();
+        let writer = std::thread::spawn(move || write_commands(BufWriter::new(file), receive));
+        let awkward = Command::SetCurrent { speed_m_s: 0.1, towards_deg: 229.476_129_356_833_58 };
+        send.send((7, awkward)).unwrap();
+        send.send((9, Command::Freeze)).unwrap();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        while std::fs::read_to_string(dir.join(COMMANDS_FILE)).unwrap().lines().count() < 2 {
+            assert!(std::time::Instant::now() < deadline, "both lines on disk while the recorder still runs");
+            std::thread::yield_now();
+        }
+        drop(send);
+        writer.join().unwrap().unwrap();
+        let log = read_commands(&dir, &[]).unwrap();
+        assert_eq!(log.commands, [(7, awkward), (9, Command::Freeze)]);
+        let Command::SetCurrent { towards_deg, .. } = log.commands[0].1 else { unreachable!() };
+        assert_eq!(
+            towards_deg.to_bits(),
+            229.476_129_356_833_58f64.to_bits(),
+            "the float round-trips exactly"
+        );
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_torn_last_line_is_left_out_and_a_damaged_file_is_refused_by_line() {
+        let dir = scratch("damaged");
+        let path = dir.join(COMMANDS_FILE);
+        std::fs::write(&path, "{\"tick\":3,\"command\":\"freeze\"}\n{\"tick\":5,\"comm").unwrap();
+        let log = read_commands(&dir, &[]).unwrap();
+        assert_eq!((log.commands, log.torn_line), (vec![(3, Command::Freeze)], Some(2)));
+        std::fs::write(&path, "{\"tick\":5,\"command\":\"freeze\"}\n{\"tick\":3,\"command\":\"zero\"}\n")
+            .unwrap();
+        let back = read_commands(&dir, &[]).unwrap_err();
+        assert!(
+            back.ends_with("commands.log:2: cycle 3 goes back from cycle 5: the file is damaged"),
+            "{back}"
+        );
+        std::fs::write(
+            &path,
+            "{\"tick\":5,\"command\":\"set_current\",\"speed_m_s\":99,\"towards_deg\":0}\n",
+        )
+        .unwrap();
+        let fast = read_commands(&dir, &[]).unwrap_err();
+        assert!(
+            fast.contains("commands.log:1: current speed m/s 99 is outside 0..=10: the file is damaged"),
+            "{fast}"
+        );
+        std::fs::write(&path, "not json\n{\"tick\":5,\"command\":\"freeze\"}\n").unwrap();
+        assert!(
+            read_commands(&dir, &[]).unwrap_err().contains("commands.log:1: "),
+            "only a last line is torn"
+        );
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_file_or_a_link_where_a_recording_file_goes_is_never_written_through() {
+        let dir = scratch("links");
+        let target = dir.join("precious.txt");
+        std::fs::write(&target, "keep me").unwrap();
+        let link = dir.join("bus.log");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        assert_eq!(create_new(&link).unwrap_err().kind(), std::io::ErrorKind::AlreadyExists);
+        let dangling = dir.join("cycles.bin");
+        std::os::unix::fs::symlink(dir.join("elsewhere.bin"), &dangling).unwrap();
+        assert_eq!(create_new(&dangling).unwrap_err().kind(), std::io::ErrorKind::AlreadyExists);
+        assert!(!dir.join("elsewhere.bin").exists(), "nothing made through a dangling link");
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }

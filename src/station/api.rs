@@ -6,7 +6,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant, SystemTime};
 
 use axum::Json;
 use axum::Router;
@@ -259,6 +259,21 @@ fn take_rate(
     rates.entry(key).or_default().take(now)
 }
 
+/// A recording folder that does not exist yet: `station-DATE` (UTC, to the second), with `-2`,
+/// `-3`... when one of that second exists already (a folder made beforehand is never recorded
+/// into).
+fn new_recording_dir(recordings: &std::path::Path, now: SystemTime) -> PathBuf {
+    let stamp: String = humantime::format_rfc3339_seconds(now)
+        .to_string()
+        .chars()
+        .filter(|c| *c != '-' && *c != ':')
+        .collect();
+    let free = |name: &str| std::fs::symlink_metadata(recordings.join(name)).is_err();
+    let base = format!("station-{stamp}");
+    let name = (1..).map(|n| if n == 1 { base.clone() } else { format!("{base}-{n}") }).find(|n| free(n));
+    recordings.join(name.unwrap_or(base))
+}
+
 /// `POST /api/recording`'s body.
 #[derive(Debug, Deserialize)]
 struct RecordingRequest {
@@ -269,8 +284,7 @@ struct RecordingRequest {
 async fn recording(Shared(state): Shared<State>, Json(request): Json<RecordingRequest>) -> Response {
     let result = match request.action.as_str() {
         "start" => {
-            let seconds = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
-            let dir = state.recordings.join(format!("station-{seconds}"));
+            let dir = new_recording_dir(&state.recordings, SystemTime::now());
             state.link.start_recording(&dir).map(|()| Some(dir))
         }
         "stop" => state.link.stop_recording().map(|()| None),
@@ -288,5 +302,23 @@ async fn recording(Shared(state): Shared<State>, Json(request): Json<RecordingRe
                 .into_response()
         }
         Err(error) => refuse(StatusCode::CONFLICT, error),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_station_recording_goes_to_a_dated_folder_never_one_made_beforehand() {
+        let dir = std::env::temp_dir().join(format!("hilbridge-station-dirs-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let when = std::time::UNIX_EPOCH + Duration::from_secs(1_798_045_512);
+        assert_eq!(new_recording_dir(&dir, when), dir.join("station-20261223T170512Z"));
+        std::fs::create_dir(dir.join("station-20261223T170512Z")).unwrap();
+        std::os::unix::fs::symlink("/tmp", dir.join("station-20261223T170512Z-2")).unwrap();
+        assert_eq!(new_recording_dir(&dir, when), dir.join("station-20261223T170512Z-3"));
+        std::fs::remove_dir_all(dir).unwrap();
     }
 }
