@@ -12,6 +12,14 @@ use super::pdu::{EntityKey, EntityReport};
 /// Most entities the table holds; reports of more are counted and dropped.
 pub const MAX_CONTACTS: usize = 512;
 
+/// The distances from the Earth's centre a report may place an entity at, m: from the deepest
+/// trench (about 11 km below the surface at the equator's radius, 6,356 km at the poles less
+/// 12 km) to 1,000 km above the equator. Anything else is not an entity of the exercise.
+pub const PLAUSIBLE_RADIUS_M: std::ops::RangeInclusive<f64> = 6_344_000.0..=7_379_000.0;
+
+/// The fastest an entity may move, m/s (a re-entering body, well above any exercise's).
+pub const PLAUSIBLE_SPEED_M_S: f64 = 12_000.0;
+
 /// One other entity: its last report and when it came.
 #[derive(Clone, Debug, PartialEq)]
 struct Contact {
@@ -32,6 +40,30 @@ pub enum Update {
     Ignored,
     /// The table is full.
     Full,
+    /// Not an entity that can be: a position off the Earth (at its centre, beyond orbit, not
+    /// finite), an impossible speed, or motion that is not finite. A known entity is dropped.
+    Implausible,
+}
+
+/// Why a report cannot be an entity of the exercise, if it cannot.
+pub fn implausible(report: &EntityReport) -> Option<String> {
+    let k = &report.kinematics;
+    let finite = |v: &nalgebra::Vector3<f64>| v.iter().all(|x| x.is_finite());
+    if !finite(&k.position) || !(k.position.norm().is_finite()) {
+        return Some("its position is not a number".into());
+    }
+    let radius = k.position.norm();
+    if !PLAUSIBLE_RADIUS_M.contains(&radius) {
+        return Some(format!("it is {:.0} km from the Earth's centre (the surface is about 6371 km)", radius / 1000.0));
+    }
+    if !finite(&k.velocity) || k.velocity.norm() > PLAUSIBLE_SPEED_M_S {
+        return Some(format!("its speed {:.0} m/s is not one an entity moves at", k.velocity.norm()));
+    }
+    let rest = [k.acceleration, k.angular_velocity];
+    if !rest.iter().all(finite) || !k.orientation.iter().all(|x| x.is_finite()) {
+        return Some("its acceleration, rotation or orientation is not a number".into());
+    }
+    None
 }
 
 /// Another entity as a panel or a list shows it, reckoned to the present.
@@ -93,12 +125,19 @@ impl ContactTable {
         ContactTable { own, exercise, timeout_s, contacts: Vec::with_capacity(MAX_CONTACTS) }
     }
 
-    /// Takes a report received at `now_s`.
+    /// Takes a report received at `now_s`; an implausible one is refused, and drops the entity
+    /// if it was held (its last good report is no longer where it is).
     pub fn update(&mut self, report: EntityReport, now_s: f64) -> Update {
         if report.key == self.own || report.exercise != self.exercise {
             return Update::Ignored;
         }
         let known = self.contacts.iter().position(|c| c.report.key == report.key);
+        if implausible(&report).is_some() {
+            if let Some(index) = known {
+                self.contacts.swap_remove(index);
+            }
+            return Update::Implausible;
+        }
         match (known, report.appearance.deactivated) {
             (Some(index), true) => {
                 self.contacts.swap_remove(index);
@@ -242,6 +281,31 @@ mod tests {
         );
         let views = table.views(&plane(), &Vector3::zeros(), 200.0);
         assert!((views[0].heading_deg - 90.0).abs() < 1e-6 && (views[0].speed_m_s - 5.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_report_off_the_earth_is_refused_and_drops_the_entity_it_names() {
+        let own = EntityKey { site: 1, application: 1, entity: 1 };
+        let mut table = ContactTable::new(own, 1, 12.0);
+        let overhead = ship(1, [0.0, 0.0, -2.0e8], [0.0; 3]);
+        assert_eq!(table.update(overhead, 0.0), Update::Implausible, "200,000 km overhead");
+        assert!(table.is_empty());
+        assert_eq!(table.update(ship(2, [500.0, 0.0, 0.0], [0.0; 3]), 0.0), Update::Joined);
+        let mut centre = ship(2, [0.0; 3], [0.0; 3]);
+        centre.kinematics.position = Vector3::zeros();
+        assert_eq!(table.update(centre, 1.0), Update::Implausible, "at the Earth's centre");
+        assert!(table.is_empty(), "the entity it names is dropped: no departed ship stays on the panel");
+        let mut far = ship(3, [0.0; 3], [0.0; 3]);
+        far.kinematics.position = Vector3::new(1e300, 0.0, 0.0);
+        assert_eq!(table.update(far, 1.0), Update::Implausible);
+        let mut nan = ship(4, [0.0; 3], [0.0; 3]);
+        nan.kinematics.position.x = f64::NAN;
+        assert_eq!(implausible(&nan).as_deref(), Some("its position is not a number"));
+        let fast = ship(5, [0.0; 3], [20_000.0, 0.0, 0.0]);
+        assert!(implausible(&fast).unwrap().contains("20000 m/s"));
+        let deep = ship(6, [0.0, 0.0, 10_900.0], [0.0; 3]);
+        assert_eq!(implausible(&deep), None, "the Challenger Deep is a place an entity can be");
+        assert_eq!(table.nearest(&plane(), &Vector3::zeros(), 0.0, 1.0), None);
     }
 
     #[test]

@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 use super::contacts::{ContactTable, ContactView, Nearest, Update};
 use super::dead_reckoning::{Algorithm, Kinematics};
 use super::geodesy::{Geodetic, TangentPlane, body_to_frame, ecef_to_geodetic};
-use super::pdu::{decode, encode, entity_state};
+use super::pdu::{EntityKey, decode, encode, entity_state};
 use super::publish::{Appearance, Publisher, Reason};
 use super::settings::ExerciseSettings;
 use crate::cycle::{Command, Lifecycle};
@@ -112,6 +112,10 @@ pub struct GatewayStats {
     pub expired: u64,
     /// Nearest-contact updates the command box would not take.
     pub commands_refused: u64,
+    /// Reports refused as no entity can be (off the Earth, impossibly fast, not numbers).
+    pub implausible: u64,
+    /// The last of them: the entity and why.
+    pub last_implausible: Option<String>,
 }
 
 /// What the exercise looks like now, for the station and the monitor.
@@ -365,10 +369,12 @@ fn receive(socket: &UdpSocket, shared: &Shared) {
             Ok(reports) => {
                 let mut table = shared.table();
                 for report in reports {
+                    let why = super::contacts::implausible(&report).map(|why| (report.key, why));
                     match table.update(report, now_s) {
                         Update::Joined | Update::Updated | Update::Left => counted[0] += 1,
                         Update::Ignored => counted[1] += 1,
                         Update::Full => counted[2] += 1,
+                        Update::Implausible => refused_implausible(shared, why),
                     }
                 }
             }
@@ -380,6 +386,19 @@ fn receive(socket: &UdpSocket, shared: &Shared) {
         stats.ignored += counted[1];
         stats.table_full += counted[2];
         stats.malformed += counted[3];
+    }
+}
+
+/// Counts an implausible report and logs the first of each entity (a flood of them is counted,
+/// not logged line by line).
+fn refused_implausible(shared: &Shared, why: Option<(EntityKey, String)>) {
+    let Some((key, why)) = why else { return };
+    let text = format!("entity {}:{}:{} refused: {why}", key.site, key.application, key.entity);
+    let mut stats = shared.stats();
+    stats.implausible += 1;
+    if stats.last_implausible.as_deref() != Some(text.as_str()) {
+        tracing::warn!("DIS: {text}; it is not taken as a contact");
+        stats.last_implausible = Some(text);
     }
 }
 
@@ -534,7 +553,13 @@ impl Sender {
         };
         match self.link.commands().send(command) {
             Ok(()) => self.told_nearest = nearest,
-            Err(_) => shared.stats().commands_refused += 1,
+            Err(error) => {
+                shared.stats().commands_refused += 1;
+                tracing::warn!("DIS: the nearest contact could not be shown ({error}); the panel's contact is cleared");
+                if self.link.commands().send(Command::ClearContacts).is_ok() {
+                    self.told_nearest = None;
+                }
+            }
         }
     }
 }
