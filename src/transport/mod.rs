@@ -147,6 +147,16 @@ pub struct Health {
 }
 
 impl Health {
+    /// Counts a frame received on a transport without a controller of its own (udp): an error
+    /// frame there is another node's report, counted by its causes, never taken as this bus's
+    /// state (a peer's bus-off is not ours).
+    pub fn count_received_from_peer(&mut self, frame: &Frame) {
+        self.rx_frames += 1;
+        if let Some(report) = ErrorReport::from_frame(frame) {
+            self.errors.count(&report);
+        }
+    }
+
     /// Counts a received frame; an error frame also updates the counts and the state.
     pub fn count_received(&mut self, frame: &Frame) {
         self.rx_frames += 1;
@@ -420,5 +430,8 @@ mod tests {
         assert_eq!(health.state, BusState::BusOff);
         health.count_received(&Frame::error(0x100, &[0; 8]).unwrap());
         assert_eq!((health.state, health.rx_frames, health.errors.frames), (BusState::Active, 3, 3));
+        let mut peer = Health::default();
+        peer.count_received_from_peer(&Frame::error(0x40, &[0; 8]).unwrap());
+        assert_eq!((peer.state, peer.errors.frames), (BusState::Active, 1), "a peer's bus-off is counted, not ours");
     }
 }

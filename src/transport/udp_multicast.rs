@@ -267,7 +267,7 @@ impl CanTransport for UdpMulticastTransport {
             match wire::decode(&self.datagram[..len]) {
                 Ok(frame) => {
                     self.health.state = BusState::Active;
-                    self.health.count_received(&frame);
+                    self.health.count_received_from_peer(&frame);
                     return Ok(Some(Received { frame, timestamp_ns: None }));
                 }
                 Err(_) => self.health.rx_dropped += 1,
@@ -363,6 +363,18 @@ mod tests {
         assert_eq!(next(&mut a), second, "a hears b, and skips the stranger's datagram");
         assert_eq!(a.try_recv(), Ok(None), "a does not hear its own frame");
         assert_eq!((a.health().rx_frames, a.health().rx_dropped, a.health().tx_frames), (1, 1, 1));
+    }
+
+    #[test]
+    fn a_peers_error_frame_is_counted_by_cause_never_taken_as_this_buss_state() {
+        let on = spec(3);
+        let (mut a, mut b) =
+            (UdpMulticastTransport::open(&on).unwrap(), UdpMulticastTransport::open(&on).unwrap());
+        let bus_off = Frame::error(0x40, &[0; 8]).unwrap();
+        a.try_send(&bus_off).unwrap();
+        assert_eq!(next(&mut b), bus_off, "handed on, for the monitor and the recording");
+        let health = b.health();
+        assert_eq!((health.state, health.errors.frames), (BusState::Active, 1), "another node's report");
     }
 
     #[test]
