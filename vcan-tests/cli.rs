@@ -1104,3 +1104,68 @@ fn a_vendor_drive_that_cannot_do_cyclic_synchronous_position_is_refused_naming_w
         assert!(said.contains(why), "{file}: {said}");
     }
 }
+
+/// Ten nodes on the udp bus that answer their device type but never their identity, and one of
+/// them whose device name never ends and whose 0x2000 aborts another object: the scan takes five
+/// waits, not forty, and each transfer ends with the protocol error named (issue 41, items
+/// 10 to 12).
+#[test]
+fn hostile_canopen_nodes_neither_hang_a_read_nor_slow_a_scan() {
+    use hilbridge::frame::{CanId, Frame};
+    use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
+    let bus = format!("udp:239.74.163.2:{}", 47_000 + (std::process::id() % 400) as u16 * 2);
+    let mut port = AnyTransport::open(&TransportSpec::parse(&bus).unwrap()).unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stopping = std::sync::Arc::clone(&stop);
+    let nodes = std::thread::spawn(move || {
+        while !stopping.load(std::sync::atomic::Ordering::Relaxed) {
+            let Ok(Some(received)) = port.try_recv() else {
+                std::thread::sleep(std::time::Duration::from_micros(200));
+                continue;
+            };
+            let CanId::Standard(id) = received.frame.id() else { continue };
+            let Some(node) = id.checked_sub(0x600).filter(|n| (1..=10).contains(n)) else { continue };
+            let request = received.frame.data();
+            let answer: Option<[u8; 8]> = match (request[0], request[1], request[2]) {
+                (0x40, 0x00, 0x10) => Some([0x43, 0x00, 0x10, 0x00, 0x92, 0x01, 0x02, 0x00]),
+                (0x40, 0x08, 0x10) => Some([0x40, 0x08, 0x10, 0x00, 0, 0, 0, 0]),
+                (0x60 | 0x70, _, _) => Some([request[0] & 0x10 | 0x0E, 0, 0, 0, 0, 0, 0, 0]),
+                (0x40, 0x00, 0x20) => Some([0x80, 0x00, 0x30, 0x00, 0x00, 0x00, 0x02, 0x06]),
+                _ => None,
+            };
+            if let Some(payload) = answer {
+                let frame =
+                    Frame::classic(CanId::standard(0x580 + u32::from(node)).unwrap(), &payload).unwrap();
+                let _ = port.try_send(&frame);
+            }
+        }
+    });
+    let started = std::time::Instant::now();
+    let scan = hilbridge(&["canopen", "scan", &bus, "--timeout-ms", "300"], None);
+    let took = started.elapsed();
+    let listed = stdout(&scan);
+    assert!(scan.status.success(), "{listed}{}", stderr(&scan));
+    assert_eq!(listed.lines().count(), 11, "ten nodes: {listed}");
+    assert!(listed.lines().nth(1).unwrap().contains("00020192 (CiA 402)  -  "), "{listed}");
+    assert!(took < std::time::Duration::from_secs(4), "five waits of 300 ms, not 40: {took:?}");
+    let name = hilbridge(
+        &["canopen", "sdo", &bus, "3", "read", "1008:00", "--type", "string", "--timeout-ms", "300"],
+        None,
+    );
+    assert_eq!(name.status.code(), Some(2));
+    assert!(
+        stderr(&name).contains("a segment with no data that is not the last: the upload would never end"),
+        "{}",
+        stderr(&name)
+    );
+    let other = hilbridge(&["canopen", "sdo", &bus, "3", "read", "2000:00", "--timeout-ms", "300"], None);
+    assert!(
+        stderr(&other).contains("the node aborted 3000:00, not the object asked for (2000:00)"),
+        "{}",
+        stderr(&other)
+    );
+    let tiny = hilbridge(&["canopen", "sdo", &bus, "3", "write", "2000:00", "1e-50", "--type", "f32"], None);
+    assert!(stderr(&tiny).contains("too small to be written as a normal number"), "{}", stderr(&tiny));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    nodes.join().unwrap();
+}

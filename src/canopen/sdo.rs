@@ -213,6 +213,11 @@ impl SdoClient {
                 .protocol(format!("a response of {} bytes, not 8", payload.len()), AbortCode::GENERAL);
         };
         if payload[0] >> 5 == 4 {
+            let of = Address::of(payload);
+            if of != self.address {
+                let reason = format!("the node aborted {of}, not the object asked for ({})", self.address);
+                return self.protocol(reason, AbortCode::GENERAL);
+            }
             self.state = State::Done;
             return SdoStep::Failed(SdoError::Aborted(AbortCode(abort_code(payload))), None);
         }
@@ -267,8 +272,12 @@ impl SdoClient {
             return self.protocol("the segment's toggle bit did not alternate".into(), AbortCode::TOGGLE);
         }
         let len = 7 - usize::from((payload[0] >> 1) & 0x07);
-        data.extend_from_slice(&payload[1..1 + len]);
         let last = payload[0] & 0x01 != 0;
+        if len == 0 && !last {
+            let reason = "a segment with no data that is not the last: the upload would never end".into();
+            return self.protocol(reason, AbortCode::GENERAL);
+        }
+        data.extend_from_slice(&payload[1..1 + len]);
         if data.len() > size.unwrap_or(MAX_TRANSFER_BYTES) {
             return self.protocol(
                 format!("more than the {} bytes announced", size.unwrap_or(MAX_TRANSFER_BYTES)),
@@ -525,6 +534,24 @@ mod tests {
         );
         let (mut client, _) = SdoClient::upload(IDENTITY);
         assert_eq!(client.timed_out(), [0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x04, 0x05]);
+    }
+
+    #[test]
+    fn an_empty_segment_that_is_not_the_last_and_an_abort_for_another_object_are_protocol_errors() {
+        let name = Address { index: 0x1008, subindex: 0 };
+        let (mut client, _) = SdoClient::upload(name);
+        client.on_response(&[0x41, 0x08, 0x10, 0x00, 0, 0, 0, 0]);
+        let step = client.on_response(&[0x0E, 0, 0, 0, 0, 0, 0, 0]);
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(_)) = step else { panic!("{step:?}") };
+        assert_eq!(code, AbortCode::GENERAL);
+        assert!(reason.contains("would never end"), "{reason}");
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        let step = client.on_response(&[0x80, 0x00, 0x30, 0x00, 0x00, 0x00, 0x02, 0x06]);
+        let SdoStep::Failed(SdoError::Protocol { reason, .. }, Some(abort)) = step else {
+            panic!("{step:?}")
+        };
+        assert_eq!(reason, "the node aborted 3000:00, not the object asked for (1018:01)");
+        assert_eq!(abort[1..4], [0x18, 0x10, 0x01], "the client aborts its own transfer");
     }
 
     #[test]

@@ -125,6 +125,14 @@ impl DataType {
                 if !value.is_finite() || (self == DataType::F32 && !(value as f32).is_finite()) {
                     return Err(bad("not finite"));
                 }
+                let subnormal = match self {
+                    DataType::F32 => value != 0.0 && !(value as f32).is_normal(),
+                    _ => value != 0.0 && !value.is_normal(),
+                };
+                if subnormal {
+                    let why = "too small to be written as a normal number of this type: it would round to 0 or lose its precision";
+                    return Err(bad(why));
+                }
                 match self {
                     DataType::F32 => (value as f32).to_le_bytes().to_vec(),
                     _ => value.to_le_bytes().to_vec(),
@@ -235,6 +243,14 @@ mod tests {
         assert_eq!(error(DataType::U32, "12e3"), "'12e3' is not a value of type u32: not an integer");
         assert_eq!(error(DataType::F64, "nan"), "'nan' is not a value of type f64: not finite");
         assert_eq!(error(DataType::F32, "1e39"), "'1e39' is not a value of type f32: not finite");
+        for tiny in ["1e-50", "1e-40", "-1e-45"] {
+            assert!(
+                error(DataType::F32, tiny).contains("too small to be written as a normal number"),
+                "{tiny}"
+            );
+        }
+        assert!(error(DataType::F64, "1e-320").contains("too small"));
+        assert_eq!(DataType::F32.encode("0").unwrap(), vec![0, 0, 0, 0], "zero itself is a value");
         assert_eq!(
             error(DataType::OctetString, "ABC"),
             "'ABC' is not a value of type octets: an even number of hex digits"

@@ -185,7 +185,11 @@ fn at(request: &SdoRequest) -> String {
     format!("node {}, object {}", request.node, request.object)
 }
 
-/// Runs one SDO transfer to its end; its error names the node and the object.
+/// The longest one transfer may take in all, however its node answers each segment.
+const TRANSFER_LIMIT: Duration = Duration::from_secs(60);
+
+/// Runs one SDO transfer to its end (within [`TRANSFER_LIMIT`]); its error names the node and
+/// the object.
 async fn transfer(
     bus: &mut AnyTransport,
     node: NodeId,
@@ -194,7 +198,15 @@ async fn transfer(
 ) -> Result<Vec<u8>> {
     let object = client.address();
     let mut request = first;
+    let limit = Instant::now() + TRANSFER_LIMIT;
     loop {
+        if Instant::now() >= limit {
+            send_request(bus, node, &client.timed_out()).await?;
+            bail!(
+                "node {node}, object {object}: the transfer took longer than {} s; aborted (hint: a node that answers segment after segment without ending it)",
+                TRANSFER_LIMIT.as_secs()
+            );
+        }
         send_request(bus, node, &request).await?;
         let step = match await_response(bus, node, wait).await? {
             Some(payload) => client.on_response(&payload),
@@ -239,33 +251,66 @@ async fn await_response(bus: &mut AnyTransport, node: NodeId, wait: Duration) ->
     }
 }
 
-/// Asks every node for its device type at once, then reads each answering node's identity.
+/// Asks every node for its device type at once, then reads the answering nodes' identities the
+/// same way, one sub-index for every node at once: a scan takes five waits however many nodes
+/// answer, and a node silent at a sub-index is asked for no more of its identity.
 async fn scan(bus: &mut AnyTransport, wait: Duration) -> Result<ExitCode> {
     let device_type = Address { index: 0x1000, subindex: 0 };
-    for node in NodeId::all() {
-        send_request(bus, node, &SdoClient::upload(device_type).1).await?;
+    let found = read_from_all(bus, NodeId::all().collect(), device_type, wait).await?;
+    if found.is_empty() {
+        out!("no node answered within {} ms", wait.as_millis())?;
+        return Ok(ExitCode::from(1));
+    }
+    let mut identities: std::collections::BTreeMap<NodeId, Vec<String>> = std::collections::BTreeMap::new();
+    let mut asking: Vec<NodeId> = found.keys().copied().collect();
+    for subindex in 1..=4 {
+        let answers = read_from_all(bus, asking.clone(), Address { index: 0x1018, subindex }, wait).await?;
+        for node in &asking {
+            let entry = answers.get(node).map_or_else(|| "-".to_owned(), |bytes| identity_entry(bytes));
+            identities.entry(*node).or_default().push(entry);
+        }
+        asking.retain(|node| answers.contains_key(node));
+    }
+    out!("node  device type          vendor id   product     revision    serial")?;
+    for (node, bytes) in found {
+        let mut entries = identities.remove(&node).unwrap_or_default();
+        entries.resize(4, "-".to_owned());
+        let identity: Vec<String> = entries.iter().map(|e| format!("{e:<10}")).collect();
+        out!("{node:>4}  {}  {}", describe_device_type(&bytes), identity.join("  "))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Reads `address` from every one of `nodes` at once (expedited uploads), the answers that come
+/// within `wait` by node.
+async fn read_from_all(
+    bus: &mut AnyTransport,
+    nodes: Vec<NodeId>,
+    address: Address,
+    wait: Duration,
+) -> Result<std::collections::BTreeMap<NodeId, Vec<u8>>> {
+    for node in &nodes {
+        send_request(bus, *node, &SdoClient::upload(address).1).await?;
     }
     let mut found = std::collections::BTreeMap::new();
     let deadline = Instant::now() + wait;
-    while let Ok(received) = timeout_at(deadline, bus.recv()).await {
+    while found.len() < nodes.len() {
+        let Ok(received) = timeout_at(deadline, bus.recv()).await else { break };
         let frame = received.context("receiving")?.frame;
-        if let Some(node) = responder(&frame) {
-            let (mut client, _) = SdoClient::upload(device_type);
+        if let Some(node) = responder(&frame).filter(|n| nodes.contains(n)) {
+            let (mut client, _) = SdoClient::upload(address);
             if let SdoStep::Uploaded(bytes) = client.on_response(frame.data()) {
                 found.insert(node, bytes);
             }
         }
     }
-    if found.is_empty() {
-        out!("no node answered within {} ms", wait.as_millis())?;
-        return Ok(ExitCode::from(1));
-    }
-    out!("node  device type          vendor id   product     revision    serial")?;
-    for (node, bytes) in found {
-        let identity = identity(bus, node, wait).await;
-        out!("{node:>4}  {}  {identity}", describe_device_type(&bytes))?;
-    }
-    Ok(ExitCode::SUCCESS)
+    Ok(found)
+}
+
+/// An identity entry: a 32-bit value in hexadecimal, or the bytes as they came.
+fn identity_entry(bytes: &[u8]) -> String {
+    <[u8; 4]>::try_from(bytes)
+        .map_or_else(|_| to_hex(bytes), |raw| format!("{:08X}", u32::from_le_bytes(raw)))
 }
 
 fn responder(frame: &Frame) -> Option<NodeId> {
@@ -282,19 +327,4 @@ fn describe_device_type(bytes: &[u8]) -> String {
         }
         Err(_) => format!("{:<19}", to_hex(bytes)),
     }
-}
-
-/// The identity object's four entries, each `-` when the node does not give it.
-async fn identity(bus: &mut AnyTransport, node: NodeId, wait: Duration) -> String {
-    let mut entries = Vec::with_capacity(4);
-    for subindex in 1..=4 {
-        let client = SdoClient::upload(Address { index: 0x1018, subindex });
-        let entry = match transfer(bus, node, wait, client).await {
-            Ok(bytes) => <[u8; 4]>::try_from(bytes.as_slice())
-                .map_or_else(|_| to_hex(&bytes), |raw| format!("{:08X}", u32::from_le_bytes(raw))),
-            Err(_) => "-".to_owned(),
-        };
-        entries.push(format!("{entry:<10}"));
-    }
-    entries.join("  ")
 }

@@ -54,7 +54,10 @@ pub fn implausible(report: &EntityReport) -> Option<String> {
     }
     let radius = k.position.norm();
     if !PLAUSIBLE_RADIUS_M.contains(&radius) {
-        return Some(format!("it is {:.0} km from the Earth's centre (the surface is about 6371 km)", radius / 1000.0));
+        return Some(format!(
+            "it is {:.0} km from the Earth's centre (the surface is about 6371 km)",
+            radius / 1000.0
+        ));
     }
     if !finite(&k.velocity) || k.velocity.norm() > PLAUSIBLE_SPEED_M_S {
         return Some(format!("its speed {:.0} m/s is not one an entity moves at", k.velocity.norm()));

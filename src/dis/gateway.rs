@@ -555,7 +555,9 @@ impl Sender {
             Ok(()) => self.told_nearest = nearest,
             Err(error) => {
                 shared.stats().commands_refused += 1;
-                tracing::warn!("DIS: the nearest contact could not be shown ({error}); the panel's contact is cleared");
+                tracing::warn!(
+                    "DIS: the nearest contact could not be shown ({error}); the panel's contact is cleared"
+                );
                 if self.link.commands().send(Command::ClearContacts).is_ok() {
                     self.told_nearest = None;
                 }

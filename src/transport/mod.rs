@@ -432,6 +432,10 @@ mod tests {
         assert_eq!((health.state, health.rx_frames, health.errors.frames), (BusState::Active, 3, 3));
         let mut peer = Health::default();
         peer.count_received_from_peer(&Frame::error(0x40, &[0; 8]).unwrap());
-        assert_eq!((peer.state, peer.errors.frames), (BusState::Active, 1), "a peer's bus-off is counted, not ours");
+        assert_eq!(
+            (peer.state, peer.errors.frames),
+            (BusState::Active, 1),
+            "a peer's bus-off is counted, not ours"
+        );
     }
 }
