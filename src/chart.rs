@@ -100,7 +100,39 @@ fn check(time_s: &[f64], channels: &[Channel<'_>]) -> Result<(), ChartError> {
     if channels.is_empty() || time_s.len() < 2 {
         return Err(ChartError("it needs at least one channel and two time points".into()));
     }
+    if let Some(index) = time_s.iter().position(|t| !t.is_finite()) {
+        return Err(ChartError(format!(
+            "time point {} is {}, not a time (hint: a damaged source)",
+            index + 1,
+            time_s[index]
+        )));
+    }
+    if time_s[time_s.len() - 1] <= time_s[0] {
+        return Err(ChartError("its times do not advance: the last is not after the first".into()));
+    }
     Ok(())
+}
+
+/// A strip's value range with room around it: 8 % of the span, or for a flat channel one unit
+/// (or a tenth of its value) each way, so its axis reads `1.9 / 2.0 / 2.1`, not `2.0 / 2.0 / 2.0`.
+fn padded_range(samples: &[f64]) -> (f64, f64) {
+    let finite = samples.iter().copied().filter(|v| v.is_finite());
+    let (low, high) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+    let (low, high) = if low.is_finite() { (low, high) } else { (0.0, 1.0) };
+    let span = high - low;
+    if span <= 1e-9 * high.abs().max(1.0) {
+        let pad = if high.abs() >= 10.0 { 0.1 * high.abs() } else { 1.0 };
+        return (low - pad, high + pad);
+    }
+    (low - 0.08 * span, high + 0.08 * span)
+}
+
+/// A y-axis label: as few decimals as the axis's span needs, and never `-0`.
+fn axis_label(value: f64, span: f64) -> String {
+    let decimals = (2.0 - span.abs().max(1e-12).log10().floor()).clamp(0.0, 9.0) as usize;
+    let text = format!("{value:.decimals$}");
+    let zero = text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.');
+    if zero { text.trim_start_matches('-').to_owned() } else { text }
 }
 
 /// Registers the embedded DejaVu Sans as the charts' "sans-serif", once: plotters measures
@@ -140,19 +172,22 @@ fn draw_strip<DB: DrawingBackend>(
     (t0, t1): (f64, f64),
     last: bool,
 ) -> Result<(), ChartError> {
-    let finite = channel.samples.iter().copied().filter(|v| v.is_finite());
-    let (low, high) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
-    let (low, high) = if low.is_finite() { (low, high) } else { (0.0, 1.0) };
-    let pad = ((high - low) * 0.08).max(1e-6 * high.abs().max(1.0));
+    let (low, high) = padded_range(channel.samples);
+    let caption = if channel.unit.is_empty() {
+        channel.name.to_owned()
+    } else {
+        format!("{} [{}]", channel.name, channel.unit)
+    };
     let mut chart = ChartBuilder::on(area)
         .margin(4)
         .x_label_area_size(if last { 28 } else { 6 })
         .y_label_area_size(70)
-        .caption(format!("{} [{}]", channel.name, channel.unit), ("sans-serif", 14))
-        .build_cartesian_2d(t0..t1, (low - pad)..(high + pad))
+        .caption(caption, ("sans-serif", 14))
+        .build_cartesian_2d(t0..t1, low..high)
         .map_err(draw_error)?;
     let mut mesh = chart.configure_mesh();
-    mesh.y_labels(4).x_labels(10);
+    let label = |v: &f64| axis_label(*v, high - low);
+    mesh.y_labels(4).x_labels(10).y_label_formatter(&label);
     if last {
         mesh.x_desc("time [s]");
     } else {
@@ -171,6 +206,21 @@ fn draw_error<E: std::fmt::Debug>(error: E) -> ChartError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn times_that_are_not_numbers_or_do_not_advance_are_refused_and_flat_channels_read_plainly() {
+        let samples = [1.0, 2.0, 3.0];
+        let channel = [Channel { name: "x", unit: "m", samples: &samples }];
+        for times in [[0.0, f64::INFINITY, 2.0], [0.0, 1.0, f64::NAN], [1.0, 1.0, 1.0]] {
+            assert!(strip_chart_svg("t", &times, &channel).is_err(), "{times:?}");
+        }
+        assert_eq!(padded_range(&[0.0, 0.0, -0.0]), (-1.0, 1.0));
+        assert_eq!(padded_range(&[250.0, 250.0]), (225.0, 275.0));
+        assert_eq!(
+            (axis_label(-0.0001, 2.0), axis_label(0.5, 2.0), axis_label(1234.5, 3000.0)),
+            ("0.00".into(), "0.50".into(), "1234".into())
+        );
+    }
 
     #[test]
     fn draws_every_channel_with_its_name() {

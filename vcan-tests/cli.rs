@@ -1169,3 +1169,94 @@ fn hostile_canopen_nodes_neither_hang_a_read_nor_slow_a_scan() {
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     nodes.join().unwrap();
 }
+
+/// `plot` of a recording: each column with its unit; and damaged sources refused by name, never
+/// drawn wrong or spun on (issue 41, items 13, 14, 21): a header whose columns lost their order,
+/// a cycle that is infinite, a CSV whose time is infinite.
+#[test]
+fn plot_gives_every_recorded_column_its_unit_and_refuses_damaged_sources() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-plot-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let record = dir.join("rec");
+    let demo = hilbridge(&["demo", "--duration-s", "2", "--record", record.to_str().unwrap()], None);
+    assert!(demo.status.success(), "{}", stderr(&demo));
+    let chart = dir.join("chart.svg");
+    let channels = "output.instrument.depth,state.yaw_rad,analog.helm.rudder,lifecycle";
+    let plot = hilbridge(
+        &["plot", record.to_str().unwrap(), "--channels", channels, "-o", chart.to_str().unwrap()],
+        None,
+    );
+    assert!(plot.status.success(), "{}", stderr(&plot));
+    let svg = std::fs::read_to_string(&chart).unwrap();
+    for caption in [
+        "output.instrument.depth [ft]",
+        "state.yaw_rad [rad]",
+        "analog.helm.rudder [deg]",
+        "lifecycle [code]",
+    ] {
+        assert!(svg.contains(caption), "{caption}");
+    }
+    assert!(!svg.contains(">-0<") && !svg.contains(">-0.0<"), "no negative zero on an axis");
+
+    let cycles = record.join("cycles.bin");
+    let original = std::fs::read(&cycles).unwrap();
+    let header_end = original.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(1).unwrap().0 + 1;
+    let mut swapped = original.clone();
+    let text = String::from_utf8(swapped[..header_end].to_vec()).unwrap();
+    let swapped_text = text
+        .replacen("\"output.instrument.depth\"", "\"output.instrument.@\"", 1)
+        .replacen("\"output.instrument.depth_rate\"", "\"output.instrument.depth\"", 1)
+        .replacen("\"output.instrument.@\"", "\"output.instrument.depth_rate\"", 1);
+    assert_ne!(text, swapped_text);
+    swapped.splice(..header_end, swapped_text.into_bytes());
+    std::fs::write(&cycles, &swapped).unwrap();
+    let refused = hilbridge(
+        &[
+            "plot",
+            record.to_str().unwrap(),
+            "--channels",
+            "output.instrument.depth",
+            "-o",
+            chart.to_str().unwrap(),
+            "--force",
+        ],
+        None,
+    );
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(
+        stderr(&refused).contains("its header's columns are not those of the profile it kept"),
+        "{}",
+        stderr(&refused)
+    );
+
+    let mut infinite = original.clone();
+    infinite[header_end..header_end + 8].copy_from_slice(&f64::INFINITY.to_le_bytes());
+    std::fs::write(&cycles, &infinite).unwrap();
+    let refused = hilbridge(
+        &[
+            "plot",
+            record.to_str().unwrap(),
+            "--channels",
+            "lifecycle",
+            "-o",
+            chart.to_str().unwrap(),
+            "--force",
+        ],
+        None,
+    );
+    assert_eq!(refused.status.code(), Some(2), "refused, not spun on");
+    assert!(stderr(&refused).contains("row 1: its cycle inf is not a number"), "{}", stderr(&refused));
+
+    let csv = dir.join("run.csv");
+    std::fs::write(&csv, "time_s,depth_ft\n0,1\n1,2\ninf,3\n").unwrap();
+    let refused = hilbridge(
+        &["plot", csv.to_str().unwrap(), "--channels", "depth_ft", "-o", chart.to_str().unwrap(), "--force"],
+        None,
+    );
+    assert!(
+        stderr(&refused).contains("run.csv:4: its time inf is not a finite time"),
+        "{}",
+        stderr(&refused)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

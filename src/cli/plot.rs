@@ -148,17 +148,97 @@ fn unknown(name: &str, known: &[String]) -> anyhow::Error {
 
 fn from_recording(dir: &Path, names: &[String]) -> Result<Series> {
     let record::Recorded { header, rows, .. } = record::read_recording(dir).map_err(anyhow::Error::msg)?;
+    check_recorded_layout(dir, &header)?;
     let columns = &header.layout.columns;
     let at: Vec<usize> = names
         .iter()
         .map(|n| columns.iter().position(|c| c == n).ok_or_else(|| unknown(n, columns)))
         .collect::<Result<_>>()?;
     let tick = header.layout.column("tick").expect("a fixed column");
-    Ok(Series {
-        time_s: rows.iter().map(|r| r[tick] / header.rate_hz).collect(),
-        values: at.iter().map(|&c| rows.iter().map(|r| r[c]).collect()).collect(),
-        units: names.iter().map(|_| String::new()).collect(),
-    })
+    if let Some(row) = rows.iter().position(|r| !r[tick].is_finite()) {
+        bail!(
+            "{}: row {}: its cycle {} is not a number (a damaged recording)",
+            dir.join("cycles.bin").display(),
+            row + 1,
+            rows[row][tick]
+        );
+    }
+    let units: Vec<String> = names.iter().map(|n| column_unit(n)).collect();
+    let values = at
+        .iter()
+        .zip(&units)
+        .map(|(&c, unit)| unwrapped(rows.iter().map(|r| r[c]).collect(), unit))
+        .collect();
+    Ok(Series { time_s: rows.iter().map(|r| r[tick] / header.rate_hz).collect(), values, units })
+}
+
+/// Checks that the profile the recording kept gives the recorded columns (a header that lost or
+/// gained a column would shift every value under the next column's name); a recording that kept
+/// no profile text is taken as it is.
+fn check_recorded_layout(dir: &Path, header: &record::SessionHeader) -> Result<()> {
+    let Some(text) = &header.profile_text else { return Ok(()) };
+    let map = hilbridge::profile::parse_with(
+        &header.profile,
+        text,
+        hilbridge::profile::Checks::WithoutActuatorBounds,
+    )
+    .map_err(|errors| anyhow::anyhow!("{}: the profile it kept does not load:\n{errors}", dir.display()))?;
+    if record::CycleLayout::new(&map) != header.layout {
+        bail!(
+            "{}: its header's columns are not those of the profile it kept (a damaged recording: values would be drawn under other columns' names)",
+            dir.join("cycles.bin").display()
+        );
+    }
+    Ok(())
+}
+
+/// The unit of a recording's column: the role's or quantity's for a channel, the fixed columns'
+/// own (η and ν in m, rad, m/s, rad/s; counts, codes, flags).
+fn column_unit(column: &str) -> String {
+    let state = [("_rad_s", "rad/s"), ("_m_s", "m/s"), ("_rad", "rad"), ("_m", "m"), ("_s", "s")];
+    if let Some(name) = column.strip_prefix("state.") {
+        return state.iter().find(|(suffix, _)| name.ends_with(suffix)).map_or("", |(_, u)| u).to_owned();
+    }
+    let fixed = match column {
+        "tick" => Some("cycle"),
+        "level" => Some("fraction"),
+        "rx_count" | "tx_count" | "records_dropped" => Some("count"),
+        "lifecycle" | "error_code" | "mode" | "down_mask" => Some("code"),
+        "overran" | "parking_requested" => Some("flag"),
+        _ if column.starts_with("bus_state.") => Some("code"),
+        _ => None,
+    };
+    if let Some(unit) = fixed {
+        return unit.to_owned();
+    }
+    let role = column.split_once('.').map(|(_, role)| role).and_then(hilbridge::roles::find);
+    role.map_or("", |r| r.spec().unit).to_owned()
+}
+
+/// An angle that wraps (a heading through north, 359° → 1°) unwrapped into a continuous trace,
+/// so it draws as a line, not as a block between the axis's ends.
+fn unwrapped(mut samples: Vec<f64>, unit: &str) -> Vec<f64> {
+    let turn = match unit {
+        "deg" => 360.0,
+        "rad" => std::f64::consts::TAU,
+        _ => return samples,
+    };
+    let mut offset = 0.0;
+    let mut previous: Option<f64> = None;
+    for sample in samples.iter_mut().filter(|s| s.is_finite()) {
+        let raw = *sample;
+        if let Some(last) = previous {
+            let jump = raw - last;
+            if jump > 0.75 * turn {
+                offset -= turn;
+            } else if jump < -0.75 * turn {
+                offset += turn;
+            }
+        }
+        previous = Some(raw);
+        *sample = raw + offset;
+    }
+    samples
 }
 
 /// The unit of a `sim run` CSV column of either scenario kind ("" for another CSV's column).
@@ -183,6 +263,9 @@ fn from_csv(path: &Path, names: &[String]) -> Result<Series> {
     for (index, line) in lines.enumerate() {
         let fields: Vec<f64> = line.split(',').map(|f| f.trim().parse().unwrap_or(f64::NAN)).collect();
         let Some(&time) = fields.first() else { continue };
+        if !time.is_finite() {
+            bail!("{}:{}: its time {time} is not a finite time (a damaged file)", path.display(), index + 2);
+        }
         if fields.len() != columns.len() {
             eprintln!(
                 "{}:{}: {} fields, not {}; skipped",
@@ -198,6 +281,8 @@ fn from_csv(path: &Path, names: &[String]) -> Result<Series> {
             values.push(fields[c]);
         }
     }
+    series.values =
+        series.values.into_iter().zip(&series.units).map(|(v, unit)| unwrapped(v, unit)).collect();
     Ok(series)
 }
 
@@ -264,5 +349,7 @@ fn from_log(path: &Path, map: &ChannelMap, names: &[String]) -> Result<Series> {
     if unreadable > 0 {
         eprintln!("{unreadable} unreadable line(s) skipped");
     }
+    series.values =
+        series.values.into_iter().zip(&series.units).map(|(v, unit)| unwrapped(v, unit)).collect();
     Ok(series)
 }
