@@ -354,10 +354,24 @@ fn split_timestamp(line: &str) -> Result<(Option<Timestamp>, &str), TextError> {
     };
     let (stamp, rest) =
         inner.split_once(')').ok_or_else(|| text_error(line, "timestamp has no closing ')'"))?;
-    if stamp.contains('-') || stamp.contains(':') {
+    if is_date(stamp) {
         return Ok((None, rest));
     }
     Ok((Some(parse_seconds(line, stamp)?), rest))
+}
+
+/// candump `-t A`'s date form, `2026-12-13 05:18:42.123456`: digits where a date and a time have
+/// them (a `(-5)` or a `(1:2)` is neither form, and is an error, not a line without a time).
+fn is_date(stamp: &str) -> bool {
+    let bytes = stamp.as_bytes();
+    let shape = b"dddd-dd-dd dd:dd:dd";
+    bytes.len() > shape.len()
+        && bytes[shape.len()] == b'.'
+        && shape
+            .iter()
+            .zip(bytes)
+            .all(|(want, got)| if *want == b'd' { got.is_ascii_digit() } else { got == want })
+        && bytes[shape.len() + 1..].iter().all(u8::is_ascii_digit)
 }
 
 fn parse_seconds(line: &str, stamp: &str) -> Result<Timestamp, TextError> {
@@ -499,6 +513,13 @@ mod tests {
         assert_eq!(ta.unwrap().frame.to_string(), "1ABCDEF0#00FF");
         let date = parse_line("(2026-12-13 05:18:42.123456)  vcan0  123   [1]  01").unwrap().unwrap();
         assert_eq!((date.timestamp, date.frame.len()), (None, 1));
+        for odd in ["(-5) can0 123#01", "(1:2) can0 123#01", "(2026-12-13) can0 123#01"] {
+            let error = parse_line(odd).unwrap_err().to_string();
+            assert!(
+                error.contains("is not seconds.fraction"),
+                "{odd}: a time that is neither form is an error: {error}"
+            );
+        }
         let fd = parse_line("  vcan0  123  [12]  00 01 02 03 04 05 06 07 08 09 0A 0B").unwrap();
         assert!(fd.unwrap().frame.is_fd());
         let rtr = parse_line("  vcan0  123   [4]  remote request").unwrap().unwrap();

@@ -764,6 +764,54 @@ DefaultValue=0
     }
 
     #[test]
+    fn every_cia_301_basic_type_is_read_as_its_own_kind_of_number() {
+        let signed = "\n  value_type = \"signed\"";
+        let float = "\n  value_type = \"float\"";
+        let cases: [(u16, u8, Result<&str, ()>); 20] = [
+            (0x01, 1, Ok("")),
+            (0x02, 8, Ok(signed)),
+            (0x03, 16, Ok(signed)),
+            (0x04, 32, Ok(signed)),
+            (0x05, 8, Ok("")),
+            (0x06, 16, Ok("")),
+            (0x07, 32, Ok("")),
+            (0x08, 32, Ok(float)),
+            (0x08, 16, Err(())),
+            (0x10, 24, Ok(signed)),
+            (0x11, 64, Ok(float)),
+            (0x11, 32, Err(())),
+            (0x12, 40, Ok(signed)),
+            (0x13, 48, Ok(signed)),
+            (0x14, 56, Ok(signed)),
+            (0x15, 64, Ok(signed)),
+            (0x16, 24, Ok("")),
+            (0x1B, 64, Ok("")),
+            (0x09, 32, Err(())),
+            (0x0F, 32, Err(())),
+        ];
+        for (data_type, bits, expected) in cases {
+            assert_eq!(
+                signal_type(Some(data_type), bits).map_err(|_| ()),
+                expected,
+                "{data_type:#06X} in {bits} bits"
+            );
+        }
+        assert_eq!(signal_type(None, 16), Ok(""), "no data type: unsigned");
+        let eds = read(
+            "[1A00]\n[1A00sub0]\nDefaultValue=1\n[1A00sub1]\nDefaultValue=0x60000040\n[1800sub1]\nDefaultValue=0x181\n[6000]\nParameterName=Reading\nDataType=0x0011\n",
+        );
+        let options = ImportOptions { node_id: 1, bus: "cab", name: "n", source: "f.eds" };
+        let (profile, _) = to_profile(&eds, &options).unwrap();
+        let map = crate::profile::parse("imported", &profile).unwrap();
+        let payload = {
+            let mut p = [0u8; 64];
+            p[..8].copy_from_slice(&1.0f64.to_le_bytes());
+            p
+        };
+        assert_eq!(map.signals[0].codec.decode(&payload), 1.0, "1FF#000000000000F03F reads 1.0, a REAL64");
+    }
+
+    #[test]
     fn numbers_in_every_eds_form_are_evaluated() {
         assert_eq!(evaluate("0x1F", 5), Some(31));
         assert_eq!(evaluate("017", 5), Some(15));
