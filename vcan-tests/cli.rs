@@ -1260,3 +1260,34 @@ fn plot_gives_every_recorded_column_its_unit_and_refuses_damaged_sources() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `replay LOG --onto` skips a gap longer than `--max-gap-s` with a warning instead of sleeping
+/// it out (one line 1e12 s after the previous was 31,000 years; issue 41, item 17).
+#[test]
+fn replay_onto_skips_a_gap_it_would_otherwise_sleep_for_years() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-gap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("gap.log");
+    std::fs::write(&log, "(1.000000) cab 110#01\n(1.010000) cab 110#02\n(1000000000001.0) cab 110#03\n(1000000000001.02) cab 110#04\n").unwrap();
+    let bus = format!("udp:239.74.163.2:{}", 47_900 + (std::process::id() % 50) as u16);
+    let started = std::time::Instant::now();
+    let played = hilbridge(
+        &["replay", log.to_str().unwrap(), "--onto", &format!("cab={bus}"), "--max-gap-s", "5"],
+        None,
+    );
+    assert!(played.status.success(), "{}", stderr(&played));
+    assert!(
+        started.elapsed() < std::time::Duration::from_secs(10),
+        "played at once: {:?}",
+        started.elapsed()
+    );
+    assert!(
+        stderr(&played).contains(
+            "gap.log:3: 999999999999.990 s after the frame before it, more than --max-gap-s 5; played at once"
+        ),
+        "{}",
+        stderr(&played)
+    );
+    assert!(stdout(&played).contains("played 4 frames"), "{}", stdout(&played));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -32,11 +32,15 @@ pub(super) struct ReplayOptions {
     /// (repeatable), instead of checking the recording.
     #[arg(long)]
     pub onto: Vec<String>,
+    /// With --onto: a gap between two frames longer than this is not waited out but skipped,
+    /// with a warning (a log joined from two sessions, or a damaged timestamp), s.
+    #[arg(long, default_value_t = 10.0, requires = "onto", value_parser = super::seconds)]
+    pub max_gap_s: f64,
 }
 
 pub(super) fn run(options: ReplayOptions) -> Result<ExitCode> {
     if !options.onto.is_empty() {
-        return play_onto(&options.source, &options.onto);
+        return play_onto(&options.source, &options.onto, options.max_gap_s);
     }
     let dir = &options.source;
     let cycles = dir.join("cycles.bin");
@@ -150,7 +154,7 @@ fn report(
 /// directory only the rig's frames go out (what the bridge wrote is left out); from a plain
 /// candump log every frame of the named interfaces. Lines that do not parse are reported with
 /// their number and skipped.
-fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
+fn play_onto(source: &Path, onto: &[String], max_gap_s: f64) -> Result<ExitCode> {
     let mut targets = Vec::new();
     for pair in onto {
         let (name, spec) = pair.split_once('=').with_context(|| {
@@ -181,6 +185,7 @@ fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
     let rig_lines =
         rows.as_ref().and_then(|(header, rows)| record::rig_lines(header, rows, text.lines().count()));
     let (mut first, started, mut sent, mut skipped) = (None::<f64>, Instant::now(), 0u64, 0u64);
+    let (mut previous, mut skipped_s) = (None::<f64>, 0.0);
     let lines = candump::readable_lines(&text, |number, error| {
         eprintln!("{}:{number}: {error}; skipped", log_path.display());
         skipped += 1;
@@ -194,7 +199,17 @@ fn play_onto(source: &Path, onto: &[String]) -> Result<ExitCode> {
             continue;
         };
         if let Some(at) = parsed.timestamp.map(|t| t.as_secs_f64()) {
-            let offset = at - *first.get_or_insert(at);
+            let gap = previous.map_or(0.0, |p| at - p);
+            if gap > max_gap_s {
+                eprintln!(
+                    "warning: {}:{}: {gap:.3} s after the frame before it, more than --max-gap-s {max_gap_s}; played at once",
+                    log_path.display(),
+                    index + 1
+                );
+                skipped_s += gap;
+            }
+            previous = Some(at);
+            let offset = at - *first.get_or_insert(at) - skipped_s;
             let due = started + Duration::from_secs_f64(offset.max(0.0));
             std::thread::sleep(due.saturating_duration_since(Instant::now()));
         }
