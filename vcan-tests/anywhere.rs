@@ -159,3 +159,25 @@ fn bus_dump_filters_stamps_from_zero_and_logs_as_candump_does() {
     assert_eq!(again.status.code(), Some(2), "an existing log is kept: {}", said(&again));
     std::fs::remove_dir_all(here).unwrap();
 }
+
+/// On a machine without kernel CAN (or without the interface) the error says what to do:
+/// load the modules and make a vcan, or use the udp transport (issue 41, item 20).
+#[test]
+fn a_box_without_can_is_told_how_to_get_a_bus() {
+    let here = empty_dir("nocan");
+    for args in [&["bus", "dump", "vcan7", "-n", "1"][..], &["bus", "send", "vcan7", "123#01"]] {
+        let out = hilbridge_in(&here, args);
+        let said = said(&out);
+        assert_eq!(out.status.code(), Some(2), "{said}");
+        assert!(!said.contains("scripts/"), "no pointer into a checkout the user may not have: {said}");
+        if said.contains("this kernel has no CAN support") {
+            assert!(
+                said.contains("sudo modprobe can can-raw vcan") && said.contains("`--bus NAME=udp`"),
+                "{said}"
+            );
+        } else {
+            assert!(said.contains("sudo ip link add vcan7 type vcan"), "{said}");
+        }
+    }
+    std::fs::remove_dir_all(here).unwrap();
+}

@@ -268,7 +268,7 @@ fn a_missing_interface_is_named_with_a_hint() {
     assert!(matches!(error, OpenError::NoSuchInterface(_)));
     assert_eq!(
         error.to_string(),
-        "no such CAN interface 'vcan9' (hint: scripts/vcan-up.sh creates vcan0..vcan3)"
+        "no such CAN interface 'vcan9' (hint: make it: `sudo modprobe vcan && sudo ip link add vcan9 type vcan && sudo ip link set up vcan9`; or the udp transport (`--bus NAME=udp`, `bus dump udp`), which needs no kernel CAN)"
     );
 }
 

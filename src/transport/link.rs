@@ -73,10 +73,9 @@ pub enum LinkError {
 impl std::fmt::Display for LinkError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            LinkError::NoSuchInterface(iface) => write!(
-                f,
-                "no interface '{iface}' (hint: `ip -brief link` lists them; a USB adapter needs its driver loaded, e.g. `modprobe gs_usb` or `modprobe peak_usb`)"
-            ),
+            LinkError::NoSuchInterface(iface) => {
+                write!(f, "no interface '{iface}' (hint: {})", super::missing_interface_hint(iface))
+            }
             LinkError::NotPermitted { iface, what } => write!(
                 f,
                 "cannot {what} {iface}: operation not permitted (hint: run as root or with CAP_NET_ADMIN, as the systemd unit in deploy/ does)"

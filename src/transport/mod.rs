@@ -269,6 +269,18 @@ impl fmt::Display for TransportSpec {
     }
 }
 
+/// What to do about an interface that does not exist: a virtual one is made with `ip link`,
+/// a controller's appears when its driver loads; `udp` needs neither.
+pub fn missing_interface_hint(iface: &str) -> String {
+    if iface.starts_with("vcan") {
+        format!(
+            "make it: `sudo modprobe vcan && sudo ip link add {iface} type vcan && sudo ip link set up {iface}`; or the udp transport (`--bus NAME=udp`, `bus dump udp`), which needs no kernel CAN"
+        )
+    } else {
+        "`ip -brief link` lists the interfaces; a USB adapter appears once its driver is loaded (`sudo modprobe gs_usb`, `peak_usb`, `kvaser_usb`); a virtual bus: `sudo ip link add vcan0 type vcan`; or the udp transport (`--bus NAME=udp`, `bus dump udp`), which needs no kernel CAN".into()
+    }
+}
+
 /// Why a transport could not be opened.
 #[derive(Debug)]
 pub enum OpenError {
@@ -291,11 +303,11 @@ impl fmt::Display for OpenError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             OpenError::NoSuchInterface(iface) => {
-                write!(f, "no such CAN interface '{iface}' (hint: scripts/vcan-up.sh creates vcan0..vcan3)")
+                write!(f, "no such CAN interface '{iface}' (hint: {})", missing_interface_hint(iface))
             }
             OpenError::NoCanInKernel => write!(
                 f,
-                "this kernel has no CAN support: socket(AF_CAN) is not available (hint: scripts/vcan-vm runs the vcan tests in a VM)"
+                "this kernel has no CAN support: socket(AF_CAN) is not available (hint: load its CAN modules, `sudo modprobe can can-raw vcan`, then `sudo ip link add vcan0 type vcan && sudo ip link set up vcan0`; a kernel built without CAN, as in some containers and cloud VMs, cannot: there use the udp transport (`--bus NAME=udp`, `bus dump udp`), a bus across this machine's processes without kernel CAN)"
             ),
             OpenError::Unsupported => {
                 write!(f, "socketcan is only available on linux (hint: use virtual:NAME)")
