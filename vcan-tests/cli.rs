@@ -1291,3 +1291,86 @@ fn replay_onto_skips_a_gap_it_would_otherwise_sleep_for_years() {
     assert!(stdout(&played).contains("played 4 frames"), "{}", stdout(&played));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// What a newcomer tripped on (issue 41, item 23): an out-of-range value is clamped with a
+/// warning (refused with --strict); `--single-line` shows a mapped signal in its role's units
+/// (the physical value with --physical, as cantools); `man --all` writes the pages the main one
+/// names; completions offer the shipped names; `demo --quiet` prints no panel lines; `run
+/// --record-into` records each session in a dated folder of its own.
+#[test]
+fn the_newcomers_small_trips_are_fixed() {
+    let clamped = hilbridge(&["map", "encode", UTNRS, "helm.rudder=500"], None);
+    assert!(clamped.status.success());
+    assert!(
+        stderr(&clamped).contains("warning: helm.rudder=500 is outside its range -90..90 deg: encoded as 90"),
+        "{}",
+        stderr(&clamped)
+    );
+    let strict = hilbridge(&["map", "encode", UTNRS, "helm.rudder=500", "--strict"], None);
+    assert_eq!(strict.status.code(), Some(2));
+    let single = stdout(&hilbridge(&["map", "decode", UTNRS, "--single-line", "110#0008800008804B09"], None));
+    assert!(single.contains("throttle_main: 0.0 fraction") && single.contains("rudder: 14.97"), "{single}");
+    let physical = stdout(&hilbridge(
+        &["map", "decode", UTNRS, "--single-line", "--physical", "110#0008800008804B09"],
+        None,
+    ));
+    assert!(physical.contains("rudder: 2379 counts"), "{physical}");
+
+    let dir = std::env::temp_dir().join(format!("hilbridge-newcomer-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let pages = dir.join("man");
+    let man = hilbridge(&["man", "--all", pages.to_str().unwrap()], None);
+    assert!(man.status.success(), "{}", stderr(&man));
+    let main_page = String::from_utf8(hilbridge(&["man"], None).stdout).unwrap();
+    for name in ["map", "bus", "calibrate", "panel"] {
+        assert!(main_page.contains(&format!("hilbridge\\-{name}(1)")), "the main page names {name}");
+        assert!(pages.join(format!("hilbridge-{name}.1")).is_file(), "and its page exists");
+    }
+    assert!(pages.join("hilbridge-map-decode.1").is_file());
+    assert_eq!(
+        hilbridge(&["man", "--all", pages.to_str().unwrap()], None).status.code(),
+        Some(2),
+        "pages kept"
+    );
+    let bash = stdout(&hilbridge(&["completions", "bash"], None));
+    for name in ["utnrs-cab", "sub300-console", "npsauv", "main-ballast-dive"] {
+        assert!(bash.contains(name), "completion offers {name}");
+    }
+
+    let quiet = hilbridge(&["demo", "--duration-s", "2", "--quiet"], None);
+    assert!(quiet.status.success());
+    let said = stdout(&quiet);
+    assert!(!said.contains("t=") && said.starts_with("demo: "), "only the summary: {said}");
+
+    let recordings = dir.join("recordings");
+    for _ in 0..2 {
+        let run = hilbridge(
+            &[
+                "run",
+                "--profile",
+                UTNRS,
+                "--vehicle",
+                "utnrs",
+                "--bus",
+                "cab=virtual:c",
+                "--bus",
+                "panel=virtual:p",
+                "--bus",
+                "motion=virtual:m",
+                "--duration-s",
+                "0.5",
+                "--record-into",
+                recordings.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert!(run.status.success(), "a second session records beside the first: {}", stderr(&run));
+    }
+    let sessions: Vec<String> = std::fs::read_dir(&recordings)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(sessions.len(), 2, "{sessions:?}");
+    assert!(sessions.iter().all(|s| s.starts_with("utnrs-cab-2")), "{sessions:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

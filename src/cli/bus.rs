@@ -81,7 +81,7 @@ pub(super) struct DumpArgs {
     /// `can0,100:700,123~7FF,j` (all must match).
     transport: String,
     /// Decode frames through this profile.
-    #[arg(long, value_parser = super::run::channel_map_path)]
+    #[arg(long, value_parser = super::run::CHANNEL_MAPS)]
     profile: Option<PathBuf>,
     /// With --profile, only look ids up on this logical bus.
     #[arg(long)]

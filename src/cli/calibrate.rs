@@ -27,7 +27,7 @@ use super::rig_buses::RigBuses;
 #[derive(Debug, clap::Args)]
 pub(super) struct CalibrateOptions {
     /// The channel map to calibrate (a file: it is written in place unless -o is given).
-    #[arg(value_parser = super::run::channel_map_path)]
+    #[arg(value_parser = super::run::CHANNEL_MAPS)]
     profile: PathBuf,
     /// The transport of a logical bus, NAME=TRANSPORT (the buses the inputs are on).
     #[arg(long = "bus", required = true)]

@@ -21,8 +21,11 @@ pub(super) enum Style {
     /// The frame, then a line per signal.
     #[default]
     Lines,
-    /// One line per frame: `message(signal: value unit, ...)`.
+    /// One line per frame: `message(signal: value unit, ...)`, a mapped signal in its role's
+    /// engineering units.
     SingleLine,
+    /// One line per frame with every signal's physical value, exactly as cantools prints it.
+    SingleLinePhysical,
     /// One JSON object per frame.
     Json,
 }
@@ -112,7 +115,10 @@ pub(super) fn decode_record(
     }
     match (style, map) {
         (Style::Json, _) => write_json(out, map, record, &reading, input.keys),
-        (_, Some(map)) if style == Style::SingleLine => write_single_line(out, map, &input, &reading),
+        (_, Some(map)) if style == Style::SingleLine => write_single_line(out, map, &input, &reading, false),
+        (_, Some(map)) if style == Style::SingleLinePhysical => {
+            write_single_line(out, map, &input, &reading, true)
+        }
         _ => write_lines(out, map, &input, &reading),
     }
 }
@@ -190,7 +196,13 @@ fn write_lines(
     }
 }
 
-fn write_single_line(out: &mut impl Write, map: &ChannelMap, input: &Input, reading: &Reading) -> Result<()> {
+fn write_single_line(
+    out: &mut impl Write,
+    map: &ChannelMap,
+    input: &Input,
+    reading: &Reading,
+    physical: bool,
+) -> Result<()> {
     write_head(out, input)?;
     let frame = &input.record.frame;
     let message = match *reading {
@@ -221,13 +233,22 @@ fn write_single_line(out: &mut impl Write, map: &ChannelMap, input: &Input, read
         first = false;
         out.write_all(signal.name.as_bytes())?;
         out.write_all(b": ")?;
-        match value.label {
-            Some(label) => {
+        match (value.label, signal.channel.filter(|_| !physical)) {
+            (Some(label), _) => {
                 out.write_all(b"'")?;
                 out.write_all(label.as_bytes())?;
                 out.write_all(b"'")?;
             }
-            None => {
+            (None, Some(channel)) => {
+                let mut buffer = ryu::Buffer::new();
+                out.write_all(buffer.format(map.engineering_value(channel, value.physical)).as_bytes())?;
+                let unit = map.role_of(channel).spec().unit;
+                if !unit.is_empty() && unit != "bool" {
+                    out.write_all(b" ")?;
+                    out.write_all(unit.as_bytes())?;
+                }
+            }
+            (None, None) => {
                 write_physical(out, &value)?;
                 if !signal.unit.is_empty() {
                     out.write_all(b" ")?;

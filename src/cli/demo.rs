@@ -149,6 +149,8 @@ pub(super) struct Session {
     pub rate_hz: Option<f64>,
     /// The bus monitor instead of the panel lines.
     pub monitor: bool,
+    /// No panel lines (a demo in the background of a shell): only the summary at the end.
+    pub quiet: bool,
     /// Record into this directory.
     pub record: Option<PathBuf>,
     /// The instructor's station.
@@ -163,7 +165,7 @@ pub(super) struct Session {
 /// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS and the
 /// standard-equations vehicles), or on `profile`.
 pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) -> Result<ExitCode> {
-    let Session { duration_s, rate_hz, monitor, record, station, dis, buses } = session;
+    let Session { duration_s, rate_hz, monitor, quiet, record, station, dis, buses } = session;
     let model = registry::load(vehicle, Integrator::Rk4)?;
     let kind = model.kind();
     let demo = [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(&SUB300);
@@ -180,12 +182,12 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     let stop = Arc::new(AtomicBool::new(false));
     let console = {
         let (map, stop) = (map.clone(), stop.clone());
-        let print = !monitor;
+        let print = !monitor && !quiet;
         std::thread::Builder::new()
             .name("demo-rig".into())
             .spawn(move || play_rig(demo, &map, rig_ports, &stop, print))?
     };
-    if !monitor {
+    if !monitor && !quiet {
         let _ = out!("{}", demo.intro);
     }
     let bridge = if monitor {

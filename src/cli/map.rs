@@ -43,16 +43,17 @@ pub(super) fn run(command: MapCommand) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         MapCommand::Check { profiles } => check(&profiles),
-        MapCommand::Decode { profile, frames, only_bus, deprecated_bus, single_line, json } => {
+        MapCommand::Decode { profile, frames, only_bus, deprecated_bus, single_line, physical, json } => {
             let bus = super::renamed(only_bus, deprecated_bus.map(Some), "map decode --bus", "--only-bus");
-            let style = match (single_line, json) {
-                (_, true) => Style::Json,
-                (true, _) => Style::SingleLine,
+            let style = match (single_line, physical, json) {
+                (_, _, true) => Style::Json,
+                (true, true, _) => Style::SingleLinePhysical,
+                (true, false, _) => Style::SingleLine,
                 _ => Style::Lines,
             };
             decode(&load(&profile)?, &frames, bus.as_deref(), style)
         }
-        MapCommand::Encode { profile, assignments } => encode(&load(&profile)?, &assignments),
+        MapCommand::Encode { profile, assignments, strict } => encode(&load(&profile)?, &assignments, strict),
         MapCommand::ImportDbc { dbc, assign_bus, deprecated_bus, messages, bridge_node, output, force } => {
             let bus = super::renamed(assign_bus, deprecated_bus, "map import-dbc --bus", "--assign-bus");
             let output = Output { path: output.as_deref(), force };
@@ -287,7 +288,7 @@ fn trim_newline(line: &[u8]) -> &[u8] {
     line.strip_suffix(b"\r").unwrap_or(line)
 }
 
-fn encode(map: &ChannelMap, assignments: &[String]) -> Result<ExitCode> {
+fn encode(map: &ChannelMap, assignments: &[String], strict: bool) -> Result<ExitCode> {
     let mut payloads: Vec<Option<[u8; 64]>> = vec![None; map.messages.len()];
     for assignment in assignments {
         let (target, value) = assignment
@@ -296,7 +297,7 @@ fn encode(map: &ChannelMap, assignments: &[String]) -> Result<ExitCode> {
         let value = parse_value(value).with_context(|| {
             format!("'{value}' in '{assignment}' is not a number (hint: 12.5, true, false)")
         })?;
-        let (signal, physical) = resolve_target(map, target, value)?;
+        let (signal, physical) = resolve_target(map, target, value, strict)?;
         let message = map.signals[signal].message;
         if map.messages[message].decode_only {
             bail!(
@@ -333,12 +334,29 @@ fn parse_value(text: &str) -> Option<f64> {
 }
 
 /// The signal an assignment writes and the physical value it writes there.
-fn resolve_target(map: &ChannelMap, target: &str, value: f64) -> Result<(usize, f64)> {
+fn resolve_target(map: &ChannelMap, target: &str, value: f64, strict: bool) -> Result<(usize, f64)> {
     if let Some(signal) =
         map.signals.iter().position(|s| s.channel.is_some_and(|c| map.role_of(c).spec().name == target))
     {
         let channel = map.signals[signal].channel.expect("matched on a channel");
-        return Ok((signal, map.physical_value(channel, value)));
+        let (low, high) = map.engineering_range(channel);
+        let clamped = value.clamp(low, high);
+        if clamped != value {
+            let unit = map.role_of(channel).spec().unit;
+            let range = format!("{}..{} {unit}", number(low), number(high));
+            if strict {
+                bail!(
+                    "{target}={} is outside its range {range} (hint: without --strict it is clamped to the range)",
+                    number(value)
+                );
+            }
+            eprintln!(
+                "warning: {target}={} is outside its range {range}: encoded as {}",
+                number(value),
+                number(clamped)
+            );
+        }
+        return Ok((signal, map.physical_value(channel, clamped)));
     }
     let by_path =
         map.signals.iter().position(|s| format!("{}.{}", map.messages[s.message].name, s.name) == target);

@@ -73,10 +73,10 @@ enum Command {
     Demo {
         /// The channel map (default: the shipped console of the vehicle's kind: utnrs-cab.toml
         /// for the UTNRS and the standard-equations vehicles, sub300-console.toml for the ROVs).
-        #[arg(long, value_parser = run::channel_map_path)]
+        #[arg(long, value_parser = run::CHANNEL_MAPS)]
         profile: Option<PathBuf>,
         /// The vehicle profile: a path, or a shipped one by name (utnrs, sub300, bluerov2, npsauv).
-        #[arg(long, default_value = "utnrs", value_parser = run::vehicle_path)]
+        #[arg(long, default_value = "utnrs", value_parser = run::VEHICLES)]
         vehicle: PathBuf,
         /// How long to run, s.
         #[arg(long, default_value_t = 60.0, value_parser = seconds)]
@@ -87,6 +87,9 @@ enum Command {
         /// Show the bus monitor instead of the panel lines (q quits the demo).
         #[arg(long)]
         monitor: bool,
+        /// Print no panel lines (for a demo run in the background): only its summary at the end.
+        #[arg(long, short, conflicts_with = "monitor")]
+        quiet: bool,
         /// Record the session into this directory, as `run --record` does.
         #[arg(long)]
         record: Option<PathBuf>,
@@ -122,12 +125,20 @@ enum Command {
         /// The shell.
         shell: clap_complete::Shell,
     },
-    /// Print the manual page (roff): `hilbridge man > hilbridge.1; man ./hilbridge.1`.
-    Man,
+    /// Print the manual page (roff): `hilbridge man > hilbridge.1; man ./hilbridge.1`; with
+    /// --all DIR, a page for every command (`hilbridge-map-decode.1`...) into DIR.
+    Man {
+        /// Write every command's page into this folder instead of printing the main one.
+        #[arg(long, value_name = "DIR")]
+        all: Option<PathBuf>,
+        /// With --all: replace pages that exist.
+        #[arg(long, requires = "all")]
+        force: bool,
+    },
     /// Watch live buses in the terminal: every channel decoded, periods, stale flags, errors.
     Monitor {
         /// The channel map.
-        #[arg(long, value_parser = run::channel_map_path)]
+        #[arg(long, value_parser = run::CHANNEL_MAPS)]
         profile: PathBuf,
         /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
         #[arg(long = "bus", required = true)]
@@ -147,13 +158,13 @@ enum MotionCommand {
     /// Sweep each axis to the platform's limit, then check 100,000 random combined poses.
     Check {
         /// The channel map with [motion.platform].
-        #[arg(value_parser = run::channel_map_path)]
+        #[arg(value_parser = run::CHANNEL_MAPS)]
         profile: PathBuf,
     },
     /// The washout's response to a step or pulse of specific force or angular rate.
     Response {
         /// The channel map (its [motion] washout parameters, or the defaults).
-        #[arg(value_parser = run::channel_map_path)]
+        #[arg(value_parser = run::CHANNEL_MAPS)]
         profile: PathBuf,
         /// AXIS=VALUE: surge, sway, heave in m/s²; roll, pitch, yaw in deg/s.
         #[arg(long)]
@@ -181,7 +192,7 @@ enum SimCommand {
     /// Run a scenario as fast as possible; write CSV and an 8-channel strip chart.
     Run {
         /// The scenario (hw-profiles/scenarios/*.toml).
-        #[arg(value_parser = run::scenario_path)]
+        #[arg(value_parser = run::SCENARIOS)]
         scenario: PathBuf,
         /// Write here, by extension: every output row as .csv, the strip chart as .svg or .png
         /// (repeat: -o dive.csv -o dive.svg).
@@ -255,7 +266,7 @@ enum MapCommand {
     /// Show every bus, message, signal and channel, with a bit-layout drawing per message.
     Show {
         /// The profile (hw-profiles/*.toml).
-        #[arg(value_parser = run::channel_map_path)]
+        #[arg(value_parser = run::CHANNEL_MAPS)]
         profile: PathBuf,
         /// Print the compiled map as JSON instead.
         #[arg(long)]
@@ -266,14 +277,14 @@ enum MapCommand {
     /// Validate profiles; lists every error of each file and exits 1 if any is invalid.
     Check {
         /// The profiles.
-        #[arg(required = true, value_parser = run::channel_map_path)]
+        #[arg(required = true, value_parser = run::CHANNEL_MAPS)]
         profiles: Vec<PathBuf>,
     },
     /// Decode frames (cansend syntax or candump lines); with no FRAME, reads candump output
     /// from stdin, e.g. `candump -L can0 | hilbridge map decode P`.
     Decode {
         /// The profile.
-        #[arg(value_parser = run::channel_map_path)]
+        #[arg(value_parser = run::CHANNEL_MAPS)]
         profile: PathBuf,
         /// Frames such as 123#DEADBEEF or a candump -L line.
         frames: Vec<String>,
@@ -283,9 +294,14 @@ enum MapCommand {
         /// The old name of --only-bus (deprecated: --bus means NAME=TRANSPORT elsewhere).
         #[arg(long = "bus", hide = true)]
         deprecated_bus: Option<String>,
-        /// One line per frame: `message(signal: value unit, ...)`, as cantools' --single-line.
+        /// One line per frame: `message(signal: value unit, ...)`, as cantools' --single-line,
+        /// a signal mapped to a role in the role's engineering units.
         #[arg(long, conflicts_with = "json")]
         single_line: bool,
+        /// With --single-line: every signal's physical value (raw × factor + offset, the signal's
+        /// unit), exactly as cantools prints it.
+        #[arg(long, requires = "single_line")]
+        physical: bool,
         /// One JSON object per frame: t, iface, id, extended, dlc, bus, message, and each
         /// signal's raw, value, unit, label, role and engineering value.
         #[arg(long)]
@@ -295,11 +311,14 @@ enum MapCommand {
     /// printed in cansend syntax; other signals of those messages take their resting values.
     Encode {
         /// The profile.
-        #[arg(value_parser = run::channel_map_path)]
+        #[arg(value_parser = run::CHANNEL_MAPS)]
         profile: PathBuf,
         /// Assignments such as helm.rudder=15 or daq_buttons.zero_mode=1.
         #[arg(required = true)]
         assignments: Vec<String>,
+        /// Refuse a value outside its role's range (otherwise it is clamped, with a warning).
+        #[arg(long)]
+        strict: bool,
     },
     /// Convert a DBC file's messages and signals into profile TOML, ready for roles to be added;
     /// warnings (each naming its DBC line) go to stderr and into the TOML as comments.
@@ -350,7 +369,7 @@ enum MapCommand {
     /// Write a profile's messages and signals as a DBC file (cantools and other tools load it).
     ExportDbc {
         /// The profile.
-        #[arg(value_parser = run::channel_map_path)]
+        #[arg(value_parser = run::CHANNEL_MAPS)]
         profile: PathBuf,
         /// Write the DBC here instead of stdout.
         #[arg(short, long)]
@@ -392,8 +411,19 @@ pub fn run() -> ExitCode {
             let chart = renamed(output, deprecated_svg.map(Some), "motion response --svg", "-o");
             motion::response(&profile, &step, pulse_s, duration_s, chart.as_deref(), force)
         }
-        Command::Demo { profile, vehicle, duration_s, rate_hz, monitor, record, buses, station, dis } => {
-            let session = demo::Session { duration_s, rate_hz, monitor, record, station, dis, buses };
+        Command::Demo {
+            profile,
+            vehicle,
+            duration_s,
+            rate_hz,
+            monitor,
+            quiet,
+            record,
+            buses,
+            station,
+            dis,
+        } => {
+            let session = demo::Session { duration_s, rate_hz, monitor, quiet, record, station, dis, buses };
             demo::run((profile.as_deref(), &vehicle), session)
         }
         Command::Run(options) => run::run(options),
@@ -402,7 +432,8 @@ pub fn run() -> ExitCode {
         Command::Replay(options) => replay::run(options),
         Command::Plot(options) => plot::run(options),
         Command::Completions { shell } => completions(shell),
-        Command::Man => manual(),
+        Command::Man { all: None, .. } => manual(),
+        Command::Man { all: Some(dir), force } => manual_pages(&dir, force),
         Command::Monitor { profile, buses, duration_s, dis } => {
             monitor::run(&profile, &buses, duration_s, dis)
         }
@@ -432,6 +463,39 @@ fn completions(shell: clap_complete::Shell) -> anyhow::Result<ExitCode> {
 fn manual() -> anyhow::Result<ExitCode> {
     let mut out = std::io::stdout().lock();
     clap_mangen::Man::new(<Cli as clap::CommandFactory>::command()).render(&mut out)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes a manual page for the program and every command below it into `dir` (the pages the
+/// main one refers to, `hilbridge-map.1`, `hilbridge-map-decode.1`...); a page that exists is
+/// kept unless `force`.
+fn manual_pages(dir: &std::path::Path, force: bool) -> anyhow::Result<ExitCode> {
+    fn pages(command: clap::Command, into: &mut Vec<clap_mangen::Man>) {
+        for sub in command.get_subcommands().filter(|s| !s.is_hide_set()).cloned() {
+            pages(sub, into);
+        }
+        into.push(clap_mangen::Man::new(command));
+    }
+    let mut command = <Cli as clap::CommandFactory>::command().disable_help_subcommand(true);
+    command.build();
+    let mut all = Vec::new();
+    pages(command, &mut all);
+    anyhow::Context::with_context(std::fs::create_dir_all(dir), || {
+        format!("cannot create {}", dir.display())
+    })?;
+    let paths: Vec<PathBuf> = all.iter().map(|page| dir.join(page.get_filename())).collect();
+    if let Some(existing) = paths.iter().find(|p| !force && std::fs::symlink_metadata(p).is_ok()) {
+        anyhow::bail!(
+            "{} exists (hint: --force replaces the pages, or choose another folder)",
+            existing.display()
+        );
+    }
+    for (page, path) in all.iter().zip(&paths) {
+        let mut bytes = Vec::new();
+        page.render(&mut bytes)?;
+        output::write_file(path, &bytes)?;
+    }
+    out!("{} manual pages in {} (man -l {}/hilbridge.1)", paths.len(), dir.display(), dir.display())?;
     Ok(ExitCode::SUCCESS)
 }
 

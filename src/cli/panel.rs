@@ -36,7 +36,7 @@ pub(super) enum PanelCommand {
 #[derive(Debug, clap::Args)]
 pub(super) struct PanelTestOptions {
     /// The channel map.
-    #[arg(value_parser = super::run::channel_map_path)]
+    #[arg(value_parser = super::run::CHANNEL_MAPS)]
     profile: PathBuf,
     /// The transport of a logical bus, NAME=TRANSPORT (the panel's, and the motion base's with
     /// --motion).

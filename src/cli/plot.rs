@@ -27,7 +27,7 @@ pub(super) struct PlotOptions {
     #[arg(long)]
     pub list: bool,
     /// The profile that decodes a candump log.
-    #[arg(long, value_parser = super::run::channel_map_path)]
+    #[arg(long, value_parser = super::run::CHANNEL_MAPS)]
     pub profile: Option<PathBuf>,
     /// The chart: SVG, or PNG by its extension.
     #[arg(short, long, default_value = "chart.svg")]

@@ -22,11 +22,11 @@ pub(super) struct ReplayOptions {
     /// The recording directory (`run --record DIR`), or with --onto any candump log.
     pub source: PathBuf,
     /// The channel map (default: the one recorded in the header).
-    #[arg(long, value_parser = super::run::channel_map_path)]
+    #[arg(long, value_parser = super::run::CHANNEL_MAPS)]
     pub profile: Option<PathBuf>,
     /// The vehicle profile (default: the one recorded in the header): a path, or `utnrs` or
     /// `sub300`.
-    #[arg(long, value_parser = super::run::vehicle_path)]
+    #[arg(long, value_parser = super::run::VEHICLES)]
     pub vehicle: Option<PathBuf>,
     /// Play the recorded rig frames of interface NAME onto TRANSPORT in real time, NAME=TRANSPORT
     /// (repeatable), instead of checking the recording.

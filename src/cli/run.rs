@@ -24,10 +24,10 @@ use hilbridge::transport::{AnyTransport, CanTransport, TransportSpec};
 #[derive(Debug, clap::Args)]
 pub(super) struct RunOptions {
     /// The channel map.
-    #[arg(long, value_parser = channel_map_path)]
+    #[arg(long, value_parser = CHANNEL_MAPS)]
     pub profile: PathBuf,
     /// The vehicle profile: a path, or a shipped one by name (utnrs, sub300, bluerov2, npsauv).
-    #[arg(long, value_parser = vehicle_path)]
+    #[arg(long, value_parser = VEHICLES)]
     pub vehicle: PathBuf,
     /// The transport of a logical bus, NAME=TRANSPORT (repeat for each bus).
     #[arg(long = "bus")]
@@ -42,6 +42,11 @@ pub(super) struct RunOptions {
     /// -l format) and cycles.bin (a row per cycle); `hilbridge replay DIR` re-runs it exactly.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Record the session into a new folder inside this one, named by the profile and the date
+    /// (`utnrs-cab-20261223T175500Z`): a service restarted after a failure records beside its
+    /// last session instead of refusing to start.
+    #[arg(long, value_name = "DIR", conflicts_with = "record")]
+    pub record_into: Option<PathBuf>,
     /// The integrator: rk4 or ab2.
     #[arg(long, default_value = "rk4")]
     pub integrator: Integrator,
@@ -68,6 +73,46 @@ pub(super) struct RunOptions {
     #[command(flatten)]
     pub dis: super::dis::DisArgs,
 }
+
+/// A profile argument: a path, or a shipped profile's name, which shell completion offers.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Shipped {
+    resolve: fn(&str) -> Result<PathBuf, String>,
+    folders: &'static [&'static str],
+}
+
+impl clap::builder::TypedValueParser for Shipped {
+    type Value = PathBuf;
+
+    fn parse_ref(
+        &self,
+        command: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<PathBuf, clap::Error> {
+        let text = value.to_str().ok_or_else(|| {
+            clap::Error::raw(clap::error::ErrorKind::InvalidUtf8, "the path is not UTF-8\n").with_cmd(command)
+        })?;
+        (self.resolve)(text).map_err(|why| {
+            let name = arg.map_or_else(String::new, |a| format!("{}: ", a.get_id()));
+            clap::Error::raw(clap::error::ErrorKind::ValueValidation, format!("{name}{why}\n"))
+                .with_cmd(command)
+        })
+    }
+
+    /// The shipped names, for completion scripts (a path is taken as well).
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        let names = self.folders.iter().flat_map(|f| hilbridge::shipped::names_in(f));
+        Some(Box::new(names.map(clap::builder::PossibleValue::new)))
+    }
+}
+
+/// A channel map: a path, or a shipped console (or a vehicle whose console it is) by name.
+pub(super) const CHANNEL_MAPS: Shipped = Shipped { resolve: channel_map_path, folders: &["", "vehicles"] };
+/// A vehicle profile: a path, or a shipped vehicle by name.
+pub(super) const VEHICLES: Shipped = Shipped { resolve: vehicle_path, folders: &["vehicles"] };
+/// A scenario: a path, or a shipped one by name.
+pub(super) const SCENARIOS: Shipped = Shipped { resolve: scenario_path, folders: &["scenarios"] };
 
 /// A shipped vehicle's profile by its name (`utnrs`, `sub300`, `bluerov2`, `npsauv`), or the path given.
 pub(super) fn vehicle_path(text: &str) -> Result<PathBuf, String> {
@@ -123,7 +168,11 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     }
     let names: Vec<String> = specs.iter().map(|s| s.name().to_owned()).collect();
     let map = plan.map.clone();
-    let rig = plan.start(transports, names, options.record.as_deref())?;
+    let record = options.record.clone().or_else(|| {
+        let parent = options.record_into.as_deref()?;
+        Some(hilbridge::rig::recording::dated_dir(parent, &plan.map.name, std::time::SystemTime::now()))
+    });
+    let rig = plan.start(transports, names, record.as_deref())?;
     tracing::info!("cycle at {} Hz, {}", rig.info().rate_hz, scheduling(rig.info()));
     let gateway = options.dis.start(rig.link(), &map, &options.vehicle)?;
     let station = options.station.start(rig.link(), &map, gateway.as_ref())?;

@@ -498,6 +498,17 @@ impl ChannelMap {
             .expect("a profile's dlc is a valid length")
     }
 
+    /// The engineering values a channel spans: its calibration's (an analog input), its
+    /// scaling's (an output or an axis), off to on (a button or a lamp).
+    pub fn engineering_range(&self, channel: Channel) -> (f64, f64) {
+        match channel {
+            Channel::Analog(i) => self.analogs[i].conditioning.curve.y_range(),
+            Channel::Output(i) => self.outputs[i].scaling.curve.x_range(),
+            Channel::Axis(i) => self.axes[i].scaling.curve.x_range(),
+            Channel::Discrete(_) | Channel::Lamp(_) => (0.0, 1.0),
+        }
+    }
+
     /// The engineering value a channel holds when nothing is driving it: an analog input's
     /// safe value, an output's neutral, a released button, a lamp's neutral state.
     pub fn resting_value(&self, channel: Channel) -> f64 {

@@ -30,6 +30,21 @@ pub const COMMANDS_FILE: &str = "commands.log";
 /// The files of a recording.
 pub const RECORDING_FILES: [&str; 3] = ["bus.log", "cycles.bin", COMMANDS_FILE];
 
+/// A recording folder under `parent` that does not exist yet: `PREFIX-DATE` (UTC, to the
+/// second), with `-2`, `-3`... when one of that second exists (a folder made beforehand is never
+/// recorded into). A rig restarted by its service records each session beside the last.
+pub fn dated_dir(parent: &Path, prefix: &str, now: SystemTime) -> PathBuf {
+    let stamp: String = humantime::format_rfc3339_seconds(now)
+        .to_string()
+        .chars()
+        .filter(|c| *c != '-' && *c != ':')
+        .collect();
+    let free = |name: &str| std::fs::symlink_metadata(parent.join(name)).is_err();
+    let base = format!("{prefix}-{stamp}");
+    let name = (1..).map(|n| if n == 1 { base.clone() } else { format!("{base}-{n}") }).find(|n| free(n));
+    parent.join(name.unwrap_or(base))
+}
+
 /// Creates `path` only if nothing is there, not even a link (`O_EXCL` never follows one, and
 /// `O_NOFOLLOW` says so twice).
 fn create_new(path: &Path) -> std::io::Result<std::fs::File> {

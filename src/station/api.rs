@@ -259,19 +259,10 @@ fn take_rate(
     rates.entry(key).or_default().take(now)
 }
 
-/// A recording folder that does not exist yet: `station-DATE` (UTC, to the second), with `-2`,
-/// `-3`... when one of that second exists already (a folder made beforehand is never recorded
-/// into).
+/// The station's next recording folder: `station-DATE` beside the others
+/// ([`crate::rig::recording::dated_dir`]).
 fn new_recording_dir(recordings: &std::path::Path, now: SystemTime) -> PathBuf {
-    let stamp: String = humantime::format_rfc3339_seconds(now)
-        .to_string()
-        .chars()
-        .filter(|c| *c != '-' && *c != ':')
-        .collect();
-    let free = |name: &str| std::fs::symlink_metadata(recordings.join(name)).is_err();
-    let base = format!("station-{stamp}");
-    let name = (1..).map(|n| if n == 1 { base.clone() } else { format!("{base}-{n}") }).find(|n| free(n));
-    recordings.join(name.unwrap_or(base))
+    crate::rig::recording::dated_dir(recordings, "station", now)
 }
 
 /// `POST /api/recording`'s body.
