@@ -1,5 +1,6 @@
 //! The bus monitor's state and screen, in the spirit of `cantools monitor`: every message of the
-//! channel map with its measured period against the expected one and a stale flag, every signal
+//! channel map with its measured period against the expected one (a to_rig message's period, a
+//! from_rig message's timeout after which it is stale) and a stale flag, every signal
 //! decoded with its unit (and, when mapped, the engineering value of its role) and a bar over its
 //! range, the simulation mode from the bridge's status frame, and error frames counted by cause
 //! per bus; the CANopen nodes heard (NMT state from their heartbeats, their last emergency). A
@@ -53,12 +54,15 @@ const CANOPEN_ROWS: usize = 8;
 pub struct Monitor {
     map: ChannelMap,
     watches: Vec<Watch>,
-    health: Vec<Health>,
+    /// Each bus's transport counters; `None` for a bus no transport watches.
+    health: Vec<Option<Health>>,
     unknown: u64,
     /// Only messages and signals whose name contains this are shown.
     pub filter: String,
     /// While paused, frames are counted but the shown values do not change.
     pub paused: bool,
+    /// The first row of the table shown (the table scrolls when it is longer than the screen).
+    pub scroll: usize,
     /// The DIS exercise's other entities, when the monitor listens to one.
     exercise: Option<Vec<ContactView>>,
     /// The latest log lines of the program the monitor runs in, shown in a pane of their own
@@ -98,7 +102,7 @@ impl Monitor {
     /// A monitor of `map`'s messages, nothing seen yet.
     pub fn new(map: ChannelMap) -> Monitor {
         let watches = vec![Watch::default(); map.messages.len()];
-        let health = vec![Health::default(); map.buses.len()];
+        let health = vec![None; map.buses.len()];
         Monitor {
             map,
             watches,
@@ -106,6 +110,7 @@ impl Monitor {
             unknown: 0,
             filter: String::new(),
             paused: false,
+            scroll: 0,
             exercise: None,
             log: Vec::new(),
             canopen: std::collections::BTreeMap::new(),
@@ -164,11 +169,18 @@ impl Monitor {
         heard(entry, frame, now_s);
     }
 
-    /// The transport counters of bus `bus` (error frames by class).
+    /// The transport counters of bus `bus` (error frames by class); a bus never given them is
+    /// shown as not watched.
     pub fn set_health(&mut self, bus: usize, health: Health) {
         if let Some(slot) = self.health.get_mut(bus) {
-            *slot = health;
+            *slot = Some(health);
         }
+    }
+
+    /// Scrolls the table by `rows` (negative: up), within its rows.
+    pub fn scroll_by(&mut self, rows: isize, now_s: f64) {
+        let last = self.rows(now_s).len().saturating_sub(1);
+        self.scroll = self.scroll.saturating_add_signed(rows).min(last);
     }
 
     /// True when `message` has not been seen within its timeout (from_rig) or three periods
@@ -216,7 +228,11 @@ impl Monitor {
         ])
         .areas(screen.area());
         screen.render_widget(Paragraph::new(self.title_line()), top);
-        let rows = self.rows(now_s);
+        let all = self.rows(now_s);
+        let visible = usize::from(table.height.saturating_sub(2)).max(1);
+        let first = self.scroll.min(all.len().saturating_sub(visible));
+        let total = all.len();
+        let rows: Vec<Row> = all.into_iter().skip(first).take(visible).collect();
         let widths = [
             Constraint::Length(28),
             Constraint::Length(24),
@@ -225,10 +241,13 @@ impl Monitor {
         ];
         let header = Row::new(["message / signal", "value", "range", "role / period"])
             .style(Style::default().add_modifier(Modifier::BOLD));
-        screen.render_widget(
-            Table::new(rows, widths).header(header).block(Block::default().borders(Borders::TOP)),
-            table,
-        );
+        let mut block = Block::default().borders(Borders::TOP);
+        if total > visible {
+            let shown =
+                format!(" rows {}–{} of {total} (↑ ↓ PgUp PgDn Home End) ", first + 1, first + rows.len());
+            block = block.title(shown);
+        }
+        screen.render_widget(Table::new(rows, widths).header(header).block(block), table);
         if let Some(contacts) = &self.exercise {
             screen.render_widget(Paragraph::new(exercise_lines(contacts)), exercise);
         }
@@ -258,7 +277,7 @@ impl Monitor {
         if !self.filter.is_empty() {
             spans.push(Span::raw(format!("  filter: {}", self.filter)));
         }
-        spans.push(Span::raw("  (q quit, space pause, / filter)"));
+        spans.push(Span::raw("  (q quit, space pause, / filter, ↑ ↓ scroll)"));
         Line::from(spans)
     }
 
@@ -286,8 +305,12 @@ impl Monitor {
     fn message_row(&self, message: usize, now_s: f64) -> Row<'static> {
         let spec = &self.map.messages[message];
         let watch = &self.watches[message];
-        let expected = spec.period_ms.or(spec.timeout_ms).map_or("-".to_owned(), |ms| format!("{ms} ms"));
         let measured = watch.period_s.map_or("-".to_owned(), |p| format!("{:.1} ms", p * 1000.0));
+        let timing = match (spec.period_ms, spec.timeout_ms) {
+            (Some(period), _) => format!("period {measured} (expected {period} ms)"),
+            (None, Some(timeout)) => format!("period {measured} (stale after {timeout} ms)"),
+            (None, None) => format!("period {measured}"),
+        };
         let stale = self.is_stale(message, now_s);
         let bus = &self.map.buses[spec.bus].name;
         let style = if stale {
@@ -299,7 +322,7 @@ impl Monitor {
             format!("{} ({bus} {})", spec.name, spec.id),
             format!("{} frames", watch.count),
             if stale { "STALE".to_owned() } else { String::new() },
-            format!("period {measured} (expected {expected})"),
+            timing,
         ])
         .style(style)
     }
@@ -354,7 +377,11 @@ impl Monitor {
             Style::default().add_modifier(Modifier::BOLD),
         ))];
         for (bus, health) in self.map.buses.iter().zip(&self.health) {
-            lines.push(Line::from(format!("  {}: {:?}, {}", bus.name, health.state, causes(&health.errors))));
+            let line = match health {
+                Some(health) => format!("  {}: {:?}, {}", bus.name, health.state, causes(&health.errors)),
+                None => format!("  {}: not watched (no --bus {}=...)", bus.name, bus.name),
+            };
+            lines.push(Line::from(line));
         }
         lines
     }

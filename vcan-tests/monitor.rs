@@ -12,7 +12,11 @@ use ratatui::backend::TestBackend;
 use crate::repo_path;
 
 fn screen(monitor: &Monitor, now_s: f64) -> Vec<String> {
-    let mut terminal = Terminal::new(TestBackend::new(140, 120)).unwrap();
+    screen_of(monitor, now_s, (140, 120))
+}
+
+fn screen_of(monitor: &Monitor, now_s: f64, (width, height): (u16, u16)) -> Vec<String> {
+    let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
     terminal.draw(|f| monitor.draw(f, now_s)).unwrap();
     let buffer = terminal.backend().buffer();
     (0..buffer.area.height)
@@ -53,7 +57,15 @@ fn the_monitor_shows_values_periods_a_stale_message_the_mode_and_error_causes() 
 
     let lines = screen(&monitor, 0.40);
     let header = line_with(&lines, "daq_analog_a");
-    assert!(header.contains("20 frames") && header.contains("period 20.0 ms (expected 100 ms)"), "{header}");
+    assert!(
+        header.contains("20 frames") && header.contains("period 20.0 ms (stale after 100 ms)"),
+        "{header}"
+    );
+    let dials = line_with(&lines, "panel_dials_a");
+    assert!(
+        dials.contains("(expected 50 ms)") || dials.contains("(expected 100 ms)"),
+        "a to_rig message's period: {dials}"
+    );
     assert!(!header.contains("STALE"), "fresh: {header}");
     let rudder_line = line_with(&lines, "  rudder");
     assert!(rudder_line.contains("helm.rudder = 45 deg"), "{rudder_line}");
@@ -62,6 +74,10 @@ fn the_monitor_shows_values_periods_a_stale_message_the_mode_and_error_causes() 
     assert!(lines[0].contains("mode: sink/freeze"), "{}", lines[0]);
     let errors = line_with(&lines, "  cab: ");
     assert!(errors.contains("1 error frames") && errors.contains("protocol violation 1"), "{errors}");
+    assert!(
+        line_with(&lines, "  motion: ").contains("not watched (no --bus motion=...)"),
+        "a bus without a transport is not shown as Active"
+    );
 
     let later = screen(&monitor, 0.60);
     assert!(line_with(&later, "daq_analog_a").contains("STALE"), "220 ms without it: stale");
@@ -72,6 +88,22 @@ fn the_monitor_shows_values_periods_a_stale_message_the_mode_and_error_causes() 
     assert!(filtered.iter().any(|l| l.contains("  rudder")), "the rudder is kept");
     assert!(!filtered.iter().any(|l| l.contains("throttle_main")), "other signals are filtered out");
     assert!(filtered[0].contains("PAUSED") && filtered[0].contains("filter: rudder"), "{}", filtered[0]);
+}
+
+/// The table is longer than the screen: it scrolls, says which rows it shows, and the motion
+/// bus's messages at its end are reached without the filter (issue 41, item 22).
+#[test]
+fn a_table_longer_than_the_screen_scrolls_to_its_end() {
+    let map = ChannelMap::load(&repo_path("hw-profiles/utnrs-cab.toml")).unwrap();
+    let mut monitor = Monitor::new(map);
+    let top = screen_of(&monitor, 0.0, (200, 50));
+    assert!(!top.iter().any(|l| l.contains("motion_angular")), "off the screen at first");
+    assert!(top.iter().any(|l| l.contains("rows 1–")), "the rows shown are named");
+    monitor.scroll_by(isize::MAX / 2, 0.0);
+    let end = screen_of(&monitor, 0.0, (200, 50));
+    assert!(end.iter().any(|l| l.contains("motion_angular")), "the end is reached:\n{}", end.join("\n"));
+    monitor.scroll_by(-1_000_000, 0.0);
+    assert_eq!(monitor.scroll, 0);
 }
 
 #[test]

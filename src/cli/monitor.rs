@@ -185,6 +185,9 @@ fn read_until_redraw<T: CanTransport>(
     Ok(false)
 }
 
+/// Rows PgUp and PgDn move the table by.
+const PAGE_ROWS: isize = 20;
+
 /// Handles a key pressed within one poll; true when the user quit.
 fn key(monitor: &mut Monitor, filtering: &mut bool) -> Result<bool> {
     if !event::poll(POLL)? {
@@ -202,6 +205,12 @@ fn key(monitor: &mut Monitor, filtering: &mut bool) -> Result<bool> {
         (KeyCode::Char(c), true) => monitor.filter.push(c),
         (KeyCode::Char('q') | KeyCode::Esc, false) => return Ok(true),
         (KeyCode::Char(' '), false) => monitor.paused = !monitor.paused,
+        (KeyCode::Down | KeyCode::Char('j'), false) => monitor.scroll_by(1, 0.0),
+        (KeyCode::Up | KeyCode::Char('k'), false) => monitor.scroll_by(-1, 0.0),
+        (KeyCode::PageDown, false) => monitor.scroll_by(PAGE_ROWS, 0.0),
+        (KeyCode::PageUp, false) => monitor.scroll_by(-PAGE_ROWS, 0.0),
+        (KeyCode::Home, false) => monitor.scroll = 0,
+        (KeyCode::End, false) => monitor.scroll_by(isize::MAX / 2, 0.0),
         (KeyCode::Char('/'), false) => {
             *filtering = true;
             monitor.filter.clear();
