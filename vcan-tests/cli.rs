@@ -200,10 +200,15 @@ fn motion_check_reports_the_workspace_of_the_cab_hexapod() {
     let text = stdout(&out);
     assert!(text.contains("  surge configured -0.24..0.24 m, reachable -1.5288..1.5168 (leg 1 at its maximum, leg 3 at its maximum)"), "{text}");
     assert!(
-        text.contains("100000 random combined poses in the configured ranges: 100.000 % reachable"),
+        text.contains("100000 random combined poses in the configured ranges: 99.868 % reachable"),
         "{text}"
     );
     assert!(!text.contains("NOT all reachable"), "{text}");
+    assert!(
+        text.contains("  pitch configured -20..20 deg, reachable -32.2..44.4 (leg 1 platform joint angle, leg 4 platform joint angle)"),
+        "both ends of every leg are checked: the platform's joints stop its pitch, never upside down: {text}"
+    );
+    assert!(text.contains("reachable throughout: 78.8 % of each configured range"), "{text}");
 }
 
 #[test]

@@ -59,10 +59,11 @@ impl Random {
     }
 }
 
-/// A hexapod whose stroke covers the whole box of the axis ranges (checked below), so that
-/// axes moving independently within their limits can never leave its workspace.
+/// A hexapod whose stroke and joints (80°, at the base and at the platform) cover the whole box
+/// of the axis ranges (checked below), so that axes moving independently within their limits can
+/// never leave its workspace.
 fn roomy_platform() -> Platform {
-    let platform = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 70.0);
+    let platform = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 80.0);
     Platform { actuator_speed_max: Some(1.75), ..platform }
 }
 

@@ -107,7 +107,8 @@ fn describe(limit: &Limit) -> String {
     match limit {
         Limit::TooShort { leg } => format!("leg {} at its minimum", leg + 1),
         Limit::TooLong { leg } => format!("leg {} at its maximum", leg + 1),
-        Limit::JointAngle { leg } => format!("leg {} joint angle", leg + 1),
+        Limit::JointAngle { leg } => format!("leg {} base joint angle", leg + 1),
+        Limit::PlatformJointAngle { leg } => format!("leg {} platform joint angle", leg + 1),
         Limit::CrankReach { leg } => format!("crank {} out of reach", leg + 1),
         Limit::CrankAngle { leg } => format!("crank {} at its angle limit", leg + 1),
         Limit::NotFinite => "not finite".to_owned(),

@@ -278,8 +278,11 @@ impl Platform {
             .filter(|pose| pose.iter().all(|v| v.is_finite()))
             .filter_map(|pose| {
                 let trig = pose_trig(&pose);
-                let legs = self.legs_at(&pose, &trig.rotation());
-                self.check_legs(&legs).is_none().then(|| self.motion_at(&trig, &legs, &speed, &acceleration))
+                let rotation = trig.rotation();
+                let legs = self.legs_at(&pose, &rotation);
+                self.check_legs(&legs, &rotation)
+                    .is_none()
+                    .then(|| self.motion_at(&trig, &legs, &speed, &acceleration))
             })
             .fold(ActuatorMotion::default(), ActuatorMotion::or)
     }

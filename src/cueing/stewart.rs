@@ -117,8 +117,14 @@ pub enum Limit {
         /// The leg, 0..6.
         leg: usize,
     },
-    /// Leg `leg` would lean beyond its joint's angle.
+    /// Leg `leg` would lean beyond its base joint's angle (from the base's normal).
     JointAngle {
+        /// The leg, 0..6.
+        leg: usize,
+    },
+    /// Leg `leg` would lean beyond its platform joint's angle (from the platform's normal, which
+    /// tilts with the pose): a real platform's top joints stop it there too.
+    PlatformJointAngle {
         /// The leg, 0..6.
         leg: usize,
     },
@@ -211,12 +217,16 @@ impl Platform {
         if pose.iter().any(|v| !v.is_finite()) {
             return Some(Limit::NotFinite);
         }
-        self.check_legs(&self.leg_vectors(pose))
+        let rotation = pose_trig(pose).rotation();
+        self.check_legs(&self.legs_at(pose, &rotation), &rotation)
     }
 
-    /// The first limit these leg vectors (of a finite pose) break, if any.
-    pub(super) fn check_legs(&self, legs: &[Vector3<f64>; 6]) -> Option<Limit> {
+    /// The first limit these leg vectors (of a finite pose whose rotation is `rotation`) break,
+    /// if any: stroke, crank, and the joint angle at both ends of every leg (the base's normal is
+    /// the base frame's z, the platform's is R's third column).
+    pub(super) fn check_legs(&self, legs: &[Vector3<f64>; 6], rotation: &Matrix3<f64>) -> Option<Limit> {
         let cos_max = self.joint_angle_max_deg.to_radians().cos();
+        let platform_normal = rotation.column(2).into_owned();
         for (leg, q) in legs.iter().enumerate() {
             let length = q.norm();
             if length < self.leg_min_m {
@@ -239,6 +249,9 @@ impl Platform {
             };
             if strut[2].abs() / strut.norm() < cos_max {
                 return Some(Limit::JointAngle { leg });
+            }
+            if strut.dot(&platform_normal).abs() / strut.norm() < cos_max {
+                return Some(Limit::PlatformJointAngle { leg });
             }
         }
         None
@@ -392,6 +405,26 @@ mod tests {
         let loose = Platform { joint_angle_max_deg: lean + 0.01, ..platform() };
         assert!(matches!(tight.check(&[0.0; 6]), Some(Limit::JointAngle { leg: 0 })));
         assert_eq!(loose.check(&[0.0; 6]), None);
+    }
+
+    /// A platform tilted far enough leans its legs past the joint angle at the platform's end
+    /// before the base's: the top joint is checked against the tilted platform's normal.
+    #[test]
+    fn a_leg_leaning_past_its_platform_joint_is_refused_where_its_base_joint_is_not() {
+        let platform = Platform::symmetric(1.5, 1.0, 20.0, 1.6, (1.0, 2.9), 50.0);
+        let pitched = [0.0, 0.0, 0.0, 0.0, 25.0, 0.0];
+        let Some(Limit::PlatformJointAngle { leg }) = platform.check(&pitched) else {
+            panic!("{:?}", platform.check(&pitched))
+        };
+        let rotation = pose_trig(&pitched).rotation();
+        let legs = platform.legs_at(&pitched, &rotation);
+        let lean =
+            |q: &Vector3<f64>, normal: &Vector3<f64>| (q.dot(normal).abs() / q.norm()).acos().to_degrees();
+        assert!(lean(&legs[leg], &Vector3::z()) < platform.joint_angle_max_deg, "fine at the base");
+        assert!(
+            lean(&legs[leg], &rotation.column(2).into_owned()) > platform.joint_angle_max_deg,
+            "past it on top"
+        );
     }
 
     /// The rod a crank solution gives runs from the crank's tip to the platform joint: the tip
