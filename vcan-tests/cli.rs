@@ -221,10 +221,39 @@ fn motion_response_shows_the_onset_cue_and_the_sustained_tilt() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     assert!(text.starts_with("washout response to a step of surge = 1 m/s² (30 s at 100 Hz):"), "{text}");
-    assert!(text.contains("  surge peak 0.516364 m at 2.73 s, final 0.016714 m"), "{text}");
-    assert!(text.contains("  pitch peak 6.106815 deg at 3.55 s, final 5.852717 deg"), "{text}");
+    assert!(
+        text.contains("  surge peak 0.516364 m at 2.73 s, final 0.016714 m; platform peak 0.189141 m"),
+        "{text}"
+    );
+    assert!(
+        text.contains("  pitch peak 6.106815 deg at 3.55 s, final 5.852717 deg; platform peak 6.106654"),
+        "{text}"
+    );
     let chart = std::fs::read_to_string(&svg).unwrap();
     assert!(chart.contains("motion.surge [m]") && chart.contains("input [m/s²]"));
+    assert!(
+        chart.contains("motion.surge (platform) [m]"),
+        "the platform's pose is charted beside the washout's"
+    );
+    let two = hilbridge(&["motion", "response", UTNRS, "--step", "surge=2"], None);
+    assert!(two.status.success(), "{}", stderr(&two));
+    let (text, warning) = (stdout(&two), stderr(&two));
+    let platform_peak: f64 = text
+        .lines()
+        .find(|l| l.starts_with("  surge"))
+        .and_then(|l| l.split("platform peak ").nth(1))
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no platform peak in {text}"));
+    assert!(platform_peak <= 0.24, "the platform stays inside the ±0.24 m axis: {platform_peak}");
+    assert!(
+        warning.starts_with(
+            "warning: the washout moves surge to 0.935976 m at 2.73 s, beyond the range the platform reaches \
+             throughout, -0.189141..0.189141 m (78.8 % of the configured -0.24..0.24): the platform stops at 0.189141 m"
+        ),
+        "{warning}"
+    );
+    assert!(!warning.contains("pitch"), "pitch stays inside its range: {warning}");
     std::fs::remove_dir_all(dir).unwrap();
     let bad = hilbridge(&["motion", "response", UTNRS, "--step", "surgee=1"], None);
     assert_eq!(

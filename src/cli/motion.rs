@@ -8,13 +8,14 @@ use anyhow::{Context, Result, bail};
 
 use super::number;
 use hilbridge::chart::{self, Channel};
-use hilbridge::cueing::{Actuator, Limit, Platform, Pose, Washout, WashoutParams};
+use hilbridge::cueing::{Actuator, Envelope, Limit, Platform, Pose, Washout, WashoutParams};
 use hilbridge::profile::{ChannelMap, POSE_AXES};
 use hilbridge::sim::Cues;
 
 const G: f64 = 9.80665;
 const AXES: [&str; 6] = ["surge", "sway", "heave", "roll", "pitch", "yaw"];
 const UNITS: [&str; 6] = ["m", "m", "m", "deg", "deg", "deg"];
+const INPUT_UNITS: [&str; 6] = ["m/s²", "m/s²", "m/s²", "deg/s", "deg/s", "deg/s"];
 
 fn platform_of(map: &ChannelMap) -> Result<Platform> {
     map.motion.as_ref().and_then(|m| m.platform).with_context(|| {
@@ -116,7 +117,10 @@ fn describe(limit: &Limit) -> String {
 }
 
 /// The washout's response to a step (or a pulse of `pulse_s`) of specific force (m/s², surge,
-/// sway, heave) or angular rate (deg/s, roll, pitch, yaw).
+/// sway, heave) or angular rate (deg/s, roll, pitch, yaw), and beside it what the platform does
+/// with it: the same poses through the safety envelope (axis ranges, the reachable box, the
+/// axes' rate, acceleration and jerk limits), as the rig would move them. A washout pose beyond
+/// an axis's range is warned of, naming the axis and by how much.
 pub(super) fn response(
     path: &Path,
     step: &str,
@@ -127,6 +131,22 @@ pub(super) fn response(
 ) -> Result<ExitCode> {
     super::output::check(&[path], &svg.into_iter().collect::<Vec<_>>(), force)?;
     let map = super::map::load(path)?;
+    let (axis, value) = parse_step(step)?;
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 3600.0) {
+        bail!("--duration-s {duration_s} is outside (0, 3600]");
+    }
+    let run = simulate_response(&map, axis, value, pulse_s, duration_s);
+    let what = if pulse_s.is_some() { "pulse" } else { "step" };
+    print_response(&map, &run, what, axis, value, duration_s)?;
+    warn_beyond_axes(&map, &run);
+    if let Some(svg) = svg {
+        chart_response(svg, &run, what, axis, value)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `AXIS=VALUE` as the axis index and a finite value.
+fn parse_step(step: &str) -> Result<(usize, f64)> {
     let (name, value) = step
         .split_once('=')
         .with_context(|| format!("--step '{step}' is not AXIS=VALUE (hint: surge=1.0)"))?;
@@ -139,71 +159,173 @@ pub(super) fn response(
         .ok()
         .filter(|v: &f64| v.is_finite())
         .with_context(|| format!("--step {name}={value}: not a number"))?;
-    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 3600.0) {
-        bail!("--duration-s {duration_s} is outside (0, 3600]");
-    }
+    Ok((axis, value))
+}
+
+/// One response run: the times, the input, the washout's pose and, for a profile with a
+/// `[motion]` section, the platform's.
+struct ResponseRun {
+    dt: f64,
+    time: Vec<f64>,
+    input: Vec<f64>,
+    washout: [Vec<f64>; 6],
+    platform: Option<[Vec<f64>; 6]>,
+}
+
+fn simulate_response(
+    map: &ChannelMap,
+    axis: usize,
+    value: f64,
+    pulse_s: Option<f64>,
+    duration_s: f64,
+) -> ResponseRun {
     let dt = 1.0 / map.rate_hz.unwrap_or(100.0);
     let params = map.motion.as_ref().map_or_else(WashoutParams::default, |m| m.washout);
     let mut washout = Washout::new(params, dt);
+    let mut envelope = map.motion.as_ref().map(|m| Envelope::new(m.envelope_limits, m.platform, dt));
     let rest = Cues { specific_force: [0.0, 0.0, -G], angular_velocity: [0.0; 3], euler: [0.0; 3] };
     washout.reset(&rest);
     let stepped = stepped_cues(rest, axis, value);
     let steps = (duration_s / dt).round() as usize;
-    let (mut time, mut input) = (Vec::with_capacity(steps), Vec::with_capacity(steps));
-    let mut outputs: [Vec<f64>; 6] = Default::default();
+    let mut run = ResponseRun {
+        dt,
+        time: Vec::with_capacity(steps),
+        input: Vec::with_capacity(steps),
+        washout: Default::default(),
+        platform: envelope.as_ref().map(|_| Default::default()),
+    };
     for k in 1..=steps {
         let t = k as f64 * dt;
         let on = pulse_s.is_none_or(|p| t <= p);
         let pose = washout.step(if on { &stepped } else { &rest }, dt, false);
-        time.push(t);
-        input.push(if on { value } else { 0.0 });
-        for (series, v) in outputs.iter_mut().zip(pose) {
-            series.push(v);
+        run.time.push(t);
+        run.input.push(if on { value } else { 0.0 });
+        push_pose(&mut run.washout, &pose);
+        if let (Some(envelope), Some(platform)) = (envelope.as_mut(), run.platform.as_mut()) {
+            push_pose(platform, &envelope.step(&pose, dt, false));
         }
     }
-    let what = if pulse_s.is_some() { "pulse" } else { "step" };
+    run
+}
+
+fn push_pose(series: &mut [Vec<f64>; 6], pose: &Pose) {
+    for (series, v) in series.iter_mut().zip(pose) {
+        series.push(*v);
+    }
+}
+
+/// The largest magnitude of `series` and when, and its last value.
+fn peak_and_final(series: &[f64], time: &[f64]) -> (f64, f64, f64) {
+    let (peak_at, peak) = series
+        .iter()
+        .enumerate()
+        .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
+        .map_or((0.0, 0.0), |(i, v)| (time[i], *v));
+    (peak, peak_at, *series.last().unwrap_or(&0.0))
+}
+
+fn print_response(
+    map: &ChannelMap,
+    run: &ResponseRun,
+    what: &str,
+    axis: usize,
+    value: f64,
+    duration_s: f64,
+) -> Result<()> {
     out!(
-        "washout response to a {what} of {name} = {} {} ({} s at {} Hz):",
+        "washout response to a {what} of {} = {} {} ({} s at {} Hz):",
+        AXES[axis],
         number(value),
-        if axis < 3 { "m/s²" } else { "deg/s" },
+        INPUT_UNITS[axis],
         number(duration_s),
-        number(1.0 / dt)
+        number(1.0 / run.dt)
     )?;
-    for (a, series) in outputs.iter().enumerate() {
-        let (peak_at, peak) = series
-            .iter()
-            .enumerate()
-            .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
-            .map(|(i, v)| (time[i], *v))
-            .unwrap_or((0.0, 0.0));
-        out!(
+    for a in 0..6 {
+        let (peak, peak_at, last) = peak_and_final(&run.washout[a], &run.time);
+        let washout = format!(
             "  {:<5} peak {} {} at {} s, final {} {}",
             AXES[a],
             number(peak),
             UNITS[a],
             number(peak_at),
-            number(*series.last().unwrap_or(&0.0)),
+            number(last),
             UNITS[a]
-        )?;
+        );
+        match &run.platform {
+            Some(platform) => {
+                let (peak, peak_at, last) = peak_and_final(&platform[a], &run.time);
+                out!(
+                    "{washout}; platform peak {} {} at {} s, final {} {}",
+                    number(peak),
+                    UNITS[a],
+                    number(peak_at),
+                    number(last),
+                    UNITS[a]
+                )?;
+            }
+            None => out!("{washout}")?,
+        }
     }
-    if let Some(svg) = svg {
-        let input_unit = if axis < 3 { "m/s²" } else { "deg/s" };
-        let mut channels = vec![Channel { name: "input", unit: input_unit, samples: &input }];
-        channels.extend(outputs.iter().enumerate().map(|(a, s)| Channel {
-            name: POSE_AXES[a],
-            unit: UNITS[a],
-            samples: s,
-        }));
-        let title = format!("washout: {what} of {name} = {}", number(value));
-        let format = chart::Format::of(svg).with_context(|| {
+    if run.platform.is_none() {
+        out!("  ({} has no [motion] section: the rig moves no axes with this washout)", map.source)?;
+    }
+    Ok(())
+}
+
+/// A warning on stderr for every axis whose washout pose leaves the range the envelope holds
+/// it to (the configured range, shrunk to the box the platform reaches throughout).
+fn warn_beyond_axes(map: &ChannelMap, run: &ResponseRun) {
+    let Some(motion) = &map.motion else { return };
+    for (a, limits) in motion.envelope_limits.iter().enumerate() {
+        let (peak, peak_at, _) = peak_and_final(&run.washout[a], &run.time);
+        if peak >= limits.low && peak <= limits.high {
+            continue;
+        }
+        let bound = if peak > limits.high { limits.high } else { limits.low };
+        let configured = map.pose_limits()[a];
+        let range = if motion.reachable_fraction < 1.0 {
             format!(
-                "{}: charts are written as SVG or PNG (hint: -o response.svg or -o response.png)",
-                svg.display()
+                "the range the platform reaches throughout, {}..{} {} ({:.1} % of the configured {}..{})",
+                number(limits.low),
+                number(limits.high),
+                UNITS[a],
+                motion.reachable_fraction * 100.0,
+                number(configured.low),
+                number(configured.high)
             )
-        })?;
-        super::output::write_file(svg, &chart::strip_chart(format, &title, &time, &channels)?)?;
+        } else {
+            format!("its range {}..{} {}", number(limits.low), number(limits.high), UNITS[a])
+        };
+        eprintln!(
+            "warning: the washout moves {} to {} {} at {} s, beyond {range}: the platform stops at {} {} \
+             (hint: lower this axis's gain in [motion] gains, or the step)",
+            AXES[a],
+            number(peak),
+            UNITS[a],
+            number(peak_at),
+            number(bound),
+            UNITS[a]
+        );
     }
-    Ok(ExitCode::SUCCESS)
+}
+
+fn chart_response(svg: &Path, run: &ResponseRun, what: &str, axis: usize, value: f64) -> Result<()> {
+    let platform_names: [String; 6] = POSE_AXES.map(|name| format!("{name} (platform)"));
+    let mut channels = vec![Channel { name: "input", unit: INPUT_UNITS[axis], samples: &run.input }];
+    for a in 0..6 {
+        channels.push(Channel { name: POSE_AXES[a], unit: UNITS[a], samples: &run.washout[a] });
+        if let Some(platform) = &run.platform {
+            channels.push(Channel { name: &platform_names[a], unit: UNITS[a], samples: &platform[a] });
+        }
+    }
+    let title = format!("washout and platform: {what} of {} = {}", AXES[axis], number(value));
+    let format = chart::Format::of(svg).with_context(|| {
+        format!(
+            "{}: charts are written as SVG or PNG (hint: -o response.svg or -o response.png)",
+            svg.display()
+        )
+    })?;
+    super::output::write_file(svg, &chart::strip_chart(format, &title, &run.time, &channels)?)
 }
 
 fn stepped_cues(rest: Cues, axis: usize, value: f64) -> Cues {
