@@ -10,7 +10,7 @@ use std::io::Write;
 use anyhow::{Result, bail};
 
 use hilbridge::candump::LogRecord;
-use hilbridge::codec::{ValueType, decode_message};
+use hilbridge::codec::ValueType;
 use hilbridge::frame::{Frame, FrameKind};
 use hilbridge::profile::{Channel, ChannelMap, Direction, Lookup, Signal};
 use hilbridge::transport::ErrorReport;
@@ -129,7 +129,9 @@ fn write_head(out: &mut impl Write, input: &Input) -> Result<()> {
     }
     let record = input.record;
     if let Some(stamp) = record.timestamp {
-        write!(out, "({}.{:06}) ", stamp.secs, stamp.nanos / 1000)?;
+        out.write_all(b"(")?;
+        write_seconds(out, stamp.secs, stamp.nanos / 1000, 6)?;
+        out.write_all(b") ")?;
     }
     if let Some(iface) = record.iface {
         write!(out, "{iface} ")?;
@@ -275,8 +277,8 @@ fn write_json(
     let frame = &record.frame;
     out.write_all(b"{\"t\":")?;
     match record.timestamp {
-        Some(stamp) if stamp.nanos % 1000 == 0 => write!(out, "{}.{:06}", stamp.secs, stamp.nanos / 1000)?,
-        Some(stamp) => write!(out, "{}.{:09}", stamp.secs, stamp.nanos)?,
+        Some(stamp) if stamp.nanos % 1000 == 0 => write_seconds(out, stamp.secs, stamp.nanos / 1000, 6)?,
+        Some(stamp) => write_seconds(out, stamp.secs, stamp.nanos, 9)?,
         None => out.write_all(b"null")?,
     }
     out.write_all(b",\"iface\":")?;
@@ -324,8 +326,8 @@ fn write_json(
         }
         out.write_all(b",\"value\":")?;
         match value.exact {
-            Some(exact) => out.write_all(itoa::Buffer::new().format(exact).as_bytes())?,
-            None => json_number(out, value.physical)?,
+            true => write_physical(out, &value)?,
+            false => json_number(out, value.physical)?,
         }
         out.write_all(&keys.unit[at])?;
         if let Some(label) = value.label {
@@ -401,9 +403,10 @@ struct Value<'a> {
     raw: u64,
     signed_raw: Option<i64>,
     physical: f64,
-    /// The physical value as an exact integer, for an integer signal with factor 1 and offset
-    /// 0: a 64-bit value that f64 would round (u64::MAX is 18446744073709551615, not ...616).
-    exact: Option<i128>,
+    /// True for an integer signal with factor 1 and offset 0: its physical value is its raw
+    /// value exactly, written as the integer (a 64-bit value that f64 would round: u64::MAX is
+    /// 18446744073709551615, not ...616).
+    exact: bool,
     label: Option<&'a str>,
     codec_length: u16,
 }
@@ -411,48 +414,41 @@ struct Value<'a> {
 /// Writes the physical value: exact for an integer signal that is not scaled, else shortest
 /// round-trip.
 fn write_physical(out: &mut impl Write, value: &Value) -> Result<()> {
-    match value.exact {
-        Some(exact) => Ok(out.write_all(itoa::Buffer::new().format(exact).as_bytes())?),
-        None => write_number(out, value.physical),
+    match (value.exact, value.signed_raw) {
+        (true, Some(signed)) => Ok(out.write_all(itoa::Buffer::new().format(signed).as_bytes())?),
+        (true, None) => Ok(out.write_all(itoa::Buffer::new().format(value.raw).as_bytes())?),
+        (false, _) => write_number(out, value.physical),
     }
 }
 
 /// Calls `write` for every signal of `message` present in `frame` (its multiplexer selecting
-/// it), with its value.
+/// it), with its value: each signal's bits read once, scaled as [`SignalCodec::decode`] does.
 fn each_signal<'m>(
     map: &'m ChannelMap,
     message: usize,
     frame: &Frame,
     mut write: impl FnMut(usize, &'m Signal, Value<'m>) -> Result<()>,
 ) -> Result<()> {
-    let codecs = map.codecs_of(message);
-    let mut few = [0.0f64; 64];
-    let mut many = Vec::new();
-    let physical: &mut [f64] = if codecs.len() <= few.len() {
-        &mut few
-    } else {
-        many.resize(codecs.len(), 0.0);
-        &mut many
-    };
-    decode_message(codecs, frame.padded(), physical);
+    let payload = frame.padded();
+    let first = map.messages[message].signals.start;
     let signals = &map.signals[map.messages[message].signals.clone()];
-    for (index, ((signal, codec), &value)) in signals.iter().zip(codecs).zip(physical.iter()).enumerate() {
-        if !map.is_present(message, index, frame.padded()) {
+    for (index, (signal, codec)) in signals.iter().zip(map.codecs_of(message)).enumerate() {
+        if signal.multiplexed.is_some() && !map.is_present(message, index, payload) {
             continue;
         }
         let layout = &codec.layout;
-        let raw = layout.extract(frame.padded());
+        let raw = layout.extract(payload);
+        let number = layout.number(raw);
+        let physical = number * codec.scaling.factor + codec.scaling.offset;
         let signed_raw = (layout.value_type() == ValueType::Signed).then(|| {
             let unused = 64 - u32::from(layout.length());
             ((raw << unused) as i64) >> unused
         });
-        let label = signal.label(layout.number(raw));
-        let at = map.messages[message].signals.start + index;
+        let label = if signal.values.is_empty() { None } else { signal.label(number) };
         let unscaled = codec.scaling.factor == 1.0 && codec.scaling.offset == 0.0;
-        let exact = (unscaled && layout.value_type() != ValueType::Float)
-            .then(|| signed_raw.map_or(i128::from(raw), i128::from));
+        let exact = unscaled && layout.value_type() != ValueType::Float;
         let codec_length = layout.length();
-        write(at, signal, Value { raw, signed_raw, physical: value, exact, label, codec_length })?;
+        write(first + index, signal, Value { raw, signed_raw, physical, exact, label, codec_length })?;
     }
     Ok(())
 }
@@ -475,6 +471,22 @@ fn write_padded(out: &mut impl Write, text: &str, width: usize) -> Result<()> {
     let shown = if text.is_ascii() { text.len() } else { text.chars().count() };
     let pad = width.saturating_sub(shown);
     Ok(out.write_all(&b"                                "[..pad.min(32)])?)
+}
+
+/// `secs.fraction` with the fraction zero-padded to `digits` (what `{}.{:0digits$}` gives).
+fn write_seconds(out: &mut impl Write, secs: u64, fraction: u32, digits: usize) -> Result<()> {
+    out.write_all(itoa::Buffer::new().format(secs).as_bytes())?;
+    let mut text = [b'.', b'0', b'0', b'0', b'0', b'0', b'0', b'0', b'0', b'0'];
+    let digits = digits.min(9);
+    let mut rest = fraction;
+    for slot in text[1..=digits].iter_mut().rev() {
+        *slot = b'0' + (rest % 10) as u8;
+        rest /= 10;
+    }
+    if rest > 0 {
+        return Ok(write!(out, ".{fraction}")?);
+    }
+    Ok(out.write_all(&text[..=digits])?)
 }
 
 /// `value` in upper-case hex, zero-padded to `digits` (what `{:0digits$X}` gives).
@@ -563,5 +575,24 @@ mod tests {
         out.clear();
         write_padded(&mut out, "arm", 20).unwrap();
         assert_eq!(String::from_utf8(out).unwrap(), format!("{:<20}", "arm"));
+    }
+
+    #[test]
+    fn seconds_match_the_format_specifiers() {
+        let mut out = Vec::new();
+        for (secs, fraction, digits) in [
+            (0u64, 0u32, 6usize),
+            (1_700_000_000, 123, 6),
+            (5, 999_999, 6),
+            (7, 1, 9),
+            (u64::MAX, 999_999_999, 9),
+        ] {
+            out.clear();
+            write_seconds(&mut out, secs, fraction, digits).unwrap();
+            assert_eq!(String::from_utf8(out.clone()).unwrap(), format!("{secs}.{fraction:0digits$}"));
+        }
+        out.clear();
+        write_seconds(&mut out, 3, 1_234_567, 6).unwrap();
+        assert_eq!(String::from_utf8(out).unwrap(), "3.1234567", "a fraction wider than its digits is whole");
     }
 }

@@ -101,6 +101,24 @@ mod tests {
     }
 
     #[test]
+    fn a_heave_with_a_pitch_rate_moments_as_its_heave_drag() {
+        let hull = block();
+        let nu = [1.5, 0.0, 0.3, 0.0, 0.2, 0.0];
+        let [_, z, m, _] = hull.forces(&nu, 1025.0);
+        let (mut heave_force, mut pitch_moment) = (0.0, 0.0);
+        for (i, station) in hull.stations.iter().enumerate() {
+            let weight = if i == 0 || i == hull.stations.len() - 1 { 0.265 } else { 0.53 };
+            let heave = nu[2] - station.x_m * nu[4];
+            let dz = -1025.0 / 2.0 * 0.6 * 0.53 * heave * heave.abs() * weight;
+            heave_force += dz;
+            pitch_moment -= station.x_m * dz;
+        }
+        assert!((z - heave_force).abs() < 1e-9 * heave_force.abs());
+        assert!((m - pitch_moment).abs() < 1e-9 * pitch_moment.abs());
+        assert!(m < 0.0 && z < 0.0, "the drag opposes the heave and the pitch rate: {z} N, {m} N m");
+    }
+
+    #[test]
     fn a_yaw_rate_alone_gives_a_damping_moment_and_no_net_side_force() {
         let [y, _, _, n] = block().forces(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.2], 1025.0);
         assert!(y.abs() < 1e-9, "fore and aft halves cancel");
