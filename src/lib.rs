@@ -8,6 +8,9 @@
 //! ```
 //!
 //! One cycle is read → update → write. The modules follow that flow:
+//! - [`attach`]: the adapters joining a protocol room to the rig: the CANopen master (a device
+//!   layer of the cycle) and the DIS gateway (threads on the rig's cold side).
+//! - [`capabilities`]: which Linux capabilities the process holds (link changes, real time).
 //! - [`bluerov2`]: the BlueROV2 Heavy (von Benzon et al. 2022), a third vehicle; pure.
 //! - [`cueing`]: motion cueing (classical washout) and Stewart-platform kinematics; pure.
 //! - [`canopen`]: CANopen (CiA 301): the predefined connection set named and decoded, NMT,
@@ -35,9 +38,11 @@
 //!   tools; SocketCAN (Linux) and an in-process virtual bus behind it.
 #![deny(missing_docs, missing_debug_implementations)]
 
+pub mod attach;
 pub mod bluerov2;
 pub mod candump;
 pub mod canopen;
+pub mod capabilities;
 pub mod chart;
 pub mod codec;
 pub mod commission;

@@ -2,7 +2,7 @@
 //! (deterministic): a CiA 401 I/O module and six CiA 402 drives (`support/canopen_nodes.rs`)
 //! that interpret what the master sends, booting in any order, refusing, rebooting, faulting.
 
-use hilbridge::canopen::master::{Master, explain};
+use hilbridge::attach::canopen_master::{Master, explain};
 use hilbridge::cycle::devices::{DeviceFault, DeviceProblem, DeviceStatus};
 use hilbridge::cycle::{FaultCause, Lifecycle};
 use hilbridge::sim::{Integrator, Submersible};
@@ -310,6 +310,24 @@ fn a_drive_fault_faults_the_bridge_and_a_rearm_resets_it() {
     rig.arm_switch(true);
     rig.run_until(3.0, "armed again", |r| r.rig.bridge.lifecycle() == Lifecycle::Armed);
     rig.run_until(0.5, "every drive enabled", |r| r.enabled().iter().all(|e| *e));
+}
+
+#[test]
+fn a_drive_held_by_its_load_reports_a_following_error_which_faults_the_bridge() {
+    let mut rig = armed_and_enabled();
+    rig.nodes[4].stalled = true;
+    rig.nodes[0].set(0x6401, 1, 0);
+    let fault = device_fault(&mut rig, 10.0);
+    assert_eq!(fault.device, 4);
+    assert!(
+        matches!(fault.problem, DeviceProblem::FollowingError { statusword } if statusword & 0x206F == 0x2027),
+        "{:?}",
+        fault.problem
+    );
+    let text = explain(&fault, &rig.rig.bridge.device_names());
+    assert!(text.starts_with("leg_4 (node 14) following error (statusword 2"), "{text}");
+    let from = rig.targets(1).len();
+    assert_quick_stop_then_park(&mut rig, &[1, 2, 3, 5, 6], from);
 }
 
 #[test]

@@ -12,12 +12,13 @@ use std::time::{Duration, Instant};
 use bytes::BytesMut;
 use nalgebra::{Matrix3, Vector3};
 
+use hilbridge::attach::dis_gateway::{Gateway, GatewayConfig};
 use hilbridge::cycle::{Command, Lifecycle};
+use hilbridge::dis::ExerciseSettings;
 use hilbridge::dis::dead_reckoning::{Algorithm, Kinematics};
 use hilbridge::dis::geodesy::TangentPlane;
 use hilbridge::dis::pdu::{self, EntityKey, Identity};
 use hilbridge::dis::publish::Appearance;
-use hilbridge::dis::{ExerciseSettings, Gateway, GatewayConfig};
 use hilbridge::profile::ChannelMap;
 use hilbridge::rig::{Plan, PlanRequest};
 use hilbridge::transport::CanTransport;

@@ -155,7 +155,7 @@ fn axis_limits_that_could_overdrive_a_leg_acceleration_are_refused() {
 fn the_sub300_profile_loads_and_a_broken_one_names_each_error() {
     let path = repo_path("hw-profiles/vehicles/sub300.toml");
     let params = hilbridge::vehicle::load_rov(&path).unwrap();
-    assert_eq!((params.mass_kg, params.propeller.diameter_m, params.mounts.len()), (500.0, 0.25, 5));
+    assert_eq!((params.body.mass_kg, params.propeller.diameter_m, params.mounts.len()), (500.0, 0.25, 5));
     let text = std::fs::read_to_string(&path).unwrap();
     let last = text.rfind("[[thruster]]").unwrap();
     let heading = text.find("# The automatic heading control").unwrap();

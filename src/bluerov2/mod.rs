@@ -12,14 +12,14 @@
 
 pub mod model;
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
+use nalgebra::{SMatrix, Vector3, Vector6};
 
 use crate::dynamics::integrate::{self, pack, unpack};
 use crate::dynamics::rigid_body::{Body, BodyParams};
 use crate::dynamics::{Cues, rigid_body};
 use crate::rov::allocation::{FullScale, Sticks};
 use crate::rov::heading::{ConsoleHolds, Gains};
-use crate::rov::vehicle::{RovControls, RovMode};
+use crate::rov::vehicle::{RovControls, RovMode, wrap_display_deg};
 
 /// The most thrusters a profile may give.
 pub const MAX_THRUSTERS: usize = 8;
@@ -95,24 +95,10 @@ pub struct AttitudeHold {
 pub struct BlueRov2Params {
     /// Its name.
     pub name: String,
-    /// Mass, kg.
-    pub mass_kg: f64,
-    /// Inertia about the CG, kg·m².
-    pub inertia: Matrix3<f64>,
-    /// Centre of buoyancy from the CG, body axes, m.
-    pub r_b: Vector3<f64>,
-    /// Weight, N.
-    pub weight_n: f64,
-    /// Buoyancy, N.
-    pub buoyancy_n: f64,
+    /// The rigid body: mass, inertia, added mass, damping, weight and buoyancy, SI.
+    pub body: BodyParams,
     /// Gravity, m/s².
     pub gravity: f64,
-    /// Added mass M_A.
-    pub added_mass: Matrix6<f64>,
-    /// Linear damping D_L.
-    pub linear_damping: Matrix6<f64>,
-    /// Quadratic damping, diagonal of D_Q.
-    pub quadratic_damping: Vector6<f64>,
     /// The thrusters (at most [`MAX_THRUSTERS`]).
     pub thrusters: Vec<Thruster>,
     /// Every thruster's curve.
@@ -175,17 +161,7 @@ pub struct BlueRov2 {
 impl BlueRov2 {
     /// The vehicle at rest at its initial condition.
     pub fn new(params: BlueRov2Params) -> Result<BlueRov2, Uncontrollable> {
-        let body = Body::new(BodyParams {
-            mass_kg: params.mass_kg,
-            inertia: params.inertia,
-            added_mass: params.added_mass,
-            linear_damping: params.linear_damping,
-            quadratic_damping: params.quadratic_damping,
-            weight_n: params.weight_n,
-            buoyancy_n: params.buoyancy_n,
-            r_b: params.r_b,
-        })
-        .ok_or(Uncontrollable)?;
+        let body = Body::new(params.body).ok_or(Uncontrollable)?;
         let allocation = allocation_matrix(&params.thrusters)?;
         let initial = BlueRov2State {
             eta: params.initial_eta,
@@ -226,20 +202,17 @@ impl BlueRov2 {
 
     /// Heading, degrees [0, 360).
     pub fn heading_deg(&self) -> f64 {
-        let wrapped = self.state.eta[5].to_degrees().rem_euclid(360.0);
-        if wrapped < 360.0 { wrapped } else { 0.0 }
+        wrap_display_deg(self.state.eta[5].to_degrees())
     }
 
     /// The heading setpoint the display shows, degrees [0, 360).
     pub fn heading_setpoint_deg(&self) -> f64 {
-        let wrapped = self.holds.display_deg().rem_euclid(360.0);
-        if wrapped < 360.0 { wrapped } else { 0.0 }
+        wrap_display_deg(self.holds.display_deg())
     }
 
     /// Depth rate, m/s, positive down.
     pub fn depth_rate_m_s(&self) -> f64 {
-        let e = &self.state.eta;
-        (rigid_body::rotation(e[3], e[4], e[5]) * self.state.nu.fixed_rows::<3>(0))[2]
+        rigid_body::depth_rate(&self.state.eta, &self.state.nu)
     }
 
     /// Each thruster's rpm now (by its curve; 0 past the profile's thrusters).
@@ -460,11 +433,11 @@ mod tests {
         let mut rov = shipped();
         let p = rov.params.clone();
         let surge = 50.0;
-        let wrench = Vector6::new(surge, 0.0, p.buoyancy_n - p.weight_n, 0.0, 0.0, 0.0);
+        let wrench = Vector6::new(surge, 0.0, p.body.buoyancy_n - p.body.weight_n, 0.0, 0.0, 0.0);
         for _ in 0..3000 {
             rov.step_with_wrench(&wrench, 0.02);
         }
-        let (d_l, d_q) = (p.linear_damping[(0, 0)], p.quadratic_damping[0]);
+        let (d_l, d_q) = (p.body.linear_damping[(0, 0)], p.body.quadratic_damping[0]);
         let expected = (-d_l + (d_l * d_l + 4.0 * d_q * surge).sqrt()) / (2.0 * d_q);
         let s = rov.state();
         assert!((s.nu[0] - expected).abs() < 1e-9, "{} vs {expected}", s.nu[0]);

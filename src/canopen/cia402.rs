@@ -3,12 +3,9 @@
 //! it (enabled, disabled, quick-stopped). The master repeats the step every cycle, so a drive
 //! walks shutdown → switch on → enable operation one confirmed state at a time.
 
-/// The statusword's bits the bridge watches.
+/// The statusword's bits the bridge watches beyond the power state's (which
+/// [`PowerState::of`] reads by CiA 402's masks).
 pub mod status {
-    /// Fault.
-    pub const FAULT: u16 = 1 << 3;
-    /// Warning.
-    pub const WARNING: u16 = 1 << 7;
     /// Target reached (in quick stop active: the drive has halted).
     pub const TARGET_REACHED: u16 = 1 << 10;
     /// Following error (cyclic synchronous position mode).
@@ -53,10 +50,11 @@ pub enum PowerState {
 }
 
 impl PowerState {
-    /// The state a statusword reports (CiA 402 table 30).
+    /// The state a statusword reports (CiA 402 table 30). Not ready to switch on
+    /// (xxxx xxxx x0xx 0000) is the last arm, with every pattern the table does not list: a
+    /// drive that reports nonsense is treated as one not ready.
     pub fn of(statusword: u16) -> PowerState {
         match (statusword & 0x4F, statusword & 0x6F) {
-            (0x00, _) => PowerState::NotReady,
             (0x40, _) => PowerState::SwitchOnDisabled,
             (0x0F, _) => PowerState::FaultReactionActive,
             (0x08, _) => PowerState::Fault,

@@ -12,7 +12,6 @@
 pub mod cia402;
 pub mod config;
 pub mod eds;
-pub mod master;
 pub mod remap;
 pub mod sdo;
 pub mod value;

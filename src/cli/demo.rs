@@ -191,7 +191,7 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
         let _ = out!("{}", demo.intro);
     }
     let bridge = if monitor {
-        let board = gateway.as_ref().map(hilbridge::dis::Gateway::board);
+        let board = gateway.as_ref().map(hilbridge::attach::dis_gateway::Gateway::board);
         let contacts = || board.as_ref().map_or_else(Vec::new, |b| b.read().contacts);
         let feed = board.is_some().then_some(&contacts as super::monitor::ExerciseFeed);
         let logging = Arc::new(AtomicBool::new(false));

@@ -7,8 +7,9 @@ use std::path::Path;
 
 use anyhow::Result;
 
+use hilbridge::attach::dis_gateway::{Gateway, GatewayConfig, GatewayStats, default_listen};
+use hilbridge::dis::ExerciseSettings;
 use hilbridge::dis::pdu::EntityKey;
-use hilbridge::dis::{ExerciseSettings, Gateway, GatewayConfig, GatewayStats, default_listen};
 use hilbridge::profile::ChannelMap;
 use hilbridge::rig::RigLink;
 

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
 
-use hilbridge::dis::Listener;
+use hilbridge::attach::dis_gateway::Listener;
 use hilbridge::monitor::Monitor;
 use hilbridge::profile::ChannelMap;
 use hilbridge::transport::{AnyTransport, CanTransport};

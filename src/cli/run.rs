@@ -239,7 +239,7 @@ impl Watch {
         self,
         rig: RigHandle<T>,
         station: Option<hilbridge::station::Station>,
-        gateway: Option<hilbridge::dis::Gateway>,
+        gateway: Option<hilbridge::attach::dis_gateway::Gateway>,
     ) -> Result<Bridge<T>> {
         self.wait(&rig)?;
         if let Some(station) = station {
@@ -319,7 +319,7 @@ fn log_transition(last: &mut Logged, current: &Snapshot, info: &RigInfo) {
         return;
     }
     if let Some(fault) = refusal {
-        let reason = hilbridge::canopen::master::explain(&fault, &info.devices);
+        let reason = hilbridge::attach::canopen_master::explain(&fault, &info.devices);
         tracing::warn!("start refused: {reason}; the node is tried again");
     }
     if last.is_none_or(|(then, _)| then != now) {

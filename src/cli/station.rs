@@ -46,7 +46,7 @@ impl StationArgs {
         &self,
         link: RigLink,
         map: &ChannelMap,
-        gateway: Option<&hilbridge::dis::Gateway>,
+        gateway: Option<&hilbridge::attach::dis_gateway::Gateway>,
     ) -> Result<Option<Station>> {
         let Some(bind) = self.station else { return Ok(None) };
         let token = match &self.station_token_file {
@@ -62,7 +62,7 @@ impl StationArgs {
             token: token.clone(),
             hosts: self.station_hosts.clone(),
             recordings: self.station_recordings.clone(),
-            exercise: gateway.map(hilbridge::dis::Gateway::board),
+            exercise: gateway.map(hilbridge::attach::dis_gateway::Gateway::board),
         };
         let station = Station::start(link, map, config)?;
         let address = station.address();

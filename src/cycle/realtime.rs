@@ -7,6 +7,8 @@
 
 use std::time::Instant;
 
+use crate::capabilities::{self, CAP_IPC_LOCK, CAP_SYS_NICE};
+
 /// The SCHED_FIFO priorities a cycle may ask for.
 pub const PRIORITY_RANGE: std::ops::RangeInclusive<i32> = 1..=99;
 
@@ -131,20 +133,6 @@ fn soft_limit(resource: libc::__rlimit_resource_t) -> u64 {
     if read == 0 { limit.rlim_cur } else { 0 }
 }
 
-/// Whether the process's effective capability set holds capability number `bit`
-/// (`linux/capability.h`: 12 CAP_NET_ADMIN, 14 CAP_IPC_LOCK, 23 CAP_SYS_NICE).
-pub fn holds_capability(bit: u32) -> bool {
-    let Ok(status) = std::fs::read_to_string("/proc/self/status") else { return false };
-    status
-        .lines()
-        .find_map(|line| line.strip_prefix("CapEff:"))
-        .and_then(|hex| u64::from_str_radix(hex.trim(), 16).ok())
-        .is_some_and(|caps| caps & (1 << bit) != 0)
-}
-
-const CAP_IPC_LOCK: u32 = 14;
-const CAP_SYS_NICE: u32 = 23;
-
 /// The CPUs this process may run on.
 pub fn allowed_cpus() -> Vec<usize> {
     // SAFETY: an all-zero cpu_set_t is valid; the call writes at most its size.
@@ -195,7 +183,7 @@ fn lock_memory() -> Result<(), RealtimeError> {
     Err(RealtimeError::MemoryLock {
         errno: last_errno(),
         memlock_limit: soft_limit(libc::RLIMIT_MEMLOCK),
-        cap_ipc_lock: holds_capability(CAP_IPC_LOCK),
+        cap_ipc_lock: capabilities::holds(CAP_IPC_LOCK),
     })
 }
 
@@ -221,7 +209,7 @@ fn enter_fifo(priority: i32) -> Result<(), RealtimeError> {
         priority,
         errno: last_errno(),
         rtprio_limit: soft_limit(libc::RLIMIT_RTPRIO),
-        cap_sys_nice: holds_capability(CAP_SYS_NICE),
+        cap_sys_nice: capabilities::holds(CAP_SYS_NICE),
     })
 }
 

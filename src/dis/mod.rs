@@ -8,17 +8,15 @@
 //! - [`pdu`]: the Entity State PDU both ways, through dis-rs.
 //! - [`contacts`]: the other entities, their timeout and the nearest of them; pure.
 //! - [`settings`]: a channel map's `[dis]` section and its defaults.
-//! - [`gateway`]: the cold-side threads and sockets joining a running rig to the exercise.
+//!
+//! The threads and sockets that join a running rig to the exercise are
+//! [`crate::attach::dis_gateway`]: this room imports neither the cycle nor the rig.
 
 pub mod contacts;
 pub mod dead_reckoning;
-pub mod gateway;
 pub mod geodesy;
 pub mod pdu;
 pub mod publish;
 pub mod settings;
 
-pub use gateway::{
-    Board, ExerciseBoard, Gateway, GatewayConfig, GatewayError, GatewayStats, Listener, default_listen,
-};
 pub use settings::{DisProfile, ExerciseSettings};

@@ -13,4 +13,5 @@ pub mod turbulence;
 pub use cues::Cues;
 pub use integrate::Integrator;
 pub use mode::Mode;
+pub(crate) use model::vehicle_model;
 pub use model::{ControlImage, Current, Instructor, RecordedState, VehicleModel};

@@ -190,6 +190,39 @@ pub trait VehicleModel: std::fmt::Debug + Send {
     fn as_any(&self) -> &dyn Any;
 }
 
+/// Implements [`VehicleModel`] for `$vehicle`, writing once what every vehicle of this crate
+/// gives the same way from its inherent interface (`cues()`, `params().gravity`, and `state()`
+/// with `eta`, `nu` and `time_s`); the methods in braces are the vehicle's own.
+macro_rules! vehicle_model {
+    ($vehicle:ty, $kind:literal, { $($own:tt)* }) => {
+        impl $crate::dynamics::VehicleModel for $vehicle {
+            fn kind(&self) -> &'static str {
+                $kind
+            }
+
+            fn cues(&self) -> $crate::dynamics::Cues {
+                <$vehicle>::cues(self)
+            }
+
+            fn gravity(&self) -> f64 {
+                self.params().gravity
+            }
+
+            fn recorded_state(&self) -> $crate::dynamics::RecordedState {
+                let state = self.state();
+                $crate::dynamics::RecordedState { eta: state.eta, nu: state.nu, time_s: state.time_s }
+            }
+
+            fn as_any(&self) -> &dyn ::std::any::Any {
+                self
+            }
+
+            $($own)*
+        }
+    };
+}
+pub(crate) use vehicle_model;
+
 impl dyn VehicleModel + '_ {
     /// The vehicle as its concrete type, when it is one.
     pub fn downcast<T: 'static>(&self) -> Option<&T> {

@@ -52,6 +52,12 @@ impl EulerTrig {
     }
 }
 
+/// The rate of descent at pose `eta` and body velocity `nu`, m/s, positive down: the down
+/// component of R(Θ) times (u, v, w).
+pub fn depth_rate(eta: &Vector6<f64>, nu: &Vector6<f64>) -> f64 {
+    (rotation(eta[3], eta[4], eta[5]) * nu.fixed_rows::<3>(0))[2]
+}
+
 /// The rotation from body to NED for roll φ, pitch θ, yaw ψ.
 pub fn rotation(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
     EulerTrig::of(phi, theta, psi).rotation()
@@ -127,6 +133,43 @@ pub struct BodyParams {
     pub buoyancy_n: f64,
     /// The centre of buoyancy from the CG, body axes, m.
     pub r_b: Vector3<f64>,
+}
+
+/// The diagonals of a body whose inertia, added mass and damping are diagonal (as the ROV
+/// profiles give them), SI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Diagonals {
+    /// Ix, Iy, Iz about the CG, kg·m².
+    pub inertia: [f64; 3],
+    /// The diagonal of M_A.
+    pub added_mass: [f64; 6],
+    /// The diagonal of D_L.
+    pub linear_damping: [f64; 6],
+    /// The diagonal of D_Q.
+    pub quadratic_damping: [f64; 6],
+}
+
+impl BodyParams {
+    /// A body of mass `mass_kg` with the diagonal terms `diagonals`, the centre of buoyancy at
+    /// `r_b` from the CG, weighing `weight_n` and buoyed by `buoyancy_n`.
+    pub fn diagonal(
+        mass_kg: f64,
+        diagonals: Diagonals,
+        r_b: Vector3<f64>,
+        weight_n: f64,
+        buoyancy_n: f64,
+    ) -> Self {
+        BodyParams {
+            mass_kg,
+            inertia: Matrix3::from_diagonal(&Vector3::from(diagonals.inertia)),
+            added_mass: Matrix6::from_diagonal(&Vector6::from(diagonals.added_mass)),
+            linear_damping: Matrix6::from_diagonal(&Vector6::from(diagonals.linear_damping)),
+            quadratic_damping: Vector6::from(diagonals.quadratic_damping),
+            weight_n,
+            buoyancy_n,
+            r_b,
+        }
+    }
 }
 
 /// A vehicle's rigid body with its mass matrix inverted once: Fossen's

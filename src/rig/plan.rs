@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::canopen::master::Master;
+use crate::attach::canopen_master::Master;
 use crate::cycle::realtime::RealtimeRequest;
 use crate::cycle::{Bridge, BridgeConfig, missing_quantities};
 use crate::dynamics::{Integrator, VehicleModel};

@@ -7,11 +7,11 @@
 //! HOLD is freeze (everything stops, bit for bit), INITIAL CONDITION and OFF are zero. A stale
 //! selector, or one between positions, holds: neither may throw a session back to its start.
 
-use nalgebra::{Vector3, Vector6};
+use nalgebra::Vector3;
 
 use super::allocation::Sticks;
 use super::vehicle::{Rov, RovControls, RovMode};
-use crate::dynamics::{ControlImage, Cues, Mode, RecordedState, VehicleModel};
+use crate::dynamics::{ControlImage, Mode, VehicleModel};
 use crate::roles::{RoleId, id};
 
 const JOYSTICK_X: RoleId = id("joystick.x");
@@ -113,61 +113,52 @@ pub fn selector_mode(image: &ControlImage) -> RovMode {
     }
 }
 
-impl VehicleModel for Rov {
-    fn kind(&self) -> &'static str {
-        "sub300"
-    }
+/// Implements [`VehicleModel`] for a vehicle flown from the SUB 300 console, once for every
+/// such vehicle: its controls from [`controls_from`], its mode selector's runtime mode, the
+/// ON/OFF switch arming the outputs, the thruster failures of its first `$thrusters(self)`
+/// thrusters, and its displays (`$displays(self)`, in the order of `$quantities`).
+macro_rules! console_rov_model {
+    ($vehicle:ty, $kind:literal, $quantities:path, $displays:path, $thrusters:expr) => {
+        $crate::dynamics::vehicle_model!($vehicle, $kind, {
+            fn step(&mut self, controls: &$crate::dynamics::ControlImage, dt: f64) {
+                <$vehicle>::step(self, &$crate::rov::console::controls_from(controls), dt);
+            }
 
-    fn step(&mut self, controls: &ControlImage, dt: f64) {
-        Rov::step(self, &controls_from(controls), dt);
-    }
+            fn step_with_wrench(&mut self, wrench: &[f64; 6], dt: f64) {
+                <$vehicle>::step_with_wrench(self, &::nalgebra::Vector6::from(*wrench), dt);
+            }
 
-    fn step_with_wrench(&mut self, wrench: &[f64; 6], dt: f64) {
-        Rov::step_with_wrench(self, &Vector6::from(*wrench), dt);
-    }
+            fn set_start(&mut self, eta: &[f64; 6]) {
+                <$vehicle>::set_start(self, &::nalgebra::Vector6::from(*eta));
+            }
 
-    fn set_start(&mut self, eta: &[f64; 6]) {
-        Rov::set_start(self, &Vector6::from(*eta));
-    }
+            fn mode(&self) -> $crate::dynamics::Mode {
+                <$vehicle>::mode(self).runtime_mode()
+            }
 
-    fn mode(&self) -> Mode {
-        Rov::mode(self).runtime_mode()
-    }
+            fn quantities(&self) -> &'static [$crate::roles::RoleId] {
+                &$quantities
+            }
 
-    fn cues(&self) -> Cues {
-        Rov::cues(self)
-    }
+            fn read(&self, out: &mut [f64]) {
+                let values = $displays(self);
+                out[..values.len()].copy_from_slice(&values);
+            }
 
-    fn gravity(&self) -> f64 {
-        self.params().gravity
-    }
+            fn arm_switch(&self) -> Option<$crate::roles::RoleId> {
+                Some($crate::rov::console::MODE_ON)
+            }
 
-    fn quantities(&self) -> &'static [RoleId] {
-        &QUANTITIES
-    }
-
-    fn read(&self, out: &mut [f64]) {
-        let values = display_values(self);
-        out[..values.len()].copy_from_slice(&values);
-    }
-
-    fn recorded_state(&self) -> RecordedState {
-        let state = self.state();
-        RecordedState { eta: state.eta, nu: state.nu, time_s: state.time_s }
-    }
-
-    fn arm_switch(&self) -> Option<RoleId> {
-        Some(MODE_ON)
-    }
-
-    fn failures(&self) -> &'static [&'static str] {
-        &THRUSTER_FAILURES[..crate::rov::allocation::THRUSTERS]
-    }
-
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
+            fn failures(&self) -> &'static [&'static str] {
+                let thrusters: fn(&$vehicle) -> usize = $thrusters;
+                &$crate::rov::console::THRUSTER_FAILURES[..thrusters(self)]
+            }
+        });
+    };
 }
+pub(crate) use console_rov_model;
+
+console_rov_model!(Rov, "sub300", QUANTITIES, display_values, |_| crate::rov::allocation::THRUSTERS);
 
 /// The failures an instructor can set on an ROV of the SUB 300 console: a failed thruster
 /// stops (the allocation does not know, as a pilot's would not), by thruster number; the SUB 300

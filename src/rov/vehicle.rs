@@ -11,7 +11,7 @@
 //! Not modelled: the angle-of-incidence side force of the seed's Figure 7, whose data our copy
 //! of the seed does not show.
 
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Vector3, Vector6};
 
 use super::allocation::{self, Allocation, FullScale, Mount, Sticks, THRUSTERS, Uncontrollable};
 use super::heading::{ConsoleHolds, Gains};
@@ -25,22 +25,8 @@ use crate::dynamics::{Cues, Mode, rigid_body};
 /// What stays fixed about the vehicle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RovParams {
-    /// Mass, kg.
-    pub mass_kg: f64,
-    /// Inertia about the CG, body axes, kg·m².
-    pub inertia: Matrix3<f64>,
-    /// Added mass M_A, SI.
-    pub added_mass: Matrix6<f64>,
-    /// Linear damping D_L, SI.
-    pub linear_damping: Matrix6<f64>,
-    /// Quadratic damping per axis, SI.
-    pub quadratic_damping: Vector6<f64>,
-    /// Centre of buoyancy relative to the CG, m.
-    pub r_b: Vector3<f64>,
-    /// Weight, N.
-    pub weight_n: f64,
-    /// Buoyancy, N.
-    pub buoyancy_n: f64,
+    /// The rigid body: mass, inertia, added mass, damping, weight and buoyancy, SI.
+    pub body: BodyParams,
     /// Where the thrusters sit; the fifth is the vertical one.
     pub mounts: [Mount; THRUSTERS],
     /// The propeller every thruster has.
@@ -103,7 +89,7 @@ pub struct RovDisplays {
 }
 
 /// An angle in degrees as a display shows it, in [0, 360) (a rounding that lands on 360 is 0).
-fn wrap_display_deg(angle_deg: f64) -> f64 {
+pub fn wrap_display_deg(angle_deg: f64) -> f64 {
     let wrapped = angle_deg.rem_euclid(360.0);
     if wrapped < 360.0 { wrapped } else { 0.0 }
 }
@@ -177,17 +163,7 @@ impl Rov {
     pub fn new(params: RovParams) -> Result<Rov, Uncontrollable> {
         let initial_eta = params.initial_eta;
         let allocation = Allocation::new(&params.mounts)?;
-        let body = Body::new(BodyParams {
-            mass_kg: params.mass_kg,
-            inertia: params.inertia,
-            added_mass: params.added_mass,
-            linear_damping: params.linear_damping,
-            quadratic_damping: params.quadratic_damping,
-            weight_n: params.weight_n,
-            buoyancy_n: params.buoyancy_n,
-            r_b: params.r_b,
-        })
-        .ok_or(Uncontrollable)?;
+        let body = Body::new(params.body).ok_or(Uncontrollable)?;
         let initial = RovState { eta: initial_eta, nu: Vector6::zeros(), rps: [0.0; THRUSTERS], time_s: 0.0 };
         Ok(Rov {
             interaction: Interaction::new(&params.mounts, params.propeller.diameter_m),
@@ -250,8 +226,7 @@ impl Rov {
 
     /// Depth rate, m/s, positive down.
     pub fn depth_rate_m_s(&self) -> f64 {
-        let e = &self.state.eta;
-        (rigid_body::rotation(e[3], e[4], e[5]) * self.state.nu.fixed_rows::<3>(0))[2]
+        rigid_body::depth_rate(&self.state.eta, &self.state.nu)
     }
 
     /// Puts the vehicle at rest at `eta` and makes that its initial condition.
@@ -515,8 +490,8 @@ mod tests {
     fn at_rest_the_cue_is_gravity_and_the_slight_positive_buoyancy() {
         let rov = rov();
         let p = rov.params();
-        let heave_mass = p.mass_kg + p.added_mass[(2, 2)];
-        let rising = -(p.buoyancy_n - p.weight_n) / heave_mass;
+        let heave_mass = p.body.mass_kg + p.body.added_mass[(2, 2)];
+        let rising = -(p.body.buoyancy_n - p.body.weight_n) / heave_mass;
         let cues = rov.cues();
         assert!((cues.specific_force[2] - (rising - p.gravity)).abs() < 1e-9, "{:?}", cues.specific_force);
         assert!(cues.specific_force[0].abs() < 1e-12 && cues.specific_force[1].abs() < 1e-12);

@@ -3,8 +3,8 @@
 
 use nalgebra::Vector6;
 
-use super::{Controls, Instruments, KNOT, Submersible};
-use crate::dynamics::{ControlImage, Cues, Mode, RecordedState, VehicleModel};
+use super::{Controls, KNOT, Submersible};
+use crate::dynamics::{ControlImage, Mode, VehicleModel};
 use crate::roles::{RoleId, id};
 
 const THROTTLE_MAIN: RoleId = id("throttle.main");
@@ -83,11 +83,35 @@ pub fn controls_from(image: &ControlImage) -> Controls {
 /// the order of [`crate::dynamics::Instructor::failures`]' bits.
 pub const FAILURES: [&str; 4] = ["main_thruster", "athwartship_thruster", "aux_thrusters", "trim_pump"];
 
-impl VehicleModel for Submersible {
-    fn kind(&self) -> &'static str {
-        "utnrs"
-    }
+/// Implements [`VehicleModel`] for a vehicle flown from the UTNRS cab, once for every such
+/// vehicle: its mode, the cab's instruments and indicators as its quantities, and the failures
+/// `$failures` names; the methods in braces (its controls and starts) are its own.
+macro_rules! cab_vehicle_model {
+    ($vehicle:ty, $kind:literal, $failures:path, { $($own:tt)* }) => {
+        $crate::dynamics::vehicle_model!($vehicle, $kind, {
+            fn mode(&self) -> $crate::dynamics::Mode {
+                <$vehicle>::mode(self)
+            }
 
+            fn quantities(&self) -> &'static [$crate::roles::RoleId] {
+                &$crate::sim::Instruments::QUANTITIES
+            }
+
+            fn read(&self, out: &mut [f64]) {
+                self.instruments().write(out);
+            }
+
+            fn failures(&self) -> &'static [&'static str] {
+                &$failures
+            }
+
+            $($own)*
+        });
+    };
+}
+pub(crate) use cab_vehicle_model;
+
+cab_vehicle_model!(Submersible, "utnrs", FAILURES, {
     fn step(&mut self, controls: &ControlImage, dt: f64) {
         Submersible::step(self, &controls_from(controls), dt);
     }
@@ -100,40 +124,7 @@ impl VehicleModel for Submersible {
         let state = super::State { eta: Vector6::from(*eta), nu: Vector6::zeros(), ..*self.state() };
         self.set_state(state);
     }
-
-    fn mode(&self) -> Mode {
-        Submersible::mode(self)
-    }
-
-    fn cues(&self) -> Cues {
-        Submersible::cues(self)
-    }
-
-    fn gravity(&self) -> f64 {
-        self.params().gravity
-    }
-
-    fn quantities(&self) -> &'static [RoleId] {
-        &Instruments::QUANTITIES
-    }
-
-    fn read(&self, out: &mut [f64]) {
-        self.instruments().write(out);
-    }
-
-    fn failures(&self) -> &'static [&'static str] {
-        &FAILURES
-    }
-
-    fn recorded_state(&self) -> RecordedState {
-        let state = self.state();
-        RecordedState { eta: state.eta, nu: state.nu, time_s: state.time_s }
-    }
-
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-}
+});
 
 impl From<Submersible> for Box<dyn VehicleModel> {
     fn from(submersible: Submersible) -> Self {

@@ -11,8 +11,9 @@ use nalgebra::Vector3;
 
 use super::propulsion::Propeller;
 use super::{Commands, StandardVehicle};
-use crate::dynamics::{ControlImage, Cues, Mode, RecordedState, VehicleModel};
+use crate::dynamics::{ControlImage, Mode};
 use crate::roles::{RoleId, id};
+use crate::sim::model::cab_vehicle_model;
 use crate::sim::{FT, Instruments, KNOT};
 
 const THROTTLE_MAIN: RoleId = id("throttle.main");
@@ -97,11 +98,7 @@ impl StandardVehicle {
     }
 }
 
-impl VehicleModel for StandardVehicle {
-    fn kind(&self) -> &'static str {
-        "standard_equations"
-    }
-
+cab_vehicle_model!(StandardVehicle, "standard_equations", FAILURES, {
     fn step(&mut self, controls: &ControlImage, dt: f64) {
         let commands = commands_from(controls, &self.params().propeller);
         StandardVehicle::step(self, &commands, current_from(controls), mode_from(controls), dt);
@@ -114,37 +111,4 @@ impl VehicleModel for StandardVehicle {
     fn set_start(&mut self, eta: &[f64; 6]) {
         StandardVehicle::set_start(self, &(*eta).into());
     }
-
-    fn mode(&self) -> Mode {
-        StandardVehicle::mode(self)
-    }
-
-    fn cues(&self) -> Cues {
-        StandardVehicle::cues(self)
-    }
-
-    fn gravity(&self) -> f64 {
-        self.params().gravity
-    }
-
-    fn quantities(&self) -> &'static [RoleId] {
-        &Instruments::QUANTITIES
-    }
-
-    fn read(&self, out: &mut [f64]) {
-        self.instruments().write(out);
-    }
-
-    fn recorded_state(&self) -> RecordedState {
-        let state = self.state();
-        RecordedState { eta: state.eta, nu: state.nu, time_s: state.time_s }
-    }
-
-    fn failures(&self) -> &'static [&'static str] {
-        &FAILURES
-    }
-
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-}
+});

@@ -54,7 +54,7 @@ pub struct State {
     sockets: Arc<AtomicUsize>,
     connections: Arc<Mutex<Connections>>,
     page: Arc<str>,
-    exercise: Option<crate::dis::ExerciseBoard>,
+    exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
 }
 
 impl State {
@@ -79,7 +79,7 @@ impl State {
 
     fn live(&self) -> LiveView {
         let recording = self.link.recording_dir().map(|d| d.display().to_string());
-        let exercise = self.exercise.as_ref().map(crate::dis::ExerciseBoard::read);
+        let exercise = self.exercise.as_ref().map(crate::attach::dis_gateway::ExerciseBoard::read);
         LiveView::of(&self.link.snapshot(), self.link.info(), self.link.stats(), recording, exercise)
     }
 }

@@ -55,7 +55,7 @@ pub struct StationConfig {
     /// Where the station's recordings go, one folder each.
     pub recordings: PathBuf,
     /// The DIS exercise's board, when the rig has joined one.
-    pub exercise: Option<crate::dis::ExerciseBoard>,
+    pub exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
 }
 
 /// A station that cannot start.

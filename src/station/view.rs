@@ -197,7 +197,7 @@ pub struct LiveView {
     /// Where the rig records now.
     pub recording: Option<String>,
     /// The DIS exercise, when the rig has joined one.
-    pub exercise: Option<crate::dis::Board>,
+    pub exercise: Option<crate::attach::dis_gateway::Board>,
 }
 
 fn mode_name(mode: Mode) -> &'static str {
@@ -229,7 +229,7 @@ pub fn fault_reason(cause: FaultCause, info: &RigInfo) -> String {
         FaultCause::Overruns => "the cycle overran its deadline too often".to_owned(),
         FaultCause::MotionInput => "the motion cueing gave a non-finite pose".to_owned(),
         FaultCause::Simulation => "the vehicle model diverged (its state is no longer finite)".to_owned(),
-        FaultCause::Device(fault) => crate::canopen::master::explain(&fault, &info.devices),
+        FaultCause::Device(fault) => crate::attach::canopen_master::explain(&fault, &info.devices),
         FaultCause::MotionBase(problem) => motion_base_reason(problem, info),
     }
 }
@@ -278,7 +278,7 @@ impl LiveView {
         info: &RigInfo,
         stats: &LiveStats,
         recording: Option<String>,
-        exercise: Option<crate::dis::Board>,
+        exercise: Option<crate::attach::dis_gateway::Board>,
     ) -> LiveView {
         let report = &snapshot.report;
         let instructor = &snapshot.instructor;

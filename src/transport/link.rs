@@ -10,6 +10,8 @@ pub mod rtnl;
 
 use socketcan::{CanCtrlMode, CanInterface, nl::CanState};
 
+use crate::capabilities::{self, CAP_NET_ADMIN};
+
 /// How to bring a CAN interface up.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LinkSettings {
@@ -148,13 +150,10 @@ impl Step<'_> {
     }
 }
 
-/// CAP_NET_ADMIN, which every link change needs (root holds it).
-const CAP_NET_ADMIN: u32 = 12;
-
 /// Refuses a link change before it is tried when the process may not make it: the socketcan
 /// crate reports the kernel's EPERM as a missing acknowledgement.
 fn may_change(iface: &str, what: &'static str) -> Result<(), LinkError> {
-    if crate::cycle::realtime::holds_capability(CAP_NET_ADMIN) {
+    if capabilities::holds(CAP_NET_ADMIN) {
         Ok(())
     } else {
         Err(LinkError::NotPermitted { iface: iface.to_owned(), what })

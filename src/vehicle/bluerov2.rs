@@ -3,12 +3,13 @@
 //! [`crate::bluerov2`]. The holds, the initial condition and the current take the SUB 300
 //! profile's tables and keys.
 
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Vector3, Vector6};
 use toml::Spanned;
 
 use super::bluerov2_raw::{RawBlueRov2, RawThruster};
 use super::{Checker, VehicleError, check_with};
 use crate::bluerov2::{AttitudeHold, BlueRov2, BlueRov2Params, MAX_THRUSTERS, ThrustCurve, Thruster};
+use crate::dynamics::rigid_body::{BodyParams, Diagonals};
 use crate::dynamics::{Integrator, VehicleModel};
 use crate::profile::error::{LoadError, ProfileErrors};
 
@@ -38,17 +39,19 @@ impl Checker<'_> {
         let added = self.positive_each(&hydro.added_mass, "hydrodynamics.added_mass", true);
         let linear = self.positive_each(&hydro.linear_damping, "hydrodynamics.linear_damping", true);
         let quadratic = self.positive_each(&hydro.quadratic_damping, "hydrodynamics.quadratic_damping", true);
+        let diagonals =
+            Diagonals { inertia, added_mass: added, linear_damping: linear, quadratic_damping: quadratic };
+        let r_b = self.finite_vector(&body.cb_from_cg_m, "rigid_body.cb_from_cg_m");
         BlueRov2Params {
             name: raw.vehicle.name.clone(),
-            mass_kg,
-            inertia: Matrix3::from_diagonal(&Vector3::from(inertia)),
-            r_b: self.finite_vector(&body.cb_from_cg_m, "rigid_body.cb_from_cg_m"),
-            weight_n: mass_kg * gravity,
-            buoyancy_n: density * volume * gravity,
+            body: BodyParams::diagonal(
+                mass_kg,
+                diagonals,
+                r_b,
+                mass_kg * gravity,
+                density * volume * gravity,
+            ),
             gravity,
-            added_mass: Matrix6::from_diagonal(&Vector6::from(added)),
-            linear_damping: Matrix6::from_diagonal(&Vector6::from(linear)),
-            quadratic_damping: Vector6::from(quadratic),
             thrusters: self.bluerov2_thrusters(&raw.thruster),
             curve: self.thrust_curve(&raw.thrust_curve.rows),
             thrust_lag_s: self.positive(&raw.thrust_curve.lag_s, "thrust_curve.lag_s"),

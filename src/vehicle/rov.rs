@@ -3,10 +3,11 @@
 //! [`super::rov_raw`], producing the [`RovParams`] of the SUB 300 model. Same two stages and
 //! error quality as the other profiles.
 
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Vector3, Vector6};
 use toml::Spanned;
 
 use super::{Checker, VehicleError, check_with};
+use crate::dynamics::rigid_body::{BodyParams, Diagonals};
 use crate::dynamics::{Integrator, VehicleModel};
 use std::f64::consts::TAU;
 
@@ -68,15 +69,17 @@ impl Checker<'_> {
                 None,
             );
         }
+        let diagonals =
+            Diagonals { inertia, added_mass: added, linear_damping: linear, quadratic_damping: quadratic };
+        let r_b = Vector3::new(0.0, 0.0, -cb_above);
         RovParams {
-            mass_kg,
-            inertia: Matrix3::from_diagonal(&Vector3::from(inertia)),
-            added_mass: Matrix6::from_diagonal(&Vector6::from(added)),
-            linear_damping: Matrix6::from_diagonal(&Vector6::from(linear)),
-            quadratic_damping: Vector6::from(quadratic),
-            r_b: Vector3::new(0.0, 0.0, -cb_above),
-            weight_n: mass_kg * gravity,
-            buoyancy_n: (mass_kg + positive) * gravity,
+            body: BodyParams::diagonal(
+                mass_kg,
+                diagonals,
+                r_b,
+                mass_kg * gravity,
+                (mass_kg + positive) * gravity,
+            ),
             mounts: self.mounts(&raw.thruster),
             propeller: self.propeller(&raw.propeller, density),
             full_scale,

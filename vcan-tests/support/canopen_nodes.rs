@@ -14,6 +14,9 @@ use hilbridge::transport::virtual_bus::VirtualPort;
 pub const DT_MS: u32 = 10;
 /// The first-order lag of a simulated drive's position behind its target, s.
 const DRIVE_LAG_S: f64 = 0.02;
+/// How far a drive's position may trail its target before it reports a following error
+/// (statusword bit 13, CiA 402's following error window), counts.
+const FOLLOWING_ERROR_WINDOW: f64 = 5000.0;
 /// A drive's position at power-up, counts (the UTNRS legs' neutral, in µm).
 pub const DRIVE_HOME_COUNTS: u32 = 873_998;
 
@@ -32,6 +35,9 @@ pub struct SimNode {
     pub alter: Option<((u16, u8), u32)>,
     pub drive: Option<f64>,
     pub fault: bool,
+    /// A drive whose load holds it where it is: enabled, it does not move, and once its target
+    /// is more than the following error window away it reports a following error.
+    pub stalled: bool,
     pub last_controlword: u16,
     pub received: Vec<Frame>,
 }
@@ -70,6 +76,7 @@ impl SimNode {
             alter: None,
             drive: drive.then_some(f64::from(DRIVE_HOME_COUNTS)),
             fault: false,
+            stalled: false,
             last_controlword: 0,
             received: Vec::new(),
         }
@@ -250,12 +257,15 @@ impl SimNode {
             }
         };
         self.last_controlword = controlword;
-        let position = if next & 0x6F == 0x27 {
-            let target = self.get(0x607A, 0) as i32 as f64;
+        let target = self.get(0x607A, 0) as i32 as f64;
+        let enabled = next & 0x6F == 0x27;
+        let position = if enabled && !self.stalled {
             position + (target - position) * (f64::from(DT_MS) / 1000.0 / DRIVE_LAG_S).min(1.0)
         } else {
             position
         };
+        let trailing = enabled && (target - position).abs() > FOLLOWING_ERROR_WINDOW;
+        let next = if trailing { next | 0x2000 } else { next & !0x2000 };
         self.drive = Some(position);
         self.set(0x6041, 0, u32::from(next));
         self.set(0x6064, 0, position.round() as i32 as u32);

@@ -18,13 +18,13 @@ use std::time::{Duration, Instant};
 use bytes::BytesMut;
 use nalgebra::Vector3;
 
-use super::contacts::{ContactTable, ContactView, Nearest, Update};
-use super::dead_reckoning::{Algorithm, Kinematics};
-use super::geodesy::{Geodetic, TangentPlane, body_to_frame, ecef_to_geodetic};
-use super::pdu::{EntityKey, decode, encode, entity_state};
-use super::publish::{Appearance, Publisher, Reason};
-use super::settings::ExerciseSettings;
 use crate::cycle::{Command, Lifecycle};
+use crate::dis::contacts::{ContactTable, ContactView, Nearest, Update};
+use crate::dis::dead_reckoning::{Algorithm, Kinematics};
+use crate::dis::geodesy::{Geodetic, TangentPlane, body_to_frame, ecef_to_geodetic};
+use crate::dis::pdu::{EntityKey, decode, encode, entity_state};
+use crate::dis::publish::{Appearance, Publisher, Reason};
+use crate::dis::settings::ExerciseSettings;
 use crate::dynamics::Mode;
 use crate::rig::{RigInfo, RigLink, Snapshot};
 
@@ -272,7 +272,7 @@ impl Listener {
     ) -> Result<Listener, GatewayError> {
         let incoming = listening_socket(listen)?;
         let listening = incoming.local_addr().map_err(socket_error("cannot read the listening address"))?;
-        let nobody = super::pdu::EntityKey { site: 0, application: 0, entity: 0 };
+        let nobody = crate::dis::pdu::EntityKey { site: 0, application: 0, entity: 0 };
         let shared = Shared::new(ContactTable::new(nobody, exercise, timeout_s));
         let receiver = spawn("hilbridge-dis-in", {
             let shared = shared.clone();
@@ -369,7 +369,7 @@ fn receive(socket: &UdpSocket, shared: &Shared) {
             Ok(reports) => {
                 let mut table = shared.table();
                 for report in reports {
-                    let why = super::contacts::implausible(&report).map(|why| (report.key, why));
+                    let why = crate::dis::contacts::implausible(&report).map(|why| (report.key, why));
                     match table.update(report, now_s) {
                         Update::Joined | Update::Updated | Update::Left => counted[0] += 1,
                         Update::Ignored => counted[1] += 1,

@@ -11,17 +11,17 @@
 //!   timeout, or any state but OPERATIONAL, faults the bridge naming the node; so does a boot-up,
 //!   a node that rebooted, which a re-arm configures again); the EMCY consumer (a code of a
 //!   class the profile marks critical faults the bridge).
-//! - CiA 402 drives ([`super::cia402`]): enabled only while the bridge is armed or its outputs
+//! - CiA 402 drives ([`crate::canopen::cia402`]): enabled only while the bridge is armed or its outputs
 //!   are still ramping out; quick-stopped on any fault, then, once halted, enabled again to
 //!   follow the park ramp; a drive's own fault or following error faults the bridge. A drive
 //!   enabled where it stands rejoins the cueing's target within its rejoin velocity and
 //!   acceleration, so its target never jumps. A shutdown ramps out, disables operation, then
 //!   stops every node by NMT.
 
-use super::cia402::{Goal, PowerState, next_controlword, status};
-use super::config::{CanopenConfig, ConfigWrite, DriveConfig};
-use super::sdo::{self, AbortCode, ExpeditedAnswer};
-use super::{NmtCommand, NmtState, Service};
+use crate::canopen::cia402::{Goal, PowerState, next_controlword, status};
+use crate::canopen::config::{CanopenConfig, ConfigWrite, DriveConfig};
+use crate::canopen::sdo::{self, AbortCode, ExpeditedAnswer};
+use crate::canopen::{NmtCommand, NmtState, Service};
 use crate::cueing::{AxisLimits, AxisMotion, move_towards};
 use crate::cycle::Lifecycle;
 use crate::cycle::devices::{DeviceFault, DeviceLayer, DeviceMask, DeviceProblem, DeviceStatus, RigState};
@@ -265,7 +265,7 @@ impl Master {
     }
 
     fn on_emergency(&mut self, node: usize, data: &[u8]) {
-        let Some(emergency) = super::Emergency::decode(data) else { return };
+        let Some(emergency) = crate::canopen::Emergency::decode(data) else { return };
         if self.nodes[node].phase == Phase::Operational
             && emergency.code != 0
             && self.config.is_critical(emergency.code)
@@ -414,7 +414,7 @@ impl DriveTrack {
             tpdo_id,
             statusword: None,
             actual: 0,
-            controlword: super::cia402::command::DISABLE_VOLTAGE,
+            controlword: crate::canopen::cia402::command::DISABLE_VOLTAGE,
             goal: Goal::Disabled,
             progress: 0,
             quick_stopped: false,
@@ -507,7 +507,7 @@ impl DriveTrack {
     /// whose statusword is not heard yet: quick-stopped if it may be moving (whatever it was
     /// doing, it stops under its own deceleration), else kept from switching on.
     fn hold(&mut self) {
-        use super::cia402::command::{DISABLE_VOLTAGE, QUICK_STOP};
+        use crate::canopen::cia402::command::{DISABLE_VOLTAGE, QUICK_STOP};
         let moving = self.statusword.is_none_or(|s| {
             matches!(PowerState::of(s), PowerState::OperationEnabled | PowerState::QuickStopActive)
         });
@@ -537,7 +537,8 @@ impl DriveTrack {
         });
         let mut frame = self.last_rpdo.filter(|_| moving)?;
         let cw = self.config.controlword_byte;
-        frame.padded_mut()[cw..cw + 2].copy_from_slice(&super::cia402::command::QUICK_STOP.to_le_bytes());
+        frame.padded_mut()[cw..cw + 2]
+            .copy_from_slice(&crate::canopen::cia402::command::QUICK_STOP.to_le_bytes());
         Some(frame)
     }
 
@@ -678,7 +679,7 @@ pub fn explain(fault: &DeviceFault, names: &[String]) -> String {
         DeviceProblem::Refused { abort, .. } => {
             AbortCode(abort).meaning().map_or_else(String::new, |meaning| format!(": {meaning}"))
         }
-        DeviceProblem::Emergency { code } => format!(" ({})", super::error_class(code)),
+        DeviceProblem::Emergency { code } => format!(" ({})", crate::canopen::error_class(code)),
         _ => String::new(),
     };
     format!("{name} {}{detail}", fault.problem)

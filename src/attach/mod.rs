@@ -1,0 +1,10 @@
+//! The adapters that join a protocol's pure room to the rig through the rig's seams, kept apart
+//! so that [`crate::canopen`] and [`crate::dis`] import neither the cycle nor the rig:
+//!
+//! - [`canopen_master`]: the bridge's CANopen master, a [`crate::cycle::devices::DeviceLayer`]
+//!   the cycle ticks (NMT, SDO configuration, heartbeat and EMCY consumers, CiA 402 drives);
+//! - [`dis_gateway`]: the DIS gateway's threads and sockets on the rig's cold side, through
+//!   [`crate::rig::RigLink`] (and the monitor's passive listener).
+
+pub mod canopen_master;
+pub mod dis_gateway;
