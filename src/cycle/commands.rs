@@ -254,12 +254,34 @@ mod tests {
     #[test]
     fn bad_numbers_and_unknown_failures_are_refused_before_the_cycle() {
         let (sender, receiver) = command_box(&["main_thruster"]);
+        assert_eq!(sender.failures(), ["main_thruster"], "the sender names the vehicle's failures");
         for speed in [f64::NAN, f64::INFINITY, -0.1, 10.5] {
             let refused = sender.send(Command::SetCurrent { speed_m_s: speed, towards_deg: 0.0 });
             assert!(matches!(refused, Err(CommandError::OutOfRange { .. })), "{speed}");
         }
-        let bad_direction = sender.send(Command::SetCurrent { speed_m_s: 1.0, towards_deg: f64::NAN });
-        assert!(matches!(bad_direction, Err(CommandError::OutOfRange { .. })));
+        for direction in [f64::NAN, 360.5, -400.0] {
+            let refused = sender.send(Command::SetCurrent { speed_m_s: 1.0, towards_deg: direction });
+            assert!(
+                matches!(refused, Err(CommandError::OutOfRange { what: "current direction deg", .. })),
+                "{direction}"
+            );
+        }
+        let turbulence =
+            |intensity_m_s, time_scale_s| Command::SetTurbulence { intensity_m_s, time_scale_s, seed: 1 };
+        for (intensity, time_scale, named) in [
+            (2.5, 10.0, "turbulence intensity m/s"),
+            (-0.1, 10.0, "turbulence intensity m/s"),
+            (0.5, 0.1, "turbulence time scale s"),
+            (0.5, 4000.0, "turbulence time scale s"),
+        ] {
+            match sender.send(turbulence(intensity, time_scale)) {
+                Err(CommandError::OutOfRange { what, .. }) => assert_eq!(what, named),
+                other => panic!("{intensity} m/s over {time_scale} s not refused: {other:?}"),
+            }
+        }
+        assert!(receiver.try_recv().is_err(), "nothing refused reaches the cycle");
+        sender.send(turbulence(0.5, 10.0)).unwrap();
+        assert_eq!(receiver.try_recv(), Ok(turbulence(0.5, 10.0)));
         let unknown = sender.send(Command::SetFailure { index: 1 }).unwrap_err();
         assert_eq!(unknown.to_string(), "no failure 1 (hint: 0..1: main_thruster)");
         sender.send(Command::SetFailure { index: 0 }).unwrap();
@@ -270,6 +292,47 @@ mod tests {
         assert_eq!(sender.send(Command::Arm), Err(CommandError::Full), "bounded, never blocking");
         drop(receiver);
         assert_eq!(sender.send(Command::Disarm), Err(CommandError::Stopped));
+    }
+
+    #[test]
+    fn a_nearest_contact_outside_its_ranges_is_refused_naming_the_number() {
+        let (sender, receiver) = command_box(&[]);
+        let ship = Nearest {
+            contacts: 3,
+            range_m: 1200.0,
+            bearing_deg: 45.0,
+            relative_bearing_deg: -20.0,
+            depth_m: 0.0,
+        };
+        let bad = [
+            (Nearest { contacts: 0, ..ship }, "contacts"),
+            (Nearest { contacts: 513, ..ship }, "contacts"),
+            (Nearest { range_m: -1.0, ..ship }, "contact range m"),
+            (Nearest { range_m: 2e8, ..ship }, "contact range m"),
+            (Nearest { bearing_deg: 360.5, ..ship }, "contact bearing deg"),
+            (Nearest { relative_bearing_deg: f64::NAN, ..ship }, "contact relative bearing deg"),
+            (Nearest { depth_m: f64::INFINITY, ..ship }, "contact depth m"),
+        ];
+        for (nearest, named) in bad {
+            match sender.send(Command::SetNearestContact(nearest)) {
+                Err(CommandError::OutOfRange { what, .. }) => assert_eq!(what, named, "{nearest:?}"),
+                other => panic!("{nearest:?} not refused: {other:?}"),
+            }
+        }
+        assert!(receiver.try_recv().is_err(), "nothing refused reaches the cycle");
+        sender.send(Command::SetNearestContact(ship)).unwrap();
+        assert_eq!(receiver.try_recv(), Ok(Command::SetNearestContact(ship)));
+    }
+
+    #[test]
+    fn the_mode_commands_set_the_instructors_mode_and_console_mode_hands_it_back() {
+        for before in [None, Some(Mode::Normal), Some(Mode::Freeze), Some(Mode::Zero)] {
+            assert_eq!(Command::Normal.mode(before), Some(Mode::Normal), "{before:?}");
+            assert_eq!(Command::Freeze.mode(before), Some(Mode::Freeze), "{before:?}");
+            assert_eq!(Command::Zero.mode(before), Some(Mode::Zero), "{before:?}");
+            assert_eq!(Command::ConsoleMode.mode(before), None, "{before:?}");
+            assert_eq!(Command::Arm.mode(before), before, "other commands leave it");
+        }
     }
 
     #[test]
