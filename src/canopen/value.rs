@@ -212,8 +212,9 @@ mod tests {
 
     #[test]
     fn every_basic_type_encodes_little_endian_and_decodes_back() {
-        let cases: [(DataType, &str, &[u8]); 13] = [
+        let cases: [(DataType, &str, &[u8]); 14] = [
             (DataType::Boolean, "true", &[1]),
+            (DataType::Boolean, "false", &[0]),
             (DataType::I8, "-128", &[0x80]),
             (DataType::I16, "-2", &[0xFE, 0xFF]),
             (DataType::I32, "-100000", &[0x60, 0x79, 0xFE, 0xFF]),
@@ -241,6 +242,7 @@ mod tests {
         assert_eq!(error(DataType::I8, "128"), "'128' is not a value of type i8: outside -128..=127");
         assert_eq!(error(DataType::U16, "-1"), "'-1' is not a value of type u16: outside 0..=65535");
         assert_eq!(error(DataType::U32, "12e3"), "'12e3' is not a value of type u32: not an integer");
+        assert_eq!(error(DataType::I16, "--5"), "'--5' is not a value of type i16: not an integer");
         assert_eq!(error(DataType::F64, "nan"), "'nan' is not a value of type f64: not finite");
         assert_eq!(error(DataType::F32, "1e39"), "'1e39' is not a value of type f32: not finite");
         for tiny in ["1e-50", "1e-40", "-1e-45"] {
