@@ -146,3 +146,38 @@ impl CanopenConfig {
         self.critical_emcy.iter().any(|range| range.contains(&code))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_write_reads_back_the_bytes_it_wrote_and_a_cob_id_all_but_its_rtr_bit() {
+        let masks = [1, 2, 3, 4].map(|len| ConfigWrite::new(0x1017, 0, 0x1234_5678, len).compare_mask);
+        assert_eq!(masks, [0xFF, 0xFFFF, 0xFF_FFFF, 0xFFFF_FFFF]);
+        let heartbeat = ConfigWrite::new(objects::HEARTBEAT_PRODUCER, 0, 100, 2);
+        assert_eq!(heartbeat.address, Address { index: 0x1017, subindex: 0 });
+        assert_eq!(heartbeat.bytes(), ([100, 0, 0, 0], 2));
+        let disabled = ConfigWrite::cob_id(0x1400, 0x8000_0215);
+        assert_eq!(disabled.address, Address { index: 0x1400, subindex: 1 });
+        assert_eq!((disabled.value, disabled.len, disabled.compare_mask), (0x8000_0215, 4, 0xBFFF_FFFF));
+        assert_eq!(disabled.bytes(), ([0x15, 0x02, 0x00, 0x80], 4));
+    }
+
+    #[test]
+    fn an_emergency_is_critical_when_its_class_is_marked() {
+        let class = |name: &str| EMCY_CLASSES.iter().find(|(n, _)| *n == name).unwrap().1.clone();
+        let config = CanopenConfig {
+            sync_every_cycles: 1,
+            boot_timeout_ms: 1000,
+            sdo_timeout_ms: 100,
+            state_timeout_ms: 500,
+            critical_emcy: vec![class("current"), class("device_specific")],
+            nodes: Vec::new(),
+        };
+        assert!(config.is_critical(0x2310), "overcurrent");
+        assert!(config.is_critical(0x2000) && config.is_critical(0x2FFF) && config.is_critical(0xFFFF));
+        assert!(!config.is_critical(0x4210), "over-temperature is not marked");
+        assert!(!config.is_critical(0x1FFF) && !config.is_critical(0x3000) && !config.is_critical(0));
+    }
+}

@@ -248,3 +248,250 @@ fn describe(eds: &Eds, (index, sub, bits): (u16, u8, u8)) -> String {
         None => format!("{index:04X}:{sub:02X}/{bits}"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::eds;
+    use super::*;
+
+    const NODE: u8 = 21;
+    const VELOCITY: (u16, u8, u8) = (0x60FF, 0, 32);
+    const VELOCITY_ACTUAL: (u16, u8, u8) = (0x606C, 0, 32);
+
+    /// An object's section: its name, access, default and whether it may be mapped.
+    fn object(section: &str, name: &str, access: &str, default: Option<&str>, mappable: bool) -> String {
+        let default = default.map_or_else(String::new, |d| format!("DefaultValue={d}\n"));
+        format!(
+            "[{section}]\nParameterName={name}\nAccessType={access}\n{default}PDOMapping={}\n",
+            u8::from(mappable)
+        )
+    }
+
+    /// The CiA 402 objects the bridge maps, each mappable unless `unmappable` names it, with
+    /// 0x6502 (supported modes) when `modes` gives it.
+    fn drive_objects(modes: Option<&str>, unmappable: Option<u16>) -> String {
+        let mut text = object("1000", "Device type", "ro", Some("0x00020192"), false);
+        for (index, name) in [
+            (0x6040, "Controlword"),
+            (0x6041, "Statusword"),
+            (0x6064, "Position actual value"),
+            (0x607A, "Target position"),
+            (0x60FF, "Target velocity"),
+        ] {
+            text += &object(&format!("{index:04X}"), name, "rw", None, unmappable != Some(index));
+        }
+        if let Some(modes) = modes {
+            text += &object("6502", "Supported drive modes", "ro", Some(modes), false);
+        }
+        text
+    }
+
+    /// PDO `n` (from 1) of a direction: its communication parameter (when `comm`) and its
+    /// mapping's count and first two entries of `access`.
+    fn pdo_objects(receive: bool, n: u16, comm: bool, access: &str) -> String {
+        let (comm_base, map_base) = if receive { (0x1400, 0x1600) } else { (0x1800, 0x1A00) };
+        let mut text = String::new();
+        if comm {
+            text += &object(&format!("{:04X}sub1", comm_base + n - 1), "COB-ID", "rw", None, false);
+        }
+        for sub in 0..=2 {
+            text += &object(&format!("{:04X}sub{sub}", map_base + n - 1), "Mapping", access, None, false);
+        }
+        text
+    }
+
+    fn pdo(receive: bool, number: u16, mapped: &[(u16, u8, u8)], line: usize) -> Pdo {
+        let cob_id = u32::from(if receive { 0x100 + 0x100 * number } else { 0x80 + 0x100 * number }) + 21;
+        Pdo { number, receive, cob_id, transmission: 255, mapped: mapped.to_vec(), line, remapped: false }
+    }
+
+    fn line_of(text: &str, section: &str) -> usize {
+        1 + text.lines().position(|l| l == section).unwrap_or_else(|| panic!("{section} in\n{text}"))
+    }
+
+    #[test]
+    fn defaults_that_carry_the_objects_are_kept_and_the_drives_other_rpdos_are_left_out() {
+        let eds = eds::read(&drive_objects(None, None));
+        let defaults = vec![
+            pdo(true, 1, &[RPDO_OBJECTS[0], VELOCITY], 30),
+            pdo(true, 2, &[(0x2000, 0, 8), RPDO_OBJECTS[0], RPDO_OBJECTS[1]], 40),
+            pdo(false, 1, &TPDO_OBJECTS, 50),
+            pdo(false, 2, &[VELOCITY_ACTUAL], 60),
+        ];
+        let mut warnings = Vec::new();
+        let chosen = for_csp(&eds, NODE, defaults.clone(), &mut warnings).expect("driven as it is");
+        assert_eq!(chosen, vec![defaults[2].clone(), defaults[3].clone(), defaults[1].clone()]);
+        assert_eq!(
+            warnings,
+            vec![EdsWarning {
+                line: 30,
+                message: "RPDO 1 (6040:00/16 (Controlword), 60FF:00/32 (Target velocity)) is left out: the bridge sends only the RPDO it completes, and another mapping the controlword would fight it".into()
+            }],
+            "no word of 0x6502: defaults that carry the objects need no CSP check"
+        );
+    }
+
+    #[test]
+    fn an_object_off_a_byte_boundary_or_missing_is_not_carried() {
+        let at_byte_one = pdo(true, 1, &[(0x2000, 0, 8), RPDO_OBJECTS[0], RPDO_OBJECTS[1]], 1);
+        assert_eq!(offset_of(&at_byte_one, RPDO_OBJECTS[1]), Some(24));
+        assert!(carries(&at_byte_one, &RPDO_OBJECTS));
+        let at_bit_four = pdo(true, 1, &[(0x2000, 0, 4), RPDO_OBJECTS[0], RPDO_OBJECTS[1]], 1);
+        assert_eq!(offset_of(&at_bit_four, RPDO_OBJECTS[0]), Some(4));
+        assert!(!carries(&at_bit_four, &RPDO_OBJECTS));
+        let without_target = pdo(true, 1, &[RPDO_OBJECTS[0], VELOCITY], 1);
+        assert_eq!(offset_of(&without_target, RPDO_OBJECTS[1]), None);
+        assert!(!carries(&without_target, &RPDO_OBJECTS));
+        let eight_bit_target = pdo(true, 1, &[RPDO_OBJECTS[0], (0x607A, 0, 8)], 1);
+        assert!(!carries(&eight_bit_target, &RPDO_OBJECTS), "the object's size is part of it");
+    }
+
+    #[test]
+    fn the_remapped_pdo_is_the_first_usable_one_preferring_a_default_that_maps_the_controlword() {
+        let mut text = drive_objects(Some("0x000000A5"), None);
+        text += &pdo_objects(true, 1, true, "ro");
+        text += &pdo_objects(true, 2, false, "rw");
+        text += &pdo_objects(true, 3, true, "rw");
+        text += &pdo_objects(true, 5, true, "rw");
+        text += &pdo_objects(false, 1, true, "rw");
+        let eds = eds::read(&text);
+        let tpdo = pdo(false, 1, &TPDO_OBJECTS, 9);
+        let mut warnings = Vec::new();
+        let chosen = for_csp(&eds, NODE, vec![tpdo.clone()], &mut warnings).expect("remapped");
+        let rpdo = Pdo {
+            number: 3,
+            receive: true,
+            cob_id: 0x200 + 0x200 + 21,
+            transmission: 1,
+            mapped: RPDO_OBJECTS.to_vec(),
+            line: line_of(&text, "[1602sub0]"),
+            remapped: true,
+        };
+        assert_eq!(chosen, vec![tpdo.clone(), rpdo], "RPDO 1's mapping is read-only, RPDO 2 has no 1401");
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert_eq!(
+            warnings[0].message,
+            "RPDO 3 (no default mapping) is remapped to 6040:00/16 (Controlword), 607A:00/32 (Target position) for cyclic synchronous position, every SYNC; START writes the mapping by SDO"
+        );
+        let velocity_rpdo_5 = pdo(true, 5, &[RPDO_OBJECTS[0], VELOCITY], 70);
+        let mut warnings = Vec::new();
+        let chosen = for_csp(&eds, NODE, vec![tpdo, velocity_rpdo_5], &mut warnings).expect("remapped");
+        assert_eq!(
+            (chosen[1].number, chosen[1].cob_id),
+            (5, 0x200 + 0x300 + 21),
+            "the default mapping the controlword is preferred; past the fourth, the fourth's COB-ID base"
+        );
+        assert!(warnings[0].message.starts_with("RPDO 5 (its default mapping 6040:00/16 (Controlword), 60FF:00/32 (Target velocity)) is remapped to"), "{warnings:?}");
+        assert_eq!(warnings.len(), 1, "the remapped RPDO is not also left out: {warnings:?}");
+    }
+
+    #[test]
+    fn a_tpdo_is_remapped_with_the_cob_id_its_eds_gives() {
+        let mut text = drive_objects(Some("0x80"), None);
+        text += &object("1801sub1", "COB-ID used by TPDO2", "rw", Some("$NODEID+0x4280"), false);
+        text += &pdo_objects(false, 2, false, "rw");
+        text += &pdo_objects(true, 1, true, "rw");
+        let eds = eds::read(&text);
+        let rpdo = pdo(true, 1, &RPDO_OBJECTS, 3);
+        let velocity_tpdo = pdo(false, 1, &[RPDO_OBJECTS[0], VELOCITY_ACTUAL], 4);
+        let mut warnings = Vec::new();
+        let chosen = for_csp(&eds, NODE, vec![velocity_tpdo.clone(), rpdo.clone()], &mut warnings).unwrap();
+        let tpdo = &chosen[1];
+        assert_eq!((tpdo.number, tpdo.receive, tpdo.cob_id), (2, false, 0x4280 + 21));
+        assert_eq!(tpdo.mapped, TPDO_OBJECTS.to_vec());
+        assert_eq!(chosen, vec![velocity_tpdo, tpdo.clone(), rpdo], "the drive's other TPDOs are kept");
+        assert!(warnings[0].message.starts_with("TPDO 2 (no default mapping) is remapped to 6041:00/16 (Statusword), 6064:00/32 (Position actual value)"), "{warnings:?}");
+    }
+
+    #[test]
+    fn a_drive_is_refused_for_csp_naming_why() {
+        let refusal = |text: String, pdos: Vec<Pdo>| for_csp(&eds::read(&text), NODE, pdos, &mut Vec::new());
+        let velocity_only =
+            || vec![pdo(true, 1, &[RPDO_OBJECTS[0], VELOCITY], 1), pdo(false, 1, &TPDO_OBJECTS, 2)];
+        assert_eq!(
+            refusal(drive_objects(Some("0x25"), None), velocity_only()),
+            Err(Refusal::NoCsp { modes: 0x25 })
+        );
+        assert_eq!(
+            refusal(drive_objects(None, Some(0x607A)), velocity_only()),
+            Err(Refusal::NotMappable { index: 0x607A, sub: 0, described: true })
+        );
+        let without_target = drive_objects(None, None).replace("[607A]", "[2F7A]");
+        assert_eq!(
+            refusal(without_target, velocity_only()),
+            Err(Refusal::NotMappable { index: 0x607A, sub: 0, described: false })
+        );
+        let read_only = drive_objects(None, None) + &pdo_objects(true, 1, true, "ro");
+        assert_eq!(refusal(read_only, velocity_only()), Err(Refusal::NoPdo { receive: true }));
+        for read_only_sub in 0..=2 {
+            let usable = pdo_objects(true, 1, true, "rw");
+            let section = format!("[1600sub{read_only_sub}]\nParameterName=Mapping\nAccessType=");
+            let text =
+                drive_objects(None, None) + &usable.replace(&format!("{section}rw"), &format!("{section}ro"));
+            assert_eq!(
+                refusal(text, velocity_only()),
+                Err(Refusal::NoPdo { receive: true }),
+                "1600:{read_only_sub:02X} ro"
+            );
+        }
+    }
+
+    #[test]
+    fn a_drive_without_supported_modes_is_assumed_to_do_csp_with_a_warning_on_its_device_type() {
+        let text = drive_objects(None, None) + &pdo_objects(true, 1, true, "rw");
+        let eds = eds::read(&text);
+        let mut warnings = Vec::new();
+        let defaults = vec![pdo(true, 1, &[RPDO_OBJECTS[0], VELOCITY], 1), pdo(false, 1, &TPDO_OBJECTS, 2)];
+        for_csp(&eds, NODE, defaults.clone(), &mut warnings).expect("assumed");
+        assert_eq!(
+            warnings[0],
+            EdsWarning {
+                line: line_of(&text, "[1000]"),
+                message:
+                    "6502:00 (supported drive modes) has no default: cyclic synchronous position is assumed"
+                        .into()
+            }
+        );
+        let with_csp = eds::read(&(drive_objects(Some("0x80"), None) + &pdo_objects(true, 1, true, "rw")));
+        let mut warnings = Vec::new();
+        for_csp(&with_csp, NODE, defaults, &mut warnings).expect("CSP");
+        assert!(warnings.iter().all(|w| !w.message.contains("6502")), "{warnings:?}");
+    }
+
+    #[test]
+    fn every_refusal_says_what_to_do_in_words() {
+        let said = [
+            Refusal::NotMappable { index: 0x607A, sub: 0, described: true },
+            Refusal::NotMappable { index: 0x6064, sub: 0, described: false },
+            Refusal::NoPdo { receive: true },
+            Refusal::NoPdo { receive: false },
+            Refusal::NoCsp { modes: 0x25 },
+            Refusal::NoRejoin { what: "velocity" },
+            Refusal::NoRejoin { what: "acceleration" },
+        ]
+        .map(|r| r.to_string());
+        assert!(said[0].ends_with("607A:00 is not PDO-mappable in its EDS (PDOMapping=0)"), "{}", said[0]);
+        assert!(said[1].ends_with("its EDS does not describe 6064:00"), "{}", said[1]);
+        assert!(
+            said[2].starts_with("no RPDO can") && said[2].contains("(1600..)") && said[2].contains("1400.."),
+            "{}",
+            said[2]
+        );
+        assert!(
+            said[3].starts_with("no TPDO can") && said[3].contains("(1A00..)") && said[3].contains("1800.."),
+            "{}",
+            said[3]
+        );
+        assert!(said[4].contains("are 0x00000025, without bit 7"), "{}", said[4]);
+        assert!(said[5].contains("set rejoin_velocity_counts_per_s in the profile"), "{}", said[5]);
+        assert!(said[6].contains("set rejoin_acceleration_counts_per_s2 in the profile"), "{}", said[6]);
+    }
+
+    #[test]
+    fn an_object_is_described_by_its_name_when_the_eds_gives_one() {
+        let eds = eds::read(&(drive_objects(None, None) + "[2000]\nAccessType=rw\n"));
+        assert_eq!(describe(&eds, RPDO_OBJECTS[0]), "6040:00/16 (Controlword)");
+        assert_eq!(describe(&eds, (0x2000, 0, 8)), "2000:00/8");
+        assert_eq!(describe(&eds, (0x3000, 1, 8)), "3000:01/8");
+    }
+}
