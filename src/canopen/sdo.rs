@@ -571,4 +571,213 @@ mod tests {
             "{step:?}"
         );
     }
+
+    #[test]
+    fn an_upload_larger_than_the_limit_a_short_frame_and_an_answer_after_the_end_are_aborted() {
+        let name = Address { index: 0x1008, subindex: 0 };
+        let offer = |size: u32| {
+            let [a, b, c, d] = size.to_le_bytes();
+            let (mut client, _) = SdoClient::upload(name);
+            client.on_response(&[0x41, 0x08, 0x10, 0x00, a, b, c, d])
+        };
+        assert_eq!(offer(MAX_TRANSFER_BYTES as u32), SdoStep::Send(segment_request(false)));
+        let step = offer(MAX_TRANSFER_BYTES as u32 + 1);
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(abort)) = step else {
+            panic!("{step:?}")
+        };
+        assert_eq!(
+            (reason.as_str(), code),
+            ("the node offers 1048577 bytes, more than 1048576", AbortCode::OUT_OF_MEMORY)
+        );
+        assert_eq!(abort, [0x80, 0x08, 0x10, 0x00, 0x05, 0x00, 0x04, 0x05]);
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        let step = client.on_response(&[0x43, 0x18, 0x10]);
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(_)) = step else { panic!("{step:?}") };
+        assert_eq!((reason.as_str(), code), ("a response of 3 bytes, not 8", AbortCode::GENERAL));
+        let (mut client, _) = SdoClient::upload(IDENTITY);
+        client.on_response(&[0x4F, 0x18, 0x10, 0x01, 0x2A, 0, 0, 0]);
+        let step = client.on_response(&[0x4F, 0x18, 0x10, 0x01, 0x2A, 0, 0, 0]);
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(_)) = step else { panic!("{step:?}") };
+        assert_eq!((reason.as_str(), code), ("a response after the transfer ended", AbortCode::BAD_COMMAND));
+    }
+
+    #[test]
+    fn an_unsized_segmented_upload_ends_at_its_last_segment_and_a_short_one_is_refused() {
+        let name = Address { index: 0x1008, subindex: 0 };
+        let (mut client, _) = SdoClient::upload(name);
+        assert_eq!(
+            client.on_response(&[0x40, 0x08, 0x10, 0x00, 0, 0, 0, 0]),
+            SdoStep::Send(segment_request(false))
+        );
+        assert_eq!(client.on_response(b"\x00hilbrid"), SdoStep::Send(segment_request(true)));
+        assert_eq!(client.on_response(b"\x17ge!!\0\0\0"), SdoStep::Uploaded(b"hilbridge!!".to_vec()));
+        let (mut client, _) = SdoClient::upload(name);
+        client.on_response(&[0x41, 0x08, 0x10, 0x00, 10, 0, 0, 0]);
+        let step = client.on_response(b"\x05hilbr\0\0");
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(_)) = step else { panic!("{step:?}") };
+        assert_eq!((reason.as_str(), code), ("5 bytes of the 10 announced", AbortCode::LENGTH));
+        let (mut client, _) = SdoClient::upload(name);
+        client.on_response(&[0x41, 0x08, 0x10, 0x00, 3, 0, 0, 0]);
+        let step = client.on_response(b"\x00hilbrid");
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(_)) = step else { panic!("{step:?}") };
+        assert_eq!((reason.as_str(), code), ("more than the 3 bytes announced", AbortCode::LENGTH));
+        let (mut client, _) = SdoClient::upload(name);
+        client.on_response(&[0x41, 0x08, 0x10, 0x00, 3, 0, 0, 0]);
+        let step = client.on_response(&[0x20, 0, 0, 0, 0, 0, 0, 0]);
+        let SdoStep::Failed(SdoError::Protocol { reason, .. }, _) = step else { panic!("{step:?}") };
+        assert_eq!(reason, "command 20 where an upload segment was due");
+    }
+
+    #[test]
+    fn a_download_checks_each_acknowledgement_and_ends_when_every_byte_is_acknowledged() {
+        let text = Address { index: 0x2000, subindex: 0 };
+        let (mut client, _) = SdoClient::download(text, b"fourteen bytes".to_vec());
+        assert_eq!(client.on_response(&[0x60, 0x00, 0x20, 0x00, 0, 0, 0, 0]), SdoStep::Send(*b"\x00fourtee"));
+        assert_eq!(client.on_response(&[0x20, 0, 0, 0, 0, 0, 0, 0]), SdoStep::Send(*b"\x11n bytes"));
+        assert_eq!(client.on_response(&[0x30, 0, 0, 0, 0, 0, 0, 0]), SdoStep::Downloaded);
+        let (mut client, _) = SdoClient::download(text, b"fourteen bytes".to_vec());
+        client.on_response(&[0x60, 0x00, 0x20, 0x00, 0, 0, 0, 0]);
+        let step = client.on_response(&[0x60, 0, 0, 0, 0, 0, 0, 0]);
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(_)) = step else { panic!("{step:?}") };
+        assert_eq!(reason, "command 60 where a segment's acknowledgement was due");
+        assert_eq!(code, AbortCode::BAD_COMMAND);
+        let (mut client, request) = SdoClient::download(text, vec![1, 2, 3, 4]);
+        assert_eq!(request, [0x23, 0x00, 0x20, 0x00, 1, 2, 3, 4]);
+        let step = client.on_response(&[0x43, 0x00, 0x20, 0x00, 0, 0, 0, 0]);
+        let SdoStep::Failed(SdoError::Protocol { reason, code }, Some(_)) = step else { panic!("{step:?}") };
+        assert_eq!(reason, "command 43 where the download's initiate response was due");
+        assert_eq!(code, AbortCode::BAD_COMMAND);
+        let (mut client, request) = SdoClient::download(text, vec![7]);
+        assert_eq!(request, [0x2F, 0x00, 0x20, 0x00, 7, 0, 0, 0]);
+        assert_eq!(client.address(), text);
+        assert_eq!(client.on_response(&[0x60, 0x00, 0x20, 0x00, 0, 0, 0, 0]), SdoStep::Downloaded);
+    }
+
+    #[test]
+    fn the_bridges_expedited_exchange_is_built_and_read_without_allocating() {
+        let mode = Address { index: 0x6060, subindex: 0 };
+        assert_eq!(expedited_download(mode, [8, 9, 9, 9], 1), [0x2F, 0x60, 0x60, 0x00, 8, 0, 0, 0]);
+        assert_eq!(
+            expedited_download(mode, [0xE8, 0x03, 9, 9], 2),
+            [0x2B, 0x60, 0x60, 0x00, 0xE8, 0x03, 0, 0]
+        );
+        assert_eq!(expedited_download(mode, [1, 2, 3, 9], 3), [0x27, 0x60, 0x60, 0x00, 1, 2, 3, 0]);
+        assert_eq!(expedited_download(mode, [1, 2, 3, 4], 9), [0x23, 0x60, 0x60, 0x00, 1, 2, 3, 4]);
+        assert_eq!(upload_request(mode), [0x40, 0x60, 0x60, 0x00, 0, 0, 0, 0]);
+        let answer = |payload: &[u8]| expedited_answer(mode, payload);
+        assert_eq!(answer(&[0x60, 0x60, 0x60, 0x00, 0, 0, 0, 0]), ExpeditedAnswer::Downloaded);
+        assert_eq!(
+            answer(&[0x4F, 0x60, 0x60, 0x00, 8, 7, 7, 7]),
+            ExpeditedAnswer::Uploaded { value: 8, len: 1 }
+        );
+        assert_eq!(
+            answer(&[0x4B, 0x60, 0x60, 0x00, 1, 2, 7, 7]),
+            ExpeditedAnswer::Uploaded { value: 0x0201, len: 2 }
+        );
+        assert_eq!(
+            answer(&[0x42, 0x60, 0x60, 0x00, 1, 2, 3, 4]),
+            ExpeditedAnswer::Uploaded { value: 0x0403_0201, len: 4 },
+            "size not indicated"
+        );
+        assert_eq!(
+            answer(&[0x80, 0x60, 0x60, 0x00, 0x30, 0x00, 0x09, 0x06]),
+            ExpeditedAnswer::Aborted(AbortCode(0x0609_0030))
+        );
+        assert_eq!(
+            answer(&[0x41, 0x60, 0x60, 0x00, 9, 0, 0, 0]),
+            ExpeditedAnswer::Unexpected(AbortCode::BAD_COMMAND)
+        );
+        assert_eq!(
+            answer(&[0x20, 0x60, 0x60, 0x00, 0, 0, 0, 0]),
+            ExpeditedAnswer::Unexpected(AbortCode::BAD_COMMAND)
+        );
+        assert_eq!(
+            answer(&[0x60, 0x61, 0x60, 0x00, 0, 0, 0, 0]),
+            ExpeditedAnswer::Unexpected(AbortCode::GENERAL)
+        );
+        assert_eq!(
+            answer(&[0x60, 0x60, 0x60, 0x01, 0, 0, 0, 0]),
+            ExpeditedAnswer::Unexpected(AbortCode::GENERAL)
+        );
+        assert_eq!(answer(&[0x60, 0x60, 0x60]), ExpeditedAnswer::Unexpected(AbortCode::GENERAL));
+    }
+
+    #[test]
+    fn requests_and_responses_are_named_for_a_trace() {
+        let requests = [
+            [0x00, 1, 2, 3, 4, 5, 6, 7],
+            [0x01, 1, 2, 3, 4, 5, 6, 7],
+            [0x23, 0x17, 0x10, 0x00, 0xE8, 0x03, 0, 0],
+            [0x40, 0x18, 0x10, 0x01, 0, 0, 0, 0],
+            [0x60, 0, 0, 0, 0, 0, 0, 0],
+            [0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x04, 0x05],
+            [0xA0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
+            [0xC0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
+            [0xE0, 0, 0, 0, 0, 0, 0, 0],
+        ];
+        assert_eq!(
+            requests.map(|r| describe_request(&r)),
+            [
+                "download segment",
+                "download segment (last)",
+                "initiate download 1017:00",
+                "initiate upload 1018:01",
+                "upload segment",
+                "abort 1018:01: 05040000 (SDO protocol timed out)",
+                "block transfer 2000:00",
+                "block transfer 2000:00",
+                "(unknown command)",
+            ]
+            .map(String::from)
+        );
+        let responses = [
+            [0x00, 1, 2, 3, 4, 5, 6, 7],
+            [0x01, 1, 2, 3, 4, 5, 6, 7],
+            [0x20, 0, 0, 0, 0, 0, 0, 0],
+            [0x43, 0x18, 0x10, 0x01, 1, 2, 3, 4],
+            [0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0],
+            [0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x02, 0x06],
+            [0xA0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
+            [0xC0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
+            [0xE0, 0, 0, 0, 0, 0, 0, 0],
+        ];
+        assert_eq!(
+            responses.map(|r| describe_response(&r)),
+            [
+                "upload segment",
+                "upload segment (last)",
+                "download segment acknowledged",
+                "upload 1018:01",
+                "download 1017:00 acknowledged",
+                "abort 1018:01: 06020000 (object does not exist in the object dictionary)",
+                "block transfer 2000:00",
+                "block transfer 2000:00",
+                "(unknown command)",
+            ]
+            .map(String::from)
+        );
+        assert_eq!(describe_request(&[0x40]), "(malformed)");
+        assert_eq!(describe_response(&[0x40; 9]), "(malformed)");
+    }
+
+    #[test]
+    fn every_abort_code_has_its_cia_301_meaning_and_an_error_says_what_to_check() {
+        for (code, meaning) in ABORT_CODES {
+            assert_eq!(AbortCode(code).meaning(), Some(meaning));
+        }
+        assert_eq!(AbortCode::TOGGLE.meaning(), Some("toggle bit not alternated"));
+        assert_eq!(
+            AbortCode::LENGTH.to_string(),
+            "06070010 (data type does not match, length of service parameter does not match)"
+        );
+        assert_eq!(AbortCode(0x0800_0025).meaning(), None);
+        let protocol =
+            SdoError::Protocol { reason: "a response of 3 bytes, not 8".into(), code: AbortCode::GENERAL };
+        assert_eq!(
+            protocol.to_string(),
+            "a response of 3 bytes, not 8; aborted with 08000000 (general error)"
+        );
+        assert!(SdoError::TimedOut.to_string().starts_with("no answer (hint: is the node on the bus"));
+        assert_eq!(Address { index: 0x1A00, subindex: 0x1F }.to_string(), "1A00:1F");
+    }
 }
