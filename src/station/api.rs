@@ -312,4 +312,63 @@ mod tests {
         assert_eq!(new_recording_dir(&dir, when), dir.join("station-20261223T170512Z-3"));
         std::fs::remove_dir_all(dir).unwrap();
     }
+
+    #[test]
+    fn each_client_has_its_own_buckets_and_the_stopping_commands_one_apart() {
+        let rates = Mutex::new(HashMap::new());
+        let now = Instant::now();
+        let (flooder, other) =
+            (std::net::IpAddr::from([127, 0, 0, 2]), std::net::IpAddr::from([127, 0, 0, 3]));
+        for _ in 0..super::access::COMMAND_BURST as usize {
+            assert_eq!(take_rate(&rates, (flooder, false), now), Ok(()));
+        }
+        assert_eq!(take_rate(&rates, (flooder, false), now), Err(Refusal::Rate), "the flood is held");
+        assert_eq!(take_rate(&rates, (flooder, true), now), Ok(()), "its disarm still goes");
+        assert_eq!(take_rate(&rates, (other, false), now), Ok(()), "another client is not held");
+        let later = now + Duration::from_millis(100);
+        assert_eq!(take_rate(&rates, (flooder, false), later), Ok(()), "a tenth of a second refills two");
+        assert_eq!(take_rate(&rates, (flooder, false), later), Ok(()));
+        assert_eq!(take_rate(&rates, (flooder, false), later), Err(Refusal::Rate));
+    }
+
+    #[test]
+    fn beyond_the_clients_remembered_the_longest_idle_is_forgotten() {
+        let rates = Mutex::new(HashMap::new());
+        let start = Instant::now();
+        let client = |n: usize| (std::net::IpAddr::from([10, 0, (n >> 8) as u8, n as u8]), false);
+        for n in 0..RATES_REMEMBERED {
+            take_rate(&rates, client(n), start + Duration::from_millis(n as u64 + 1)).unwrap();
+        }
+        let then = start + Duration::from_secs(5);
+        take_rate(&rates, client(0), then).unwrap();
+        assert_eq!(rates.lock().unwrap().len(), RATES_REMEMBERED, "a known client forgets no one");
+        take_rate(&rates, client(RATES_REMEMBERED), then).unwrap();
+        let remembered = rates.lock().unwrap();
+        assert_eq!(remembered.len(), RATES_REMEMBERED);
+        assert!(!remembered.contains_key(&client(1)), "the longest idle is forgotten");
+        assert!(remembered.contains_key(&client(0)) && remembered.contains_key(&client(RATES_REMEMBERED)));
+    }
+
+    #[test]
+    fn live_views_are_capped_and_a_closed_one_gives_its_place_back() {
+        let count = Arc::new(AtomicUsize::new(0));
+        let mut seats: Vec<LiveSeat> =
+            (0..MAX_LIVE_SOCKETS).map(|_| LiveSeat::take(&count).expect("a place")).collect();
+        assert_eq!(count.load(Ordering::Acquire), MAX_LIVE_SOCKETS);
+        assert!(LiveSeat::take(&count).is_none(), "the seventeenth is refused");
+        drop(seats.pop());
+        assert_eq!(count.load(Ordering::Acquire), MAX_LIVE_SOCKETS - 1);
+        assert!(LiveSeat::take(&count).is_some(), "a closed tab's place is taken again");
+    }
+
+    #[test]
+    fn the_page_carries_its_script_and_style_inline() {
+        let page = page();
+        assert!(!page.contains("href=\"station.css\"") && !page.contains("src=\"station.js\""));
+        assert!(
+            page.contains(&format!("<style>\n{STYLE}</style>"))
+                && page.contains(&format!("<script>\n{SCRIPT}</script>"))
+        );
+        assert!(page.len() > PAGE.len() + STYLE.len() + SCRIPT.len() - 100);
+    }
 }
