@@ -385,4 +385,89 @@ mod tests {
         assert_eq!(error_class(0x0000), "error reset or no error");
         assert_eq!(error_class(0xFF01), "device specific");
     }
+
+    #[test]
+    fn node_ids_nmt_commands_and_states_round_trip_through_their_bytes() {
+        assert_eq!(
+            [0, 1, 127, 128].map(|n| NodeId::new(n).map(NodeId::get)),
+            [None, Some(1), Some(127), None]
+        );
+        let all: Vec<u8> = NodeId::all().map(NodeId::get).collect();
+        assert_eq!((all.len(), all[0], all[126]), (127, 1, 127));
+        assert_eq!(NodeId::new(42).unwrap().to_string(), "42");
+        assert_eq!(cob_id(0x600, NodeId::new(5).unwrap()), CanId::Standard(0x605));
+        assert_eq!(NmtCommand::ALL.map(NmtCommand::specifier), [0x01, 0x02, 0x80, 0x81, 0x82]);
+        assert_eq!(NmtCommand::ALL.map(NmtCommand::name), ["start", "stop", "preop", "reset", "reset-comm"]);
+        for command in NmtCommand::ALL {
+            assert_eq!(NmtCommand::from_specifier(command.specifier()), Some(command));
+        }
+        assert_eq!(NmtCommand::from_specifier(0x03), None);
+        let states = [NmtState::BootUp, NmtState::Stopped, NmtState::Operational, NmtState::PreOperational];
+        assert_eq!(states.map(NmtState::heartbeat_byte), [0x00, 0x04, 0x05, 0x7F]);
+        for state in states {
+            assert_eq!(NmtState::of_heartbeat(state.heartbeat_byte()), Some(state));
+            assert_eq!(NmtState::of_heartbeat(state.heartbeat_byte() | 0x80), Some(state), "the toggle bit");
+        }
+        assert_eq!([0x01, 0x06, 0x7E].map(NmtState::of_heartbeat), [None, None, None]);
+        assert_eq!(states.map(|s| s.to_string()), ["boot-up", "stopped", "operational", "pre-operational"]);
+    }
+
+    #[test]
+    fn every_emergency_class_of_cia_301_is_named() {
+        let classes = [
+            (0x00FF, "error reset or no error"),
+            (0x1000, "generic error"),
+            (0x2310, "current"),
+            (0x2F00, "current"),
+            (0x3210, "voltage"),
+            (0x4310, "temperature"),
+            (0x5000, "device hardware"),
+            (0x6100, "device software"),
+            (0x7000, "additional modules"),
+            (0x8000, "monitoring"),
+            (0x8110, "communication: CAN overrun (objects lost)"),
+            (0x8120, "communication: CAN in error passive mode"),
+            (0x8140, "communication: recovered from bus off"),
+            (0x8150, "communication: CAN-ID collision"),
+            (0x8100, "monitoring: communication"),
+            (0x8210, "protocol: PDO not processed due to length error"),
+            (0x8220, "protocol: PDO length exceeded"),
+            (0x8240, "protocol: unexpected SYNC data length"),
+            (0x8250, "protocol: RPDO timeout"),
+            (0x8200, "monitoring: protocol error"),
+            (0x8311, "monitoring"),
+            (0x8F00, "monitoring"),
+            (0x9000, "external error"),
+            (0xF001, "additional functions"),
+            (0xFF00, "device specific"),
+            (0x0100, "reserved"),
+            (0x5100, "reserved"),
+            (0xA000, "reserved"),
+        ];
+        for (code, class) in classes {
+            assert_eq!(error_class(code), class, "{code:04X}");
+        }
+    }
+
+    #[test]
+    fn every_other_service_is_named_and_a_malformed_frame_says_so() {
+        let named = [
+            ("100#", "TIME"),
+            ("7E4#", "LSS"),
+            ("305#0102", "RPDO2 node 5"),
+            ("605#40181001", "SDO request to node 5: (malformed)"),
+            ("605#4018100100000000", "SDO request to node 5: initiate upload 1018:01"),
+            ("585#6017100000000000", "SDO response from node 5: download 1017:00 acknowledged"),
+            ("705#", "node guarding request node 5"),
+            ("705#85", "heartbeat node 5: operational"),
+            ("705#03", "heartbeat node 5: state 03 (unknown)"),
+            ("705#0505", "heartbeat node 5 (malformed)"),
+            ("080#0102", "SYNC (malformed)"),
+            ("000#01", "NMT (malformed)"),
+        ];
+        for (text, said) in named {
+            assert_eq!(describe(&frame(text)).as_deref(), Some(said), "{text}");
+        }
+        assert_eq!(describe(&Frame::classic(CanId::Extended(0x605), &[]).unwrap()), None);
+    }
 }
