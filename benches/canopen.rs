@@ -20,7 +20,9 @@ use hilbridge::rig::{Plan, PlanRequest};
 use hilbridge::transport::CanTransport;
 use hilbridge::transport::virtual_bus::{VirtualBus, VirtualPort};
 
+/// The nodes the integration tests test the master against; the bench uses only their polling.
 #[path = "../vcan-tests/support/canopen_nodes.rs"]
+#[allow(dead_code)]
 mod canopen_nodes;
 
 use canopen_nodes::SimNode;
@@ -64,11 +66,9 @@ impl Bench {
             })
             .map(|m| (map.messages[m].bus, map.encode_message(m, altitude)))
             .collect();
-        let bus = |name: &str| map.buses.iter().position(|b| b.name == name).unwrap();
         let mut nodes = Vec::new();
         if canopen {
-            nodes.push(SimNode::new(1, buses[bus("cab")].attach(), false, 0));
-            nodes.extend((11..=16).map(|id| SimNode::new(id, buses[bus("motion")].attach(), true, 0)));
+            nodes = canopen_nodes::nodes_of(&map, &[], |bus| buses[bus].attach());
             nodes[0].set(0x6401, 1, 32767);
         }
         let rig_ports = buses.iter().map(VirtualBus::attach).collect();
@@ -132,8 +132,7 @@ fn sync_jitter(seconds: f64) {
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(65_536)).collect();
     let bus = |name: &str| map.buses.iter().position(|b| b.name == name).unwrap();
     let mut probe = buses[bus("motion")].attach();
-    let mut nodes = vec![SimNode::new(1, buses[bus("cab")].attach(), false, 0)];
-    nodes.extend((11..=16).map(|id| SimNode::new(id, buses[bus("motion")].attach(), true, 0)));
+    let mut nodes = canopen_nodes::nodes_of(&map, &[], |bus| buses[bus].attach());
     let instructor: Vec<Frame> = ["instructor_analog", "instructor_switches"]
         .iter()
         .map(|name| map.messages.iter().position(|m| m.name == *name).unwrap())

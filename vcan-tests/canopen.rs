@@ -3,6 +3,7 @@
 //! that interpret what the master sends, booting in any order, refusing, rebooting, faulting.
 
 use hilbridge::attach::canopen_master::{Master, explain};
+use hilbridge::canopen::NmtState;
 use hilbridge::cycle::devices::{DeviceFault, DeviceProblem, DeviceStatus};
 use hilbridge::cycle::{FaultCause, Lifecycle};
 use hilbridge::sim::{Integrator, Submersible};
@@ -47,11 +48,8 @@ impl CanopenRig {
                 ["drive_1_tx", "drive_2_tx", "drive_3_tx", "drive_4_tx", "drive_5_tx", "drive_6_tx"][n - 1],
             );
         }
-        let bus = |name: &str| map.buses.iter().position(|b| b.name == name).unwrap();
-        let mut nodes = vec![SimNode::new(IO_NODE, rig.attach(bus("cab")), false, delays[0])];
-        for (n, id) in DRIVES.iter().enumerate() {
-            nodes.push(SimNode::new(*id, rig.attach(bus("motion")), true, delays[n + 1]));
-        }
+        let nodes = canopen_nodes::nodes_of(&map, &delays, |bus| rig.attach(bus));
+        assert_eq!(nodes.iter().map(SimNode::id).collect::<Vec<_>>(), [IO_NODE, 11, 12, 13, 14, 15, 16]);
         CanopenRig { rig, nodes }
     }
 
@@ -151,7 +149,7 @@ fn start_configures_every_node_reads_it_back_and_starts_it_whatever_order_they_b
     assert_ne!(rig.rig.bridge.missing_devices(), 0, "START names the nodes still missing");
     rig.run_until(3.0, "ready", ready);
     let io = &rig.nodes[0];
-    assert_eq!(io.nmt, 0x05, "operational");
+    assert_eq!(io.nmt(), Some(NmtState::Operational));
     assert_eq!(io.get(0x1017, 0), 100);
     assert_eq!(io.get(0x6423, 0), 0);
     assert_eq!((io.get(0x1800, 1), io.get(0x1801, 1), io.get(0x1802, 1)), (0x181, 0x281, 0x381));
@@ -159,7 +157,7 @@ fn start_configures_every_node_reads_it_back_and_starts_it_whatever_order_they_b
     assert_eq!((io.get(0x1A01, 0), io.get(0x1A01, 4), io.get(0x1A02, 1)), (4, 0x6401_0410, 0x6401_0510));
     for leg in 1..=6 {
         let drive = rig.drive(leg);
-        assert_eq!(drive.nmt, 0x05);
+        assert_eq!(drive.nmt(), Some(NmtState::Operational));
         assert_eq!(
             (drive.get(0x1017, 0), drive.get(0x6060, 0), drive.get(0x60C2, 1), drive.get(0x60C2, 2)),
             (50, 8, 10, 0xFD)
@@ -172,8 +170,9 @@ fn start_configures_every_node_reads_it_back_and_starts_it_whatever_order_they_b
     }
     assert_eq!(rig.rig.bridge.device_status(), DeviceStatus::Ready);
     assert_eq!(rig.rig.bridge.missing_devices(), 0);
-    let sdo_requests =
-        |node: &SimNode| node.received.iter().filter(|f| f.id().raw() == 0x600 + u32::from(node.id)).count();
+    let sdo_requests = |node: &SimNode| {
+        node.received.iter().filter(|f| f.id().raw() == 0x600 + u32::from(node.id())).count()
+    };
     let io_writes = 1 + (5 + 2) + (5 + 4) + (5 + 4) + 1;
     assert_eq!(sdo_requests(&rig.nodes[0]), 2 * io_writes, "each write and its read-back, once");
 }
@@ -270,7 +269,7 @@ fn assert_quick_stop_then_park(rig: &mut CanopenRig, legs: &[usize], from: usize
 #[test]
 fn a_stopped_heartbeat_faults_the_bridge_and_quick_stops_the_drives() {
     let mut rig = armed_and_enabled();
-    rig.nodes[3].silent = true;
+    rig.nodes[3].node.set_silent(true);
     let fault = device_fault(&mut rig, 0.5);
     let from = rig.targets(2).len();
     assert_eq!(fault, DeviceFault { device: 3, problem: DeviceProblem::Silent });
@@ -283,7 +282,7 @@ fn a_stopped_heartbeat_faults_the_bridge_and_quick_stops_the_drives() {
 #[test]
 fn an_emergency_of_a_critical_class_faults_the_bridge_naming_its_class() {
     let mut rig = armed_and_enabled();
-    rig.nodes[5].send(0x080 + 15, &[0x10, 0x23, 0x02, 0, 0, 0, 0, 0]);
+    rig.nodes[5].emergency(0x2310);
     let fault = device_fault(&mut rig, 0.1);
     assert_eq!(fault, DeviceFault { device: 5, problem: DeviceProblem::Emergency { code: 0x2310 } });
     assert_eq!(
@@ -292,10 +291,14 @@ fn an_emergency_of_a_critical_class_faults_the_bridge_naming_its_class() {
     );
 }
 
+/// A drive's fault whose emergency is of a class the profile does not mark critical (device
+/// specific): its statusword's fault is what faults the bridge.
+const DEVICE_SPECIFIC_FAULT: u16 = 0xFF01;
+
 #[test]
 fn a_drive_fault_faults_the_bridge_and_a_rearm_resets_it() {
     let mut rig = armed_and_enabled();
-    rig.nodes[1].fault = true;
+    rig.nodes[1].fault_drive(DEVICE_SPECIFIC_FAULT);
     let fault = device_fault(&mut rig, 0.1);
     assert_eq!(fault.device, 1);
     assert!(matches!(fault.problem, DeviceProblem::DriveFault { statusword } if statusword & 0x4F == 0x08));
@@ -315,7 +318,7 @@ fn a_drive_fault_faults_the_bridge_and_a_rearm_resets_it() {
 #[test]
 fn a_drive_held_by_its_load_reports_a_following_error_which_faults_the_bridge() {
     let mut rig = armed_and_enabled();
-    rig.nodes[4].stalled = true;
+    rig.nodes[4].stall();
     rig.nodes[0].set(0x6401, 1, 0);
     let fault = device_fault(&mut rig, 10.0);
     assert_eq!(fault.device, 4);
@@ -333,7 +336,7 @@ fn a_drive_held_by_its_load_reports_a_following_error_which_faults_the_bridge() 
 #[test]
 fn a_write_the_node_refuses_keeps_start_waiting_and_names_node_object_and_abort() {
     let mut rig = CanopenRig::new(false);
-    rig.nodes[0].refuse = Some(((0x6423, 0), 0x0609_0030));
+    rig.nodes[0].refuse(Some(((0x6423, 0), 0x0609_0030)));
     rig.run(1.0);
     assert_eq!(rig.rig.bridge.lifecycle(), Lifecycle::Starting);
     assert_eq!(rig.rig.bridge.error_code(), 18);
@@ -351,15 +354,15 @@ fn a_write_the_node_refuses_keeps_start_waiting_and_names_node_object_and_abort(
         explain(&fault, &rig.rig.bridge.device_names()),
         "cab_io (node 1) refused 6423:00 (abort 06090030): invalid value for parameter"
     );
-    assert_eq!(rig.nodes[0].nmt, 0x7F, "a refused node is not started");
-    rig.nodes[0].refuse = None;
+    assert_eq!(rig.nodes[0].nmt(), Some(NmtState::PreOperational), "a refused node is not started");
+    rig.nodes[0].refuse(None);
     rig.run_until(3.0, "ready once the node takes it", ready);
 }
 
 #[test]
 fn a_value_that_reads_back_different_refuses_start() {
     let mut rig = CanopenRig::new(false);
-    rig.nodes[2].alter = Some(((0x1017, 0), 60));
+    rig.nodes[2].alter(((0x1017, 0), 60));
     rig.run(1.0);
     let DeviceStatus::Refused(fault) = rig.rig.bridge.device_status() else { panic!() };
     assert_eq!(
@@ -378,7 +381,7 @@ fn a_value_that_reads_back_different_refuses_start() {
 #[test]
 fn a_node_that_reboots_mid_session_faults_and_is_configured_again_on_rearm() {
     let mut rig = armed_and_enabled();
-    rig.nodes[0].nmt_command(0x81);
+    rig.nodes[0].node.power_on();
     rig.run_until(0.5, "a fault", |r| matches!(r.rig.bridge.lifecycle(), Lifecycle::Fault(_)));
     let Lifecycle::Fault(cause) = rig.rig.bridge.lifecycle() else { panic!() };
     assert!(
@@ -414,13 +417,12 @@ fn a_shutdown_parks_then_disables_operation_then_stops_every_node() {
     }
     rig.run(0.1);
     for node in &rig.nodes {
-        assert_eq!(node.nmt, 0x04, "node {} stopped", node.id);
-        let stop = node.received.iter().rposition(|f| f.id().raw() == 0 && f.data() == [0x02, node.id]);
-        let last_enable = node
-            .received
-            .iter()
-            .rposition(|f| f.id().raw() == 0x200 + u32::from(node.id) && f.data()[0] == 0x0F);
-        assert!(stop.is_some() && stop > last_enable, "node {}: NMT stop after the last enable", node.id);
+        let id = node.id();
+        assert_eq!(node.nmt(), Some(NmtState::Stopped), "node {id} stopped");
+        let stop = node.received.iter().rposition(|f| f.id().raw() == 0 && f.data() == [0x02, id]);
+        let last_enable =
+            node.received.iter().rposition(|f| f.id().raw() == 0x200 + u32::from(id) && f.data()[0] == 0x0F);
+        assert!(stop.is_some() && stop > last_enable, "node {id}: NMT stop after the last enable");
     }
 }
 
@@ -437,7 +439,7 @@ fn a_shutdown_cut_short_quick_stops_the_moving_drives_and_stops_every_node() {
         assert_eq!(rig.drive(leg).statusword() & 0x6F, 0x07, "leg {leg}: quick stop active");
     }
     for node in &rig.nodes {
-        assert_eq!(node.nmt, 0x04, "node {} stopped", node.id);
+        assert_eq!(node.nmt(), Some(NmtState::Stopped), "node {} stopped", node.id());
     }
 }
 

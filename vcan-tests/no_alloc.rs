@@ -18,7 +18,9 @@ use hilbridge::sim::{Controls, Integrator, Submersible};
 use hilbridge::transport::CanTransport;
 use hilbridge::transport::virtual_bus::VirtualBus;
 
+/// The nodes `canopen.rs` tests the master against; this test uses only their polling.
 #[path = "support/canopen_nodes.rs"]
+#[allow(dead_code)]
 mod canopen_nodes;
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;
@@ -111,10 +113,7 @@ fn canopen_bridge_allocations() -> u64 {
     let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(1024)).collect();
     let mut bridge = plan.bridge(buses.iter().map(VirtualBus::attach).collect());
     let bus = |name: &str| map.buses.iter().position(|b| b.name == name).unwrap();
-    let mut nodes = vec![canopen_nodes::SimNode::new(1, buses[bus("cab")].attach(), false, 0)];
-    for id in 11..=16 {
-        nodes.push(canopen_nodes::SimNode::new(id, buses[bus("motion")].attach(), true, 0));
-    }
+    let mut nodes = canopen_nodes::nodes_of(&map, &[], |bus| buses[bus].attach());
     nodes[0].set(0x6401, 1, 32767);
     let instructor: Vec<(usize, Frame)> = ["instructor_analog", "instructor_switches"]
         .iter()

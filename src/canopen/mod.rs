@@ -1,8 +1,9 @@
 //! CANopen (CiA 301), the subset a rig's bridge and its technician need, pure: the predefined
 //! connection set's identifiers ([`Service::of`]), NMT commands and states, heartbeat and
 //! boot-up, SYNC and EMCY, each frame named and decoded ([`describe`]), and the SDO client in
-//! [`sdo`] with the basic data types in [`value`]. No socket, no clock: the caller sends the
-//! frames and feeds back what it receives.
+//! [`sdo`] with the basic data types in [`value`]; and the device's side, a node played from
+//! its profile in [`device`] (what `hilbridge emulate` and the tests put opposite the master).
+//! No socket, no clock: the caller sends the frames and feeds back what it receives.
 //!
 //! Written here rather than taken from `canopen-rs` (0.6.1, evaluated; README "CANopen"): its
 //! SDO client accepts a response for another object than the one asked for, reports its own
@@ -11,6 +12,7 @@
 
 pub mod cia402;
 pub mod config;
+pub mod device;
 pub mod eds;
 pub mod remap;
 pub mod sdo;
