@@ -14,7 +14,10 @@
 //! - [`bluerov2`]: the BlueROV2 Heavy (von Benzon et al. 2022), a third vehicle; pure.
 //! - [`cueing`]: motion cueing (classical washout) and Stewart-platform kinematics; pure.
 //! - [`canopen`]: CANopen (CiA 301): the predefined connection set named and decoded, NMT,
-//!   heartbeat, EMCY, and a sans-I/O SDO client; pure.
+//!   heartbeat, EMCY, and a sans-I/O SDO client; and the device's side, a node and a CiA 402
+//!   drive played from a profile; pure.
+//! - [`emulate`]: the rig's devices played from its profile (the cab's DAQ, the panel, the
+//!   motion base, every CANopen node) with faults on command, for `hilbridge emulate`; pure.
 //! - [`cycle`]: the runtime: input and output images, the bridge's `step`, pacing.
 //! - [`rig`]: the rig as a library: a session's plan, started on its transports, and the handle
 //!   (snapshot, command box, stop) every front end attaches through; recording and replay.
@@ -51,6 +54,7 @@ pub mod cycle;
 pub mod dbc;
 pub mod dis;
 pub mod dynamics;
+pub mod emulate;
 pub mod frame;
 pub mod monitor;
 pub mod profile;

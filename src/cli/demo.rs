@@ -32,7 +32,7 @@ struct Demo {
     /// The line printed before it starts.
     intro: &'static str,
     /// From each time on (s), these roles hold these engineering values.
-    script: &'static [(f64, &'static [(&'static str, f64)])],
+    script: hilbridge::emulate::script::ConsoleScript,
     /// What the panel prints, in order: quantity and label.
     panel: &'static [(&'static str, &'static str)],
     /// The lamps the panel names when they are lit.
@@ -55,25 +55,7 @@ const CAB_PANEL: &[(&str, &str)] = &[
 const UTNRS: Demo = Demo {
     kinds: &["utnrs"],
     intro: "demo: the UTNRS cab on an in-process bus. The console arms at 1 s; floods main ballast at 3 s (it sinks slowly: about 11 ft by 40 s); drives ahead from 8 s; trims bow down 14-18 s; holds 30 deg of rudder 22-32 s (the heading swings to about 100 deg); zero mode at 40 s takes it back toward its start, up and round (mode zero). A line a second: the dials, the mode, the lamps lit",
-    script: &[
-        (1.0, &[("console.arm", 1.0)]),
-        (3.0, &[("ballast.main_flood", 1.0), ("ballast.variable_pump", 1.0)]),
-        (8.0, &[("throttle.main", 0.7), ("throttle.aux_left", 0.5), ("throttle.aux_right", 0.5)]),
-        (14.0, &[("trim.pitch_forward", 1.0)]),
-        (18.0, &[("trim.pitch_forward", 0.0)]),
-        (22.0, &[("helm.rudder", 30.0)]),
-        (32.0, &[("helm.rudder", 0.0), ("ballast.variable_pump", 0.0)]),
-        (40.0, &[("console.zero_mode", 1.0)]),
-        (
-            41.0,
-            &[
-                ("console.zero_mode", 0.0),
-                ("throttle.main", 0.0),
-                ("throttle.aux_left", 0.0),
-                ("throttle.aux_right", 0.0),
-            ],
-        ),
-    ],
+    script: hilbridge::emulate::script::UTNRS_DEMO,
     panel: CAB_PANEL,
     lamps: &[
         "lamp.ready_simulate",
@@ -91,19 +73,7 @@ const UTNRS: Demo = Demo {
 const SUB300: Demo = Demo {
     kinds: &["sub300", "bluerov2"],
     intro: "demo: the SUB 300 console on an in-process bus; ON at 1 s, RUN at 3 s with the heading and depth holds, ahead, turn to 090, dive 10 s, HOLD at 45 s, RUN again at 50 s",
-    script: &[
-        (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0)]),
-        (
-            3.0,
-            &[("mode.initial_condition", 0.0), ("mode.run", 1.0), ("heading.auto", 1.0), ("depth.auto", 1.0)],
-        ),
-        (5.0, &[("joystick.x", 0.6)]),
-        (15.0, &[("heading.setpoint", 90.0)]),
-        (30.0, &[("joystick.x", 0.0), ("depth.auto", 0.0), ("joystick.z", 0.6)]),
-        (40.0, &[("joystick.z", 0.0), ("depth.auto", 1.0)]),
-        (45.0, &[("mode.run", 0.0), ("mode.hold", 1.0)]),
-        (50.0, &[("mode.hold", 0.0), ("mode.run", 1.0), ("joystick.y", 0.5)]),
-    ],
+    script: hilbridge::emulate::script::SUB300_DEMO,
     panel: &[
         ("rov.depth", "depth m"),
         ("rov.depth_rate", "rate m/min"),
@@ -126,17 +96,7 @@ const SUB300: Demo = Demo {
 const STANDARD: Demo = Demo {
     kinds: &["standard_equations"],
     intro: "demo: a standard-equations vehicle on the UTNRS cab on an in-process bus; the console arms at 1 s, holds full ahead from 2 s, dives on the stern planes at 8 s, levels off from 14 s, turns to starboard at 25 s, straightens at 40 s, then zero mode returns it to its start",
-    script: &[
-        (1.0, &[("console.arm", 1.0)]),
-        (2.0, &[("throttle.main", 1.0)]),
-        (8.0, &[("helm.stern_angle", -3.0)]),
-        (14.0, &[("helm.stern_angle", 3.0)]),
-        (18.0, &[("helm.stern_angle", 0.0)]),
-        (25.0, &[("helm.rudder", 20.0)]),
-        (40.0, &[("helm.rudder", 0.0)]),
-        (48.0, &[("console.zero_mode", 1.0)]),
-        (49.0, &[("console.zero_mode", 0.0), ("throttle.main", 0.0)]),
-    ],
+    script: hilbridge::emulate::script::STANDARD_DEMO,
     panel: CAB_PANEL,
     lamps: &["lamp.ready_simulate", "lamp.armed", "lamp.zero_mode", "lamp.fault"],
 };

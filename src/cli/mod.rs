@@ -19,6 +19,7 @@ mod canopen;
 mod decode;
 mod demo;
 mod dis;
+mod emulate;
 mod log_pane;
 mod map;
 mod monitor;
@@ -31,6 +32,7 @@ mod replay;
 mod rig_buses;
 mod run;
 mod show;
+mod signals;
 mod sim;
 mod station;
 
@@ -107,6 +109,10 @@ enum Command {
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
+    /// Play the rig's devices from its profile on real buses, opposite a bridge in another
+    /// process: the cab's DAQ driven by a script, the panel shown, the motion base following,
+    /// every CANopen node served; faults on command.
+    Emulate(emulate::EmulateOptions),
     /// Calibrate the rig's inputs on the live buses, step by step, and write the result into
     /// the profile in place (shown as a diff first; the old file kept as PROFILE.bak).
     Calibrate(calibrate::CalibrateOptions),
@@ -427,6 +433,7 @@ pub fn run() -> ExitCode {
             demo::run((profile.as_deref(), &vehicle), session)
         }
         Command::Run(options) => run::run(options),
+        Command::Emulate(options) => emulate::run(options),
         Command::Calibrate(options) => calibrate::run(options),
         Command::Panel(command) => panel::run(command),
         Command::Replay(options) => replay::run(options),

@@ -8,7 +8,6 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::{Context, Result, bail};
@@ -23,6 +22,7 @@ use hilbridge::profile::{Channel, ChannelMap};
 
 use super::operator::{Answer, Operator};
 use super::rig_buses::RigBuses;
+use super::signals::{catch_stop_signals, stop_signal};
 
 /// `hilbridge panel ...`.
 #[derive(Debug, clap::Subcommand)]
@@ -79,30 +79,6 @@ fn share(max: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
     move |text: &str| match text.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= max => Ok(v),
         _ => Err(format!("{text} is not a share above 0 and at most {max}")),
-    }
-}
-
-/// The signal that asked the test to stop (SIGINT, SIGTERM, SIGHUP), 0 while none has.
-static STOP: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_stop(signal: libc::c_int) {
-    STOP.store(signal, Ordering::Relaxed);
-}
-
-/// From now on SIGINT, SIGTERM and SIGHUP end the test through its park, not the process at once.
-fn catch_stop_signals() {
-    for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
-        // SAFETY: the handler only stores into an atomic, which is async-signal-safe.
-        unsafe { libc::signal(signal, on_stop as *const () as libc::sighandler_t) };
-    }
-}
-
-fn stop_signal() -> Option<&'static str> {
-    match STOP.load(Ordering::Relaxed) {
-        0 => None,
-        libc::SIGINT => Some("SIGINT"),
-        libc::SIGTERM => Some("SIGTERM"),
-        _ => Some("SIGHUP"),
     }
 }
 

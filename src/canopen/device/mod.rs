@@ -112,6 +112,11 @@ impl EmulatedNode {
         self.id
     }
 
+    /// How it behaves beyond its profile.
+    pub fn options(&self) -> NodeOptions {
+        self.options
+    }
+
     /// Its name in the profile.
     pub fn name(&self) -> &str {
         &self.name
