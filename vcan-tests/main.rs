@@ -18,6 +18,8 @@ mod commissioning;
 mod dbc;
 /// The DIS gateway on a running rig, on loopback.
 mod dis;
+/// `hilbridge emulate` opposite `hilbridge run`, two processes on the udp bus.
+mod emulate;
 /// The monitor screen on ratatui's TestBackend.
 mod monitor;
 /// The motion safety envelope under random abuse.

@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 
+use hilbridge::canopen::NmtState;
 use hilbridge::cycle::realtime::AbsoluteSleeper;
 use hilbridge::emulate::script::{self, DEMO_SCRIPTS, Step};
 use hilbridge::emulate::{Devices, Emulation, EmulationOptions};
@@ -66,6 +67,11 @@ pub(super) struct EmulateOptions {
     /// timeout_ms).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     daq_period_ms: Option<u32>,
+    /// Take commands from stdin as well, one a line, a script line without its time
+    /// (`console.arm=1`, `fault leg_3 silent`): each is acknowledged on stdout as `applied:
+    /// LINE`, then `sent: LINE` once every from_rig message has gone out with it.
+    #[arg(long)]
+    stdin: bool,
     /// Print what the emulated devices expect of the bridge (ids, periods, heartbeats) and exit.
     #[arg(long)]
     instructions: bool,
@@ -182,9 +188,15 @@ fn play(
     let mut outbox: Vec<(usize, Frame)> = Vec::with_capacity(4096);
     let mut summary = Summary::default();
     let mut print = !options.quiet;
+    let commands = options.stdin.then(read_commands);
+    let mut acknowledgements: Vec<(u64, String)> = Vec::new();
+    let mut node_states: Vec<Option<NmtState>> = emulation.nodes().iter().map(|n| n.nmt()).collect();
     for period in 1..=periods {
         if stop_signal().is_some() {
             break;
+        }
+        if let Some(commands) = &commands {
+            take_commands(emulation, commands, &mut acknowledgements, &mut outbox)?;
         }
         for (bus, transport) in buses.iter_mut().enumerate() {
             let Some(transport) = transport else { continue };
@@ -208,12 +220,76 @@ fn play(
         {
             record.row(emulation)?;
         }
+        report_node_states(emulation, &mut node_states)?;
+        while let Some((due, _)) = acknowledgements.first()
+            && *due <= emulation.time_ms()
+        {
+            let (_, line) = acknowledgements.remove(0);
+            out!("sent: {line}")?;
+        }
         if print && period.is_multiple_of(1000) {
             print = out!("{}", panel_line(emulation)).is_ok();
         }
         sleeper.sleep_until(start + PERIOD * (period as u32));
     }
     Ok(summary)
+}
+
+/// A line for each node whose NMT state changed (`node 1 cab_io: operational`), quiet or not:
+/// what a technician watches a bridge's START by.
+fn report_node_states(emulation: &Emulation, last: &mut [Option<NmtState>]) -> Result<()> {
+    for (node, last) in emulation.nodes().iter().zip(last.iter_mut()) {
+        if node.nmt() != *last {
+            *last = node.nmt();
+            let state = last.map_or_else(|| "booting".to_owned(), |s| s.to_string());
+            out!("node {} {}: {state}", node.id(), node.name())?;
+        }
+    }
+    Ok(())
+}
+
+/// Lines from stdin, read on a thread of their own (the loop never waits on them).
+fn read_commands() -> std::sync::mpsc::Receiver<String> {
+    let (send, receive) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lines() {
+            let Ok(line) = line else { return };
+            if send.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    receive
+}
+
+/// Applies every command waiting on stdin; each is acknowledged now (`applied:`) and once the
+/// DAQ has had two of its longest periods to send it (`sent:`). A command that cannot be taken
+/// is named on stderr and changes nothing.
+fn take_commands(
+    emulation: &mut Emulation,
+    commands: &std::sync::mpsc::Receiver<String>,
+    acknowledgements: &mut Vec<(u64, String)>,
+    outbox: &mut Vec<(usize, Frame)>,
+) -> Result<()> {
+    while let Ok(line) = commands.try_recv() {
+        let content = line.split('#').next().unwrap_or("").trim().to_owned();
+        if content.is_empty() {
+            continue;
+        }
+        let words: Vec<&str> = content.split_whitespace().collect();
+        match script::parse_command(&words, emulation.map()) {
+            Ok(actions) => {
+                for action in actions {
+                    emulation.apply(action, &mut |b, f| outbox.push((b, *f)));
+                }
+                out!("applied: {content}")?;
+                let due = emulation.time_ms() + 2 * u64::from(emulation.longest_period_ms().max(10));
+                acknowledgements.push((due, content));
+            }
+            Err(error) => eprintln!("error: stdin: {content}: {error}"),
+        }
+    }
+    Ok(())
 }
 
 /// The panel's dials and lit lamps, and where the motion base and the drives stand.

@@ -196,6 +196,13 @@ impl Emulation {
         self.motion.as_ref()
     }
 
+    /// The longest period of a from_rig message the emulation sends, ms (0 when it sends none):
+    /// a change of the console has gone out in every message that carries it once this has
+    /// passed.
+    pub fn longest_period_ms(&self) -> u32 {
+        self.senders.iter().map(|s| s.period_ms).max().unwrap_or(0)
+    }
+
     /// Whether an emulated device sends or reads on `bus`.
     pub fn uses_bus(&self, bus: usize) -> bool {
         let reads = |m: &crate::profile::Message| {

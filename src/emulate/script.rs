@@ -168,21 +168,27 @@ pub fn parse(file: &str, text: &str, map: &ChannelMap) -> Result<Vec<Step>, Scri
         })?;
         let at_ms = (seconds * 1000.0).round() as u64;
         let rest: Vec<&str> = words.collect();
-        if rest.is_empty() {
-            return Err(located(format!("nothing to do at {at} s (hint: role=value, or fault DEVICE WHAT)")));
-        }
-        if rest[0] == "fault" {
-            let (device, fault) = parse_fault(&rest[1..], map).map_err(located)?;
-            steps.push(Step { at_ms, action: Action::Fault(device, fault) });
-            continue;
-        }
-        for setting in rest {
-            let (channel, value) = parse_setting(setting, map).map_err(located)?;
-            steps.push(Step { at_ms, action: Action::Set(channel, value) });
+        for action in parse_command(&rest, map).map_err(located)? {
+            steps.push(Step { at_ms, action });
         }
     }
     steps.sort_by_key(|s| s.at_ms);
     Ok(steps)
+}
+
+/// One command, a script line without its time (`role=value ...`, or `fault DEVICE WHAT`):
+/// what `hilbridge emulate --stdin` takes from a technician or a test.
+pub fn parse_command(words: &[&str], map: &ChannelMap) -> Result<Vec<Action>, String> {
+    match words {
+        [] => Err("nothing to do (hint: role=value, or fault DEVICE WHAT)".to_owned()),
+        ["fault", rest @ ..] => {
+            parse_fault(rest, map).map(|(device, fault)| vec![Action::Fault(device, fault)])
+        }
+        settings => settings
+            .iter()
+            .map(|setting| parse_setting(setting, map).map(|(channel, value)| Action::Set(channel, value)))
+            .collect(),
+    }
 }
 
 /// A console script's steps against `map`; a role the profile does not map is left out (the

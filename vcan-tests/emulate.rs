@@ -1,0 +1,169 @@
+//! `hilbridge emulate` opposite `hilbridge run` in another process, on the udp bus (python-can's
+//! udp_multicast, on loopback): the UTNRS cab with its motion base and the UTNRS cab on CANopen
+//! come up against the emulated devices, arm from the emulated console, and each fault the
+//! emulation is told to do is one the bridge names, parks on, and recovers from on a re-arm.
+//! Every step waits on a line one of the processes prints, never on a sleep.
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+/// How long one step may take before the test fails, naming what it waited for.
+const STEP_LIMIT: Duration = Duration::from_secs(30);
+
+/// A process with every line it prints (stdout and stderr) arriving on a channel.
+struct Process {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Process {
+    fn spawn(args: &[&str]) -> Process {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("hilbridge runs");
+        let (send, lines) = std::sync::mpsc::channel();
+        let out = BufReader::new(child.stdout.take().unwrap());
+        let err = BufReader::new(child.stderr.take().unwrap());
+        let send_err = send.clone();
+        std::thread::spawn(move || out.lines().map_while(Result::ok).for_each(|l| drop(send.send(l))));
+        std::thread::spawn(move || err.lines().map_while(Result::ok).for_each(|l| drop(send_err.send(l))));
+        Process { stdin: child.stdin.take(), child, lines, seen: Vec::new() }
+    }
+
+    /// Waits for a line containing `wanted`; the line.
+    fn wait_for(&mut self, wanted: &str) -> String {
+        let deadline = Instant::now() + STEP_LIMIT;
+        loop {
+            match self.lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+                Ok(line) if line.contains(wanted) => {
+                    self.seen.push(line.clone());
+                    return line;
+                }
+                Ok(line) => self.seen.push(line),
+                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
+                    let tail = self.seen.len().saturating_sub(40);
+                    panic!(
+                        "no line with '{wanted}' within {STEP_LIMIT:?}; the last lines:\n{}",
+                        self.seen[tail..].join("\n")
+                    )
+                }
+            }
+        }
+    }
+
+    /// Sends an emulation command.
+    fn send(&mut self, line: &str) {
+        writeln!(self.stdin.as_mut().expect("stdin"), "{line}").expect("the emulation reads its stdin");
+    }
+
+    /// Sends an emulation command and waits until every message carrying it has gone out.
+    fn command(&mut self, line: &str) {
+        self.send(line);
+        self.wait_for(&format!("sent: {line}"));
+    }
+
+    fn stop(mut self) -> Vec<String> {
+        // SAFETY: sending SIGTERM to our own child, whose pid is live until it is waited for.
+        unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
+        let _ = self.child.wait();
+        self.seen.extend(self.lines.try_iter());
+        self.seen
+    }
+}
+
+/// `--bus NAME=udp:GROUP:PORT` for each of the buses, on ports of this test alone.
+fn buses(names: &[&str], test: u16) -> Vec<String> {
+    let base = 45_000 + (std::process::id() % 300) as u16 * 16 + test * 4;
+    names
+        .iter()
+        .enumerate()
+        .flat_map(|(n, name)| ["--bus".to_owned(), format!("{name}=udp:239.74.163.2:{}", base + n as u16)])
+        .collect()
+}
+
+/// The bridge on `profile` against the emulation of its devices, the bridge up and waiting
+/// first; both processes.
+fn bridge_and_emulation(profile: &str, bus_names: &[&str], test: u16) -> (Process, Process) {
+    let buses = buses(bus_names, test);
+    let buses: Vec<&str> = buses.iter().map(String::as_str).collect();
+    let mut run_args = vec!["run", "--profile", profile, "--vehicle", "utnrs", "--duration-s", "120"];
+    run_args.extend(&buses);
+    let mut bridge = Process::spawn(&run_args);
+    bridge.wait_for("starting: waiting for every expected frame");
+    let mut emulate_args = vec!["emulate", profile, "--stdin", "--quiet"];
+    emulate_args.extend(&buses);
+    let emulation = Process::spawn(&emulate_args);
+    bridge.wait_for("ready: simulating");
+    (bridge, emulation)
+}
+
+/// Arms from the emulated console: the switch seen off, then on.
+fn arm(bridge: &mut Process, emulation: &mut Process) {
+    emulation.command("console.arm=0");
+    emulation.command("console.arm=1");
+    bridge.wait_for("armed: outputs follow the simulation");
+}
+
+#[test]
+fn the_cab_with_its_motion_base_arms_from_the_emulation_and_parks_on_each_of_its_faults() {
+    let (mut bridge, mut emulation) =
+        bridge_and_emulation("utnrs-motion-base", &["cab", "panel", "motion"], 0);
+    arm(&mut bridge, &mut emulation);
+    for (fault, named) in [
+        ("fault motion estop", "the motion base's emergency stop is pressed (motion.estop)"),
+        ("fault motion drive_fault", "the motion base reports a fault (motion.fault)"),
+        ("fault motion power_loss", "the motion base is no longer ready"),
+        ("fault cab silent", "critical input daq_analog_a went silent"),
+    ] {
+        emulation.command(fault);
+        let line = bridge.wait_for("fault:");
+        assert!(line.contains(named), "{fault}: {line}");
+        let device = fault.split_whitespace().nth(1).unwrap();
+        emulation.command(&format!("fault {device} back"));
+        arm(&mut bridge, &mut emulation);
+    }
+    emulation.stop();
+    let said = bridge.stop();
+    assert!(said.iter().any(|l| l.starts_with("stopped after")), "{said:?}");
+}
+
+#[test]
+fn the_canopen_rig_is_configured_by_the_bridge_and_each_node_fault_is_named() {
+    let (mut bridge, mut emulation) = bridge_and_emulation("utnrs-canopen", &["cab", "panel", "motion"], 1);
+    arm(&mut bridge, &mut emulation);
+    for (fault, named, back) in [
+        ("fault leg_3 silent", &["leg_3 (node 13) heartbeat stopped"][..], "fault leg_3 back"),
+        (
+            "fault leg_5 emcy 0x2310",
+            &["leg_5 (node 15) critical emergency 2310 (current)"],
+            "fault leg_5 back",
+        ),
+        ("fault leg_2 drive_fault", &["leg_2 (node 12) critical emergency 2310"], "fault leg_2 back"),
+        // A rebooting module stops its TPDOs at once and says boot-up 50 ms later: whichever
+        // the bridge sees first names it.
+        ("fault cab_io reboot", &["cab_io (node 1)", "stale"], "fault cab_io back"),
+    ] {
+        emulation.send(fault);
+        let line = bridge.wait_for("fault:");
+        assert!(named.iter().any(|n| line.contains(n)), "{fault}: {line}");
+        if fault.ends_with("reboot") {
+            // The bridge brings the console's module up again while it is faulted (the arm
+            // switch is on it): reset, configured, started.
+            emulation.wait_for("node 1 cab_io: booting");
+            emulation.wait_for("node 1 cab_io: operational");
+        }
+        emulation.command(back);
+        arm(&mut bridge, &mut emulation);
+    }
+    emulation.stop();
+    bridge.stop();
+}
