@@ -6,7 +6,8 @@
 //! the SUB 300 and BlueROV2 models' steps and the bridge flying each from the SUB 300 console,
 //! the NPS AUV II's step (standard equations) and the bridge flying it from the UTNRS cab, the
 //! bridge as CANopen master of an I/O module and six armed drives (SYNC, PDOs, heartbeats, the
-//! CiA 402 state machine), and the virtual bus passing frames.
+//! CiA 402 state machine), the virtual bus passing frames, and `hilbridge emulate`'s devices
+//! (the DAQ, the panel, the motion base, the CANopen nodes) opposite a bridge.
 
 use std::path::PathBuf;
 
@@ -398,4 +399,67 @@ fn hot_paths_allocate_nothing() {
         }
     });
     assert_eq!(count, 0, "virtual bus: {count} allocations");
+}
+
+/// `hilbridge emulate`'s devices of `profile` (every one: the DAQ, the panel, the motion base,
+/// the CANopen nodes) opposite the bridge on the virtual bus, the console arming at 2 s (once
+/// START has configured the nodes) and going full ahead at 2.5 s, ticked every millisecond: allocations in the emulation's hearing and
+/// ticking over 10 s once the rig is armed (the bridge's own work is not counted here).
+fn emulation_allocations(profile: &str) -> u64 {
+    use hilbridge::emulate::{Devices, Emulation, EmulationOptions, script};
+    let request = hilbridge::rig::PlanRequest::new(repo(profile), repo("hw-profiles/vehicles/utnrs.toml"));
+    let plan = hilbridge::rig::Plan::resolve(&request).unwrap();
+    let map = plan.map.clone();
+    let buses: Vec<VirtualBus> = map.buses.iter().map(|_| VirtualBus::new(4096)).collect();
+    let mut bridge = plan.bridge(buses.iter().map(VirtualBus::attach).collect());
+    let script = "2.0 console.arm=1\n2.5 throttle.main=1 helm.rudder=10\n";
+    let steps = script::parse("script", script, &map).unwrap();
+    let mut emulation = Emulation::new(&map, Devices::ALL, steps, EmulationOptions::default());
+    let mut ports: Vec<_> = buses.iter().map(VirtualBus::attach).collect();
+    let mut outbox: Vec<(usize, Frame)> = Vec::with_capacity(4096);
+    let mut millisecond = |emulation: &mut Emulation, outbox: &mut Vec<(usize, Frame)>, counted: bool| {
+        let mut count = 0;
+        for (bus, port) in ports.iter_mut().enumerate() {
+            while let Some(received) = port.try_recv().unwrap() {
+                count += allocations_during(|| {
+                    emulation.hear(bus, &received.frame, &mut |b, f| outbox.push((b, *f)))
+                });
+            }
+        }
+        count += allocations_during(|| emulation.tick(1, &mut |b, f| outbox.push((b, *f))));
+        for (bus, frame) in outbox.drain(..) {
+            ports[bus].try_send(&frame).unwrap();
+        }
+        if counted { count } else { 0 }
+    };
+    let mut run =
+        |ms: u64, counted: bool, bridge: &mut hilbridge::cycle::Bridge<_>, emulation: &mut Emulation| {
+            let mut count = 0;
+            for ms in 0..ms {
+                count += millisecond(emulation, &mut outbox, counted);
+                if ms % 10 == 9 {
+                    std::hint::black_box(bridge.step(false));
+                }
+            }
+            count
+        };
+    run(4000, false, &mut bridge, &mut emulation);
+    assert_eq!(
+        bridge.lifecycle(),
+        hilbridge::cycle::Lifecycle::Armed,
+        "{profile}: armed by the emulated console"
+    );
+    let count = run(10_000, true, &mut bridge, &mut emulation);
+    assert_eq!(bridge.lifecycle(), hilbridge::cycle::Lifecycle::Armed, "{profile}: still armed");
+    count
+}
+
+#[test]
+fn the_emulated_devices_allocate_nothing_per_period() {
+    for profile in
+        ["hw-profiles/utnrs-canopen.toml", "hw-profiles/utnrs-motion-base.toml", "hw-profiles/utnrs-cab.toml"]
+    {
+        let count = emulation_allocations(profile);
+        assert_eq!(count, 0, "{profile}: {count} allocations in 10,000 periods of the emulation");
+    }
 }
