@@ -9,7 +9,8 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
-/// How long one step may take before the test fails, naming what it waited for.
+/// How long one step may take before the test fails, naming what it waited for (times the
+/// session's patience: the VM's emulated CPUs are ten times slower).
 const STEP_LIMIT: Duration = Duration::from_secs(30);
 
 /// A process with every line it prints (stdout and stderr) arriving on a channel.
@@ -18,10 +19,11 @@ struct Process {
     stdin: Option<ChildStdin>,
     lines: Receiver<String>,
     seen: Vec<String>,
+    limit: Duration,
 }
 
 impl Process {
-    fn spawn(args: &[&str]) -> Process {
+    fn spawn(args: &[&str], patience: u32) -> Process {
         let mut child = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
             .args(args)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -36,12 +38,12 @@ impl Process {
         let send_err = send.clone();
         std::thread::spawn(move || out.lines().map_while(Result::ok).for_each(|l| drop(send.send(l))));
         std::thread::spawn(move || err.lines().map_while(Result::ok).for_each(|l| drop(send_err.send(l))));
-        Process { stdin: child.stdin.take(), child, lines, seen: Vec::new() }
+        Process { stdin: child.stdin.take(), child, lines, seen: Vec::new(), limit: STEP_LIMIT * patience }
     }
 
     /// Waits for a line containing `wanted`; the line.
     fn wait_for(&mut self, wanted: &str) -> String {
-        let deadline = Instant::now() + STEP_LIMIT;
+        let deadline = Instant::now() + self.limit;
         loop {
             match self.lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
                 Ok(line) if line.contains(wanted) => {
@@ -80,28 +82,31 @@ impl Process {
     }
 }
 
-/// `--bus NAME=udp:GROUP:PORT` for each of the buses, on ports of this test alone.
-fn buses(names: &[&str], test: u16) -> Vec<String> {
+/// `NAME=udp:GROUP:PORT` for each of the buses, on ports of this test alone.
+fn udp_buses(names: &[&str], test: u16) -> Vec<String> {
     let base = 45_000 + (std::process::id() % 300) as u16 * 16 + test * 4;
-    names
-        .iter()
-        .enumerate()
-        .flat_map(|(n, name)| ["--bus".to_owned(), format!("{name}=udp:239.74.163.2:{}", base + n as u16)])
-        .collect()
+    names.iter().enumerate().map(|(n, name)| format!("{name}=udp:239.74.163.2:{}", base + n as u16)).collect()
 }
 
-/// The bridge on `profile` against the emulation of its devices, the bridge up and waiting
-/// first; both processes.
-fn bridge_and_emulation(profile: &str, bus_names: &[&str], test: u16) -> (Process, Process) {
-    let buses = buses(bus_names, test);
-    let buses: Vec<&str> = buses.iter().map(String::as_str).collect();
-    let mut run_args = vec!["run", "--profile", profile, "--vehicle", "utnrs", "--duration-s", "120"];
+/// Where and how a session runs: the profile, `NAME=TRANSPORT` for each bus, and how many
+/// times the step limit the machine needs.
+pub(crate) struct Session<'a> {
+    pub profile: &'a str,
+    pub buses: Vec<String>,
+    pub patience: u32,
+}
+
+/// The bridge on the session's profile against the emulation of its devices, the bridge up and
+/// waiting first; both processes.
+fn bridge_and_emulation(session: &Session) -> (Process, Process) {
+    let buses: Vec<&str> = session.buses.iter().flat_map(|b| ["--bus", b.as_str()]).collect();
+    let mut run_args = vec!["run", "--profile", session.profile, "--vehicle", "utnrs", "--duration-s", "600"];
     run_args.extend(&buses);
-    let mut bridge = Process::spawn(&run_args);
+    let mut bridge = Process::spawn(&run_args, session.patience);
     bridge.wait_for("starting: waiting for every expected frame");
-    let mut emulate_args = vec!["emulate", profile, "--stdin", "--quiet"];
+    let mut emulate_args = vec!["emulate", session.profile, "--stdin", "--quiet"];
     emulate_args.extend(&buses);
-    let emulation = Process::spawn(&emulate_args);
+    let emulation = Process::spawn(&emulate_args, session.patience);
     bridge.wait_for("ready: simulating");
     (bridge, emulation)
 }
@@ -113,10 +118,10 @@ fn arm(bridge: &mut Process, emulation: &mut Process) {
     bridge.wait_for("armed: outputs follow the simulation");
 }
 
-#[test]
-fn the_cab_with_its_motion_base_arms_from_the_emulation_and_parks_on_each_of_its_faults() {
-    let (mut bridge, mut emulation) =
-        bridge_and_emulation("utnrs-motion-base", &["cab", "panel", "motion"], 0);
+/// The motion-base rig: armed from the emulation, then each fault done, named, parked on and
+/// recovered from by `back` and a re-arm.
+pub(crate) fn motion_base_session(session: &Session) {
+    let (mut bridge, mut emulation) = bridge_and_emulation(session);
     arm(&mut bridge, &mut emulation);
     for (fault, named) in [
         ("fault motion estop", "the motion base's emergency stop is pressed (motion.estop)"),
@@ -136,9 +141,11 @@ fn the_cab_with_its_motion_base_arms_from_the_emulation_and_parks_on_each_of_its
     assert!(said.iter().any(|l| l.starts_with("stopped after")), "{said:?}");
 }
 
-#[test]
-fn the_canopen_rig_is_configured_by_the_bridge_and_each_node_fault_is_named() {
-    let (mut bridge, mut emulation) = bridge_and_emulation("utnrs-canopen", &["cab", "panel", "motion"], 1);
+/// The CANopen rig: every node configured by the bridge's START, armed from the emulated
+/// console (its arm switch an input of the emulated I/O module), then each node fault done,
+/// named, parked on and recovered from.
+pub(crate) fn canopen_session(session: &Session) {
+    let (mut bridge, mut emulation) = bridge_and_emulation(session);
     arm(&mut bridge, &mut emulation);
     for (fault, named, back) in [
         ("fault leg_3 silent", &["leg_3 (node 13) heartbeat stopped"][..], "fault leg_3 back"),
@@ -150,7 +157,7 @@ fn the_canopen_rig_is_configured_by_the_bridge_and_each_node_fault_is_named() {
         ("fault leg_2 drive_fault", &["leg_2 (node 12) critical emergency 2310"], "fault leg_2 back"),
         // A rebooting module stops its TPDOs at once and says boot-up 50 ms later: whichever
         // the bridge sees first names it.
-        ("fault cab_io reboot", &["cab_io (node 1)", "stale"], "fault cab_io back"),
+        ("fault cab_io reboot", &["cab_io (node 1)", "went silent"], "fault cab_io back"),
     ] {
         emulation.send(fault);
         let line = bridge.wait_for("fault:");
@@ -166,4 +173,16 @@ fn the_canopen_rig_is_configured_by_the_bridge_and_each_node_fault_is_named() {
     }
     emulation.stop();
     bridge.stop();
+}
+
+#[test]
+fn the_cab_with_its_motion_base_arms_from_the_emulation_and_parks_on_each_of_its_faults() {
+    let buses = udp_buses(&["cab", "panel", "motion"], 0);
+    motion_base_session(&Session { profile: "utnrs-motion-base", buses, patience: 1 });
+}
+
+#[test]
+fn the_canopen_rig_is_configured_by_the_bridge_and_each_node_fault_is_named() {
+    let buses = udp_buses(&["cab", "panel", "motion"], 1);
+    canopen_session(&Session { profile: "utnrs-canopen", buses, patience: 1 });
 }

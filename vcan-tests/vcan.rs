@@ -1418,3 +1418,42 @@ mod commissioning_on_vcan {
         assert_eq!(said.matches("test result: ok.").count(), 2, "{said}");
     }
 }
+
+/// `hilbridge emulate` opposite `hilbridge run` in another process on the kernel's CAN
+/// (`vcan-tests/emulate.rs`'s sessions, on vcan0..vcan2 instead of udp), the profiles' timeouts
+/// ten times longer: the VM's emulated CPUs starve a process now and then.
+mod emulate_on_vcan {
+    use crate::emulate::{Session, canopen_session, motion_base_session};
+
+    const BUSES: [&str; 3] = ["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"];
+
+    /// `profile` with every timeout ten times longer, written where both processes read it.
+    fn relaxed(profile: &str) -> &'static str {
+        let text = std::fs::read_to_string(crate::repo_path(&format!("hw-profiles/{profile}.toml"))).unwrap();
+        let mut relaxed = String::new();
+        for line in text.lines() {
+            match line.split_once("timeout_ms = ") {
+                Some((key, value)) if value.trim().parse::<u32>().is_ok() => {
+                    relaxed += &format!("{key}timeout_ms = {}\n", value.trim().parse::<u32>().unwrap() * 10);
+                }
+                _ => relaxed += &format!("{line}\n"),
+            }
+        }
+        let path =
+            std::env::temp_dir().join(format!("hilbridge-{profile}-relaxed-{}.toml", std::process::id()));
+        std::fs::write(&path, relaxed).unwrap();
+        Box::leak(path.display().to_string().into_boxed_str())
+    }
+
+    #[test]
+    fn the_motion_base_rig_against_its_emulation_on_vcan() {
+        let buses = BUSES.iter().map(|b| b.to_string()).collect();
+        motion_base_session(&Session { profile: relaxed("utnrs-motion-base"), buses, patience: 4 });
+    }
+
+    #[test]
+    fn the_canopen_rig_against_its_emulation_on_vcan() {
+        let buses = BUSES.iter().map(|b| b.to_string()).collect();
+        canopen_session(&Session { profile: relaxed("utnrs-canopen"), buses, patience: 4 });
+    }
+}
