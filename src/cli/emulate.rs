@@ -21,6 +21,7 @@ use hilbridge::frame::Frame;
 use hilbridge::profile::ChannelMap;
 use hilbridge::transport::{AnyTransport, CanTransport, SendOutcome};
 
+use super::emulate_screen::{ConsoleScreen, KeyOutcome};
 use super::number;
 use super::signals::{catch_stop_signals, stop_signal};
 
@@ -72,6 +73,10 @@ pub(super) struct EmulateOptions {
     /// LINE`, then `sent: LINE` once every from_rig message has gone out with it.
     #[arg(long)]
     stdin: bool,
+    /// The console on the terminal: keys move each analog control and toggle each button, `:`
+    /// takes a command; the panel's dials and lamps and every device's state shown.
+    #[arg(long, conflicts_with_all = ["quiet", "stdin"])]
+    tui: bool,
     /// Print what the emulated devices expect of the bridge (ids, periods, heartbeats) and exit.
     #[arg(long)]
     instructions: bool,
@@ -187,8 +192,9 @@ fn play(
     let periods = options.duration_s.map_or(u64::MAX, |s| (s * 1000.0).round() as u64);
     let mut outbox: Vec<(usize, Frame)> = Vec::with_capacity(4096);
     let mut summary = Summary::default();
-    let mut print = !options.quiet;
+    let mut print = !options.quiet && !options.tui;
     let commands = options.stdin.then(read_commands);
+    let mut screen = options.tui.then(|| Tui::start(emulation)).transpose()?;
     let mut acknowledgements: Vec<(u64, String)> = Vec::new();
     let mut node_states: Vec<Option<NmtState>> = emulation.nodes().iter().map(|n| n.nmt()).collect();
     for period in 1..=periods {
@@ -227,12 +233,63 @@ fn play(
             let (_, line) = acknowledgements.remove(0);
             out!("sent: {line}")?;
         }
+        if let Some(tui) = &mut screen
+            && period.is_multiple_of(50)
+            && !tui.refresh(emulation, &mut outbox)?
+        {
+            break;
+        }
         if print && period.is_multiple_of(1000) {
             print = out!("{}", panel_line(emulation)).is_ok();
         }
         sleeper.sleep_until(start + PERIOD * (period as u32));
     }
+    drop(screen);
     Ok(summary)
+}
+
+/// The console screen on the terminal, restored when dropped.
+struct Tui {
+    terminal: ratatui::DefaultTerminal,
+    screen: ConsoleScreen,
+}
+
+impl Tui {
+    fn start(emulation: &Emulation) -> Result<Tui> {
+        use std::io::IsTerminal as _;
+        if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
+            bail!("--tui needs a terminal (hint: --stdin takes the same commands from a pipe)");
+        }
+        Ok(Tui { terminal: ratatui::try_init()?, screen: ConsoleScreen::new(emulation) })
+    }
+
+    /// Draws the screen and takes the keys pressed since; false once q is.
+    fn refresh(&mut self, emulation: &mut Emulation, outbox: &mut Vec<(usize, Frame)>) -> Result<bool> {
+        use ratatui::crossterm::event::{self, Event, KeyEventKind};
+        self.terminal.draw(|s| self.screen.draw(s, emulation))?;
+        while event::poll(Duration::ZERO)? {
+            let Event::Key(key) = event::read()? else { continue };
+            if key.kind != KeyEventKind::Press {
+                continue;
+            }
+            match self.screen.key(key, emulation) {
+                KeyOutcome::Quit => return Ok(false),
+                KeyOutcome::Apply(actions) => {
+                    for action in actions {
+                        emulation.apply(action, &mut |b, f| outbox.push((b, *f)));
+                    }
+                }
+                KeyOutcome::Nothing => {}
+            }
+        }
+        Ok(true)
+    }
+}
+
+impl Drop for Tui {
+    fn drop(&mut self) {
+        ratatui::restore();
+    }
 }
 
 /// A line for each node whose NMT state changed (`node 1 cab_io: operational`), quiet or not:

@@ -20,6 +20,7 @@ mod decode;
 mod demo;
 mod dis;
 mod emulate;
+mod emulate_screen;
 mod log_pane;
 mod map;
 mod monitor;
