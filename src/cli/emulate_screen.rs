@@ -110,7 +110,7 @@ impl ConsoleScreen {
 
     fn run_command(&mut self, line: &str, map: &ChannelMap) -> KeyOutcome {
         let words: Vec<&str> = line.split_whitespace().collect();
-        let outcome = match script::parse_command(&words, map) {
+        match script::parse_command(&words, map) {
             Ok(actions) => {
                 self.note(format!("applied: {line}"));
                 KeyOutcome::Apply(actions)
@@ -119,8 +119,7 @@ impl ConsoleScreen {
                 self.note(format!("error: {line}: {error}"));
                 KeyOutcome::Nothing
             }
-        };
-        outcome
+        }
     }
 
     fn note(&mut self, line: String) {
