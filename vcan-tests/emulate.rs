@@ -43,10 +43,15 @@ impl Process {
 
     /// Waits for a line containing `wanted`; the line.
     fn wait_for(&mut self, wanted: &str) -> String {
+        self.wait_until(wanted, |line| line.contains(wanted))
+    }
+
+    /// Waits for a line `wanted` (described by `what`) holds for; the line.
+    fn wait_until(&mut self, what: &str, wanted: impl Fn(&str) -> bool) -> String {
         let deadline = Instant::now() + self.limit;
         loop {
             match self.lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-                Ok(line) if line.contains(wanted) => {
+                Ok(line) if wanted(&line) => {
                     self.seen.push(line.clone());
                     return line;
                 }
@@ -54,7 +59,8 @@ impl Process {
                 Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
                     let tail = self.seen.len().saturating_sub(40);
                     panic!(
-                        "no line with '{wanted}' within {STEP_LIMIT:?}; the last lines:\n{}",
+                        "no line with '{what}' within {:?}; the last lines:\n{}",
+                        self.limit,
                         self.seen[tail..].join("\n")
                     )
                 }
@@ -122,6 +128,26 @@ fn arm(bridge: &mut Process, emulation: &mut Process) {
 /// recovered from by `back` and a re-arm.
 pub(crate) fn motion_base_session(session: &Session) {
     let (mut bridge, mut emulation) = bridge_and_emulation(session);
+    arm(&mut bridge, &mut emulation);
+    // A flood on the cab's bus (5,000 frames a second on the host, a quarter of that in the
+    // VM): the bridge stays armed and counts them.
+    let rate = 5000 / session.patience;
+    emulation.command(&format!("fault cab flood {rate}"));
+    let unknown = |line: &str| {
+        line.split("unknown ").nth(1).and_then(|r| r.split_whitespace().next()?.parse::<u32>().ok())
+    };
+    let flooded = bridge.wait_until("armed with a second's flood counted", |l| {
+        l.starts_with("FAULT") || l.starts_with("armed |") && unknown(l).is_some_and(|n| n > rate)
+    });
+    assert!(flooded.starts_with("armed |"), "the flood faulted the bridge: {flooded}");
+    emulation.command("fault cab back");
+    // Every bit of the DAQ's frames set: the arm switch (active low) reads released, so the
+    // bridge disarms, and nothing it sends is out of its range.
+    emulation.command("fault cab garbage");
+    let line = bridge
+        .wait_until("disarmed by the garbage", |l| l.contains("fault:") || l.contains("ready: simulating"));
+    assert!(line.contains("ready: simulating, outputs neutral"), "{line}");
+    emulation.command("fault cab back");
     arm(&mut bridge, &mut emulation);
     for (fault, named) in [
         ("fault motion estop", "the motion base's emergency stop is pressed (motion.estop)"),
