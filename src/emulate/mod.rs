@@ -594,3 +594,6 @@ fn instructions(emulation: &Emulation) -> Vec<String> {
 fn bytes(dlc: u8) -> String {
     if dlc == 1 { "1 byte".to_owned() } else { format!("{dlc} bytes") }
 }
+
+#[cfg(test)]
+mod tests;
