@@ -103,7 +103,7 @@ fn garbage_silence_a_reboot_and_a_flood_change_what_the_daq_sends() {
     let map = map("utnrs-cab");
     let cab = map.bus_index("cab").unwrap();
     let mut emulation = Emulation::new(&map, Devices::ALL, Vec::new(), EmulationOptions::default());
-    let mut apply =
+    let apply =
         |emulation: &mut Emulation, fault| emulation.apply(Action::Fault(Device::Cab, fault), &mut |_, _| {});
     apply(&mut emulation, Fault::Garbage);
     let sent = run(&mut emulation, 100);
