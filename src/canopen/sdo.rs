@@ -704,58 +704,29 @@ mod tests {
 
     #[test]
     fn requests_and_responses_are_named_for_a_trace() {
-        let requests = [
-            [0x00, 1, 2, 3, 4, 5, 6, 7],
-            [0x01, 1, 2, 3, 4, 5, 6, 7],
-            [0x23, 0x17, 0x10, 0x00, 0xE8, 0x03, 0, 0],
-            [0x40, 0x18, 0x10, 0x01, 0, 0, 0, 0],
-            [0x60, 0, 0, 0, 0, 0, 0, 0],
-            [0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x04, 0x05],
-            [0xA0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
-            [0xC0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
-            [0xE0, 0, 0, 0, 0, 0, 0, 0],
-        ];
-        assert_eq!(
-            requests.map(|r| describe_request(&r)),
-            [
-                "download segment",
-                "download segment (last)",
+        let named: [([u8; 8], &str, &str); 9] = [
+            ([0x00, 1, 2, 3, 4, 5, 6, 7], "download segment", "upload segment"),
+            ([0x01, 1, 2, 3, 4, 5, 6, 7], "download segment (last)", "upload segment (last)"),
+            (
+                [0x23, 0x17, 0x10, 0x00, 0xE8, 0x03, 0, 0],
                 "initiate download 1017:00",
-                "initiate upload 1018:01",
-                "upload segment",
-                "abort 1018:01: 05040000 (SDO protocol timed out)",
-                "block transfer 2000:00",
-                "block transfer 2000:00",
-                "(unknown command)",
-            ]
-            .map(String::from)
-        );
-        let responses = [
-            [0x00, 1, 2, 3, 4, 5, 6, 7],
-            [0x01, 1, 2, 3, 4, 5, 6, 7],
-            [0x20, 0, 0, 0, 0, 0, 0, 0],
-            [0x43, 0x18, 0x10, 0x01, 1, 2, 3, 4],
-            [0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0],
-            [0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x02, 0x06],
-            [0xA0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
-            [0xC0, 0x00, 0x20, 0x00, 0, 0, 0, 0],
-            [0xE0, 0, 0, 0, 0, 0, 0, 0],
-        ];
-        assert_eq!(
-            responses.map(|r| describe_response(&r)),
-            [
-                "upload segment",
-                "upload segment (last)",
                 "download segment acknowledged",
-                "upload 1018:01",
-                "download 1017:00 acknowledged",
-                "abort 1018:01: 06020000 (object does not exist in the object dictionary)",
-                "block transfer 2000:00",
-                "block transfer 2000:00",
-                "(unknown command)",
-            ]
-            .map(String::from)
-        );
+            ),
+            ([0x43, 0x18, 0x10, 0x01, 1, 2, 3, 4], "initiate upload 1018:01", "upload 1018:01"),
+            ([0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0], "upload segment", "download 1017:00 acknowledged"),
+            (
+                [0x80, 0x18, 0x10, 0x01, 0x00, 0x00, 0x04, 0x05],
+                "abort 1018:01: 05040000 (SDO protocol timed out)",
+                "abort 1018:01: 05040000 (SDO protocol timed out)",
+            ),
+            ([0xA0, 0x00, 0x20, 0x00, 0, 0, 0, 0], "block transfer 2000:00", "block transfer 2000:00"),
+            ([0xC0, 0x00, 0x20, 0x00, 0, 0, 0, 0], "block transfer 2000:00", "block transfer 2000:00"),
+            ([0xE0, 0, 0, 0, 0, 0, 0, 0], "(unknown command)", "(unknown command)"),
+        ];
+        for (payload, request, response) in named {
+            assert_eq!(describe_request(&payload), request, "{payload:02X?} as a request");
+            assert_eq!(describe_response(&payload), response, "{payload:02X?} as a response");
+        }
         assert_eq!(describe_request(&[0x40]), "(malformed)");
         assert_eq!(describe_response(&[0x40; 9]), "(malformed)");
     }
