@@ -1,7 +1,8 @@
 //! `hilbridge emulate` opposite `hilbridge run` in another process, on the udp bus (python-can's
 //! udp_multicast, on loopback): the UTNRS cab with its motion base and the UTNRS cab on CANopen
 //! come up against the emulated devices, arm from the emulated console, and each fault the
-//! emulation is told to do is one the bridge names, parks on, and recovers from on a re-arm.
+//! emulation is told to do is one the bridge names, parks on, and recovers from on a re-arm;
+//! the bridge's recording of the session replays bit for bit.
 //! Every step waits on a line one of the processes prints, never on a sleep.
 
 use std::io::{BufRead, BufReader, Write};
@@ -48,22 +49,27 @@ impl Process {
 
     /// Waits for a line `wanted` (described by `what`) holds for; the line.
     fn wait_until(&mut self, what: &str, wanted: impl Fn(&str) -> bool) -> String {
-        let deadline = Instant::now() + self.limit;
+        let limit = self.limit;
+        self.within(limit, &wanted).unwrap_or_else(|| {
+            let tail = self.seen.len().saturating_sub(40);
+            panic!(
+                "no line with '{what}' within {limit:?}; the last lines:\n{}",
+                self.seen[tail..].join("\n")
+            )
+        })
+    }
+
+    /// The first line `wanted` holds for within `limit`, `None` if none came.
+    fn within(&mut self, limit: Duration, wanted: &impl Fn(&str) -> bool) -> Option<String> {
+        let deadline = Instant::now() + limit;
         loop {
             match self.lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
                 Ok(line) if wanted(&line) => {
                     self.seen.push(line.clone());
-                    return line;
+                    return Some(line);
                 }
                 Ok(line) => self.seen.push(line),
-                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
-                    let tail = self.seen.len().saturating_sub(40);
-                    panic!(
-                        "no line with '{what}' within {:?}; the last lines:\n{}",
-                        self.limit,
-                        self.seen[tail..].join("\n")
-                    )
-                }
+                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => return None,
             }
         }
     }
@@ -102,11 +108,29 @@ pub(crate) struct Session<'a> {
     pub patience: u32,
 }
 
+/// A new directory for the bridge's recording of a session.
+fn recording_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbridge-emulate-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
 /// The bridge on the session's profile against the emulation of its devices, the bridge up and
 /// waiting first; both processes.
-fn bridge_and_emulation(session: &Session) -> (Process, Process) {
+fn bridge_and_emulation(session: &Session, record: &std::path::Path) -> (Process, Process) {
     let buses: Vec<&str> = session.buses.iter().flat_map(|b| ["--bus", b.as_str()]).collect();
-    let mut run_args = vec!["run", "--profile", session.profile, "--vehicle", "utnrs", "--duration-s", "600"];
+    let record = record.to_str().expect("a UTF-8 temporary path");
+    let mut run_args = vec![
+        "run",
+        "--profile",
+        session.profile,
+        "--vehicle",
+        "utnrs",
+        "--duration-s",
+        "600",
+        "--record",
+        record,
+    ];
     run_args.extend(&buses);
     let mut bridge = Process::spawn(&run_args, session.patience);
     bridge.wait_for("starting: waiting for every expected frame");
@@ -117,17 +141,26 @@ fn bridge_and_emulation(session: &Session) -> (Process, Process) {
     (bridge, emulation)
 }
 
-/// Arms from the emulated console: the switch seen off, then on.
+/// Arms from the emulated console: the switch seen off, then on. An operator whose first press
+/// came while the bridge still saw the fault (the device's good word not yet read on a loaded
+/// machine) presses again: up to five presses, each given a fifth of the step limit.
 fn arm(bridge: &mut Process, emulation: &mut Process) {
-    emulation.command("console.arm=0");
-    emulation.command("console.arm=1");
+    let press = bridge.limit / 5;
+    for _ in 0..5 {
+        emulation.command("console.arm=0");
+        emulation.command("console.arm=1");
+        if bridge.within(press, &|l: &str| l.contains("armed: outputs follow the simulation")).is_some() {
+            return;
+        }
+    }
     bridge.wait_for("armed: outputs follow the simulation");
 }
 
 /// The motion-base rig: armed from the emulation, then each fault done, named, parked on and
 /// recovered from by `back` and a re-arm.
 pub(crate) fn motion_base_session(session: &Session) {
-    let (mut bridge, mut emulation) = bridge_and_emulation(session);
+    let record = recording_dir("motion-base");
+    let (mut bridge, mut emulation) = bridge_and_emulation(session, &record);
     arm(&mut bridge, &mut emulation);
     // A flood on the cab's bus (5,000 frames a second on the host, a quarter of that in the
     // VM): the bridge stays armed and counts them.
@@ -165,13 +198,28 @@ pub(crate) fn motion_base_session(session: &Session) {
     emulation.stop();
     let said = bridge.stop();
     assert!(said.iter().any(|l| l.starts_with("stopped after")), "{said:?}");
+    assert_replays(&record);
+}
+
+/// The bridge's recording of the session replays bit for bit.
+fn assert_replays(record: &std::path::Path) {
+    let replay = Command::new(env!("CARGO_BIN_EXE_hilbridge"))
+        .args(["replay", record.to_str().unwrap()])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("replay runs");
+    let said = String::from_utf8_lossy(&replay.stdout);
+    assert!(replay.status.success(), "{said}{}", String::from_utf8_lossy(&replay.stderr));
+    assert!(said.contains("every cycle row identical to the recording"), "{said}");
+    std::fs::remove_dir_all(record).unwrap();
 }
 
 /// The CANopen rig: every node configured by the bridge's START, armed from the emulated
 /// console (its arm switch an input of the emulated I/O module), then each node fault done,
 /// named, parked on and recovered from.
 pub(crate) fn canopen_session(session: &Session) {
-    let (mut bridge, mut emulation) = bridge_and_emulation(session);
+    let record = recording_dir("canopen");
+    let (mut bridge, mut emulation) = bridge_and_emulation(session, &record);
     arm(&mut bridge, &mut emulation);
     for (fault, named, back) in [
         ("fault leg_3 silent", &["leg_3 (node 13) heartbeat stopped"][..], "fault leg_3 back"),
@@ -199,6 +247,7 @@ pub(crate) fn canopen_session(session: &Session) {
     }
     emulation.stop();
     bridge.stop();
+    assert_replays(&record);
 }
 
 #[test]
