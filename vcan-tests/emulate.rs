@@ -106,6 +106,8 @@ pub(crate) struct Session<'a> {
     pub profile: &'a str,
     pub buses: Vec<String>,
     pub patience: u32,
+    /// More of `hilbridge run`'s options (the VM's slower cycle).
+    pub run_options: &'a [&'a str],
 }
 
 /// A new directory for the bridge's recording of a session.
@@ -132,6 +134,7 @@ fn bridge_and_emulation(session: &Session, record: &std::path::Path) -> (Process
         record,
     ];
     run_args.extend(&buses);
+    run_args.extend(session.run_options);
     let mut bridge = Process::spawn(&run_args, session.patience);
     bridge.wait_for("starting: waiting for every expected frame");
     let mut emulate_args = vec!["emulate", session.profile, "--stdin", "--quiet"];
@@ -162,9 +165,9 @@ pub(crate) fn motion_base_session(session: &Session) {
     let record = recording_dir("motion-base");
     let (mut bridge, mut emulation) = bridge_and_emulation(session, &record);
     arm(&mut bridge, &mut emulation);
-    // A flood on the cab's bus (5,000 frames a second on the host, a quarter of that in the
+    // A flood on the cab's bus (5,000 frames a second on the host, a sixteenth of that in the
     // VM): the bridge stays armed and counts them.
-    let rate = 5000 / session.patience;
+    let rate = 5000 / session.patience.pow(2);
     emulation.command(&format!("fault cab flood {rate}"));
     let unknown = |line: &str| {
         line.split("unknown ").nth(1).and_then(|r| r.split_whitespace().next()?.parse::<u32>().ok())
@@ -253,11 +256,11 @@ pub(crate) fn canopen_session(session: &Session) {
 #[test]
 fn the_cab_with_its_motion_base_arms_from_the_emulation_and_parks_on_each_of_its_faults() {
     let buses = udp_buses(&["cab", "panel", "motion"], 0);
-    motion_base_session(&Session { profile: "utnrs-motion-base", buses, patience: 1 });
+    motion_base_session(&Session { profile: "utnrs-motion-base", buses, patience: 1, run_options: &[] });
 }
 
 #[test]
 fn the_canopen_rig_is_configured_by_the_bridge_and_each_node_fault_is_named() {
     let buses = udp_buses(&["cab", "panel", "motion"], 1);
-    canopen_session(&Session { profile: "utnrs-canopen", buses, patience: 1 });
+    canopen_session(&Session { profile: "utnrs-canopen", buses, patience: 1, run_options: &[] });
 }

@@ -1426,6 +1426,9 @@ mod emulate_on_vcan {
     use crate::emulate::{Session, canopen_session, motion_base_session};
 
     const BUSES: [&str; 3] = ["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"];
+    /// The cycle at 25 Hz, and overruns never a fault: the VM's emulated CPUs run the bridge,
+    /// its recorder and the emulation ten times slower than a rig's host.
+    const SLOW_CYCLE: &[&str] = &["--rate-hz", "25", "--overrun-fault-streak", "100000"];
 
     /// `profile` with every timeout ten times longer, written where both processes read it.
     fn relaxed(profile: &str) -> &'static str {
@@ -1448,12 +1451,16 @@ mod emulate_on_vcan {
     #[test]
     fn the_motion_base_rig_against_its_emulation_on_vcan() {
         let buses = BUSES.iter().map(|b| b.to_string()).collect();
-        motion_base_session(&Session { profile: relaxed("utnrs-motion-base"), buses, patience: 4 });
+        let session =
+            Session { profile: relaxed("utnrs-motion-base"), buses, patience: 4, run_options: SLOW_CYCLE };
+        motion_base_session(&session);
     }
 
     #[test]
     fn the_canopen_rig_against_its_emulation_on_vcan() {
         let buses = BUSES.iter().map(|b| b.to_string()).collect();
-        canopen_session(&Session { profile: relaxed("utnrs-canopen"), buses, patience: 4 });
+        let session =
+            Session { profile: relaxed("utnrs-canopen"), buses, patience: 4, run_options: SLOW_CYCLE };
+        canopen_session(&session);
     }
 }
