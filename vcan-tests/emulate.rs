@@ -96,7 +96,8 @@ impl Process {
 
 /// `NAME=udp:GROUP:PORT` for each of the buses, on ports of this test alone.
 fn udp_buses(names: &[&str], test: u16) -> Vec<String> {
-    let base = 45_000 + (std::process::id() % 300) as u16 * 16 + test * 4;
+    // 51,000 and up: clear of the ports the other udp tests of this binary take (46,000–48,000).
+    let base = 51_000 + (std::process::id() % 400) as u16 * 8 + test * 4;
     names.iter().enumerate().map(|(n, name)| format!("{name}=udp:239.74.163.2:{}", base + n as u16)).collect()
 }
 
