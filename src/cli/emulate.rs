@@ -131,8 +131,11 @@ fn steps(map: &ChannelMap, given: Option<&str>) -> Result<Vec<Step>> {
         };
         return Ok(script::from_console(console, map));
     }
-    let path = PathBuf::from(given);
-    let text = hilbridge::profile::read_config(&path).with_context(|| format!("reading {given}"))?;
+    let bytes = hilbridge::profile::read_bounded(&PathBuf::from(given)).with_context(|| {
+        format!("cannot read the script {given} (hint: a file of SECONDS role=value lines, or demo:utnrs)")
+    })?;
+    let text =
+        String::from_utf8(bytes).map_err(|_| anyhow::anyhow!("{given}: the script is not UTF-8 text"))?;
     Ok(script::parse(given, &text, map)?)
 }
 
