@@ -121,6 +121,11 @@ fn recording_dir(name: &str) -> std::path::PathBuf {
 /// The bridge on the session's profile against the emulation of its devices, the bridge up and
 /// waiting first; both processes.
 fn bridge_and_emulation(session: &Session, record: &std::path::Path) -> (Process, Process) {
+    bridge_and_emulation_of(session, "utnrs", record)
+}
+
+/// [`bridge_and_emulation`] flying `vehicle`.
+fn bridge_and_emulation_of(session: &Session, vehicle: &str, record: &std::path::Path) -> (Process, Process) {
     let buses: Vec<&str> = session.buses.iter().flat_map(|b| ["--bus", b.as_str()]).collect();
     let record = record.to_str().expect("a UTF-8 temporary path");
     let mut run_args = vec![
@@ -128,7 +133,7 @@ fn bridge_and_emulation(session: &Session, record: &std::path::Path) -> (Process
         "--profile",
         session.profile,
         "--vehicle",
-        "utnrs",
+        vehicle,
         "--duration-s",
         "600",
         "--record",
@@ -149,10 +154,15 @@ fn bridge_and_emulation(session: &Session, record: &std::path::Path) -> (Process
 /// came while the bridge still saw the fault (the device's good word not yet read on a loaded
 /// machine) presses again: up to five presses, each given a fifth of the step limit.
 fn arm(bridge: &mut Process, emulation: &mut Process) {
+    arm_by("console.arm", bridge, emulation);
+}
+
+/// [`arm`] by the role `switch` (the SUB 300 console's ON/OFF switch arms its displays).
+fn arm_by(switch: &str, bridge: &mut Process, emulation: &mut Process) {
     let press = bridge.limit / 5;
     for _ in 0..5 {
-        emulation.command("console.arm=0");
-        emulation.command("console.arm=1");
+        emulation.command(&format!("{switch}=0"));
+        emulation.command(&format!("{switch}=1"));
         if bridge.within(press, &|l: &str| l.contains("armed: outputs follow the simulation")).is_some() {
             return;
         }
@@ -252,6 +262,30 @@ pub(crate) fn canopen_session(session: &Session) {
     emulation.stop();
     bridge.stop();
     assert_replays(&record);
+}
+
+/// The SUB 300 console flying the SUB 300: its ON switch arms the displays, RUN with the holds
+/// and the joystick ahead drive it (its thruster dials turn on the emulated panel), the console
+/// going silent parks it, and ON again after `back` re-arms.
+pub(crate) fn sub300_session(session: &Session) {
+    let record = recording_dir("sub300");
+    let (mut bridge, mut emulation) = bridge_and_emulation_of(session, "sub300", &record);
+    arm_by("mode.on", &mut bridge, &mut emulation);
+    emulation.command("mode.run=1 heading.auto=1 depth.auto=1 joystick.x=0.6");
+    emulation.command("fault cab silent");
+    let line = bridge.wait_for("fault:");
+    assert!(line.contains("went silent"), "{line}");
+    emulation.command("fault cab back");
+    arm_by("mode.on", &mut bridge, &mut emulation);
+    emulation.stop();
+    bridge.stop();
+    assert_replays(&record);
+}
+
+#[test]
+fn the_sub300_console_flies_the_sub300_from_the_emulation_and_parks_when_it_goes_silent() {
+    let buses = udp_buses(&["console", "displays"], 2);
+    sub300_session(&Session { profile: "sub300-console", buses, patience: 1, run_options: &[] });
 }
 
 #[test]

@@ -1423,7 +1423,7 @@ mod commissioning_on_vcan {
 /// (`vcan-tests/emulate.rs`'s sessions, on vcan0..vcan2 instead of udp), the profiles' timeouts
 /// ten times longer: the VM's emulated CPUs starve a process now and then.
 mod emulate_on_vcan {
-    use crate::emulate::{Session, canopen_session, motion_base_session};
+    use crate::emulate::{Session, canopen_session, motion_base_session, sub300_session};
 
     const BUSES: [&str; 3] = ["cab=socketcan:vcan0", "panel=socketcan:vcan1", "motion=socketcan:vcan2"];
     /// The cycle at 25 Hz, and overruns never a fault: the VM's emulated CPUs run the bridge,
@@ -1454,6 +1454,14 @@ mod emulate_on_vcan {
         let session =
             Session { profile: relaxed("utnrs-motion-base"), buses, patience: 4, run_options: SLOW_CYCLE };
         motion_base_session(&session);
+    }
+
+    #[test]
+    fn the_sub300_console_against_its_emulation_on_vcan() {
+        let buses = ["console=socketcan:vcan0", "displays=socketcan:vcan1"].map(String::from).to_vec();
+        let session =
+            Session { profile: relaxed("sub300-console"), buses, patience: 4, run_options: SLOW_CYCLE };
+        sub300_session(&session);
     }
 
     #[test]
