@@ -680,6 +680,19 @@ mod tests {
             "size not indicated"
         );
         assert_eq!(
+            answer(&[0x47, 0x60, 0x60, 0x00, 1, 2, 3, 7]),
+            ExpeditedAnswer::Uploaded { value: 0x03_0201, len: 3 }
+        );
+        assert_eq!(
+            answer(&[0x43, 0x60, 0x60, 0x00, 1, 2, 3, 4]),
+            ExpeditedAnswer::Uploaded { value: 0x0403_0201, len: 4 }
+        );
+        assert_eq!(
+            answer(&[0x4A, 0x60, 0x60, 0x00, 1, 2, 3, 4]),
+            ExpeditedAnswer::Uploaded { value: 0x0403_0201, len: 4 },
+            "the size bits of an answer that indicates no size are not read"
+        );
+        assert_eq!(
             answer(&[0x80, 0x60, 0x60, 0x00, 0x30, 0x00, 0x09, 0x06]),
             ExpeditedAnswer::Aborted(AbortCode(0x0609_0030))
         );
