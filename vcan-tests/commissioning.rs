@@ -358,29 +358,47 @@ fn calibrate_refuses_bad_input_before_it_starts() {
 pub struct Listener {
     frames: std::sync::Arc<std::sync::Mutex<Vec<(std::time::Instant, hilbridge::frame::Frame)>>>,
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// Drains asked for, and the last one answered: the reader found its port empty after it.
+    drains: std::sync::Arc<[std::sync::atomic::AtomicU64; 2]>,
 }
 
 impl Listener {
     pub fn start(spec: &str) -> Listener {
         use hilbridge::transport::CanTransport;
+        use std::sync::atomic::{AtomicU64, Ordering};
         let mut transport = open(spec);
         let frames = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let (heard, stopping) = (std::sync::Arc::clone(&frames), std::sync::Arc::clone(&stop));
+        let drains = std::sync::Arc::new([AtomicU64::new(0), AtomicU64::new(0)]);
+        let (heard, stopping, drained) =
+            (std::sync::Arc::clone(&frames), std::sync::Arc::clone(&stop), std::sync::Arc::clone(&drains));
         std::thread::spawn(move || {
-            while !stopping.load(std::sync::atomic::Ordering::Relaxed) {
+            while !stopping.load(Ordering::Relaxed) {
+                let asked = drained[0].load(Ordering::Acquire);
                 match transport.try_recv() {
                     Ok(Some(received)) => {
                         heard.lock().unwrap().push((std::time::Instant::now(), received.frame))
                     }
-                    _ => std::thread::sleep(Duration::from_micros(200)),
+                    _ => {
+                        drained[1].store(asked, Ordering::Release);
+                        std::thread::sleep(Duration::from_micros(200))
+                    }
                 }
             }
         });
-        Listener { frames, stop }
+        Listener { frames, stop, drains }
     }
 
+    /// Every frame heard, up to all that reached the port before the call (the reader has
+    /// found its port empty since).
     pub fn frames(&self) -> Vec<(std::time::Instant, hilbridge::frame::Frame)> {
+        use std::sync::atomic::Ordering;
+        let asked = self.drains[0].fetch_add(1, Ordering::AcqRel) + 1;
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        while self.drains[1].load(Ordering::Acquire) < asked {
+            assert!(std::time::Instant::now() < deadline, "the listener never found its port empty");
+            std::thread::sleep(Duration::from_micros(200));
+        }
         self.frames.lock().unwrap().clone()
     }
 }

@@ -684,3 +684,6 @@ pub fn explain(fault: &DeviceFault, names: &[String]) -> String {
     };
     format!("{name} {}{detail}", fault.problem)
 }
+
+#[cfg(test)]
+mod tests;
