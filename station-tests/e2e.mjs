@@ -2,8 +2,9 @@
 // playwright-core): `hilbridge demo --station` with a token and a recording; a wrong token is
 // refused; the depth gauge follows the scripted dive; clicking freeze freezes every dial frame
 // on the panel bus (checked in the session's bus.log, not on the page); failing the main thruster
-// makes the speed fall; a screenshot is kept; the recording, station commands included, replays
-// bit for bit. Usage: node e2e.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
+// makes the speed fall; a screenshot is kept; Esc stops the rig and the page shows the latch,
+// POST /api/estop takes an external button, the reset releases it and arms nothing; the
+// recording, station commands and the emergency stop included, replays bit for bit. Usage: node e2e.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
 import { spawn, spawnSync } from "node:child_process";
 import { mkdtempSync, readFileSync, writeFileSync, mkdirSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
@@ -35,7 +36,7 @@ async function until(what, probe, timeoutMs = 20000) {
 }
 
 const demo = spawn(resolve(binary), [
-  "demo", "--duration-s", "36", "--station", "127.0.0.1:0",
+  "demo", "--duration-s", "45", "--station", "127.0.0.1:0",
   "--station-token-file", join(work, "token"), "--record", recording,
 ], { cwd: repo, stdio: ["ignore", "pipe", "pipe"] });
 let stderr = "";
@@ -92,6 +93,28 @@ try {
   mkdirSync(shots, { recursive: true });
   await page.screenshot({ path: join(shots, "station.png"), fullPage: true });
   check("a_screenshot_is_kept", true);
+
+  await page.keyboard.press("Escape");
+  const stopped = await until("the emergency stop", async () => {
+    const s = await snapshot();
+    return s.emergency_stop && s.lifecycle === "fault" && s;
+  });
+  await until("the latch shown", () => page.isVisible("#estop-latched"));
+  const faultText = await page.textContent("#fault");
+  check("escape_stops_the_rig_at_once_and_the_page_shows_the_latch",
+    stopped.error_code === 20 && faultText.includes("FAULT 20") && faultText.includes("reset the emergency stop"), faultText);
+  const external = await fetch(`${base}/api/estop?token=${token}`, { method: "POST" });
+  const unauthorised = await fetch(`${base}/api/estop`, { method: "POST" });
+  check("post_api_estop_takes_an_external_button_with_the_token", external.ok && unauthorised.status === 401,
+    `${external.status}, without the token ${unauthorised.status}`);
+  await page.screenshot({ path: join(shots, "estop.png"), fullPage: true });
+  await page.click("#estop-reset");
+  const reset = await until("the reset", async () => {
+    const s = await snapshot();
+    return !s.emergency_stop && s;
+  });
+  await until("the latch hidden", async () => !(await page.isVisible("#estop-latched")));
+  check("the_reset_releases_the_latch_and_arms_nothing", reset.lifecycle === "fault", reset.lifecycle);
 } catch (error) {
   check("the_station_session", false, String(error));
 } finally {
@@ -129,7 +152,8 @@ check("the_session_with_station_commands_replays_bit_for_bit",
   replay.status === 0 && replay.stdout.includes("every cycle row identical"), replay.stdout + replay.stderr);
 const commands = readFileSync(join(recording, "commands.log"), "utf8");
 check("the_station_commands_are_in_the_recording",
-  commands.includes("freeze") && commands.includes("set_failure"), commands);
+  commands.includes("freeze") && commands.includes("set_failure") && commands.includes("emergency_stop")
+    && commands.includes("reset_emergency_stop"), commands);
 
 rmSync(work, { recursive: true, force: true });
 const failed = results.filter(([, ok]) => !ok).length;

@@ -444,6 +444,87 @@ fn the_washout_cues_the_platform_and_a_stale_input_parks_it_along_the_ramp_frame
     assert!(matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))));
 }
 
+/// The instructor's emergency stop while armed, cueing and with dials away from neutral: the
+/// motion base parks along its fault ramp frame by frame (never the arming blend), every dial and
+/// lamp goes to neutral within its slew (a fault otherwise holds them), and the stop latches: no
+/// arm, START or arm switch re-arms until it is reset, and the reset alone arms nothing.
+#[test]
+fn an_emergency_stop_parks_along_the_fault_ramp_sends_every_output_to_neutral_and_latches() {
+    use hilbridge::cycle::Command;
+    let mut rig = Rig::new(true);
+    rig.run(2.5);
+    rig.console.insert("throttle.main", 1.0);
+    rig.console.insert("helm.rudder", 40.0);
+    rig.run(6.0);
+    let dials: Vec<(String, f64)> = rig
+        .map()
+        .outputs
+        .iter()
+        .filter(|o| !hilbridge::roles::is_bridge_own(o.quantity))
+        .map(|o| (o.quantity.spec().name.to_owned(), o.neutral))
+        .collect();
+    let away = dials.iter().filter(|(name, neutral)| (rig.panel(name) - neutral).abs() > 1.0).count();
+    assert!(away >= 3, "the rudder, the thruster and more dials read away from neutral: {away}");
+    let axes = ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
+    let cued: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
+    assert!(cued.iter().any(|v| v.abs() > 0.01), "cueing: {cued:?}");
+    let limits = rig.map().pose_limits();
+
+    rig.bridge.apply(Command::EmergencyStop);
+    let mut previous = cued;
+    let mut parked_after = None;
+    for cycle in 0..1000 {
+        rig.cycle();
+        let now: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
+        for (axis, (a, b)) in previous.iter().zip(&now).enumerate() {
+            let quantum = (limits[axis].high - limits[axis].low) / 4800.0 + 1e-9;
+            assert!((a - b).abs() <= limits[axis].velocity * 0.01 + quantum, "axis {axis} jumped {a} → {b}");
+        }
+        previous = now;
+        if previous.iter().all(|v| *v == 0.0) {
+            parked_after = Some(cycle + 1);
+            break;
+        }
+    }
+    let parked_after = parked_after.unwrap_or_else(|| panic!("parked within 10 s: {previous:?}"));
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::EmergencyStop));
+    assert_eq!((rig.bridge.error_code(), rig.panel("status.error_code")), (20, 20.0));
+    assert!(rig.bridge.emergency_stop(), "latched");
+    rig.run(10.0);
+    for (name, neutral) in &dials {
+        assert!(
+            (rig.panel(name) - neutral).abs() < 0.05,
+            "{name} at {} for neutral {neutral}",
+            rig.panel(name)
+        );
+    }
+    assert!(parked_after < 1000, "{parked_after}");
+
+    rig.bridge.apply(Command::Arm);
+    rig.run(1.0);
+    rig.console.insert("console.arm", 0.0);
+    rig.run(0.2);
+    rig.console.insert("console.arm", 1.0);
+    rig.run(1.0);
+    assert_eq!(
+        rig.bridge.lifecycle(),
+        Lifecycle::Fault(FaultCause::EmergencyStop),
+        "latched: nothing re-arms"
+    );
+    rig.bridge.apply(Command::ResetEmergencyStop);
+    rig.run(1.0);
+    assert!(!rig.bridge.emergency_stop());
+    assert_eq!(
+        rig.bridge.lifecycle(),
+        Lifecycle::Fault(FaultCause::EmergencyStop),
+        "the reset alone arms nothing"
+    );
+    rig.bridge.apply(Command::Arm);
+    rig.run(1.0);
+    assert_eq!(rig.bridge.lifecycle(), Lifecycle::Armed, "reset, then armed again");
+    assert_eq!(rig.bridge.counters().faults, 1, "one fault, however long it was latched");
+}
+
 /// A shutdown (what SIGTERM starts) while armed and cueing: the blend ramps out over the
 /// arming time and the motion base parks; the shutdown is complete only then, and its last act
 /// is one more frame of every to_rig message, each counted and handed to the recorder.

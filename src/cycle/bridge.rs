@@ -61,6 +61,8 @@ pub mod error_code {
     pub const DEVICE_REFUSED: u8 = 18;
     /// The motion base reported a fault, an emergency stop, lost ready, or did not follow.
     pub const MOTION_BASE: u8 = 19;
+    /// The instructor's emergency stop (the station's button, key or `POST /api/estop`).
+    pub const EMERGENCY_STOP: u8 = 20;
 }
 
 /// Why the bridge faulted.
@@ -84,6 +86,8 @@ pub enum FaultCause {
     Device(DeviceFault),
     /// The motion base's controller reported a problem through its feedback inputs.
     MotionBase(MotionProblem),
+    /// The instructor's emergency stop, latched until it is reset.
+    EmergencyStop,
 }
 
 impl FaultCause {
@@ -98,6 +102,7 @@ impl FaultCause {
             FaultCause::Simulation => error_code::SIMULATION,
             FaultCause::Device(_) => error_code::DEVICE,
             FaultCause::MotionBase(_) => error_code::MOTION_BASE,
+            FaultCause::EmergencyStop => error_code::EMERGENCY_STOP,
         }
     }
 }
@@ -251,6 +256,8 @@ pub struct Bridge<T: CanTransport> {
     commands: Option<Receiver<Command>>,
     command_tap: Option<SyncSender<(u64, Command)>>,
     arm_request: Option<bool>,
+    /// The instructor's emergency stop is latched.
+    emergency_stop: bool,
     cueing: Option<Cueing>,
     ocean: Ocean,
     nearest: Option<Nearest>,
@@ -331,6 +338,7 @@ impl<T: CanTransport> Bridge<T> {
             commands: None,
             command_tap: None,
             arm_request: None,
+            emergency_stop: false,
             recorder: None,
             this_cycle: CycleFacts::default(),
             devices: None,
@@ -412,6 +420,8 @@ impl<T: CanTransport> Bridge<T> {
         match command {
             Command::Arm => self.arm_request = Some(true),
             Command::Disarm => self.arm_request = Some(false),
+            Command::EmergencyStop => self.emergency_stop = true,
+            Command::ResetEmergencyStop => self.emergency_stop = false,
             Command::SetCurrent { .. } | Command::ClearCurrent => {
                 self.ocean.set_current(command.current());
                 instructor.current = command.current();
@@ -441,6 +451,11 @@ impl<T: CanTransport> Bridge<T> {
             let Some(command) = self.commands.as_ref().and_then(|box_| box_.try_recv().ok()) else { break };
             self.apply(command);
         }
+    }
+
+    /// The instructor's emergency stop is latched (nothing arms until it is reset).
+    pub fn emergency_stop(&self) -> bool {
+        self.emergency_stop
     }
 
     /// Cycles run so far.
@@ -649,6 +664,9 @@ impl<T: CanTransport> Bridge<T> {
     }
 
     fn detect_fault(&self, staleness: &Staleness, down: Option<usize>) -> Option<FaultCause> {
+        if self.emergency_stop {
+            return Some(FaultCause::EmergencyStop);
+        }
         if let Some(problem) = self.motion_problem {
             return Some(FaultCause::MotionBase(problem));
         }
@@ -703,6 +721,13 @@ impl<T: CanTransport> Bridge<T> {
         let previous = self.lifecycle;
         self.lifecycle = match self.lifecycle {
             Lifecycle::Parking => Lifecycle::Parking,
+            Lifecycle::Fault(FaultCause::EmergencyStop) if self.emergency_stop => {
+                Lifecycle::Fault(FaultCause::EmergencyStop)
+            }
+            _ if self.emergency_stop => {
+                self.counters.faults += 1;
+                Lifecycle::Fault(FaultCause::EmergencyStop)
+            }
             Lifecycle::Fault(cause) if (rising || requests.start) && fault.is_some_and(blocks_restart) => {
                 Lifecycle::Fault(cause)
             }
@@ -751,10 +776,14 @@ impl<T: CanTransport> Bridge<T> {
         let ramp_s = self.map.motion.as_ref().map_or(self.config.arm_ramp_s, |m| m.arm_time_s);
         let step = self.dt_s / ramp_s;
         self.level = if following { (self.level + step).min(1.0) } else { (self.level - step).max(0.0) };
+        let stopped = self.lifecycle == Lifecycle::Fault(FaultCause::EmergencyStop);
+        if stopped {
+            self.level = 0.0;
+        }
         let faulted = matches!(self.lifecycle, Lifecycle::Fault(_));
         let drive = Drive {
             level: smootherstep(self.level),
-            hold: faulted,
+            hold: faulted && !stopped,
             park: faulted || self.lifecycle == Lifecycle::Parking,
         };
         let pose = self.motion_targets();

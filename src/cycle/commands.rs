@@ -34,6 +34,12 @@ pub enum Command {
     Arm,
     /// Disarm: outputs ramp to neutral, as the arm switch's falling edge does.
     Disarm,
+    /// Emergency stop: a fault at once (the motion base parks along its fault ramp, every
+    /// output goes to neutral), latched: nothing arms until [`Command::ResetEmergencyStop`].
+    EmergencyStop,
+    /// Releases a latched emergency stop; the rig stays in its fault until START or the arm
+    /// switch starts it again.
+    ResetEmergencyStop,
     /// Hold the vehicle in normal mode (SUB 300: RUN), whatever the console's mode buttons say.
     Normal,
     /// Hold it in freeze (SUB 300: HOLD).
@@ -250,6 +256,19 @@ pub fn command_box(failures: &'static [&'static str]) -> (CommandSender, Receive
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_emergency_stop_and_its_reset_are_station_commands_by_their_json_names() {
+        for (json, command) in [
+            (r#"{"command":"emergency_stop"}"#, Command::EmergencyStop),
+            (r#"{"command":"reset_emergency_stop"}"#, Command::ResetEmergencyStop),
+        ] {
+            assert_eq!(serde_json::from_str::<Command>(json).unwrap(), command);
+            assert_eq!(serde_json::to_string(&command).unwrap(), json);
+            assert!(!command.is_internal() && command.check(&[]).is_ok());
+            assert_eq!(command.mode(Some(Mode::Freeze)), Some(Mode::Freeze), "the mode is left as it is");
+        }
+    }
 
     #[test]
     fn bad_numbers_and_unknown_failures_are_refused_before_the_cycle() {

@@ -74,6 +74,8 @@ pub struct Snapshot {
     pub missing_devices: u64,
     /// START waits for the motion base to report ready (`motion.ready`).
     pub motion_base_waiting: bool,
+    /// The instructor's emergency stop is latched.
+    pub emergency_stop: bool,
     /// Where the devices stand.
     pub devices: crate::cycle::devices::DeviceStatus,
     /// The vehicle's readings, in the order of [`RigInfo::quantities`].
@@ -112,6 +114,7 @@ impl Snapshot {
             missing: Vec::with_capacity(map.messages.len()),
             missing_devices: 0,
             motion_base_waiting: false,
+            emergency_stop: false,
             devices: bridge.device_status(),
             readings: vec![0.0; bridge.vehicle().quantities().len()],
             outputs: vec![0.0; map.outputs.len()],
@@ -136,6 +139,7 @@ impl Snapshot {
         self.missing.extend(bridge.missing_messages().take(self.missing.capacity()));
         self.missing_devices = bridge.missing_devices();
         self.motion_base_waiting = bridge.motion_base_waiting();
+        self.emergency_stop = bridge.emergency_stop();
         self.devices = bridge.device_status();
         self.readings.copy_from_slice(bridge.readings());
         let outputs = bridge.outputs();

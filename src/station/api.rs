@@ -92,6 +92,7 @@ pub fn router(state: State) -> Router {
         .route("/api/snapshot", get(snapshot))
         .route("/api/live", get(live))
         .route("/api/command", post(command))
+        .route("/api/estop", post(emergency_stop))
         .route("/api/recording", post(recording))
         .layer(middleware::from_fn_with_state(state.clone(), guard))
         .with_state(state)
@@ -217,8 +218,20 @@ async fn command(
             return refuse(StatusCode::BAD_REQUEST, format!("not a command: {error} (hint: {hint})"));
         }
     };
+    give(&state, peer, command)
+}
+
+/// `POST /api/estop`, for an external emergency-stop button: the emergency stop, with no body.
+async fn emergency_stop(Shared(state): Shared<State>, peer: Option<axum::Extension<Peer>>) -> Response {
+    give(&state, peer, Command::EmergencyStop)
+}
+
+/// Gives the rig a station command, unless it is not the station's to give, the profile does
+/// not let the station arm, or its client has used up its rate (an emergency stop has no rate:
+/// it always gets through).
+fn give(state: &State, peer: Option<axum::Extension<Peer>>, command: Command) -> Response {
     if command.is_internal() {
-        let why = "not a station command: the exercise's contacts come from the DIS gateway (hint: arm, disarm, normal, freeze, zero, console_mode, set_current, clear_current, set_turbulence, clear_turbulence, set_failure, clear_failure)";
+        let why = "not a station command: the exercise's contacts come from the DIS gateway (hint: emergency_stop, reset_emergency_stop, arm, disarm, normal, freeze, zero, console_mode, set_current, clear_current, set_turbulence, clear_turbulence, set_failure, clear_failure)";
         return refuse(StatusCode::BAD_REQUEST, why);
     }
     if view::arms(&command) && !state.channels.station_may_arm {
@@ -226,13 +239,21 @@ async fn command(
         return refuse(StatusCode::FORBIDDEN, why);
     }
     let client = peer.map_or(std::net::IpAddr::from([0, 0, 0, 0]), |p| p.address.ip());
-    let limited = take_rate(&state.rates, (client, view::stops(&command)), Instant::now());
+    let limited = match command {
+        Command::EmergencyStop => Ok(()),
+        _ => take_rate(&state.rates, (client, view::stops(&command)), Instant::now()),
+    };
     if let Err(refusal) = limited {
         return refuse(StatusCode::TOO_MANY_REQUESTS, refusal);
     }
     match state.link.commands().send(command) {
         Ok(()) => {
-            tracing::info!(?command, "station command");
+            match command {
+                Command::EmergencyStop | Command::ResetEmergencyStop => {
+                    tracing::warn!(?command, "station command")
+                }
+                _ => tracing::info!(?command, "station command"),
+            }
             Json(serde_json::json!({ "ok": true })).into_response()
         }
         Err(error) => refuse(StatusCode::BAD_REQUEST, error),

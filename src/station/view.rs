@@ -162,6 +162,8 @@ pub struct LiveView {
     pub error_code: u8,
     /// The fault's reason in words, if the rig is in its fault state.
     pub fault: Option<String>,
+    /// The instructor's emergency stop is latched: nothing arms until it is reset.
+    pub emergency_stop: bool,
     /// READY SIMULATE: simulating in real time.
     pub ready_simulate: bool,
     /// The messages START still waits for.
@@ -231,6 +233,7 @@ pub fn fault_reason(cause: FaultCause, info: &RigInfo) -> String {
         FaultCause::Simulation => "the vehicle model diverged (its state is no longer finite)".to_owned(),
         FaultCause::Device(fault) => crate::attach::canopen_master::explain(&fault, &info.devices),
         FaultCause::MotionBase(problem) => motion_base_reason(problem, info),
+        FaultCause::EmergencyStop => "the instructor's emergency stop".to_owned(),
     }
 }
 
@@ -294,6 +297,7 @@ impl LiveView {
             mode: mode_name(report.mode),
             error_code: snapshot.error_code,
             fault,
+            emergency_stop: snapshot.emergency_stop,
             ready_simulate: live,
             missing: (snapshot.missing.iter().filter_map(|m| info.messages.get(*m).cloned()))
                 .chain(snapshot.motion_base_waiting.then(|| "the motion base (motion.ready)".to_owned()))
@@ -329,5 +333,5 @@ pub fn arms(command: &Command) -> bool {
 /// True for the commands that stop or hold the rig: they are rate-limited apart from the rest,
 /// so a flood of others from the same client never keeps one from the rig.
 pub fn stops(command: &Command) -> bool {
-    matches!(command, Command::Disarm | Command::Freeze | Command::Zero)
+    matches!(command, Command::EmergencyStop | Command::Disarm | Command::Freeze | Command::Zero)
 }

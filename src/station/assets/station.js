@@ -1,6 +1,7 @@
 // The instructor station's page: builds its gauges from GET /api/channels (ranges, units,
 // markings), follows the rig over the /api/live WebSocket, and sends every command through
-// POST /api/command. It keeps no state of the rig's own: what it shows is the last snapshot.
+// POST /api/command (the emergency stop through POST /api/estop, as an external button's).
+// It keeps no state of the rig's own: what it shows is the last snapshot.
 "use strict";
 
 const token = new URLSearchParams(location.search).get("token");
@@ -162,7 +163,10 @@ function show(live) {
   $("ready").classList.toggle("on", live.ready_simulate);
   $("recording").hidden = !live.recording;
   $("fault").hidden = !live.fault;
-  $("fault").textContent = live.fault ? `FAULT ${live.error_code}: ${live.fault} — re-arm to recover` : "";
+  const recover = live.emergency_stop ? "reset the emergency stop, then re-arm" : "re-arm to recover";
+  $("fault").textContent = live.fault ? `FAULT ${live.error_code}: ${live.fault} — ${recover}` : "";
+  $("estop-latched").hidden = !live.emergency_stop;
+  $("estop").classList.toggle("latched", live.emergency_stop);
   for (const box of $("gauges").children) box.update(live.outputs[box.index]);
   document.querySelectorAll("[data-lamp]").forEach((lamp, i) => lamp.classList.toggle("on", live.lamps[i]));
   [...$("axes").children].forEach((row, i) => row.update(live.axes[i]));
@@ -232,7 +236,27 @@ function connect() {
   };
 }
 
+// The emergency stop: at once, no confirmation; `POST /api/estop` is what an external button
+// sends too.
+function emergencyStop() {
+  post("/api/estop", { command: "emergency_stop" });
+}
+
+function typing(target) {
+  return target instanceof HTMLInputElement || target instanceof HTMLSelectElement || target instanceof HTMLTextAreaElement;
+}
+
 function wire() {
+  $("estop").onclick = emergencyStop;
+  document.addEventListener("keydown", (event) => {
+    if (event.key === "Escape" || (event.key === " " && !typing(event.target))) {
+      event.preventDefault();
+      emergencyStop();
+    }
+  });
+  $("estop-reset").onclick = () => {
+    if (confirm($("estop-reset").dataset.confirm)) post("/api/command", { command: "reset_emergency_stop" });
+  };
   document.querySelectorAll("[data-command]").forEach((button) => {
     button.onclick = () => post("/api/command", { command: button.dataset.command });
   });
