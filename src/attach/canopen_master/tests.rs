@@ -286,6 +286,61 @@ fn start_resets_configures_and_reads_back_then_starts_every_node() {
 }
 
 #[test]
+fn a_write_that_compares_nothing_is_not_read_back() {
+    let mut bench = Bench::with(|config| {
+        for write in &mut config.nodes[1].writes {
+            write.compare_mask = 0;
+        }
+    });
+    bench.until(Lifecycle::Starting, true, 400, |s| *s == DeviceStatus::Ready);
+    let config = bench.config().nodes[1].clone();
+    let downloads: Vec<Vec<u8>> = config
+        .writes
+        .iter()
+        .map(|w| {
+            let (bytes, len) = w.bytes();
+            sdo::expedited_download(w.address, bytes, len).to_vec()
+        })
+        .collect();
+    assert_eq!(bench.sdo_to(config.id.get()), downloads, "{}: the writes alone", config.name);
+}
+
+#[test]
+fn a_node_that_reboots_while_it_is_configured_is_configured_again_from_its_first_write() {
+    let mut bench = Bench::new();
+    let id = bench.id("leg_2");
+    while bench.sdo_to(id).len() < 2 {
+        bench.cycle(Lifecycle::Starting, true);
+    }
+    bench.node("leg_2").power_on();
+    let rebooted = bench.tick;
+    let bit = 1 << bench.index("leg_2");
+    for _ in 0..60 {
+        bench.cycle(Lifecycle::Starting, true);
+    }
+    assert_eq!(bench.master.missing() & bit, 0, "configured again well inside the boot timeout");
+    let write = bench.config().nodes[bench.index("leg_2")].writes[0];
+    let (bytes, len) = write.bytes();
+    let first = sdo::expedited_download(write.address, bytes, len).to_vec();
+    let boot_up = Frame::classic(CanId::Standard(0x700 + u16::from(id)), &[0x00]).unwrap();
+    let (booted, _) = *bench.heard.iter().find(|(t, f)| *t > rebooted && *f == boot_up).expect("its boot-up");
+    let again: Vec<(u64, Vec<u8>)> = bench.sent_on(0x600 + u16::from(id), booted);
+    assert_eq!(again.first(), Some(&(booted, first)), "from its first write, at once: {again:02X?}");
+    assert!(bench.nmt_to(id, rebooted + 1).iter().all(|(_, c)| *c == START), "no reset needed");
+}
+
+#[test]
+fn the_outbox_never_grows_past_the_room_it_was_given() {
+    let mut bench = Bench::new();
+    let room = bench.master.outbox.capacity();
+    assert_eq!(room, 4 * bench.nodes.len() + 4);
+    for _ in 0..room + 5 {
+        bench.master.push(0, sync_frame());
+    }
+    assert_eq!((bench.master.outbox.len(), bench.master.outbox.capacity()), (room, room));
+}
+
+#[test]
 fn a_sync_goes_out_on_each_bus_with_nodes_every_sync_period() {
     let mut bench = Bench::with(|config| config.sync_every_cycles = 3).started();
     let from = bench.tick + 1;
@@ -410,20 +465,20 @@ fn silence_while_running_faults_once_the_heartbeat_timeout_has_passed() {
 
 #[test]
 fn a_node_that_reboots_while_running_faults_and_is_brought_up_again_after_the_fault() {
-    let mut bench = Bench::new().started();
+    let mut bench = armed();
     bench.node("leg_1").power_on();
     let rebooted = bench.tick;
-    let status = bench.until(Lifecycle::Ready, true, 50, |s| *s != DeviceStatus::Ready);
-    assert_eq!(
-        status,
-        DeviceStatus::Fault(bench.fault("leg_1", DeviceProblem::LeftOperational { state: 0 }))
-    );
+    let status = bench.until(Lifecycle::Armed, false, 50, |s| *s != DeviceStatus::Ready);
+    let problem = DeviceProblem::LeftOperational { state: 0 };
+    assert_eq!(status, DeviceStatus::Fault(bench.fault("leg_1", problem)));
     assert!(bench.nmt_to(11, rebooted).is_empty(), "not reset while the rig has not taken the fault");
     let taken = bench.tick + 1;
-    let fault = Lifecycle::Fault(FaultCause::Device(
-        bench.fault("leg_1", DeviceProblem::LeftOperational { state: 0 }),
-    ));
-    bench.until(fault, true, 200, |s| *s == DeviceStatus::Ready);
+    let fault = Lifecycle::Fault(FaultCause::Device(bench.fault("leg_1", problem)));
+    for _ in 0..100 {
+        bench.cycle(fault, false);
+    }
+    let status = bench.until(fault, true, 200, |s| *s != DeviceStatus::Starting);
+    assert_eq!(status, DeviceStatus::Ready, "its drive, enabled before the reboot, is not taken as stuck");
     assert_eq!(bench.nmt_to(11, rebooted).first(), Some(&(taken, RESET_COMMUNICATION)));
     assert_eq!(bench.node("leg_1").nmt(), Some(NmtState::Operational));
 }
