@@ -136,6 +136,29 @@ impl Rig {
         map.engineering_value(signal.channel.unwrap(), signal.codec.decode(frame.padded()))
     }
 
+    /// Cycles until every pose axis reads neutral on the motion bus (at most 10 s), no axis
+    /// frame stepping further than its velocity limit allows in a cycle (a count of slack).
+    fn park_frame_by_frame(&mut self) {
+        let limits = self.map().pose_limits();
+        let mut previous: Vec<f64> = hilbridge::profile::POSE_AXES.iter().map(|a| self.panel(a)).collect();
+        for _ in 0..1000 {
+            self.cycle();
+            let now: Vec<f64> = hilbridge::profile::POSE_AXES.iter().map(|a| self.panel(a)).collect();
+            for (axis, (a, b)) in previous.iter().zip(&now).enumerate() {
+                let quantum = (limits[axis].high - limits[axis].low) / 4800.0 + 1e-9;
+                assert!(
+                    (a - b).abs() <= limits[axis].velocity * 0.01 + quantum,
+                    "axis {axis} jumped {a} → {b}"
+                );
+            }
+            previous = now;
+            if previous.iter().all(|v| *v == 0.0) {
+                return;
+            }
+        }
+        panic!("not parked within 10 s: {previous:?}")
+    }
+
     pub(crate) fn raw(&self, quantity: &str) -> u64 {
         let map = self.map();
         let signal = map
@@ -422,25 +445,8 @@ fn the_washout_cues_the_platform_and_a_stale_input_parks_it_along_the_ramp_frame
     let cued: Vec<f64> =
         ["motion.surge", "motion.yaw", "motion.pitch"].iter().map(|a| rig.panel(a)).collect();
     assert!(cued.iter().any(|v| v.abs() > 0.01), "acceleration and turn give motion cues: {cued:?}");
-    let limits = rig.map().pose_limits();
-    let axes = ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
     rig.daq_silent = true;
-    let mut previous: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
-    let mut parked = false;
-    for _ in 0..1000 {
-        rig.cycle();
-        let now: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
-        for (axis, (a, b)) in previous.iter().zip(&now).enumerate() {
-            let quantum = (limits[axis].high - limits[axis].low) / 4800.0 + 1e-9;
-            assert!((a - b).abs() <= limits[axis].velocity * 0.01 + quantum, "axis {axis} jumped {a} → {b}");
-        }
-        previous = now;
-        parked = previous.iter().all(|v| *v == 0.0);
-        if parked {
-            break;
-        }
-    }
-    assert!(parked, "parked within 10 s: {previous:?}");
+    rig.park_frame_by_frame();
     assert!(matches!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::StaleInput(_))));
 }
 
@@ -465,28 +471,11 @@ fn an_emergency_stop_parks_along_the_fault_ramp_sends_every_output_to_neutral_an
         .collect();
     let away = dials.iter().filter(|(name, neutral)| (rig.panel(name) - neutral).abs() > 1.0).count();
     assert!(away >= 3, "the rudder, the thruster and more dials read away from neutral: {away}");
-    let axes = ["motion.surge", "motion.sway", "motion.heave", "motion.roll", "motion.pitch", "motion.yaw"];
-    let cued: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
+    let cued: Vec<f64> = hilbridge::profile::POSE_AXES.iter().map(|a| rig.panel(a)).collect();
     assert!(cued.iter().any(|v| v.abs() > 0.01), "cueing: {cued:?}");
-    let limits = rig.map().pose_limits();
 
     rig.bridge.apply(Command::EmergencyStop);
-    let mut previous = cued;
-    let mut parked_after = None;
-    for cycle in 0..1000 {
-        rig.cycle();
-        let now: Vec<f64> = axes.iter().map(|a| rig.panel(a)).collect();
-        for (axis, (a, b)) in previous.iter().zip(&now).enumerate() {
-            let quantum = (limits[axis].high - limits[axis].low) / 4800.0 + 1e-9;
-            assert!((a - b).abs() <= limits[axis].velocity * 0.01 + quantum, "axis {axis} jumped {a} → {b}");
-        }
-        previous = now;
-        if previous.iter().all(|v| *v == 0.0) {
-            parked_after = Some(cycle + 1);
-            break;
-        }
-    }
-    let parked_after = parked_after.unwrap_or_else(|| panic!("parked within 10 s: {previous:?}"));
+    rig.park_frame_by_frame();
     assert_eq!(rig.bridge.lifecycle(), Lifecycle::Fault(FaultCause::EmergencyStop));
     assert_eq!((rig.bridge.error_code(), rig.panel("status.error_code")), (20, 20.0));
     assert!(rig.bridge.emergency_stop(), "latched");
@@ -498,7 +487,6 @@ fn an_emergency_stop_parks_along_the_fault_ramp_sends_every_output_to_neutral_an
             rig.panel(name)
         );
     }
-    assert!(parked_after < 1000, "{parked_after}");
 
     rig.bridge.apply(Command::Arm);
     rig.run(1.0);
