@@ -719,3 +719,144 @@ fn the_nodes_are_named_with_their_ids_and_times_are_whole_cycles_rounded_up() {
         (15, 16, 1, 1)
     );
 }
+
+#[test]
+fn a_faulted_drive_waits_for_the_rig_to_start_again_which_resets_it_before_start_is_ready() {
+    let mut bench = armed();
+    bench.emergency("leg_4", 0x7300, true);
+    bench.until(Lifecycle::Armed, false, 20, |s| *s != DeviceStatus::Ready);
+    let faulted = bench.tick;
+    let fault = Lifecycle::Fault(FaultCause::Device(bench.fault("leg_4", DeviceProblem::Silent)));
+    for _ in 0..300 {
+        assert!(
+            matches!(bench.cycle(fault, true), DeviceStatus::Fault(_)),
+            "a drive's own fault waits for START"
+        );
+    }
+    assert!(bench.nmt_to(14, faulted).is_empty(), "not reset while the rig is in its fault");
+    loop {
+        let status = bench.cycle(Lifecycle::Starting, true);
+        if status == DeviceStatus::Ready {
+            break;
+        }
+        assert!(bench.tick < faulted + 1000, "never ready: {status:?}");
+    }
+    assert_eq!(bench.nmt_to(14, faulted).first().map(|n| n.1), Some(RESET_COMMUNICATION));
+    assert_ne!(bench.drive_state("leg_4"), PowerState::Fault, "START is ready only once the fault is reset");
+    let words: Vec<u16> = bench.rpdos_of("leg_4", faulted + 300).into_iter().map(|(cw, _)| cw).collect();
+    assert!(words.contains(&command::FAULT_RESET), "{words:04X?}");
+}
+
+#[test]
+fn after_a_disarm_the_drives_follow_the_ramp_out_until_the_rig_is_at_rest() {
+    let mut bench = armed();
+    let disarmed = bench.tick + 1;
+    for _ in 0..50 {
+        bench.cycle(Lifecycle::Ready, false);
+    }
+    for name in bench.drives() {
+        assert_eq!(bench.drive_state(&name), PowerState::OperationEnabled, "{name} follows the ramp out");
+        assert!(
+            bench.rpdos_of(&name, disarmed).iter().all(|(cw, _)| *cw == command::ENABLE_OPERATION),
+            "{name}"
+        );
+    }
+    for _ in 0..20 {
+        bench.cycle(Lifecycle::Ready, true);
+    }
+    for name in bench.drives() {
+        assert_ne!(bench.drive_state(&name), PowerState::OperationEnabled, "{name} is off at rest");
+    }
+}
+
+#[test]
+fn a_drive_is_stuck_the_first_cycle_past_the_state_timeout_after_its_last_progress() {
+    let mut bench = Bench::new().started();
+    bench.node("leg_5").drive_mut().unwrap().faults.unpowered = true;
+    let leg_5 = bench.index("leg_5");
+    let mut progress = 0;
+    let status = loop {
+        let status = bench.cycle(Lifecycle::Armed, false);
+        if status != DeviceStatus::Ready {
+            break status;
+        }
+        progress = bench.master.nodes[leg_5].drive.unwrap().progress;
+        assert!(bench.tick < 500);
+    };
+    assert!(matches!(
+        status,
+        DeviceStatus::Fault(DeviceFault { problem: DeviceProblem::DriveStuck { .. }, .. })
+    ));
+    assert_eq!(bench.tick, progress + bench.master.ticks.state + 1);
+}
+
+#[test]
+fn a_drive_whose_node_falls_silent_while_enabled_is_quick_stopped() {
+    let mut bench = armed();
+    bench.node("leg_3").set_silent(true);
+    let silent = bench.tick + 1;
+    bench.until(Lifecycle::Armed, false, 100, |s| *s != DeviceStatus::Ready);
+    let failed = bench.tick;
+    let fault = Lifecycle::Fault(FaultCause::Device(bench.fault("leg_3", DeviceProblem::Silent)));
+    bench.cycle(fault, false);
+    let words: Vec<u16> = bench.rpdos_of("leg_3", failed).into_iter().map(|(cw, _)| cw).collect();
+    assert!(!words.is_empty() && words.iter().all(|cw| *cw == command::QUICK_STOP), "{words:04X?}");
+    assert!(bench.rpdos_of("leg_3", silent).iter().take(2).all(|(cw, _)| *cw == command::ENABLE_OPERATION));
+}
+
+/// A drive enabled while the cueing moves: it trails the moving target within its rejoin
+/// limits by a steady lag (the rejoin aims at the target's position, not its motion, so it
+/// never catches a target that keeps moving), then, once the target holds, catches it and
+/// passes it through exactly.
+#[test]
+fn a_drive_rejoins_a_moving_target_within_its_limits_and_passes_it_through_once_it_holds() {
+    let mut bench = Bench::new().started();
+    let armed = bench.tick + 1;
+    let per_cycle = 150;
+    bench.wanted = HOME + 10_000;
+    let mut wanted = Vec::new();
+    for n in 0..500 {
+        if n < 300 {
+            bench.wanted += per_cycle;
+        }
+        wanted.push(bench.wanted);
+        bench.cycle(Lifecycle::Armed, false);
+    }
+    let drive = bench.drive_of("leg_1");
+    let step_limit = (drive.rejoin_velocity_counts_per_s * DT_S) as i32 + 1;
+    let change_limit = (drive.rejoin_acceleration_counts_per_s2 * DT_S * DT_S) as i32 + 2;
+    for name in bench.drives() {
+        let targets: Vec<i32> = bench.rpdos_of(&name, armed).into_iter().map(|(_, t)| t).collect();
+        let steps: Vec<i32> = targets.windows(2).map(|p| p[1] - p[0]).collect();
+        assert!(steps.iter().all(|s| s.abs() <= step_limit), "{name}: {steps:?}");
+        assert!(steps.windows(2).all(|p| (p[1] - p[0]).abs() <= change_limit), "{name}: {steps:?}");
+        let lag: Vec<i32> = (250..300).map(|n| wanted[n] - targets[n]).collect();
+        assert!(
+            lag.iter().all(|l| *l == lag[0] && (0..2 * per_cycle).contains(l)),
+            "{name}: a steady lag {lag:?}"
+        );
+        let caught = (300..500).find(|n| targets[*n] == wanted[*n]).expect("caught once it holds");
+        assert!(targets[caught..] == wanted[caught..], "{name} passes the target through once caught");
+    }
+}
+
+#[test]
+fn a_drive_s_target_is_read_and_written_as_a_signed_32_bit_number() {
+    let bench = Bench::new();
+    let config = bench.drive_of("leg_1");
+    let id = bench.map.messages[config.tpdo_message].id;
+    let mut drive = DriveTrack::new(config, DT_S, id);
+    let mut enabled = [0u8; 8];
+    enabled[config.statusword_byte..config.statusword_byte + 2].copy_from_slice(&0x0237u16.to_le_bytes());
+    enabled[config.actual_byte..config.actual_byte + 4].copy_from_slice(&(-5i32).to_le_bytes());
+    drive.read_tpdo(&enabled);
+    assert_eq!((drive.enabled(), drive.actual), (true, -5));
+    drive.rejoin = None;
+    let mut frame = bench.rpdo(config.rpdo_message);
+    let at = config.target_byte;
+    frame.padded_mut()[at..at + 4].copy_from_slice(&(-70_000i32).to_le_bytes());
+    drive.complete(&mut frame);
+    let d = frame.data();
+    assert_eq!(i32::from_le_bytes([d[at], d[at + 1], d[at + 2], d[at + 3]]), -70_000);
+    assert_eq!(drive.last_target, Some(-70_000));
+}
