@@ -838,12 +838,23 @@ fn a_drive_rejoins_a_moving_target_within_its_limits_and_passes_it_through_once_
         let caught = (300..500).find(|n| targets[*n] == wanted[*n]).expect("caught once it holds");
         assert!(targets[caught..] == wanted[caught..], "{name} passes the target through once caught");
     }
+    let from = bench.tick + 1;
+    let mut after = Vec::new();
+    for _ in 0..10 {
+        bench.wanted += 4 * step_limit;
+        after.push(bench.wanted);
+        bench.cycle(Lifecycle::Armed, false);
+    }
+    for name in bench.drives() {
+        let targets: Vec<i32> = bench.rpdos_of(&name, from).into_iter().map(|(_, t)| t).collect();
+        assert_eq!(targets, after, "{name}: once rejoined, the cueing's own motion is the drive's");
+    }
 }
 
 #[test]
 fn a_drive_s_target_is_read_and_written_as_a_signed_32_bit_number() {
     let bench = Bench::new();
-    let config = bench.drive_of("leg_1");
+    let config = DriveConfig { target_byte: 4, ..bench.drive_of("leg_1") };
     let id = bench.map.messages[config.tpdo_message].id;
     let mut drive = DriveTrack::new(config, DT_S, id);
     let mut enabled = [0u8; 8];
@@ -852,11 +863,24 @@ fn a_drive_s_target_is_read_and_written_as_a_signed_32_bit_number() {
     drive.read_tpdo(&enabled);
     assert_eq!((drive.enabled(), drive.actual), (true, -5));
     drive.rejoin = None;
-    let mut frame = bench.rpdo(config.rpdo_message);
-    let at = config.target_byte;
-    frame.padded_mut()[at..at + 4].copy_from_slice(&(-70_000i32).to_le_bytes());
+    let mut data = [0u8; 8];
+    data[4..8].copy_from_slice(&(-70_000i32).to_le_bytes());
+    let mut frame = Frame::classic(CanId::Standard(0x20C), &data).unwrap();
     drive.complete(&mut frame);
     let d = frame.data();
-    assert_eq!(i32::from_le_bytes([d[at], d[at + 1], d[at + 2], d[at + 3]]), -70_000);
+    assert_eq!(i32::from_le_bytes([d[4], d[5], d[6], d[7]]), -70_000);
+    assert_eq!(u16::from_le_bytes([d[0], d[1]]), drive.controlword);
     assert_eq!(drive.last_target, Some(-70_000));
+}
+
+#[test]
+fn finish_sends_no_sync_where_the_configuration_produces_none() {
+    let mut bench = Bench::with(|config| config.sync_every_cycles = 0);
+    for _ in 0..100 {
+        bench.cycle(Lifecycle::Starting, true);
+    }
+    let mut last = Vec::new();
+    bench.master.finish(&mut |bus, frame| last.push((bus, *frame)));
+    let ids: Vec<CanId> = last.iter().map(|(_, f)| f.id()).collect();
+    assert_eq!(ids, vec![CanId::Standard(0x000); bench.nodes.len()], "an NMT stop a node, and nothing else");
 }
