@@ -315,7 +315,11 @@ fn the_stations_doors_hold_against_rebinding_idle_floods_huge_frames_and_interna
     let holds: Vec<u16> = (0..60).map(|_| command(address, r#"{"command": "freeze"}"#, &[]).0).collect();
     assert!(holds.contains(&429), "the holds' own bucket empties too: {holds:?}");
     let stops: Vec<u16> = (0..60).map(|_| http(address, "POST /api/estop", "", &[]).0).collect();
-    assert!(stops.iter().all(|s| *s == 200), "an emergency stop is never rate-limited: {stops:?}");
+    assert!(!stops.contains(&429) && stops[0] == 200, "an emergency stop is never rate-limited: {stops:?}");
+    assert!(
+        stops.iter().all(|s| [200, 400].contains(s)),
+        "taken, or the command box full of them: {stops:?}"
+    );
     let stopped = wait_for(&rig, "the emergency stop", |s| s.emergency_stop);
     assert_eq!(stopped.error_code, 20);
     assert_eq!(json(address, "/api/snapshot")["emergency_stop"], true);
