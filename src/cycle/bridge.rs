@@ -664,9 +664,6 @@ impl<T: CanTransport> Bridge<T> {
     }
 
     fn detect_fault(&self, staleness: &Staleness, down: Option<usize>) -> Option<FaultCause> {
-        if self.emergency_stop {
-            return Some(FaultCause::EmergencyStop);
-        }
         if let Some(problem) = self.motion_problem {
             return Some(FaultCause::MotionBase(problem));
         }
