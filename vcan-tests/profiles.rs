@@ -314,3 +314,23 @@ fn a_duplicate_message_name_and_id_among_thousands_are_both_named() {
     assert!(errors.contains("id 0x9 is already used by message 'm9' on bus 'cab'"), "{errors}");
     assert_eq!(errors.lines().count(), 2, "{errors}");
 }
+
+/// A `label` names a dial on the station; a blank one, one too long to fit under a gauge, or
+/// one holding a control character is refused by its key.
+#[test]
+fn a_blank_long_or_control_character_label_is_refused_and_a_good_one_kept() {
+    let text = std::fs::read_to_string(repo_path("hw-profiles/sub300-console.toml")).unwrap();
+    let map = hilbridge::profile::parse("sub300.toml", &text).unwrap();
+    assert_eq!(map.outputs[0].label.as_deref(), Some("thruster fwd stbd"));
+    let long = format!("\"{}\"", "x".repeat(41));
+    for (bad, problem) in [
+        ("\"   \"", "is blank"),
+        (long.as_str(), "longer than 40 characters"),
+        ("\"a\\u0007b\"", "control character"),
+    ] {
+        let broken = text.replacen("label = \"thruster fwd stbd\"", &format!("label = {bad}"), 1);
+        let errors = hilbridge::profile::parse("sub300.toml", &broken).unwrap_err().to_string();
+        assert!(errors.contains("output[rov.thruster_rpm_1].label"), "{errors}");
+        assert!(errors.contains(problem), "{bad}: {errors}");
+    }
+}

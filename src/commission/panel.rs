@@ -13,7 +13,7 @@
 //! The plan only says where each output goes; the command moves them there through the output
 //! image (slew, motion limits, the safety envelope), holds each step, and restores neutral.
 
-use crate::profile::{ChannelMap, POSE_AXES};
+use crate::profile::{Channel, ChannelMap, POSE_AXES};
 
 /// What the panel test moves, and how far the motion base may go.
 #[derive(Clone, Debug, PartialEq)]
@@ -175,17 +175,9 @@ fn dial_steps(map: &ChannelMap, index: usize) -> Vec<Step> {
 /// Each value the signal's value table names (as engineering values), else both ends; neutral.
 fn status_steps(map: &ChannelMap, index: usize) -> Vec<Step> {
     let output = &map.outputs[index];
-    let signal = &map.signals[output.signal];
-    let scaling = signal.codec.scaling;
     let (low, high) = output.scaling.curve.x_range();
-    let mut steps: Vec<Step> = signal
-        .values
-        .iter()
-        .map(|(raw, label)| {
-            step(label, output.scaling.unapply(*raw as f64 * scaling.factor + scaling.offset))
-        })
-        .filter(|s| s.value.is_finite() && (low..=high).contains(&s.value))
-        .collect();
+    let mut steps: Vec<Step> =
+        map.named_values(Channel::Output(index)).into_iter().map(|(value, name)| step(name, value)).collect();
     if steps.is_empty() {
         steps = vec![step("minimum", low), step("maximum", high)];
     }

@@ -63,6 +63,25 @@ pub mod error_code {
     pub const MOTION_BASE: u8 = 19;
     /// The instructor's emergency stop (the station's button, key or `POST /api/estop`).
     pub const EMERGENCY_STOP: u8 = 20;
+
+    /// A code's name in the instructor's words (`None` for a code the bridge never sends).
+    pub fn name(code: u8) -> Option<&'static str> {
+        Some(match code {
+            NONE => "none",
+            STALE_INPUT => "critical input stale",
+            BUS_OFF => "bus-off",
+            OVERRUNS => "overruns",
+            IO_INCOMPLETE => "waiting for inputs",
+            BUS_DOWN => "bus down",
+            MOTION_INPUT => "motion cueing not finite",
+            SIMULATION => "model diverged",
+            DEVICE => "device fault",
+            DEVICE_REFUSED => "device refused its configuration",
+            MOTION_BASE => "motion base fault",
+            EMERGENCY_STOP => "emergency stop",
+            _ => return None,
+        })
+    }
 }
 
 /// Why the bridge faulted.

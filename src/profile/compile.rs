@@ -735,6 +735,32 @@ impl Compiler<'_> {
         }
     }
 
+    /// A `label`: 1 to [`MAX_LABEL_CHARS`] characters, no control characters, not blank.
+    fn compile_label(&mut self, label: Option<&Spanned<String>>, path: &str) -> Option<String> {
+        let label = label?;
+        let text = label.get_ref().trim();
+        let problem = if text.is_empty() {
+            Some("is blank".to_owned())
+        } else if text.chars().count() > MAX_LABEL_CHARS {
+            Some(format!("'{text}' is longer than {MAX_LABEL_CHARS} characters"))
+        } else if text.chars().any(char::is_control) {
+            Some(format!("{text:?} holds a control character"))
+        } else {
+            None
+        };
+        match problem {
+            Some(problem) => {
+                let hint = Some(
+                    "a label is the few words a dial or lamp is called by on the station, e.g. \"depth\""
+                        .into(),
+                );
+                self.report(label.span(), format!("{path}.label"), problem, hint);
+                None
+            }
+            None => Some(text.to_owned()),
+        }
+    }
+
     fn check_nonzero(&mut self, value: &Spanned<u32>, path: String) {
         if *value.get_ref() == 0 {
             self.report(value.span(), path, "must be at least 1", None);
@@ -1173,8 +1199,15 @@ impl Compiler<'_> {
         if !self.check_one_bit(map, signal, &raw.signal, &path) {
             return;
         }
+        let label = self.compile_label(raw.label.as_ref(), &path);
         map.signals[signal].channel = Some(Channel::Lamp(map.lamps.len()));
-        map.lamps.push(LampOutput { quantity, signal, active_low: raw.active_low, neutral: raw.neutral });
+        map.lamps.push(LampOutput {
+            quantity,
+            signal,
+            active_low: raw.active_low,
+            neutral: raw.neutral,
+            label,
+        });
     }
 
     fn check_one_bit(&mut self, map: &ChannelMap, signal: usize, name: &Spanned<String>, path: &str) -> bool {
@@ -1205,6 +1238,7 @@ impl Compiler<'_> {
         let curve =
             self.compile_curve(&spanned.span(), &raw.eng, &raw.raw, &raw.table, ("eng", "raw"), &path);
         self.check_output_limits(raw, kind, &path);
+        let label = self.compile_label(raw.label.as_ref(), &path);
         let neutral = self.check_neutral(spanned, curve.as_ref(), &path);
         let (Some(quantity), Some(signal), Some(curve), Some(neutral)) = (quantity, signal, curve, neutral)
         else {
@@ -1232,6 +1266,7 @@ impl Compiler<'_> {
                     .as_ref()
                     .map_or(super::DEFAULT_FOLLOWING_ERROR_MS, |m| *m.get_ref()),
             }),
+            label,
         };
         if kind == RoleKind::MotionAxis {
             self.check_jerk_window(&output, raw, &path);
@@ -1518,6 +1553,9 @@ fn exclusive(signals: &[Signal], a: usize, b: usize) -> bool {
         })
     })
 }
+
+/// The longest `label` a dial or lamp may be given, characters.
+pub const MAX_LABEL_CHARS: usize = 40;
 
 /// Poses sampled inside the axis box, besides its corners, when finding the box the platform
 /// reaches throughout.

@@ -284,6 +284,8 @@ pub struct ScaledOutput {
     pub jerk_limit_per_s3: Option<f64>,
     /// Motion axes: the following error the motion base's actual position may show.
     pub following_error: Option<FollowingError>,
+    /// What the instructor's station calls it, when the profile names it.
+    pub label: Option<String>,
 }
 
 /// How far, and for how long, a motion axis's actual position may stray from the commanded one.
@@ -335,6 +337,8 @@ pub struct LampOutput {
     pub active_low: bool,
     /// The state sent while inactive.
     pub neutral: bool,
+    /// What the instructor's station calls it, when the profile names it.
+    pub label: Option<String>,
 }
 
 /// Where a frame's id led.
@@ -469,6 +473,32 @@ impl ChannelMap {
             Channel::Lamp(i) => active(self.lamps[i].active_low),
             Channel::Axis(i) => self.axes[i].scaling.unapply(physical),
         }
+    }
+
+    /// The values the channel's signal's value table names, as the channel's engineering values,
+    /// within its range (a status field's `values`, e.g. mode 2 → `zero`).
+    pub fn named_values(&self, channel: Channel) -> Vec<(f64, &str)> {
+        let signal = match channel {
+            Channel::Analog(i) => self.analogs[i].signal,
+            Channel::Discrete(i) => self.discretes[i].signal,
+            Channel::Output(i) => self.outputs[i].signal,
+            Channel::Lamp(i) => self.lamps[i].signal,
+            Channel::Axis(i) => self.axes[i].signal,
+        };
+        let signal = &self.signals[signal];
+        let scaling = signal.codec.scaling;
+        let (low, high) = self.engineering_range(channel);
+        signal
+            .values
+            .iter()
+            .map(|(raw, name)| {
+                (
+                    self.engineering_value(channel, *raw as f64 * scaling.factor + scaling.offset),
+                    name.as_str(),
+                )
+            })
+            .filter(|(value, _)| value.is_finite() && (low..=high).contains(value))
+            .collect()
     }
 
     /// The signal's physical value that makes a channel read `engineering`: inverse

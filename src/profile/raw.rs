@@ -399,6 +399,8 @@ pub struct RawOutput {
     pub following_error_limit: Option<Spanned<f64>>,
     /// Motion axes: how long it may stray beyond that before the bridge faults, ms.
     pub following_error_ms: Option<Spanned<u32>>,
+    /// What the instructor's station calls it (default: a readable form of the quantity).
+    pub label: Option<Spanned<String>>,
 }
 
 /// `[[lamp]]`.
@@ -415,6 +417,8 @@ pub struct RawLamp {
     /// The state sent while inactive (default off).
     #[serde(default)]
     pub neutral: bool,
+    /// What the instructor's station calls it (default: a readable form of the quantity).
+    pub label: Option<Spanned<String>>,
 }
 
 /// `[canopen]`: how the bridge runs the CANopen nodes of the map (every key optional).

@@ -5,11 +5,12 @@
 
 use serde::Serialize;
 
-use crate::cycle::bridge::FaultCause;
+use crate::cueing::Actuator;
+use crate::cycle::bridge::{FaultCause, error_code};
 use crate::cycle::pacing::LiveStats;
 use crate::cycle::{Lifecycle, commands::Command};
 use crate::dynamics::Mode;
-use crate::profile::ChannelMap;
+use crate::profile::{Channel, ChannelMap, ScaledOutput};
 use crate::rig::{RigInfo, Snapshot};
 use crate::roles::RoleId;
 use crate::transport::BusState;
@@ -19,7 +20,9 @@ use crate::transport::BusState;
 pub struct Dial {
     /// The quantity, e.g. `instrument.depth`.
     pub quantity: &'static str,
-    /// Its unit.
+    /// What the station calls it: the profile's `label`, else a readable form of the quantity.
+    pub label: String,
+    /// Its unit (an actuator's: `m` for linear legs, `deg` for cranks).
     pub unit: &'static str,
     /// What it shows.
     pub description: &'static str,
@@ -29,6 +32,17 @@ pub struct Dial {
     pub high: f64,
     /// What it reads while inactive.
     pub neutral: f64,
+    /// The values that have a name (a status field's value table), engineering units.
+    pub values: Vec<NamedValue>,
+}
+
+/// A value with a name, e.g. mode 2, `zero`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NamedValue {
+    /// The engineering value.
+    pub value: f64,
+    /// Its name.
+    pub name: String,
 }
 
 /// One lamp or indicator.
@@ -36,6 +50,8 @@ pub struct Dial {
 pub struct Lamp {
     /// The quantity, e.g. `lamp.ready_simulate`.
     pub quantity: &'static str,
+    /// What the station calls it: the profile's `label`, else a readable form of the quantity.
+    pub label: String,
     /// What it shows.
     pub description: &'static str,
 }
@@ -45,6 +61,8 @@ pub struct Lamp {
 pub struct Reading {
     /// The quantity.
     pub quantity: &'static str,
+    /// A readable form of it.
+    pub label: String,
     /// Its unit.
     pub unit: &'static str,
     /// What it is.
@@ -76,34 +94,84 @@ pub struct Channels {
     pub buses: Vec<String>,
 }
 
-fn dial(quantity: RoleId, scale: (f64, f64), neutral: f64) -> Dial {
-    let spec = quantity.spec();
+/// A quantity's name as words: its family dropped, underscores as spaces
+/// (`instrument.depth_rate` → `depth rate`).
+pub fn readable(name: &str) -> String {
+    name.split_once('.').map_or(name, |(_, rest)| rest).replace('_', " ")
+}
+
+fn label_of(quantity: RoleId, label: Option<&String>) -> String {
+    label.cloned().unwrap_or_else(|| readable(quantity.spec().name))
+}
+
+/// The dial of `output`, the map's `channel`, in `unit`.
+fn dial(map: &ChannelMap, channel: Channel, output: &ScaledOutput, unit: &'static str) -> Dial {
+    let spec = output.quantity.spec();
+    let (low, high) = output.scaling.curve.x_range();
+    let mut values: Vec<NamedValue> = map
+        .named_values(channel)
+        .into_iter()
+        .map(|(value, name)| NamedValue { value, name: name.to_owned() })
+        .collect();
+    if values.is_empty() && spec.name == "status.error_code" {
+        values = error_code_names(low, high);
+    }
     Dial {
         quantity: spec.name,
-        unit: spec.unit,
+        label: label_of(output.quantity, output.label.as_ref()),
+        unit,
         description: spec.description,
-        low: scale.0,
-        high: scale.1,
-        neutral,
+        low,
+        high,
+        neutral: output.neutral,
+        values,
     }
+}
+
+/// An actuator axis's unit from the platform's legs (`m` linear, `deg` cranks); any other
+/// axis's own.
+fn axis_unit(map: &ChannelMap, axis: &ScaledOutput) -> &'static str {
+    let platform = map.motion.as_ref().and_then(|m| m.platform.as_ref());
+    match (axis.actuator(), platform.map(|p| p.actuator)) {
+        (Some(_), Some(Actuator::Linear)) => "m",
+        (Some(_), Some(Actuator::Rotary(_))) => "deg",
+        _ => axis.quantity.spec().unit,
+    }
+}
+
+/// The bridge's own error codes with their names, for a status field with no value table.
+fn error_code_names(low: f64, high: f64) -> Vec<NamedValue> {
+    (0..=u8::MAX)
+        .filter(|code| (low..=high).contains(&f64::from(*code)))
+        .filter_map(|code| error_code::name(code).map(|name| (code, name)))
+        .map(|(code, name)| NamedValue { value: f64::from(code), name: name.to_owned() })
+        .collect()
 }
 
 impl Channels {
     /// The channels of a session over `map` (whose rig's names are `info`).
     pub fn of(map: &ChannelMap, info: &RigInfo) -> Channels {
-        let outputs =
-            map.outputs.iter().map(|o| dial(o.quantity, o.scaling.curve.x_range(), o.neutral)).collect();
-        let axes = map.axes.iter().map(|a| dial(a.quantity, a.scaling.curve.x_range(), a.neutral)).collect();
+        let outputs = (map.outputs.iter().enumerate())
+            .map(|(i, o)| dial(map, Channel::Output(i), o, o.quantity.spec().unit))
+            .collect();
+        let axes = (map.axes.iter().enumerate())
+            .map(|(i, a)| dial(map, Channel::Axis(i), a, axis_unit(map, a)))
+            .collect();
         let lamps = map
             .lamps
             .iter()
-            .map(|l| Lamp { quantity: l.quantity.spec().name, description: l.quantity.spec().description })
+            .map(|l| Lamp {
+                quantity: l.quantity.spec().name,
+                label: label_of(l.quantity, l.label.as_ref()),
+                description: l.quantity.spec().description,
+            })
             .collect();
         let readings = info
             .quantities
             .iter()
             .map(|q| Reading {
                 quantity: q.spec().name,
+                label: readable(q.spec().name),
                 unit: q.spec().unit,
                 description: q.spec().description,
             })
@@ -334,4 +402,86 @@ pub fn arms(command: &Command) -> bool {
 /// so a flood of others from the same client never keeps one from the rig.
 pub fn stops(command: &Command) -> bool {
     matches!(command, Command::EmergencyStop | Command::Disarm | Command::Freeze | Command::Zero)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cab() -> ChannelMap {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("hw-profiles/utnrs-cab.toml");
+        ChannelMap::load(&path).unwrap()
+    }
+
+    fn info(map: &ChannelMap) -> RigInfo {
+        RigInfo {
+            vehicle_kind: "utnrs",
+            quantities: &[],
+            failures: &[],
+            outputs: map.outputs.iter().map(|o| o.quantity).collect(),
+            axes: map.axes.iter().map(|a| a.quantity).collect(),
+            lamps: map.lamps.iter().map(|l| l.quantity).collect(),
+            buses: Vec::new(),
+            messages: Vec::new(),
+            devices: Vec::new(),
+            rate_hz: 100.0,
+            gravity_m_s2: 9.81,
+            realtime: None,
+        }
+    }
+
+    fn output<'a>(channels: &'a Channels, quantity: &str) -> &'a Dial {
+        channels.outputs.iter().chain(&channels.axes).find(|d| d.quantity == quantity).unwrap()
+    }
+
+    fn names(dial: &Dial) -> Vec<(f64, &str)> {
+        dial.values.iter().map(|v| (v.value, v.name.as_str())).collect()
+    }
+
+    #[test]
+    fn status_fields_name_their_values_from_the_profile_or_the_bridge() {
+        let map = cab();
+        let channels = Channels::of(&map, &info(&map));
+        let mode = output(&channels, "status.mode");
+        assert_eq!(names(mode), [(0.0, "normal"), (1.0, "sink/freeze"), (2.0, "zero")]);
+        assert_eq!(names(output(&channels, "status.realtime")), [(0.0, "timeshared"), (1.0, "real-time")]);
+        let errors = names(output(&channels, "status.error_code"));
+        assert!(errors.contains(&(0.0, "none")), "{errors:?}");
+        assert!(errors.contains(&(20.0, "emergency stop")), "{errors:?}");
+        assert!(errors.iter().all(|(code, _)| error_code::name(*code as u8).is_some()));
+        assert!(output(&channels, "instrument.depth").values.is_empty());
+    }
+
+    #[test]
+    fn every_dial_is_labelled_by_the_profile_or_by_its_name_in_words() {
+        let map = cab();
+        let channels = Channels::of(&map, &info(&map));
+        assert_eq!(output(&channels, "instrument.depth_rate").label, "depth rate");
+        assert_eq!(output(&channels, "instrument.speed_over_bottom").label, "speed over ground");
+        assert_eq!(output(&channels, "motion.actuator_3").label, "leg 3");
+        assert_eq!(
+            channels.lamps.iter().find(|l| l.quantity == "lamp.ready_simulate").unwrap().label,
+            "ready simulate"
+        );
+        assert_eq!(readable("heading"), "heading");
+    }
+
+    #[test]
+    fn a_linear_leg_is_in_metres_over_the_profiles_range_and_a_crank_in_degrees() {
+        let mut map = cab();
+        let leg = output(&Channels::of(&map, &info(&map)), "motion.actuator_1").clone();
+        assert_eq!((leg.unit, leg.low, leg.high), ("m", 0.0, 1.9));
+        assert_eq!(output(&Channels::of(&map, &info(&map)), "motion.roll").unit, "deg");
+        let platform = map.motion.as_mut().unwrap().platform.as_mut().unwrap();
+        let crank = crate::cueing::stewart::Crank {
+            arm_m: 0.3,
+            rod_m: 1.2,
+            angle_max_deg: 60.0,
+            planes_deg: [0.0; 6],
+        };
+        platform.actuator = Actuator::Rotary(crank);
+        assert_eq!(output(&Channels::of(&map, &info(&map)), "motion.actuator_1").unit, "deg");
+        map.motion = None;
+        assert_eq!(output(&Channels::of(&map, &info(&map)), "motion.actuator_1").unit, "m or deg");
+    }
 }
