@@ -4,7 +4,9 @@
 // on the panel bus (checked in the session's bus.log, not on the page); failing the main thruster
 // makes the speed fall; a screenshot is kept; Esc stops the rig and the page shows the latch,
 // POST /api/estop takes an external button, the reset releases it and arms nothing; the
-// recording, station commands and the emergency stop included, replays bit for bit. Usage: node e2e.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
+// recording, station commands and the emergency stop included, replays bit for bit. The page
+// speaks in words and one system of units (the cab's, switched to SI, the ocean's inputs with
+// it); a dial has no needle until its first value and greys when the views stop. Usage: node e2e.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
 import { spawn, spawnSync } from "node:child_process";
 import { mkdtempSync, readFileSync, writeFileSync, mkdirSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
@@ -63,6 +65,7 @@ try {
   check("a_wrong_token_is_refused", refused.status === 401 && refusedPage.status() === 401 && shown.includes("token is required"),
     `status ${refused.status}, page ${refusedPage.status()}: ${shown}`);
 
+  await waitingAndStale(browser);
   await page.goto(url);
   await page.waitForSelector('[data-quantity="instrument.depth"][data-value]');
   await until("armed", () => page.textContent("#lifecycle").then((t) => t === "armed"));
@@ -115,10 +118,73 @@ try {
   });
   await until("the latch hidden", async () => !(await page.isVisible("#estop-latched")));
   check("the_reset_releases_the_latch_and_arms_nothing", reset.lifecycle === "fault", reset.lifecycle);
+  await wordsAndUnits(page, snapshot);
 } catch (error) {
   check("the_station_session", false, String(error));
 } finally {
   await browser.close();
+}
+
+// A page whose live view never opens: every dial without a needle; one view given by hand:
+// needles and words; then no more views: every value greyed, NO DATA shown.
+async function waitingAndStale(browser) {
+  const quiet = await browser.newPage({ viewport: { width: 1400, height: 1100 } });
+  await quiet.addInitScript(() => {
+    window.WebSocket = class {
+      constructor() { window.heldSocket = this; }
+      close() {}
+    };
+  });
+  await quiet.goto(url);
+  await quiet.waitForSelector('[data-quantity="instrument.depth"]');
+  const hidden = await quiet.$$eval(".gauge .needle", (ns) => ns.length > 0 && ns.every((n) => getComputedStyle(n).visibility === "hidden"));
+  const blank = await quiet.$$eval(".axis .fill", (fs) => fs.length > 0 && fs.every((f) => getComputedStyle(f).visibility === "hidden"));
+  check("no_needle_and_no_bar_before_the_first_value", hidden && blank, `needles hidden ${hidden}, bars empty ${blank}`);
+  const live = await until("a snapshot", async () => {
+    const s = await (await fetch(`${base}/api/snapshot?token=${token}`)).json();
+    return s.outputs?.length && s;
+  });
+  await quiet.evaluate((view) => window.heldSocket.onmessage({ data: JSON.stringify(view) }), live);
+  const shown = await quiet.$$eval(".gauge .needle", (ns) => ns.every((n) => getComputedStyle(n).visibility === "visible"));
+  const fresh = await quiet.evaluate(() => !document.body.classList.contains("stale"));
+  await quiet.waitForSelector("body.stale", { timeout: 5000 }).catch(() => null);
+  const greyed = await quiet.evaluate(() => document.body.classList.contains("stale") && Number(getComputedStyle(document.querySelector(".gauge svg")).opacity) < 0.5);
+  const badge = await quiet.textContent("#stale");
+  mkdirSync(shots, { recursive: true });
+  await quiet.screenshot({ path: join(shots, "stale.png"), fullPage: true });
+  check("a_view_shows_the_needles_and_no_more_views_grey_them", shown && fresh && greyed && badge.startsWith("NO DATA"),
+    `needles ${shown}, fresh ${fresh}, greyed ${greyed}, badge "${badge}"`);
+  await quiet.close();
+}
+
+// The words (value names, labels, ranges) and the units: the cab's by default, SI when
+// switched (the motion base in the profile's own, the machine's, in both); a current typed in
+// knots reaches the rig in m/s.
+async function wordsAndUnits(page, snapshot) {
+  const text = (quantity) => page.textContent(`[data-quantity="${quantity}"]`);
+  const unit = (quantity) => page.$eval(`[data-quantity="${quantity}"] svg text:last-of-type`, (t) => t.textContent);
+  const cab = {
+    mode: await text("status.mode"), realtime: await text("status.realtime"), error: await text("status.error_code"),
+    leg: await text("motion.actuator_1"), depth: await unit("instrument.depth"), ocean: await page.textContent('[data-unit="m/s"]'),
+  };
+  check("status_fields_and_channels_read_in_words",
+    cab.mode === "mode: normal" && cab.realtime === "real time: timeshared" && cab.error === "error: 20 emergency stop"
+      && cab.leg.startsWith("leg 1 (0..1.9 m)"), JSON.stringify(cab));
+  await page.fill("#current-speed", "2");
+  await page.fill("#current-towards", "45");
+  await page.click("#set-current");
+  const current = await until("the current", async () => (await snapshot()).current);
+  check("a_current_typed_in_knots_reaches_the_rig_in_metres_per_second",
+    cab.ocean === "kn" && Math.abs(current.speed_m_s - 2 * 1852 / 3600) < 1e-6, `${cab.ocean}: ${JSON.stringify(current)}`);
+  await page.selectOption("#units", "si");
+  const si = {
+    leg: await text("motion.actuator_1"), depth: await unit("instrument.depth"), ocean: await page.textContent('[data-unit="m/s"]'),
+    speed: await page.inputValue("#current-speed"), now: await page.textContent("#ocean-now"),
+  };
+  await page.screenshot({ path: join(shots, "station-si.png"), fullPage: true });
+  check("switched_to_si_every_value_and_input_is_in_metres",
+    cab.depth === "ft" && si.depth === "m" && si.leg.startsWith("leg 1 (0..1.9 m)") && si.ocean === "m/s"
+      && si.speed === "1.03" && si.now.startsWith("current 1.03 m/s towards 45.0°"), JSON.stringify(si));
 }
 
 const code = await exited;

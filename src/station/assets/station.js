@@ -10,8 +10,35 @@ const $ = (id) => document.getElementById(id);
 const SVG = "http://www.w3.org/2000/svg";
 const CHART_SECONDS = 60;
 const CHART_COLOURS = ["#ffb020", "#36c46f", "#4da6ff", "#ff4d4d", "#c77dff", "#00d1c1", "#f5f5f5", "#ff8fab"];
+// A view older than this, or a rig whose cycle has not moved for this long, greys every value.
+const STALE_MS = 1000;
+// The page shows every value in one system of units, chosen once for the page: the cab's (ft,
+// kn, ft/min) or SI (m, m/s, m/min); each maps a unit of the other system to its own.
+const UNIT_SYSTEMS = {
+  cab: { m: ["ft", 1 / 0.3048], "m/s": ["kn", 3600 / 1852], "m/min": ["ft/min", 1 / 0.3048] },
+  si: { ft: ["m", 0.3048], kn: ["m/s", 1852 / 3600], "ft/min": ["m/min", 0.3048] },
+};
 let channels = null;
+let units = "cab";
+let last = null;
+let heard = { at: 0, tick: -1, movedAt: 0 };
 const history = [];
+
+// A value in `unit` as the page's units show it: [the value, its unit].
+function shown(value, unit) {
+  const [to, factor] = UNIT_SYSTEMS[units][unit] || [unit, 1];
+  return [value * factor, to];
+}
+
+// The factor from `unit` to the page's units (1 for a unit no system converts).
+function factorOf(unit) {
+  return shown(1, unit)[0];
+}
+
+// The profile's own system: the cab's when its dials read in feet or knots, else SI.
+function profileUnits(c) {
+  return [...c.outputs, ...c.readings].some((d) => d.unit in UNIT_SYSTEMS.si) ? "cab" : "si";
+}
 
 function say(text) {
   $("message").textContent = text;
@@ -41,26 +68,34 @@ function niceStep(span) {
   return [1, 2, 2.5, 5, 10].map((m) => m * power).find((s) => s >= raw) || raw;
 }
 
+// A scale's end as the profile gives it: 1.9, not 1.90.
+function bound(value) {
+  return String(Number(value.toPrecision(4)));
+}
+
 function format(value) {
   if (!Number.isFinite(value)) return "—";
   const magnitude = Math.abs(value);
   return magnitude >= 100 ? value.toFixed(0) : magnitude >= 10 ? value.toFixed(1) : value.toFixed(2);
 }
 
-// A 270° dial from low to high with major ticks and labels, its needle, and the value as text.
+// A 270° dial from low to high (in the page's units) with major ticks and labels, its needle,
+// and the value as text; the needle is hidden until the dial's first value.
 function gauge(dial, index) {
   const box = document.createElement("div");
-  box.className = "gauge";
+  box.className = "gauge waiting";
   box.dataset.quantity = dial.quantity;
-  const svg = element("svg", { viewBox: "0 0 150 130", role: "img", "aria-label": dial.quantity });
+  const factor = factorOf(dial.unit);
+  const [low, high, unitShown] = [dial.low * factor, dial.high * factor, shown(0, dial.unit)[1]];
+  const svg = element("svg", { viewBox: "0 0 150 130", role: "img", "aria-label": dial.label });
   const [cx, cy, r] = [75, 72, 56];
-  const angle = (v) => (-225 + (270 * (v - dial.low)) / (dial.high - dial.low)) * (Math.PI / 180);
+  const angle = (v) => (-225 + (270 * (v - low)) / (high - low)) * (Math.PI / 180);
   const at = (v, radius) => [cx + radius * Math.cos(angle(v)), cy + radius * Math.sin(angle(v))];
-  const [x0, y0] = at(dial.low, r);
-  const [x1, y1] = at(dial.high, r);
+  const [x0, y0] = at(low, r);
+  const [x1, y1] = at(high, r);
   element("path", { d: `M ${x0} ${y0} A ${r} ${r} 0 1 1 ${x1} ${y1}`, fill: "none", stroke: "#40505f", "stroke-width": 4 }, svg);
-  const step = niceStep(dial.high - dial.low);
-  for (let v = Math.ceil(dial.low / step) * step; v <= dial.high + step * 1e-9; v += step) {
+  const step = niceStep(high - low);
+  for (let v = Math.ceil(low / step) * step; v <= high + step * 1e-9; v += step) {
     const [ax, ay] = at(v, r - 2);
     const [bx, by] = at(v, r - 9);
     element("line", { x1: ax, y1: ay, x2: bx, y2: by, stroke: "#9fb0bf", "stroke-width": 1.5 }, svg);
@@ -68,64 +103,97 @@ function gauge(dial, index) {
     const label = element("text", { x: lx, y: ly + 3, "text-anchor": "middle", "font-size": 8, fill: "#9fb0bf" }, svg);
     label.textContent = String(Number(v.toPrecision(6)));
   }
-  const needle = element("line", { x1: cx, y1: cy, x2: cx, y2: cy - r + 12, stroke: "#ffb020", "stroke-width": 3, "stroke-linecap": "round" }, svg);
-  element("circle", { cx, cy, r: 4, fill: "#ffb020" }, svg);
+  const needle = element("g", { class: "needle" }, svg);
+  element("line", { x1: cx, y1: cy, x2: cx, y2: cy - r + 12, stroke: "#ffb020", "stroke-width": 3, "stroke-linecap": "round" }, needle);
+  element("circle", { cx, cy, r: 4, fill: "#ffb020" }, needle);
   const text = element("text", { x: cx, y: cy + 34, "text-anchor": "middle", "font-size": 14, fill: "#d8e2ea" }, svg);
+  text.textContent = "—";
   const unit = element("text", { x: cx, y: cy + 46, "text-anchor": "middle", "font-size": 9, fill: "#7f8e9b" }, svg);
-  unit.textContent = dial.unit;
+  unit.textContent = unitShown;
   box.appendChild(svg);
   const label = document.createElement("div");
   label.className = "label";
-  label.textContent = dial.quantity.replace(/^[a-z]+\./, "").replaceAll("_", " ");
+  label.textContent = dial.label;
   label.title = dial.description;
   box.appendChild(label);
   box.update = (value) => {
-    const clamped = Math.min(dial.high, Math.max(dial.low, value));
-    needle.setAttribute("transform", `rotate(${(angle(clamped) * 180) / Math.PI + 90} ${cx} ${cy})`);
-    text.textContent = format(value);
+    box.classList.toggle("waiting", !Number.isFinite(value));
+    if (!Number.isFinite(value)) return;
+    const v = value * factor;
+    needle.setAttribute("transform", `rotate(${(angle(Math.min(high, Math.max(low, v))) * 180) / Math.PI + 90} ${cx} ${cy})`);
+    text.textContent = format(v);
     box.dataset.value = String(value);
   };
   box.index = index;
   return box;
+}
+
+// A status field's value in words: its name from the value table (an error code with its
+// number), a flag as yes or no, a count as an integer, else the value in the page's units.
+function fieldText(dial, named, value) {
+  const name = named.get(value);
+  if (name !== undefined) return dial.quantity === "status.error_code" ? `${value} ${name}` : name;
+  if (dial.unit === "flag") return value ? "yes" : "no";
+  if (dial.unit === "count" || dial.unit === "code") return value.toFixed(0);
+  const [v, unit] = shown(value, dial.unit);
+  return `${format(v)} ${unit}`;
 }
 
 function field(dial, index) {
   const box = document.createElement("div");
-  box.className = "field";
+  box.className = "field waiting";
   box.dataset.quantity = dial.quantity;
   box.title = dial.description;
-  const counts = dial.unit === "count" || dial.unit === "code";
+  box.textContent = `${dial.label}: —`;
+  const named = new Map(dial.values.map((v) => [v.value, v.name]));
   box.update = (value) => {
-    box.textContent = `${dial.quantity.replace(/^status\./, "").replaceAll("_", " ")}: ${counts ? value.toFixed(0) : format(value)}${counts ? "" : ` ${dial.unit}`}`;
+    box.classList.toggle("waiting", !Number.isFinite(value));
+    if (!Number.isFinite(value)) return;
+    box.textContent = `${dial.label}: ${fieldText(dial, named, value)}`;
     box.dataset.value = String(value);
   };
   box.index = index;
   return box;
 }
 
+// A motion axis: its label and range as the profile gives it (0..1.9 m), a bar from low to
+// high with neutral marked, and the value; the bar is empty until the first value. The motion
+// base is machinery: it stays in the profile's units whatever the page's.
+function axisRow(axis) {
+  const row = document.createElement("div");
+  row.className = "axis waiting";
+  row.dataset.quantity = axis.quantity;
+  row.title = axis.description;
+  const zero = (100 * (axis.neutral - axis.low)) / (axis.high - axis.low);
+  row.innerHTML = `<span class="name"></span><span class="bar"><span class="zero" style="left:${zero}%"></span><span class="fill"></span></span><span class="value">—</span>`;
+  row.querySelector(".name").textContent = `${axis.label} (${bound(axis.low)}..${bound(axis.high)} ${axis.unit})`;
+  row.update = (value) => {
+    row.classList.toggle("waiting", !Number.isFinite(value));
+    if (!Number.isFinite(value)) return;
+    row.querySelector(".fill").style.left = `${(100 * (value - axis.low)) / (axis.high - axis.low)}%`;
+    row.querySelector(".value").textContent = `${format(value)} ${axis.unit}`;
+    row.dataset.value = String(value);
+  };
+  return row;
+}
+
+// Builds every widget from the channels in the page's units (again when the units change).
 function build(c) {
   channels = c;
+  const picked = new Set([...$("chart-channels").selectedOptions].map((o) => Number(o.value)));
+  for (const id of ["gauges", "lamps", "axes", "failures", "chart-channels"]) $(id).replaceChildren();
   $("vehicle").textContent = `${c.vehicle_kind} · ${c.profile} · ${c.rate_hz} Hz`;
   const gauges = $("gauges");
   c.outputs.forEach((dial, i) => gauges.appendChild(dial.quantity.startsWith("status.") ? field(dial, i) : gauge(dial, i)));
   c.lamps.forEach((lamp) => {
     const box = document.createElement("span");
     box.className = "lampbox";
-    box.innerHTML = `<span class="lamp" data-lamp="${lamp.quantity}"></span>${lamp.quantity.replace(/^[a-z]+\./, "").replaceAll("_", " ")}`;
+    box.innerHTML = `<span class="lamp" data-lamp="${lamp.quantity}"></span><span></span>`;
+    box.lastChild.textContent = lamp.label;
     box.title = lamp.description;
     $("lamps").appendChild(box);
   });
-  c.axes.forEach((axis) => {
-    const row = document.createElement("div");
-    row.className = "axis";
-    const zero = (100 * (axis.neutral - axis.low)) / (axis.high - axis.low);
-    row.innerHTML = `<span>${axis.quantity} (${axis.unit})</span><span class="bar"><span class="zero" style="left:${zero}%"></span><span class="fill"></span></span><span class="value"></span>`;
-    row.update = (value) => {
-      row.querySelector(".fill").style.left = `${(100 * (value - axis.low)) / (axis.high - axis.low)}%`;
-      row.querySelector(".value").textContent = `${format(value)} / ±${format(Math.max(Math.abs(axis.low), Math.abs(axis.high)))}`;
-    };
-    $("axes").appendChild(row);
-  });
+  c.axes.forEach((axis) => $("axes").appendChild(axisRow(axis)));
   c.failures.forEach((name, index) => {
     const button = document.createElement("button");
     button.textContent = `fail ${name.replaceAll("_", " ")}`;
@@ -137,8 +205,9 @@ function build(c) {
   c.readings.forEach((reading, index) => {
     const option = document.createElement("option");
     option.value = index;
-    option.textContent = `${reading.quantity} (${reading.unit})`;
-    option.selected = index < 4;
+    option.textContent = `${reading.label} (${shown(0, reading.unit)[1]})`;
+    option.title = reading.description;
+    option.selected = picked.size ? picked.has(index) : index < 4;
     $("chart-channels").appendChild(option);
   });
   for (const [list, id] of [[c.lamps, "lamps"], [c.axes, "axes"]]) {
@@ -154,12 +223,33 @@ function build(c) {
     $(id).disabled = !c.station_may_arm;
     $(id).title = c.station_may_arm ? "" : "this rig's profile does not let the station arm";
   }
+  document.querySelectorAll("[data-unit]").forEach((span) => (span.textContent = shown(0, span.dataset.unit)[1]));
+  if (last) show(last);
+}
+
+// Switches the page's units, the ocean's inputs converted with them.
+function switchUnits(system) {
+  const speeds = ["current-speed", "turbulence-intensity"].map((id) => Number($(id).value) / factorOf("m/s"));
+  units = system;
+  localStorage.setItem(`hilbridge.units.${channels.profile}`, system);
+  ["current-speed", "turbulence-intensity"].forEach((id, i) => ($(id).value = Number((speeds[i] * factorOf("m/s")).toFixed(2))));
+  build(channels);
+}
+
+// The mode in the profile's words (its status.mode value table), else the bridge's.
+function modeName(mode) {
+  const dial = channels.outputs.find((d) => d.quantity === "status.mode");
+  const number = { normal: 0, freeze: 1, zero: 2 }[mode];
+  return dial?.values.find((v) => v.value === number)?.name ?? mode;
 }
 
 function show(live) {
+  last = live;
+  const now = Date.now();
+  heard = { at: now, tick: live.tick, movedAt: live.tick !== heard.tick ? now : heard.movedAt };
   $("lifecycle").textContent = live.lifecycle;
   $("lifecycle").className = `badge ${live.lifecycle}`;
-  $("mode").textContent = `mode ${live.mode}${live.instructor_mode ? " (instructor)" : ""}`;
+  $("mode").textContent = `mode ${modeName(live.mode)}${live.instructor_mode ? " (instructor)" : ""}`;
   $("ready").classList.toggle("on", live.ready_simulate);
   $("recording").hidden = !live.recording;
   $("fault").hidden = !live.fault;
@@ -172,8 +262,9 @@ function show(live) {
   [...$("axes").children].forEach((row, i) => row.update(live.axes[i]));
   for (const id of ["normal", "freeze", "zero"]) $(id).classList.toggle("active", live.instructor_mode === id);
   document.querySelectorAll("[data-failure]").forEach((b) => b.classList.toggle("active", live.failures.includes(Number(b.dataset.failure))));
-  const current = live.current ? `current ${format(live.current.speed_m_s)} m/s towards ${format(live.current.towards_deg)}°` : "no instructor current";
-  const turbulence = live.turbulence ? `, turbulence σ ${live.turbulence[0]} m/s over ${live.turbulence[1]} s` : "";
+  const speed = (m_s) => shown(m_s, "m/s").map((v, i) => (i ? v : format(v))).join(" ");
+  const current = live.current ? `current ${speed(live.current.speed_m_s)} towards ${format(live.current.towards_deg)}°` : "no instructor current";
+  const turbulence = live.turbulence ? `, turbulence σ ${speed(live.turbulence[0])} over ${live.turbulence[1]} s` : "";
   $("ocean-now").textContent = current + turbulence;
   const rows = [
     ["cycle time p99 / max", `${live.cycle_p99_us} / ${live.cycle_max_us} µs`],
@@ -186,6 +277,17 @@ function show(live) {
   $("health").innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join("");
   exercise(live.exercise);
   chart(live);
+  greyWhenStale();
+}
+
+// Greys every value when no view has come for STALE_MS, or the rig's cycle has stood still
+// that long (a view can keep coming from a rig that no longer runs).
+function greyWhenStale() {
+  const now = Date.now();
+  const stale = !last || now - heard.at > STALE_MS || now - heard.movedAt > STALE_MS;
+  document.body.classList.toggle("stale", stale);
+  $("stale").hidden = !stale || !last;
+  if (stale && last) $("stale").textContent = `NO DATA for ${((now - Math.min(heard.at, heard.movedAt)) / 1000).toFixed(0)} s`;
 }
 
 const FORCES = ["other", "friendly", "opposing", "neutral"];
@@ -196,16 +298,19 @@ function exercise(board) {
   const s = board.stats;
   const own = board.own ? `own ${board.own.latitude_deg.toFixed(6)}°, ${board.own.longitude_deg.toFixed(6)}°` : "own position not yet known";
   $("exercise-own").textContent = `${own} · sent ${s.sent} (errors ${s.send_errors}) · heard ${s.reports} reports, ${s.malformed} not DIS`;
-  const head = "<tr><th>entity</th><th>marking</th><th>type</th><th>force</th><th>range m</th><th>bearing°</th><th>depth m</th><th>heading°</th><th>speed m/s</th><th>age s</th></tr>";
+  const [metres, speeds] = [shown(0, "m")[1], shown(0, "m/s")[1]];
+  const [distance, speed] = [(m) => format(shown(m, "m")[0]), (m_s) => format(shown(m_s, "m/s")[0])];
+  const head = `<tr><th>entity</th><th>marking</th><th>type</th><th>force</th><th>range ${metres}</th><th>bearing°</th><th>depth ${metres}</th><th>heading°</th><th>speed ${speeds}</th><th>age s</th></tr>`;
   const text = (value) => String(value).replace(/[&<>"]/g, (c) => `&#${c.charCodeAt(0)};`);
   const rows = board.contacts.map((c) =>
     `<tr data-entity="${text(c.id)}"><td>${text(c.id)}</td><td>${text(c.marking)}</td><td>${text(c.entity_type)}</td><td>${FORCES[c.force] ?? c.force}</td>` +
-    `<td>${format(c.range_m)}</td><td>${format(c.bearing_deg)}</td><td>${format(c.ned_m[2])}</td><td>${format(c.heading_deg)}</td>` +
-    `<td>${format(c.speed_m_s)}</td><td>${c.age_s.toFixed(1)}${c.frozen ? " (frozen)" : ""}</td></tr>`);
+    `<td>${distance(c.range_m)}</td><td>${format(c.bearing_deg)}</td><td>${distance(c.ned_m[2])}</td><td>${format(c.heading_deg)}</td>` +
+    `<td>${speed(c.speed_m_s)}</td><td>${c.age_s.toFixed(1)}${c.frozen ? " (frozen)" : ""}</td></tr>`);
   $("exercise").innerHTML = head + (rows.length ? rows.join("") : `<tr><td colspan="10">no other entity heard</td></tr>`);
 }
 
 function chart(live) {
+  if (history.length && history[history.length - 1][0] >= live.time_s) history.length = 0;
   history.push([live.time_s, live.readings]);
   while (history.length && history[0][0] < live.time_s - CHART_SECONDS) history.shift();
   const picked = [...$("chart-channels").selectedOptions].slice(0, 8).map((o) => Number(o.value));
@@ -222,7 +327,8 @@ function chart(live) {
       .join(" ");
     element("polyline", { points, fill: "none", stroke: CHART_COLOURS[k], "stroke-width": 1.5 }, svg);
     const reading = channels.readings[channel];
-    legend.push(`<span style="color:${CHART_COLOURS[k]}">${reading.quantity} ${format(values[values.length - 1])} ${reading.unit}</span>`);
+    const [value, unit] = shown(values[values.length - 1], reading.unit);
+    legend.push(`<span style="color:${CHART_COLOURS[k]}">${reading.label} ${format(value)} ${unit}</span>`);
   });
   $("chart-legend").innerHTML = legend.join("");
 }
@@ -232,6 +338,7 @@ function connect() {
   socket.onmessage = (event) => show(JSON.parse(event.data));
   socket.onclose = () => {
     $("lifecycle").textContent = "disconnected";
+    greyWhenStale();
     setTimeout(connect, 1000);
   };
 }
@@ -265,15 +372,18 @@ function wire() {
       if (confirm($(id).dataset.confirm)) post("/api/command", { command: id });
     };
   }
+  const metresPerSecond = (id) => Number($(id).value) / factorOf("m/s");
   $("set-current").onclick = () =>
-    post("/api/command", { command: "set_current", speed_m_s: Number($("current-speed").value), towards_deg: Number($("current-towards").value) });
+    post("/api/command", { command: "set_current", speed_m_s: metresPerSecond("current-speed"), towards_deg: Number($("current-towards").value) });
   $("set-turbulence").onclick = () =>
     post("/api/command", {
       command: "set_turbulence",
-      intensity_m_s: Number($("turbulence-intensity").value),
+      intensity_m_s: metresPerSecond("turbulence-intensity"),
       time_scale_s: Number($("turbulence-time").value),
       seed: Number($("turbulence-seed").value),
     });
+  $("units").onchange = () => switchUnits($("units").value);
+  setInterval(greyWhenStale, 250);
   $("record-start").onclick = () => post("/api/recording", { action: "start" });
   $("record-stop").onclick = () => post("/api/recording", { action: "stop" });
 }
@@ -286,7 +396,11 @@ async function start() {
     $("lifecycle").textContent = "refused";
     return;
   }
-  build(await response.json());
+  const c = await response.json();
+  units = localStorage.getItem(`hilbridge.units.${c.profile}`) || profileUnits(c);
+  $("units").value = units;
+  ["current-speed", "turbulence-intensity"].forEach((id) => ($(id).value = Number((Number($(id).value) * shown(1, "m/s")[0]).toFixed(2))));
+  build(c);
   connect();
 }
 
