@@ -180,11 +180,12 @@ async function wordsAndUnits(page, snapshot) {
   const si = {
     leg: await text("motion.actuator_1"), depth: await unit("instrument.depth"), ocean: await page.textContent('[data-unit="m/s"]'),
     speed: await page.inputValue("#current-speed"), now: await page.textContent("#ocean-now"),
+    traces: await page.$$eval("#chart polyline", (ls) => ls.filter((l) => l.getAttribute("points").split(" ").length > 10).length),
   };
   await page.screenshot({ path: join(shots, "station-si.png"), fullPage: true });
   check("switched_to_si_every_value_and_input_is_in_metres",
     cab.depth === "ft" && si.depth === "m" && si.leg.startsWith("leg 1 (0..1.9 m)") && si.ocean === "m/s"
-      && si.speed === "1.03" && si.now.startsWith("current 1.03 m/s towards 45.0°"), JSON.stringify(si));
+      && si.speed === "1.03" && si.now.startsWith("current 1.03 m/s towards 45.0°") && si.traces === 4, JSON.stringify(si));
 }
 
 const code = await exited;

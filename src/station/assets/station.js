@@ -310,8 +310,9 @@ function exercise(board) {
 }
 
 function chart(live) {
-  if (history.length && history[history.length - 1][0] >= live.time_s) history.length = 0;
-  history.push([live.time_s, live.readings]);
+  const newest = history.length ? history[history.length - 1][0] : -Infinity;
+  if (newest > live.time_s) history.length = 0;
+  if (newest !== live.time_s) history.push([live.time_s, live.readings]);
   while (history.length && history[0][0] < live.time_s - CHART_SECONDS) history.shift();
   const picked = [...$("chart-channels").selectedOptions].slice(0, 8).map((o) => Number(o.value));
   const svg = $("chart");
