@@ -413,3 +413,63 @@ fn upgraded(address: SocketAddr) -> TcpStream {
     assert_eq!(&head, b"HTTP/1.1 101", "upgraded");
     socket
 }
+
+/// The station's history is the rig's own track: every sample it keeps (position, heading,
+/// readings) is bit for bit the recorded row of its cycle, so the plan view and the strip
+/// chart a page draws from it show what the recording holds.
+#[test]
+fn the_history_the_station_keeps_is_the_recorded_track() {
+    let (_, plan, buses, stop, console) = cab_with_console();
+    let map = plan.map.clone();
+    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
+    let names = map.buses.iter().map(|b| b.name.clone()).collect();
+    let rig = plan.start(ports, names, None).unwrap();
+    let recordings = std::env::temp_dir().join(format!("hilbridge-station-history-{}", std::process::id()));
+    let station = Station::start(rig.link(), &map, loopback(None, recordings.clone())).unwrap();
+    let address = station.address();
+    assert_eq!(http(address, "POST /api/recording", r#"{"action": "start"}"#, &[]).0, 200);
+    wait_for(&rig, "ready", |s| s.report.lifecycle == Lifecycle::Ready);
+    assert_eq!(command(address, r#"{"command": "arm"}"#, &[]).0, 200);
+    let armed = wait_for(&rig, "armed", |s| s.report.lifecycle == Lifecycle::Armed).report.tick;
+    let drift = r#"{"command": "set_current", "speed_m_s": 1.5, "towards_deg": 90}"#;
+    assert_eq!(command(address, drift, &[]).0, 200);
+    wait_for(&rig, "three seconds armed", |s| s.report.tick > armed + 300);
+    let history = json(address, "/api/history");
+    let (status, body) = http(address, "GET /api/history?seconds=-1", "", &[]);
+    assert!(status == 400 && body.contains("must be a positive number"), "{status} {body}");
+    assert_eq!(http(address, "POST /api/recording", r#"{"action": "stop"}"#, &[]).0, 200);
+    drop(station);
+    rig.stop().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    console.join().unwrap();
+
+    let folder = std::fs::read_dir(&recordings).unwrap().next().unwrap().unwrap().path();
+    let recorded = hilbridge::record::read_recording(&folder).unwrap();
+    let column = |name: &str| recorded.header.layout.column(name).unwrap();
+    let (tick, north, east, down, yaw) = (
+        column("tick"),
+        column("state.north_m"),
+        column("state.east_m"),
+        column("state.down_m"),
+        column("state.yaw_rad"),
+    );
+    let row_of = |t: u64| recorded.rows.iter().find(|r| r[tick] as u64 == t);
+    let ticks: Vec<u64> = history["tick"].as_array().unwrap().iter().map(|t| t.as_u64().unwrap()).collect();
+    let f = |key: &str, i: usize| history[key][i].as_f64().unwrap();
+    let mut compared = 0;
+    for (i, t) in ticks.iter().enumerate() {
+        let Some(row) = row_of(*t) else { continue };
+        assert_eq!(f("north_m", i).to_bits(), row[north].to_bits(), "north at cycle {t}");
+        assert_eq!(f("east_m", i).to_bits(), row[east].to_bits(), "east at cycle {t}");
+        assert_eq!(f("depth_m", i).to_bits(), row[down].to_bits(), "depth at cycle {t}");
+        let heading = row[yaw].to_degrees().rem_euclid(360.0);
+        assert_eq!(f("heading_deg", i).to_bits(), heading.to_bits(), "heading at cycle {t}");
+        assert_eq!(history["readings"][i].as_array().unwrap().len(), 19);
+        compared += 1;
+    }
+    assert!(compared >= 25, "at least 25 samples in three seconds at 10 Hz, {compared} compared");
+    assert!(ticks.windows(2).all(|w| w[0] < w[1]), "oldest first, each cycle once: {ticks:?}");
+    let moved = f("east_m", ticks.len() - 1) - f("east_m", 0);
+    assert!(moved > 0.1, "the current sets the vehicle east: it moved {moved} m");
+    std::fs::remove_dir_all(&recordings).unwrap();
+}

@@ -20,6 +20,7 @@ use serde::Deserialize;
 use tokio::sync::oneshot;
 
 use super::access::{self, RateLimit, Refusal};
+use super::history::{self, HISTORY_HZ, HISTORY_S, History, HistoryView, Sample};
 use super::server::{self, Connections, Peer};
 use super::view::{self, Channels, LiveView};
 use super::{LIVE_HZ, StationConfig};
@@ -55,6 +56,7 @@ pub struct State {
     connections: Arc<Mutex<Connections>>,
     page: Arc<str>,
     exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
+    history: Arc<Mutex<History>>,
 }
 
 impl State {
@@ -74,6 +76,23 @@ impl State {
             connections: Arc::default(),
             page: Arc::from(page()),
             exercise: config.exercise.clone(),
+            history: Arc::default(),
+        }
+    }
+
+    /// Keeps the rig's present moment in the history.
+    fn sample(&self) {
+        let snapshot = self.link.snapshot();
+        let eta = &snapshot.state.eta;
+        let sample = Sample {
+            tick: snapshot.report.tick,
+            time_s: snapshot.report.tick as f64 / self.link.info().rate_hz,
+            ned_m: [eta[0], eta[1], eta[2]],
+            heading_deg: history::heading_deg(eta[5]),
+            readings: snapshot.readings,
+        };
+        if let Ok(mut history) = self.history.lock() {
+            history.push(sample);
         }
     }
 
@@ -90,6 +109,7 @@ pub fn router(state: State) -> Router {
         .route("/", get(|Shared(state): Shared<State>| async move { html(state.page) }))
         .route("/api/channels", get(channels))
         .route("/api/snapshot", get(snapshot))
+        .route("/api/history", get(recent))
         .route("/api/live", get(live))
         .route("/api/command", post(command))
         .route("/api/estop", post(emergency_stop))
@@ -105,7 +125,18 @@ pub async fn serve(listener: std::net::TcpListener, state: State, stopped: onesh
         Err(error) => return tracing::error!(%error, "the station cannot listen"),
     };
     let connections = Arc::clone(&state.connections);
+    tokio::spawn(keep_history(state.clone()));
     server::serve(listener, router(state), connections, stopped).await;
+}
+
+/// Samples the rig into the history at [`HISTORY_HZ`] for as long as the station serves.
+async fn keep_history(state: State) {
+    let mut every = tokio::time::interval(Duration::from_secs_f64(1.0 / HISTORY_HZ));
+    every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    loop {
+        every.tick().await;
+        state.sample();
+    }
 }
 
 /// The page with its script and style inlined: one request, which carries the token.
@@ -153,6 +184,26 @@ async fn channels(Shared(state): Shared<State>) -> Json<Channels> {
 
 async fn snapshot(Shared(state): Shared<State>) -> Json<LiveView> {
     Json(state.live())
+}
+
+/// `GET /api/history`'s query.
+#[derive(Debug, Deserialize)]
+struct HistoryQuery {
+    /// How far back, s (default: all the station keeps).
+    seconds: Option<f64>,
+}
+
+/// `GET /api/history`: the last minutes of the vehicle, as columns.
+async fn recent(Shared(state): Shared<State>, Query(query): Query<HistoryQuery>) -> Response {
+    let seconds = query.seconds.unwrap_or(HISTORY_S);
+    if !(seconds.is_finite() && seconds > 0.0) {
+        let why = format!(
+            "seconds = {seconds}: must be a positive number (hint: at most {HISTORY_S}, the station keeps no more)"
+        );
+        return refuse(StatusCode::BAD_REQUEST, why);
+    }
+    let view = state.history.lock().map(|h| h.view(seconds)).unwrap_or_else(|_| HistoryView::default());
+    Json(view).into_response()
 }
 
 async fn live(Shared(state): Shared<State>, upgrade: WebSocketUpgrade) -> Response {

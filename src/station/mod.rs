@@ -10,6 +10,8 @@
 //! - `GET /api/channels` the session's dials, axes, lamps, readings, failures ([`view::Channels`]).
 //! - `GET /api/snapshot` a moment of the rig ([`view::LiveView`]); `GET /api/live` the same over
 //!   a WebSocket, at [`LIVE_HZ`].
+//! - `GET /api/history?seconds=N` the vehicle's last minutes ([`history`]): position, heading and
+//!   readings, sampled at [`history::HISTORY_HZ`].
 //! - `POST /api/command` one [`crate::cycle::Command`] as JSON (`{"command": "freeze"}`,
 //!   `{"command": "set_current", "speed_m_s": 0.5, "towards_deg": 90}`); arm and disarm only where
 //!   the profile sets `station_may_arm`.
@@ -27,6 +29,7 @@
 
 pub mod access;
 pub mod api;
+pub mod history;
 pub mod server;
 pub mod view;
 

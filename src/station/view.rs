@@ -206,6 +206,19 @@ pub struct BusView {
     pub dropped: u64,
 }
 
+/// Where the vehicle is.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct PositionView {
+    /// North of the simulation's origin, m.
+    pub north_m: f64,
+    /// East, m.
+    pub east_m: f64,
+    /// Depth, m.
+    pub depth_m: f64,
+    /// Heading, degrees 0..360.
+    pub heading_deg: f64,
+}
+
 /// The ocean current the instructor has set.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct CurrentView {
@@ -244,6 +257,8 @@ pub struct LiveView {
     pub lamps: Vec<bool>,
     /// Every vehicle reading.
     pub readings: Vec<f64>,
+    /// Where the vehicle is.
+    pub position: PositionView,
     /// Each bus's health.
     pub buses: Vec<BusView>,
     /// Cycle time p99, µs.
@@ -374,6 +389,12 @@ impl LiveView {
             axes: snapshot.axes.clone(),
             lamps: snapshot.lamps.clone(),
             readings: snapshot.readings.clone(),
+            position: PositionView {
+                north_m: snapshot.state.eta[0],
+                east_m: snapshot.state.eta[1],
+                depth_m: snapshot.state.eta[2],
+                heading_deg: super::history::heading_deg(snapshot.state.eta[5]),
+            },
             buses: snapshot.buses.iter().map(bus_view).collect(),
             cycle_p99_us: stats.cycle_time.quantile(0.99).as_micros(),
             cycle_max_us: stats.cycle_time.max().as_micros(),
