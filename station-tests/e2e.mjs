@@ -58,6 +58,7 @@ page.on("dialog", (dialog) => dialog.accept());
 const gauge = (quantity) => page.$eval(`[data-quantity="${quantity}"]`, (e) => Number(e.dataset.value));
 const snapshot = async () => (await fetch(`${base}/api/snapshot?token=${token}`)).json();
 let frozen = null;
+let planned = null;
 try {
   const refused = await fetch(`${base}/api/channels?token=wrong`);
   const refusedPage = await page.goto(`${base}/?token=wrong`);
@@ -93,6 +94,7 @@ try {
   }, 12000).catch(() => null);
   check("failing_the_main_thruster_makes_the_speed_fall", slowed !== null, `from ${speedBefore} kn`);
 
+  planned = await lastMinutes(browser, snapshot);
   mkdirSync(shots, { recursive: true });
   await page.screenshot({ path: join(shots, "station.png"), fullPage: true });
   check("a_screenshot_is_kept", true);
@@ -123,6 +125,51 @@ try {
   check("the_station_session", false, String(error));
 } finally {
   await browser.close();
+}
+
+// A page opened mid-session: its pictures start from the station's history (older than the
+// page), the chart pauses and resumes, the cursor reads a moment; the plan view's track, its
+// ticks and its frame are kept to compare with the recording.
+async function lastMinutes(browser, snapshot) {
+  const fresh = await browser.newPage({ viewport: { width: 1400, height: 1100 } });
+  const loadedAt = (await snapshot()).tick;
+  await fresh.goto(url);
+  await fresh.waitForSelector("#plan-track");
+  const ticks = async () => (await fresh.getAttribute("#plan-track", "data-ticks")).split(" ").map(Number);
+  const first = (await ticks())[0];
+  check("a_page_loaded_mid_session_draws_the_last_minutes_at_once", first < loadedAt - 500, `first tick drawn ${first}, page loaded at ${loadedAt}`);
+  const chartPoints = () => fresh.$$eval("#chart polyline", (ls) => ls.map((l) => l.getAttribute("points")).join("|"));
+  await fresh.click("#chart-pause");
+  const held = await chartPoints();
+  const pausedTick = (await snapshot()).tick;
+  await until("a second paused", async () => (await snapshot()).tick > pausedTick + 100);
+  const still = (await chartPoints()) === held;
+  await fresh.click("#chart-pause");
+  await until("the chart moving again", async () => (await chartPoints()) !== held);
+  check("the_strip_chart_pauses_and_resumes", still);
+  const box = await fresh.$eval("#chart", (c) => { const r = c.getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; });
+  await fresh.mouse.move(box[0] + box[2] * 0.95, box[1] + box[3] / 2);
+  await fresh.waitForSelector("#cursor-time");
+  const cursor = await fresh.textContent("#cursor-time");
+  const ago = Number(cursor.match(/at (-?[\d.]+) s/)?.[1]);
+  const history = await (await fetch(`${base}/api/history?token=${token}`)).json();
+  const depthText = await fresh.textContent('[data-reading="instrument.depth"]');
+  const depthShown = Number(depthText.match(/depth (-?[\d.]+) ft/)?.[1]);
+  const newest = history.time_s[history.time_s.length - 1];
+  const near = history.readings.filter((_, i) => Math.abs(history.time_s[i] - (newest + ago)) < 1).map((r) => r[0]);
+  check("the_cursor_reads_the_moment_under_it", Math.abs(ago + 6) < 2 && near.some((d) => Math.abs(d - depthShown) < 0.02 + Math.abs(d) * 0.01),
+    `${cursor}; ${depthText}; history near it ${near.slice(0, 3)}`);
+  await fresh.screenshot({ path: join(shots, "pictures.png"), fullPage: true });
+  const plan = await fresh.$eval("#plan", (svg) => {
+    const line = svg.querySelector("#plan-track");
+    return {
+      ticks: line.dataset.ticks.split(" ").map(Number),
+      points: line.getAttribute("points").split(" ").map((p) => p.split(",").map(Number)),
+      frame: { north: Number(svg.dataset.north), east: Number(svg.dataset.east), scale: Number(svg.dataset.scale) },
+    };
+  });
+  await fresh.close();
+  return plan;
 }
 
 // A page whose live view never opens: every dial without a needle; one view given by hand:
@@ -212,6 +259,40 @@ if (frozen) {
   const moving = [...byId].filter(([, payloads]) => payloads.size > 1).map(([id]) => id);
   check("freeze_holds_every_dial_frame_on_the_panel_bus", dials.length > 50 && byId.size >= 3 && moving.length === 0,
     `${dials.length} frames of ${byId.size} dial messages, changing ids: ${moving.join(" ")}`);
+}
+
+// The recording's cycles.bin: its magic line, its JSON header, then rows of little-endian f64.
+function recordedRows(dir) {
+  const bytes = readFileSync(join(dir, "cycles.bin"));
+  const firstLine = bytes.indexOf(10);
+  const secondLine = bytes.indexOf(10, firstLine + 1);
+  const header = JSON.parse(bytes.subarray(firstLine + 1, secondLine).toString("utf8"));
+  const columns = header.layout.columns;
+  const rows = new Map();
+  const body = bytes.subarray(secondLine + 1);
+  const view = new DataView(body.buffer, body.byteOffset, body.byteLength);
+  const width = columns.length * 8;
+  for (let offset = 0; offset + width <= body.byteLength; offset += width) {
+    const row = columns.map((_, i) => view.getFloat64(offset + i * 8, true));
+    rows.set(row[columns.indexOf("tick")], row);
+  }
+  return { columns, rows };
+}
+
+if (planned) {
+  const { columns, rows } = recordedRows(recording);
+  const [north, east] = [columns.indexOf("state.north_m"), columns.indexOf("state.east_m")];
+  const { frame } = planned;
+  const misses = [];
+  planned.ticks.forEach((tick, i) => {
+    const row = rows.get(tick);
+    if (!row && tick === 0) return; // the rig before its first cycle, which no row records
+    const [x, y] = planned.points[i];
+    const expected = row && [200 + (row[east] - frame.east) * frame.scale, 200 - (row[north] - frame.north) * frame.scale];
+    if (!expected || Math.abs(expected[0] - x) > 0.01 || Math.abs(expected[1] - y) > 0.01) misses.push(`${tick}: drawn ${x},${y}, recorded ${expected}`);
+  });
+  check("the_plan_views_track_is_the_recorded_positions", planned.ticks.length > 100 && misses.length === 0,
+    `${planned.ticks.length} points, ${misses.length} off: ${misses.slice(0, 3).join("; ")}`);
 }
 
 const replay = spawnSync(resolve(binary), ["replay", recording], { cwd: repo, encoding: "utf8" });

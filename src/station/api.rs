@@ -30,6 +30,7 @@ use crate::rig::RigLink;
 
 const PAGE: &str = include_str!("assets/index.html");
 const SCRIPT: &str = include_str!("assets/station.js");
+const PICTURES: &str = include_str!("assets/pictures.js");
 const STYLE: &str = include_str!("assets/station.css");
 
 /// Live WebSockets at once.
@@ -143,6 +144,7 @@ async fn keep_history(state: State) {
 fn page() -> String {
     PAGE.replace(r#"<link rel="stylesheet" href="station.css">"#, &format!("<style>\n{STYLE}</style>"))
         .replace(r#"<script src="station.js"></script>"#, &format!("<script>\n{SCRIPT}</script>"))
+        .replace(r#"<script src="pictures.js"></script>"#, &format!("<script>\n{PICTURES}</script>"))
 }
 
 fn html(page: Arc<str>) -> Response {
@@ -436,7 +438,11 @@ mod tests {
     #[test]
     fn the_page_carries_its_script_and_style_inline() {
         let page = page();
-        assert!(!page.contains("href=\"station.css\"") && !page.contains("src=\"station.js\""));
+        assert!(
+            !page.contains("href=\"station.css\"")
+                && !page.contains("src=\"station.js\"")
+                && !page.contains("src=\"pictures.js\"")
+        );
         assert!(
             page.contains(&format!("<style>\n{STYLE}</style>"))
                 && page.contains(&format!("<script>\n{SCRIPT}</script>"))

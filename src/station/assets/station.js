@@ -1,15 +1,14 @@
 // The instructor station's page: builds its gauges from GET /api/channels (ranges, units,
 // markings), follows the rig over the /api/live WebSocket, and sends every command through
 // POST /api/command (the emergency stop through POST /api/estop, as an external button's).
-// It keeps no state of the rig's own: what it shows is the last snapshot.
+// It keeps no state of the rig's own: what it shows is the last snapshot (and, in pictures.js,
+// the last minutes).
 "use strict";
 
 const token = new URLSearchParams(location.search).get("token");
 const withToken = (path) => (token ? `${path}${path.includes("?") ? "&" : "?"}token=${encodeURIComponent(token)}` : path);
 const $ = (id) => document.getElementById(id);
 const SVG = "http://www.w3.org/2000/svg";
-const CHART_SECONDS = 60;
-const CHART_COLOURS = ["#ffb020", "#36c46f", "#4da6ff", "#ff4d4d", "#c77dff", "#00d1c1", "#f5f5f5", "#ff8fab"];
 // A view older than this, or a rig whose cycle has not moved for this long, greys every value.
 const STALE_MS = 1000;
 // The page shows every value in one system of units, chosen once for the page: the cab's (ft,
@@ -22,7 +21,6 @@ let channels = null;
 let units = "cab";
 let last = null;
 let heard = { at: 0, tick: -1, movedAt: 0 };
-const history = [];
 
 // A value in `unit` as the page's units show it: [the value, its unit].
 function shown(value, unit) {
@@ -276,7 +274,7 @@ function show(live) {
   if (live.missing.length) rows.push(["waiting for", live.missing.join(", ")]);
   $("health").innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join("");
   exercise(live.exercise);
-  chart(live);
+  pictures(live);
   greyWhenStale();
 }
 
@@ -307,31 +305,6 @@ function exercise(board) {
     `<td>${distance(c.range_m)}</td><td>${format(c.bearing_deg)}</td><td>${distance(c.ned_m[2])}</td><td>${format(c.heading_deg)}</td>` +
     `<td>${speed(c.speed_m_s)}</td><td>${c.age_s.toFixed(1)}${c.frozen ? " (frozen)" : ""}</td></tr>`);
   $("exercise").innerHTML = head + (rows.length ? rows.join("") : `<tr><td colspan="10">no other entity heard</td></tr>`);
-}
-
-function chart(live) {
-  const newest = history.length ? history[history.length - 1][0] : -Infinity;
-  if (newest > live.time_s) history.length = 0;
-  if (newest !== live.time_s) history.push([live.time_s, live.readings]);
-  while (history.length && history[0][0] < live.time_s - CHART_SECONDS) history.shift();
-  const picked = [...$("chart-channels").selectedOptions].slice(0, 8).map((o) => Number(o.value));
-  const svg = $("chart");
-  svg.replaceChildren();
-  const legend = [];
-  picked.forEach((channel, k) => {
-    const values = history.map(([, r]) => r[channel]);
-    let [low, high] = [Math.min(...values), Math.max(...values)];
-    if (high - low < 1e-9) [low, high] = [low - 1, high + 1];
-    const band = 240 / picked.length;
-    const points = history
-      .map(([t, r]) => `${(800 * (t - live.time_s + CHART_SECONDS)) / CHART_SECONDS},${band * (k + 1) - 4 - ((band - 8) * (r[channel] - low)) / (high - low)}`)
-      .join(" ");
-    element("polyline", { points, fill: "none", stroke: CHART_COLOURS[k], "stroke-width": 1.5 }, svg);
-    const reading = channels.readings[channel];
-    const [value, unit] = shown(values[values.length - 1], reading.unit);
-    legend.push(`<span style="color:${CHART_COLOURS[k]}">${reading.label} ${format(value)} ${unit}</span>`);
-  });
-  $("chart-legend").innerHTML = legend.join("");
 }
 
 function connect() {
@@ -384,6 +357,7 @@ function wire() {
       seed: Number($("turbulence-seed").value),
     });
   $("units").onchange = () => switchUnits($("units").value);
+  wirePictures();
   setInterval(greyWhenStale, 250);
   $("record-start").onclick = () => post("/api/recording", { action: "start" });
   $("record-stop").onclick = () => post("/api/recording", { action: "stop" });
@@ -402,7 +376,9 @@ async function start() {
   $("units").value = units;
   ["current-speed", "turbulence-intensity"].forEach((id) => ($(id).value = Number((Number($(id).value) * shown(1, "m/s")[0]).toFixed(2))));
   build(c);
+  await loadHistory();
   connect();
 }
 
-start();
+// Both scripts have run by then (pictures.js after this one).
+document.addEventListener("DOMContentLoaded", start);
