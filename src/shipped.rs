@@ -24,7 +24,7 @@ macro_rules! shipped {
     };
 }
 
-/// Every shipped profile: console channel maps, vehicles, scenarios.
+/// Every shipped profile: console channel maps, vehicles, scenarios, lesson plans.
 pub const FILES: &[ShippedFile] = shipped![
     "hw-profiles/utnrs-cab.toml",
     "hw-profiles/sub300-console.toml",
@@ -48,6 +48,9 @@ pub const FILES: &[ShippedFile] = shipped![
     "hw-profiles/scenarios/sub300-depth-change.toml",
     "hw-profiles/scenarios/sub300-heading-change.toml",
     "hw-profiles/scenarios/sub300-station-keeping.toml",
+    "hw-profiles/lessons/sub300-thruster-failure.toml",
+    "hw-profiles/lessons/utnrs-emergencies.toml",
+    "hw-profiles/lessons/utnrs-meander.toml",
 ];
 
 /// The embedded text of a shipped file's repository path (`./` and `..` taken lexically, so a
@@ -126,7 +129,7 @@ mod tests {
     fn every_profile_in_hw_profiles_is_shipped_with_its_text() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let mut on_disk = Vec::new();
-        for dir in ["hw-profiles", "hw-profiles/vehicles", "hw-profiles/scenarios"] {
+        for dir in ["hw-profiles", "hw-profiles/vehicles", "hw-profiles/scenarios", "hw-profiles/lessons"] {
             for entry in std::fs::read_dir(root.join(dir)).unwrap() {
                 let name = entry.unwrap().file_name().into_string().unwrap();
                 if name.ends_with(".toml") {

@@ -38,7 +38,7 @@ async function until(what, probe, timeoutMs = 20000) {
 }
 
 const demo = spawn(resolve(binary), [
-  "demo", "--duration-s", "45", "--station", "127.0.0.1:0",
+  "demo", "--duration-s", "60", "--station", "127.0.0.1:0",
   "--station-token-file", join(work, "token"), "--record", recording,
 ], { cwd: repo, stdio: ["ignore", "pipe", "pipe"] });
 let stderr = "";
@@ -59,6 +59,7 @@ const gauge = (quantity) => page.$eval(`[data-quantity="${quantity}"]`, (e) => N
 const snapshot = async () => (await fetch(`${base}/api/snapshot?token=${token}`)).json();
 let frozen = null;
 let planned = null;
+let lessonStarted = null;
 try {
   const refused = await fetch(`${base}/api/channels?token=wrong`);
   const refusedPage = await page.goto(`${base}/?token=wrong`);
@@ -70,6 +71,9 @@ try {
   await page.goto(url);
   await page.waitForSelector('[data-quantity="instrument.depth"][data-value]');
   await until("armed", () => page.textContent("#lifecycle").then((t) => t === "armed"));
+  await page.selectOption("#lesson-plans", "utnrs-emergencies.toml");
+  await page.click("#lesson-start");
+  lessonStarted = (await until("the lesson running", async () => (await snapshot()).lesson)).started_tick;
   const depthAtArm = await gauge("instrument.depth");
   const dived = await until("the dive", async () => (await gauge("instrument.depth")) > depthAtArm + 1 && gauge("instrument.depth"));
   check("the_depth_gauge_follows_the_scripted_dive", dived > depthAtArm + 1, `${depthAtArm} → ${dived}`);
@@ -94,6 +98,12 @@ try {
   }, 12000).catch(() => null);
   check("failing_the_main_thruster_makes_the_speed_fall", slowed !== null, `from ${speedBefore} kn`);
 
+  const lessonNow = (await snapshot()).lesson;
+  const listed = await page.$$eval("#lesson-steps li", (items) => items.map((i) => [i.className, i.textContent]));
+  check("the_lesson_plans_steps_come_in_order_and_are_shown", lessonNow.steps[1].came_s >= 4 && lessonNow.steps[2].came_s === null
+    && lessonNow.next === 2 && (await snapshot()).failures.includes(3) && listed[1][0] === "came" && listed[1][1].startsWith("at 4 s: fail trim pump")
+    && listed[2][0] === "next" && (await page.textContent("#lesson-now")).includes("Emergencies on the dive"),
+    `${JSON.stringify(lessonNow)} ${JSON.stringify(listed)}`);
   planned = await lastMinutes(browser, snapshot);
   mkdirSync(shots, { recursive: true });
   await page.screenshot({ path: join(shots, "station.png"), fullPage: true });
@@ -215,7 +225,7 @@ async function wordsAndUnits(page, snapshot) {
     leg: await text("motion.actuator_1"), depth: await unit("instrument.depth"), ocean: await page.textContent('[data-unit="m/s"]'),
   };
   check("status_fields_and_channels_read_in_words",
-    cab.mode === "mode: normal" && cab.realtime === "real time: timeshared" && cab.error === "error: 20 emergency stop"
+    /^mode: (normal|sink\/freeze|zero)$/.test(cab.mode) && cab.realtime === "real time: timeshared" && cab.error === "error: 20 emergency stop"
       && cab.leg.startsWith("leg 1 (0..1.9 m)"), JSON.stringify(cab));
   await page.fill("#current-speed", "2");
   await page.fill("#current-towards", "45");
@@ -299,6 +309,11 @@ const replay = spawnSync(resolve(binary), ["replay", recording], { cwd: repo, en
 check("the_session_with_station_commands_replays_bit_for_bit",
   replay.status === 0 && replay.stdout.includes("every cycle row identical"), replay.stdout + replay.stderr);
 const commands = readFileSync(join(recording, "commands.log"), "utf8");
+const trimPump = commands.split("\n").filter(Boolean).map((line) => JSON.parse(line))
+  .find((c) => c.command === "set_failure" && c.index === 3);
+check("the_lesson_plans_failure_comes_at_its_time_and_is_recorded",
+  lessonStarted !== null && trimPump && trimPump.tick - lessonStarted >= 400 && trimPump.tick - lessonStarted <= 430,
+  `started at cycle ${lessonStarted}, trim pump failed at ${trimPump?.tick}`);
 check("the_station_commands_are_in_the_recording",
   commands.includes("freeze") && commands.includes("set_failure") && commands.includes("emergency_stop")
     && commands.includes("reset_emergency_stop"), commands);

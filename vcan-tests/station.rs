@@ -48,6 +48,7 @@ fn loopback(token: Option<&str>, recordings: std::path::PathBuf) -> StationConfi
         token: token.map(str::to_owned),
         hosts: Vec::new(),
         recordings,
+        lessons: crate::repo_path("hw-profiles/lessons"),
         exercise: None,
     }
 }
@@ -148,6 +149,7 @@ fn off_loopback_a_token_is_required_and_a_wrong_one_refused() {
         token: None,
         hosts: Vec::new(),
         recordings: "r".into(),
+        lessons: "l".into(),
         exercise: None,
     };
     let error = Station::start(rig.link(), &map, open).unwrap_err().to_string();

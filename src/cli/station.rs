@@ -24,6 +24,10 @@ pub(super) struct StationArgs {
     /// Where the station's recordings go, a folder each.
     #[arg(long, value_name = "DIR", default_value = "recordings", requires = "station")]
     pub station_recordings: PathBuf,
+    /// The folder of lesson plans the station offers (its `*.toml` files; the shipped ones by
+    /// default).
+    #[arg(long, value_name = "DIR", default_value = "hw-profiles/lessons", requires = "station")]
+    pub station_lessons: PathBuf,
     /// A host name the station answers to besides its addresses (repeatable): requests naming
     /// any other are refused, which keeps a DNS-rebinding page out.
     #[arg(long = "station-host", value_name = "NAME", requires = "station")]
@@ -62,6 +66,7 @@ impl StationArgs {
             token: token.clone(),
             hosts: self.station_hosts.clone(),
             recordings: self.station_recordings.clone(),
+            lessons: self.station_lessons.clone(),
             exercise: gateway.map(hilbridge::attach::dis_gateway::Gateway::board),
         };
         let station = Station::start(link, map, config)?;

@@ -46,7 +46,7 @@ const RATES_REMEMBERED: usize = 1024;
 /// What every handler shares.
 #[derive(Clone, Debug)]
 pub struct State {
-    link: RigLink,
+    pub(super) link: RigLink,
     channels: Arc<Channels>,
     token: Option<Arc<str>>,
     bound: SocketAddr,
@@ -58,6 +58,8 @@ pub struct State {
     page: Arc<str>,
     exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
     history: Arc<Mutex<History>>,
+    pub(super) lessons: Arc<PathBuf>,
+    pub(super) lesson: Arc<Mutex<Option<super::lesson::LessonRun>>>,
 }
 
 impl State {
@@ -78,6 +80,8 @@ impl State {
             page: Arc::from(page()),
             exercise: config.exercise.clone(),
             history: Arc::default(),
+            lessons: Arc::new(config.lessons.clone()),
+            lesson: Arc::default(),
         }
     }
 
@@ -100,7 +104,10 @@ impl State {
     fn live(&self) -> LiveView {
         let recording = self.link.recording_dir().map(|d| d.display().to_string());
         let exercise = self.exercise.as_ref().map(crate::attach::dis_gateway::ExerciseBoard::read);
-        LiveView::of(&self.link.snapshot(), self.link.info(), self.link.stats(), recording, exercise)
+        let mut view =
+            LiveView::of(&self.link.snapshot(), self.link.info(), self.link.stats(), recording, exercise);
+        view.lesson = super::plans::view(self, view.time_s);
+        view
     }
 }
 
@@ -115,6 +122,8 @@ pub fn router(state: State) -> Router {
         .route("/api/command", post(command))
         .route("/api/estop", post(emergency_stop))
         .route("/api/recording", post(recording))
+        .route("/api/lessons", get(super::plans::list))
+        .route("/api/lesson", post(super::plans::start_or_stop))
         .layer(middleware::from_fn_with_state(state.clone(), guard))
         .with_state(state)
 }
@@ -126,17 +135,19 @@ pub async fn serve(listener: std::net::TcpListener, state: State, stopped: onesh
         Err(error) => return tracing::error!(%error, "the station cannot listen"),
     };
     let connections = Arc::clone(&state.connections);
-    tokio::spawn(keep_history(state.clone()));
+    tokio::spawn(keep_watch(state.clone()));
     server::serve(listener, router(state), connections, stopped).await;
 }
 
-/// Samples the rig into the history at [`HISTORY_HZ`] for as long as the station serves.
-async fn keep_history(state: State) {
+/// Samples the rig into the history, and runs the lesson plan, at [`HISTORY_HZ`] for as long
+/// as the station serves.
+async fn keep_watch(state: State) {
     let mut every = tokio::time::interval(Duration::from_secs_f64(1.0 / HISTORY_HZ));
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
         every.tick().await;
         state.sample();
+        super::plans::advance(&state);
     }
 }
 
@@ -152,7 +163,7 @@ fn html(page: Arc<str>) -> Response {
     (headers, page.to_string()).into_response()
 }
 
-fn refuse(status: StatusCode, why: impl std::fmt::Display) -> Response {
+pub(super) fn refuse(status: StatusCode, why: impl std::fmt::Display) -> Response {
     (status, Json(serde_json::json!({ "error": why.to_string() }))).into_response()
 }
 

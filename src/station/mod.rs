@@ -17,6 +17,8 @@
 //!   the profile sets `station_may_arm`.
 //! - `POST /api/recording` `{"action": "start"}` or `{"action": "stop"}`: a recording of the
 //!   session into the station's recordings folder.
+//! - `GET /api/lessons` the lesson plans of the station's folder; `POST /api/lesson`
+//!   `{"action": "start", "file": "NAME.toml"}` or `{"action": "stop"}` runs one ([`plans`]).
 //!
 //! Access ([`access`]): a request whose `Host` is not the station's own address (or a name it was
 //! given) is refused, which stops DNS rebinding; bound to a loopback address the station is open
@@ -30,6 +32,8 @@
 pub mod access;
 pub mod api;
 pub mod history;
+pub mod lesson;
+pub mod plans;
 pub mod server;
 pub mod view;
 
@@ -57,6 +61,8 @@ pub struct StationConfig {
     pub hosts: Vec<String>,
     /// Where the station's recordings go, one folder each.
     pub recordings: PathBuf,
+    /// The folder of lesson plans the station offers (`*.toml`).
+    pub lessons: PathBuf,
     /// The DIS exercise's board, when the rig has joined one.
     pub exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
 }

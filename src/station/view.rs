@@ -283,6 +283,8 @@ pub struct LiveView {
     pub recording: Option<String>,
     /// The DIS exercise, when the rig has joined one.
     pub exercise: Option<crate::attach::dis_gateway::Board>,
+    /// The lesson plan running, if one is.
+    pub lesson: Option<super::lesson::LessonView>,
 }
 
 fn mode_name(mode: Mode) -> &'static str {
@@ -409,6 +411,7 @@ impl LiveView {
             failures: (0..32).filter(|i| instructor.failed(*i)).collect(),
             recording,
             exercise,
+            lesson: None,
         }
     }
 }

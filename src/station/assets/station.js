@@ -274,6 +274,7 @@ function show(live) {
   if (live.missing.length) rows.push(["waiting for", live.missing.join(", ")]);
   $("health").innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join("");
   exercise(live.exercise);
+  lesson(live.lesson);
   pictures(live);
   greyWhenStale();
 }
@@ -286,6 +287,44 @@ function greyWhenStale() {
   document.body.classList.toggle("stale", stale);
   $("stale").hidden = !stale || !last;
   if (stale && last) $("stale").textContent = `NO DATA for ${((now - Math.min(heard.at, heard.movedAt)) / 1000).toFixed(0)} s`;
+}
+
+// The lesson plan running: each step in words, those that came greyed with their time, the
+// next one lit, and the last message that came shown above them.
+function lesson(view) {
+  $("lesson-start").disabled = Boolean(view && view.next !== null);
+  $("lesson-stop").disabled = !view;
+  if (!view) {
+    $("lesson-now").textContent = "no plan running";
+    $("lesson-steps").replaceChildren();
+    return;
+  }
+  const said = view.steps.filter((s) => s.came_s !== null && s.message).pop();
+  const state = view.next === null ? "finished" : `step ${view.next + 1} of ${view.steps.length} next`;
+  $("lesson-now").textContent = `${view.name}: ${format(view.elapsed_s)} s in, ${state}${said ? ` — ${said.message}` : ""}`;
+  const items = $("lesson-steps").children;
+  if (items.length !== view.steps.length) {
+    $("lesson-steps").replaceChildren(...view.steps.map(() => document.createElement("li")));
+  }
+  view.steps.forEach((step, i) => {
+    const item = items[i];
+    item.className = step.came_s !== null ? "came" : i === view.next ? "next" : "";
+    item.textContent = step.came_s !== null ? `${step.text} (came at ${format(step.came_s)} s)` : step.text;
+  });
+}
+
+async function loadLessons() {
+  const response = await fetch(withToken("/api/lessons"));
+  const plans = response.ok ? await response.json() : [];
+  $("lesson-plans").replaceChildren(...plans.map((plan) => {
+    const option = document.createElement("option");
+    option.value = plan.file;
+    option.textContent = plan.error ? `${plan.name} (cannot run here)` : `${plan.name} (${plan.steps} steps)`;
+    option.title = plan.error || plan.description;
+    option.disabled = Boolean(plan.error);
+    return option;
+  }));
+  $("lesson-section").hidden = plans.length === 0;
 }
 
 const FORCES = ["other", "friendly", "opposing", "neutral"];
@@ -359,6 +398,8 @@ function wire() {
   $("units").onchange = () => switchUnits($("units").value);
   wirePictures();
   setInterval(greyWhenStale, 250);
+  $("lesson-start").onclick = () => post("/api/lesson", { action: "start", file: $("lesson-plans").value });
+  $("lesson-stop").onclick = () => post("/api/lesson", { action: "stop" });
   $("record-start").onclick = () => post("/api/recording", { action: "start" });
   $("record-stop").onclick = () => post("/api/recording", { action: "stop" });
 }
@@ -376,7 +417,7 @@ async function start() {
   $("units").value = units;
   ["current-speed", "turbulence-intensity"].forEach((id) => ($(id).value = Number((Number($(id).value) * shown(1, "m/s")[0]).toFixed(2))));
   build(c);
-  await loadHistory();
+  await Promise.all([loadHistory(), loadLessons()]);
   connect();
 }
 
