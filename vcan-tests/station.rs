@@ -475,3 +475,54 @@ fn the_history_the_station_keeps_is_the_recorded_track() {
     assert!(moved > 0.1, "the current sets the vehicle east: it moved {moved} m");
     std::fs::remove_dir_all(&recordings).unwrap();
 }
+
+/// One text frame from the server (unmasked), its payload.
+fn server_text(socket: &mut TcpStream) -> String {
+    let mut head = [0u8; 2];
+    socket.read_exact(&mut head).unwrap();
+    assert_eq!(head[0], 0x81, "a final text frame");
+    let length = match head[1] & 0x7f {
+        126 => {
+            let mut n = [0u8; 2];
+            socket.read_exact(&mut n).unwrap();
+            usize::from(u16::from_be_bytes(n))
+        }
+        127 => {
+            let mut n = [0u8; 8];
+            socket.read_exact(&mut n).unwrap();
+            usize::try_from(u64::from_be_bytes(n)).unwrap()
+        }
+        n => usize::from(n),
+    };
+    let mut payload = vec![0u8; length];
+    socket.read_exact(&mut payload).unwrap();
+    String::from_utf8(payload).unwrap()
+}
+
+/// The live view comes at its 20 Hz: eleven views span about half a second of the rig's 100 Hz
+/// cycles (a slower push, at 1 Hz, would span ten seconds).
+#[test]
+fn the_live_view_comes_twenty_times_a_second() {
+    let (_, plan, buses, stop, console) = cab_with_console();
+    let map = plan.map.clone();
+    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
+    let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
+    let station = Station::start(rig.link(), &map, loopback(None, "r".into())).unwrap();
+    let mut socket = upgraded(station.address());
+    let mut rest_of_head = Vec::new();
+    while !rest_of_head.ends_with(b"\r\n\r\n") {
+        let mut byte = [0u8; 1];
+        socket.read_exact(&mut byte).unwrap();
+        rest_of_head.push(byte[0]);
+    }
+    let ticks: Vec<u64> = (0..11)
+        .map(|_| serde_json::from_str::<Value>(&server_text(&mut socket)).unwrap()["tick"].as_u64().unwrap())
+        .collect();
+    let span = ticks[10] - ticks[0];
+    assert!(span < 300, "ten live intervals spanned {span} cycles (expected about 50): {ticks:?}");
+    drop(socket);
+    station.stop();
+    rig.stop().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    console.join().unwrap();
+}
