@@ -156,11 +156,11 @@ pub fn advance(state: &State) {
     let snapshot = state.link.snapshot();
     let time_s = snapshot.report.tick as f64 / state.link.info().rate_hz;
     while let Some((index, step)) = run.due(time_s, &snapshot.readings) {
-        if let Some(command) = step.command {
-            if let Err(error) = state.link.commands().send(command) {
-                tracing::warn!(%error, step = index + 1, "a lesson step waits: the command box refused it");
-                return;
-            }
+        if let Some(command) = step.command
+            && let Err(error) = state.link.commands().send(command)
+        {
+            tracing::warn!(%error, step = index + 1, "a lesson step waits: the command box refused it");
+            return;
         }
         tracing::info!(step = index + 1, text = step.text, "lesson step");
         run.came(index, time_s);
