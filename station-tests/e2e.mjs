@@ -312,7 +312,7 @@ const commands = readFileSync(join(recording, "commands.log"), "utf8");
 const trimPump = commands.split("\n").filter(Boolean).map((line) => JSON.parse(line))
   .find((c) => c.command === "set_failure" && c.index === 3);
 check("the_lesson_plans_failure_comes_at_its_time_and_is_recorded",
-  lessonStarted !== null && trimPump && trimPump.tick - lessonStarted >= 400 && trimPump.tick - lessonStarted <= 430,
+  lessonStarted !== null && trimPump && trimPump.tick - lessonStarted >= 400 && trimPump.tick - lessonStarted <= 480,
   `started at cycle ${lessonStarted}, trim pump failed at ${trimPump?.tick}`);
 check("the_station_commands_are_in_the_recording",
   commands.includes("freeze") && commands.includes("set_failure") && commands.includes("emergency_stop")

@@ -526,3 +526,58 @@ fn the_live_view_comes_twenty_times_a_second() {
     stop.store(true, Ordering::Relaxed);
     console.join().unwrap();
 }
+
+/// Lesson plans over the API: the shipped ones listed (the SUB 300's as not for this rig), one
+/// started, a second refused while it runs, names that are not a plan's file refused, a step
+/// reaching the rig through the command box at its time, and the stop.
+#[test]
+fn a_lesson_plan_runs_through_the_api_and_its_doors_hold() {
+    let (_, plan, buses, stop, console) = cab_with_console();
+    let map = plan.map.clone();
+    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
+    let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
+    let station = Station::start(rig.link(), &map, loopback(None, "r".into())).unwrap();
+    let address = station.address();
+    let listed = json(address, "/api/lessons");
+    let files: Vec<&str> = listed.as_array().unwrap().iter().map(|p| p["file"].as_str().unwrap()).collect();
+    assert_eq!(files, ["sub300-thruster-failure.toml", "utnrs-emergencies.toml", "utnrs-meander.toml"]);
+    assert!(listed[0]["error"].as_str().unwrap().contains("the plan is for a sub300"), "{listed}");
+    assert_eq!(listed[1]["error"], Value::Null);
+    assert_eq!(listed[1]["steps"], 8);
+
+    let lesson = |body: &str| http(address, "POST /api/lesson", body, &[]);
+    for bad in ["../utnrs-cab.toml", "/etc/passwd", "utnrs-emergencies", "lessons/utnrs-meander.toml"] {
+        let (status, body) = lesson(&format!(r#"{{"action": "start", "file": "{bad}"}}"#));
+        assert_eq!(status, 400, "{bad}: {body}");
+        assert!(body.contains("is not a plan's file name"), "{body}");
+    }
+    let (status, body) = lesson(r#"{"action": "start", "file": "nosuch.toml"}"#);
+    assert!(status == 404 && body.contains("no lesson plan nosuch.toml"), "{status} {body}");
+    let (status, body) = lesson(r#"{"action": "start", "file": "sub300-thruster-failure.toml"}"#);
+    assert!(status == 400 && body.contains("sub300-thruster-failure.toml:"), "{status} {body}");
+    assert_eq!(lesson(r#"{"action": "stop"}"#).0, 409, "nothing to stop");
+
+    let (status, body) = lesson(r#"{"action": "start", "file": "utnrs-emergencies.toml"}"#);
+    assert!(status == 200 && body.contains("Emergencies on the dive"), "{status} {body}");
+    let (status, body) = lesson(r#"{"action": "start", "file": "utnrs-meander.toml"}"#);
+    assert!(status == 409 && body.contains("is running"), "{status} {body}");
+    let started = json(address, "/api/snapshot")["lesson"]["started_tick"].as_u64().unwrap();
+    let failed = wait_for(&rig, "the trim pump failed by the plan", |s| s.instructor.failed(3));
+    let at = failed.report.tick - started;
+    assert!(
+        (400..=480).contains(&at),
+        "the 4 s step came {at} cycles after the start (the watch looks at 10 Hz)"
+    );
+    let shown = json(address, "/api/snapshot")["lesson"].clone();
+    assert_eq!(shown["next"], 2, "{shown}");
+    assert_eq!(
+        shown["steps"][1]["text"],
+        "at 4 s: fail trim pump: the mercury trim pump fails: the trainee must trim with ballast"
+    );
+    assert!(lesson(r#"{"action": "stop"}"#).1.contains("Emergencies on the dive"));
+    assert_eq!(json(address, "/api/snapshot")["lesson"], Value::Null);
+    station.stop();
+    rig.stop().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    console.join().unwrap();
+}
