@@ -581,3 +581,44 @@ fn a_lesson_plan_runs_through_the_api_and_its_doors_hold() {
     stop.store(true, Ordering::Relaxed);
     console.join().unwrap();
 }
+
+/// A reposition from the station: refused (409) while the vehicle moves, taken in freeze (the
+/// vehicle at rest at its place and heading, as the snapshot's position says, and held there
+/// while frozen); out-of-range places are refused naming the number.
+#[test]
+fn a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves() {
+    let (_, plan, buses, stop, console) = cab_with_console();
+    let map = plan.map.clone();
+    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
+    let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
+    let station = Station::start(rig.link(), &map, loopback(None, "r".into())).unwrap();
+    let address = station.address();
+    let there =
+        r#"{"command": "reposition", "north_m": 250, "east_m": -40, "depth_m": 60, "heading_deg": 135}"#;
+    wait_for(&rig, "ready", |s| s.report.lifecycle == Lifecycle::Ready && s.report.mode == Mode::Normal);
+    let (status, body) = command(address, there, &[]);
+    assert!(status == 409 && body.contains("freeze first"), "{status} {body}");
+    assert_eq!(command(address, r#"{"command": "freeze"}"#, &[]).0, 200);
+    wait_for(&rig, "frozen", |s| s.report.mode == Mode::Freeze);
+    let deep = r#"{"command": "reposition", "north_m": 0, "east_m": 0, "depth_m": 12000, "heading_deg": 0}"#;
+    let (status, body) = command(address, deep, &[]);
+    assert!(
+        status == 400 && body.contains("reposition depth m 12000 is outside 0..=11000"),
+        "{status} {body}"
+    );
+    assert_eq!(command(address, there, &[]).0, 200);
+    let placed = wait_for(&rig, "placed", |s| (s.state.eta[0] - 250.0).abs() < 1e-9);
+    assert_eq!(placed.state.eta.as_slice(), [250.0, -40.0, 60.0, 0.0, 0.0, 135f64.to_radians()]);
+    let position = json(address, "/api/snapshot")["position"].clone();
+    assert_eq!(position["heading_deg"].as_f64().map(|h| (h - 135.0).abs() < 1e-9), Some(true), "{position}");
+    let later = wait_for(&rig, "a second frozen there", |s| s.report.tick > placed.report.tick + 100);
+    assert_eq!(later.state.eta, placed.state.eta, "frozen, the vehicle stays where it was put");
+    assert_eq!(command(address, r#"{"command": "normal"}"#, &[]).0, 200);
+    wait_for(&rig, "moving again", |s| s.report.mode == Mode::Normal);
+    let (status, _) = command(address, there, &[]);
+    assert_eq!(status, 409, "moving again, a reposition is refused");
+    station.stop();
+    rig.stop().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    console.join().unwrap();
+}

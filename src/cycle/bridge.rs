@@ -429,9 +429,10 @@ impl<T: CanTransport> Bridge<T> {
 
     /// Applies one command now, at the start of the next step's cycle (what draining the box
     /// does; a replay calls it with the recorded commands). A command the vehicle cannot take
-    /// (a failure it does not have) is ignored and counted.
+    /// (a failure it does not have, a reposition while it moves) is ignored and counted.
     pub fn apply(&mut self, command: Command) {
-        if command.check(self.sim.failures()).is_err() {
+        let repositions_moving = matches!(command, Command::Reposition { .. }) && self.vehicle_moves();
+        if command.check(self.sim.failures()).is_err() || repositions_moving {
             self.counters.commands_refused += 1;
             return;
         }
@@ -451,6 +452,9 @@ impl<T: CanTransport> Bridge<T> {
             }
             Command::SetNearestContact(nearest) => self.nearest = Some(nearest),
             Command::ClearContacts => self.nearest = None,
+            Command::Reposition { north_m, east_m, depth_m, heading_deg } => {
+                self.sim.set_start(&[north_m, east_m, depth_m, 0.0, 0.0, heading_deg.to_radians()])
+            }
             Command::SetFailure { index } => instructor.failures |= 1 << index,
             Command::ClearFailure { index } => instructor.failures &= !(1 << index),
             Command::Normal | Command::Freeze | Command::Zero | Command::ConsoleMode => {
@@ -463,6 +467,11 @@ impl<T: CanTransport> Bridge<T> {
         {
             self.counters.records_dropped += 1;
         }
+    }
+
+    /// The vehicle is being simulated, not frozen: a reposition would make it jump.
+    fn vehicle_moves(&self) -> bool {
+        matches!(self.lifecycle, Lifecycle::Ready | Lifecycle::Armed) && self.sim.mode() != Mode::Freeze
     }
 
     fn drain_commands(&mut self) {
@@ -1184,6 +1193,26 @@ mod tests {
         clearing.into_iter().for_each(|command| bridge.apply(command));
         assert_eq!(bridge.instructor(), Instructor::default(), "everything given back");
         assert_eq!((bridge.nearest_contact(), bridge.counters().commands), (None, 12));
+    }
+
+    /// Before the rig is ready the vehicle does not move, so a reposition is taken: the vehicle
+    /// at rest at its place and heading, recorded for the next cycle. (Refused while the
+    /// vehicle moves: `station::a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves`.)
+    #[test]
+    fn a_reposition_before_the_rig_is_ready_puts_the_vehicle_at_rest_there() {
+        let (mut bridge, taps, _sink) = bridge_with_command_tap(16);
+        bridge.step(false);
+        assert_eq!(bridge.lifecycle(), Lifecycle::Starting);
+        let there = Command::Reposition { north_m: 100.0, east_m: -50.0, depth_m: 30.0, heading_deg: 90.0 };
+        bridge.apply(there);
+        bridge.step(false);
+        let state = bridge.vehicle().recorded_state();
+        let expected = [100.0, -50.0, 30.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2];
+        assert!(state.eta.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-9), "{:?}", state.eta);
+        assert_eq!(state.nu.norm(), 0.0, "at rest");
+        assert_eq!(taps.try_iter().collect::<Vec<_>>(), [(2, there)]);
+        bridge.apply(Command::Reposition { north_m: 0.0, east_m: 0.0, depth_m: -1.0, heading_deg: 0.0 });
+        assert_eq!(bridge.counters().commands_refused, 1, "above the surface is refused");
     }
 
     #[test]

@@ -69,6 +69,18 @@ pub enum Command {
     },
     /// Calm the turbulence.
     ClearTurbulence,
+    /// Put the vehicle at rest at a place and heading, level, as its new initial condition;
+    /// taken only while the vehicle does not move (in freeze, or before the rig is ready).
+    Reposition {
+        /// North of the simulation's origin, m.
+        north_m: f64,
+        /// East of it, m.
+        east_m: f64,
+        /// Depth, m.
+        depth_m: f64,
+        /// Heading, degrees true.
+        heading_deg: f64,
+    },
     /// Set failure `index` of the vehicle's list.
     SetFailure {
         /// Its index in the vehicle's failures.
@@ -164,6 +176,9 @@ impl Command {
                 Ok(())
             }
             Command::SetNearestContact(nearest) => check_nearest(&nearest),
+            Command::Reposition { north_m, east_m, depth_m, heading_deg } => {
+                check_reposition(north_m, east_m, depth_m, heading_deg)
+            }
             Command::SetFailure { index } | Command::ClearFailure { index }
                 if usize::from(index) >= failures.len().min(32) =>
             {
@@ -204,6 +219,27 @@ impl Command {
 }
 
 /// The ranges an exercise contact's numbers must lie in: at least the one contact it is, and no
+/// How far from the simulation's origin a reposition may put the vehicle, m.
+pub const MAX_REPOSITION_M: f64 = 100_000.0;
+
+/// The deepest a reposition may put the vehicle, m.
+pub const MAX_REPOSITION_DEPTH_M: f64 = 11_000.0;
+
+/// A reposition's place: finite, within [`MAX_REPOSITION_M`] of the origin, 0..=11,000 m deep,
+/// a heading of -360..=360°.
+fn check_reposition(north_m: f64, east_m: f64, depth_m: f64, heading_deg: f64) -> Result<(), CommandError> {
+    let checks: [(&'static str, f64, std::ops::RangeInclusive<f64>, &'static str); 4] = [
+        ("reposition north m", north_m, -MAX_REPOSITION_M..=MAX_REPOSITION_M, "-100000..=100000"),
+        ("reposition east m", east_m, -MAX_REPOSITION_M..=MAX_REPOSITION_M, "-100000..=100000"),
+        ("reposition depth m", depth_m, 0.0..=MAX_REPOSITION_DEPTH_M, "0..=11000"),
+        ("reposition heading deg", heading_deg, -360.0..=360.0, "-360..=360"),
+    ];
+    match checks.into_iter().find(|(_, value, range, _)| !(value.is_finite() && range.contains(value))) {
+        Some((what, value, _, range)) => Err(CommandError::OutOfRange { what, value, range }),
+        None => Ok(()),
+    }
+}
+
 /// more than the gateway's table holds.
 fn check_nearest(nearest: &Nearest) -> Result<(), CommandError> {
     let contacts = f64::from(nearest.contacts);

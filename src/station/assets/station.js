@@ -17,6 +17,8 @@ const UNIT_SYSTEMS = {
   cab: { m: ["ft", 1 / 0.3048], "m/s": ["kn", 3600 / 1852], "m/min": ["ft/min", 1 / 0.3048] },
   si: { ft: ["m", 0.3048], kn: ["m/s", 1852 / 3600], "ft/min": ["m/min", 0.3048] },
 };
+// The inputs that take a value in the page's units (their defaults in the page are SI).
+const INPUT_UNITS = [["current-speed", "m/s"], ["turbulence-intensity", "m/s"], ["place-north", "m"], ["place-east", "m"], ["place-depth", "m"]];
 let channels = null;
 let units = "cab";
 let last = null;
@@ -225,12 +227,12 @@ function build(c) {
   if (last) show(last);
 }
 
-// Switches the page's units, the ocean's inputs converted with them.
+// Switches the page's units, the inputs converted with them.
 function switchUnits(system) {
-  const speeds = ["current-speed", "turbulence-intensity"].map((id) => Number($(id).value) / factorOf("m/s"));
+  const si = INPUT_UNITS.map(([id, unit]) => Number($(id).value) / factorOf(unit));
   units = system;
   localStorage.setItem(`hilbridge.units.${channels.profile}`, system);
-  ["current-speed", "turbulence-intensity"].forEach((id, i) => ($(id).value = Number((speeds[i] * factorOf("m/s")).toFixed(2))));
+  INPUT_UNITS.forEach(([id, unit], i) => ($(id).value = Number((si[i] * factorOf(unit)).toFixed(2))));
   build(channels);
 }
 
@@ -259,6 +261,9 @@ function show(live) {
   document.querySelectorAll("[data-lamp]").forEach((lamp, i) => lamp.classList.toggle("on", live.lamps[i]));
   [...$("axes").children].forEach((row, i) => row.update(live.axes[i]));
   for (const id of ["normal", "freeze", "zero"]) $(id).classList.toggle("active", live.instructor_mode === id);
+  const still = live.mode === "freeze" || !live.ready_simulate;
+  $("reposition").disabled = !still;
+  $("reposition").title = still ? "" : "freeze first: a vehicle is repositioned only while it does not move";
   document.querySelectorAll("[data-failure]").forEach((b) => b.classList.toggle("active", live.failures.includes(Number(b.dataset.failure))));
   const speed = (m_s) => shown(m_s, "m/s").map((v, i) => (i ? v : format(v))).join(" ");
   const current = live.current ? `current ${speed(live.current.speed_m_s)} towards ${format(live.current.towards_deg)}°` : "no instructor current";
@@ -398,6 +403,21 @@ function wire() {
   $("units").onchange = () => switchUnits($("units").value);
   wirePictures();
   setInterval(greyWhenStale, 250);
+  const metres = (id) => Number($(id).value) / factorOf("m");
+  $("reposition").onclick = () =>
+    post("/api/command", {
+      command: "reposition",
+      north_m: metres("place-north"),
+      east_m: metres("place-east"),
+      depth_m: metres("place-depth"),
+      heading_deg: Number($("place-heading").value),
+    });
+  $("place-here").onclick = () => {
+    if (!last) return;
+    const p = last.position;
+    [["place-north", p.north_m], ["place-east", p.east_m], ["place-depth", p.depth_m]].forEach(([id, m]) => ($(id).value = (m * factorOf("m")).toFixed(1)));
+    $("place-heading").value = p.heading_deg.toFixed(0);
+  };
   $("lesson-start").onclick = () => post("/api/lesson", { action: "start", file: $("lesson-plans").value });
   $("lesson-stop").onclick = () => post("/api/lesson", { action: "stop" });
   $("record-start").onclick = () => post("/api/recording", { action: "start" });
@@ -415,7 +435,7 @@ async function start() {
   const c = await response.json();
   units = localStorage.getItem(`hilbridge.units.${c.profile}`) || profileUnits(c);
   $("units").value = units;
-  ["current-speed", "turbulence-intensity"].forEach((id) => ($(id).value = Number((Number($(id).value) * shown(1, "m/s")[0]).toFixed(2))));
+  INPUT_UNITS.forEach(([id, unit]) => ($(id).value = Number((Number($(id).value) * factorOf(unit)).toFixed(2))));
   build(c);
   await Promise.all([loadHistory(), loadLessons()]);
   connect();
