@@ -53,6 +53,37 @@ fn loopback(token: Option<&str>, recordings: std::path::PathBuf) -> StationConfi
     }
 }
 
+/// A rig on virtual buses with the UTNRS cab's console playing, and its station on a loopback
+/// port without a token (recordings into `recordings`).
+struct Session {
+    rig: hilbridge::rig::RigHandle<hilbridge::transport::virtual_bus::VirtualPort>,
+    station: Station,
+    console_stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    console: std::thread::JoinHandle<()>,
+}
+
+impl Session {
+    fn start(recordings: std::path::PathBuf) -> Session {
+        let (_, plan, buses, console_stop, console) = cab_with_console();
+        let map = plan.map.clone();
+        let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
+        let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
+        let station = Station::start(rig.link(), &map, loopback(None, recordings)).unwrap();
+        Session { rig, station, console_stop, console }
+    }
+
+    fn address(&self) -> SocketAddr {
+        self.station.address()
+    }
+
+    fn end(self) {
+        self.station.stop();
+        self.rig.stop().unwrap();
+        self.console_stop.store(true, Ordering::Relaxed);
+        self.console.join().unwrap();
+    }
+}
+
 #[test]
 fn a_script_drives_the_rig_through_the_station_api() {
     let (_, plan, buses, stop, console) = cab_with_console();
@@ -503,12 +534,9 @@ fn server_text(socket: &mut TcpStream) -> String {
 /// cycles (a slower push, at 1 Hz, would span ten seconds).
 #[test]
 fn the_live_view_comes_twenty_times_a_second() {
-    let (_, plan, buses, stop, console) = cab_with_console();
-    let map = plan.map.clone();
-    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
-    let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
-    let station = Station::start(rig.link(), &map, loopback(None, "r".into())).unwrap();
-    let mut socket = upgraded(station.address());
+    let session = Session::start("r".into());
+    let address = session.address();
+    let mut socket = upgraded(address);
     let mut rest_of_head = Vec::new();
     while !rest_of_head.ends_with(b"\r\n\r\n") {
         let mut byte = [0u8; 1];
@@ -521,10 +549,7 @@ fn the_live_view_comes_twenty_times_a_second() {
     let span = ticks[10] - ticks[0];
     assert!(span < 300, "ten live intervals spanned {span} cycles (expected about 50): {ticks:?}");
     drop(socket);
-    station.stop();
-    rig.stop().unwrap();
-    stop.store(true, Ordering::Relaxed);
-    console.join().unwrap();
+    session.end();
 }
 
 /// Lesson plans over the API: the shipped ones listed (the SUB 300's as not for this rig), one
@@ -532,12 +557,8 @@ fn the_live_view_comes_twenty_times_a_second() {
 /// reaching the rig through the command box at its time, and the stop.
 #[test]
 fn a_lesson_plan_runs_through_the_api_and_its_doors_hold() {
-    let (_, plan, buses, stop, console) = cab_with_console();
-    let map = plan.map.clone();
-    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
-    let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
-    let station = Station::start(rig.link(), &map, loopback(None, "r".into())).unwrap();
-    let address = station.address();
+    let session = Session::start("r".into());
+    let (rig, address) = (&session.rig, session.address());
     let listed = json(address, "/api/lessons");
     let files: Vec<&str> = listed.as_array().unwrap().iter().map(|p| p["file"].as_str().unwrap()).collect();
     assert_eq!(files, ["sub300-thruster-failure.toml", "utnrs-emergencies.toml", "utnrs-meander.toml"]);
@@ -562,7 +583,7 @@ fn a_lesson_plan_runs_through_the_api_and_its_doors_hold() {
     let (status, body) = lesson(r#"{"action": "start", "file": "utnrs-meander.toml"}"#);
     assert!(status == 409 && body.contains("is running"), "{status} {body}");
     let started = json(address, "/api/snapshot")["lesson"]["started_tick"].as_u64().unwrap();
-    let failed = wait_for(&rig, "the trim pump failed by the plan", |s| s.instructor.failed(3));
+    let failed = wait_for(rig, "the trim pump failed by the plan", |s| s.instructor.failed(3));
     let at = failed.report.tick - started;
     assert!(
         (400..=480).contains(&at),
@@ -576,10 +597,7 @@ fn a_lesson_plan_runs_through_the_api_and_its_doors_hold() {
     );
     assert!(lesson(r#"{"action": "stop"}"#).1.contains("Emergencies on the dive"));
     assert_eq!(json(address, "/api/snapshot")["lesson"], Value::Null);
-    station.stop();
-    rig.stop().unwrap();
-    stop.store(true, Ordering::Relaxed);
-    console.join().unwrap();
+    session.end();
 }
 
 /// A reposition from the station: refused (409) while the vehicle moves, taken in freeze (the
@@ -587,19 +605,15 @@ fn a_lesson_plan_runs_through_the_api_and_its_doors_hold() {
 /// while frozen); out-of-range places are refused naming the number.
 #[test]
 fn a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves() {
-    let (_, plan, buses, stop, console) = cab_with_console();
-    let map = plan.map.clone();
-    let ports = buses.iter().map(hilbridge::transport::virtual_bus::VirtualBus::attach).collect();
-    let rig = plan.start(ports, map.buses.iter().map(|b| b.name.clone()).collect(), None).unwrap();
-    let station = Station::start(rig.link(), &map, loopback(None, "r".into())).unwrap();
-    let address = station.address();
+    let session = Session::start("r".into());
+    let (rig, address) = (&session.rig, session.address());
     let there =
         r#"{"command": "reposition", "north_m": 250, "east_m": -40, "depth_m": 60, "heading_deg": 135}"#;
-    wait_for(&rig, "ready", |s| s.report.lifecycle == Lifecycle::Ready && s.report.mode == Mode::Normal);
+    wait_for(rig, "ready", |s| s.report.lifecycle == Lifecycle::Ready && s.report.mode == Mode::Normal);
     let (status, body) = command(address, there, &[]);
     assert!(status == 409 && body.contains("freeze first"), "{status} {body}");
     assert_eq!(command(address, r#"{"command": "freeze"}"#, &[]).0, 200);
-    wait_for(&rig, "frozen", |s| s.report.mode == Mode::Freeze);
+    wait_for(rig, "frozen", |s| s.report.mode == Mode::Freeze);
     let deep = r#"{"command": "reposition", "north_m": 0, "east_m": 0, "depth_m": 12000, "heading_deg": 0}"#;
     let (status, body) = command(address, deep, &[]);
     assert!(
@@ -607,18 +621,15 @@ fn a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves() {
         "{status} {body}"
     );
     assert_eq!(command(address, there, &[]).0, 200);
-    let placed = wait_for(&rig, "placed", |s| (s.state.eta[0] - 250.0).abs() < 1e-9);
+    let placed = wait_for(rig, "placed", |s| (s.state.eta[0] - 250.0).abs() < 1e-9);
     assert_eq!(placed.state.eta.as_slice(), [250.0, -40.0, 60.0, 0.0, 0.0, 135f64.to_radians()]);
     let position = json(address, "/api/snapshot")["position"].clone();
     assert_eq!(position["heading_deg"].as_f64().map(|h| (h - 135.0).abs() < 1e-9), Some(true), "{position}");
-    let later = wait_for(&rig, "a second frozen there", |s| s.report.tick > placed.report.tick + 100);
+    let later = wait_for(rig, "a second frozen there", |s| s.report.tick > placed.report.tick + 100);
     assert_eq!(later.state.eta, placed.state.eta, "frozen, the vehicle stays where it was put");
     assert_eq!(command(address, r#"{"command": "normal"}"#, &[]).0, 200);
-    wait_for(&rig, "moving again", |s| s.report.mode == Mode::Normal);
+    wait_for(rig, "moving again", |s| s.report.mode == Mode::Normal);
     let (status, _) = command(address, there, &[]);
     assert_eq!(status, 409, "moving again, a reposition is refused");
-    station.stop();
-    rig.stop().unwrap();
-    stop.store(true, Ordering::Relaxed);
-    console.join().unwrap();
+    session.end();
 }
