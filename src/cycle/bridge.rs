@@ -194,6 +194,11 @@ pub struct BridgeCounters {
     /// The input image's frame counters.
     pub inputs: InputCounters,
 }
+/// The vehicle is being simulated, not frozen, in `lifecycle` and `mode`: a reposition would
+/// make it jump (the bridge refuses one then, and the station before it).
+pub fn vehicle_moves(lifecycle: Lifecycle, mode: Mode) -> bool {
+    matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && mode != Mode::Freeze
+}
 
 /// What one cycle did.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -469,9 +474,8 @@ impl<T: CanTransport> Bridge<T> {
         }
     }
 
-    /// The vehicle is being simulated, not frozen: a reposition would make it jump.
     fn vehicle_moves(&self) -> bool {
-        matches!(self.lifecycle, Lifecycle::Ready | Lifecycle::Armed) && self.sim.mode() != Mode::Freeze
+        vehicle_moves(self.lifecycle, self.sim.mode())
     }
 
     fn drain_commands(&mut self) {

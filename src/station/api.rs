@@ -302,7 +302,10 @@ fn give(state: &State, peer: Option<axum::Extension<Peer>>, command: Command) ->
         let why = "this rig's profile does not let the station arm (hint: [profile] station_may_arm = true)";
         return refuse(StatusCode::FORBIDDEN, why);
     }
-    if matches!(command, Command::Reposition { .. }) && moving(&state.link.snapshot().report) {
+    if matches!(command, Command::Reposition { .. }) && {
+        let report = state.link.snapshot().report;
+        crate::cycle::bridge::vehicle_moves(report.lifecycle, report.mode)
+    } {
         let why =
             "a reposition is taken only while the vehicle is frozen (hint: freeze first, then reposition)";
         return refuse(StatusCode::CONFLICT, why);
@@ -327,13 +330,6 @@ fn give(state: &State, peer: Option<axum::Extension<Peer>>, command: Command) ->
         }
         Err(error) => refuse(StatusCode::BAD_REQUEST, error),
     }
-}
-
-/// The vehicle is being simulated, not frozen (what the bridge refuses a reposition in).
-fn moving(report: &crate::cycle::CycleReport) -> bool {
-    use crate::cycle::Lifecycle;
-    matches!(report.lifecycle, Lifecycle::Ready | Lifecycle::Armed)
-        && report.mode != crate::dynamics::Mode::Freeze
 }
 
 /// Takes one command's token from its client's bucket (`key`: the client's address, and whether

@@ -161,7 +161,7 @@ fn step(
     let raw = spanned.get_ref();
     let path = format!("step[{number}]");
     let when = trigger(checker, spanned, &path, info);
-    let command = action(checker, raw, &path, info);
+    let command = action(checker, spanned, &path, info);
     let message = raw.message.as_ref().map(|m| m.get_ref().trim().to_owned()).filter(|m| !m.is_empty());
     if command.is_none() && message.is_none() && names_no_action(raw) {
         let hint = Some("a command, fail = \"NAME\", clear = \"NAME\" or a message".into());
@@ -255,7 +255,13 @@ fn reading_trigger(
     Some(Trigger::Reading { index: index?, quantity, threshold: value, above })
 }
 
-fn action(checker: &mut Checker<'_>, raw: &RawStep, path: &str, info: &RigInfo) -> Option<Command> {
+fn action(
+    checker: &mut Checker<'_>,
+    spanned: &Spanned<RawStep>,
+    path: &str,
+    info: &RigInfo,
+) -> Option<Command> {
+    let raw = spanned.get_ref();
     let named = |name: &Spanned<String>, key: &str, checker: &mut Checker<'_>| {
         let index = info.failures.iter().position(|f| f == name.get_ref());
         if index.is_none() {
@@ -274,7 +280,7 @@ fn action(checker: &mut Checker<'_>, raw: &RawStep, path: &str, info: &RigInfo) 
         _ => {
             let hint = Some("one action a step; give the next its own [[step]]".into());
             checker.report(
-                0..0,
+                spanned.span(),
                 path.to_owned(),
                 "a step gives at most one of command, fail and clear",
                 hint,

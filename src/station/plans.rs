@@ -3,7 +3,7 @@
 //! that falls due to the command box, so the rig logs and records it as an instructor's
 //! command. The plans themselves, read and run, are [`super::lesson`]'s.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use axum::Json;
 use axum::extract::State as Shared;
@@ -116,8 +116,7 @@ fn start(state: &State, file: &str) -> Result<String, (StatusCode, String)> {
         ));
     }
     let Some((_, text)) = plan_files(&state.lessons).into_iter().find(|(f, _)| f == file) else {
-        let folder = PathBuf::from(state.lessons.as_ref());
-        return Err((StatusCode::NOT_FOUND, format!("no lesson plan {file} in {}", folder.display())));
+        return Err((StatusCode::NOT_FOUND, format!("no lesson plan {file} in {}", state.lessons.display())));
     };
     let plan = lesson::parse(file, &text, state.link.info())
         .map_err(|e| (StatusCode::BAD_REQUEST, e.to_string()))?;

@@ -146,3 +146,11 @@ fn every_shipped_lesson_plan_reads_for_its_vehicle() {
         assert!(plan.steps.len() >= 5 && !plan.description.is_empty(), "{}", file.path);
     }
 }
+
+#[test]
+fn a_step_with_two_actions_is_refused_at_its_own_line() {
+    let two = PLAN.replace(r#"fail = "trim_pump""#, "fail = \"trim_pump\"\nclear = \"trim_pump\"");
+    let found = errors(&two);
+    assert!(found.contains("step[2]: a step gives at most one of command, fail and clear"), "{found}");
+    assert!(!found.contains("plan.toml:1:"), "named at the step, not the file's first line: {found}");
+}
