@@ -12,6 +12,7 @@
 //! from a pool that the cold side refills, and a full pool costs a counted, dropped row.
 
 pub mod buslog;
+pub mod pieces;
 
 use std::io::{self, BufRead, Read, Write};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
@@ -372,6 +373,11 @@ pub fn read_cycles(input: &mut impl BufRead) -> Result<Recorded, RecordError> {
 }
 
 fn read_header(input: &mut impl BufRead) -> Result<SessionHeader, RecordError> {
+    read_header_counted(input).map(|(header, _)| header)
+}
+
+/// Reads the header, and says how many bytes it took (where the first row starts).
+fn read_header_counted(input: &mut impl BufRead) -> Result<(SessionHeader, u64), RecordError> {
     let mut magic = String::new();
     Read::take(&mut *input, MAGIC.len() as u64 + 2).read_line(&mut magic)?;
     if magic.trim_end() != MAGIC {
@@ -385,7 +391,7 @@ fn read_header(input: &mut impl BufRead) -> Result<SessionHeader, RecordError> {
     let header: SessionHeader =
         serde_json::from_str(&json).map_err(|e| RecordError::Format(format!("header: {e}")))?;
     check_header(&header).map_err(RecordError::Format)?;
-    Ok(header)
+    Ok((header, (magic.len() + json.len()) as u64))
 }
 
 #[cfg(test)]
