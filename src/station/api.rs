@@ -31,6 +31,9 @@ use crate::rig::RigLink;
 const PAGE: &str = include_str!("assets/index.html");
 const SCRIPT: &str = include_str!("assets/station.js");
 const PICTURES: &str = include_str!("assets/pictures.js");
+const WIDGETS: &str = include_str!("assets/widgets.js");
+const DEBRIEF_PAGE: &str = include_str!("assets/debrief.html");
+const DEBRIEF: &str = include_str!("assets/debrief.js");
 const STYLE: &str = include_str!("assets/station.css");
 
 /// Live WebSockets at once.
@@ -51,11 +54,12 @@ pub struct State {
     token: Option<Arc<str>>,
     bound: SocketAddr,
     hosts: Arc<[String]>,
-    recordings: Arc<PathBuf>,
+    pub(super) recordings: Arc<PathBuf>,
     rates: Arc<Mutex<HashMap<(std::net::IpAddr, bool), RateLimit>>>,
     sockets: Arc<AtomicUsize>,
     connections: Arc<Mutex<Connections>>,
     page: Arc<str>,
+    debrief_page: Arc<str>,
     exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
     history: Arc<Mutex<History>>,
     pub(super) lessons: Arc<PathBuf>,
@@ -77,7 +81,8 @@ impl State {
             rates: Arc::default(),
             sockets: Arc::default(),
             connections: Arc::default(),
-            page: Arc::from(page()),
+            page: Arc::from(inlined(PAGE)),
+            debrief_page: Arc::from(inlined(DEBRIEF_PAGE)),
             exercise: config.exercise.clone(),
             history: Arc::default(),
             lessons: Arc::new(config.lessons.clone()),
@@ -115,6 +120,7 @@ impl State {
 pub fn router(state: State) -> Router {
     Router::new()
         .route("/", get(|Shared(state): Shared<State>| async move { html(state.page) }))
+        .route("/debrief", get(|Shared(state): Shared<State>| async move { html(state.debrief_page) }))
         .route("/api/channels", get(channels))
         .route("/api/snapshot", get(snapshot))
         .route("/api/history", get(recent))
@@ -124,6 +130,9 @@ pub fn router(state: State) -> Router {
         .route("/api/recording", post(recording))
         .route("/api/lessons", get(super::plans::list))
         .route("/api/lesson", post(super::plans::start_or_stop))
+        .route("/api/recordings", get(super::recordings::list))
+        .route("/api/recordings/{name}", get(super::recordings::summary))
+        .route("/api/recordings/{name}/rows", get(super::recordings::piece))
         .layer(middleware::from_fn_with_state(state.clone(), guard))
         .with_state(state)
 }
@@ -151,11 +160,20 @@ async fn keep_watch(state: State) {
     }
 }
 
-/// The page with its script and style inlined: one request, which carries the token.
-fn page() -> String {
-    PAGE.replace(r#"<link rel="stylesheet" href="station.css">"#, &format!("<style>\n{STYLE}</style>"))
-        .replace(r#"<script src="station.js"></script>"#, &format!("<script>\n{SCRIPT}</script>"))
-        .replace(r#"<script src="pictures.js"></script>"#, &format!("<script>\n{PICTURES}</script>"))
+/// A page with its scripts and style inlined: one request, which carries the token.
+fn inlined(page: &str) -> String {
+    let script = |file: &str, text: &str| {
+        (format!(r#"<script src="{file}"></script>"#), format!("<script>\n{text}</script>"))
+    };
+    let scripts = [
+        script("widgets.js", WIDGETS),
+        script("station.js", SCRIPT),
+        script("pictures.js", PICTURES),
+        script("debrief.js", DEBRIEF),
+    ];
+    let styled =
+        page.replace(r#"<link rel="stylesheet" href="station.css">"#, &format!("<style>\n{STYLE}</style>"));
+    scripts.iter().fold(styled, |page, (tag, inline)| page.replace(tag, inline))
 }
 
 fn html(page: Arc<str>) -> Response {
@@ -455,17 +473,17 @@ mod tests {
     }
 
     #[test]
-    fn the_page_carries_its_script_and_style_inline() {
-        let page = page();
-        assert!(
-            !page.contains("href=\"station.css\"")
-                && !page.contains("src=\"station.js\"")
-                && !page.contains("src=\"pictures.js\"")
-        );
-        assert!(
-            page.contains(&format!("<style>\n{STYLE}</style>"))
-                && page.contains(&format!("<script>\n{SCRIPT}</script>"))
-        );
-        assert!(page.len() > PAGE.len() + STYLE.len() + SCRIPT.len() - 100);
+    fn each_page_carries_its_scripts_and_style_inline() {
+        let page = inlined(PAGE);
+        assert!(!page.contains(".css\"") && !page.contains(".js\"></script>"), "nothing left to fetch");
+        for text in [STYLE, WIDGETS, SCRIPT, PICTURES] {
+            assert!(page.contains(text));
+        }
+        let debrief = inlined(DEBRIEF_PAGE);
+        assert!(!debrief.contains(".css\"") && !debrief.contains(".js\"></script>"));
+        for text in [STYLE, WIDGETS, PICTURES, DEBRIEF] {
+            assert!(debrief.contains(text));
+        }
+        assert!(!debrief.contains(SCRIPT), "the debrief has no live view");
     }
 }

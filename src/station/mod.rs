@@ -19,6 +19,9 @@
 //!   session into the station's recordings folder.
 //! - `GET /api/lessons` the lesson plans of the station's folder; `POST /api/lesson`
 //!   `{"action": "start", "file": "NAME.toml"}` or `{"action": "stop"}` runs one ([`plans`]).
+//! - `GET /debrief` the debrief page; `GET /api/recordings` the recordings folder's list,
+//!   `GET /api/recordings/NAME` one's summary ([`debrief`]), `GET
+//!   /api/recordings/NAME/rows?from_tick=T&count=N&every=K` its rows in pieces ([`recordings`]).
 //!
 //! Access ([`access`]): a request whose `Host` is not the station's own address (or a name it was
 //! given) is refused, which stops DNS rebinding; bound to a loopback address the station is open
@@ -31,9 +34,11 @@
 
 pub mod access;
 pub mod api;
+pub mod debrief;
 pub mod history;
 pub mod lesson;
 pub mod plans;
+pub mod recordings;
 pub mod server;
 pub mod view;
 

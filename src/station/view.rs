@@ -140,7 +140,7 @@ fn axis_unit(map: &ChannelMap, axis: &ScaledOutput) -> &'static str {
 }
 
 /// The bridge's own error codes with their names, for a status field with no value table.
-fn error_code_names(low: f64, high: f64) -> Vec<NamedValue> {
+pub(super) fn error_code_names(low: f64, high: f64) -> Vec<NamedValue> {
     (0..=u8::MAX)
         .filter(|code| (low..=high).contains(&f64::from(*code)))
         .filter_map(|code| error_code::name(code).map(|name| (code, name)))

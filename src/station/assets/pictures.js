@@ -1,7 +1,8 @@
 // The instructor station's pictures of the vehicle's last minutes: GET /api/history at the
 // page's load, then each live view, drawn as a strip chart (pausable, a cursor reading the
 // values of its moment), a north-up plan view (the track, the heading, the current, the DIS
-// contacts) and a depth-time profile, all over the window chosen for the strip chart.
+// contacts) and a depth-time profile, all over the window chosen for the strip chart. The
+// debrief draws the same pictures from a recording, its window ending at its playhead.
 "use strict";
 
 const KEEP_S = 600;
@@ -10,6 +11,8 @@ const CHART_COLOURS = ["#ffb020", "#36c46f", "#4da6ff", "#ff4d4d", "#c77dff", "#
 const track = [];
 let pausedAt = null;
 let cursorAt = null;
+// The debrief's playhead, simulated s (null on the live page): the window ends there.
+let playhead = null;
 
 // The station's history, oldest first, as the track's first samples.
 async function loadHistory() {
@@ -38,7 +41,7 @@ function pictures(live) {
 // The window shown: its seconds, its end (now, or where the chart was paused) and its samples.
 function shownWindow() {
   const seconds = Number($("chart-window").value);
-  const end = pausedAt ?? (track.length ? track[track.length - 1].t : 0);
+  const end = playhead ?? pausedAt ?? (track.length ? track[track.length - 1].t : 0);
   const samples = track.filter((s) => s.t >= end - seconds && s.t <= end);
   const stride = Math.max(1, Math.ceil(samples.length / MAX_POINTS));
   const thinned = samples.filter((_, i) => i % stride === 0 || i === samples.length - 1);
@@ -64,8 +67,14 @@ function timeAxis(svg, w, width, height) {
     element("line", { x1: x, y1: 0, x2: x, y2: height, stroke: "#1f2a35" }, svg);
     const label = element("text", { x: Math.min(width - 2, Math.max(2, x)), y: height - 3, "font-size": 10, fill: "#7f8e9b",
       "text-anchor": ago === 0 ? "end" : ago >= w.seconds ? "start" : "middle" }, svg);
-    label.textContent = ago === 0 ? (pausedAt === null ? "now" : "paused") : `−${Number(ago.toPrecision(4))} s`;
+    label.textContent = ago === 0 ? endLabel() : `−${Number(ago.toPrecision(4))} s`;
   }
+}
+
+// What the window's end is: the debrief's playhead, or now, or where the chart was paused.
+function endLabel() {
+  if (playhead !== null) return `${format(playhead)} s`;
+  return pausedAt === null ? "now" : "paused";
 }
 
 function stripChart(w) {
