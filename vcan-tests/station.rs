@@ -633,3 +633,121 @@ fn a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves() {
     assert_eq!(status, 409, "moving again, a reposition is refused");
     session.end();
 }
+
+/// One HTTP/1.1 GET (`Connection: close`): the status and the body's bytes.
+fn get_bytes(address: SocketAddr, path: &str) -> (u16, Vec<u8>) {
+    let mut stream = TcpStream::connect(address).unwrap();
+    write!(stream, "GET {path} HTTP/1.1\r\nHost: {address}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut response = Vec::new();
+    stream.read_to_end(&mut response).unwrap();
+    let status = std::str::from_utf8(&response[9..12]).unwrap().parse().unwrap();
+    let body = response
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .map_or(Vec::new(), |at| response[at + 4..].to_vec());
+    (status, body)
+}
+
+/// A session recorded from the station is listed by its date, profile and vehicle and played
+/// back from its files: its summary's commands and fault are those the files hold, at their
+/// cycles, and any row asked for, alone or in a piece of every tenth, is the recorded row bit
+/// for bit. A name outside the folder and a piece out of range are refused.
+#[test]
+fn a_station_recording_is_debriefed_from_its_files_row_for_row() {
+    let recordings = std::env::temp_dir().join(format!("hilbridge-station-debrief-{}", std::process::id()));
+    let session = Session::start(recordings.clone());
+    let (rig, address) = (&session.rig, session.address());
+    assert_eq!(http(address, "POST /api/recording", r#"{"action": "start"}"#, &[]).0, 200);
+    wait_for(rig, "ready", |s| s.report.lifecycle == Lifecycle::Ready);
+    assert_eq!(command(address, r#"{"command": "arm"}"#, &[]).0, 200);
+    let armed = wait_for(rig, "armed", |s| s.report.lifecycle == Lifecycle::Armed).report.tick;
+    let drift = r#"{"command": "set_current", "speed_m_s": 1.5, "towards_deg": 90}"#;
+    assert_eq!(command(address, drift, &[]).0, 200);
+    assert_eq!(command(address, r#"{"command": "set_failure", "index": 1}"#, &[]).0, 200);
+    wait_for(rig, "two seconds armed", |s| s.report.tick > armed + 200);
+    let listed = json(address, "/api/recordings");
+    assert_eq!(listed[0]["recording_now"], true, "{listed}");
+    assert_eq!(http(address, "POST /api/estop", r#"{"command": "emergency_stop"}"#, &[]).0, 200);
+    let stopped = wait_for(rig, "stopped", |s| matches!(s.report.lifecycle, Lifecycle::Fault(_))).report.tick;
+    wait_for(rig, "a second after", |s| s.report.tick > stopped + 100);
+    assert_eq!(http(address, "POST /api/recording", r#"{"action": "stop"}"#, &[]).0, 200);
+
+    let folder = std::fs::read_dir(&recordings).unwrap().next().unwrap().unwrap().path();
+    let name = folder.file_name().unwrap().to_str().unwrap().to_owned();
+    let recorded = hilbridge::record::read_recording(&folder).unwrap();
+    let listed = json(address, "/api/recordings");
+    let entry = &listed[0];
+    assert_eq!(
+        (entry["name"].as_str(), entry["recording_now"].as_bool()),
+        (Some(name.as_str()), Some(false))
+    );
+    assert_eq!(
+        (entry["profile"].as_str(), entry["vehicle"].as_str()),
+        (Some("utnrs-cab.toml"), Some("utnrs.toml"))
+    );
+    assert_eq!(entry["cycles"].as_u64(), Some(recorded.rows.len() as u64));
+    let stamp = name.trim_start_matches("station-");
+    let started = entry["started"].as_str().unwrap().replace(['-', ':'], "");
+    assert_eq!(started, stamp, "named by the date it started");
+
+    let summary = json(address, &format!("/api/recordings/{name}"));
+    let width = summary["columns"]["width"].as_u64().unwrap() as usize;
+    assert_eq!(width, recorded.header.layout.width());
+    let vehicle = hilbridge::vehicle::registry::build(
+        &recorded.header.vehicle,
+        recorded.header.vehicle_text.as_deref().unwrap(),
+        hilbridge::dynamics::Integrator::default(),
+    )
+    .unwrap();
+    let logged = hilbridge::rig::recording::read_commands(&folder, vehicle.failures()).unwrap();
+    let ticks =
+        |v: &Value| v.as_array().unwrap().iter().map(|c| c["tick"].as_u64().unwrap()).collect::<Vec<_>>();
+    let logged_ticks: Vec<u64> = logged.commands.iter().map(|(t, _)| *t).collect();
+    assert_eq!(ticks(&summary["commands"]), logged_ticks);
+    let kinds: Vec<&str> =
+        summary["commands"].as_array().unwrap().iter().map(|c| c["command"].as_str().unwrap()).collect();
+    assert_eq!(kinds, ["arm", "set_current", "set_failure", "emergency_stop"]);
+    let lifecycle = recorded.header.layout.column("lifecycle").unwrap();
+    let tick = recorded.header.layout.column("tick").unwrap();
+    let fault_row = recorded.rows.iter().find(|r| r[lifecycle] == 3.0).unwrap();
+    let fault = summary["marks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["text"] == "fault 20: emergency stop")
+        .unwrap();
+    assert_eq!(fault["tick"].as_f64(), Some(fault_row[tick]), "{}", summary["marks"]);
+
+    let bytes_of = |row: &[f64]| row.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>();
+    for row in [
+        recorded.rows.first().unwrap(),
+        fault_row,
+        &recorded.rows[recorded.rows.len() / 2],
+        recorded.rows.last().unwrap(),
+    ] {
+        let (status, body) =
+            get_bytes(address, &format!("/api/recordings/{name}/rows?from_tick={}&count=1", row[tick]));
+        assert_eq!(status, 200);
+        assert_eq!(body, bytes_of(row), "the row of cycle {}", row[tick]);
+    }
+    let from = recorded.rows[10][tick];
+    let (status, body) =
+        get_bytes(address, &format!("/api/recordings/{name}/rows?from_tick={from}&count=20&every=10"));
+    assert_eq!(status, 200);
+    let expected: Vec<u8> =
+        recorded.rows[10..].iter().step_by(10).take(20).flat_map(|r| bytes_of(r)).collect();
+    assert_eq!(body, expected, "every tenth row from cycle {from}");
+
+    let refused = [
+        (format!("/api/recordings/{name}/rows?from_tick=0&count=0"), 400, "count = 0"),
+        (format!("/api/recordings/{name}/rows?from_tick=-1&count=1"), 400, "from_tick = -1"),
+        ("/api/recordings/%2E%2E/rows?from_tick=0&count=1".to_owned(), 404, r#"no recording \"..\""#),
+        ("/api/recordings/elsewhere".to_owned(), 404, r#"no recording \"elsewhere\""#),
+    ];
+    for (path, status, why) in refused {
+        let (got, body) = http(address, &format!("GET {path}"), "", &[]);
+        assert!(got == status && body.contains(why), "{path}: {got} {body}");
+    }
+    session.end();
+    std::fs::remove_dir_all(&recordings).unwrap();
+}
