@@ -6,7 +6,10 @@
 // POST /api/estop takes an external button, the reset releases it and arms nothing; the
 // recording, station commands and the emergency stop included, replays bit for bit. The page
 // speaks in words and one system of units (the cab's, switched to SI, the ocean's inputs with
-// it); a dial has no needle until its first value and greys when the views stop. Usage: node e2e.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
+// it); a dial has no needle until its first value and greys when the views stop. A second
+// station debriefs the recording: listed by date, profile and vehicle, scrubbed to a cycle it
+// shows that cycle's recorded values, its commands marked, played at 16×.
+// Usage: node e2e.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
 import { spawn, spawnSync } from "node:child_process";
 import { mkdtempSync, readFileSync, writeFileSync, mkdirSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
@@ -318,7 +321,90 @@ check("the_station_commands_are_in_the_recording",
   commands.includes("freeze") && commands.includes("set_failure") && commands.includes("emergency_stop")
     && commands.includes("reset_emergency_stop"), commands);
 
+await debrief();
 rmSync(work, { recursive: true, force: true });
 const failed = results.filter(([, ok]) => !ok).length;
 console.log(`test result: ${failed ? "FAILED" : "ok"}. ${results.length - failed} passed; ${failed} failed`);
 process.exit(failed ? 1 : 0);
+
+// The debrief, on a second station whose folder holds the recording: the list's words, a
+// scrub by the go-to field to a cycle mid-freeze and to one after the emergency stop (every
+// gauge, axis and lamp the recorded row's, the lifecycle and fault the row's), the timeline's
+// marks against commands.log, a click on the timeline, and play at 16×.
+async function debrief() {
+  const second = spawn(resolve(binary), ["demo", "--duration-s", "600", "--station", "127.0.0.1:0",
+    "--station-token-file", join(work, "token"), "--station-recordings", work], { cwd: repo, stdio: ["ignore", "pipe", "pipe"] });
+  let said = "";
+  second.stderr.on("data", (chunk) => (said += chunk));
+  second.stdout.on("data", () => {});
+  const ended = new Promise((r) => second.on("exit", (code) => r(code)));
+  try {
+    const address = (await until("the second station", () => said.match(/instructor station: (http:\/\/\S+)/)?.[1])).replace(/\/\?token=.*$/, "");
+    const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || "/usr/bin/chromium", args: ["--no-sandbox", "--disable-gpu"] });
+    const view = await browser.newPage({ viewport: { width: 1400, height: 1500 } });
+    await view.goto(`${address}/debrief?token=${token}`);
+    const option = await until("the recording listed", () => view.$eval("#recordings option", (o) => o.textContent).catch(() => null));
+    check("the_debrief_lists_the_recording_by_date_profile_and_vehicle",
+      /^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC · utnrs-cab\.toml · utnrs\.toml \(utnrs\) · 0:00:\d\d\.\d$/.test(option), option);
+    const { columns, rows } = recordedRows(recording);
+    const ticks = [...rows.keys()];
+    const first = ticks[0];
+    const logged = readFileSync(join(recording, "commands.log"), "utf8").split("\n").filter(Boolean).map((l) => JSON.parse(l));
+    const freeze = logged.find((c) => c.command === "freeze");
+    const estop = logged.find((c) => c.command === "emergency_stop");
+    const LIFECYCLES = ["starting", "ready", "armed", "fault", "parking"];
+    const scrubbedTo = async (tick) => {
+      await view.fill("#goto", String((tick - first) / 100));
+      await view.press("#goto", "Enter");
+      await until(`cycle ${tick} shown`, () => view.$eval("#clock", (e, wanted) => Number(e.dataset.tick) === wanted, tick));
+      const shown = await view.evaluate(() => ({
+        values: Object.fromEntries([...document.querySelectorAll("#gauges [data-quantity], #axes [data-quantity]")].map((e) => [e.dataset.quantity, Number(e.dataset.value)])),
+        lamps: [...document.querySelectorAll("[data-lamp]")].map((l) => [l.dataset.lamp, l.classList.contains("on")]),
+        lifecycle: document.getElementById("lifecycle").textContent,
+        fault: document.getElementById("fault").hidden ? null : document.getElementById("fault").textContent,
+      }));
+      const row = rows.get(tick);
+      const off = Object.entries(shown.values).filter(([q, v]) => {
+        const c = columns.indexOf(`output.${q}`) >= 0 ? columns.indexOf(`output.${q}`) : columns.indexOf(`axis.${q}`);
+        return !(c >= 0 && v === row[c]);
+      });
+      const lampsOff = shown.lamps.filter(([q, on]) => on !== (row[columns.indexOf(`lamp.${q}`)] !== 0));
+      return { shown, off, lampsOff, lifecycleRow: LIFECYCLES[row[columns.indexOf("lifecycle")]] };
+    };
+    const frozenAt = await scrubbedTo(freeze.tick + 150);
+    check("the_debrief_scrubbed_to_a_cycle_shows_that_cycles_recorded_values",
+      Object.keys(frozenAt.shown.values).length >= 20 && frozenAt.off.length === 0 && frozenAt.lampsOff.length === 0
+        && frozenAt.shown.lifecycle === frozenAt.lifecycleRow,
+      JSON.stringify({ off: frozenAt.off.slice(0, 4), lamps: frozenAt.lampsOff, lifecycle: frozenAt.shown.lifecycle }));
+    await view.screenshot({ path: join(shots, "station-debrief.png"), fullPage: true });
+    const stopped = await scrubbedTo(estop.tick + 20);
+    check("the_debrief_after_the_emergency_stop_shows_the_fault_as_recorded",
+      stopped.off.length === 0 && stopped.shown.lifecycle === "fault" && stopped.lifecycleRow === "fault"
+        && stopped.shown.fault === "FAULT 20: emergency stop", JSON.stringify(stopped.shown.fault));
+    const marks = await view.$$eval("#timeline line.mark.command", (lines) => lines.map((l) => l.textContent));
+    const listed = await view.$$eval("#marks tr.command", (trs) => trs.map((tr) => tr.textContent));
+    const instructor = logged.filter((c) => c.command !== "set_nearest_contact" && c.command !== "clear_contacts");
+    check("the_debrief_marks_each_instructor_command_on_its_timeline",
+      marks.length === instructor.length && listed.some((t) => t.includes("EMERGENCY STOP")) && listed.some((t) => t.includes("fail trim pump")),
+      `${marks.length} marks for ${instructor.length} commands: ${listed.join(" | ")}`);
+    const box = await view.$eval("#timeline", (e) => { const b = e.getBoundingClientRect(); return [b.left, b.top, b.width, b.height]; });
+    await view.mouse.click(box[0] + box[2] / 2, box[1] + box[3] / 2);
+    const last = ticks[ticks.length - 1];
+    const middle = await until("a click on the timeline", () => view.$eval("#clock", (e) => Number(e.dataset.tick)).then((t) => (Number.isFinite(t) ? t : null)));
+    check("a_click_on_the_timeline_goes_to_its_time", Math.abs(middle - (first + last) / 2) < (last - first) * 0.02, `${middle} of ${first}..${last}`);
+    await view.selectOption("#speed", "16");
+    const before = await view.$eval("#clock", (e) => Number(e.dataset.tick));
+    const started = Date.now();
+    await view.click("#play");
+    await new Promise((r) => setTimeout(r, 1000));
+    const after = await view.$eval("#clock", (e) => Number(e.dataset.tick));
+    const rateSeen = (after - before) / ((Date.now() - started) / 1000) / 100;
+    check("the_debrief_plays_at_16x", after > before && rateSeen > 10 && rateSeen < 20, `${before} → ${after}: ${rateSeen.toFixed(1)}×`);
+    await browser.close();
+  } catch (error) {
+    check("the_debrief", false, String(error));
+  } finally {
+    second.kill("SIGINT");
+    await ended;
+  }
+}
