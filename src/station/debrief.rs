@@ -218,7 +218,7 @@ fn described(dir: &Path, name: &str, file: &RowFile, recording_now: bool) -> Ent
 }
 
 /// When a recording started: the date of its folder's name (`station-20261224T065003Z`, as
-/// the station and `run --record-dir` name them), else its first frame's time in `bus.log`,
+/// the station and `run --record-into` name them), else its first frame's time in `bus.log`,
 /// else its `cycles.bin`'s last change less its length.
 fn started(dir: &Path, name: &str, duration_s: Option<f64>) -> Option<String> {
     let rfc3339 = |at: std::time::SystemTime| humantime::format_rfc3339_seconds(at).to_string();

@@ -187,3 +187,12 @@ fn a_recording_without_its_profiles_or_with_other_columns_is_refused_with_a_hint
     let error = open(&shifted, "shifted", None).unwrap_err();
     assert!(error.contains("its columns are not those of the profile it kept"), "{error}");
 }
+
+#[test]
+fn a_folders_date_is_read_from_the_stations_names_and_run_record_intos() {
+    let when = |name: &str| dated_name(name).map(|at| humantime::format_rfc3339_seconds(at).to_string());
+    assert_eq!(when("station-20261224T065003Z").as_deref(), Some("2026-12-24T06:50:03Z"));
+    assert_eq!(when("utnrs-cab-20261223T175500Z-2").as_deref(), Some("2026-12-23T17:55:00Z"));
+    assert_eq!(when("session"), None);
+    assert_eq!(when("station-20261399T065003Z"), None, "no 99th day of a 13th month");
+}
