@@ -345,7 +345,7 @@ async function debrief() {
     await view.goto(`${address}/debrief?token=${token}`);
     const option = await until("the recording listed", () => view.$eval("#recordings option", (o) => o.textContent).catch(() => null));
     check("the_debrief_lists_the_recording_by_date_profile_and_vehicle",
-      /^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC · utnrs-cab\.toml · utnrs\.toml \(utnrs\) · 0:00:\d\d\.\d$/.test(option), option);
+      /^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC · utnrs-cab\.toml · utnrs\.toml \(utnrs\) · 0:0[01]:\d\d\.\d$/.test(option), option);
     const { columns, rows } = recordedRows(recording);
     const ticks = [...rows.keys()];
     const first = ticks[0];

@@ -4,7 +4,8 @@
 //! publishing never waits and never allocates; the cold side takes a copy.
 
 use crate::cycle::{Bridge, BridgeCounters, CycleReport};
-use crate::dynamics::{Cues, Instructor, RecordedState};
+use crate::dynamics::{Cues, Instructor, RecordedState, VehicleModel};
+use crate::profile::ChannelMap;
 use crate::roles::RoleId;
 use crate::transport::{CanTransport, Health};
 
@@ -40,8 +41,15 @@ pub struct RigInfo {
 impl RigInfo {
     /// The names of a bridge's session.
     pub fn of<T: CanTransport>(bridge: &Bridge<T>) -> RigInfo {
-        let map = bridge.map();
-        let vehicle = bridge.vehicle();
+        RigInfo {
+            devices: bridge.device_names(),
+            ..RigInfo::of_session(bridge.map(), bridge.vehicle(), bridge.rate_hz())
+        }
+    }
+
+    /// The names of a session over `map` flying `vehicle` at `rate_hz`, without devices, under
+    /// the default scheduler (a recorded session's, as the debrief reads it).
+    pub fn of_session(map: &ChannelMap, vehicle: &dyn VehicleModel, rate_hz: f64) -> RigInfo {
         RigInfo {
             vehicle_kind: vehicle.kind(),
             quantities: vehicle.quantities(),
@@ -51,8 +59,8 @@ impl RigInfo {
             lamps: map.lamps.iter().map(|l| l.quantity).collect(),
             buses: map.buses.iter().map(|b| b.name.clone()).collect(),
             messages: map.messages.iter().map(|m| m.name.clone()).collect(),
-            devices: bridge.device_names(),
-            rate_hz: bridge.rate_hz(),
+            devices: Vec::new(),
+            rate_hz,
             gravity_m_s2: vehicle.gravity(),
             realtime: None,
         }

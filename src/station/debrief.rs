@@ -259,8 +259,7 @@ pub fn open(dir: &Path, name: &str, now: Option<&Path>) -> Result<Summary, Strin
     let file = RowFile::open(dir)?;
     let header = file.header();
     let (map, vehicle) = kept_profiles(dir, header)?;
-    let info = info_of(&map, header, vehicle.kind(), vehicle.failures());
-    let mut channels = Channels::of(&map, &info);
+    let mut channels = Channels::of(&map, &RigInfo::of_session(&map, vehicle.as_ref(), header.rate_hz));
     let (readings, reading_columns) = readings(&map, &header.layout);
     channels.readings = readings;
     let columns = columns(&header.layout, reading_columns);
@@ -309,28 +308,6 @@ fn kept_profiles(
         crate::vehicle::registry::build(&header.vehicle, vehicle, crate::dynamics::Integrator::default())
             .map_err(|error| format!("{}: the vehicle it kept does not load: {error}", at.display()))?;
     Ok((map, vehicle))
-}
-
-fn info_of(
-    map: &ChannelMap,
-    header: &SessionHeader,
-    kind: &'static str,
-    failures: &'static [&'static str],
-) -> RigInfo {
-    RigInfo {
-        vehicle_kind: kind,
-        quantities: &[],
-        failures,
-        outputs: map.outputs.iter().map(|o| o.quantity).collect(),
-        axes: map.axes.iter().map(|a| a.quantity).collect(),
-        lamps: map.lamps.iter().map(|l| l.quantity).collect(),
-        buses: map.buses.iter().map(|b| b.name.clone()).collect(),
-        messages: map.messages.iter().map(|m| m.name.clone()).collect(),
-        devices: Vec::new(),
-        rate_hz: header.rate_hz,
-        gravity_m_s2: 9.81,
-        realtime: None,
-    }
 }
 
 /// What the strip chart can plot of a recording: each dial as sent (not the status fields),

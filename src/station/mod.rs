@@ -164,3 +164,16 @@ impl Drop for Station {
         self.halt();
     }
 }
+
+/// The shipped UTNRS cab and the names of a session flying the UTNRS from it at 100 Hz, for
+/// the station's tests.
+#[cfg(test)]
+pub(crate) fn utnrs_cab() -> (ChannelMap, crate::rig::RigInfo) {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let map = ChannelMap::load(&repo.join("hw-profiles/utnrs-cab.toml")).expect("the shipped cab loads");
+    let vehicle =
+        crate::vehicle::registry::load(&repo.join("hw-profiles/vehicles/utnrs.toml"), Default::default())
+            .expect("the shipped UTNRS loads");
+    let info = crate::rig::RigInfo::of_session(&map, vehicle.as_ref(), 100.0);
+    (map, info)
+}

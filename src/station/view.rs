@@ -433,25 +433,11 @@ mod tests {
     use super::*;
 
     fn cab() -> ChannelMap {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("hw-profiles/utnrs-cab.toml");
-        ChannelMap::load(&path).unwrap()
+        crate::station::utnrs_cab().0
     }
 
     fn info(map: &ChannelMap) -> RigInfo {
-        RigInfo {
-            vehicle_kind: "utnrs",
-            quantities: &[],
-            failures: &[],
-            outputs: map.outputs.iter().map(|o| o.quantity).collect(),
-            axes: map.axes.iter().map(|a| a.quantity).collect(),
-            lamps: map.lamps.iter().map(|l| l.quantity).collect(),
-            buses: Vec::new(),
-            messages: Vec::new(),
-            devices: Vec::new(),
-            rate_hz: 100.0,
-            gravity_m_s2: 9.81,
-            realtime: None,
-        }
+        RigInfo { outputs: map.outputs.iter().map(|o| o.quantity).collect(), ..crate::station::utnrs_cab().1 }
     }
 
     fn output<'a>(channels: &'a Channels, quantity: &str) -> &'a Dial {

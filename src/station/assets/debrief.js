@@ -97,29 +97,7 @@ async function openRecording(name) {
 
 // Every widget from the recording's channels, in the page's units.
 function build() {
-  const c = channels;
-  const picked = new Set([...$("chart-channels").selectedOptions].map((o) => Number(o.value)));
-  for (const id of ["gauges", "lamps", "axes", "chart-channels"]) $(id).replaceChildren();
-  $("vehicle").textContent = `${c.vehicle_kind} · ${c.profile} · ${c.rate_hz} Hz`;
-  c.outputs.forEach((dial, i) => $("gauges").appendChild(dial.quantity.startsWith("status.") ? field(dial, i) : gauge(dial, i)));
-  c.lamps.forEach((lamp) => {
-    const box = document.createElement("span");
-    box.className = "lampbox";
-    box.innerHTML = `<span class="lamp" data-lamp="${lamp.quantity}"></span><span></span>`;
-    box.lastChild.textContent = lamp.label;
-    box.title = lamp.description;
-    $("lamps").appendChild(box);
-  });
-  c.axes.forEach((axis) => $("axes").appendChild(axisRow(axis)));
-  c.readings.forEach((reading, index) => {
-    const option = document.createElement("option");
-    option.value = index;
-    option.textContent = `${reading.label} (${shown(0, reading.unit)[1]})`;
-    option.title = reading.description;
-    option.selected = picked.size ? picked.has(index) : index < 4;
-    $("chart-channels").appendChild(option);
-  });
-  for (const [list, id] of [[c.lamps, "lamps"], [c.axes, "axes"]]) $(id).closest("section").hidden = list.length === 0;
+  buildWidgets(channels);
   timeline();
   markList();
 }

@@ -16,20 +16,8 @@ let heard = { at: 0, tick: -1, movedAt: 0 };
 // Builds every widget from the channels in the page's units (again when the units change).
 function build(c) {
   channels = c;
-  const picked = new Set([...$("chart-channels").selectedOptions].map((o) => Number(o.value)));
-  for (const id of ["gauges", "lamps", "axes", "failures", "chart-channels"]) $(id).replaceChildren();
-  $("vehicle").textContent = `${c.vehicle_kind} · ${c.profile} · ${c.rate_hz} Hz`;
-  const gauges = $("gauges");
-  c.outputs.forEach((dial, i) => gauges.appendChild(dial.quantity.startsWith("status.") ? field(dial, i) : gauge(dial, i)));
-  c.lamps.forEach((lamp) => {
-    const box = document.createElement("span");
-    box.className = "lampbox";
-    box.innerHTML = `<span class="lamp" data-lamp="${lamp.quantity}"></span><span></span>`;
-    box.lastChild.textContent = lamp.label;
-    box.title = lamp.description;
-    $("lamps").appendChild(box);
-  });
-  c.axes.forEach((axis) => $("axes").appendChild(axisRow(axis)));
+  $("failures").replaceChildren();
+  buildWidgets(c);
   c.failures.forEach((name, index) => {
     const button = document.createElement("button");
     button.textContent = `fail ${name.replaceAll("_", " ")}`;
@@ -38,17 +26,6 @@ function build(c) {
     button.onclick = () => post("/api/command", { command: button.classList.contains("active") ? "clear_failure" : "set_failure", index });
     $("failures").appendChild(button);
   });
-  c.readings.forEach((reading, index) => {
-    const option = document.createElement("option");
-    option.value = index;
-    option.textContent = `${reading.label} (${shown(0, reading.unit)[1]})`;
-    option.title = reading.description;
-    option.selected = picked.size ? picked.has(index) : index < 4;
-    $("chart-channels").appendChild(option);
-  });
-  for (const [list, id] of [[c.lamps, "lamps"], [c.axes, "axes"]]) {
-    if (list.length === 0) $(id).closest("section").hidden = true;
-  }
   const rov = c.vehicle_kind === "sub300" || c.vehicle_kind === "bluerov2";
   if (rov) {
     $("normal").textContent = "Run";

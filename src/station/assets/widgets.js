@@ -168,6 +168,33 @@ function axisRow(axis) {
   return row;
 }
 
+// The instruments (gauges; status fields as text), the lamps, the motion axes and the strip
+// chart's choices of a session's channels, in the page's units; an empty section hidden.
+function buildWidgets(c) {
+  const picked = new Set([...$("chart-channels").selectedOptions].map((o) => Number(o.value)));
+  for (const id of ["gauges", "lamps", "axes", "chart-channels"]) $(id).replaceChildren();
+  $("vehicle").textContent = `${c.vehicle_kind} · ${c.profile} · ${c.rate_hz} Hz`;
+  c.outputs.forEach((dial, i) => $("gauges").appendChild(dial.quantity.startsWith("status.") ? field(dial, i) : gauge(dial, i)));
+  c.lamps.forEach((lamp) => {
+    const box = document.createElement("span");
+    box.className = "lampbox";
+    box.innerHTML = `<span class="lamp" data-lamp="${lamp.quantity}"></span><span></span>`;
+    box.lastChild.textContent = lamp.label;
+    box.title = lamp.description;
+    $("lamps").appendChild(box);
+  });
+  c.axes.forEach((axis) => $("axes").appendChild(axisRow(axis)));
+  c.readings.forEach((reading, index) => {
+    const option = document.createElement("option");
+    option.value = index;
+    option.textContent = `${reading.label} (${shown(0, reading.unit)[1]})`;
+    option.title = reading.description;
+    option.selected = picked.size ? picked.has(index) : index < 4;
+    $("chart-channels").appendChild(option);
+  });
+  for (const [list, id] of [[c.lamps, "lamps"], [c.axes, "axes"]]) $(id).closest("section").hidden = list.length === 0;
+}
+
 // The emergency stop: at once, no confirmation; `POST /api/estop` is what an external button
 // sends too.
 function emergencyStop() {

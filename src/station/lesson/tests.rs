@@ -4,20 +4,7 @@ use super::*;
 use crate::cycle::Command;
 
 fn utnrs() -> RigInfo {
-    RigInfo {
-        vehicle_kind: "utnrs",
-        quantities: &crate::sim::Instruments::QUANTITIES,
-        failures: &crate::sim::model::FAILURES,
-        outputs: Vec::new(),
-        axes: Vec::new(),
-        lamps: Vec::new(),
-        buses: Vec::new(),
-        messages: Vec::new(),
-        devices: Vec::new(),
-        rate_hz: 100.0,
-        gravity_m_s2: 9.81,
-        realtime: None,
-    }
+    crate::station::utnrs_cab().1
 }
 
 const PLAN: &str = r#"
