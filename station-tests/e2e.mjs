@@ -236,6 +236,13 @@ async function wordsAndUnits(page, snapshot) {
   const current = await until("the current", async () => (await snapshot()).current);
   check("a_current_typed_in_knots_reaches_the_rig_in_metres_per_second",
     cab.ocean === "kn" && Math.abs(current.speed_m_s - 2 * 1852 / 3600) < 1e-6, `${cab.ocean}: ${JSON.stringify(current)}`);
+  const start = (await (await fetch(`${base}/api/channels?token=${token}`)).json()).start;
+  await page.click("#place-start");
+  const form = Object.fromEntries(await Promise.all(["north", "east", "depth", "heading", "speed"].map(async (k) => [k, Number(await page.inputValue(`#place-${k}`))])));
+  check("the_vehicles_start_fills_the_reposition_form_in_the_pages_units",
+    Math.abs(form.depth - start.depth_m / 0.3048) < 0.05 && Math.abs(form.north - start.north_m / 0.3048) < 0.05
+      && Math.abs(form.heading - start.heading_deg) < 0.5 && Math.abs(form.speed - start.speed_m_s * 3600 / 1852) < 0.005,
+    `${JSON.stringify(form)} for ${JSON.stringify(start)}`);
   await page.selectOption("#units", "si");
   const si = {
     leg: await text("motion.actuator_1"), depth: await unit("instrument.depth"), ocean: await page.textContent('[data-unit="m/s"]'),

@@ -607,8 +607,7 @@ fn a_lesson_plan_runs_through_the_api_and_its_doors_hold() {
 fn a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves() {
     let session = Session::start("r".into());
     let (rig, address) = (&session.rig, session.address());
-    let there =
-        r#"{"command": "reposition", "north_m": 250, "east_m": -40, "depth_m": 60, "heading_deg": 135}"#;
+    let there = r#"{"command": "reposition", "north_m": 250, "east_m": -40, "depth_m": 60, "heading_deg": 135, "speed_m_s": 1.5}"#;
     wait_for(rig, "ready", |s| s.report.lifecycle == Lifecycle::Ready && s.report.mode == Mode::Normal);
     let (status, body) = command(address, there, &[]);
     assert!(status == 409 && body.contains("freeze first"), "{status} {body}");
@@ -623,8 +622,22 @@ fn a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves() {
     assert_eq!(command(address, there, &[]).0, 200);
     let placed = wait_for(rig, "placed", |s| (s.state.eta[0] - 250.0).abs() < 1e-9);
     assert_eq!(placed.state.eta.as_slice(), [250.0, -40.0, 60.0, 0.0, 0.0, 135f64.to_radians()]);
+    assert_eq!(placed.state.nu.as_slice(), [1.5, 0.0, 0.0, 0.0, 0.0, 0.0], "ahead at its speed, frozen");
     let position = json(address, "/api/snapshot")["position"].clone();
     assert_eq!(position["heading_deg"].as_f64().map(|h| (h - 135.0).abs() < 1e-9), Some(true), "{position}");
+    assert_eq!(position["speed_m_s"].as_f64(), Some(1.5), "{position}");
+    let fast = r#"{"command": "reposition", "north_m": 0, "east_m": 0, "depth_m": 10, "heading_deg": 0, "speed_m_s": 25}"#;
+    let (status, body) = command(address, fast, &[]);
+    assert!(status == 400 && body.contains("reposition speed m/s 25 is outside 0..=20"), "{status} {body}");
+    let start = json(address, "/api/channels")["start"].clone();
+    let profile = hilbridge::vehicle::registry::load(
+        &crate::repo_path("hw-profiles/vehicles/utnrs.toml"),
+        hilbridge::dynamics::Integrator::default(),
+    )
+    .unwrap()
+    .recorded_state();
+    assert_eq!(start["depth_m"].as_f64(), Some(profile.eta[2]), "the vehicle's start: {start}");
+    assert_eq!(start["speed_m_s"].as_f64(), Some(profile.nu[0]), "{start}");
     let later = wait_for(rig, "a second frozen there", |s| s.report.tick > placed.report.tick + 100);
     assert_eq!(later.state.eta, placed.state.eta, "frozen, the vehicle stays where it was put");
     assert_eq!(command(address, r#"{"command": "normal"}"#, &[]).0, 200);

@@ -221,10 +221,11 @@ impl BlueRov2 {
         std::array::from_fn(|i| if i < count { self.params.curve.rpm(self.state.thrust_n[i]) } else { 0.0 })
     }
 
-    /// Puts the vehicle at rest at `eta` and makes that its initial condition.
-    pub fn set_start(&mut self, eta: &Vector6<f64>) {
-        self.initial =
-            BlueRov2State { eta: *eta, nu: Vector6::zeros(), thrust_n: [0.0; MAX_THRUSTERS], ..self.state };
+    /// Puts the vehicle at `eta` moving ahead at `speed_m_s` (its thrusters still) and makes
+    /// that its initial condition.
+    pub fn set_start(&mut self, eta: &Vector6<f64>, speed_m_s: f64) {
+        let nu = Vector6::new(speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0);
+        self.initial = BlueRov2State { eta: *eta, nu, thrust_n: [0.0; MAX_THRUSTERS], ..self.state };
         self.state = self.initial;
         self.holds.show(eta[5].to_degrees());
     }

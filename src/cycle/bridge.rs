@@ -457,8 +457,8 @@ impl<T: CanTransport> Bridge<T> {
             }
             Command::SetNearestContact(nearest) => self.nearest = Some(nearest),
             Command::ClearContacts => self.nearest = None,
-            Command::Reposition { north_m, east_m, depth_m, heading_deg } => {
-                self.sim.set_start(&[north_m, east_m, depth_m, 0.0, 0.0, heading_deg.to_radians()])
+            Command::Reposition { north_m, east_m, depth_m, heading_deg, speed_m_s } => {
+                self.sim.set_start(&[north_m, east_m, depth_m, 0.0, 0.0, heading_deg.to_radians()], speed_m_s)
             }
             Command::SetFailure { index } => instructor.failures |= 1 << index,
             Command::ClearFailure { index } => instructor.failures &= !(1 << index),
@@ -1200,23 +1200,39 @@ mod tests {
     }
 
     /// Before the rig is ready the vehicle does not move, so a reposition is taken: the vehicle
-    /// at rest at its place and heading, recorded for the next cycle. (Refused while the
-    /// vehicle moves: `station::a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves`.)
+    /// at its place and heading, level, moving ahead at its speed and nothing else, recorded
+    /// for the next cycle. (Refused while the vehicle moves:
+    /// `station::a_reposition_is_taken_in_freeze_and_refused_while_the_vehicle_moves`.)
     #[test]
-    fn a_reposition_before_the_rig_is_ready_puts_the_vehicle_at_rest_there() {
+    fn a_reposition_before_the_rig_is_ready_puts_the_vehicle_there_at_its_speed() {
         let (mut bridge, taps, _sink) = bridge_with_command_tap(16);
         bridge.step(false);
         assert_eq!(bridge.lifecycle(), Lifecycle::Starting);
-        let there = Command::Reposition { north_m: 100.0, east_m: -50.0, depth_m: 30.0, heading_deg: 90.0 };
+        let there = Command::Reposition {
+            north_m: 100.0,
+            east_m: -50.0,
+            depth_m: 30.0,
+            heading_deg: 90.0,
+            speed_m_s: 1.5,
+        };
         bridge.apply(there);
         bridge.step(false);
         let state = bridge.vehicle().recorded_state();
         let expected = [100.0, -50.0, 30.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2];
         assert!(state.eta.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-9), "{:?}", state.eta);
-        assert_eq!(state.nu.norm(), 0.0, "at rest");
+        assert_eq!(state.nu.as_slice(), [1.5, 0.0, 0.0, 0.0, 0.0, 0.0], "ahead at 1.5 m/s, nothing else");
         assert_eq!(taps.try_iter().collect::<Vec<_>>(), [(2, there)]);
-        bridge.apply(Command::Reposition { north_m: 0.0, east_m: 0.0, depth_m: -1.0, heading_deg: 0.0 });
-        assert_eq!(bridge.counters().commands_refused, 1, "above the surface is refused");
+        let place = |depth_m: f64, speed_m_s: f64| Command::Reposition {
+            north_m: 0.0,
+            east_m: 0.0,
+            depth_m,
+            heading_deg: 0.0,
+            speed_m_s,
+        };
+        bridge.apply(place(-1.0, 0.0));
+        bridge.apply(place(10.0, 21.0));
+        bridge.apply(place(10.0, f64::NAN));
+        assert_eq!(bridge.counters().commands_refused, 3, "above the surface, too fast, not a number");
     }
 
     #[test]

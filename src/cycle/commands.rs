@@ -69,8 +69,9 @@ pub enum Command {
     },
     /// Calm the turbulence.
     ClearTurbulence,
-    /// Put the vehicle at rest at a place and heading, level, as its new initial condition;
-    /// taken only while the vehicle does not move (in freeze, or before the rig is ready).
+    /// Put the vehicle at a place and heading, level, moving ahead at a speed (0: at rest), as
+    /// its new initial condition; taken only while the vehicle does not move (in freeze, or
+    /// before the rig is ready).
     Reposition {
         /// North of the simulation's origin, m.
         north_m: f64,
@@ -80,6 +81,9 @@ pub enum Command {
         depth_m: f64,
         /// Heading, degrees true.
         heading_deg: f64,
+        /// Speed ahead, m/s (absent in a recording made before speeds: 0).
+        #[serde(default)]
+        speed_m_s: f64,
     },
     /// Set failure `index` of the vehicle's list.
     SetFailure {
@@ -176,8 +180,8 @@ impl Command {
                 Ok(())
             }
             Command::SetNearestContact(nearest) => check_nearest(&nearest),
-            Command::Reposition { north_m, east_m, depth_m, heading_deg } => {
-                check_reposition(north_m, east_m, depth_m, heading_deg)
+            Command::Reposition { north_m, east_m, depth_m, heading_deg, speed_m_s } => {
+                check_reposition(north_m, east_m, depth_m, heading_deg, speed_m_s)
             }
             Command::SetFailure { index } | Command::ClearFailure { index }
                 if usize::from(index) >= failures.len().min(32) =>
@@ -225,14 +229,24 @@ pub const MAX_REPOSITION_M: f64 = 100_000.0;
 /// The deepest a reposition may put the vehicle, m.
 pub const MAX_REPOSITION_DEPTH_M: f64 = 11_000.0;
 
+/// The fastest a reposition may start the vehicle, m/s.
+pub const MAX_REPOSITION_SPEED_M_S: f64 = 20.0;
+
 /// A reposition's place: finite, within [`MAX_REPOSITION_M`] of the origin, 0..=11,000 m deep,
-/// a heading of -360..=360°.
-fn check_reposition(north_m: f64, east_m: f64, depth_m: f64, heading_deg: f64) -> Result<(), CommandError> {
-    let checks: [(&'static str, f64, std::ops::RangeInclusive<f64>, &'static str); 4] = [
+/// a heading of -360..=360°, a speed of 0..=20 m/s.
+fn check_reposition(
+    north_m: f64,
+    east_m: f64,
+    depth_m: f64,
+    heading_deg: f64,
+    speed_m_s: f64,
+) -> Result<(), CommandError> {
+    let checks: [(&'static str, f64, std::ops::RangeInclusive<f64>, &'static str); 5] = [
         ("reposition north m", north_m, -MAX_REPOSITION_M..=MAX_REPOSITION_M, "-100000..=100000"),
         ("reposition east m", east_m, -MAX_REPOSITION_M..=MAX_REPOSITION_M, "-100000..=100000"),
         ("reposition depth m", depth_m, 0.0..=MAX_REPOSITION_DEPTH_M, "0..=11000"),
         ("reposition heading deg", heading_deg, -360.0..=360.0, "-360..=360"),
+        ("reposition speed m/s", speed_m_s, 0.0..=MAX_REPOSITION_SPEED_M_S, "0..=20"),
     ];
     match checks.into_iter().find(|(_, value, range, _)| !(value.is_finite() && range.contains(value))) {
         Some((what, value, _, range)) => Err(CommandError::OutOfRange { what, value, range }),

@@ -151,9 +151,11 @@ pub trait VehicleModel: std::fmt::Debug + Send {
     /// body against a published trajectory.
     fn step_with_wrench(&mut self, wrench: &[f64; 6], dt: f64);
 
-    /// Puts the vehicle at rest at `eta` (north, east, down m; roll, pitch, yaw rad), and makes
-    /// that its initial condition (where a scenario starts it).
-    fn set_start(&mut self, eta: &[f64; 6]);
+    /// Puts the vehicle at `eta` (north, east, down m; roll, pitch, yaw rad) moving ahead at
+    /// `speed_m_s` (surge, body frame; no other motion), and makes that its initial condition
+    /// (where a scenario starts it). A vehicle whose propulsion has a state starts it at what
+    /// holds that speed where its profile says so, else at rest.
+    fn set_start(&mut self, eta: &[f64; 6], speed_m_s: f64);
 
     /// The runtime mode of the last step.
     fn mode(&self) -> Mode;

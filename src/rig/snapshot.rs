@@ -36,6 +36,11 @@ pub struct RigInfo {
     pub gravity_m_s2: f64,
     /// How the cycle thread is scheduled: real-time, or (`None`) under the default scheduler.
     pub realtime: Option<crate::cycle::realtime::RealtimeRequest>,
+    /// Where the vehicle's profile starts it (north, east, down m; roll, pitch, yaw rad), before
+    /// any reposition.
+    pub start_eta: [f64; 6],
+    /// How fast ahead it starts there, m/s.
+    pub start_speed_m_s: f64,
 }
 
 impl RigInfo {
@@ -63,6 +68,8 @@ impl RigInfo {
             rate_hz,
             gravity_m_s2: vehicle.gravity(),
             realtime: None,
+            start_eta: vehicle.recorded_state().eta.into(),
+            start_speed_m_s: vehicle.recorded_state().nu[0],
         }
     }
 }

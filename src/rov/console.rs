@@ -128,8 +128,8 @@ macro_rules! console_rov_model {
                 <$vehicle>::step_with_wrench(self, &::nalgebra::Vector6::from(*wrench), dt);
             }
 
-            fn set_start(&mut self, eta: &[f64; 6]) {
-                <$vehicle>::set_start(self, &::nalgebra::Vector6::from(*eta));
+            fn set_start(&mut self, eta: &[f64; 6], speed_m_s: f64) {
+                <$vehicle>::set_start(self, &::nalgebra::Vector6::from(*eta), speed_m_s);
             }
 
             fn mode(&self) -> $crate::dynamics::Mode {

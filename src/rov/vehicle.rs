@@ -229,10 +229,11 @@ impl Rov {
         rigid_body::depth_rate(&self.state.eta, &self.state.nu)
     }
 
-    /// Puts the vehicle at rest at `eta` and makes that its initial condition.
-    pub fn set_start(&mut self, eta: &Vector6<f64>) {
-        self.initial =
-            RovState { eta: *eta, nu: Vector6::zeros(), rps: [0.0; THRUSTERS], time_s: self.state.time_s };
+    /// Puts the vehicle at `eta` moving ahead at `speed_m_s` (its thrusters still) and makes
+    /// that its initial condition.
+    pub fn set_start(&mut self, eta: &Vector6<f64>, speed_m_s: f64) {
+        let nu = Vector6::new(speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0);
+        self.initial = RovState { eta: *eta, nu, rps: [0.0; THRUSTERS], time_s: self.state.time_s };
         self.state = self.initial;
         self.jet_inflow = [0.0; THRUSTERS];
         self.holds.show(eta[5].to_degrees());

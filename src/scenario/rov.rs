@@ -157,7 +157,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<RovScenario, LoadErro
         let mut scenario = checker.build_rov(raw, vehicle);
         let mut model = scenario.vehicle.build()?;
         if let Some(start) = &scenario.start {
-            model.set_start(start);
+            model.set_start(start, 0.0);
         }
         let eta = model.recorded_state().eta;
         scenario.station = [eta[0], eta[1]];
@@ -478,7 +478,7 @@ pub fn run(
 ) -> Result<RovSample, VehicleError> {
     let mut vehicle = scenario.vehicle.build()?;
     if let Some(start) = &scenario.start {
-        vehicle.set_start(start);
+        vehicle.set_start(start, 0.0);
     }
     let start = scenario.station;
     let current_ned = scenario.current.map_or([0.0; 3], |c| c.ned_m_s);

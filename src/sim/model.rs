@@ -120,8 +120,9 @@ cab_vehicle_model!(Submersible, "utnrs", FAILURES, {
         Submersible::step_with_wrench(self, &Controls::default(), &Vector6::from(*wrench), dt);
     }
 
-    fn set_start(&mut self, eta: &[f64; 6]) {
-        let state = super::State { eta: Vector6::from(*eta), nu: Vector6::zeros(), ..*self.state() };
+    fn set_start(&mut self, eta: &[f64; 6], speed_m_s: f64) {
+        let nu = Vector6::new(speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let state = super::State { eta: Vector6::from(*eta), nu, ..*self.state() };
         self.set_state(state);
     }
 });

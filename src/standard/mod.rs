@@ -170,6 +170,9 @@ pub struct StandardVehicle {
     state: State,
     plan: StepPlan,
     mode: Mode,
+    /// The profile's start speed, m/s, and its shaft speed, rpm: what a reposition at a speed
+    /// scales the shaft by.
+    cruise: (f64, f64),
 }
 
 /// Zero mode shrinks every departure from the initial condition by this much per 0.25 s (the
@@ -187,7 +190,8 @@ impl StandardVehicle {
         let mass_inverse = (rigid_body_mass + params.added_mass).try_inverse().ok_or(SingularMass)?;
         let state = initial_state(&params.start, 0.0);
         let plan = idle_plan(&state, params.current_ned);
-        Ok(StandardVehicle { params, rigid_body_mass, mass_inverse, state, plan, mode: Mode::Normal })
+        let cruise = (params.start.speed_m_s, params.start.rpm);
+        Ok(StandardVehicle { params, rigid_body_mass, mass_inverse, state, plan, mode: Mode::Normal, cruise })
     }
 
     /// The parameters.
@@ -216,9 +220,13 @@ impl StandardVehicle {
         self.plan = idle_plan(&state, self.plan.current_ned);
     }
 
-    /// Puts the vehicle at rest at `eta` and makes that (with no way on) its initial condition.
-    pub fn set_start(&mut self, eta: &Vector6<f64>) {
-        self.params.start = Start { eta: *eta, speed_m_s: 0.0, rpm: 0.0 };
+    /// Puts the vehicle at `eta` moving ahead at `speed_m_s` and makes that its initial
+    /// condition, the shaft at the rpm that holds that speed by the profile's own start (its
+    /// rpm scaled by the speeds; still where the profile starts without way on).
+    pub fn set_start(&mut self, eta: &Vector6<f64>, speed_m_s: f64) {
+        let (cruise_m_s, cruise_rpm) = self.cruise;
+        let rpm = if cruise_m_s > 0.0 { cruise_rpm * speed_m_s / cruise_m_s } else { 0.0 };
+        self.params.start = Start { eta: *eta, speed_m_s, rpm };
         self.set_state(initial_state(&self.params.start, self.state.time_s));
     }
 
@@ -428,5 +436,28 @@ fn idle_plan(state: &State, current_ned: Vector3<f64>) -> StepPlan {
         rpm_to: state.rpm,
         current_ned,
         wrench: Vector6::zeros(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reposition at a speed sets the shaft at the profile's cruise rpm scaled by the speeds,
+    /// however often the vehicle is repositioned, at rest or not.
+    #[test]
+    fn a_reposition_at_a_speed_turns_the_shaft_at_the_scaled_cruise_rpm() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("hw-profiles/vehicles/npsauv.toml");
+        let (file, text) = crate::vehicle::read(&path).unwrap();
+        let params = crate::vehicle::standard::parse(&file, &text).unwrap();
+        let (cruise_m_s, cruise_rpm) = (params.start.speed_m_s, params.start.rpm);
+        assert!(cruise_m_s > 0.0 && cruise_rpm > 0.0, "the NPS AUV II starts under way");
+        let mut vehicle = StandardVehicle::new(params).unwrap();
+        let eta = Vector6::new(10.0, 20.0, 30.0, 0.0, 0.0, 0.5);
+        vehicle.set_start(&eta, 0.0);
+        assert_eq!((vehicle.state().nu[0], vehicle.state().rpm), (0.0, 0.0));
+        vehicle.set_start(&eta, 2.0 * cruise_m_s);
+        assert_eq!(vehicle.state().nu[0], 2.0 * cruise_m_s);
+        assert!((vehicle.state().rpm - 2.0 * cruise_rpm).abs() < 1e-9, "{}", vehicle.state().rpm);
     }
 }

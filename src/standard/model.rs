@@ -108,7 +108,7 @@ cab_vehicle_model!(StandardVehicle, "standard_equations", FAILURES, {
         StandardVehicle::step_with_wrench(self, &(*wrench).into(), dt);
     }
 
-    fn set_start(&mut self, eta: &[f64; 6]) {
-        StandardVehicle::set_start(self, &(*eta).into());
+    fn set_start(&mut self, eta: &[f64; 6], speed_m_s: f64) {
+        StandardVehicle::set_start(self, &(*eta).into(), speed_m_s);
     }
 });

@@ -92,6 +92,9 @@ pub struct Channels {
     pub readings: Vec<Reading>,
     /// The logical buses, in the order of [`LiveView::buses`].
     pub buses: Vec<String>,
+    /// Where and how fast the vehicle's profile starts it: its initial condition, what a
+    /// reposition to the vehicle's start gives.
+    pub start: PositionView,
 }
 
 /// A quantity's name as words: its family dropped, underscores as spaces
@@ -187,6 +190,13 @@ impl Channels {
             lamps,
             readings,
             buses: info.buses.clone(),
+            start: PositionView {
+                north_m: info.start_eta[0],
+                east_m: info.start_eta[1],
+                depth_m: info.start_eta[2],
+                heading_deg: super::history::heading_deg(info.start_eta[5]),
+                speed_m_s: info.start_speed_m_s,
+            },
         }
     }
 }
@@ -217,6 +227,8 @@ pub struct PositionView {
     pub depth_m: f64,
     /// Heading, degrees 0..360.
     pub heading_deg: f64,
+    /// Speed ahead (surge), m/s.
+    pub speed_m_s: f64,
 }
 
 /// The ocean current the instructor has set.
@@ -396,6 +408,7 @@ impl LiveView {
                 east_m: snapshot.state.eta[1],
                 depth_m: snapshot.state.eta[2],
                 heading_deg: super::history::heading_deg(snapshot.state.eta[5]),
+                speed_m_s: snapshot.state.nu[0],
             },
             buses: snapshot.buses.iter().map(bus_view).collect(),
             cycle_p99_us: stats.cycle_time.quantile(0.99).as_micros(),

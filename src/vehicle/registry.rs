@@ -157,3 +157,25 @@ pub(super) fn expect_kind(
         Some(_) => None,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every kind's shipped vehicle, repositioned with way on: there, level, moving ahead at
+    /// that speed and nothing else; the standard equations' shaft at its cruise rpm scaled.
+    #[test]
+    fn every_kind_starts_where_and_as_fast_as_a_reposition_says() {
+        let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let eta = [120.0, -30.0, 40.0, 0.0, 0.0, 1.0];
+        for kind in KINDS {
+            let mut model = load(&repo.join(kind.profile), Integrator::default()).unwrap();
+            model.set_start(&eta, 1.25);
+            let state = model.recorded_state();
+            assert_eq!(state.eta.as_slice(), eta, "{}", kind.name);
+            assert_eq!(state.nu.as_slice(), [1.25, 0.0, 0.0, 0.0, 0.0, 0.0], "{}", kind.name);
+            model.set_start(&eta, 0.0);
+            assert_eq!(model.recorded_state().nu.norm(), 0.0, "{}: at rest", kind.name);
+        }
+    }
+}

@@ -163,7 +163,7 @@ function commandText(command) {
     case "clear_current": return "current cleared";
     case "set_turbulence": return `turbulence σ ${speed(command.intensity_m_s)} over ${command.time_scale_s} s`;
     case "clear_turbulence": return "turbulence calmed";
-    case "reposition": return `reposition to ${metres(command.north_m)} N, ${metres(command.east_m)} E, ${metres(command.depth_m)} deep, heading ${format(command.heading_deg)}°`;
+    case "reposition": return `reposition to ${metres(command.north_m)} N, ${metres(command.east_m)} E, ${metres(command.depth_m)} deep, heading ${format(command.heading_deg)}°${command.speed_m_s ? ` at ${speed(command.speed_m_s)}` : ""}`;
     case "set_failure": return `fail ${failureName(command.index)}`;
     case "clear_failure": return `clear ${failureName(command.index)}`;
     default: return command.command.replaceAll("_", " ");

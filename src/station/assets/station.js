@@ -8,7 +8,7 @@
 // A view older than this, or a rig whose cycle has not moved for this long, greys every value.
 const STALE_MS = 1000;
 // The inputs that take a value in the page's units (their defaults in the page are SI).
-const INPUT_UNITS = [["current-speed", "m/s"], ["turbulence-intensity", "m/s"], ["place-north", "m"], ["place-east", "m"], ["place-depth", "m"]];
+const INPUT_UNITS = [["current-speed", "m/s"], ["turbulence-intensity", "m/s"], ["place-north", "m"], ["place-east", "m"], ["place-depth", "m"], ["place-speed", "m/s"]];
 let channels = null;
 let last = null;
 let heard = { at: 0, tick: -1, movedAt: 0 };
@@ -209,13 +209,16 @@ function wire() {
       east_m: metres("place-east"),
       depth_m: metres("place-depth"),
       heading_deg: Number($("place-heading").value),
+      speed_m_s: Number($("place-speed").value) / factorOf("m/s"),
     });
-  $("place-here").onclick = () => {
-    if (!last) return;
-    const p = last.position;
+  // The form filled from a place: the vehicle's now, or its profile's start.
+  const placeFrom = (p) => {
     [["place-north", p.north_m], ["place-east", p.east_m], ["place-depth", p.depth_m]].forEach(([id, m]) => ($(id).value = (m * factorOf("m")).toFixed(1)));
     $("place-heading").value = p.heading_deg.toFixed(0);
+    $("place-speed").value = Math.max(0, p.speed_m_s * factorOf("m/s")).toFixed(2);
   };
+  $("place-here").onclick = () => last && placeFrom(last.position);
+  $("place-start").onclick = () => placeFrom(channels.start);
   $("lesson-start").onclick = () => post("/api/lesson", { action: "start", file: $("lesson-plans").value });
   $("lesson-stop").onclick = () => post("/api/lesson", { action: "stop" });
   $("record-start").onclick = () => post("/api/recording", { action: "start" });
