@@ -194,15 +194,17 @@ function instructorAt(tick) {
 
 // The piece holding `index`, asked for once.
 async function load(index) {
+  const opened = summary;
   pieces.set(index, { samples: null });
   const from = summary.first_tick + index * pieceTicks();
   const count = Math.ceil(pieceTicks() / stride());
   const response = await fetch(withToken(`/api/recordings/${encodeURIComponent(summary.entry.name)}/rows?from_tick=${from}&count=${count}&every=${stride()}`));
-  if (!response.ok || !pieces.has(index)) {
-    pieces.delete(index);
+  if (!response.ok || summary !== opened) {
+    if (summary === opened) pieces.delete(index);
     return;
   }
   const data = await values(response);
+  if (summary !== opened) return;
   const c = summary.columns;
   const samples = [];
   for (let i = 0; (i + 1) * c.width <= data.length; i += 1) {
@@ -295,6 +297,7 @@ function render() {
 
 // The playhead to `tick`; stopped there, the exact cycle is read.
 function seek(tick) {
+  if (!summary) return;
   playTick = Math.min(summary.last_tick, Math.max(summary.first_tick, tick));
   render();
   if (!playing) readExact();
@@ -335,11 +338,12 @@ function wire() {
   $("recordings").onchange = () => openRecording($("recordings").value);
   $("play").onclick = () => (playing ? pause() : play());
   const jump = (ticks) => () => seek(Math.round(playTick) + ticks);
-  $("back").onclick = () => seek(playTick - 10 * rate());
-  $("forward").onclick = () => seek(playTick + 10 * rate());
+  $("back").onclick = () => summary && seek(playTick - 10 * rate());
+  $("forward").onclick = () => summary && seek(playTick + 10 * rate());
   $("step-back").onclick = jump(-1);
   $("step-forward").onclick = jump(1);
   $("goto").onchange = () => {
+    if (!summary) return;
     pause();
     seek(summary.first_tick + Number($("goto").value) * rate());
   };
