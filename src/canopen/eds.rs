@@ -763,6 +763,75 @@ DefaultValue=0
         }
     }
 
+    /// A compact object (CiA 306's `CompactSubObj`) names its sub-objects from `[INDEXName]` and
+    /// gives their defaults from `[INDEXValue]` (the object's own name and default otherwise);
+    /// a PDO mapping's count is the values given. A sub-index of 0 or one that is no number, a
+    /// count of 0 and a second section for a sub-object are each warned of at their line.
+    #[test]
+    fn a_compact_objects_names_and_values_come_from_its_own_sections() {
+        let text = "\
+[6401]
+ParameterName=Read analog input 16-bit
+DataType=0x0003
+AccessType=ro
+PDOMapping=1
+CompactSubObj=3
+[6401Name]
+NrOfEntries=2
+1=Helm
+3=Stern planes
+0=not a sub
+x=junk
+[6401Value]
+NrOfEntries=1
+2=0x7F
+[1A00]
+ParameterName=TPDO1 mapping
+DataType=0x0007
+AccessType=rw
+CompactSubObj=8
+[1A00Value]
+NrOfEntries=2
+1=0x64010110
+2=0x64010210
+[1000]
+ParameterName=Device type
+CompactSubObj=0
+[1800]
+ParameterName=TPDO1 communication
+[1800sub1]
+DefaultValue=0x181
+[1800sub1]
+DefaultValue=0x999
+";
+        let eds = read(text);
+        let entry = |index: u16, sub: u8| eds.objects.get(&(index, sub)).unwrap();
+        let named: Vec<&str> = (1..=3).map(|sub| entry(0x6401, sub).name.as_str()).collect();
+        assert_eq!(named, ["Helm", "Read analog input 16-bit 2", "Stern planes"]);
+        assert_eq!(entry(0x6401, 2).default.as_deref(), Some("0x7F"));
+        assert_eq!(entry(0x6401, 1).default, None, "none given, the object's none");
+        assert!(entry(0x6401, 3).pdo_mapping && entry(0x6401, 3).data_type == Some(0x0003));
+        assert_eq!(
+            (entry(0x6401, 0).default.as_deref(), entry(0x6401, 0).data_type),
+            (Some("3"), Some(0x0005))
+        );
+        assert_eq!(entry(0x1A00, 0).default.as_deref(), Some("2"), "a mapping counts the values given");
+        assert_eq!(entry(0x1A00, 2).default.as_deref(), Some("0x64010210"));
+        assert!(eds.objects.contains_key(&(0x1A00, 8)) && !eds.objects.contains_key(&(0x1A00, 9)));
+        assert_eq!(entry(0x1800, 1).default.as_deref(), Some("0x181"), "the first section kept");
+        let warnings: Vec<(usize, &str)> =
+            eds.warnings.iter().map(|w| (w.line, w.message.as_str())).collect();
+        assert_eq!(
+            warnings,
+            [
+                (11, "'0' is not a sub-index of 1..=255"),
+                (12, "'x' is not a sub-index of 1..=255"),
+                (27, "1000: CompactSubObj=0 is not a count of 1..=255"),
+                (32, "section [1800sub1] is a second one for 1800:01; the first is kept"),
+            ]
+        );
+    }
+
     #[test]
     fn every_cia_301_basic_type_is_read_as_its_own_kind_of_number() {
         let signed = "\n  value_type = \"signed\"";
