@@ -815,6 +815,7 @@ DefaultValue=0x999
             (entry(0x6401, 0).default.as_deref(), entry(0x6401, 0).data_type),
             (Some("3"), Some(0x0005))
         );
+        assert_eq!(entry(0x6401, 0).name, "Read analog input 16-bit", "the count keeps the object's name");
         assert_eq!(entry(0x1A00, 0).default.as_deref(), Some("2"), "a mapping counts the values given");
         assert_eq!(entry(0x1A00, 2).default.as_deref(), Some("0x64010210"));
         assert!(eds.objects.contains_key(&(0x1A00, 8)) && !eds.objects.contains_key(&(0x1A00, 9)));
