@@ -833,6 +833,39 @@ DefaultValue=0x999
         );
     }
 
+    /// A DCF's `ParameterValue` is the object's value whether it comes before or after its
+    /// `DefaultValue`; only `[DeviceInfo]`'s `ProductName` names the product; a sub-object of
+    /// two hex digits is a sub-object, not a compact object's values.
+    #[test]
+    fn a_dcfs_parameter_value_wins_and_only_product_name_names_the_product() {
+        let text = "\
+[DeviceInfo]
+ProductName=Cab I/O
+VendorName=Acme
+[1017]
+ParameterName=Producer heartbeat time
+DataType=0x0006
+ParameterValue=250
+DefaultValue=100
+[1018]
+ParameterName=Identity
+DataType=0x0007
+DefaultValue=1
+ParameterValue=7
+[1800]
+ParameterName=TPDO1 communication
+[1800sub1F]
+ParameterName=Far sub
+DefaultValue=5
+";
+        let eds = read(text);
+        assert_eq!(eds.product.as_deref(), Some("Cab I/O"));
+        assert_eq!((eds.default_of(0x1017, 0, 1), eds.default_of(0x1018, 0, 1)), (Some(250), Some(7)));
+        assert_eq!(eds.objects.get(&(0x1800, 0x1F)).map(|e| e.name.as_str()), Some("Far sub"));
+        assert_eq!(eds.default_of(0x1800, 0x1F, 1), Some(5));
+        assert!(eds.warnings.is_empty(), "{:?}", eds.warnings);
+    }
+
     #[test]
     fn every_cia_301_basic_type_is_read_as_its_own_kind_of_number() {
         let signed = "\n  value_type = \"signed\"";
