@@ -91,22 +91,34 @@ impl RowFile {
         every: u64,
         out: &mut Vec<f64>,
     ) -> Result<usize, String> {
+        let mut bytes = Vec::new();
+        let count = self.read_row_bytes(first, count, every, &mut bytes)?;
+        let start = out.len();
+        out.resize(start + count * self.width(), 0.0);
+        decode(&bytes, &mut out[start..]);
+        Ok(count)
+    }
+
+    /// As [`RowFile::read_rows`], the rows as the file holds them (little-endian f64s), for a
+    /// reader that passes them on undecoded.
+    pub fn read_row_bytes(
+        &self,
+        first: u64,
+        count: usize,
+        every: u64,
+        out: &mut Vec<u8>,
+    ) -> Result<usize, String> {
         let every = every.max(1);
         let available = self.rows.saturating_sub(first).div_ceil(every);
         let count = count.min(usize::try_from(available).unwrap_or(usize::MAX));
-        let width = self.width();
         let start = out.len();
-        out.resize(start + count * width, 0.0);
+        out.resize(start + count * self.row_bytes(), 0);
         if every == 1 {
-            let mut bytes = vec![0; count * self.row_bytes()];
-            self.read_at(&mut bytes, first)?;
-            decode(&bytes, &mut out[start..]);
+            self.read_at(&mut out[start..], first)?;
             return Ok(count);
         }
-        let mut bytes = vec![0; self.row_bytes()];
-        for (k, row) in out[start..].chunks_exact_mut(width).enumerate() {
-            self.read_at(&mut bytes, first + k as u64 * every)?;
-            decode(&bytes, row);
+        for (k, row) in out[start..].chunks_exact_mut(self.row_bytes()).enumerate() {
+            self.read_at(row, first + k as u64 * every)?;
         }
         Ok(count)
     }

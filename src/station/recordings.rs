@@ -70,9 +70,8 @@ pub async fn piece(
         let dir = debrief::folder_of(&folder, &name).map_err(not_found)?;
         let file = RowFile::open(&dir).map_err(unplayable)?;
         let first = file.row_at_tick(query.from_tick).map_err(unplayable)?;
-        let mut values = Vec::new();
-        file.read_rows(first, query.count, query.every, &mut values).map_err(unplayable)?;
-        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let mut bytes = Vec::new();
+        file.read_row_bytes(first, query.count, query.every, &mut bytes).map_err(unplayable)?;
         Ok(([(header::CONTENT_TYPE, "application/octet-stream"), (header::CACHE_CONTROL, "no-store")], bytes)
             .into_response())
     })
