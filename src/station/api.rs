@@ -34,6 +34,7 @@ const PICTURES: &str = include_str!("assets/pictures.js");
 const WIDGETS: &str = include_str!("assets/widgets.js");
 const DEBRIEF_PAGE: &str = include_str!("assets/debrief.html");
 const DEBRIEF: &str = include_str!("assets/debrief.js");
+const PICTURES_MARKUP: &str = include_str!("assets/pictures.html");
 const STYLE: &str = include_str!("assets/station.css");
 
 /// Live WebSockets at once.
@@ -160,7 +161,8 @@ async fn keep_watch(state: State) {
     }
 }
 
-/// A page with its scripts and style inlined: one request, which carries the token.
+/// A page with its scripts, style and the pictures' markup (both pages draw them) inlined: one
+/// request, which carries the token.
 fn inlined(page: &str) -> String {
     let script = |file: &str, text: &str| {
         (format!(r#"<script src="{file}"></script>"#), format!("<script>\n{text}</script>"))
@@ -171,8 +173,9 @@ fn inlined(page: &str) -> String {
         script("pictures.js", PICTURES),
         script("debrief.js", DEBRIEF),
     ];
-    let styled =
-        page.replace(r#"<link rel="stylesheet" href="station.css">"#, &format!("<style>\n{STYLE}</style>"));
+    let styled = page
+        .replace(r#"<link rel="stylesheet" href="station.css">"#, &format!("<style>\n{STYLE}</style>"))
+        .replace("  <!-- pictures.html -->\n", PICTURES_MARKUP);
     scripts.iter().fold(styled, |page, (tag, inline)| page.replace(tag, inline))
 }
 
@@ -485,5 +488,8 @@ mod tests {
             assert!(debrief.contains(text));
         }
         assert!(!debrief.contains(SCRIPT), "the debrief has no live view");
+        for page in [&page, &debrief] {
+            assert!(page.contains(PICTURES_MARKUP) && !page.contains("<!-- pictures.html -->"));
+        }
     }
 }

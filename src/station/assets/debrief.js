@@ -354,6 +354,7 @@ function wire() {
     render();
   };
   wirePictures();
+  $("chart-pause").hidden = true;
   $("chart-window").onchange = render;
   $("chart-channels").onchange = render;
   const line = $("timeline");
