@@ -26,6 +26,10 @@
 //! - [`roles`]: the one list of roles and quantities, with their units.
 //! - [`dis`]: the vehicle on a DIS exercise (IEEE 1278.1): Entity State PDUs out, the other
 //!   entities in, on the cold side of a running rig.
+//! - [`view`]: the pilot's view: the camera's pan, tilt and zoom on the vehicle, the
+//!   visibility, the bottom and the wall; pure, stepped by the cycle.
+//! - [`cigi`]: the host's side of CIGI 3.3, the packets that tell a real image generator the
+//!   vehicle's pose and the camera's view; pure (its thread is in [`attach`]).
 //! - [`frame`]: the `Copy` CAN frame value shared by everything.
 //! - [`candump`]: the can-utils text formats (cansend frames, every candump style).
 //! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
@@ -47,6 +51,7 @@ pub mod candump;
 pub mod canopen;
 pub mod capabilities;
 pub mod chart;
+pub mod cigi;
 pub mod codec;
 pub mod commission;
 pub mod cueing;
@@ -71,3 +76,4 @@ pub mod station;
 pub mod text;
 pub mod transport;
 pub mod vehicle;
+pub mod view;

@@ -241,6 +241,7 @@ pub const ROLES: &[RoleSpec] = &[
     role("heading.setpoint", A, "deg", "heading setpoint selector of the automatic heading control, 0..360°"),
     role("camera.pan", A, "fraction", "camera joystick pan, -1 .. +1"),
     role("camera.tilt", A, "fraction", "camera joystick tilt, -1 .. +1"),
+    role("camera.zoom", A, "fraction", "camera zoom, -1 out (wider) .. +1 in (narrower)"),
     role("heading.auto", D, "bool", "automatic heading control on (the twist then trims the setpoint)"),
     role(
         "depth.auto",

@@ -2,7 +2,8 @@
 //! the bridge on the virtual bus, cycle by cycle: the mode selector onto the runtime's modes
 //! (ON/OFF arming the displays), HOLD freezing every frame, a stale or half-turned selector
 //! holding instead of resetting, the heading hold turning to the selector's setpoint with the
-//! twist's trim, and the displays scaled bit for bit.
+//! twist's trim, the displays scaled bit for bit, and the camera joystick turning the pilot's
+//! view inside the `[view]` section's limits.
 
 use hilbridge::cycle::Lifecycle;
 use hilbridge::rov::vehicle::Rov;
@@ -333,4 +334,46 @@ fn an_instructor_failed_thruster_stops_and_the_others_fly_on() {
         assert!(rpm(2).abs() > 100.0, "{kind}: thruster 2 runs: {} rpm", rpm(2));
         assert!(vehicle.recorded_state().nu[0] > 0.05, "{kind}: it still makes way ahead");
     }
+}
+
+#[test]
+fn the_camera_joystick_pans_and_tilts_the_head_at_the_profiles_rates_into_its_limits() {
+    let mut rig = switched_on_and_running();
+    let start = rig.bridge.view();
+    assert_eq!((start.pan_rad, start.tilt_rad), (0.0, 0.0), "the head looks ahead at start");
+    assert_eq!(start.visibility_m, Some(4.0), "the console profile's [view] visibility");
+    rig.console.insert("camera.pan", 0.5);
+    rig.console.insert("camera.tilt", -1.0);
+    rig.run(2.0);
+    let turned = rig.bridge.view();
+    // Half the 30 °/s pan for 2 s, full 20 °/s down for 2 s (one cycle of the input's latency).
+    assert!((turned.pan_rad.to_degrees() - 30.0).abs() < 0.7, "pan {}", turned.pan_rad.to_degrees());
+    assert!((turned.tilt_rad.to_degrees() + 40.0).abs() < 0.9, "tilt {}", turned.tilt_rad.to_degrees());
+    rig.run(5.0);
+    let stopped = rig.bridge.view();
+    assert!((stopped.tilt_rad.to_degrees() + 90.0).abs() < 1e-9, "down to the -90° limit");
+    rig.console.insert("camera.pan", 0.0);
+    rig.console.insert("camera.tilt", 0.0);
+    rig.run(1.0);
+    let held = rig.bridge.view().pan_rad;
+    rig.run(1.0);
+    assert_eq!(rig.bridge.view().pan_rad, held, "centred joystick: the head holds");
+}
+
+#[test]
+fn the_instructor_sets_the_visibility_and_the_zoom_inside_the_profiles_limits() {
+    use hilbridge::cycle::Command;
+    let mut rig = switched_on_and_running();
+    rig.bridge.apply(Command::SetVisibility { visibility_m: Some(12.5) });
+    rig.bridge.apply(Command::SetFieldOfView { field_of_view_deg: 120.0 });
+    let view = rig.bridge.view();
+    assert_eq!(view.visibility_m, Some(12.5));
+    assert!((view.field_of_view_rad.to_degrees() - 80.0).abs() < 1e-9, "held at the widest, 80°");
+    rig.bridge.apply(Command::SetVisibility { visibility_m: None });
+    assert_eq!(rig.bridge.view().visibility_m, None, "infinite");
+    let refused = rig.bridge.counters().commands_refused;
+    rig.bridge.apply(Command::SetVisibility { visibility_m: Some(f64::NAN) });
+    rig.bridge.apply(Command::SetFieldOfView { field_of_view_deg: 0.0 });
+    assert_eq!(rig.bridge.counters().commands_refused, refused + 2, "nonsense is refused and counted");
+    assert_eq!(rig.bridge.view().visibility_m, None);
 }

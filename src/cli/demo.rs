@@ -117,6 +117,8 @@ pub(super) struct Session {
     pub station: super::station::StationArgs,
     /// The DIS exercise.
     pub dis: super::dis::DisArgs,
+    /// The image generator.
+    pub cigi: super::cigi::CigiArgs,
     /// `NAME=TRANSPORT` for each bus put on a real transport instead of an in-process one.
     pub buses: Vec<String>,
 }
@@ -125,7 +127,7 @@ pub(super) struct Session {
 /// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS and the
 /// standard-equations vehicles), or on `profile`.
 pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) -> Result<ExitCode> {
-    let Session { duration_s, rate_hz, monitor, quiet, record, station, dis, buses } = session;
+    let Session { duration_s, rate_hz, monitor, quiet, record, station, dis, cigi, buses } = session;
     let model = registry::load(vehicle, Integrator::Rk4)?;
     let kind = model.kind();
     let demo = [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(&SUB300);
@@ -138,6 +140,7 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
         Ports::open(&map, &super::run::given_specs(&map, &buses)?, monitor)?;
     let rig = plan.start(bridge_ports, names, record.as_deref())?;
     let gateway = dis.start(rig.link(), &map, vehicle)?;
+    let image_generator = cigi.start(rig.link())?;
     let station = station.start(rig.link(), &map, gateway.as_ref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let console = {
@@ -169,6 +172,7 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
         drop(monitor_ports);
         Watch { duration_s: Some(duration_s), show_status: false }.until_stopped(rig, station, gateway)?
     };
+    super::cigi::stop(image_generator);
     stop.store(true, Ordering::Relaxed);
     console.join().map_err(|_| anyhow::anyhow!("the demo rig panicked"))?;
     let c = bridge.counters();

@@ -16,6 +16,7 @@ macro_rules! out {
 mod bus;
 mod calibrate;
 mod canopen;
+mod cigi;
 mod decode;
 mod demo;
 mod dis;
@@ -107,6 +108,9 @@ enum Command {
         /// The DIS exercise.
         #[command(flatten)]
         dis: dis::DisArgs,
+        /// The image generator.
+        #[command(flatten)]
+        cigi: cigi::CigiArgs,
     },
     /// Run the bridge: DAQ frames in, simulation, dial and motion frames out.
     Run(run::RunOptions),
@@ -429,8 +433,10 @@ pub fn run() -> ExitCode {
             buses,
             station,
             dis,
+            cigi,
         } => {
-            let session = demo::Session { duration_s, rate_hz, monitor, quiet, record, station, dis, buses };
+            let session =
+                demo::Session { duration_s, rate_hz, monitor, quiet, record, station, dis, cigi, buses };
             demo::run((profile.as_deref(), &vehicle), session)
         }
         Command::Run(options) => run::run(options),

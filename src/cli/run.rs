@@ -72,6 +72,9 @@ pub(super) struct RunOptions {
     /// The DIS exercise.
     #[command(flatten)]
     pub dis: super::dis::DisArgs,
+    /// The image generator.
+    #[command(flatten)]
+    pub cigi: super::cigi::CigiArgs,
 }
 
 /// A profile argument: a path, or a shipped profile's name, which shell completion offers.
@@ -175,9 +178,11 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     let rig = plan.start(transports, names, record.as_deref())?;
     tracing::info!("cycle at {} Hz, {}", rig.info().rate_hz, scheduling(rig.info()));
     let gateway = options.dis.start(rig.link(), &map, &options.vehicle)?;
+    let image_generator = options.cigi.start(rig.link())?;
     let station = options.station.start(rig.link(), &map, gateway.as_ref())?;
     let watch = Watch { duration_s: options.duration_s, show_status: true };
     let bridge = watch.until_stopped(rig, station, gateway)?;
+    super::cigi::stop(image_generator);
     print_summary(&bridge);
     Ok(ExitCode::SUCCESS)
 }

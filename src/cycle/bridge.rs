@@ -33,6 +33,8 @@ use crate::profile::ChannelMap;
 use crate::record::CycleRecorder;
 use crate::roles;
 use crate::transport::{BusErrorKind, BusState, CanTransport, Received, SendOutcome};
+use crate::view::camera::CameraDemand;
+use crate::view::{Camera, ViewState};
 
 /// Frames read from one bus in one cycle at most; the rest wait for the next cycle.
 pub const MAX_RX_PER_BUS_PER_CYCLE: usize = 4096;
@@ -284,6 +286,7 @@ pub struct Bridge<T: CanTransport> {
     emergency_stop: bool,
     cueing: Option<Cueing>,
     ocean: Ocean,
+    camera: Camera,
     nearest: Option<Nearest>,
     recorder: Option<CycleRecorder>,
     this_cycle: CycleFacts,
@@ -337,6 +340,7 @@ impl<T: CanTransport> Bridge<T> {
         Bridge {
             cueing,
             ocean: Ocean::default(),
+            camera: Camera::new(map.view.clone()),
             nearest: None,
             inputs: InputImage::new(&map, dt_s),
             controls: InputImage::control_image(&map),
@@ -455,6 +459,12 @@ impl<T: CanTransport> Bridge<T> {
                 self.ocean.set_turbulence(command.turbulence());
                 instructor.turbulence = command.turbulence();
             }
+            Command::SetVisibility { visibility_m } => {
+                self.camera.set_visibility_m(visibility_m);
+            }
+            Command::SetFieldOfView { field_of_view_deg } => {
+                self.camera.set_field_of_view_deg(field_of_view_deg);
+            }
             Command::SetNearestContact(nearest) => self.nearest = Some(nearest),
             Command::ClearContacts => self.nearest = None,
             Command::Reposition { north_m, east_m, depth_m, heading_deg, speed_m_s } => {
@@ -550,6 +560,11 @@ impl<T: CanTransport> Bridge<T> {
         self.nearest
     }
 
+    /// Where the pilot's camera looks and how far the pilot sees.
+    pub fn view(&self) -> ViewState {
+        self.camera.state()
+    }
+
     /// What the instructor has set (through [`Bridge::apply`]).
     pub fn instructor(&self) -> crate::dynamics::Instructor {
         self.controls.instructor
@@ -620,7 +635,8 @@ impl<T: CanTransport> Bridge<T> {
         match self.lifecycle {
             Lifecycle::Ready | Lifecycle::Armed => {
                 self.controls.instructor.current = self.ocean.current_for_step(self.dt_s);
-                self.sim.step(&self.controls, self.dt_s)
+                self.sim.step(&self.controls, self.dt_s);
+                self.camera.step(&camera_demand(&self.controls), self.dt_s);
             }
             Lifecycle::Starting | Lifecycle::Fault(_) | Lifecycle::Parking => {}
         }
@@ -941,6 +957,16 @@ impl<T: CanTransport> Bridge<T> {
         });
         self.recorder = Some(recorder);
     }
+}
+
+/// The camera joystick's roles.
+const CAMERA_ROLES: [roles::RoleId; 3] =
+    [roles::id("camera.pan"), roles::id("camera.tilt"), roles::id("camera.zoom")];
+
+/// The camera joystick's deflections (a role the map leaves out is 0).
+fn camera_demand(controls: &ControlImage) -> CameraDemand {
+    let [pan, tilt, zoom] = CAMERA_ROLES.map(|role| controls.value(role));
+    CameraDemand { pan, tilt, zoom }
 }
 
 /// Every output at neutral with the arming blend out: nothing moves.

@@ -1,5 +1,6 @@
 //! Commands to a running bridge from outside its buses (the instructor's station, a tool):
-//! arm and disarm, the runtime modes, the ocean current and its turbulence, failures. They arrive through a bounded
+//! arm and disarm, the runtime modes, the ocean current and its turbulence, failures, the
+//! pilot's visibility and zoom. They arrive through a bounded
 //! box that the cycle drains at the start of each step without allocating or waiting, so a
 //! command takes effect at a cycle boundary, and a recording that logs the applied commands by
 //! cycle replays bit for bit.
@@ -9,6 +10,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use crate::dis::contacts::Nearest;
 use crate::dynamics::turbulence::TurbulenceSettings;
 use crate::dynamics::{Current, Mode};
+use crate::view::settings::{FIELD_OF_VIEW_BOUNDS_DEG, MAX_VISIBILITY_M};
 
 /// Commands the cycle applies in one step at most; the rest wait for the next.
 pub const MAX_COMMANDS_PER_CYCLE: usize = 16;
@@ -95,6 +97,18 @@ pub enum Command {
         /// Its index in the vehicle's failures.
         index: u8,
     },
+    /// How far the pilot sees through the water, m (absent: infinite visibility).
+    SetVisibility {
+        /// The range, m: above 0 and up to 10,000.
+        #[serde(default)]
+        visibility_m: Option<f64>,
+    },
+    /// The camera's vertical field of view (its zoom), degrees, held inside the profile's
+    /// `view.zoom_limits_deg`.
+    SetFieldOfView {
+        /// Degrees, 1..=150.
+        field_of_view_deg: f64,
+    },
     /// The nearest other entity of the exercise (from the DIS gateway), for the
     /// `exercise.*` quantities.
     SetNearestContact(Nearest),
@@ -178,6 +192,17 @@ impl Command {
                     return Err(CommandError::OutOfRange { what, value: time_scale_s, range });
                 }
                 Ok(())
+            }
+            Command::SetVisibility { visibility_m: Some(v) }
+                if !(v.is_finite() && v > 0.0 && v <= MAX_VISIBILITY_M) =>
+            {
+                Err(CommandError::OutOfRange { what: "visibility m", value: v, range: "above 0 up to 10000" })
+            }
+            Command::SetFieldOfView { field_of_view_deg: v }
+                if !(v.is_finite()
+                    && (FIELD_OF_VIEW_BOUNDS_DEG.0..=FIELD_OF_VIEW_BOUNDS_DEG.1).contains(&v)) =>
+            {
+                Err(CommandError::OutOfRange { what: "field of view deg", value: v, range: "1..=150" })
             }
             Command::SetNearestContact(nearest) => check_nearest(&nearest),
             Command::Reposition { north_m, east_m, depth_m, heading_deg, speed_m_s } => {

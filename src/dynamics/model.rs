@@ -188,6 +188,12 @@ pub trait VehicleModel: std::fmt::Debug + Send {
         None
     }
 
+    /// The depth of the sea floor the vehicle rests on, m, if its profile has one (the pilot's
+    /// view draws its bottom there).
+    fn floor_depth_m(&self) -> Option<f64> {
+        None
+    }
+
     /// The vehicle as [`Any`], so a test or a tool can reach its own interface.
     fn as_any(&self) -> &dyn Any;
 }

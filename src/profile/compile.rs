@@ -179,6 +179,7 @@ impl Compiler<'_> {
             keys: Vec::new(),
             motion: None,
             dis: None,
+            view: crate::view::ViewSettings::default(),
             canopen: None,
             warnings,
         };
@@ -219,6 +220,8 @@ impl Compiler<'_> {
             Feedback { motion_axis: &raw.motion_axis, analog: &raw.analog, discrete: &raw.discrete };
         self.check_motion_feedback(feedback, &map);
         map.dis = raw.dis.as_ref().map(|dis| self.compile_dis(dis));
+        map.view =
+            raw.view.as_ref().map_or_else(crate::view::ViewSettings::default, |view| self.compile_view(view));
         map.canopen = self.compile_canopen(raw.canopen.as_ref(), &raw.canopen_node, &map);
         map
     }

@@ -14,6 +14,7 @@ mod dbc_source;
 pub mod error;
 mod exercise;
 pub mod raw;
+mod view;
 pub use crate::roles;
 
 use std::ops::Range;
@@ -98,6 +99,9 @@ pub struct ChannelMap {
     /// The vehicle on a DIS exercise, when the profile has a `[dis]` section.
     #[serde(skip)]
     pub dis: Option<crate::dis::DisProfile>,
+    /// The pilot's view: the profile's `[view]` section, or its defaults.
+    #[serde(skip)]
+    pub view: crate::view::ViewSettings,
     /// The CANopen nodes on the buses, when the profile has `[[canopen_node]]` tables.
     #[serde(skip)]
     pub canopen: Option<crate::canopen::config::CanopenConfig>,

@@ -40,6 +40,8 @@ pub struct RawProfile {
     pub motion: Option<RawMotion>,
     /// `[dis]`: the vehicle on a DIS exercise.
     pub dis: Option<RawDis>,
+    /// `[view]`: the pilot's view and the image generator.
+    pub view: Option<RawView>,
     /// `[canopen]`: how the CANopen nodes are run.
     pub canopen: Option<Spanned<RawCanopen>>,
     /// `[[canopen_node]]`: the CANopen devices on the buses.
@@ -81,6 +83,57 @@ pub struct RawDis {
     pub contact_timeout_s: Option<Spanned<f64>>,
     /// The dead-reckoning algorithm the vehicle is published with.
     pub dead_reckoning: Option<Spanned<String>>,
+}
+
+/// `[view]`: the camera on the vehicle, the water the pilot sees through and the image
+/// generator's ids (every key optional).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawView {
+    /// The camera's place on the vehicle, forward, starboard, down from its reference point.
+    pub camera_mount_m: Option<Spanned<[f64; 3]>>,
+    /// How far the head pans, left (negative) and right.
+    pub pan_limits_deg: Option<Spanned<[f64; 2]>>,
+    /// How far it tilts, down (negative) and up.
+    pub tilt_limits_deg: Option<Spanned<[f64; 2]>>,
+    /// Pan rate at full joystick.
+    pub pan_rate_deg_s: Option<Spanned<f64>>,
+    /// Tilt rate at full joystick.
+    pub tilt_rate_deg_s: Option<Spanned<f64>>,
+    /// The vertical field of view at start.
+    pub field_of_view_deg: Option<Spanned<f64>>,
+    /// The narrowest and widest field of view.
+    pub zoom_limits_deg: Option<Spanned<[f64; 2]>>,
+    /// Zoom rate at full `camera.zoom`.
+    pub zoom_rate_deg_s: Option<Spanned<f64>>,
+    /// The monitor's width over its height.
+    pub aspect_ratio: Option<Spanned<f64>>,
+    /// How far the pilot sees at start (`"infinite"` or metres).
+    pub visibility_m: Option<Spanned<RawVisibility>>,
+    /// The water's colour, linear RGB 0..1.
+    pub water_colour_rgb: Option<Spanned<[f64; 3]>>,
+    /// The bottom's depth where the vehicle's profile has no floor.
+    pub floor_depth_m: Option<Spanned<f64>>,
+    /// The wall's north coordinate.
+    pub wall_north_m: Option<Spanned<f64>>,
+    /// The vehicle's CIGI entity id.
+    pub cigi_entity_id: Option<Spanned<i64>>,
+    /// Its CIGI entity type.
+    pub cigi_entity_type: Option<Spanned<i64>>,
+    /// The IG's database number.
+    pub cigi_database: Option<Spanned<i64>>,
+    /// `ned` or `geodetic`.
+    pub cigi_coordinates: Option<Spanned<String>>,
+}
+
+/// A visibility: metres, or the word `infinite`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub enum RawVisibility {
+    /// Metres.
+    Metres(f64),
+    /// `"infinite"` (any other word is an error at stage two).
+    Word(String),
 }
 
 /// `[motion]`: classical washout parameters (defaults from the motion notes) and, optionally,

@@ -238,6 +238,16 @@ impl RigLink {
         self.snapshot.lock().map_or_else(|poisoned| poisoned.into_inner().clone(), |s| s.clone())
     }
 
+    /// Reads the rig's last published cycle in place, under its lock, without copying it: for
+    /// a cold-side thread that needs a few values each cycle (keep `read` short: the cycle
+    /// skips publishing while it runs).
+    pub fn read_snapshot<R>(&self, read: impl FnOnce(&Snapshot) -> R) -> R {
+        match self.snapshot.lock() {
+            Ok(snapshot) => read(&snapshot),
+            Err(poisoned) => read(&poisoned.into_inner()),
+        }
+    }
+
     /// What names the snapshot's entries.
     pub fn info(&self) -> &RigInfo {
         &self.info

@@ -41,6 +41,12 @@ pub struct RigInfo {
     pub start_eta: [f64; 6],
     /// How fast ahead it starts there, m/s.
     pub start_speed_m_s: f64,
+    /// The channel map's `[view]` section: the camera, the water, the image generator's ids.
+    pub view: crate::view::ViewSettings,
+    /// The bottom's depth, m: the vehicle's floor, else the `[view]` section's.
+    pub floor_depth_m: f64,
+    /// The simulation's origin on the globe (the `[dis]` section's, else its default).
+    pub origin: crate::dis::geodesy::Geodetic,
 }
 
 impl RigInfo {
@@ -70,6 +76,12 @@ impl RigInfo {
             realtime: None,
             start_eta: vehicle.recorded_state().eta.into(),
             start_speed_m_s: vehicle.recorded_state().nu[0],
+            view: map.view.clone(),
+            floor_depth_m: vehicle.floor_depth_m().unwrap_or(map.view.floor_depth_m),
+            origin: map
+                .dis
+                .as_ref()
+                .map_or_else(|| crate::dis::DisProfile::default().origin, |dis| dis.origin),
         }
     }
 }
@@ -109,6 +121,8 @@ pub struct Snapshot {
     pub state: RecordedState,
     /// The motion cues at the vehicle's reference point.
     pub cues: Cues,
+    /// Where the pilot's camera looks and how far the pilot sees.
+    pub view: crate::view::ViewState,
 }
 
 impl Snapshot {
@@ -139,6 +153,7 @@ impl Snapshot {
             instructor: Instructor::default(),
             state: bridge.vehicle().recorded_state(),
             cues: Cues::default(),
+            view: bridge.view(),
         };
         snapshot.fill(&report, bridge);
         snapshot
@@ -173,6 +188,7 @@ impl Snapshot {
         self.instructor = bridge.instructor();
         self.state = bridge.vehicle().recorded_state();
         self.cues = bridge.vehicle().cues();
+        self.view = bridge.view();
     }
 
     /// The vehicle's reading of `quantity`, if it gives one.

@@ -125,6 +125,10 @@ cab_vehicle_model!(Submersible, "utnrs", FAILURES, {
         let state = super::State { eta: Vector6::from(*eta), nu, ..*self.state() };
         self.set_state(state);
     }
+
+    fn floor_depth_m(&self) -> Option<f64> {
+        Some(self.params().floor_depth_m)
+    }
 });
 
 impl From<Submersible> for Box<dyn VehicleModel> {

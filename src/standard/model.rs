@@ -111,4 +111,8 @@ cab_vehicle_model!(StandardVehicle, "standard_equations", FAILURES, {
     fn set_start(&mut self, eta: &[f64; 6], speed_m_s: f64) {
         StandardVehicle::set_start(self, &(*eta).into(), speed_m_s);
     }
+
+    fn floor_depth_m(&self) -> Option<f64> {
+        Some(self.params().floor_depth_m)
+    }
 });
