@@ -36,6 +36,8 @@ const DEBRIEF_PAGE: &str = include_str!("assets/debrief.html");
 const DEBRIEF: &str = include_str!("assets/debrief.js");
 const PICTURES_MARKUP: &str = include_str!("assets/pictures.html");
 const STYLE: &str = include_str!("assets/station.css");
+const PILOT_PAGE: &str = include_str!("assets/pilot.html");
+const PILOT: &str = include_str!("assets/pilot.js");
 
 /// Live WebSockets at once.
 pub const MAX_LIVE_SOCKETS: usize = 16;
@@ -61,6 +63,7 @@ pub struct State {
     connections: Arc<Mutex<Connections>>,
     page: Arc<str>,
     debrief_page: Arc<str>,
+    pilot_page: Arc<str>,
     exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
     history: Arc<Mutex<History>>,
     pub(super) lessons: Arc<PathBuf>,
@@ -84,11 +87,17 @@ impl State {
             connections: Arc::default(),
             page: Arc::from(inlined(PAGE)),
             debrief_page: Arc::from(inlined(DEBRIEF_PAGE)),
+            pilot_page: Arc::from(inlined(PILOT_PAGE)),
             exercise: config.exercise.clone(),
             history: Arc::default(),
             lessons: Arc::new(config.lessons.clone()),
             lesson: Arc::default(),
         }
+    }
+
+    /// The count of live sockets open.
+    pub(super) fn sockets(&self) -> &Arc<AtomicUsize> {
+        &self.sockets
     }
 
     /// Keeps the rig's present moment in the history.
@@ -122,6 +131,9 @@ pub fn router(state: State) -> Router {
     Router::new()
         .route("/", get(|Shared(state): Shared<State>| async move { html(state.page) }))
         .route("/debrief", get(|Shared(state): Shared<State>| async move { html(state.debrief_page) }))
+        .route("/pilot", get(|Shared(state): Shared<State>| async move { html(state.pilot_page) }))
+        .route("/api/scene", get(super::pilot::scene))
+        .route("/api/pose", get(super::pilot::pose))
         .route("/api/channels", get(channels))
         .route("/api/snapshot", get(snapshot))
         .route("/api/history", get(recent))
@@ -172,6 +184,7 @@ fn inlined(page: &str) -> String {
         script("station.js", SCRIPT),
         script("pictures.js", PICTURES),
         script("debrief.js", DEBRIEF),
+        script("pilot.js", PILOT),
     ];
     let styled = page
         .replace(r#"<link rel="stylesheet" href="station.css">"#, &format!("<style>\n{STYLE}</style>"))
@@ -252,10 +265,10 @@ async fn live(Shared(state): Shared<State>, upgrade: WebSocketUpgrade) -> Respon
 }
 
 /// One of the [`MAX_LIVE_SOCKETS`] places, given back when the socket ends.
-struct LiveSeat(Arc<AtomicUsize>);
+pub(super) struct LiveSeat(Arc<AtomicUsize>);
 
 impl LiveSeat {
-    fn take(count: &Arc<AtomicUsize>) -> Option<LiveSeat> {
+    pub(super) fn take(count: &Arc<AtomicUsize>) -> Option<LiveSeat> {
         let taken = count
             .fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| (n < MAX_LIVE_SOCKETS).then_some(n + 1));
         taken.is_ok().then(|| LiveSeat(Arc::clone(count)))

@@ -23,6 +23,9 @@
 //!   `GET /api/recordings/NAME` one's summary ([`debrief`]), `GET
 //!   /api/recordings/NAME/rows?from_tick=T&count=N&every=K` its rows in pieces ([`recordings`]).
 //!
+//! - `GET /pilot` the pilot's monitor, `GET /api/scene` its still scene, `GET /api/pose` the
+//!   pose and the camera's view of every cycle over a WebSocket ([`pilot`]).
+//!
 //! Access ([`access`]): a request whose `Host` is not the station's own address (or a name it was
 //! given) is refused, which stops DNS rebinding; bound to a loopback address the station is open
 //! to this machine; bound to any other it needs a token (`Authorization: Bearer TOKEN`, or
@@ -37,6 +40,7 @@ pub mod api;
 pub mod debrief;
 pub mod history;
 pub mod lesson;
+pub mod pilot;
 pub mod plans;
 pub mod recordings;
 pub mod server;
