@@ -5,7 +5,8 @@
 // puts them (at two heights), every pixel farther than the visibility is exactly the water's
 // colour and the bottom nearer than it is not, the wall shows when the vehicle faces it and not
 // when it turns away, and an infinite visibility shows the far bottom. Running, the page's frame
-// rate and the age of the pose on screen are measured. Screenshots are kept.
+// rate and the age of the pose on screen are measured; the chase and spectator views show the
+// vehicle. Screenshots are kept.
 // Usage: node pilot.mjs HILBRIDGE_BINARY [SCREENSHOT_DIR]
 import { spawn } from "node:child_process";
 import { mkdirSync } from "node:fs";
@@ -133,7 +134,27 @@ try {
   await place({ north_m: 0.5, east_m: 0.3, depth_m: 58, heading_deg: 180 }, null);
   const far = (await column(WIDTH / 2))[HEIGHT / 2 + 8];
   check("with an infinite visibility the bottom 100 m away is drawn", !same(far, water), `${far}`);
+
+  // The spectator's views: the vehicle itself, in the middle of the chase camera's picture and
+  // somewhere in the fixed spectator's.
   await command({ command: "console_mode" });
+  for (const view of ["chase", "spectator"]) {
+    await page.goto(`${base}/pilot?overlay=off&view=${view}`);
+    await page.waitForFunction(() => window.pilot && window.pilot.frames > 5, null, { timeout: 30000 });
+    await settle(500);
+    const shown = await page.evaluate(([w, h]) => {
+      const rows = window.pilot.pixels(0, 0, w, h);
+      let yellow = 0, centre = 0;
+      rows.forEach((row, y) => { for (let x = 0; x < w; x++) {
+        const [r, g, b] = row.slice(x * 4, x * 4 + 3);
+        if (r > 120 && g > 70 && b < 60 && r - b > 90) { yellow++; if (Math.abs(x - w / 2) < 80 && Math.abs(y - h / 2) < 80) centre++; }
+      } });
+      return { yellow, centre };
+    }, [WIDTH, HEIGHT]);
+    await page.screenshot({ path: join(shots, `pilot-${view}.png`) });
+    const ok = view === "chase" ? shown.centre > 2000 : shown.yellow > 50;
+    check(`the ${view} view shows the vehicle${view === "chase" ? " in the middle of the picture" : ""}`, ok, JSON.stringify(shown));
+  }
 } catch (error) {
   check("the pilot's view", false, error.stack);
 }

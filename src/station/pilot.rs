@@ -36,6 +36,8 @@ pub struct Scene {
     pub floor_depth_m: f64,
     /// The wall's north coordinate, m (none: no wall).
     pub wall_north_m: Option<f64>,
+    /// Where the vehicle's profile starts it, north, east, down m (the spectator stands near).
+    pub start_ned_m: [f64; 3],
 }
 
 impl Scene {
@@ -50,6 +52,7 @@ impl Scene {
             water_colour_rgb: view.water_colour_rgb,
             floor_depth_m: info.floor_depth_m,
             wall_north_m: view.wall_north_m,
+            start_ned_m: [info.start_eta[0], info.start_eta[1], info.start_eta[2]],
         }
     }
 }

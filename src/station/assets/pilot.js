@@ -5,6 +5,9 @@
 // to the display's frames one cycle behind (never extrapolated). The grid is computed in the
 // fragment shader (lines drawn as lines vanish behind the camera in software renderers), and
 // everything is placed relative to the eye, so the grid stays sharp far from the origin.
+// `?view=chase` or `?view=spectator` shows the vehicle itself from behind it or from a fixed
+// point near its start (the instructor's choice on the station page); `?overlay=off` hides
+// the line of figures; `?fps=N` caps the frame rate.
 "use strict";
 
 const query = new URLSearchParams(location.search);
@@ -53,12 +56,53 @@ void main() {
   colour = vec4(c, 1.0);
 }`;
 
+const MESH_VERTEX = `#version 300 es
+precision highp float;
+in vec3 position;          // the model's own frame (forward, starboard, down), m
+in vec3 normal;
+uniform mat3 turn;         // model to NED
+uniform vec3 place;        // the model's origin relative to the eye, m
+uniform mat4 viewProjection;
+out vec3 relative;
+out vec3 shade;
+void main() {
+  relative = place + turn * position;
+  shade = turn * normal;
+  gl_Position = viewProjection * vec4(relative, 1.0);
+}`;
+
+const MESH_FRAGMENT = `#version 300 es
+precision highp float;
+in vec3 relative;
+in vec3 shade;
+uniform vec3 base;
+uniform vec3 water;
+uniform float visibility;
+out vec4 colour;
+void main() {
+  float light = 0.45 + 0.55 * max(dot(normalize(shade), normalize(vec3(0.3, 0.2, -1.0))), 0.0);
+  vec3 c = base * light;
+  if (visibility > 0.0) {
+    float f = clamp((length(relative) - 0.25 * visibility) / (0.75 * visibility), 0.0, 1.0);
+    c = mix(c, water, f);
+  }
+  colour = vec4(c, 1.0);
+}`;
+
+/** The vehicle as the spectator sees it: a box of its rough size, m (forward, starboard, down). */
+const VEHICLE_BOX_M = [2.0, 1.2, 1.0];
+const VEHICLE_COLOUR = [0.95, 0.72, 0.12];
+/** Where the chase camera rides: behind the vehicle and above it, m (its heading's frame). */
+const CHASE_OFFSET_M = [-6, 0, -2];
+/** Where the fixed spectator stands from the vehicle's start (the scene's), m (north, east, down). */
+const SPECTATOR_OFFSET_M = [-8, -8, -3];
+
 const FLOOR = { base: [0.62, 0.56, 0.42], line: [0.16, 0.14, 0.10] };
 const WALL = { base: [0.36, 0.38, 0.36], line: [0.12, 0.13, 0.12] };
 /** How far the planes reach around the eye when the visibility is infinite, m. */
 const INFINITE_REACH_M = 2000;
 
-const state = { scene: null, poses: [], frames: [], ageWindow: [], socket: null };
+const state = { scene: null, poses: [], frames: [], ageWindow: [] };
 
 function fail(why) {
   const problem = $("problem");
@@ -74,15 +118,54 @@ function compile(gl, type, source) {
   return shader;
 }
 
-function program(gl) {
+function program(gl, vertex, fragment, names) {
   const made = gl.createProgram();
-  gl.attachShader(made, compile(gl, gl.VERTEX_SHADER, VERTEX));
-  gl.attachShader(made, compile(gl, gl.FRAGMENT_SHADER, FRAGMENT));
+  gl.attachShader(made, compile(gl, gl.VERTEX_SHADER, vertex));
+  gl.attachShader(made, compile(gl, gl.FRAGMENT_SHADER, fragment));
   gl.linkProgram(made);
   if (!gl.getProgramParameter(made, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(made));
-  const names = ["centre", "halfSize", "surface", "viewProjection", "gridPhase", "base", "lineColour", "water", "visibility"];
   const uniforms = Object.fromEntries(names.map((n) => [n, gl.getUniformLocation(made, n)]));
-  return { made, uniforms, corner: gl.getAttribLocation(made, "corner") };
+  return { made, uniforms };
+}
+
+const PLANE_UNIFORMS = ["centre", "halfSize", "surface", "viewProjection", "gridPhase", "base", "lineColour", "water", "visibility"];
+const MESH_UNIFORMS = ["turn", "place", "viewProjection", "base", "water", "visibility"];
+
+/** A box's 24 corners (with their faces' normals) and 36 indices, centred on the origin. */
+function box([length, width, height]) {
+  const half = [length / 2, width / 2, height / 2];
+  const positions = [], normals = [], indices = [];
+  for (let axis = 0; axis < 3; axis++) for (const sign of [-1, 1]) {
+    const [u, v] = [(axis + 1) % 3, (axis + 2) % 3];
+    const start = positions.length / 3;
+    for (const [a, b] of [[-1, -1], [1, -1], [1, 1], [-1, 1]]) {
+      const corner = [0, 0, 0];
+      corner[axis] = sign * half[axis];
+      corner[u] = a * half[u];
+      corner[v] = b * half[v];
+      positions.push(...corner);
+      const n = [0, 0, 0];
+      n[axis] = sign;
+      normals.push(...n);
+    }
+    indices.push(start, start + 1, start + 2, start, start + 2, start + 3);
+  }
+  return { positions: new Float32Array(positions), normals: new Float32Array(normals), indices: new Uint16Array(indices) };
+}
+
+function meshBuffers(gl, shader, mesh) {
+  const vao = gl.createVertexArray();
+  gl.bindVertexArray(vao);
+  for (const [name, data] of [["position", mesh.positions], ["normal", mesh.normals]]) {
+    const at = gl.getAttribLocation(shader.made, name);
+    gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
+    gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+    gl.enableVertexAttribArray(at);
+    gl.vertexAttribPointer(at, 3, gl.FLOAT, false, 0, 0);
+  }
+  gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gl.createBuffer());
+  gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, mesh.indices, gl.STATIC_DRAW);
+  return { vao, count: mesh.indices.length };
 }
 
 // 3 x 3 matrices as row-major arrays of 9; NED frames.
@@ -101,15 +184,42 @@ const apply = (m, v) => [0, 1, 2].map((r) => m[r * 3] * v[0] + m[r * 3 + 1] * v[
 /** The camera's frame (forward, right, down) to WebGL's eye frame (right, up, backward). */
 const CAMERA_TO_GL = [0, 1, 0, 0, 0, -1, -1, 0, 0];
 
-/** Where the eye is (NED, m) and how the camera is turned (camera to NED), from a pose. */
-function camera(pose, scene) {
-  const [, , , roll, pitch, yaw] = pose.eta;
-  const body = multiply(multiply(rotZ(yaw), rotY(pitch)), rotX(roll));
+const bodyTurn = (eta) => multiply(multiply(rotZ(eta[5]), rotY(eta[4])), rotX(eta[3]));
+const normalise = (v) => { const n = Math.hypot(...v); return v.map((x) => x / n); };
+const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+
+/** A camera at `eye` turned to look at `target` with the world's down as its down. */
+function lookingAt(eye, target) {
+  const forward = normalise(target.map((x, i) => x - eye[i]));
+  const right = normalise(cross([0, 0, 1], forward));
+  const down = cross(forward, right);
+  return { eye, turned: [forward[0], right[0], down[0], forward[1], right[1], down[1], forward[2], right[2], down[2]] };
+}
+
+/**
+ * Where the eye is (NED, m) and how the camera is turned (camera to NED), from a pose: the
+ * pilot's camera on its mount, panned and tilted; the chase camera behind and above the
+ * vehicle; or the spectator standing still near the vehicle's start, looking at it.
+ */
+function camera(pose, scene, mode) {
+  const position = pose.eta.slice(0, 3);
+  if (mode === "chase") {
+    const behind = apply(rotZ(pose.eta[5]), CHASE_OFFSET_M);
+    return lookingAt(position.map((x, i) => x + behind[i]), position);
+  }
+  if (mode === "spectator") {
+    return lookingAt(scene.start_ned_m.map((x, i) => x + SPECTATOR_OFFSET_M[i]), position);
+  }
+  const body = bodyTurn(pose.eta);
   const mount = apply(body, scene.camera_mount_m);
-  const eye = [0, 1, 2].map((i) => pose.eta[i] + mount[i]);
+  const eye = position.map((x, i) => x + mount[i]);
   const turned = multiply(multiply(body, rotZ(pose.pan_rad)), rotY(pose.tilt_rad));
   return { eye, turned };
 }
+
+/** The view the page shows: `?view=pilot` (the default), `chase` or `spectator`. */
+const VIEWS = ["pilot", "chase", "spectator"];
+const chosenView = () => (VIEWS.includes(query.get("view")) ? query.get("view") : "pilot");
 
 /** Column-major view-projection for a camera at the origin turned by `turned`. */
 function viewProjection(turned, fovy, aspect, near, far) {
@@ -146,7 +256,8 @@ function poseAt(poses, t) {
   return { pose, from: b };
 }
 
-function draw(gl, shader, quad) {
+function draw(gl, shaders, quad, vehicle) {
+  const shader = shaders.plane;
   const scene = state.scene;
   if (!scene || state.poses.length === 0) return null;
   const now = performance.now();
@@ -154,18 +265,22 @@ function draw(gl, shader, quad) {
   const rigNow = newest.time_s + (now - newest.arrived) / 1000;
   const shown = rigNow - 1 / scene.rate_hz;
   const { pose, from } = poseAt(state.poses, shown);
-  const { eye, turned } = camera(pose, scene);
+  const mode = chosenView();
+  const { eye, turned } = camera(pose, scene, mode);
   const width = canvas.clientWidth * devicePixelRatio, height = canvas.clientHeight * devicePixelRatio;
   if (canvas.width !== width || canvas.height !== height) { canvas.width = width; canvas.height = height; }
   gl.viewport(0, 0, canvas.width, canvas.height);
-  const visibility = pose.visibility_m ?? 0;
+  // The spectator's views are the seed's computed view: infinite visibility, or the vehicle
+  // would vanish in the water a few metres off.
+  const visibility = mode === "pilot" ? pose.visibility_m ?? 0 : 0;
   const reach = visibility > 0 ? visibility + 2 : INFINITE_REACH_M;
   const water = scene.water_colour_rgb;
   gl.clearColor(water[0], water[1], water[2], 1);
   gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
   gl.useProgram(shader.made);
   const u = shader.uniforms;
-  gl.uniformMatrix4fv(u.viewProjection, false, viewProjection(turned, pose.field_of_view_rad, canvas.width / canvas.height, 0.05, reach * 1.8));
+  const projection = viewProjection(turned, pose.field_of_view_rad, canvas.width / canvas.height, 0.05, reach * 1.8);
+  gl.uniformMatrix4fv(u.viewProjection, false, projection);
   gl.uniform3fv(u.gridPhase, eye.map((x) => x - Math.floor(x)));
   gl.uniform3fv(u.water, water);
   gl.uniform1f(u.visibility, visibility);
@@ -183,8 +298,23 @@ function draw(gl, shader, quad) {
     gl.uniform3fv(u.lineColour, plane.look.line);
     gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
   }
+  if (mode !== "pilot") drawVehicle(gl, shaders.mesh, vehicle, { pose, eye, projection, visibility, water });
   const ageMs = Date.now() - from.sent_unix_ms + (from.time_s - shown) * 1000;
   return { pose, eye, ageMs: Math.max(ageMs, 0) };
+}
+
+/** The vehicle's box at its pose, for the chase and spectator views. */
+function drawVehicle(gl, shader, vehicle, { pose, eye, projection, visibility, water }) {
+  gl.useProgram(shader.made);
+  const u = shader.uniforms;
+  gl.uniformMatrix4fv(u.viewProjection, false, projection);
+  gl.uniformMatrix3fv(u.turn, false, new Float32Array(transpose(bodyTurn(pose.eta))));
+  gl.uniform3fv(u.place, pose.eta.slice(0, 3).map((x, i) => x - eye[i]));
+  gl.uniform3fv(u.base, VEHICLE_COLOUR);
+  gl.uniform3fv(u.water, water);
+  gl.uniform1f(u.visibility, visibility);
+  gl.bindVertexArray(vehicle.vao);
+  gl.drawElements(gl.TRIANGLES, vehicle.count, gl.UNSIGNED_SHORT, 0);
 }
 
 function keepStats(now, drawn) {
@@ -238,23 +368,30 @@ async function start() {
   const gl = canvas.getContext("webgl2", { antialias: false, preserveDrawingBuffer: true });
   if (!gl) return fail("this browser has no WebGL2: the pilot's view cannot be drawn");
   window.pilot.gl = gl;
-  const shader = program(gl);
+  const shaders = { plane: program(gl, VERTEX, FRAGMENT, PLANE_UNIFORMS), mesh: program(gl, MESH_VERTEX, MESH_FRAGMENT, MESH_UNIFORMS) };
   const quad = gl.createVertexArray();
   gl.bindVertexArray(quad);
   gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
   gl.bufferData(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]), gl.STATIC_DRAW);
-  gl.enableVertexAttribArray(shader.corner);
-  gl.vertexAttribPointer(shader.corner, 2, gl.FLOAT, false, 0, 0);
+  const corner = gl.getAttribLocation(shaders.plane.made, "corner");
+  gl.enableVertexAttribArray(corner);
+  gl.vertexAttribPointer(corner, 2, gl.FLOAT, false, 0, 0);
+  const vehicle = meshBuffers(gl, shaders.mesh, box(VEHICLE_BOX_M));
   gl.enable(gl.DEPTH_TEST);
   const response = await fetch(withToken("/api/scene"));
   if (!response.ok) return fail(`the station refused the scene: ${response.status}`);
   state.scene = await response.json();
   window.pilot.scene = state.scene;
   listen();
+  // `?fps=N` caps the frame rate (the station's thumbnail asks for 10).
+  const cap = Number(query.get("fps")) > 0 ? 1000 / Number(query.get("fps")) : 0;
+  let last = -Infinity;
   const frame = (now) => {
-    const drawn = draw(gl, shader, quad);
-    if (drawn) { keepStats(now, drawn); overlay(drawn); }
     requestAnimationFrame(frame);
+    if (now - last < cap) return;
+    last = now;
+    const drawn = draw(gl, shaders, quad, vehicle);
+    if (drawn) { keepStats(now, drawn); overlay(drawn); }
   };
   requestAnimationFrame(frame);
 }

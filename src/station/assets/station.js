@@ -189,6 +189,17 @@ function wire() {
     };
   }
   const metresPerSecond = (id) => Number($(id).value) / factorOf("m/s");
+  const showPilot = () => {
+    const view = $("pilot-view").value;
+    $("pilot-thumbnail").src = withToken(`/pilot?overlay=off&fps=10&view=${view}`);
+    $("pilot-open").href = withToken(`/pilot?view=${view}`);
+  };
+  $("pilot-view").onchange = showPilot;
+  showPilot();
+  $("set-visibility").onclick = () => post("/api/command", { command: "set_visibility", visibility_m: Number($("visibility").value) });
+  $("infinite-visibility").onclick = () => post("/api/command", { command: "set_visibility" });
+  $("set-field-of-view").onclick = () =>
+    post("/api/command", { command: "set_field_of_view", field_of_view_deg: Number($("field-of-view").value) });
   $("set-current").onclick = () =>
     post("/api/command", { command: "set_current", speed_m_s: metresPerSecond("current-speed"), towards_deg: Number($("current-towards").value) });
   $("set-turbulence").onclick = () =>
