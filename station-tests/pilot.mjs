@@ -67,7 +67,11 @@ try {
   check("the pose on screen is never older than two display frames plus one cycle", running.maxAgeMs <= bound, JSON.stringify(running));
 
   const place = async (pose, visibility) => {
-    await command({ command: "reposition", ...pose });
+    // A reposition is refused until the freeze has reached the cycle: asked again until taken.
+    for (let tries = 0; (await command({ command: "reposition", ...pose })) !== 200; tries++) {
+      if (tries > 50) throw new Error("the station refused every reposition");
+      await settle(100);
+    }
     await command(visibility === null ? { command: "set_visibility" } : { command: "set_visibility", visibility_m: visibility });
     await page.waitForFunction(([depth, heading, vis]) => {
       const p = window.pilot.pose;

@@ -273,6 +273,8 @@ pub struct LiveView {
     pub position: PositionView,
     /// Each bus's health.
     pub buses: Vec<BusView>,
+    /// Cycle time p50, µs.
+    pub cycle_p50_us: u128,
     /// Cycle time p99, µs.
     pub cycle_p99_us: u128,
     /// Cycle time, the longest, µs.
@@ -411,6 +413,7 @@ impl LiveView {
                 speed_m_s: snapshot.state.nu[0],
             },
             buses: snapshot.buses.iter().map(bus_view).collect(),
+            cycle_p50_us: stats.cycle_time.quantile(0.5).as_micros(),
             cycle_p99_us: stats.cycle_time.quantile(0.99).as_micros(),
             cycle_max_us: stats.cycle_time.max().as_micros(),
             overruns: snapshot.counters.overruns,
