@@ -16,7 +16,8 @@ by tshark, and checked:
   significant digits tshark prints of the packet's f32); the View Control rides on the vehicle at the profile's camera mount; the View
   Definition's half-angles are the field of view's and its far plane the visibility; the Weather
   Control's visibility follows the instructor, switched off when infinite. Last, the host's own
-  report: the Start of Frame heard, the IG's frame counter, the junk counted and never fatal.
+  report and the station's: the Start of Frame heard, the IG's frame counter and lag, the junk
+  counted and never fatal.
 
 Usage: cigi-interop.py path/to/hilbridge
 Prints one line per check and a cargo-style "test result:" line.
@@ -203,6 +204,8 @@ def main():
     station(station_port, "/api/command", {"command": "set_visibility", "visibility_m": 12.5})
     time.sleep(1.5)
     station(station_port, "/api/command", {"command": "set_visibility"})
+    time.sleep(1.0)
+    board = station(station_port, "/api/snapshot")["image_generator"]
     _, rest = demo.communicate(timeout=60)
     lines.append(rest)
     stop.set()
@@ -216,6 +219,10 @@ def main():
     check("the host heard the IG's starts of frame (little-endian) and counted the junk once",
           heard >= len(kept) - 5 and "1 datagrams not understood" in report, report)
     check("the host says which IG frame it last heard", "last IG frame" in report, report)
+    start = (board or {}).get("last_start") or {}
+    check("the station shows the IG's frame counter, its lag and the junk counted",
+          board is not None and board["frames_sent"] > 100 and start.get("ig_frame", 0) > 100 and start.get("little_endian") is True
+          and board["lag_frames"] is not None and board["lag_frames"] <= 5 and board["not_understood"] == 1, board)
     failed = results.count(False)
     print(f"test result: {'ok' if failed == 0 else 'FAILED'}. {len(results) - failed} passed; {failed} failed; 0 ignored")
     return 1 if failed else 0

@@ -50,6 +50,7 @@ fn loopback(token: Option<&str>, recordings: std::path::PathBuf) -> StationConfi
         recordings,
         lessons: crate::repo_path("hw-profiles/lessons"),
         exercise: None,
+        image_generator: None,
     }
 }
 
@@ -182,6 +183,7 @@ fn off_loopback_a_token_is_required_and_a_wrong_one_refused() {
         recordings: "r".into(),
         lessons: "l".into(),
         exercise: None,
+        image_generator: None,
     };
     let error = Station::start(rig.link(), &map, open).unwrap_err().to_string();
     assert!(error.contains("without a token") && error.contains("--station-token-file"), "{error}");

@@ -106,6 +106,12 @@ struct Shared {
     sent_any: AtomicBool,
 }
 
+impl PartialEq for HostBoard {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
 impl HostBoard {
     /// The counters as they stand.
     pub fn read(&self) -> HostStats {

@@ -28,6 +28,7 @@ pub mod id {
 
 /// What the host asks the IG to be.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum IgMode {
     /// Reset or standby: the IG clears its scene.
     Reset = 0,

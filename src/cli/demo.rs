@@ -141,7 +141,7 @@ pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) 
     let rig = plan.start(bridge_ports, names, record.as_deref())?;
     let gateway = dis.start(rig.link(), &map, vehicle)?;
     let image_generator = cigi.start(rig.link())?;
-    let station = station.start(rig.link(), &map, gateway.as_ref())?;
+    let station = station.start(rig.link(), &map, gateway.as_ref(), image_generator.as_ref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let console = {
         let (map, stop) = (map.clone(), stop.clone());

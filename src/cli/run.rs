@@ -179,7 +179,7 @@ pub(super) fn run(options: RunOptions) -> Result<ExitCode> {
     tracing::info!("cycle at {} Hz, {}", rig.info().rate_hz, scheduling(rig.info()));
     let gateway = options.dis.start(rig.link(), &map, &options.vehicle)?;
     let image_generator = options.cigi.start(rig.link())?;
-    let station = options.station.start(rig.link(), &map, gateway.as_ref())?;
+    let station = options.station.start(rig.link(), &map, gateway.as_ref(), image_generator.as_ref())?;
     let watch = Watch { duration_s: options.duration_s, show_status: true };
     let bridge = watch.until_stopped(rig, station, gateway)?;
     super::cigi::stop(image_generator);

@@ -51,6 +51,7 @@ impl StationArgs {
         link: RigLink,
         map: &ChannelMap,
         gateway: Option<&hilbridge::attach::dis_gateway::Gateway>,
+        image_generator: Option<&hilbridge::attach::cigi_host::CigiHost>,
     ) -> Result<Option<Station>> {
         let Some(bind) = self.station else { return Ok(None) };
         let token = match &self.station_token_file {
@@ -68,6 +69,7 @@ impl StationArgs {
             recordings: self.station_recordings.clone(),
             lessons: self.station_lessons.clone(),
             exercise: gateway.map(hilbridge::attach::dis_gateway::Gateway::board),
+            image_generator: image_generator.map(hilbridge::attach::cigi_host::CigiHost::board),
         };
         let station = Station::start(link, map, config)?;
         let address = station.address();

@@ -65,6 +65,7 @@ pub struct State {
     debrief_page: Arc<str>,
     pilot_page: Arc<str>,
     exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
+    image_generator: Option<crate::attach::cigi_host::HostBoard>,
     history: Arc<Mutex<History>>,
     pub(super) lessons: Arc<PathBuf>,
     pub(super) lesson: Arc<Mutex<Option<super::lesson::LessonRun>>>,
@@ -89,6 +90,7 @@ impl State {
             debrief_page: Arc::from(inlined(DEBRIEF_PAGE)),
             pilot_page: Arc::from(inlined(PILOT_PAGE)),
             exercise: config.exercise.clone(),
+            image_generator: config.image_generator.clone(),
             history: Arc::default(),
             lessons: Arc::new(config.lessons.clone()),
             lesson: Arc::default(),
@@ -122,6 +124,7 @@ impl State {
         let mut view =
             LiveView::of(&self.link.snapshot(), self.link.info(), self.link.stats(), recording, exercise);
         view.lesson = super::plans::view(self, view.time_s);
+        view.image_generator = self.image_generator.as_ref().map(crate::attach::cigi_host::HostBoard::read);
         view
     }
 }

@@ -74,6 +74,8 @@ pub struct StationConfig {
     pub lessons: PathBuf,
     /// The DIS exercise's board, when the rig has joined one.
     pub exercise: Option<crate::attach::dis_gateway::ExerciseBoard>,
+    /// The CIGI host's counters, when the rig drives an image generator.
+    pub image_generator: Option<crate::attach::cigi_host::HostBoard>,
 }
 
 /// A station that cannot start.

@@ -297,6 +297,8 @@ pub struct LiveView {
     pub recording: Option<String>,
     /// The DIS exercise, when the rig has joined one.
     pub exercise: Option<crate::attach::dis_gateway::Board>,
+    /// The CIGI host's counters and the IG's last Start of Frame, when the rig drives one.
+    pub image_generator: Option<crate::attach::cigi_host::HostStats>,
     /// The lesson plan running, if one is.
     pub lesson: Option<super::lesson::LessonView>,
 }
@@ -427,6 +429,7 @@ impl LiveView {
             failures: (0..32).filter(|i| instructor.failed(*i)).collect(),
             recording,
             exercise,
+            image_generator: None,
             lesson: None,
         }
     }

@@ -56,6 +56,16 @@ function modeName(mode) {
   return dial?.values.find((v) => v.value === number)?.name ?? mode;
 }
 
+/** The CIGI host's word on its image generator, for the Pilot's view section. */
+function imageGenerator(ig) {
+  if (!ig) return "no image generator (run with --cigi to drive one)";
+  const heard = ig.last_start
+    ? `IG frame ${ig.last_start.ig_frame}, ${ig.lag_frames ?? 0} host frames behind, mode ${ig.last_start.mode.replace("_", " ")}`
+    : "no start of frame heard yet";
+  const junk = ig.not_understood ? `, ${ig.not_understood} datagrams not understood` : "";
+  return `image generator: ${ig.frames_sent} frames sent, ${heard}${junk}`;
+}
+
 function show(live) {
   last = live;
   const now = Date.now();
@@ -82,6 +92,7 @@ function show(live) {
   const current = live.current ? `current ${speed(live.current.speed_m_s)} towards ${format(live.current.towards_deg)}°` : "no instructor current";
   const turbulence = live.turbulence ? `, turbulence σ ${speed(live.turbulence[0])} over ${live.turbulence[1]} s` : "";
   $("ocean-now").textContent = current + turbulence;
+  $("ig-now").textContent = imageGenerator(live.image_generator);
   const rows = [
     ["cycle time p99 / max", `${live.cycle_p99_us} / ${live.cycle_max_us} µs`],
     ["overruns · faults", `${live.overruns} · ${live.faults}`],
