@@ -2,7 +2,7 @@
 // `hilbridge demo --vehicle sub300 --station` and its /pilot page at 1280 x 720. Frozen and
 // repositioned by the station, the page's own pixels are measured against the camera's
 // geometry: the bottom's grid lines stand at the rows the perspective of the camera's height
-// puts them (at two heights), every pixel farther than the visibility is exactly the water's
+// and the joystick's tilt puts them (at two heights), every pixel farther than the visibility is exactly the water's
 // colour and the bottom nearer than it is not, the wall shows when the vehicle faces it and not
 // when it turns away, and an infinite visibility shows the far bottom. Running, the page's frame
 // rate and the age of the pose on screen are measured; the chase and spectator views show the
@@ -64,6 +64,8 @@ try {
   const bound = 2 * (1000 / Math.max(running.fps, 1)) + 1000 / scene.rate_hz;
   console.log(`pilot view: ${running.fps} frames/s at ${WIDTH}x${HEIGHT}, pose on screen ${running.ageMs.toFixed(1)} ms old (at most ${running.maxAgeMs.toFixed(1)} ms over 2 s; bound ${bound.toFixed(1)} ms)`);
   check("the page measures its frame rate and the pose's age", running.fps > 0 && running.maxAgeMs > 0, JSON.stringify(running));
+  const tilt = await page.evaluate(() => window.pilot.pose.tilt_rad * 180 / Math.PI);
+  check("the demo's camera joystick tilted the view 20° down (half deflection for 2 s at 20°/s)", Math.abs(tilt + 20) < 0.5, tilt);
   check("the pose on screen is never older than two display frames plus one cycle", running.maxAgeMs <= bound, JSON.stringify(running));
 
   const place = async (pose, visibility) => {
@@ -87,12 +89,15 @@ try {
   await command({ command: "freeze" });
   // The grid against the camera's height: east-west lines at whole metres north.
   for (const depth of [58, 56]) {
-    const { eye } = await place({ north_m: 0.5, east_m: 0.3, depth_m: depth, heading_deg: 180 }, 30);
+    const { eye, pose } = await place({ north_m: 0.5, east_m: 0.3, depth_m: depth, heading_deg: 180 }, 30);
     const height = scene.floor_depth_m - eye[2];
+    const down = -pose.tilt_rad;
     const pixels = await column(WIDTH / 2);
     const luma = pixels.map(([r, g, b]) => 0.3 * r + 0.59 * g + 0.11 * b);
+    // From a little below the horizon (above the picture's middle, the camera tilted down).
+    const top = Math.max(Math.ceil(HEIGHT / 2 - f * Math.tan(down)) + 20, 3);
     const found = [];
-    for (let y = HEIGHT / 2 + 20; y < HEIGHT - 2; y++) {
+    for (let y = top; y < HEIGHT - 3; y++) {
       const around = (luma[y - 3] + luma[y + 3]) / 2;
       if (luma[y] < luma[y - 1] && luma[y] <= luma[y + 1] && around - luma[y] > 12) found.push(y);
     }
@@ -100,29 +105,29 @@ try {
     for (let n = Math.ceil(-eye[0]); n < 60; n++) {
       const distance = n - -eye[0];
       if (distance <= 0) continue;
-      const y = HEIGHT / 2 + (f * height) / distance - 0.5;
-      if (y > HEIGHT / 2 + 20 && y < HEIGHT - 2) predicted.push(y);
+      const y = HEIGHT / 2 + f * Math.tan(Math.atan(height / distance) - down) - 0.5;
+      if (y > top && y < HEIGHT - 3) predicted.push(y);
     }
     // Lines closer than 5 px apart fade into the bottom's colour (as a texture's mipmaps would).
     const apart = predicted.filter((y, i) => i === 0 || predicted[i - 1] - y >= 5);
     const misses = apart.map((y) => Math.min(...found.map((g) => Math.abs(g - y))));
-    check(`at ${height.toFixed(1)} m above the bottom the grid's lines stand where the perspective puts them (${misses.length} lines, each within 1.5 px)`,
+    check(`at ${height.toFixed(1)} m above the bottom, the camera tilted ${(down * 180 / Math.PI).toFixed(1)}° down by the joystick, the grid's lines stand where the perspective puts them (${misses.length} lines, each within 1.5 px)`,
       misses.length >= 4 && misses.every((m) => m <= 1.5), `predicted ${predicted.map((y) => y.toFixed(1))} found ${found}`);
     await page.screenshot({ path: join(shots, `pilot-${depth}m.png`) });
   }
 
   // The fog: beyond the visibility exactly the water's colour, inside it the bottom.
-  const { eye } = await place({ north_m: 0.5, east_m: 0.3, depth_m: 58, heading_deg: 180 }, 10);
+  const { eye, pose } = await place({ north_m: 0.5, east_m: 0.3, depth_m: 58, heading_deg: 180 }, 10);
   const height = scene.floor_depth_m - eye[2];
   const pixels = await column(WIDTH / 2);
   let beyond = 0, beyondWater = 0, inside = 0, insideNot = 0;
   for (let y = 0; y < HEIGHT; y++) {
-    const below = y + 0.5 - HEIGHT / 2;
-    const distance = below > 0 ? (height * Math.hypot(f, below)) / below : Infinity;
+    const below = Math.atan((y + 0.5 - HEIGHT / 2) / f) - pose.tilt_rad;
+    const distance = below > 0 ? height / Math.sin(below) : Infinity;
     if (distance > 10.3) { beyond++; if (same(pixels[y], water)) beyondWater++; }
     if (distance < 8.5) { inside++; if (!same(pixels[y], water)) insideNot++; }
   }
-  check("every pixel farther than the 10 m visibility is exactly the water's colour", beyond > 300 && beyondWater === beyond, `${beyondWater}/${beyond}`);
+  check("every pixel farther than the 10 m visibility is exactly the water's colour", beyond > 150 && beyondWater === beyond, `${beyondWater}/${beyond}`);
   check("the bottom nearer than the visibility is not", inside > 100 && insideNot === inside, `${insideNot}/${inside}`);
   await page.screenshot({ path: join(shots, "pilot-fog.png") });
 

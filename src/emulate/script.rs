@@ -42,11 +42,20 @@ pub const UTNRS_DEMO: ConsoleScript = &[
     ),
 ];
 
-/// The SUB 300 console: switch on at INITIAL CONDITION, RUN with the heading and depth holds,
+/// The SUB 300 console: switch on at INITIAL CONDITION (tilting the camera 20° down), RUN with the heading and depth holds,
 /// drive ahead, turn to 090 by the setpoint selector, dive on the Z thumbwheel, HOLD, RUN on.
 pub const SUB300_DEMO: ConsoleScript = &[
-    (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0)]),
-    (3.0, &[("mode.initial_condition", 0.0), ("mode.run", 1.0), ("heading.auto", 1.0), ("depth.auto", 1.0)]),
+    (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0), ("camera.tilt", -0.5)]),
+    (
+        3.0,
+        &[
+            ("mode.initial_condition", 0.0),
+            ("mode.run", 1.0),
+            ("heading.auto", 1.0),
+            ("depth.auto", 1.0),
+            ("camera.tilt", 0.0),
+        ],
+    ),
     (5.0, &[("joystick.x", 0.6)]),
     (15.0, &[("heading.setpoint", 90.0)]),
     (30.0, &[("joystick.x", 0.0), ("depth.auto", 0.0), ("joystick.z", 0.6)]),
