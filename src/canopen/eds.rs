@@ -974,4 +974,51 @@ DefaultValue=5
         assert!(profile.contains("value_type = \"signed\""), "{profile}");
         assert!(profile.contains("objects = [\"0x6401:01/16\", \"0x6401:02/16\"]"), "{profile}");
     }
+
+    /// Every default PDO in both directions, by its number: the second's COB-ID (disabled, bit
+    /// 31) and transmission type from its communication object where the EDS gives them (else
+    /// the predefined connection set's, 0x100 up per PDO), its objects from its own mapping; a
+    /// mapping of no objects gives no PDO, and an I/O module is written no drive's objects.
+    #[test]
+    fn every_default_pdo_is_imported_by_its_number_with_its_own_ids_and_objects() {
+        let eds = read(
+            "[1000]\nDefaultValue=0x000F0191\n\
+             [1800sub1]\nDefaultValue=$NODEID+0x180\n[1800sub2]\nDefaultValue=1\n\
+             [1A00sub0]\nDefaultValue=1\n[1A00sub1]\nDefaultValue=0x64010110\n\
+             [1801sub1]\nDefaultValue=$NODEID+0x80000280\n[1801sub2]\nDefaultValue=254\n\
+             [1A01sub0]\nDefaultValue=2\n[1A01sub1]\nDefaultValue=0x60000108\n[1A01sub2]\nDefaultValue=0x60000208\n\
+             [1A02sub0]\nDefaultValue=0\n\
+             [1600sub0]\nDefaultValue=1\n[1600sub1]\nDefaultValue=0x62000108\n\
+             [1601sub0]\nDefaultValue=1\n[1601sub1]\nDefaultValue=0x64110110\n\
+             [6000]\nCompactSubObj=2\nDataType=0x0005\n[6200]\nCompactSubObj=1\nDataType=0x0005\n\
+             [6401]\nCompactSubObj=1\nDataType=0x0003\n[6411]\nCompactSubObj=1\nDataType=0x0003\n",
+        );
+        let options = ImportOptions { node_id: 5, bus: "cab", name: "io", source: "io.eds" };
+        let (profile, warnings) = to_profile(&eds, &options).unwrap();
+        let disabled: Vec<&str> = warnings
+            .iter()
+            .filter(|w| w.message.contains("disabled by default"))
+            .map(|w| &w.message[..6])
+            .collect();
+        assert_eq!(disabled, ["TPDO 2"], "TPDO 2's own COB-ID has bit 31: {warnings:?}");
+        let map = crate::profile::parse("imported", &profile).unwrap_or_else(|e| panic!("{e}\n{profile}"));
+        let messages: Vec<(&str, u32)> = map.messages.iter().map(|m| (m.name.as_str(), m.id.raw())).collect();
+        assert_eq!(
+            messages,
+            [("io_tpdo1", 0x185), ("io_tpdo2", 0x285), ("io_rpdo1", 0x205), ("io_rpdo2", 0x305)],
+            "{profile}"
+        );
+        for objects in [
+            "[\"0x6401:01/16\"]",
+            "[\"0x6000:01/8\", \"0x6000:02/8\"]",
+            "[\"0x6200:01/8\"]",
+            "[\"0x6411:01/16\"]",
+        ] {
+            assert!(profile.contains(&format!("objects = {objects}")), "{objects} in {profile}");
+        }
+        assert_eq!(profile.matches("the EDS's transmission type").count(), 1, "only TPDO2's 254: {profile}");
+        assert!(profile.contains("the EDS's transmission type 254"), "{profile}");
+        assert!(!profile.contains("tpdo3"), "a mapping of no objects is no PDO: {profile}");
+        assert!(!profile.contains("0x60C2"), "an I/O module has no interpolation period: {profile}");
+    }
 }
