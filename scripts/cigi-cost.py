@@ -18,11 +18,7 @@ import threading
 import time
 import urllib.request
 
-
-def free_port(kind=socket.SOCK_DGRAM):
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from interop_checks import free_port
 
 
 def play_ig(sock, stop):

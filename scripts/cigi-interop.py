@@ -13,7 +13,9 @@ by tshark, and checked:
   host frame is the rig's cycle and its timestamp the cycle's time in 10 us ticks; the IG mode
   is operate exactly while the rig simulates; the Entity Control's pose equals the recording's
   state at that cycle (north, east and up in metres to 1e-9, roll, pitch and yaw to the six
-  significant digits tshark prints of the packet's f32); the View Control rides on the vehicle at the profile's camera mount; the View
+  significant digits tshark prints of the packet's f32); the View Control rides on the vehicle
+  at the profile's camera mount, its pitch following the demo's camera joystick 20 degrees
+  down; the View
   Definition's half-angles are the field of view's and its far plane the visibility; the Weather
   Control's visibility follows the instructor, switched off when infinite. Last, the host's own
   report and the station's: the Start of Frame heard, the IG's frame counter and lag, the junk
@@ -35,6 +37,8 @@ import threading
 import time
 import urllib.request
 
+from interop_checks import free_port
+
 results = []
 
 # The shipped SUB 300 console's [view] section (hw-profiles/sub300-console.toml).
@@ -47,18 +51,6 @@ FLOOR_DEPTH_M = 60.0
 def check(name, ok, detail=""):
     results.append(bool(ok))
     print(f"{'ok  ' if ok else 'FAIL'} {name}{'' if ok else ': ' + str(detail)}", flush=True)
-
-
-def free_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def free_tcp_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def read_cycles(path):
@@ -128,7 +120,7 @@ def check_frames(frames, datagrams, rows, rate_hz):
     check("each frame is IG Control, Entity Control, View Control, View Definition, Weather Control", all([n for n, _ in f] == order for f in frames), names)
     worst = {"position": 0.0, "angle": 0.0, "timestamp": 0}
     problems = []
-    fov_seen, far_seen, visibility_seen, enabled_seen = set(), set(), set(), set()
+    fov_seen, far_seen, visibility_seen, enabled_seen, tilts = set(), set(), set(), set(), []
     for index, frame in enumerate(frames):
         parts = dict(frame)
         ig, entity, view, definition, weather = (parts.get(n, {}) for n in order)
@@ -156,8 +148,9 @@ def check_frames(frames, datagrams, rows, rate_hz):
         offsets = tuple(number(view, f"cigi.view_control.{axis}off") for axis in "xyz")
         if view.get("cigi.view_control.entity_id") != str(ENTITY_ID) or any(abs(a - b) > 1e-6 for a, b in zip(offsets, MOUNT_M)):
             problems.append(f"frame {index}: view on entity {view.get('cigi.view_control.entity_id')} at {offsets}")
-        if abs(number(view, "cigi.view_control.yaw")) > 1e-9 or abs(number(view, "cigi.view_control.pitch")) > 1e-9:
-            problems.append(f"frame {index}: the head moved with no camera joystick")
+        if abs(number(view, "cigi.view_control.yaw")) > 1e-9:
+            problems.append(f"frame {index}: the head panned with no pan on the joystick")
+        tilts.append(number(view, "cigi.view_control.pitch"))
         top, right = number(definition, "cigi.view_def.top"), number(definition, "cigi.view_def.right")
         fov_seen.add(round(2 * top, 3))
         expected_right = math.degrees(math.atan(math.tan(math.radians(top)) * ASPECT))
@@ -169,6 +162,9 @@ def check_frames(frames, datagrams, rows, rate_hz):
         if abs(number(weather, "cigi.weather_control.base_elevation") + FLOOR_DEPTH_M) > 1e-6:
             problems.append(f"frame {index}: fog base {weather.get('cigi.weather_control.base_elevation')}")
     check("every frame's fields agree with the recording's cycle and the profile's [view]", not problems, problems[:5])
+    steady = all(b <= a + 1e-6 for a, b in zip(tilts, tilts[1:]))
+    check("the view's pitch follows the demo's camera joystick down to 20 degrees (half deflection for 2 s at 20 deg/s) and holds",
+          tilts and steady and abs(tilts[-1] + 20.0) < 0.5, (tilts[:1], tilts[-1:] if tilts else None))
     check("the timestamp is the cycle's time in 10 us ticks", worst["timestamp"] <= 1, worst)
     check("the entity's position is the recorded NED state to 1e-9 m (north, east, up)", worst["position"] <= 1e-9, worst)
     check("roll, pitch and yaw are the recorded attitude to the six digits tshark prints of an f32", worst["angle"] <= 1e-5, worst)
@@ -181,7 +177,7 @@ def check_frames(frames, datagrams, rows, rate_hz):
 
 def main():
     hilbridge = sys.argv[1]
-    ig_port, station_port = free_port(), free_tcp_port()
+    ig_port, station_port = free_port(), free_port(socket.SOCK_STREAM)
     host_port = ig_port + 1
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", ig_port))

@@ -1,8 +1,16 @@
 """What the interop scripts share: the runner (each check returns what it verified or raises;
-one line per check, then a cargo-style "test result:" line that scripts/test sums), and the
-python-canopen object-dictionary entry their nodes are built of."""
+one line per check, then a cargo-style "test result:" line that scripts/test sums), a free
+loopback port, and the python-canopen object-dictionary entry their nodes are built of."""
 
+import socket
 import sys
+
+
+def free_port(kind=socket.SOCK_DGRAM):
+    """A port on 127.0.0.1 free just now (UDP unless `kind` says TCP)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def od_variable(name, index, data_type, value, subindex=0, access="rw"):

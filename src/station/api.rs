@@ -284,15 +284,27 @@ impl Drop for LiveSeat {
     }
 }
 
-/// Pushes the live view at [`LIVE_HZ`] until the browser goes; it sends nothing that matters
-/// (commands go through `POST /api/command`), so a closed or stalled socket ends only this task.
-async fn push_live(mut socket: WebSocket, state: State, _seat: LiveSeat) {
-    let mut every = tokio::time::interval(Duration::from_secs_f64(1.0 / LIVE_HZ));
+/// Pushes the live view at [`LIVE_HZ`] until the browser goes.
+async fn push_live(socket: WebSocket, state: State, _seat: LiveSeat) {
+    let every = Duration::from_secs_f64(1.0 / LIVE_HZ);
+    push_until_gone(socket, every, || serde_json::to_string(&state.live()).ok().map(Some)).await;
+}
+
+/// Every `every`, sends what `next` gives (`Some(None)`: nothing new this time; `None`: stop)
+/// until the browser goes. The browser sends nothing that matters (commands go through `POST
+/// /api/command`), so a closed or stalled socket ends only this task.
+pub(super) async fn push_until_gone(
+    mut socket: WebSocket,
+    every: Duration,
+    mut next: impl FnMut() -> Option<Option<String>>,
+) {
+    let mut every = tokio::time::interval(every);
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
         tokio::select! {
             _ = every.tick() => {
-                let Ok(text) = serde_json::to_string(&state.live()) else { return };
+                let Some(next) = next() else { return };
+                let Some(text) = next else { continue };
                 let sent = tokio::time::timeout(Duration::from_secs(5), socket.send(Message::Text(text.into())));
                 if !matches!(sent.await, Ok(Ok(()))) {
                     return;

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use axum::Json;
 use axum::extract::State as Shared;
-use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::ws::{WebSocket, WebSocketUpgrade};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
@@ -121,33 +121,18 @@ pub async fn pose(Shared(state): Shared<State>, upgrade: WebSocketUpgrade) -> Re
 }
 
 /// Sends each new cycle's pose until the browser goes.
-async fn push_poses(mut socket: WebSocket, state: State, _seat: LiveSeat) {
+async fn push_poses(socket: WebSocket, state: State, _seat: LiveSeat) {
     let rate_hz = state.link.info().rate_hz;
-    let mut every = tokio::time::interval(POSE_LOOK_EVERY);
-    every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut last_tick = None;
-    loop {
-        tokio::select! {
-            _ = every.tick() => {
-                let pose = state.link.read_snapshot(|snapshot| Pose::of(snapshot, rate_hz));
-                if last_tick == Some(pose.tick) {
-                    continue;
-                }
-                last_tick = Some(pose.tick);
-                let pose = Pose { sent_unix_ms: unix_ms(), ..pose };
-                let Ok(text) = serde_json::to_string(&pose) else { return };
-                let sent = tokio::time::timeout(Duration::from_secs(5), socket.send(Message::Text(text.into())));
-                if !matches!(sent.await, Ok(Ok(()))) {
-                    return;
-                }
-            }
-            received = socket.recv() => {
-                if !matches!(received, Some(Ok(_))) {
-                    return;
-                }
-            }
+    let next = move || {
+        let pose = state.link.read_snapshot(|snapshot| Pose::of(snapshot, rate_hz));
+        if last_tick == Some(pose.tick) {
+            return Some(None);
         }
-    }
+        last_tick = Some(pose.tick);
+        serde_json::to_string(&Pose { sent_unix_ms: unix_ms(), ..pose }).ok().map(Some)
+    };
+    super::api::push_until_gone(socket, POSE_LOOK_EVERY, next).await;
 }
 
 fn unix_ms() -> f64 {
