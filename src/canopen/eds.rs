@@ -1021,4 +1021,62 @@ DefaultValue=5
         assert!(!profile.contains("tpdo3"), "a mapping of no objects is no PDO: {profile}");
         assert!(!profile.contains("0x60C2"), "an I/O module has no interpolation period: {profile}");
     }
+
+    /// A drive's interpolation time period is written where both of its entries may be, and
+    /// warned of where either may not; its rejoin limits are its profile velocity and
+    /// acceleration, else (one of 0, or past 10¹²) its maximum ones.
+    #[test]
+    fn a_drives_interpolation_period_and_rejoin_limits_come_from_what_its_eds_allows() {
+        let leg = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("vcan-tests/fixtures/canopen/leg-drive.eds"),
+        )
+        .unwrap();
+        let period = |one: &str, two: &str| {
+            format!(
+                "{leg}\n[60C2sub1]\nDataType=0x0005\nAccessType={one}\nDefaultValue=1\n\
+                 [60C2sub2]\nDataType=0x0002\nAccessType={two}\nDefaultValue=-3\n"
+            )
+        };
+        let import = |text: &str| {
+            let options = ImportOptions { node_id: 3, bus: "legs", name: "leg", source: "leg.eds" };
+            to_profile(&read(text), &options).unwrap()
+        };
+        let refused = "60C2 (interpolation time period) cannot be written";
+        let (profile, warnings) = import(&period("rw", "rw"));
+        assert!(
+            profile.contains("object = \"0x60C2:01\"") && profile.contains("object = \"0x60C2:02\""),
+            "{profile}"
+        );
+        assert!(!warnings.iter().any(|w| w.message.contains(refused)), "{warnings:?}");
+        assert!(profile.contains("rejoin_velocity_counts_per_s = 250000.0"), "{profile}");
+        assert!(profile.contains("rejoin_acceleration_counts_per_s2 = 2000000.0"), "{profile}");
+        for (one, two) in [("rw", "ro"), ("const", "rw")] {
+            let (profile, warnings) = import(&period(one, two));
+            assert!(!profile.contains("0x60C2"), "{one}/{two}: {profile}");
+            assert!(warnings.iter().any(|w| w.message.contains(refused)), "{one}/{two}: {warnings:?}");
+        }
+        let (profile, warnings) = import(&leg);
+        assert!(!profile.contains("0x60C2") && !warnings.iter().any(|w| w.message.contains(refused)));
+        let beyond = leg.replacen("DefaultValue=250000", "DefaultValue=0", 1).replacen(
+            "DefaultValue=2000000\n",
+            "DefaultValue=2000000000000\n",
+            1,
+        );
+        let maxima =
+            "[607F]\nDataType=0x0007\nDefaultValue=300000\n[60C5]\nDataType=0x0007\nDefaultValue=5000000\n";
+        let (profile, _) = import(&format!("{beyond}\n{maxima}"));
+        assert!(
+            profile.contains(
+                "rejoin_velocity_counts_per_s = 300000.0  # the drive's max profile velocity (607F)"
+            ),
+            "{profile}"
+        );
+        assert!(
+            profile.contains(
+                "rejoin_acceleration_counts_per_s2 = 5000000.0  # the drive's max acceleration (60C5)"
+            ),
+            "{profile}"
+        );
+    }
 }
