@@ -15,6 +15,19 @@ const token = query.get("token");
 const withToken = (path) => (token ? `${path}${path.includes("?") ? "&" : "?"}token=${encodeURIComponent(token)}` : path);
 const $ = (id) => document.getElementById(id);
 
+/**
+ * The water between the eye and a surface, shared by both fragment shaders: none at a quarter of
+ * the visibility, rising linearly to exactly the water's colour at the visibility (0: none).
+ */
+const FOG = `
+uniform vec3 water;
+uniform float visibility; // m; 0: infinite
+vec3 fogged(vec3 surface, vec3 fromEye) {
+  if (visibility <= 0.0) return surface;
+  float f = clamp((length(fromEye) - 0.25 * visibility) / (0.75 * visibility), 0.0, 1.0);
+  return mix(surface, water, f);
+}`;
+
 const VERTEX = `#version 300 es
 precision highp float;
 precision highp int;
@@ -38,8 +51,7 @@ uniform int surface;
 uniform vec3 gridPhase;   // the eye's position modulo the grid, m
 uniform vec3 base;
 uniform vec3 lineColour;
-uniform vec3 water;
-uniform float visibility; // m; 0: infinite
+${FOG}
 out vec4 colour;
 void main() {
   vec3 world = relative + gridPhase;
@@ -48,12 +60,7 @@ void main() {
   vec2 g = abs(fract(p - 0.5) - 0.5) / w;
   float line = 1.0 - min(min(g.x, g.y), 1.0);
   line *= 1.0 - smoothstep(0.25, 0.5, max(w.x, w.y));
-  vec3 c = mix(base, lineColour, line);
-  if (visibility > 0.0) {
-    float f = clamp((length(relative) - 0.25 * visibility) / (0.75 * visibility), 0.0, 1.0);
-    c = mix(c, water, f);
-  }
-  colour = vec4(c, 1.0);
+  colour = vec4(fogged(mix(base, lineColour, line), relative), 1.0);
 }`;
 
 const MESH_VERTEX = `#version 300 es
@@ -76,17 +83,11 @@ precision highp float;
 in vec3 relative;
 in vec3 shade;
 uniform vec3 base;
-uniform vec3 water;
-uniform float visibility;
+${FOG}
 out vec4 colour;
 void main() {
   float light = 0.45 + 0.55 * max(dot(normalize(shade), normalize(vec3(0.3, 0.2, -1.0))), 0.0);
-  vec3 c = base * light;
-  if (visibility > 0.0) {
-    float f = clamp((length(relative) - 0.25 * visibility) / (0.75 * visibility), 0.0, 1.0);
-    c = mix(c, water, f);
-  }
-  colour = vec4(c, 1.0);
+  colour = vec4(fogged(base * light, relative), 1.0);
 }`;
 
 /** The vehicle as the spectator sees it: a box of its rough size, m (forward, starboard, down). */
