@@ -1027,11 +1027,7 @@ DefaultValue=5
     /// acceleration, else (one of 0, or past 10¹²) its maximum ones.
     #[test]
     fn a_drives_interpolation_period_and_rejoin_limits_come_from_what_its_eds_allows() {
-        let leg = std::fs::read_to_string(
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("vcan-tests/fixtures/canopen/leg-drive.eds"),
-        )
-        .unwrap();
+        let leg = include_str!("../../vcan-tests/fixtures/canopen/leg-drive.eds");
         let period = |one: &str, two: &str| {
             format!(
                 "{leg}\n[60C2sub1]\nDataType=0x0005\nAccessType={one}\nDefaultValue=1\n\
@@ -1056,7 +1052,7 @@ DefaultValue=5
             assert!(!profile.contains("0x60C2"), "{one}/{two}: {profile}");
             assert!(warnings.iter().any(|w| w.message.contains(refused)), "{one}/{two}: {warnings:?}");
         }
-        let (profile, warnings) = import(&leg);
+        let (profile, warnings) = import(leg);
         assert!(!profile.contains("0x60C2") && !warnings.iter().any(|w| w.message.contains(refused)));
         let beyond = leg.replacen("DefaultValue=250000", "DefaultValue=0", 1).replacen(
             "DefaultValue=2000000\n",
