@@ -37,7 +37,7 @@ import threading
 import time
 import urllib.request
 
-from interop_checks import free_port
+from interop_checks import free_port, read_cycles_file
 
 results = []
 
@@ -54,11 +54,7 @@ def check(name, ok, detail=""):
 
 
 def read_cycles(path):
-    with open(path, "rb") as f:
-        assert f.readline().decode().strip() == "hilbridge cycles 1"
-        header = json.loads(f.readline())
-        data = f.read()
-    columns = header["layout"]["columns"]
+    header, columns, data = read_cycles_file(path)
     width = len(columns)
     rows = {}
     for start in range(0, len(data) - 8 * width + 1, 8 * width):

@@ -42,6 +42,8 @@ from opendis.DataOutputStream import DataOutputStream
 from opendis.PduFactory import createPdu
 from opendis.dis7 import EntityStatePdu
 
+from interop_checks import read_cycles_file
+
 # The shipped utnrs-cab.toml's [dis] section: the simulation's origin and the vehicle's ids.
 ORIGIN = (32.65, -117.30, 0.0)
 OWN = (1, 1, 1)
@@ -132,11 +134,7 @@ def ship_pdu(t, exercise=EXERCISE):
 
 
 def read_cycles(path):
-    with open(path, "rb") as f:
-        assert f.readline().decode().strip() == "hilbridge cycles 1"
-        header = json.loads(f.readline())
-        data = f.read()
-    columns = header["layout"]["columns"]
+    _, columns, data = read_cycles_file(path)
     width = len(columns)
     count = len(data) // (8 * width)
     rows = np.frombuffer(data[: count * 8 * width], dtype="<f8").reshape(count, width)

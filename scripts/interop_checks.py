@@ -1,9 +1,21 @@
 """What the interop scripts share: the runner (each check returns what it verified or raises;
 one line per check, then a cargo-style "test result:" line that scripts/test sums), a free
-loopback port, and the python-canopen object-dictionary entry their nodes are built of."""
+loopback port, a recording's `cycles.bin` read, and the python-canopen object-dictionary entry
+their nodes are built of."""
 
+import json
 import socket
 import sys
+
+
+def read_cycles_file(path):
+    """A recording's `cycles.bin`: its header (one JSON line after the magic), its columns, and
+    the rows' bytes (little-endian f64, one row per cycle)."""
+    with open(path, "rb") as f:
+        assert f.readline().decode().strip() == "hilbridge cycles 1"
+        header = json.loads(f.readline())
+        data = f.read()
+    return header, header["layout"]["columns"], data
 
 
 def free_port(kind=socket.SOCK_DGRAM):
