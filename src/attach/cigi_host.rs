@@ -17,7 +17,6 @@ use std::time::{Duration, Instant};
 
 use crate::cigi::frame::{FrameInput, write_frame};
 use crate::cigi::packets::StartOfFrame;
-use crate::cycle::Lifecycle;
 use crate::dis::geodesy::TangentPlane;
 use crate::rig::{RigInfo, RigLink, Snapshot};
 use crate::view::ViewState;
@@ -135,14 +134,8 @@ impl CigiHost {
     /// Starts telling the IG at `config.target` about the rig behind `link`.
     pub fn start(link: RigLink, config: HostConfig) -> Result<CigiHost, HostError> {
         let error = |what: String| move |error| HostError { what, error };
-        let local: SocketAddr = if config.target.ip().is_loopback() {
-            SocketAddr::new(config.target.ip(), 0)
-        } else {
-            SocketAddr::from(([0, 0, 0, 0], 0))
-        };
         let sending = format!("cannot open a socket to send CIGI to {}", config.target);
-        let outgoing = UdpSocket::bind(local).map_err(error(sending.clone()))?;
-        outgoing.set_nonblocking(true).map_err(error(sending))?;
+        let outgoing = super::udp::sending_socket(config.target).map_err(error(sending))?;
         let listening_what = format!("cannot listen for the IG on {}", config.listen);
         let incoming = UdpSocket::bind(config.listen).map_err(error(listening_what.clone()))?;
         incoming.set_read_timeout(Some(RECEIVE_WAIT)).map_err(error(listening_what.clone()))?;
@@ -208,7 +201,7 @@ impl Moment {
     fn of(snapshot: &Snapshot) -> Moment {
         Moment {
             tick: snapshot.report.tick,
-            simulating: matches!(snapshot.report.lifecycle, Lifecycle::Ready | Lifecycle::Armed),
+            simulating: snapshot.report.lifecycle.simulates(),
             eta: snapshot.state.eta.into(),
             view: snapshot.view,
         }

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use bytes::BytesMut;
 use nalgebra::Vector3;
 
-use crate::cycle::{Command, Lifecycle};
+use crate::cycle::Command;
 use crate::dis::contacts::{ContactTable, ContactView, Nearest, Update};
 use crate::dis::dead_reckoning::{Algorithm, Kinematics};
 use crate::dis::geodesy::{Geodetic, TangentPlane, body_to_frame, ecef_to_geodetic};
@@ -315,25 +315,10 @@ fn socket_error(what: &str) -> impl FnOnce(std::io::Error) -> GatewayError + '_ 
     move |error| GatewayError::Socket { what: what.to_owned(), error }
 }
 
-/// A non-blocking socket that sends to `target` (broadcast allowed when the target is one,
-/// multicast kept to the local network).
+/// A non-blocking socket that sends to `target` ([`super::udp::sending_socket`]).
 fn sending_socket(target: SocketAddr) -> Result<UdpSocket, GatewayError> {
-    let local: SocketAddr = match target.ip() {
-        ip if ip.is_loopback() => SocketAddr::new(ip, 0),
-        IpAddr::V4(_) => (Ipv4Addr::UNSPECIFIED, 0).into(),
-        IpAddr::V6(_) => (std::net::Ipv6Addr::UNSPECIFIED, 0).into(),
-    };
     let what = format!("cannot open a socket to send to {target}");
-    let socket = UdpSocket::bind(local).map_err(socket_error(&what))?;
-    socket.set_nonblocking(true).map_err(socket_error(&what))?;
-    if let IpAddr::V4(ip) = target.ip() {
-        if ip.is_multicast() {
-            socket.set_multicast_ttl_v4(1).map_err(socket_error(&what))?;
-        } else if ip.is_broadcast() || ip.octets()[3] == 255 {
-            socket.set_broadcast(true).map_err(socket_error(&what))?;
-        }
-    }
-    Ok(socket)
+    super::udp::sending_socket(target).map_err(socket_error(&what))
 }
 
 /// A socket bound to `listen` (sharing the port with other programs on this host; joining the
@@ -412,7 +397,7 @@ pub fn own_state(snapshot: &Snapshot, info: &RigInfo, plane: &TangentPlane) -> (
     let body_to_ned = body_to_frame(&[eta[5], eta[4], eta[3]]);
     let position = plane.position_to_ecef(&Vector3::new(eta[0], eta[1], eta[2]));
     let orientation = plane.ned_to_ecef() * body_to_ned;
-    let simulating = matches!(snapshot.report.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+    let simulating = snapshot.report.lifecycle.simulates();
     let frozen = !simulating || snapshot.report.mode == Mode::Freeze;
     let appearance = Appearance { frozen, deactivated: false };
     if frozen {

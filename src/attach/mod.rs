@@ -6,8 +6,10 @@
 //! - [`dis_gateway`]: the DIS gateway's threads and sockets on the rig's cold side, through
 //!   [`crate::rig::RigLink`] (and the monitor's passive listener);
 //! - [`cigi_host`]: the CIGI host's threads and sockets, telling a real image generator the
-//!   vehicle's pose and the camera's view each cycle.
+//!   vehicle's pose and the camera's view each cycle;
+//! - `udp`: the sending socket both use.
 
 pub mod canopen_master;
 pub mod cigi_host;
 pub mod dis_gateway;
+mod udp;

@@ -199,7 +199,7 @@ pub struct BridgeCounters {
 /// The vehicle is being simulated, not frozen, in `lifecycle` and `mode`: a reposition would
 /// make it jump (the bridge refuses one then, and the station before it).
 pub fn vehicle_moves(lifecycle: Lifecycle, mode: Mode) -> bool {
-    matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && mode != Mode::Freeze
+    lifecycle.simulates() && mode != Mode::Freeze
 }
 
 /// What one cycle did.
@@ -306,6 +306,11 @@ struct CycleFacts {
 }
 
 impl Lifecycle {
+    /// The simulation runs: ready (outputs neutral) or armed.
+    pub fn simulates(self) -> bool {
+        matches!(self, Lifecycle::Ready | Lifecycle::Armed)
+    }
+
     /// Its number in a cycle record: starting 0, ready 1, armed 2, fault 3, parking 4.
     pub fn code(self) -> u8 {
         match self {
@@ -700,7 +705,7 @@ impl<T: CanTransport> Bridge<T> {
     /// Hears the motion base's feedback (against what the outputs sent last cycle).
     fn update_feedback(&mut self) {
         let Some(feedback) = &mut self.feedback else { return };
-        let running = matches!(self.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+        let running = self.lifecycle.simulates();
         self.motion_problem = feedback.check(&self.inputs, &self.outputs, self.tick, running);
     }
 
@@ -841,7 +846,7 @@ impl<T: CanTransport> Bridge<T> {
             overruns: self.counters.overruns,
             faults: self.counters.faults,
             realtime: self.config.realtime,
-            live: matches!(lifecycle, Lifecycle::Ready | Lifecycle::Armed) && !self.overran,
+            live: lifecycle.simulates() && !self.overran,
             armed: lifecycle == Lifecycle::Armed,
             faulted,
             nearest: self.nearest,
@@ -865,7 +870,7 @@ impl<T: CanTransport> Bridge<T> {
 
     /// The pose the envelope allows for the washout of this cycle's cues, while simulating.
     fn motion_targets(&mut self) -> Option<Pose> {
-        let simulating = matches!(self.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+        let simulating = self.lifecycle.simulates();
         let cueing = self.cueing.as_mut().filter(|c| c.cue && simulating)?;
         let cues = self.sim.cues();
         let pose = cueing.washout.step(&cues, self.dt_s, self.sim.mode() == Mode::Freeze);

@@ -13,7 +13,6 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
 use super::api::{LiveSeat, State, refuse};
-use crate::cycle::Lifecycle;
 use crate::rig::{RigInfo, Snapshot};
 
 /// How often the pose socket looks for a new cycle (a cycle of the fastest rig is 1 ms or more).
@@ -93,7 +92,7 @@ impl Pose {
             tilt_rad: view.tilt_rad,
             field_of_view_rad: view.field_of_view_rad,
             visibility_m: view.visibility_m,
-            simulating: matches!(snapshot.report.lifecycle, Lifecycle::Ready | Lifecycle::Armed),
+            simulating: snapshot.report.lifecycle.simulates(),
             sent_unix_ms: 0.0,
         }
     }

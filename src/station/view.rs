@@ -390,7 +390,7 @@ impl LiveView {
             Lifecycle::Fault(cause) => Some(fault_reason(cause, info)),
             _ => None,
         };
-        let live = matches!(report.lifecycle, Lifecycle::Ready | Lifecycle::Armed);
+        let live = report.lifecycle.simulates();
         LiveView {
             tick: report.tick,
             time_s: report.tick as f64 / info.rate_hz,
