@@ -21,8 +21,10 @@ impl Compiler<'_> {
         let (low, high) = FIELD_OF_VIEW_BOUNDS_DEG;
         let mut zoom_deg =
             (view.zoom_limits_rad.0.to_degrees().round(), view.zoom_limits_rad.1.to_degrees().round());
-        if let Some(zoom) = &raw.zoom_limits_deg {
-            view.zoom_limits_rad = self.limits(zoom, "view.zoom_limits_deg", low..=high, false);
+        if let Some(zoom) = &raw.zoom_limits_deg
+            && let Some(limits) = self.limits(zoom, "view.zoom_limits_deg", low..=high, false)
+        {
+            view.zoom_limits_rad = limits;
             zoom_deg = (zoom.get_ref()[0], zoom.get_ref()[1]);
         }
         if let Some(fov) = &raw.field_of_view_deg {
@@ -62,10 +64,12 @@ impl Compiler<'_> {
 
     fn angles(&mut self, raw: &RawView, view: &mut ViewSettings) {
         if let Some(pan) = &raw.pan_limits_deg {
-            view.pan_limits_rad = self.limits(pan, "view.pan_limits_deg", -180.0..=180.0, true);
+            view.pan_limits_rad =
+                self.limits(pan, "view.pan_limits_deg", -180.0..=180.0, true).unwrap_or(view.pan_limits_rad);
         }
         if let Some(tilt) = &raw.tilt_limits_deg {
-            view.tilt_limits_rad = self.limits(tilt, "view.tilt_limits_deg", -90.0..=90.0, true);
+            view.tilt_limits_rad =
+                self.limits(tilt, "view.tilt_limits_deg", -90.0..=90.0, true).unwrap_or(view.tilt_limits_rad);
         }
         let rate = |this: &mut Self, value: &Option<Spanned<f64>>, key: &str, default: f64| {
             this.bounded(
@@ -82,14 +86,15 @@ impl Compiler<'_> {
     }
 
     /// A `[low, high]` pair of degrees inside `range`, low below high (and, for a head's
-    /// limits, `about_zero`: low at or below 0 and high at or above it), in radians.
+    /// limits, `about_zero`: low at or below 0 and high at or above it), in radians; `None`
+    /// (reported) otherwise.
     fn limits(
         &mut self,
         value: &Spanned<[f64; 2]>,
         key: &str,
         range: std::ops::RangeInclusive<f64>,
         about_zero: bool,
-    ) -> (f64, f64) {
+    ) -> Option<(f64, f64)> {
         let [low, high] = *value.get_ref();
         let inside = |v: f64| v.is_finite() && range.contains(&v);
         if !(inside(low) && inside(high) && low < high) {
@@ -99,11 +104,14 @@ impl Compiler<'_> {
                 range.end()
             );
             self.report(value.span(), key, message, Some("[lowest, highest] in degrees".into()));
-        } else if about_zero && !(low <= 0.0 && high >= 0.0) {
+            return None;
+        }
+        if about_zero && !(low <= 0.0 && high >= 0.0) {
             let hint = Some("the head's straight-ahead position, 0, must lie between them".into());
             self.report(value.span(), key, format!("[{low}, {high}] does not contain 0"), hint);
+            return None;
         }
-        (low.to_radians(), high.to_radians())
+        Some((low.to_radians(), high.to_radians()))
     }
 
     fn bounded(
