@@ -24,7 +24,8 @@ macro_rules! shipped {
     };
 }
 
-/// Every shipped profile: console channel maps, vehicles, scenarios, lesson plans.
+/// Every shipped profile: console channel maps, vehicles, scenarios, lesson plans, and the
+/// scene models the maps name.
 pub const FILES: &[ShippedFile] = shipped![
     "hw-profiles/utnrs-cab.toml",
     "hw-profiles/sub300-console.toml",
@@ -51,6 +52,7 @@ pub const FILES: &[ShippedFile] = shipped![
     "hw-profiles/lessons/sub300-thruster-failure.toml",
     "hw-profiles/lessons/utnrs-emergencies.toml",
     "hw-profiles/lessons/utnrs-meander.toml",
+    "hw-profiles/scenes/jacket.gltf",
 ];
 
 /// The embedded text of a shipped file's repository path (`./` and `..` taken lexically, so a
@@ -129,10 +131,17 @@ mod tests {
     fn every_profile_in_hw_profiles_is_shipped_with_its_text() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let mut on_disk = Vec::new();
-        for dir in ["hw-profiles", "hw-profiles/vehicles", "hw-profiles/scenarios", "hw-profiles/lessons"] {
+        let folders = [
+            "hw-profiles",
+            "hw-profiles/vehicles",
+            "hw-profiles/scenarios",
+            "hw-profiles/lessons",
+            "hw-profiles/scenes",
+        ];
+        for dir in folders {
             for entry in std::fs::read_dir(root.join(dir)).unwrap() {
                 let name = entry.unwrap().file_name().into_string().unwrap();
-                if name.ends_with(".toml") {
+                if name.ends_with(".toml") || name.ends_with(".gltf") {
                     on_disk.push(format!("{dir}/{name}"));
                 }
             }

@@ -38,7 +38,7 @@ fn check_accepts_the_shipped_profiles() {
     assert_eq!(
         stdout(&out),
         "ok: hw-profiles/utnrs-cab.toml (3 buses, 15 messages, 72 signals, 70 channels)\n\
-         ok: hw-profiles/sub300-console.toml (2 buses, 7 messages, 32 signals, 31 channels)\n"
+         ok: hw-profiles/sub300-console.toml (2 buses, 7 messages, 32 signals, 31 channels, a scene of 1 model (544 triangles))\n"
     );
 }
 

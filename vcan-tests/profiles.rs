@@ -320,7 +320,7 @@ fn a_duplicate_message_name_and_id_among_thousands_are_both_named() {
 #[test]
 fn a_blank_long_or_control_character_label_is_refused_and_a_good_one_kept() {
     let text = std::fs::read_to_string(repo_path("hw-profiles/sub300-console.toml")).unwrap();
-    let map = hilbridge::profile::parse("sub300.toml", &text).unwrap();
+    let map = hilbridge::profile::parse("hw-profiles/sub300-console.toml", &text).unwrap();
     assert_eq!(map.outputs[0].label.as_deref(), Some("thruster fwd stbd"));
     let long = format!("\"{}\"", "x".repeat(41));
     for (bad, problem) in [
@@ -329,7 +329,8 @@ fn a_blank_long_or_control_character_label_is_refused_and_a_good_one_kept() {
         ("\"a\\u0007b\"", "control character"),
     ] {
         let broken = text.replacen("label = \"thruster fwd stbd\"", &format!("label = {bad}"), 1);
-        let errors = hilbridge::profile::parse("sub300.toml", &broken).unwrap_err().to_string();
+        let errors =
+            hilbridge::profile::parse("hw-profiles/sub300-console.toml", &broken).unwrap_err().to_string();
         assert!(errors.contains("output[rov.thruster_rpm_1].label"), "{errors}");
         assert!(errors.contains(problem), "{bad}: {errors}");
     }

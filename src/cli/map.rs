@@ -152,6 +152,16 @@ pub(super) fn load(path: &Path) -> Result<ChannelMap> {
     })
 }
 
+/// `, a scene of 1 model (544 triangles)`, or nothing for a map without models.
+fn scene_summary(models: &[hilbridge::view::model::SceneModel]) -> String {
+    if models.is_empty() {
+        return String::new();
+    }
+    let triangles: usize = models.iter().map(|m| m.triangles()).sum();
+    let plural = if models.len() == 1 { "" } else { "s" };
+    format!(", a scene of {} model{plural} ({triangles} triangles)", models.len())
+}
+
 fn check(profiles: &[std::path::PathBuf]) -> Result<ExitCode> {
     let mut failed = 0;
     for path in profiles {
@@ -161,12 +171,13 @@ fn check(profiles: &[std::path::PathBuf]) -> Result<ExitCode> {
                     out!("warning: {warning}")?;
                 }
                 out!(
-                    "ok: {} ({} buses, {} messages, {} signals, {} channels)",
+                    "ok: {} ({} buses, {} messages, {} signals, {} channels{})",
                     path.display(),
                     map.buses.len(),
                     map.messages.len(),
                     map.signals.len(),
-                    map.signals.iter().filter(|s| s.channel.is_some()).count()
+                    map.signals.iter().filter(|s| s.channel.is_some()).count(),
+                    scene_summary(&map.view.models)
                 )?;
             }
             Err(LoadError::Invalid(errors)) => {

@@ -14,6 +14,7 @@ mod dbc_source;
 pub mod error;
 mod exercise;
 pub mod raw;
+mod scene;
 mod view;
 pub use crate::roles;
 
@@ -41,14 +42,19 @@ pub const RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
 pub fn read_config(path: &Path) -> Result<String, LoadError> {
     let file = path.display().to_string();
     let io = |error: std::io::Error| LoadError::Io { file: file.clone(), error };
-    let bytes = match read_bounded(path) {
-        Err(error) if error.kind() == std::io::ErrorKind::NotFound => match crate::shipped::text(path) {
-            Some(text) => return Ok(text.to_owned()),
-            None => return Err(io(error)),
-        },
-        read => read.map_err(io)?,
-    };
+    let bytes = read_bounded_or_shipped(path).map_err(io)?;
     String::from_utf8(bytes).map_err(|error| io(std::io::Error::new(std::io::ErrorKind::InvalidData, error)))
+}
+
+/// [`read_bounded`], or, for a shipped file's repository path that is not on disk, the copy
+/// built into the binary (a shipped profile's scene models are found from any directory).
+pub fn read_bounded_or_shipped(path: &Path) -> std::io::Result<Vec<u8>> {
+    match read_bounded(path) {
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => {
+            crate::shipped::text(path).map(|text| text.as_bytes().to_vec()).ok_or(error)
+        }
+        read => read,
+    }
 }
 
 /// A file's bytes, read to at most [`MAX_CONFIG_BYTES`] (a DBC, an EDS, a config file): more is

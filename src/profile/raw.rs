@@ -124,6 +124,25 @@ pub struct RawView {
     pub cigi_database: Option<Spanned<i64>>,
     /// `ned` or `geodetic`.
     pub cigi_coordinates: Option<Spanned<String>>,
+    /// `[[view.model]]`: glTF models standing in the scene.
+    #[serde(default)]
+    pub model: Vec<Spanned<RawModel>>,
+}
+
+/// `[[view.model]]`: a glTF 2.0 model placed in the scene.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawModel {
+    /// Its name (default: the file's stem).
+    pub name: Option<Spanned<String>>,
+    /// The `.gltf` or `.glb` file, relative to the profile's folder.
+    pub file: Spanned<String>,
+    /// Where its origin stands, north, east, down.
+    pub position_ned_m: Option<Spanned<[f64; 3]>>,
+    /// The heading its front (glTF's +Z) faces.
+    pub heading_deg: Option<Spanned<f64>>,
+    /// Metres of the scene for one unit of the model.
+    pub scale: Option<Spanned<f64>>,
 }
 
 /// A visibility: metres, or the word `infinite`.

@@ -59,6 +59,7 @@ impl Compiler<'_> {
             view.wall_north_m = Some(*wall.get_ref());
         }
         self.cigi(raw, &mut view);
+        view.models = self.compile_models(&raw.model);
         view
     }
 

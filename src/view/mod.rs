@@ -11,6 +11,7 @@
 //! page.
 
 pub mod camera;
+pub mod model;
 pub mod settings;
 
 pub use camera::{Camera, ViewState};

@@ -1,7 +1,9 @@
 //! A channel map's `[view]` section, compiled: where the camera sits on the vehicle, how fast and
 //! how far it pans, tilts and zooms, how far the pilot sees and in what water, where the bottom
-//! and the wall are, and who the vehicle is to a CIGI image generator. Every key has a default,
+//! and the wall are, what models stand in the scene, and who the vehicle is to a CIGI image generator. Every key has a default,
 //! so a map without the section still has a view (seed 002's: a 4 m visibility).
+
+use super::model::SceneModel;
 
 /// The visibility the seed's SUB 300 simulator mostly ran with, m.
 pub const SEED_VISIBILITY_M: f64 = 4.0;
@@ -61,6 +63,8 @@ pub struct ViewSettings {
     pub cigi_database: i8,
     /// How the IG is told where it is.
     pub cigi_coordinates: Coordinates,
+    /// The glTF models standing in the scene (a jacket, a wreck), placed and read.
+    pub models: Vec<SceneModel>,
 }
 
 impl Default for ViewSettings {
@@ -83,6 +87,7 @@ impl Default for ViewSettings {
             cigi_entity_type: 0,
             cigi_database: 0,
             cigi_coordinates: Coordinates::Ned,
+            models: Vec::new(),
         }
     }
 }
