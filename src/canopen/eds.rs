@@ -699,6 +699,19 @@ fn snake_case(name: &str) -> String {
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_name_is_snake_cased_without_leading_trailing_or_doubled_underscores() {
+        assert_eq!(snake_case("  Analog  input 1 "), "analog_input_1");
+        assert_eq!(snake_case("-- Speed (rpm) --"), "speed_rpm");
+        assert_eq!(snake_case("Température"), "temp_rature");
+        assert_eq!(snake_case(" / "), "");
+    }
+
+    #[test]
+    fn a_comment_keeps_tabs_and_shows_every_other_control_character_as_a_question_mark() {
+        assert_eq!(commented("a\tb\u{7}c\nd\u{9b}e"), "a\tb?c?d?e");
+    }
+
     const MODULE: &str = "\
 [FileInfo]
 FileName=io.eds
