@@ -72,7 +72,7 @@ const UTNRS: Demo = Demo {
 /// drive ahead, turn to 090 by the setpoint selector, dive on the Z thumbwheel, HOLD, RUN on.
 const SUB300: Demo = Demo {
     kinds: &["sub300", "bluerov2"],
-    intro: "demo: the SUB 300 console on an in-process bus; ON at 1 s (the camera tilting 20° down), RUN at 3 s with the heading and depth holds, ahead, turn to 090, dive 10 s, HOLD at 45 s, RUN again at 50 s",
+    intro: "demo: the SUB 300 console on an in-process bus; ON at 1 s (the camera panning 30° right and tilting 20° down), RUN at 3 s with the heading and depth holds, ahead, turn to 090, dive 10 s, HOLD at 45 s, RUN again at 50 s",
     script: hilbridge::emulate::script::SUB300_DEMO,
     panel: &[
         ("rov.depth", "depth m"),

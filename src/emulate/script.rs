@@ -42,10 +42,11 @@ pub const UTNRS_DEMO: ConsoleScript = &[
     ),
 ];
 
-/// The SUB 300 console: switch on at INITIAL CONDITION (tilting the camera 20° down), RUN with the heading and depth holds,
+/// The SUB 300 console: switch on at INITIAL CONDITION (panning the camera 30° to starboard and
+/// tilting it 20° down), RUN with the heading and depth holds,
 /// drive ahead, turn to 090 by the setpoint selector, dive on the Z thumbwheel, HOLD, RUN on.
 pub const SUB300_DEMO: ConsoleScript = &[
-    (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0), ("camera.tilt", -0.5)]),
+    (1.0, &[("mode.on", 1.0), ("mode.initial_condition", 1.0), ("camera.pan", 0.5), ("camera.tilt", -0.5)]),
     (
         3.0,
         &[
@@ -53,6 +54,7 @@ pub const SUB300_DEMO: ConsoleScript = &[
             ("mode.run", 1.0),
             ("heading.auto", 1.0),
             ("depth.auto", 1.0),
+            ("camera.pan", 0.0),
             ("camera.tilt", 0.0),
         ],
     ),

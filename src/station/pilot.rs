@@ -1,6 +1,7 @@
 //! The pilot's monitor: `GET /pilot`, a full-screen page whose own small WebGL2 renderer draws
 //! the seed's scene (the bottom's 1 × 1 m grid, the wall, the water beyond the visibility) from
-//! the camera on the vehicle; `GET /api/scene`, what stands still in it; and `GET /api/pose`, a
+//! the camera on the vehicle; `GET /api/scene`, what stands still in it (the profile's glTF
+//! models as plain vertex and index lists); and `GET /api/pose`, a
 //! WebSocket that pushes the vehicle's pose and the camera's view once for every cycle, which
 //! the page interpolates to its own frame rate.
 
@@ -14,6 +15,7 @@ use axum::response::{IntoResponse, Response};
 
 use super::api::{LiveSeat, State, refuse};
 use crate::rig::{RigInfo, Snapshot};
+use crate::view::model::MeshPart;
 
 /// How often the pose socket looks for a new cycle (a cycle of the fastest rig is 1 ms or more).
 pub const POSE_LOOK_EVERY: Duration = Duration::from_millis(2);
@@ -37,6 +39,19 @@ pub struct Scene {
     pub wall_north_m: Option<f64>,
     /// Where the vehicle's profile starts it, north, east, down m (the spectator stands near).
     pub start_ned_m: [f64; 3],
+    /// The models standing in the scene, as triangle lists.
+    pub models: Vec<DrawnModel>,
+}
+
+/// A model as the page draws it: its origin and its triangles about it, a list a colour.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DrawnModel {
+    /// Its name.
+    pub name: String,
+    /// Its origin, north, east, down m.
+    pub position_ned_m: [f64; 3],
+    /// Its triangles (shared with the channel map).
+    pub parts: std::sync::Arc<[MeshPart]>,
 }
 
 impl Scene {
@@ -52,6 +67,15 @@ impl Scene {
             floor_depth_m: info.floor_depth_m,
             wall_north_m: view.wall_north_m,
             start_ned_m: [info.start_eta[0], info.start_eta[1], info.start_eta[2]],
+            models: view
+                .models
+                .iter()
+                .map(|model| DrawnModel {
+                    name: model.name.clone(),
+                    position_ned_m: model.placement.position_ned_m,
+                    parts: model.parts.clone(),
+                })
+                .collect(),
         }
     }
 }
@@ -160,6 +184,12 @@ mod tests {
         assert_eq!(scene.wall_north_m, Some(25.0));
         assert_eq!(scene.camera_mount_m, [0.9, 0.0, 0.2]);
         assert_eq!(scene.rate_hz, 50.0);
+        let [jacket] = scene.models.as_slice() else { panic!("the console's jacket") };
+        assert_eq!((jacket.name.as_str(), jacket.position_ned_m), ("jacket", [10.0, 20.0, 60.0]));
+        let json = serde_json::to_value(&scene).unwrap();
+        let legs = &json["models"][0]["parts"][0];
+        assert_eq!(legs["indices"].as_array().unwrap().len(), 64 * 3, "the page gets plain index lists");
+        assert_eq!(legs["positions_m"].as_array().unwrap().len(), 4 * 16 * 3, "and vertex lists");
     }
 
     #[test]

@@ -1,5 +1,6 @@
 // The pilot's monitor (seed 002's computer-generated image): the bottom as a horizontal plane
-// with a 1 x 1 m grid, one vertical wall, and the water's colour beyond the visibility, drawn
+// with a 1 x 1 m grid, one vertical wall, the profile's models (a jacket: triangle lists the
+// station read from glTF files), and the water's colour beyond the visibility, drawn
 // with WebGL2 by this page's own renderer from the camera on the vehicle. GET /api/scene gives
 // what stands still; the /api/pose WebSocket gives every cycle's pose, which is interpolated
 // to the display's frames one cycle behind (never extrapolated). The grid is computed in the
@@ -65,28 +66,28 @@ void main() {
 
 const MESH_VERTEX = `#version 300 es
 precision highp float;
-in vec3 position;          // the model's own frame (forward, starboard, down), m
-in vec3 normal;
-uniform mat3 turn;         // model to NED
-uniform vec3 place;        // the model's origin relative to the eye, m
+in vec3 position;          // the mesh's own frame, m (the vehicle's body axes; a model's NED)
+uniform mat3 turn;         // the mesh's frame to NED
+uniform vec3 place;        // its origin relative to the eye, m
 uniform mat4 viewProjection;
 out vec3 relative;
-out vec3 shade;
 void main() {
   relative = place + turn * position;
-  shade = turn * normal;
   gl_Position = viewProjection * vec4(relative, 1.0);
 }`;
 
+// Flat shading from the surface's own slope on screen (no normals to send), turned to face the
+// eye, so a model's triangles light alike whichever way they wind; the light comes from above.
 const MESH_FRAGMENT = `#version 300 es
 precision highp float;
 in vec3 relative;
-in vec3 shade;
 uniform vec3 base;
 ${FOG}
 out vec4 colour;
 void main() {
-  float light = 0.45 + 0.55 * max(dot(normalize(shade), normalize(vec3(0.3, 0.2, -1.0))), 0.0);
+  vec3 normal = normalize(cross(dFdx(relative), dFdy(relative)));
+  if (dot(normal, relative) > 0.0) normal = -normal;
+  float light = 0.45 + 0.55 * max(dot(normal, normalize(vec3(0.3, 0.2, -1.0))), 0.0);
   colour = vec4(fogged(base * light, relative), 1.0);
 }`;
 
@@ -132,10 +133,10 @@ function program(gl, vertex, fragment, names) {
 const PLANE_UNIFORMS = ["centre", "halfSize", "surface", "viewProjection", "gridPhase", "base", "lineColour", "water", "visibility"];
 const MESH_UNIFORMS = ["turn", "place", "viewProjection", "base", "water", "visibility"];
 
-/** A box's 24 corners (with their faces' normals) and 36 indices, centred on the origin. */
+/** A box's 24 corners and 36 indices, centred on the origin. */
 function box([length, width, height]) {
   const half = [length / 2, width / 2, height / 2];
-  const positions = [], normals = [], indices = [];
+  const positions = [], indices = [];
   for (let axis = 0; axis < 3; axis++) for (const sign of [-1, 1]) {
     const [u, v] = [(axis + 1) % 3, (axis + 2) % 3];
     const start = positions.length / 3;
@@ -145,28 +146,33 @@ function box([length, width, height]) {
       corner[u] = a * half[u];
       corner[v] = b * half[v];
       positions.push(...corner);
-      const n = [0, 0, 0];
-      n[axis] = sign;
-      normals.push(...n);
     }
     indices.push(start, start + 1, start + 2, start, start + 2, start + 3);
   }
-  return { positions: new Float32Array(positions), normals: new Float32Array(normals), indices: new Uint16Array(indices) };
+  return { positions: new Float32Array(positions), indices: new Uint32Array(indices) };
 }
 
+/** A mesh's vertex array: its positions and its 32-bit indices. */
 function meshBuffers(gl, shader, mesh) {
   const vao = gl.createVertexArray();
   gl.bindVertexArray(vao);
-  for (const [name, data] of [["position", mesh.positions], ["normal", mesh.normals]]) {
-    const at = gl.getAttribLocation(shader.made, name);
-    gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
-    gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
-    gl.enableVertexAttribArray(at);
-    gl.vertexAttribPointer(at, 3, gl.FLOAT, false, 0, 0);
-  }
+  const at = gl.getAttribLocation(shader.made, "position");
+  gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
+  gl.bufferData(gl.ARRAY_BUFFER, mesh.positions, gl.STATIC_DRAW);
+  gl.enableVertexAttribArray(at);
+  gl.vertexAttribPointer(at, 3, gl.FLOAT, false, 0, 0);
   gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gl.createBuffer());
   gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, mesh.indices, gl.STATIC_DRAW);
   return { vao, count: mesh.indices.length };
+}
+
+/** The scene's models, a mesh for each part: its triangles about the model's origin (NED). */
+function sceneMeshes(gl, shader, scene) {
+  return scene.models.flatMap((model) => model.parts.map((part) => ({
+    ...meshBuffers(gl, shader, { positions: new Float32Array(part.positions_m), indices: new Uint32Array(part.indices) }),
+    colour: part.colour_rgb,
+    origin: model.position_ned_m,
+  })));
 }
 
 // 3 x 3 matrices as row-major arrays of 9; NED frames.
@@ -257,7 +263,7 @@ function poseAt(poses, t) {
   return { pose, from: b };
 }
 
-function draw(gl, shaders, quad, vehicle) {
+function draw(gl, shaders, quad, meshes) {
   const shader = shaders.plane;
   const scene = state.scene;
   if (!scene || state.poses.length === 0) return null;
@@ -299,23 +305,30 @@ function draw(gl, shaders, quad, vehicle) {
     gl.uniform3fv(u.lineColour, plane.look.line);
     gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
   }
-  if (mode !== "pilot") drawVehicle(gl, shaders.mesh, vehicle, { pose, eye, projection, visibility, water });
+  const view = { eye, projection, visibility, water };
+  for (const model of meshes.models) drawMesh(gl, shaders.mesh, model, IDENTITY, model.origin, model.colour, view);
+  if (mode !== "pilot") {
+    const turn = bodyTurn(pose.eta);
+    drawMesh(gl, shaders.mesh, meshes.vehicle, turn, pose.eta.slice(0, 3), VEHICLE_COLOUR, view);
+  }
   const ageMs = Date.now() - from.sent_unix_ms + (from.time_s - shown) * 1000;
   return { pose, eye, ageMs: Math.max(ageMs, 0) };
 }
 
-/** The vehicle's box at its pose, for the chase and spectator views. */
-function drawVehicle(gl, shader, vehicle, { pose, eye, projection, visibility, water }) {
+const IDENTITY = [1, 0, 0, 0, 1, 0, 0, 0, 1];
+
+/** A mesh turned by `turn` (its frame to NED) with its origin at `origin` (NED, m). */
+function drawMesh(gl, shader, mesh, turn, origin, colour, { eye, projection, visibility, water }) {
   gl.useProgram(shader.made);
   const u = shader.uniforms;
   gl.uniformMatrix4fv(u.viewProjection, false, projection);
-  gl.uniformMatrix3fv(u.turn, false, new Float32Array(transpose(bodyTurn(pose.eta))));
-  gl.uniform3fv(u.place, pose.eta.slice(0, 3).map((x, i) => x - eye[i]));
-  gl.uniform3fv(u.base, VEHICLE_COLOUR);
+  gl.uniformMatrix3fv(u.turn, false, new Float32Array(transpose(turn)));
+  gl.uniform3fv(u.place, origin.map((x, i) => x - eye[i]));
+  gl.uniform3fv(u.base, colour);
   gl.uniform3fv(u.water, water);
   gl.uniform1f(u.visibility, visibility);
-  gl.bindVertexArray(vehicle.vao);
-  gl.drawElements(gl.TRIANGLES, vehicle.count, gl.UNSIGNED_SHORT, 0);
+  gl.bindVertexArray(mesh.vao);
+  gl.drawElements(gl.TRIANGLES, mesh.count, gl.UNSIGNED_INT, 0);
 }
 
 function keepStats(now, drawn) {
@@ -377,12 +390,13 @@ async function start() {
   const corner = gl.getAttribLocation(shaders.plane.made, "corner");
   gl.enableVertexAttribArray(corner);
   gl.vertexAttribPointer(corner, 2, gl.FLOAT, false, 0, 0);
-  const vehicle = meshBuffers(gl, shaders.mesh, box(VEHICLE_BOX_M));
   gl.enable(gl.DEPTH_TEST);
   const response = await fetch(withToken("/api/scene"));
   if (!response.ok) return fail(`the station refused the scene: ${response.status}`);
   state.scene = await response.json();
   window.pilot.scene = state.scene;
+  const meshes = { vehicle: meshBuffers(gl, shaders.mesh, box(VEHICLE_BOX_M)), models: sceneMeshes(gl, shaders.mesh, state.scene) };
+  window.pilot.sceneTriangles = meshes.models.reduce((sum, mesh) => sum + mesh.count / 3, 0);
   listen();
   // `?fps=N` caps the frame rate (the station's thumbnail asks for 10).
   const cap = Number(query.get("fps")) > 0 ? 1000 / Number(query.get("fps")) : 0;
@@ -391,7 +405,7 @@ async function start() {
     requestAnimationFrame(frame);
     if (now - last < cap) return;
     last = now;
-    const drawn = draw(gl, shaders, quad, vehicle);
+    const drawn = draw(gl, shaders, quad, meshes);
     if (drawn) { keepStats(now, drawn); overlay(drawn); }
   };
   requestAnimationFrame(frame);
