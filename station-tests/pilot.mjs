@@ -252,6 +252,8 @@ try {
     await page.screenshot({ path: join(shots, "pilot-jacket.png") });
     check(`the jacket's south-west leg stands where its file and the profile put it: columns ${left} to ${right} (its octagon, 1.2 m across, predicted from ${outer[0]}..${inner[0]} to ${inner[1]}..${outer[1]})`,
       edges, `${isRed.filter(Boolean).length} red pixels in the row`);
+    await settle(1200);
+    console.log(`pilot view inside the jacket: ${await page.evaluate(() => window.pilot.fps)} frames/s at ${WIDTH}x${HEIGHT}`);
     await place({ north_m: 2.5, east_m: 4, depth_m: 50, heading_deg: 240 }, 30);
     const reds = await page.evaluate(([w, h]) => window.pilot.pixels(0, 0, w, h)
       .reduce((n, line) => { for (let x = 0; x < w; x++) { const [r, g, b] = line.slice(x * 4, x * 4 + 3); if (r > g + 30 && r > b + 30) n++; } return n; }, 0), [WIDTH, HEIGHT]);
@@ -278,6 +280,12 @@ try {
     const ok = view === "chase" ? shown.centre > 2000 : shown.yellow > 50;
     check(`the ${view} view shows the vehicle${view === "chase" ? " in the middle of the picture" : ""}`, ok, JSON.stringify(shown));
   }
+  // The spectator's view is the heaviest picture: the whole jacket, the wall and 2 km of bottom.
+  await settle(2500);
+  const heavy = await page.evaluate(() => window.pilot.fps);
+  const jacketShown = await page.evaluate(([w, h]) => window.pilot.pixels(0, 0, w, h)
+    .reduce((n, line) => { for (let x = 0; x < w; x++) { const [r, g, b] = line.slice(x * 4, x * 4 + 3); if (r > g + 30 && r > b + 30) n++; } return n; }, 0), [WIDTH, HEIGHT]);
+  console.log(`spectator view (the jacket in sight, ${jacketShown} of its pixels): ${heavy} frames/s at ${WIDTH}x${HEIGHT}`);
 } catch (error) {
   check("the pilot's view", false, error.stack);
 }

@@ -42,6 +42,10 @@ pub struct MeshPart {
     pub colour_rgb: [f32; 3],
     /// Vertices, north, east, down m from the model's origin, three numbers each.
     pub positions_m: Vec<f32>,
+    /// Each vertex's normal, a unit vector in NED: the area-weighted mean of its triangles'
+    /// (a vertex the file shares between faces is shaded smooth across them, one it repeats
+    /// is a sharp edge), so the page shades without derivatives.
+    pub normals: Vec<f32>,
     /// Three vertex indices a triangle.
     pub indices: Vec<u32>,
 }
@@ -238,6 +242,9 @@ pub fn read(
     if walk.triangles == 0 {
         return Err(ModelError::Empty);
     }
+    for part in &mut walk.parts {
+        part.normals = vertex_normals(&part.positions_m, &part.indices);
+    }
     Ok(walk.parts)
 }
 
@@ -340,6 +347,7 @@ impl Walk<'_> {
                 self.parts.push(MeshPart {
                     colour_rgb: colour,
                     positions_m: Vec::new(),
+                    normals: Vec::new(),
                     indices: Vec::new(),
                 });
                 self.parts.last_mut().expect("just pushed")
@@ -449,6 +457,29 @@ fn triangle_list(mode: Mode, corners: &[u32]) -> Result<Vec<u32>, &'static str> 
         Mode::Points => Err("points"),
         Mode::Lines | Mode::LineLoop | Mode::LineStrip => Err("lines"),
     }
+}
+
+/// Each vertex's normal: the sum of its triangles' cross products (their normals weighted by
+/// their areas), made a unit vector; a vertex of degenerate triangles only points down.
+fn vertex_normals(positions: &[f32], indices: &[u32]) -> Vec<f32> {
+    let vertex = |i: u32| {
+        let at = i as usize * 3;
+        nalgebra::Vector3::new(positions[at], positions[at + 1], positions[at + 2])
+    };
+    let mut sums = vec![nalgebra::Vector3::<f32>::zeros(); positions.len() / 3];
+    for triangle in indices.chunks_exact(3) {
+        let [a, b, c] = [triangle[0], triangle[1], triangle[2]];
+        let face = (vertex(b) - vertex(a)).cross(&(vertex(c) - vertex(a)));
+        for i in [a, b, c] {
+            sums[i as usize] += face;
+        }
+    }
+    sums.iter()
+        .flat_map(|sum| {
+            let normal = sum.try_normalize(1e-12).unwrap_or_else(nalgebra::Vector3::z);
+            [normal.x, normal.y, normal.z]
+        })
+        .collect()
 }
 
 /// A primitive's base colour, or the default's.

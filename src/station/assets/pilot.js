@@ -52,12 +52,17 @@ uniform int surface;
 uniform vec3 gridPhase;   // the eye's position modulo the grid, m
 uniform vec3 base;
 uniform vec3 lineColour;
+uniform float pixelsPerRadian; // the projection's focal length, px
 ${FOG}
 out vec4 colour;
+// A line's width is one pixel's footprint on the surface, d² / (d_n f) for a surface d_n away
+// along its normal, computed rather than taken from screen derivatives (fwidth), which cost
+// software renderers as much as the rest of the shader.
 void main() {
   vec3 world = relative + gridPhase;
   vec2 p = surface == 0 ? world.xy : world.yz;
-  vec2 w = max(fwidth(p), vec2(1e-5));
+  float across = max(abs(surface == 0 ? relative.z : relative.x), 1e-3);
+  vec2 w = vec2(max(dot(relative, relative) / (across * pixelsPerRadian), 1e-5));
   vec2 g = abs(fract(p - 0.5) - 0.5) / w;
   float line = 1.0 - min(min(g.x, g.y), 1.0);
   line *= 1.0 - smoothstep(0.25, 0.5, max(w.x, w.y));
@@ -67,25 +72,29 @@ void main() {
 const MESH_VERTEX = `#version 300 es
 precision highp float;
 in vec3 position;          // the mesh's own frame, m (the vehicle's body axes; a model's NED)
+in vec3 normal;
 uniform mat3 turn;         // the mesh's frame to NED
 uniform vec3 place;        // its origin relative to the eye, m
 uniform mat4 viewProjection;
 out vec3 relative;
+out vec3 shade;
 void main() {
   relative = place + turn * position;
+  shade = turn * normal;
   gl_Position = viewProjection * vec4(relative, 1.0);
 }`;
 
-// Flat shading from the surface's own slope on screen (no normals to send), turned to face the
-// eye, so a model's triangles light alike whichever way they wind; the light comes from above.
+// The normal turned to face the eye, so a model's triangles light alike whichever way they
+// wind; the light comes from above.
 const MESH_FRAGMENT = `#version 300 es
 precision highp float;
 in vec3 relative;
+in vec3 shade;
 uniform vec3 base;
 ${FOG}
 out vec4 colour;
 void main() {
-  vec3 normal = normalize(cross(dFdx(relative), dFdy(relative)));
+  vec3 normal = normalize(shade);
   if (dot(normal, relative) > 0.0) normal = -normal;
   float light = 0.45 + 0.55 * max(dot(normal, normalize(vec3(0.3, 0.2, -1.0))), 0.0);
   colour = vec4(fogged(base * light, relative), 1.0);
@@ -130,13 +139,13 @@ function program(gl, vertex, fragment, names) {
   return { made, uniforms };
 }
 
-const PLANE_UNIFORMS = ["centre", "halfSize", "surface", "viewProjection", "gridPhase", "base", "lineColour", "water", "visibility"];
+const PLANE_UNIFORMS = ["centre", "halfSize", "surface", "viewProjection", "gridPhase", "base", "lineColour", "water", "visibility", "pixelsPerRadian"];
 const MESH_UNIFORMS = ["turn", "place", "viewProjection", "base", "water", "visibility"];
 
-/** A box's 24 corners and 36 indices, centred on the origin. */
+/** A box's 24 corners (with their faces' normals) and 36 indices, centred on the origin. */
 function box([length, width, height]) {
   const half = [length / 2, width / 2, height / 2];
-  const positions = [], indices = [];
+  const positions = [], normals = [], indices = [];
   for (let axis = 0; axis < 3; axis++) for (const sign of [-1, 1]) {
     const [u, v] = [(axis + 1) % 3, (axis + 2) % 3];
     const start = positions.length / 3;
@@ -146,21 +155,26 @@ function box([length, width, height]) {
       corner[u] = a * half[u];
       corner[v] = b * half[v];
       positions.push(...corner);
+      const n = [0, 0, 0];
+      n[axis] = sign;
+      normals.push(...n);
     }
     indices.push(start, start + 1, start + 2, start, start + 2, start + 3);
   }
-  return { positions: new Float32Array(positions), indices: new Uint32Array(indices) };
+  return { positions: new Float32Array(positions), normals: new Float32Array(normals), indices: new Uint32Array(indices) };
 }
 
-/** A mesh's vertex array: its positions and its 32-bit indices. */
+/** A mesh's vertex array: its positions, its normals and its 32-bit indices. */
 function meshBuffers(gl, shader, mesh) {
   const vao = gl.createVertexArray();
   gl.bindVertexArray(vao);
-  const at = gl.getAttribLocation(shader.made, "position");
-  gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
-  gl.bufferData(gl.ARRAY_BUFFER, mesh.positions, gl.STATIC_DRAW);
-  gl.enableVertexAttribArray(at);
-  gl.vertexAttribPointer(at, 3, gl.FLOAT, false, 0, 0);
+  for (const [name, data] of [["position", mesh.positions], ["normal", mesh.normals]]) {
+    const at = gl.getAttribLocation(shader.made, name);
+    gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
+    gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+    gl.enableVertexAttribArray(at);
+    gl.vertexAttribPointer(at, 3, gl.FLOAT, false, 0, 0);
+  }
   gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gl.createBuffer());
   gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, mesh.indices, gl.STATIC_DRAW);
   return { vao, count: mesh.indices.length };
@@ -169,7 +183,9 @@ function meshBuffers(gl, shader, mesh) {
 /** The scene's models, a mesh for each part: its triangles about the model's origin (NED). */
 function sceneMeshes(gl, shader, scene) {
   return scene.models.flatMap((model) => model.parts.map((part) => ({
-    ...meshBuffers(gl, shader, { positions: new Float32Array(part.positions_m), indices: new Uint32Array(part.indices) }),
+    ...meshBuffers(gl, shader, {
+      positions: new Float32Array(part.positions_m), normals: new Float32Array(part.normals), indices: new Uint32Array(part.indices),
+    }),
     colour: part.colour_rgb,
     origin: model.position_ned_m,
   })));
@@ -264,7 +280,6 @@ function poseAt(poses, t) {
 }
 
 function draw(gl, shaders, quad, meshes) {
-  const shader = shaders.plane;
   const scene = state.scene;
   if (!scene || state.poses.length === 0) return null;
   const now = performance.now();
@@ -284,13 +299,31 @@ function draw(gl, shaders, quad, meshes) {
   const water = scene.water_colour_rgb;
   gl.clearColor(water[0], water[1], water[2], 1);
   gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+  const projection = viewProjection(turned, pose.field_of_view_rad, canvas.width / canvas.height, 0.05, reach * 1.8);
+  const view = { eye, projection, visibility, water };
+  // The meshes first: the planes' grid, the costly shader, is then run only where nothing
+  // stands in front of it (the depth test drops the rest before shading).
+  for (const model of meshes.models) drawMesh(gl, shaders.mesh, model, IDENTITY, model.origin, model.colour, view);
+  if (mode !== "pilot") {
+    const turn = bodyTurn(pose.eta);
+    drawMesh(gl, shaders.mesh, meshes.vehicle, turn, pose.eta.slice(0, 3), VEHICLE_COLOUR, view);
+  }
+  const pixelsPerRadian = canvas.height / 2 / Math.tan(pose.field_of_view_rad / 2);
+  drawPlanes(gl, shaders.plane, quad, { reach, pixelsPerRadian, ...view });
+  const ageMs = Date.now() - from.sent_unix_ms + (from.time_s - shown) * 1000;
+  return { pose, eye, ageMs: Math.max(ageMs, 0) };
+}
+
+/** The bottom and the wall about the eye, reaching `reach` m. */
+function drawPlanes(gl, shader, quad, { eye, projection, visibility, water, reach, pixelsPerRadian }) {
+  const scene = state.scene;
   gl.useProgram(shader.made);
   const u = shader.uniforms;
-  const projection = viewProjection(turned, pose.field_of_view_rad, canvas.width / canvas.height, 0.05, reach * 1.8);
   gl.uniformMatrix4fv(u.viewProjection, false, projection);
   gl.uniform3fv(u.gridPhase, eye.map((x) => x - Math.floor(x)));
   gl.uniform3fv(u.water, water);
   gl.uniform1f(u.visibility, visibility);
+  gl.uniform1f(u.pixelsPerRadian, pixelsPerRadian);
   gl.bindVertexArray(quad);
   const planes = [{ surface: 0, centre: [0, 0, scene.floor_depth_m - eye[2]], half: [reach, reach], look: FLOOR }];
   if (scene.wall_north_m !== null && scene.wall_north_m !== undefined) {
@@ -305,14 +338,6 @@ function draw(gl, shaders, quad, meshes) {
     gl.uniform3fv(u.lineColour, plane.look.line);
     gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
   }
-  const view = { eye, projection, visibility, water };
-  for (const model of meshes.models) drawMesh(gl, shaders.mesh, model, IDENTITY, model.origin, model.colour, view);
-  if (mode !== "pilot") {
-    const turn = bodyTurn(pose.eta);
-    drawMesh(gl, shaders.mesh, meshes.vehicle, turn, pose.eta.slice(0, 3), VEHICLE_COLOUR, view);
-  }
-  const ageMs = Date.now() - from.sent_unix_ms + (from.time_s - shown) * 1000;
-  return { pose, eye, ageMs: Math.max(ageMs, 0) };
 }
 
 const IDENTITY = [1, 0, 0, 0, 1, 0, 0, 0, 1];

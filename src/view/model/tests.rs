@@ -80,6 +80,13 @@ fn gltfs_forward_right_and_up_are_north_east_and_minus_down() {
     assert!(near(v[2], [0.0, 0.0, -1.0]), "+Y is up: minus down {v:?}");
     assert_eq!(parts[0].indices, [0, 1, 2]);
     assert_eq!(parts[0].colour_rgb, DEFAULT_COLOUR_RGB, "no material: the default grey");
+    // (1,0,0), (0,1,0), (0,0,-1): the face's normal is (-1,-1,1)/√3 by its winding.
+    let n = -1.0 / 3f64.sqrt();
+    assert!(
+        parts[0].normals.chunks(3).all(|v| near([v[0], v[1], v[2]], [n, n, -n])),
+        "{:?}",
+        parts[0].normals
+    );
 }
 
 #[test]
@@ -114,6 +121,7 @@ fn strips_and_fans_become_triangle_lists_with_their_windings() {
     assert_eq!(fan[0].indices, [0, 1, 2, 0, 2, 3]);
     let indexed = read_json(&model(&square, Some(&[3, 2, 1, 0, 1, 2]), 4, json!({})), &AT_ORIGIN).unwrap();
     assert_eq!(indexed[0].indices, [3, 2, 1, 0, 1, 2]);
+    assert_eq!(indexed[0].normals.len(), 12, "a normal a vertex");
 }
 
 #[test]
