@@ -328,6 +328,44 @@ fn an_emergency_goes_out_with_its_code_and_sets_the_error_register() {
     assert_eq!(sent, [frame(0x085, &[0x10, 0x23, 0x01, 0, 0, 0, 0, 0])]);
     assert_eq!(node.drive().unwrap().state(), PowerState::Fault);
     assert_eq!(node.dictionary().number(0x6041, 0) & 0x4F, 0x08);
+    assert_eq!(node.emergencies(), 2, "each emergency counted");
+    assert_eq!(booted(false).0.emergencies(), 0, "none at power-on");
+}
+
+#[test]
+fn a_node_keeps_its_profile_name_and_the_options_it_was_built_with() {
+    let options = NodeOptions { boot_delay_ms: 70, home_counts: -1234, ..NodeOptions::default() };
+    let node = EmulatedNode::new(&config(true), options);
+    assert_eq!((node.name(), node.id().get()), ("leg_1", ID));
+    assert_eq!(node.options(), options);
+}
+
+#[test]
+fn the_boot_up_comes_after_exactly_the_boot_delay_in_any_ticks() {
+    let mut node =
+        EmulatedNode::new(&config(false), NodeOptions { boot_delay_ms: 100, ..NodeOptions::default() });
+    node.power_on();
+    let mut sent = Vec::new();
+    for _ in 0..9 {
+        node.tick(10, &mut |f| sent.push(f));
+    }
+    assert!(sent.is_empty() && node.nmt().is_none(), "still booting at 90 ms");
+    node.tick(10, &mut |f| sent.push(f));
+    assert_eq!(sent, [frame(0x700 + u16::from(ID), &[0x00])], "the boot-up at 100 ms");
+    assert_eq!(node.nmt(), Some(NmtState::PreOperational));
+}
+
+#[test]
+fn only_an_operational_node_answers_a_sync() {
+    let mut node = mapped(1, 1);
+    node.dictionary_mut().set_number(0x2000, 1, 0xBEEF);
+    node.hear(&frame(0x000, &[0x80, 0]), &mut |_| {});
+    let mut sent = Vec::new();
+    node.hear(&frame(0x080, &[]), &mut |f| sent.push(f));
+    assert!(sent.is_empty(), "pre-operational: no synchronous TPDO {sent:?}");
+    node.hear(&frame(0x000, &[0x01, 0]), &mut |_| {});
+    node.hear(&frame(0x080, &[]), &mut |f| sent.push(f));
+    assert_eq!(sent, [frame(0x185, &[0xEF, 0xBE])]);
 }
 
 const AXIS: AxisDynamics =
