@@ -8,7 +8,9 @@ use toml::Spanned;
 use super::compile::Compiler;
 use super::raw::{RawView, RawVisibility};
 use crate::view::ViewSettings;
-use crate::view::settings::{COORDINATES, FIELD_OF_VIEW_BOUNDS_DEG, MAX_VISIBILITY_M};
+use crate::view::settings::{
+    COORDINATES, DEFAULT_ZOOM_LIMITS_DEG, FIELD_OF_VIEW_BOUNDS_DEG, MAX_VISIBILITY_M,
+};
 
 impl Compiler<'_> {
     /// The `[view]` section, checked.
@@ -19,8 +21,7 @@ impl Compiler<'_> {
         }
         self.angles(raw, &mut view);
         let (low, high) = FIELD_OF_VIEW_BOUNDS_DEG;
-        let mut zoom_deg =
-            (view.zoom_limits_rad.0.to_degrees().round(), view.zoom_limits_rad.1.to_degrees().round());
+        let mut zoom_deg = DEFAULT_ZOOM_LIMITS_DEG;
         if let Some(zoom) = &raw.zoom_limits_deg
             && let Some(limits) = self.limits(zoom, "view.zoom_limits_deg", low..=high, false)
         {

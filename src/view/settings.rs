@@ -12,6 +12,8 @@ pub const SEED_VISIBILITY_M: f64 = 4.0;
 pub const MAX_VISIBILITY_M: f64 = 10_000.0;
 /// The narrowest and widest vertical field of view, degrees.
 pub const FIELD_OF_VIEW_BOUNDS_DEG: (f64, f64) = (1.0, 150.0);
+/// The fields of view the zoom reaches when a profile sets none, degrees.
+pub const DEFAULT_ZOOM_LIMITS_DEG: (f64, f64) = (15.0, 90.0);
 
 /// Where an image generator is told the vehicle is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -76,7 +78,7 @@ impl Default for ViewSettings {
             pan_rate_rad_s: 30f64.to_radians(),
             tilt_rate_rad_s: 20f64.to_radians(),
             field_of_view_rad: 50f64.to_radians(),
-            zoom_limits_rad: (15f64.to_radians(), 90f64.to_radians()),
+            zoom_limits_rad: (DEFAULT_ZOOM_LIMITS_DEG.0.to_radians(), DEFAULT_ZOOM_LIMITS_DEG.1.to_radians()),
             zoom_rate_rad_s: 20f64.to_radians(),
             aspect_ratio: 16.0 / 9.0,
             visibility_m: Some(SEED_VISIBILITY_M),
