@@ -182,6 +182,24 @@ fn a_missing_dbc_is_an_error_at_the_bus_dbc_key() {
     assert!(errors.contains("(hint: the path is relative to the profile's folder)"), "{errors}");
 }
 
+/// A DBC was read whole, however large: `dbc = "/dev/zero"` read until memory ran out. It is
+/// read to the config files' bound, and a model file likewise.
+#[test]
+fn a_dbc_or_a_scene_model_that_never_ends_is_refused_at_its_bound() {
+    let text = "[profile]\nname = \"x\"\n\n[[bus]]\nname = \"cab\"\ndbc = \"/dev/zero\"\n\n[[view.model]]\nfile = \"/dev/zero\"\n";
+    let errors = hilbridge::profile::parse("x.toml", text).unwrap_err().to_string();
+    assert!(
+        errors.contains(
+            "bus[cab].dbc = \"/dev/zero\": cannot read /dev/zero: it is larger than 16 MiB: not a config file"
+        ),
+        "{errors}"
+    );
+    assert!(
+        errors.contains("view.model[0].file = \"/dev/zero\": cannot read it: it is larger than 16 MiB"),
+        "{errors}"
+    );
+}
+
 /// Lines a DBC file in the wild might hold, whole or cut short, in any order.
 const DBC_PIECES: &[&str] = &[
     "VERSION \"\"",

@@ -122,8 +122,14 @@ impl Compiler<'_> {
             let Some(dbc) = &bus.dbc else { continue };
             let path = folder.join(dbc.get_ref());
             let key = format!("bus[{}].dbc", bus.name.get_ref());
-            let read = std::fs::read(&path)
-                .map_err(|error| format!("cannot read {}: {error}", path.display()))
+            let read = super::read_bounded(&path)
+                .map_err(|error| {
+                    format!(
+                        "cannot read {}: {}",
+                        path.display(),
+                        crate::text::lowercase_first(&error.to_string())
+                    )
+                })
                 .and_then(|bytes| {
                     crate::dbc::read_bytes(&path.display().to_string(), &bytes).map_err(|e| e.to_string())
                 });
