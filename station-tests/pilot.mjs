@@ -260,6 +260,12 @@ try {
     check("looking away from the jacket, none of it is drawn", reds === 0, `${reds} red pixels`);
   }
 
+  // The instructor's page names the scene's models.
+  await page.goto(`${base}/`);
+  await page.waitForFunction(() => document.getElementById("scene-models").textContent !== "", null, { timeout: 10000 });
+  const listed = await page.evaluate(() => document.getElementById("scene-models").textContent);
+  check("the station page names the scene's jacket, its triangles and its place", listed === "in the scene: jacket (544 triangles) at 10 / 20 / 60 m N/E/D", listed);
+
   // The spectator's views: the vehicle itself, in the middle of the chase camera's picture and
   // somewhere in the fixed spectator's.
   await command({ command: "console_mode" });

@@ -249,22 +249,29 @@ fn a_reset_communication_keeps_the_application_and_a_reset_node_does_not() {
 /// as a profile's START does (the profile's mapping makes the objects mappable), and starts
 /// the node.
 fn mapped(tpdo_type: u8, rpdo_type: u8) -> EmulatedNode {
+    mapped_pdo(0, tpdo_type, rpdo_type)
+}
+
+/// A node operational with TPDO `n + 1` mapping 0x2000:01 and RPDO `n + 1` mapping 0x2000:02
+/// (16 bits each), on CiA 301's default COB-IDs (0x180 + 0x100 n + id, 0x200 + 0x100 n + id).
+fn mapped_pdo(n: u16, tpdo_type: u8, rpdo_type: u8) -> EmulatedNode {
     let mut config = config(false);
     let [tpdo_entry, rpdo_entry] = [entry(0x2000, 1, 16), entry(0x2000, 2, 16)].map(u32::from_le_bytes);
-    config.writes.push(ConfigWrite::new(0x1A00, 1, tpdo_entry, 4));
-    config.writes.push(ConfigWrite::new(0x1600, 1, rpdo_entry, 4));
+    config.writes.push(ConfigWrite::new(0x1A00 + n, 1, tpdo_entry, 4));
+    config.writes.push(ConfigWrite::new(0x1600 + n, 1, rpdo_entry, 4));
     let mut node = EmulatedNode::new(&config, NodeOptions { boot_delay_ms: 0, ..NodeOptions::default() });
     node.power_on();
     node.tick(0, &mut |_| {});
+    let [tpdo_cob, rpdo_cob] = [0x180, 0x200].map(|base| base + 0x100 * u32::from(n) + u32::from(ID));
     for (index, sub, value) in [
-        (0x1A00, 1, u32::from_le_bytes(entry(0x2000, 1, 16))),
-        (0x1600, 1, u32::from_le_bytes(entry(0x2000, 2, 16))),
-        (0x1A00, 0, 1),
-        (0x1600, 0, 1),
-        (0x1800, 2, u32::from(tpdo_type)),
-        (0x1400, 2, u32::from(rpdo_type)),
-        (0x1800, 1, 0x185),
-        (0x1400, 1, 0x205),
+        (0x1A00 + n, 1, u32::from_le_bytes(entry(0x2000, 1, 16))),
+        (0x1600 + n, 1, u32::from_le_bytes(entry(0x2000, 2, 16))),
+        (0x1A00 + n, 0, 1),
+        (0x1600 + n, 0, 1),
+        (0x1800 + n, 2, u32::from(tpdo_type)),
+        (0x1400 + n, 2, u32::from(rpdo_type)),
+        (0x1800 + n, 1, tpdo_cob),
+        (0x1400 + n, 1, rpdo_cob),
     ] {
         let len = node.dictionary().entry(Address { index, subindex: sub }).unwrap().value.len();
         let step = download(&mut node, index, sub, &value.to_le_bytes()[..len]);
@@ -353,6 +360,48 @@ fn the_boot_up_comes_after_exactly_the_boot_delay_in_any_ticks() {
     node.tick(10, &mut |f| sent.push(f));
     assert_eq!(sent, [frame(0x700 + u16::from(ID), &[0x00])], "the boot-up at 100 ms");
     assert_eq!(node.nmt(), Some(NmtState::PreOperational));
+}
+
+#[test]
+fn the_third_pdo_goes_by_its_own_objects_at_sync_on_a_change_and_on_its_timer() {
+    let mut node = mapped_pdo(2, 1, 1);
+    node.dictionary_mut().set_number(0x2000, 1, 0xBEEF);
+    node.hear(&frame(0x405, &[0x34, 0x12]), &mut |_| {});
+    let mut sent = Vec::new();
+    node.hear(&frame(0x080, &[]), &mut |f| sent.push(f));
+    assert_eq!(node.dictionary().number(0x2000, 2), 0x1234, "RPDO3 by 0x1602 at the SYNC");
+    assert_eq!(sent, [frame(0x385, &[0xEF, 0xBE])], "TPDO3 by 0x1802 and 0x1A02");
+    let mut node = mapped_pdo(2, 255, 255);
+    download(&mut node, 0x1802, 5, &30u16.to_le_bytes());
+    let mut sent = Vec::new();
+    for _ in 0..4 {
+        node.tick(10, &mut |f| sent.push(f));
+    }
+    assert_eq!(sent, [frame(0x385, &[0, 0]), frame(0x385, &[0, 0])], "at once, then on 0x1802:05's 30 ms");
+}
+
+#[test]
+fn a_disabled_pdo_is_never_sent_a_synchronous_one_never_on_a_change_and_type_254_on_one() {
+    let mut node = mapped(1, 1);
+    node.dictionary_mut().set_number(0x2000, 1, 0xBEEF);
+    let mut sent = Vec::new();
+    node.tick(10, &mut |f| sent.push(f));
+    assert!(sent.is_empty(), "a synchronous TPDO waits for its SYNC {sent:?}");
+    download(&mut node, 0x1800, 1, &(0x8000_0185u32).to_le_bytes());
+    node.hear(&frame(0x080, &[]), &mut |f| sent.push(f));
+    node.tick(10, &mut |f| sent.push(f));
+    assert!(sent.is_empty(), "COB-ID bit 31: disabled {sent:?}");
+    let mut node = mapped(254, 1);
+    let mut sent = Vec::new();
+    node.tick(10, &mut |f| sent.push(f));
+    node.dictionary_mut().set_number(0x2000, 1, 7);
+    node.tick(10, &mut |f| sent.push(f));
+    node.tick(10, &mut |f| sent.push(f));
+    assert_eq!(
+        sent,
+        [frame(0x185, &[0, 0]), frame(0x185, &[7, 0])],
+        "type 254 is event-driven too; no timer, no repeat"
+    );
 }
 
 #[test]

@@ -56,6 +56,16 @@ function modeName(mode) {
   return dial?.values.find((v) => v.value === number)?.name ?? mode;
 }
 
+/** The models the channel map stands in the pilot's scene, each with its place and size. */
+async function showSceneModels() {
+  const response = await fetch(withToken("/api/scene"));
+  if (!response.ok) return;
+  const { models } = await response.json();
+  const triangles = (model) => model.parts.reduce((sum, part) => sum + part.indices.length / 3, 0);
+  const placed = (m) => `${m.name} (${triangles(m)} triangles) at ${m.position_ned_m.map((x) => x.toFixed(0)).join(" / ")} m N/E/D`;
+  $("scene-models").textContent = models.length ? `in the scene: ${models.map(placed).join("; ")}` : "no models in the scene";
+}
+
 /** The CIGI host's word on its image generator, for the Pilot's view section. */
 function imageGenerator(ig) {
   if (!ig) return "no image generator (run with --cigi to drive one)";
@@ -207,6 +217,7 @@ function wire() {
   };
   $("pilot-view").onchange = showPilot;
   showPilot();
+  showSceneModels();
   $("set-visibility").onclick = () => post("/api/command", { command: "set_visibility", visibility_m: Number($("visibility").value) });
   $("infinite-visibility").onclick = () => post("/api/command", { command: "set_visibility" });
   $("set-field-of-view").onclick = () =>
