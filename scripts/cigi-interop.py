@@ -116,7 +116,7 @@ def check_frames(frames, datagrams, rows, rate_hz):
     check("each frame is IG Control, Entity Control, View Control, View Definition, Weather Control", all([n for n, _ in f] == order for f in frames), names)
     worst = {"position": 0.0, "angle": 0.0, "timestamp": 0}
     problems = []
-    fov_seen, far_seen, visibility_seen, enabled_seen, tilts = set(), set(), set(), set(), []
+    fov_seen, far_seen, visibility_seen, enabled_seen, tilts, pans = set(), set(), set(), set(), [], []
     for index, frame in enumerate(frames):
         parts = dict(frame)
         ig, entity, view, definition, weather = (parts.get(n, {}) for n in order)
@@ -144,8 +144,7 @@ def check_frames(frames, datagrams, rows, rate_hz):
         offsets = tuple(number(view, f"cigi.view_control.{axis}off") for axis in "xyz")
         if view.get("cigi.view_control.entity_id") != str(ENTITY_ID) or any(abs(a - b) > 1e-6 for a, b in zip(offsets, MOUNT_M)):
             problems.append(f"frame {index}: view on entity {view.get('cigi.view_control.entity_id')} at {offsets}")
-        if abs(number(view, "cigi.view_control.yaw")) > 1e-9:
-            problems.append(f"frame {index}: the head panned with no pan on the joystick")
+        pans.append(number(view, "cigi.view_control.yaw"))
         tilts.append(number(view, "cigi.view_control.pitch"))
         top, right = number(definition, "cigi.view_def.top"), number(definition, "cigi.view_def.right")
         fov_seen.add(round(2 * top, 3))
@@ -161,6 +160,9 @@ def check_frames(frames, datagrams, rows, rate_hz):
     steady = all(b <= a + 1e-6 for a, b in zip(tilts, tilts[1:]))
     check("the view's pitch follows the demo's camera joystick down to 20 degrees (half deflection for 2 s at 20 deg/s) and holds",
           tilts and steady and abs(tilts[-1] + 20.0) < 0.5, (tilts[:1], tilts[-1:] if tilts else None))
+    rising = all(b >= a - 1e-6 for a, b in zip(pans, pans[1:]))
+    check("the view's yaw follows the demo's camera joystick right to 30 degrees (half deflection for 2 s at 30 deg/s) and holds",
+          pans and rising and abs(pans[-1] - 30.0) < 0.7, (pans[:1], pans[-1:] if pans else None))
     check("the timestamp is the cycle's time in 10 us ticks", worst["timestamp"] <= 1, worst)
     check("the entity's position is the recorded NED state to 1e-9 m (north, east, up)", worst["position"] <= 1e-9, worst)
     check("roll, pitch and yaw are the recorded attitude to the six digits tshark prints of an f32", worst["angle"] <= 1e-5, worst)
