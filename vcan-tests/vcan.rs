@@ -1434,10 +1434,16 @@ mod emulate_on_vcan {
     fn relaxed(profile: &str) -> &'static str {
         let text = std::fs::read_to_string(crate::repo_path(&format!("hw-profiles/{profile}.toml"))).unwrap();
         let mut relaxed = String::new();
+        let folder = crate::repo_path("hw-profiles");
         for line in text.lines() {
             match line.split_once("timeout_ms = ") {
                 Some((key, value)) if value.trim().parse::<u32>().is_ok() => {
                     relaxed += &format!("{key}timeout_ms = {}\n", value.trim().parse::<u32>().unwrap() * 10);
+                }
+                // A scene model's path is relative to the profile's folder, which the copy leaves.
+                _ if line.starts_with("file = \"") => {
+                    let file = line.trim_start_matches("file = \"").split('"').next().unwrap_or("");
+                    relaxed += &format!("file = \"{}\"\n", folder.join(file).display());
                 }
                 _ => relaxed += &format!("{line}\n"),
             }
