@@ -92,6 +92,11 @@ try {
     return Array.from({ length: WIDTH }, (_, x) => pixels.slice(x * 4, x * 4 + 3));
   };
   const same = (pixel, colour) => pixel.every((v, i) => v === colour[i]);
+  /** The jacket's legs' red (nothing else in the scene is as red): how many pixels show it. */
+  const red = ([r, g, b]) => r > g + 30 && r > b + 30;
+  // Counted in the page, as `red` says (the whole frame is too large to hand over).
+  const redPixels = () => page.evaluate(([w, h]) => window.pilot.pixels(0, 0, w, h)
+    .reduce((n, line) => { for (let x = 0; x < w; x++) { const [r, g, b] = line.slice(x * 4, x * 4 + 3); if (r > g + 30 && r > b + 30) n++; } return n; }, 0), [WIDTH, HEIGHT]);
   const f = HEIGHT / 2 / Math.tan(0.8726646259971648 / 2);
   const luma = (pixels) => pixels.map(([r, g, b]) => 0.3 * r + 0.59 * g + 0.11 * b);
 
@@ -224,7 +229,6 @@ try {
   {
     const triangles = await page.evaluate(() => window.pilot.sceneTriangles);
     check("the scene's jacket reached the page from its glTF file: 544 triangles", triangles === 544 && scene.models[0].name === "jacket", `${triangles}`);
-    const red = ([r, g, b]) => r > g + 30 && r > b + 30;
     const { pose } = await place({ north_m: 2.5, east_m: 4, depth_m: 50, heading_deg: 60 }, 30);
     const camera = cameraOf(pose);
     const origin = scene.models[0].position_ned_m, y = HEIGHT / 2;
@@ -255,8 +259,7 @@ try {
     await settle(1200);
     console.log(`pilot view inside the jacket: ${await page.evaluate(() => window.pilot.fps)} frames/s at ${WIDTH}x${HEIGHT}`);
     await place({ north_m: 2.5, east_m: 4, depth_m: 50, heading_deg: 240 }, 30);
-    const reds = await page.evaluate(([w, h]) => window.pilot.pixels(0, 0, w, h)
-      .reduce((n, line) => { for (let x = 0; x < w; x++) { const [r, g, b] = line.slice(x * 4, x * 4 + 3); if (r > g + 30 && r > b + 30) n++; } return n; }, 0), [WIDTH, HEIGHT]);
+    const reds = await redPixels();
     check("looking away from the jacket, none of it is drawn", reds === 0, `${reds} red pixels`);
   }
 
@@ -289,8 +292,7 @@ try {
   // The spectator's view is the heaviest picture: the whole jacket, the wall and 2 km of bottom.
   await settle(2500);
   const heavy = await page.evaluate(() => window.pilot.fps);
-  const jacketShown = await page.evaluate(([w, h]) => window.pilot.pixels(0, 0, w, h)
-    .reduce((n, line) => { for (let x = 0; x < w; x++) { const [r, g, b] = line.slice(x * 4, x * 4 + 3); if (r > g + 30 && r > b + 30) n++; } return n; }, 0), [WIDTH, HEIGHT]);
+  const jacketShown = await redPixels();
   console.log(`spectator view (the jacket in sight, ${jacketShown} of its pixels): ${heavy} frames/s at ${WIDTH}x${HEIGHT}`);
 } catch (error) {
   check("the pilot's view", false, error.stack);

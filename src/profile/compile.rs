@@ -109,13 +109,18 @@ struct SignalIndex {
 }
 
 impl Compiler<'_> {
+    /// The profile's folder, which the files it names (a DBC, a scene model) are relative to.
+    pub(super) fn folder(&self) -> &std::path::Path {
+        std::path::Path::new(self.source.file).parent().unwrap_or(std::path::Path::new(""))
+    }
+
     /// The messages of every `[[bus]] dbc = "…"`, read relative to the profile's folder.
     fn messages_from_dbcs(
         &mut self,
         buses: &[Spanned<raw::RawBus>],
         warnings: &mut Vec<String>,
     ) -> Vec<Spanned<raw::RawMessage>> {
-        let folder = std::path::Path::new(self.source.file).parent().unwrap_or(std::path::Path::new(""));
+        let folder = self.folder().to_path_buf();
         let mut messages = Vec::new();
         for bus in buses {
             let bus = bus.get_ref();

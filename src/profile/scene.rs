@@ -18,7 +18,7 @@ const SCALE_BOUNDS: (f64, f64) = (1e-3, 1e3);
 impl Compiler<'_> {
     /// The `[[view.model]]` tables, read and placed.
     pub(super) fn compile_models(&mut self, raw: &[Spanned<RawModel>]) -> Vec<SceneModel> {
-        let folder = Path::new(self.source.file).parent().unwrap_or(Path::new("")).to_path_buf();
+        let folder = self.folder().to_path_buf();
         let mut models: Vec<SceneModel> = Vec::new();
         let mut names: Vec<String> = Vec::new();
         for (index, entry) in raw.iter().enumerate() {
