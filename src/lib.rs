@@ -30,6 +30,8 @@
 //!   visibility, the bottom and the wall; pure, stepped by the cycle.
 //! - [`cigi`]: the host's side of CIGI 3.3, the packets that tell a real image generator the
 //!   vehicle's pose and the camera's view; pure (its thread is in [`attach`]).
+//! - [`fmu`]: a vehicle as an FMI 3.0 co-simulation FMU: its variables, its model description
+//!   and the instance an importer steps; pure (its C functions are the `fmu/` crate's).
 //! - [`frame`]: the `Copy` CAN frame value shared by everything.
 //! - [`candump`]: the can-utils text formats (cansend frames, every candump style).
 //! - [`codec`]: bits ⇄ values with DBC semantics, pure and allocation-free.
@@ -60,6 +62,7 @@ pub mod dbc;
 pub mod dis;
 pub mod dynamics;
 pub mod emulate;
+pub mod fmu;
 pub mod frame;
 pub mod monitor;
 pub mod profile;

@@ -166,6 +166,10 @@ pub trait VehicleModel: std::fmt::Debug + Send {
     /// Gravity, m/s² (the washout's tilt coordination needs it).
     fn gravity(&self) -> f64;
 
+    /// The roles the vehicle reads from the control image (its controls), as an FMU exports
+    /// them as inputs.
+    fn controls(&self) -> &'static [RoleId];
+
     /// The quantities the vehicle gives, in the order [`VehicleModel::read`] fills them.
     fn quantities(&self) -> &'static [RoleId];
 

@@ -30,6 +30,24 @@ const MODE_INITIAL_CONDITION: RoleId = id("mode.initial_condition");
 const MODE_RUN: RoleId = id("mode.run");
 const MODE_HOLD: RoleId = id("mode.hold");
 
+/// Every role a vehicle on the SUB 300 console reads.
+pub const CONTROLS: [RoleId; 14] = [
+    JOYSTICK_X,
+    JOYSTICK_Y,
+    JOYSTICK_TWIST,
+    JOYSTICK_Z,
+    TRIM_X,
+    TRIM_Y,
+    TRIM_YAW,
+    HEADING_SELECTOR,
+    HEADING_AUTO,
+    DEPTH_AUTO,
+    MODE_ON,
+    MODE_INITIAL_CONDITION,
+    MODE_RUN,
+    MODE_HOLD,
+];
+
 /// The quantities the SUB 300's displays give, in the order of [`display_values`].
 pub const QUANTITIES: [RoleId; 9] = [
     id("rov.thruster_rpm_1"),
@@ -134,6 +152,10 @@ macro_rules! console_rov_model {
 
             fn mode(&self) -> $crate::dynamics::Mode {
                 <$vehicle>::mode(self).runtime_mode()
+            }
+
+            fn controls(&self) -> &'static [$crate::roles::RoleId] {
+                &$crate::rov::console::CONTROLS
             }
 
             fn quantities(&self) -> &'static [$crate::roles::RoleId] {

@@ -36,6 +36,36 @@ const FAIL_ATHWARTSHIP: RoleId = id("instructor.fail_athwartship_thruster");
 const FAIL_AUX: RoleId = id("instructor.fail_aux_thrusters");
 const FAIL_TRIM: RoleId = id("instructor.fail_trim_pump");
 
+/// Every role the UTNRS reads, in the cab's order.
+const CONTROLS: [RoleId; 26] = [
+    THROTTLE_MAIN,
+    THROTTLE_ATHWARTSHIP,
+    THROTTLE_AUX_LEFT,
+    THROTTLE_AUX_RIGHT,
+    RUDDER,
+    STERN,
+    BOW,
+    VARIABLE_BALLAST,
+    CURRENT_SPEED,
+    CURRENT_DIRECTION,
+    ALTITUDE,
+    MAIN_FLOOD,
+    DROP_WEIGHTS[0],
+    DROP_WEIGHTS[1],
+    DROP_WEIGHTS[2],
+    DROP_WEIGHTS[3],
+    TRIM_PITCH_FORWARD,
+    TRIM_PITCH_AFT,
+    TRIM_ROLL_PORT,
+    TRIM_ROLL_STARBOARD,
+    ZERO_MODE,
+    FREEZE,
+    FAIL_MAIN,
+    FAIL_ATHWARTSHIP,
+    FAIL_AUX,
+    FAIL_TRIM,
+];
+
 /// The cab's controls as the control image gives them: trim buttons combined in pairs, the
 /// altitude input only where the rig has one.
 pub fn controls_from(image: &ControlImage) -> Controls {
@@ -112,6 +142,10 @@ macro_rules! cab_vehicle_model {
 pub(crate) use cab_vehicle_model;
 
 cab_vehicle_model!(Submersible, "utnrs", FAILURES, {
+    fn controls(&self) -> &'static [RoleId] {
+        &CONTROLS
+    }
+
     fn step(&mut self, controls: &ControlImage, dt: f64) {
         Submersible::step(self, &controls_from(controls), dt);
     }

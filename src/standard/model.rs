@@ -26,6 +26,10 @@ const ZERO_MODE: RoleId = id("console.zero_mode");
 const FREEZE: RoleId = id("console.freeze");
 const FAIL_MAIN: RoleId = id("instructor.fail_main_thruster");
 
+/// Every role a standard-equations vehicle reads.
+const CONTROLS: [RoleId; 9] =
+    [THROTTLE_MAIN, RUDDER, STERN, BOW, CURRENT_SPEED, CURRENT_DIRECTION, ZERO_MODE, FREEZE, FAIL_MAIN];
+
 /// The failures an instructor can set, in the order of the failure bits: the propeller stops;
 /// the rudder or the stern planes jam where they are.
 pub const FAILURES: [&str; 3] = ["propeller", "rudder_jammed", "stern_planes_jammed"];
@@ -99,6 +103,10 @@ impl StandardVehicle {
 }
 
 cab_vehicle_model!(StandardVehicle, "standard_equations", FAILURES, {
+    fn controls(&self) -> &'static [RoleId] {
+        &CONTROLS
+    }
+
     fn step(&mut self, controls: &ControlImage, dt: f64) {
         let commands = commands_from(controls, &self.params().propeller);
         StandardVehicle::step(self, &commands, current_from(controls), mode_from(controls), dt);
