@@ -22,6 +22,7 @@ mod demo;
 mod dis;
 mod emulate;
 mod emulate_screen;
+mod fmu;
 mod log_pane;
 mod map;
 mod monitor;
@@ -69,6 +70,9 @@ enum Command {
     /// Run the simulation core offline.
     #[command(subcommand)]
     Sim(SimCommand),
+    /// FMI: a vehicle exported as an FMU, and a scenario's inputs for it.
+    #[command(subcommand)]
+    Fmu(fmu::FmuCommand),
     /// The motion platform: workspace check and washout response.
     #[command(subcommand)]
     Motion(MotionCommand),
@@ -404,6 +408,7 @@ pub fn run() -> ExitCode {
         Command::Map(command) => map::run(command),
         Command::Bus(command) => bus::run(command),
         Command::Canopen(command) => canopen::run(command),
+        Command::Fmu(command) => fmu::run(command),
         Command::Sim(SimCommand::Run { scenario, outputs, deprecated_chart, force }) => {
             sim::sort_outputs(&outputs, deprecated_chart.as_ref()).and_then(|(csv, svg)| {
                 sim::run(&scenario, sim::Files { csv: csv.as_deref(), svg: svg.as_deref(), force })

@@ -10,6 +10,9 @@ use super::variables::{Causality, Interface, ValueType, Variable};
 /// The FMU's model identifier: its binary is `binaries/x86_64-linux/hilbridge_vehicle.so`.
 pub const MODEL_IDENTIFIER: &str = "hilbridge_vehicle";
 
+/// The value reference of the independent variable, `time` (s).
+pub const TIME_REFERENCE: u32 = 0;
+
 /// What the description says besides the variables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Header<'a> {
@@ -64,6 +67,10 @@ pub fn model_description(interface: &Interface, header: &Header, token: &str) ->
     let _ =
         writeln!(xml, "  <DefaultExperiment startTime=\"0\"{stop} stepSize=\"{}\"/>", number(header.step_s));
     xml.push_str("  <ModelVariables>\n");
+    let _ = writeln!(
+        xml,
+        "    <Float64 name=\"time\" valueReference=\"{TIME_REFERENCE}\" causality=\"independent\" variability=\"continuous\" unit=\"s\" description=\"simulated time\"/>"
+    );
     for variable in &interface.variables {
         model_variable(&mut xml, variable);
     }
@@ -81,6 +88,7 @@ pub fn model_description(interface: &Interface, header: &Header, token: &str) ->
 
 fn unit_definitions(xml: &mut String, interface: &Interface) {
     let mut units: Vec<&str> = interface.variables.iter().map(|v| v.unit).filter(|u| !u.is_empty()).collect();
+    units.push("s");
     units.sort_unstable();
     units.dedup();
     xml.push_str("  <UnitDefinitions>\n");

@@ -8,6 +8,7 @@
 
 use std::fmt;
 
+use super::description::TIME_REFERENCE;
 use super::variables::{Binding, Causality, Interface, STARTS, ValueType, Variable, start_values};
 use crate::dynamics::{ControlImage, VehicleModel};
 use crate::scenario::common::{YawUnwrap, common_values};
@@ -315,6 +316,9 @@ impl Instance {
     }
 
     fn value(&self, reference: u32, value_type: ValueType) -> Result<f64, FmuError> {
+        if reference == TIME_REFERENCE && value_type == ValueType::Float64 {
+            return Ok(self.time_s);
+        }
         self.variable(reference, value_type)?;
         Ok(self.values[reference as usize - 1])
     }

@@ -212,8 +212,19 @@ pub fn sample(vehicle: &StandardVehicle, unwrap: &mut YawUnwrap) -> AuvSample {
 /// `on_progress` the fraction done after each step. Returns the last sample.
 pub fn run(
     scenario: &AuvScenario,
+    on_row: impl FnMut(&AuvSample),
+    on_progress: impl FnMut(f64),
+) -> Result<AuvSample, crate::standard::SingularMass> {
+    run_observed(scenario, on_row, on_progress, |_, _| {})
+}
+
+/// [`run`], and `on_step` gets each step's start time and the commands it applies (what an
+/// FMU of the vehicle takes as its inputs).
+pub fn run_observed(
+    scenario: &AuvScenario,
     mut on_row: impl FnMut(&AuvSample),
     mut on_progress: impl FnMut(f64),
+    mut on_step: impl FnMut(f64, &Commands),
 ) -> Result<AuvSample, crate::standard::SingularMass> {
     let mut vehicle = StandardVehicle::new(scenario.vehicle.clone())?;
     let mut unwrap = YawUnwrap::default();
@@ -230,6 +241,7 @@ pub fn run(
                 apply_commands(&mut commands, &event.commands);
             }
         }
+        on_step((step - 1) as f64 * scenario.step_s, &commands);
         vehicle.step(&commands, scenario.current_ned, Mode::Normal, scenario.step_s);
         latest = sample(&vehicle, &mut unwrap);
         if step % rows_every == 0 {

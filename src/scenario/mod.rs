@@ -128,6 +128,43 @@ pub enum AnyScenario {
     Auv(Box<auv::AuvScenario>),
 }
 
+impl AnyScenario {
+    /// The scenario's vehicle at its start, as the cab would fly it (what an FMU exported from
+    /// the scenario begins with): the UTNRS with the scenario's initial state, a
+    /// standard-equations vehicle at its start in the scenario's current, an ROV at its start.
+    pub fn vehicle_at_start(&self) -> Result<Box<dyn VehicleModel>, String> {
+        match self {
+            AnyScenario::Submersible(s) => {
+                let mut sub = Submersible::new(s.vehicle.clone(), s.integrator).map_err(|e| e.to_string())?;
+                sub.set_state(s.initial);
+                Ok(Box::new(sub))
+            }
+            AnyScenario::Auv(s) => {
+                let mut params = s.vehicle.clone();
+                params.current_ned = s.current_ned.unwrap_or(params.current_ned);
+                let vehicle = crate::standard::StandardVehicle::new(params).map_err(|e| e.to_string())?;
+                Ok(Box::new(vehicle))
+            }
+            AnyScenario::Rov(s) => {
+                let mut vehicle = s.vehicle.build().map_err(|e| e.to_string())?;
+                if let Some(start) = &s.start {
+                    vehicle.set_start(start, 0.0);
+                }
+                Ok(vehicle)
+            }
+        }
+    }
+
+    /// Its name, integration step and duration, s.
+    pub fn timing(&self) -> (&str, f64, f64) {
+        match self {
+            AnyScenario::Submersible(s) => (&s.name, s.step_s, s.duration_s),
+            AnyScenario::Auv(s) => (&s.name, s.step_s, s.duration_s),
+            AnyScenario::Rov(s) => (&s.name, s.step_s, s.duration_s),
+        }
+    }
+}
+
 /// Reads a scenario file of any kind (an `[rov_scenario]` table makes it a SUB 300 one, an
 /// `[auv_scenario]` table a standard-equations one), and the vehicle profile it names.
 pub fn load_any(path: &Path) -> Result<AnyScenario, LoadError> {
@@ -611,8 +648,19 @@ pub fn sample(sub: &Submersible, unwrap: &mut YawUnwrap) -> Sample {
 /// the fraction done after each step. Returns the last sample.
 pub fn run(
     scenario: &Scenario,
+    on_row: impl FnMut(&Sample),
+    on_progress: impl FnMut(f64),
+) -> Result<Sample, SingularMass> {
+    run_observed(scenario, on_row, on_progress, |_, _, _| {})
+}
+
+/// [`run`], and `on_step` gets each step's start time, the controls it applies and the body
+/// wrench it holds, if any (what an FMU of the vehicle takes as its inputs).
+pub fn run_observed(
+    scenario: &Scenario,
     mut on_row: impl FnMut(&Sample),
     mut on_progress: impl FnMut(f64),
+    mut on_step: impl FnMut(f64, &Controls, Option<&Vector6<f64>>),
 ) -> Result<Sample, SingularMass> {
     let mut unwrap = YawUnwrap::default();
     let mut sub = Submersible::new(scenario.vehicle.clone(), scenario.integrator)?;
@@ -636,6 +684,7 @@ pub fn run(
             }
         }
         autopilot.control(&latest, &mut controls, scenario.step_s);
+        on_step((step - 1) as f64 * scenario.step_s, &controls, wrench.as_ref());
         match &wrench {
             Some(w) => sub.step_with_wrench(&controls, w, scenario.step_s),
             None => sub.step(&controls, scenario.step_s),

@@ -109,6 +109,44 @@ pub fn controls_from(image: &ControlImage) -> Controls {
     controls
 }
 
+/// The role values that give `controls` through [`controls_from`] (the inverse, as an FMU of
+/// the vehicle takes them): every role of [`CONTROLS`] but the altitude input when the controls
+/// have none; buttons 1 or 0.
+pub fn role_values(controls: &Controls) -> impl Iterator<Item = (RoleId, f64)> {
+    let on = |b: bool| f64::from(u8::from(b));
+    let f = &controls.failures;
+    let values = [
+        (THROTTLE_MAIN, controls.throttle_main),
+        (THROTTLE_ATHWARTSHIP, controls.throttle_athwartship),
+        (THROTTLE_AUX_LEFT, controls.throttle_aux_left),
+        (THROTTLE_AUX_RIGHT, controls.throttle_aux_right),
+        (RUDDER, controls.rudder_deg),
+        (STERN, controls.stern_deg),
+        (BOW, controls.bow_deg),
+        (VARIABLE_BALLAST, controls.variable_ballast_pump),
+        (CURRENT_SPEED, controls.current_speed_kn),
+        (CURRENT_DIRECTION, controls.current_direction_deg),
+        (ALTITUDE, controls.altitude_input_ft.unwrap_or(f64::NAN)),
+        (MAIN_FLOOD, on(controls.main_ballast_flood)),
+        (DROP_WEIGHTS[0], on(controls.drop_weight[0])),
+        (DROP_WEIGHTS[1], on(controls.drop_weight[1])),
+        (DROP_WEIGHTS[2], on(controls.drop_weight[2])),
+        (DROP_WEIGHTS[3], on(controls.drop_weight[3])),
+        (TRIM_PITCH_FORWARD, on(controls.trim_pitch > 0)),
+        (TRIM_PITCH_AFT, on(controls.trim_pitch < 0)),
+        (TRIM_ROLL_PORT, on(controls.trim_roll < 0)),
+        (TRIM_ROLL_STARBOARD, on(controls.trim_roll > 0)),
+        (ZERO_MODE, on(controls.zero_mode)),
+        (FREEZE, on(controls.freeze)),
+        (FAIL_MAIN, on(f.main_thruster)),
+        (FAIL_ATHWARTSHIP, on(f.athwartship_thruster)),
+        (FAIL_AUX, on(f.aux_thrusters)),
+        (FAIL_TRIM, on(f.trim_pump)),
+    ];
+    let has_altitude = controls.altitude_input_ft.is_some();
+    values.into_iter().filter(move |(role, _)| has_altitude || *role != ALTITUDE)
+}
+
 /// The failures the instructor can set (the instructor's station's emergencies, seed 000), in
 /// the order of [`crate::dynamics::Instructor::failures`]' bits.
 pub const FAILURES: [&str; 4] = ["main_thruster", "athwartship_thruster", "aux_thrusters", "trim_pump"];

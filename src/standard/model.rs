@@ -51,6 +51,20 @@ pub fn commands_from(image: &ControlImage, propeller: &Propeller) -> Commands {
     }
 }
 
+/// The role values that give `commands` through [`commands_from`] (the inverse, as an FMU of
+/// the vehicle takes them): the angles and the throttle, the buttons released, and no current
+/// (the vehicle's own). Both bow planes take the port one's angle.
+pub fn role_values(commands: &Commands, propeller: &Propeller) -> [(RoleId, f64); 5] {
+    let [rudder, stern, bow, _] = commands.deflections_rad;
+    [
+        (THROTTLE_MAIN, commands.rpm / propeller.max_rpm),
+        (RUDDER, -rudder.to_degrees()),
+        (STERN, -stern.to_degrees()),
+        (BOW, bow.to_degrees()),
+        (FAIL_MAIN, 0.0),
+    ]
+}
+
 /// The mode the cab's buttons and the instructor select: zero over freeze over normal.
 pub fn mode_from(image: &ControlImage) -> Mode {
     match image.instructor.mode {
