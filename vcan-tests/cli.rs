@@ -1408,3 +1408,80 @@ fn the_newcomers_small_trips_are_fixed() {
     assert!(sessions.iter().all(|s| s.starts_with("utnrs-cab-2")), "{sessions:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn fmu_inputs_writes_a_scenarios_controls_step_by_step_and_refuses_what_no_input_carries() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-fmu-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("stern.csv");
+    let out = hilbridge(&["fmu", "inputs", "npsauv-stern-step", "-o", csv.to_str().unwrap()], None);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines[0],
+        "time,throttle.main,helm.rudder,helm.stern_angle,helm.bow_angle,console.zero_mode,console.freeze,instructor.fail_main_thruster"
+    );
+    assert_eq!(lines.len(), 1 + 7500, "150 s of 0.02 s steps");
+    assert_eq!(lines[1], "0.0,1.0,-0.0,-0.0,0.0,0,0,0");
+    let at_10_s: Vec<f64> = lines[1 + 500].split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(at_10_s[0], 10.0);
+    assert!((at_10_s[3] + 2.0).abs() < 1e-12, "the stern planes' 2° bow down is the cab's -2°: {at_10_s:?}");
+    let again = hilbridge(&["fmu", "inputs", "npsauv-stern-step", "-o", csv.to_str().unwrap()], None);
+    assert!(stderr(&again).contains("exists (hint: --force replaces it"), "{}", stderr(&again));
+    let wrench =
+        hilbridge(&["fmu", "inputs", "heave-wrench", "-o", dir.join("w.csv").to_str().unwrap()], None);
+    assert!(stderr(&wrench).contains("from 10 s it holds a body wrench"), "{}", stderr(&wrench));
+    assert!(!dir.join("w.csv").exists(), "nothing written for a refused scenario");
+    let rov =
+        hilbridge(&["fmu", "inputs", "sub300-depth-change", "-o", dir.join("r.csv").to_str().unwrap()], None);
+    assert!(stderr(&rov).contains("an ROV scenario's inputs cannot be written"), "{}", stderr(&rov));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn fmu_export_packs_the_description_binary_and_resources_and_names_a_missing_binary() {
+    let dir = std::env::temp_dir().join(format!("hilbridge-cli-fmu-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fmu = dir.join("turn.fmu");
+    let missing = hilbridge(
+        &["fmu", "export", "utnrs", "-o", fmu.to_str().unwrap(), "--library", "/nonexistent.so"],
+        None,
+    );
+    assert!(
+        stderr(&missing)
+            .contains("cannot read the FMU's binary /nonexistent.so (hint: cargo build -p hilbridge-fmu")
+    );
+    let library = dir.join("stand-in.so");
+    std::fs::write(&library, b"\x7fELF stand-in").unwrap();
+    let args = ["fmu", "export", "hw-profiles/scenarios/npsauv-turn.toml", "-o", fmu.to_str().unwrap()];
+    let out = hilbridge(&[&args[..], &["--library", library.to_str().unwrap()]].concat(), None);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stdout(&out)
+            .contains("FMI 3.0 co-simulation FMU of standard_equations (9 inputs, 38 outputs, 7 parameters)")
+    );
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(&fmu).unwrap()).unwrap();
+    let mut names: Vec<String> = archive.file_names().map(|name| name.unwrap().into_owned()).collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "binaries/x86_64-linux/hilbridge_vehicle.so",
+            "modelDescription.xml",
+            "resources/scenario.toml",
+            "resources/vehicle.toml"
+        ]
+    );
+    let mut scenario = String::new();
+    std::io::Read::read_to_string(&mut archive.by_name("resources/scenario.toml").unwrap(), &mut scenario)
+        .unwrap();
+    assert!(scenario.contains("vehicle = \"vehicle.toml\""), "{scenario}");
+    let mut xml = String::new();
+    std::io::Read::read_to_string(&mut archive.by_name("modelDescription.xml").unwrap(), &mut xml).unwrap();
+    assert!(
+        xml.contains("<DefaultExperiment startTime=\"0\" stopTime=\"300.0\" stepSize=\"0.02\"/>"),
+        "{xml}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

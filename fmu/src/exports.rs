@@ -7,7 +7,7 @@
 use std::ffi::{c_char, c_void};
 use std::slice;
 
-use crate::handle::{Handle, Instantiate, LogMessage, Logger, Status, ERROR, OK, resources_folder, text};
+use crate::handle::{ERROR, Handle, Instantiate, LogMessage, Logger, OK, Status, resources_folder, text};
 
 /// `fmi3Instance`.
 type Instance = *mut c_void;
@@ -46,7 +46,12 @@ pub extern "C" fn fmi3GetVersion() -> *const c_char {
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3SetDebugLogging(instance: Instance, _on: bool, _n: usize, _categories: *const *const c_char) -> Status {
+pub unsafe extern "C" fn fmi3SetDebugLogging(
+    instance: Instance,
+    _on: bool,
+    _n: usize,
+    _categories: *const *const c_char,
+) -> Status {
     // SAFETY: the importer passes an instance it made.
     if unsafe { handle(instance) }.is_some() { OK } else { ERROR }
 }
@@ -133,25 +138,49 @@ pub unsafe extern "C" fn fmi3Reset(instance: Instance) -> Status {
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3GetFloat64(instance: Instance, vrs: *const Reference, n: usize, values: *mut f64, n_values: usize) -> Status {
+pub unsafe extern "C" fn fmi3GetFloat64(
+    instance: Instance,
+    vrs: *const Reference,
+    n: usize,
+    values: *mut f64,
+    n_values: usize,
+) -> Status {
     // SAFETY: the importer's arrays are as long as it says.
     unsafe { with(instance, |h| h.call(|i| i.get_float64(borrowed(vrs, n), borrowed_mut(values, n_values)))) }
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3SetFloat64(instance: Instance, vrs: *const Reference, n: usize, values: *const f64, n_values: usize) -> Status {
+pub unsafe extern "C" fn fmi3SetFloat64(
+    instance: Instance,
+    vrs: *const Reference,
+    n: usize,
+    values: *const f64,
+    n_values: usize,
+) -> Status {
     // SAFETY: the importer's arrays are as long as it says.
     unsafe { with(instance, |h| h.call(|i| i.set_float64(borrowed(vrs, n), borrowed(values, n_values)))) }
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3GetBoolean(instance: Instance, vrs: *const Reference, n: usize, values: *mut bool, n_values: usize) -> Status {
+pub unsafe extern "C" fn fmi3GetBoolean(
+    instance: Instance,
+    vrs: *const Reference,
+    n: usize,
+    values: *mut bool,
+    n_values: usize,
+) -> Status {
     // SAFETY: the importer's arrays are as long as it says.
     unsafe { with(instance, |h| h.call(|i| i.get_boolean(borrowed(vrs, n), borrowed_mut(values, n_values)))) }
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3SetBoolean(instance: Instance, vrs: *const Reference, n: usize, values: *const bool, n_values: usize) -> Status {
+pub unsafe extern "C" fn fmi3SetBoolean(
+    instance: Instance,
+    vrs: *const Reference,
+    n: usize,
+    values: *const bool,
+    n_values: usize,
+) -> Status {
     // SAFETY: the importer's arrays are as long as it says (C's _Bool is Rust's bool).
     unsafe { with(instance, |h| h.call(|i| i.set_boolean(borrowed(vrs, n), borrowed(values, n_values)))) }
 }
@@ -159,7 +188,11 @@ pub unsafe extern "C" fn fmi3SetBoolean(instance: Instance, vrs: *const Referenc
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3EnterStepMode(instance: Instance) -> Status {
     // SAFETY: the importer passes an instance it made.
-    unsafe { with(instance, |h| if h.phase_is_step() { OK } else { h.unsupported("fmi3EnterStepMode outside step mode") }) }
+    unsafe {
+        with(instance, |h| {
+            if h.phase_is_step() { OK } else { h.unsupported("fmi3EnterStepMode outside step mode") }
+        })
+    }
 }
 
 #[unsafe(no_mangle)]

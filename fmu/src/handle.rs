@@ -20,8 +20,12 @@ pub const ERROR: Status = 3;
 pub const FATAL: Status = 4;
 
 /// `fmi3LogMessageCallback`.
-pub type LogMessage =
-    unsafe extern "C" fn(environment: *mut c_void, status: Status, category: *const c_char, message: *const c_char);
+pub type LogMessage = unsafe extern "C" fn(
+    environment: *mut c_void,
+    status: Status,
+    category: *const c_char,
+    message: *const c_char,
+);
 
 /// The file the vehicle profile is in, under `resources/`.
 pub const VEHICLE_FILE: &str = "vehicle.toml";
@@ -52,8 +56,8 @@ impl Logger {
     /// Sends a message in the `logStatusError` category.
     pub fn error(&self, status: Status, name: &str, message: &str) {
         let Some(log) = self.log else { return };
-        let text = CString::new(format!("hilbridge FMU {name}: {message}").replace('\0', " "))
-            .unwrap_or_default();
+        let text =
+            CString::new(format!("hilbridge FMU {name}: {message}").replace('\0', " ")).unwrap_or_default();
         // SAFETY: the importer gave this callback for exactly these arguments; both strings
         // live until it returns.
         unsafe { log(self.environment, status, c"logStatusError".as_ptr(), text.as_ptr()) };
@@ -106,7 +110,9 @@ impl Handle {
 
     /// Logs that a function this FMU does not provide was called.
     pub fn unsupported(&self, function: &str) -> Status {
-        let message = format!("{function} is not supported (hint: this FMU is co-simulation only, with Float64 and Boolean variables)");
+        let message = format!(
+            "{function} is not supported (hint: this FMU is co-simulation only, with Float64 and Boolean variables)"
+        );
         self.logger.error(ERROR, &self.name, &message);
         ERROR
     }
@@ -129,8 +135,12 @@ pub fn resources_folder(path: &str) -> PathBuf {
 
 fn build(args: &Instantiate) -> Result<Instance, String> {
     let read = |file: &str| std::fs::read(args.resources.join(file));
-    let vehicle = read(VEHICLE_FILE)
-        .map_err(|e| format!("cannot read {}: {e} (hint: the FMU's resources are incomplete)", args.resources.join(VEHICLE_FILE).display()))?;
+    let vehicle = read(VEHICLE_FILE).map_err(|e| {
+        format!(
+            "cannot read {}: {e} (hint: the FMU's resources are incomplete)",
+            args.resources.join(VEHICLE_FILE).display()
+        )
+    })?;
     let scenario = read(SCENARIO_FILE).ok();
     let mut resources: Vec<(&str, &[u8])> = vec![(VEHICLE_FILE, &vehicle)];
     if let Some(scenario) = &scenario {
@@ -150,7 +160,11 @@ fn build(args: &Instantiate) -> Result<Instance, String> {
 
 /// What builds the vehicle afresh: its profile's model, or the scenario's vehicle at the
 /// scenario's start.
-fn maker(resources: &Path, vehicle: &[u8], scenario: Option<&[u8]>) -> Result<hilbridge::fmu::instance::Build, String> {
+fn maker(
+    resources: &Path,
+    vehicle: &[u8],
+    scenario: Option<&[u8]>,
+) -> Result<hilbridge::fmu::instance::Build, String> {
     let utf8 = |bytes: &[u8], file: &str| {
         String::from_utf8(bytes.to_vec()).map_err(|_| format!("{file} is not UTF-8 text"))
     };
@@ -158,14 +172,16 @@ fn maker(resources: &Path, vehicle: &[u8], scenario: Option<&[u8]>) -> Result<hi
         Some(scenario) => {
             let path = resources.join(SCENARIO_FILE);
             let scenario: AnyScenario =
-                hilbridge::scenario::parse_any(&path, &utf8(scenario, SCENARIO_FILE)?).map_err(|e| e.to_string())?;
+                hilbridge::scenario::parse_any(&path, &utf8(scenario, SCENARIO_FILE)?)
+                    .map_err(|e| e.to_string())?;
             Ok(Box::new(move || scenario.vehicle_at_start()))
         }
         None => {
             let text = utf8(vehicle, VEHICLE_FILE)?;
             let file = resources.join(VEHICLE_FILE).display().to_string();
             Ok(Box::new(move || -> Result<Box<dyn VehicleModel>, String> {
-                hilbridge::vehicle::registry::build(&file, &text, Integrator::default()).map_err(|e| e.to_string())
+                hilbridge::vehicle::registry::build(&file, &text, Integrator::default())
+                    .map_err(|e| e.to_string())
             }))
         }
     }

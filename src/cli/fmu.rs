@@ -31,8 +31,9 @@ pub(super) enum FmuCommand {
     /// Write a vehicle as an FMI 3.0 co-simulation FMU: its controls as inputs, its quantities,
     /// state and motion cues as outputs, where it starts as parameters.
     Export {
-        /// A vehicle kind (utnrs, sub300, bluerov2, standard_equations), a vehicle profile, or
-        /// a scenario (the FMU then starts where the scenario starts).
+        /// A vehicle kind (utnrs, sub300, bluerov2, standard_equations), a shipped vehicle or
+        /// scenario by name (npsauv, steady-turn), a vehicle profile, or a scenario file (the
+        /// FMU then starts where the scenario starts).
         target: String,
         /// The FMU to write (default: the target's name, .fmu).
         #[arg(short, long)]
@@ -89,7 +90,10 @@ fn export(target: &str, output: Option<PathBuf>, library: Option<PathBuf>, force
     let library = library.map_or_else(default_library, Ok)?;
     output::check(&[&source.path, &library], &[&output], force)?;
     let binary = std::fs::read(&library).with_context(|| {
-        format!("cannot read the FMU's binary {} (hint: cargo build -p hilbridge-fmu, or --library PATH)", library.display())
+        format!(
+            "cannot read the FMU's binary {} (hint: cargo build -p hilbridge-fmu, or --library PATH)",
+            library.display()
+        )
     })?;
     let mut resources: Vec<(&str, &[u8])> = vec![(VEHICLE_FILE, source.vehicle.as_bytes())];
     if let Some(scenario) = &source.scenario {
@@ -97,11 +101,18 @@ fn export(target: &str, output: Option<PathBuf>, library: Option<PathBuf>, force
     }
     let interface = Interface::of(source.model.as_ref());
     let token = instantiation_token(&interface, &resources);
-    let description = format!("{} vehicle exported by hilbridge from {}", interface.kind, source.path.display());
-    let header = Header { model_name: &source.name, description: &description, step_s: source.step_s, stop_s: source.stop_s };
+    let description =
+        format!("{} vehicle exported by hilbridge from {}", interface.kind, source.path.display());
+    let header = Header {
+        model_name: &source.name,
+        description: &description,
+        step_s: source.step_s,
+        stop_s: source.stop_s,
+    };
     let xml = model_description(&interface, &header, &token);
     let mut file = PendingFile::create(&output)?;
-    write_archive(file.writer(), &xml, &binary, &resources).with_context(|| format!("cannot write {}", output.display()))?;
+    write_archive(file.writer(), &xml, &binary, &resources)
+        .with_context(|| format!("cannot write {}", output.display()))?;
     file.commit()?;
     let counts = counts(&interface);
     println!(
@@ -120,7 +131,12 @@ fn counts(interface: &Interface) -> [usize; 3] {
     [Input, Output, Parameter].map(|c| interface.variables.iter().filter(|v| v.causality == c).count())
 }
 
-fn write_archive(writer: impl Write + std::io::Seek, xml: &str, binary: &[u8], resources: &[(&str, &[u8])]) -> Result<()> {
+fn write_archive(
+    writer: impl Write + std::io::Seek,
+    xml: &str,
+    binary: &[u8],
+    resources: &[(&str, &[u8])],
+) -> Result<()> {
     let mut zip = zip::ZipWriter::new(writer);
     let options = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
@@ -147,8 +163,13 @@ fn default_library() -> Result<PathBuf> {
 /// either.
 fn source(target: &str) -> Result<Source> {
     let path = if hilbridge::shipped::is_bare_name(target) {
+        let vehicle = hilbridge::vehicle::registry::profile_path(target);
         let kind = hilbridge::vehicle::KINDS.iter().find(|k| k.name == target);
-        kind.map_or_else(|| hilbridge::shipped::scenario_path(target), |k| PathBuf::from(k.profile))
+        match kind {
+            Some(kind) => PathBuf::from(kind.profile),
+            None if vehicle.exists() || hilbridge::shipped::text(&vehicle).is_some() => vehicle,
+            None => hilbridge::shipped::scenario_path(target),
+        }
     } else {
         PathBuf::from(target)
     };
@@ -157,7 +178,8 @@ fn source(target: &str) -> Result<Source> {
     if ["scenario", "rov_scenario", "auv_scenario"].iter().any(|t| table.contains_key(*t)) {
         from_scenario(path, &text)
     } else {
-        let model = hilbridge::vehicle::registry::build(&path.display().to_string(), &text, Integrator::default())?;
+        let model =
+            hilbridge::vehicle::registry::build(&path.display().to_string(), &text, Integrator::default())?;
         let name = vehicle_name(&table).unwrap_or_else(|| model.kind().to_owned());
         Ok(Source { path, vehicle: text, scenario: None, model, name, step_s: DEFAULT_STEP_S, stop_s: None })
     }
@@ -171,14 +193,23 @@ fn from_scenario(path: PathBuf, text: &str) -> Result<Source> {
         .find(|t| document.get(t).is_some_and(|item| item.is_table()))
         .context("the scenario has no header table")?;
     let header = document[table].as_table_mut().context("the scenario has no header table")?;
-    let vehicle_key = header.get("vehicle").and_then(|v| v.as_str()).context("the scenario names no vehicle")?;
+    let vehicle_key =
+        header.get("vehicle").and_then(|v| v.as_str()).context("the scenario names no vehicle")?;
     let vehicle_path = path.parent().unwrap_or(Path::new(".")).join(vehicle_key);
     let vehicle = hilbridge::profile::read_config(&vehicle_path)?;
     header["vehicle"] = toml_edit::value(VEHICLE_FILE);
     let model = scenario.vehicle_at_start().map_err(anyhow::Error::msg)?;
     let (name, step_s, duration_s) = scenario.timing();
     let name = name.to_owned();
-    Ok(Source { path, vehicle, scenario: Some(document.to_string()), model, name, step_s, stop_s: Some(duration_s) })
+    Ok(Source {
+        path,
+        vehicle,
+        scenario: Some(document.to_string()),
+        model,
+        name,
+        step_s,
+        stop_s: Some(duration_s),
+    })
 }
 
 fn vehicle_name(table: &toml::Table) -> Option<String> {
@@ -227,14 +258,22 @@ impl Rows {
 fn utnrs_rows(scenario: &scenario::Scenario) -> Result<Rows> {
     let mut rows = Rows { roles: Vec::new(), times: Vec::new(), values: Vec::new() };
     let mut wrench_at = None;
-    scenario::run_observed(scenario, |_| {}, |_| {}, |time, controls, wrench| {
-        if wrench.is_some() && wrench_at.is_none() {
-            wrench_at = Some(time);
-        }
-        rows.push(time, hilbridge::sim::model::role_values(controls));
-    })?;
+    scenario::run_observed(
+        scenario,
+        |_| {},
+        |_| {},
+        |time, controls, wrench| {
+            if wrench.is_some() && wrench_at.is_none() {
+                wrench_at = Some(time);
+            }
+            rows.push(time, hilbridge::sim::model::role_values(controls));
+        },
+    )?;
     if let Some(time) = wrench_at {
-        bail!("{}: from {time} s it holds a body wrench, which is no input of the vehicle's FMU", scenario.name);
+        bail!(
+            "{}: from {time} s it holds a body wrench, which is no input of the vehicle's FMU",
+            scenario.name
+        );
     }
     Ok(rows)
 }
@@ -242,9 +281,14 @@ fn utnrs_rows(scenario: &scenario::Scenario) -> Result<Rows> {
 fn auv_rows(scenario: &scenario::auv::AuvScenario) -> Result<Rows> {
     let mut rows = Rows { roles: Vec::new(), times: Vec::new(), values: Vec::new() };
     let propeller = &scenario.vehicle.propeller;
-    scenario::auv::run_observed(scenario, |_| {}, |_| {}, |time, commands| {
-        rows.push(time, hilbridge::standard::model::role_values(commands, propeller).into_iter());
-    })?;
+    scenario::auv::run_observed(
+        scenario,
+        |_| {},
+        |_| {},
+        |time, commands| {
+            rows.push(time, hilbridge::standard::model::role_values(commands, propeller).into_iter());
+        },
+    )?;
     Ok(rows)
 }
 
@@ -259,7 +303,13 @@ fn write_rows(mut out: impl Write, rows: &Rows) -> std::io::Result<()> {
         out.write_all(buffer.format(*time).as_bytes())?;
         for (role, value) in rows.roles.iter().zip(values) {
             let text = match role.spec().kind {
-                hilbridge::roles::RoleKind::DiscreteInput => if *value != 0.0 { "1" } else { "0" },
+                hilbridge::roles::RoleKind::DiscreteInput => {
+                    if *value != 0.0 {
+                        "1"
+                    } else {
+                        "0"
+                    }
+                }
                 _ => buffer.format(*value),
             };
             write!(out, ",{text}")?;

@@ -54,13 +54,15 @@ pub fn commands_from(image: &ControlImage, propeller: &Propeller) -> Commands {
 /// The role values that give `commands` through [`commands_from`] (the inverse, as an FMU of
 /// the vehicle takes them): the angles and the throttle, the buttons released, and no current
 /// (the vehicle's own). Both bow planes take the port one's angle.
-pub fn role_values(commands: &Commands, propeller: &Propeller) -> [(RoleId, f64); 5] {
+pub fn role_values(commands: &Commands, propeller: &Propeller) -> [(RoleId, f64); 7] {
     let [rudder, stern, bow, _] = commands.deflections_rad;
     [
         (THROTTLE_MAIN, commands.rpm / propeller.max_rpm),
         (RUDDER, -rudder.to_degrees()),
         (STERN, -stern.to_degrees()),
         (BOW, bow.to_degrees()),
+        (ZERO_MODE, 0.0),
+        (FREEZE, 0.0),
         (FAIL_MAIN, 0.0),
     ]
 }

@@ -528,3 +528,15 @@ fn a_lagging_drive_moves_at_its_fraction_of_top_speed() {
     let speed = (positions[999] - positions[899]) / 0.1;
     assert!((speed - 250.0).abs() < 1.0, "{speed} counts/s");
 }
+
+#[test]
+fn an_expedited_download_without_its_size_bit_takes_all_four_bytes_whatever_its_n() {
+    let (mut node, _) = booted(false);
+    let mut answers = Vec::new();
+    // e = 1, s = 0, n = 3: n means nothing without s, so all four bytes are written, which a
+    // 16-bit object refuses as too long (read as sized, one byte would be too short).
+    node.hear(&frame(0x605, &[0x2E, 0x17, 0x10, 0x00, 0x32, 0, 0, 0]), &mut |f| answers.push(f));
+    let answer = answers[0].data();
+    assert_eq!(answer[0], 0x80, "{answer:02X?}");
+    assert_eq!(u32::from_le_bytes([answer[4], answer[5], answer[6], answer[7]]), 0x0607_0012);
+}
