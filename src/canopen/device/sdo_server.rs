@@ -8,7 +8,7 @@ use super::dictionary::Dictionary;
 use crate::canopen::sdo::{AbortCode, Address};
 
 /// The largest object a segmented download takes.
-const MAX_DOWNLOAD_BYTES: usize = 4096;
+pub(super) const MAX_DOWNLOAD_BYTES: usize = 4096;
 
 /// A segmented transfer in progress.
 #[derive(Clone, Debug, PartialEq, Eq)]

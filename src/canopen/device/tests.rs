@@ -540,3 +540,18 @@ fn an_expedited_download_without_its_size_bit_takes_all_four_bytes_whatever_its_
     assert_eq!(answer[0], 0x80, "{answer:02X?}");
     assert_eq!(u32::from_le_bytes([answer[4], answer[5], answer[6], answer[7]]), 0x0607_0012);
 }
+
+#[test]
+fn a_segmented_download_may_announce_up_to_its_bound_and_not_a_byte_more() {
+    let (mut node, _) = booted(false);
+    let mut answer = |size: usize| {
+        let mut answers = Vec::new();
+        let [a, b, c, d] = (size as u32).to_le_bytes();
+        node.hear(&frame(0x605, &[0x21, 0x00, 0x20, 0x01, a, b, c, d]), &mut |f| answers.push(f));
+        let data = answers[0].data().to_vec();
+        (data[0], u32::from_le_bytes([data[4], data[5], data[6], data[7]]))
+    };
+    let bound = sdo_server::MAX_DOWNLOAD_BYTES;
+    assert_eq!(answer(bound), (0x60, 0), "{bound} bytes announced: under way");
+    assert_eq!(answer(bound + 1), (0x80, 0x0504_0005), "one more: out of memory");
+}
