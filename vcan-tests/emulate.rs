@@ -89,7 +89,12 @@ impl Process {
         // SAFETY: sending SIGTERM to our own child, whose pid is live until it is waited for.
         unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
         let _ = self.child.wait();
-        self.seen.extend(self.lines.try_iter());
+        // Every line it printed, to the end of its output: the readers deliver the last lines
+        // after it has exited (on a loaded machine, well after), then close the channel.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while let Ok(line) = self.lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+            self.seen.push(line);
+        }
         self.seen
     }
 }
