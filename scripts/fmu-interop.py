@@ -3,7 +3,10 @@
 FMPy (PyPI fmpy), the independent importer.
 
 For every vehicle kind, `hilbridge fmu export` writes an FMU that `fmpy validate` passes and FMPy
-flies. For scenarios of the UTNRS and of the NPS AUV II, the FMU exported from the scenario, fed
+flies. The other way round, the UTNRS's FMU behind the cab (`kind = "fmu"`, loaded by hilbridge
+with fmi-rs): a native session's recording replayed with the FMU as its vehicle gives every frame
+and cycle row bit for bit, a session flown on the FMU replays bit for bit, and an FMU fed a value
+past any number fails the vehicle naming the variable while the bridge faults and parks. For scenarios of the UTNRS and of the NPS AUV II, the FMU exported from the scenario, fed
 `hilbridge fmu inputs` of the same scenario, reproduces `hilbridge sim run` of it to 1e-9 (they call
 the same code in the same order, so the UTNRS agrees bit for bit). A NaN input is refused with
 fmi3Error and the variable's name in the log; a tampered token is refused at instantiation.
@@ -99,6 +102,33 @@ def every_kind_flies(work):
         check(speed > 0.1 and finite, f"{kind}: flown ahead by FMPy for 30 s: {moved} = {speed:.3f}, cues finite")
 
 
+def fmu_behind_the_cab(work):
+    fmu = os.path.join(work, "utnrs.fmu")
+    profile = os.path.join(work, "utnrs-fmu.toml")
+    with open(profile, "w") as f:
+        f.write(f'kind = "fmu"\n\n[vehicle]\nname = "the UTNRS as an FMU"\n\n[fmu]\nfile = "{fmu}"\nmap_by_name = true\n')
+    native = os.path.join(work, "native-session")
+    hilbridge("demo", "--vehicle", "utnrs", "--duration-s", "20", "--quiet", "--record", native)
+    said = subprocess.run([HILBRIDGE, "replay", native, "--vehicle", profile], capture_output=True, text=True)
+    check(said.returncode == 0 and "every cycle row identical" in said.stdout,
+          f"a native UTNRS session replayed with its FMU behind the cab: {said.stdout.strip() or said.stderr.strip()}")
+    flown = os.path.join(work, "fmu-session")
+    hilbridge("demo", "--vehicle", profile, "--duration-s", "20", "--quiet", "--record", flown)
+    said = subprocess.run([HILBRIDGE, "replay", flown], capture_output=True, text=True)
+    check(said.returncode == 0 and "every cycle row identical" in said.stdout,
+          f"a session flown on the FMU replays bit for bit: {said.stdout.strip() or said.stderr.strip()}")
+    bad = os.path.join(work, "bad-fmu.toml")
+    with open(bad, "w") as f:
+        f.write(f'kind = "fmu"\n\n[vehicle]\nname = "scaled past any number"\n\n[fmu]\nfile = "{fmu}"\n'
+                'map_by_name = true\n\n[[fmu.input]]\nvariable = "throttle.main"\nrole = "throttle.main"\n'
+                'factor = 1e308\noffset = 1.7e308\n')
+    said = subprocess.run([HILBRIDGE, "demo", "--vehicle", bad, "--duration-s", "12"], capture_output=True, text=True)
+    out = said.stdout + said.stderr
+    named = "input throttle.main would be inf" in out and "the vehicle has failed (the bridge parks)" in out
+    check(named and "fault: the vehicle model diverged" in out and "faults 1" in out,
+          "an input past any number fails the FMU vehicle by name; the bridge faults and parks")
+
+
 def refusals(work):
     fmu = os.path.join(work, "utnrs.fmu")
     unpacked = os.path.join(work, "utnrs-unpacked")
@@ -147,6 +177,7 @@ def main():
         scenario_against_sim_run(work, "npsauv-turn", 0.02, 300.0, {})
         scenario_against_sim_run(work, "npsauv-stern-step", 0.02, 150.0, {})
         refusals(work)
+        fmu_behind_the_cab(work)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     print(f"test result: {'FAILED' if failures else 'ok'}. {len(passes)} passed; {len(failures)} failed")

@@ -95,7 +95,10 @@ pub fn channel_map_path(name_or_path: &str) -> PathBuf {
         return PathBuf::from(own);
     }
     let vehicle = crate::vehicle::registry::profile_path(name_or_path);
-    match crate::vehicle::registry::KINDS.iter().find(|kind| Path::new(kind.profile) == vehicle) {
+    match crate::vehicle::registry::KINDS
+        .iter()
+        .find(|kind| kind.profile.is_some_and(|p| Path::new(p) == vehicle))
+    {
         Some(kind) => PathBuf::from(kind.console),
         None => PathBuf::from(name_or_path),
     }

@@ -20,6 +20,7 @@ mod dbc;
 mod dis;
 /// `hilbridge emulate` opposite `hilbridge run`, two processes on the udp bus.
 mod emulate;
+mod fmu;
 /// The monitor screen on ratatui's TestBackend.
 mod monitor;
 /// The motion safety envelope under random abuse.

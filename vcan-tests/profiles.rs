@@ -95,6 +95,7 @@ fn hw_profiles_readme_documents_every_key_and_role() {
         "src/vehicle/rov_raw.rs",
         "src/vehicle/bluerov2_raw.rs",
         "src/vehicle/standard_raw.rs",
+        "src/vehicle/fmu_raw.rs",
         "src/scenario/auv_raw.rs",
         "src/scenario/raw.rs",
         "src/scenario/rov_raw.rs",
@@ -175,9 +176,9 @@ fn the_sub300_profile_loads_and_a_broken_one_names_each_error() {
 #[test]
 fn every_registered_kind_loads_its_shipped_profile_and_takes_a_body_wrench() {
     use hilbridge::vehicle::registry;
-    assert_eq!(registry::kind_names(), ["utnrs", "sub300", "bluerov2", "standard_equations"]);
-    for kind in registry::KINDS {
-        let path = repo_path(kind.profile);
+    assert_eq!(registry::kind_names(), ["utnrs", "sub300", "bluerov2", "standard_equations", "fmu"]);
+    for (kind, profile) in registry::KINDS.iter().filter_map(|k| Some((k, k.profile?))) {
+        let path = repo_path(profile);
         let mut vehicle =
             registry::load(&path, hilbridge::dynamics::Integrator::Rk4).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(vehicle.kind(), kind.name);

@@ -124,14 +124,16 @@ pub(super) struct Session {
 }
 
 /// Runs the demo of the vehicle profile at `vehicle` on its kind's shipped console (the SUB 300
-/// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS and the
-/// standard-equations vehicles), or on `profile`.
+/// console's script for a vehicle that flies from it, the UTNRS cab's for the UTNRS, the
+/// standard-equations vehicles and an FMU on the cab), or on `profile`.
 pub(super) fn run((profile, vehicle): (Option<&Path>, &Path), session: Session) -> Result<ExitCode> {
     let Session { duration_s, rate_hz, monitor, quiet, record, station, dis, cigi, buses } = session;
     let model = registry::load(vehicle, Integrator::Rk4)?;
     let kind = model.kind();
-    let demo = [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(&SUB300);
     let console = registry::kind(kind).console;
+    let by_console = if console == registry::UTNRS_CAB { &UTNRS } else { &SUB300 };
+    let demo =
+        [&UTNRS, &SUB300, &STANDARD].into_iter().find(|d| d.kinds.contains(&kind)).unwrap_or(by_console);
     let profile = profile.unwrap_or(Path::new(console));
     let request = PlanRequest { rate_hz, ..PlanRequest::new(profile, vehicle) };
     let plan = Plan::resolve(&request)?;

@@ -164,9 +164,9 @@ fn default_library() -> Result<PathBuf> {
 fn source(target: &str) -> Result<Source> {
     let path = if hilbridge::shipped::is_bare_name(target) {
         let vehicle = hilbridge::vehicle::registry::profile_path(target);
-        let kind = hilbridge::vehicle::KINDS.iter().find(|k| k.name == target);
+        let kind = hilbridge::vehicle::KINDS.iter().find(|k| k.name == target).and_then(|k| k.profile);
         match kind {
-            Some(kind) => PathBuf::from(kind.profile),
+            Some(profile) => PathBuf::from(profile),
             None if vehicle.exists() || hilbridge::shipped::text(&vehicle).is_some() => vehicle,
             None => hilbridge::shipped::scenario_path(target),
         }

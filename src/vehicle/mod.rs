@@ -7,6 +7,9 @@
 
 pub mod bluerov2;
 pub mod bluerov2_raw;
+pub mod fmu;
+pub mod fmu_raw;
+pub mod fmu_vehicle;
 pub mod raw;
 pub mod registry;
 pub mod rov;

@@ -25,8 +25,9 @@ pub struct VehicleKind {
     pub description: &'static str,
     /// The console profile that flies it by default (repository-relative).
     pub console: &'static str,
-    /// Its shipped profile (repository-relative).
-    pub profile: &'static str,
+    /// Its shipped profile (repository-relative), if it has one (an FMU vehicle's profile is
+    /// the team's own).
+    pub profile: Option<&'static str>,
     /// Builds its model.
     pub build: Build,
 }
@@ -43,29 +44,36 @@ pub const KINDS: &[VehicleKind] = &[
         name: "utnrs",
         description: "the UTNRS deep submersible of seeds 000/001 (the Fossen model, RK4 or AB2)",
         console: UTNRS_CAB,
-        profile: "hw-profiles/vehicles/utnrs.toml",
+        profile: Some("hw-profiles/vehicles/utnrs.toml"),
         build: super::build_utnrs,
     },
     VehicleKind {
         name: "sub300",
         description: "the TNO SUB 300 ROV of seed 002 (five four-quadrant thrusters, holds)",
         console: SUB300_CONSOLE,
-        profile: "hw-profiles/vehicles/sub300.toml",
+        profile: Some("hw-profiles/vehicles/sub300.toml"),
         build: super::rov::build,
     },
     VehicleKind {
         name: "bluerov2",
         description: "the BlueROV2 Heavy of von Benzon et al. 2022 (eight T200 thrusters), on the SUB 300 console",
         console: SUB300_CONSOLE,
-        profile: "hw-profiles/vehicles/bluerov2.toml",
+        profile: Some("hw-profiles/vehicles/bluerov2.toml"),
         build: super::bluerov2::build,
     },
     VehicleKind {
         name: "standard_equations",
         description: "a coefficient-based model of the standard submarine equations (NSRDC 2510), e.g. the NPS AUV II, on the UTNRS cab",
         console: UTNRS_CAB,
-        profile: "hw-profiles/vehicles/npsauv.toml",
+        profile: Some("hw-profiles/vehicles/npsauv.toml"),
         build: super::standard::build,
+    },
+    VehicleKind {
+        name: "fmu",
+        description: "a team's own vehicle model as an FMI 3.0 co-simulation FMU, its variables mapped onto the cab's roles (on the UTNRS cab unless --profile says otherwise)",
+        console: UTNRS_CAB,
+        profile: None,
+        build: super::fmu::build,
     },
 ];
 
@@ -168,8 +176,8 @@ mod tests {
     fn every_kind_starts_where_and_as_fast_as_a_reposition_says() {
         let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
         let eta = [120.0, -30.0, 40.0, 0.0, 0.0, 1.0];
-        for kind in KINDS {
-            let mut model = load(&repo.join(kind.profile), Integrator::default()).unwrap();
+        for (kind, profile) in KINDS.iter().filter_map(|k| Some((k, k.profile?))) {
+            let mut model = load(&repo.join(profile), Integrator::default()).unwrap();
             model.set_start(&eta, 1.25);
             let state = model.recorded_state();
             assert_eq!(state.eta.as_slice(), eta, "{}", kind.name);
