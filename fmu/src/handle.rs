@@ -6,8 +6,9 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
 use hilbridge::dynamics::{Integrator, VehicleModel};
-use hilbridge::fmu::description::instantiation_token;
-use hilbridge::fmu::{FmuError, Instance, Interface};
+use hilbridge::fmu::description::{SCENARIO_RESOURCE, VEHICLE_RESOURCE};
+use hilbridge::fmu::description::{instantiation_token, resources};
+use hilbridge::fmu::{FmuError, Instance};
 use hilbridge::scenario::AnyScenario;
 
 /// `fmi3Status`.
@@ -26,11 +27,6 @@ pub type LogMessage = unsafe extern "C" fn(
     category: *const c_char,
     message: *const c_char,
 );
-
-/// The file the vehicle profile is in, under `resources/`.
-pub const VEHICLE_FILE: &str = "vehicle.toml";
-/// The file the scenario the FMU starts from is in, if it was exported from one.
-pub const SCENARIO_FILE: &str = "scenario.toml";
 
 /// One instance, behind the importer's `fmi3Instance`.
 #[derive(Debug)]
@@ -135,27 +131,23 @@ pub fn resources_folder(path: &str) -> PathBuf {
 
 fn build(args: &Instantiate) -> Result<Instance, String> {
     let read = |file: &str| std::fs::read(args.resources.join(file));
-    let vehicle = read(VEHICLE_FILE).map_err(|e| {
+    let vehicle = read(VEHICLE_RESOURCE).map_err(|e| {
         format!(
             "cannot read {}: {e} (hint: the FMU's resources are incomplete)",
-            args.resources.join(VEHICLE_FILE).display()
+            args.resources.join(VEHICLE_RESOURCE).display()
         )
     })?;
-    let scenario = read(SCENARIO_FILE).ok();
-    let mut resources: Vec<(&str, &[u8])> = vec![(VEHICLE_FILE, &vehicle)];
-    if let Some(scenario) = &scenario {
-        resources.push((SCENARIO_FILE, scenario));
-    }
-    let mut make = maker(args.resources, &vehicle, scenario.as_deref())?;
-    let model = make()?;
-    let expected = instantiation_token(&Interface::of(model.as_ref()), &resources);
+    let scenario = read(SCENARIO_RESOURCE).ok();
+    let make = maker(args.resources, &vehicle, scenario.as_deref())?;
+    let instance = Instance::new(make).map_err(|e| e.to_string())?;
+    let expected = instantiation_token(instance.interface(), &resources(&vehicle, scenario.as_deref()));
     if expected != args.token {
         return Err(format!(
             "instantiation token {} does not match this FMU's resources ({expected}) (hint: unpack the FMU afresh)",
             args.token
         ));
     }
-    Instance::new(make).map_err(|e| e.to_string())
+    Ok(instance)
 }
 
 /// What builds the vehicle afresh: its profile's model, or the scenario's vehicle at the
@@ -170,15 +162,15 @@ fn maker(
     };
     match scenario {
         Some(scenario) => {
-            let path = resources.join(SCENARIO_FILE);
+            let path = resources.join(SCENARIO_RESOURCE);
             let scenario: AnyScenario =
-                hilbridge::scenario::parse_any(&path, &utf8(scenario, SCENARIO_FILE)?)
+                hilbridge::scenario::parse_any(&path, &utf8(scenario, SCENARIO_RESOURCE)?)
                     .map_err(|e| e.to_string())?;
             Ok(Box::new(move || scenario.vehicle_at_start()))
         }
         None => {
-            let text = utf8(vehicle, VEHICLE_FILE)?;
-            let file = resources.join(VEHICLE_FILE).display().to_string();
+            let text = utf8(vehicle, VEHICLE_RESOURCE)?;
+            let file = resources.join(VEHICLE_RESOURCE).display().to_string();
             Ok(Box::new(move || -> Result<Box<dyn VehicleModel>, String> {
                 hilbridge::vehicle::registry::build(&file, &text, Integrator::default())
                     .map_err(|e| e.to_string())

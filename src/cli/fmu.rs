@@ -12,15 +12,11 @@ use clap::Subcommand;
 
 use super::output::{self, PendingFile};
 use hilbridge::dynamics::{Integrator, VehicleModel};
-use hilbridge::fmu::description::{Header, instantiation_token};
+use hilbridge::fmu::description::{Header, VEHICLE_RESOURCE, instantiation_token, resources};
 use hilbridge::fmu::{Interface, MODEL_IDENTIFIER, model_description};
 use hilbridge::roles::RoleId;
 use hilbridge::scenario::{self, AnyScenario};
 
-/// The file the vehicle profile is in, under the FMU's `resources/` (as `fmu/` reads it).
-const VEHICLE_FILE: &str = "vehicle.toml";
-/// The scenario the FMU starts from, under `resources/`.
-const SCENARIO_FILE: &str = "scenario.toml";
 /// The FMU's binary as cargo builds it, beside the hilbridge executable.
 const LIBRARY_FILE: &str = "libhilbridge_vehicle.so";
 /// The default communication step of an FMU exported from a profile alone (the rig's 50 Hz).
@@ -95,10 +91,7 @@ fn export(target: &str, output: Option<PathBuf>, library: Option<PathBuf>, force
             library.display()
         )
     })?;
-    let mut resources: Vec<(&str, &[u8])> = vec![(VEHICLE_FILE, source.vehicle.as_bytes())];
-    if let Some(scenario) = &source.scenario {
-        resources.push((SCENARIO_FILE, scenario.as_bytes()));
-    }
+    let resources = resources(source.vehicle.as_bytes(), source.scenario.as_deref().map(str::as_bytes));
     let interface = Interface::of(source.model.as_ref());
     let token = instantiation_token(&interface, &resources);
     let description =
@@ -197,7 +190,7 @@ fn from_scenario(path: PathBuf, text: &str) -> Result<Source> {
         header.get("vehicle").and_then(|v| v.as_str()).context("the scenario names no vehicle")?;
     let vehicle_path = path.parent().unwrap_or(Path::new(".")).join(vehicle_key);
     let vehicle = hilbridge::profile::read_config(&vehicle_path)?;
-    header["vehicle"] = toml_edit::value(VEHICLE_FILE);
+    header["vehicle"] = toml_edit::value(VEHICLE_RESOURCE);
     let model = scenario.vehicle_at_start().map_err(anyhow::Error::msg)?;
     let (name, step_s, duration_s) = scenario.timing();
     let name = name.to_owned();

@@ -10,6 +10,19 @@ use super::variables::{Causality, Interface, ValueType, Variable};
 /// The FMU's model identifier: its binary is `binaries/x86_64-linux/hilbridge_vehicle.so`.
 pub const MODEL_IDENTIFIER: &str = "hilbridge_vehicle";
 
+/// The file the vehicle profile is in, under the FMU's `resources/`.
+pub const VEHICLE_RESOURCE: &str = "vehicle.toml";
+
+/// The file the scenario the FMU starts from is in, under `resources/`, if it was exported
+/// from one.
+pub const SCENARIO_RESOURCE: &str = "scenario.toml";
+
+/// The FMU's resources as its token digests them: the vehicle profile, then the scenario.
+pub fn resources<'a>(vehicle: &'a [u8], scenario: Option<&'a [u8]>) -> Vec<(&'static str, &'a [u8])> {
+    let scenario = scenario.map(|bytes| (SCENARIO_RESOURCE, bytes));
+    std::iter::once((VEHICLE_RESOURCE, vehicle)).chain(scenario).collect()
+}
+
 /// The value reference of the independent variable, `time` (s).
 pub const TIME_REFERENCE: u32 = 0;
 

@@ -92,6 +92,14 @@ pub struct Output {
     pub offset: f64,
 }
 
+/// An `[[fmu.input]]`'s or `[[fmu.output]]`'s variable and the role (or quantity) named with
+/// it, and the key that names the role.
+struct Mapping<'a> {
+    variable: &'a Spanned<String>,
+    role: &'a Spanned<String>,
+    role_key: &'a str,
+}
+
 /// A checked FMU vehicle, ready to instantiate.
 #[derive(Debug)]
 pub struct Plan {
@@ -277,18 +285,32 @@ impl Checker<'_> {
         Some(variable)
     }
 
+    /// The role and the variable of an `[[fmu.input]]` (an input role, an input variable) or an
+    /// `[[fmu.output]]` (a quantity or indicator, an output variable); each reported at its key
+    /// if it is not one.
+    fn mapping<'d>(
+        &mut self,
+        description: &'d ModelDescription,
+        mapping: &Mapping,
+        key: &str,
+        causality: Causality,
+    ) -> Option<(RoleId, &'d ModelVariable)> {
+        let kinds: &[RoleKind] = if causality == Causality::Input {
+            &[RoleKind::AnalogInput, RoleKind::DiscreteInput]
+        } else {
+            &[RoleKind::Quantity, RoleKind::Indicator]
+        };
+        let role = self.role(mapping.role, &format!("{key}.{}", mapping.role_key), kinds);
+        let variable = self.variable(description, mapping.variable, &format!("{key}.variable"), causality);
+        role.zip(variable)
+    }
+
     fn inputs(&mut self, fmu: &RawFmu, description: &ModelDescription, plan: &mut Bindings) {
         for (index, spanned) in fmu.input.iter().enumerate() {
             let raw = spanned.get_ref();
             let key = format!("fmu.input[{index}]");
-            let role = self.role(
-                &raw.role,
-                &format!("{key}.role"),
-                &[RoleKind::AnalogInput, RoleKind::DiscreteInput],
-            );
-            let variable =
-                self.variable(description, &raw.variable, &format!("{key}.variable"), Causality::Input);
-            if let (Some(role), Some(variable)) = (role, variable) {
+            let mapping = Mapping { variable: &raw.variable, role: &raw.role, role_key: "role" };
+            if let Some((role, variable)) = self.mapping(description, &mapping, &key, Causality::Input) {
                 let input = self.input(role, variable, raw.factor, raw.offset, spanned, &key);
                 plan.inputs.extend(input);
             }
@@ -394,14 +416,8 @@ impl Checker<'_> {
         for (index, spanned) in fmu.output.iter().enumerate() {
             let raw = spanned.get_ref();
             let key = format!("fmu.output[{index}]");
-            let role = self.role(
-                &raw.quantity,
-                &format!("{key}.quantity"),
-                &[RoleKind::Quantity, RoleKind::Indicator],
-            );
-            let variable =
-                self.variable(description, &raw.variable, &format!("{key}.variable"), Causality::Output);
-            if let (Some(role), Some(variable)) = (role, variable) {
+            let mapping = Mapping { variable: &raw.variable, role: &raw.quantity, role_key: "quantity" };
+            if let Some((role, variable)) = self.mapping(description, &mapping, &key, Causality::Output) {
                 self.quantity(plan, role, variable, raw.factor, raw.offset, spanned, &key);
             }
         }
